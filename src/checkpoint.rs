@@ -1,18 +1,18 @@
-//! Checkpoint files: the engine state with a header, written atomically.
+//! Checkpoint files: the run state with a header, written atomically.
 //!
 //! Layout: magic `PDMCKPT\0` (8 bytes), format version (u32 LE), payload length (u64 LE),
-//! CRC-32 of the payload (u32 LE), payload (the engine snapshot, bincode). A file is written to a
+//! CRC-32 of the payload (u32 LE), payload (the run state of [`crate::run_state`], bincode).
+//! Format 1 held only the engine world; format 2 holds world, protocol and observers. A file is written to a
 //! temporary name in the same folder, fsynced, renamed into place and the folder fsynced, so a
 //! crash leaves either the old set of files or the new one, never a half file under a final name.
 
-use polydem_engine::snapshot::{self, SnapshotError};
-use polydem_engine::World;
+use crate::run_state::{Saved, StateError};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
 const MAGIC: &[u8; 8] = b"PDMCKPT\0";
 /// Format version of the header and payload.
-pub const FORMAT_VERSION: u32 = 1;
+pub const FORMAT_VERSION: u32 = 2;
 const HEADER: usize = 8 + 4 + 8 + 4;
 
 /// Why a checkpoint could not be written or read.
@@ -33,7 +33,7 @@ pub enum CheckpointError {
         path: PathBuf,
     },
     /// Written by another format version.
-    #[error("{}: checkpoint format {found}, this polydem reads {FORMAT_VERSION}", path.display())]
+    #[error("{}: checkpoint format {found}, but this polydem reads format {FORMAT_VERSION}; finish the run with the polydem that wrote it (nothing was discarded)", path.display())]
     Version {
         /// The file.
         path: PathBuf,
@@ -62,11 +62,11 @@ pub enum CheckpointError {
     },
     /// Payload does not decode.
     #[error("{}: {source}", path.display())]
-    Snapshot {
+    State {
         /// The file.
         path: PathBuf,
         /// Cause.
-        source: SnapshotError,
+        source: StateError,
     },
 }
 
@@ -79,7 +79,7 @@ impl CheckpointError {
         match self {
             Self::Truncated { .. } | Self::Checksum { .. } | Self::BadMagic { .. } => true,
             Self::Io { source, .. } => source.kind() == std::io::ErrorKind::NotFound,
-            Self::Version { .. } | Self::Snapshot { .. } => false,
+            Self::Version { .. } | Self::State { .. } => false,
         }
     }
 }
@@ -106,26 +106,23 @@ pub fn is_checkpoint_file(name: &str) -> bool {
         || (name.starts_with(".ckpt-") && name.ends_with(".tmp"))
 }
 
-/// Write `world` atomically as the checkpoint of its current step in `dir` (created if needed).
-pub fn write(dir: &Path, world: &World) -> Result<Written, CheckpointError> {
+/// Write `payload` (an encoded run state) atomically as the checkpoint of `step` in `dir`
+/// (created if needed).
+pub fn write(dir: &Path, step: u64, payload: &[u8]) -> Result<Written, CheckpointError> {
     let io = |path: &Path| {
         let path = path.to_owned();
         move |source| CheckpointError::Io { path, source }
     };
     std::fs::create_dir_all(dir).map_err(io(dir))?;
-    let path = dir.join(file_name(world.step));
-    let payload = snapshot::encode(world).map_err(|source| CheckpointError::Snapshot {
-        path: path.clone(),
-        source,
-    })?;
-    let crc = crc32fast::hash(&payload);
+    let path = dir.join(file_name(step));
+    let crc = crc32fast::hash(payload);
     let mut bytes = Vec::with_capacity(HEADER + payload.len());
     bytes.extend_from_slice(MAGIC);
     bytes.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
     bytes.extend_from_slice(&(payload.len() as u64).to_le_bytes());
     bytes.extend_from_slice(&crc.to_le_bytes());
-    bytes.extend_from_slice(&payload);
-    let tmp = dir.join(format!(".ckpt-{:012}.tmp", world.step));
+    bytes.extend_from_slice(payload);
+    let tmp = dir.join(format!(".ckpt-{step:012}.tmp"));
     {
         let mut f = std::fs::File::create(&tmp).map_err(io(&tmp))?;
         f.write_all(&bytes).map_err(io(&tmp))?;
@@ -142,8 +139,8 @@ pub fn write(dir: &Path, world: &World) -> Result<Written, CheckpointError> {
     })
 }
 
-/// Read and verify a checkpoint.
-pub fn read(path: &Path) -> Result<World, CheckpointError> {
+/// Read and verify a checkpoint and decode its run state.
+pub fn read(path: &Path) -> Result<Saved, CheckpointError> {
     let bytes = std::fs::read(path).map_err(|source| CheckpointError::Io {
         path: path.to_owned(),
         source,
@@ -189,7 +186,7 @@ pub fn read(path: &Path) -> Result<World, CheckpointError> {
             found,
         });
     }
-    snapshot::decode(payload).map_err(|source| CheckpointError::Snapshot { path: p(), source })
+    Saved::decode(payload).map_err(|source| CheckpointError::State { path: p(), source })
 }
 
 /// Folder of a run's checkpoints: beside the database, never inside it

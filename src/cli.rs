@@ -38,7 +38,8 @@ pub enum Command {
     Worker(WorkerArgs),
 }
 
-/// Default database: next to the jobs, shared by every job of the folder.
+/// Default database of every command: `jobs/polydem.db` in the current folder, shared by every
+/// job; `--db` or the environment variable `POLYDEM_DB` choose another.
 pub const DEFAULT_DB: &str = "jobs/polydem.db";
 
 /// `polydem run`
@@ -46,9 +47,9 @@ pub const DEFAULT_DB: &str = "jobs/polydem.db";
 pub struct RunArgs {
     /// Job file (TOML).
     pub job: PathBuf,
-    /// Database (default: polydem.db next to the job file).
-    #[arg(long)]
-    pub db: Option<PathBuf>,
+    /// Database.
+    #[arg(long, env = "POLYDEM_DB", default_value = DEFAULT_DB)]
+    pub db: PathBuf,
     /// Worker processes running at once.
     #[arg(long, default_value_t = 2)]
     pub workers: usize,
@@ -61,7 +62,7 @@ pub struct RunArgs {
 #[derive(Debug, clap::Args)]
 pub struct ResumeArgs {
     /// Database.
-    #[arg(long, default_value = DEFAULT_DB)]
+    #[arg(long, env = "POLYDEM_DB", default_value = DEFAULT_DB)]
     pub db: PathBuf,
     /// Worker processes running at once.
     #[arg(long, default_value_t = 2)]
@@ -75,7 +76,7 @@ pub struct ResumeArgs {
 #[derive(Debug, clap::Args)]
 pub struct StatusArgs {
     /// Database.
-    #[arg(long, default_value = DEFAULT_DB)]
+    #[arg(long, env = "POLYDEM_DB", default_value = DEFAULT_DB)]
     pub db: PathBuf,
     /// Print JSON instead of a table.
     #[arg(long)]
@@ -99,7 +100,7 @@ pub struct QueryArgs {
     /// The SQL (read-only).
     pub sql: String,
     /// Database.
-    #[arg(long, default_value = DEFAULT_DB)]
+    #[arg(long, env = "POLYDEM_DB", default_value = DEFAULT_DB)]
     pub db: PathBuf,
     /// Output format.
     #[arg(long, value_enum, default_value_t = QueryFormat::Table)]
@@ -122,7 +123,7 @@ pub struct WorkerArgs {
 pub enum Inspect {
     /// Contact geometry of two polygons given in a JSON file (world-frame vertices and `kn`).
     Contact {
-        /// JSON file: {"polygon_i": [[x,y],…], "polygon_j": [[x,y],…], "kn": N/m}.
+        /// JSON file: `{"polygon_i": [[x,y],…], "polygon_j": [[x,y],…], "kn": N/m}`.
         file: PathBuf,
     },
 }

@@ -5,7 +5,11 @@
 pub mod checkpoint;
 pub mod cli;
 pub mod commands;
+pub mod experiment;
 pub mod job;
+pub mod observer;
+pub mod quantity;
+pub mod run_state;
 pub mod scheduler;
 pub mod store;
 pub mod worker;

@@ -8,12 +8,12 @@
 
 use crate::checkpoint;
 use crate::cli::WorkerArgs;
-use crate::job::schema::{RunSpec, SceneSpec};
-use crate::job::validate::build_world;
-use crate::store::{CheckpointRow, RunRow, RunStatus, Sample, Store};
+use crate::job::schema::RunSpec;
+use crate::quantity::Sample;
+use crate::run_state::RunState;
+use crate::store::{CheckpointRow, RunRow, RunStatus, Store};
 use anyhow::{bail, Context};
-use polydem_engine::measure::{contact_summary, kinetic_energy};
-use polydem_engine::tessellation::StretchAxis;
+use polydem_engine::scene::timestep_info;
 use polydem_engine::World;
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -116,52 +116,19 @@ struct Plan {
     sample_every: u64,
     checkpoint_every: Option<u64>,
     checkpoint_after: Option<Duration>,
-    height: f64,
 }
 
-fn plan(spec: &RunSpec, run: &RunRow) -> Plan {
-    let SceneSpec::SlowShear {
-        ny,
-        cell,
-        lambda,
-        axis,
-        ..
-    } = spec.scene;
-    let stretch = match axis {
-        StretchAxis::H => 1.0 / lambda.sqrt(),
-        StretchAxis::V => lambda.sqrt(),
-    };
-    Plan {
-        total: run.total_steps,
-        sample_every: spec.run.sample_every,
-        checkpoint_every: spec.run.checkpoint_every,
-        checkpoint_after: spec
-            .run
-            .checkpoint_minutes
-            .map(|m| Duration::from_secs_f64(m * 60.0)),
-        height: ny as f64 * cell * stretch,
-    }
-}
-
-/// The measured quantities of one `samples` row (simulation quantities only).
-pub fn sample(w: &World, height: f64) -> Sample {
-    let e = kinetic_energy(w);
-    let c = contact_summary(w);
-    let t = w.time();
-    let (bottom, top) = (w.blocks.first(), w.blocks.last());
-    let dx = top.map_or(0.0, |b| b.displacement(t)) - bottom.map_or(0.0, |b| b.displacement(t));
-    let f = top.map(|b| b.force).unwrap_or_default();
-    Sample {
-        step: w.step,
-        time: t,
-        strain: dx / height,
-        kinetic_energy: e.total(),
-        rotational_energy: e.rotational,
-        stored_energy: c.stored_energy,
-        contacts: c.contacts as u64,
-        sliding_fraction: c.sliding_fraction(),
-        shear_force: -f.x,
-        normal_force: f.y,
+impl Plan {
+    fn new(spec: &RunSpec, run: &RunRow) -> Self {
+        Self {
+            total: run.total_steps,
+            sample_every: spec.run.sample_every,
+            checkpoint_every: spec.run.checkpoint_every,
+            checkpoint_after: spec
+                .run
+                .checkpoint_minutes
+                .map(|m| Duration::from_secs_f64(m * 60.0)),
+        }
     }
 }
 
@@ -187,31 +154,31 @@ fn work(
     dir: &Path,
     stop: &AtomicBool,
 ) -> anyhow::Result<Outcome> {
-    let spec: RunSpec = serde_json::from_str(&run.params_json)
-        .with_context(|| format!("run {}: stored parameters do not parse", run.id))?;
-    let plan = plan(&spec, run);
-    let mut world = restore(rt, store, run, &spec, dir)?;
-    if world.step >= plan.total {
+    let spec = run.spec()?;
+    let plan = Plan::new(&spec, run);
+    let mut state = restore(rt, store, run, &spec, dir)?;
+    if state.world.step >= plan.total {
         // The final checkpoint is committed: the run is done whatever its status says.
         rt.block_on(store.set_status(run.id, RunStatus::Done, None))?;
         return Ok(Outcome::Done);
     }
     let fault = fault_step(run);
     let mut pending: Vec<Sample> = Vec::new();
-    if world.step == 0 {
-        pending.push(sample(&world, plan.height));
+    if state.world.step == 0 {
+        tracing::info!(run = run.id, "{}", timestep_info(&state.world));
+        pending.push(state.sample());
     }
     tracing::info!(
         run = run.id,
-        step = world.step,
+        step = state.world.step,
         total = plan.total,
         "running"
     );
     let mut last_checkpoint = Instant::now();
     let mut last_beat = Instant::now();
-    while world.step < plan.total {
-        world.step();
-        let step = world.step;
+    while state.world.step < plan.total {
+        state.step();
+        let step = state.world.step;
         if fault == Some(step) {
             panic!("injected fault at step {step} (POLYDEM_FAULT_PANIC_AT_STEP)");
         }
@@ -223,20 +190,14 @@ fn work(
                 .is_some_and(|d| last_checkpoint.elapsed() >= d)
             || step == plan.total
             || stopping;
-        if (sampling || due)
-            && !world
-                .bodies
-                .kin
-                .iter()
-                .all(|d| d[0].iter().all(|x| x.is_finite()))
-        {
+        if (sampling || due) && !is_finite(&state.world) {
             bail!(
                 "run {}: the simulation blew up before step {step} (non-finite positions); reduce numerics.dt or check the material",
                 run.id
             );
         }
         if sampling {
-            pending.push(sample(&world, plan.height));
+            pending.push(state.sample());
         }
         if due {
             commit(
@@ -244,7 +205,7 @@ fn work(
                 store,
                 run,
                 dir,
-                &world,
+                &state,
                 &mut pending,
                 step == plan.total,
             )?;
@@ -260,21 +221,33 @@ fn work(
     Ok(Outcome::Done)
 }
 
+/// Whether every position and angle is finite (a blown-up simulation is not).
+fn is_finite(w: &World) -> bool {
+    w.bodies
+        .kin
+        .iter()
+        .all(|d| d[0].iter().all(|x| x.is_finite()))
+}
+
 fn commit(
     rt: &tokio::runtime::Runtime,
     store: &Store,
     run: &RunRow,
     dir: &Path,
-    world: &World,
+    state: &RunState,
     pending: &mut Vec<Sample>,
     done: bool,
 ) -> anyhow::Result<()> {
-    let written = checkpoint::write(dir, world)
+    let step = state.world.step;
+    let payload = state
+        .save()
+        .with_context(|| format!("run {}: encoding the run state", run.id))?;
+    let written = checkpoint::write(dir, step, &payload)
         .with_context(|| format!("run {}: writing a checkpoint", run.id))?;
     let row = CheckpointRow {
         run_id: run.id,
-        step: world.step,
-        path: checkpoint::file_name(world.step),
+        step,
+        path: checkpoint::file_name(step),
         bytes: written.bytes,
         checksum: written.checksum,
     };
@@ -286,7 +259,7 @@ fn commit(
     Ok(())
 }
 
-/// The newest checkpoint that reads back valid, else a fresh scene; rows after the restored
+/// The newest checkpoint that reads back valid, else a fresh run state; rows after the restored
 /// step are discarded so that nothing is counted twice. Only a damaged or missing file is passed
 /// over; any other failure to read one stops the attempt with nothing changed.
 fn restore(
@@ -295,13 +268,22 @@ fn restore(
     run: &RunRow,
     spec: &RunSpec,
     dir: &Path,
-) -> anyhow::Result<World> {
+) -> anyhow::Result<RunState> {
+    let experiment = spec.scene.experiment();
+    let observers = &spec.run.observers;
     let rows = rt.block_on(store.checkpoints(run.id))?;
     remove_strays(dir, &rows);
     for (k, row) in rows.iter().enumerate() {
         let path = dir.join(&row.path);
         match checkpoint::read(&path) {
-            Ok(w) if w.step == row.step => {
+            Ok(saved) if saved.world.step == row.step => {
+                let state = RunState::restore(saved, experiment, observers).with_context(|| {
+                    format!(
+                        "run {}: checkpoint {} does not fit the run's parameters; nothing was discarded",
+                        run.id,
+                        path.display()
+                    )
+                })?;
                 if k > 0 {
                     tracing::warn!(
                         run = run.id,
@@ -310,14 +292,14 @@ fn restore(
                     );
                     rt.block_on(store.discard_after(run.id, Some(row.step)))?;
                 }
-                tracing::info!(run = run.id, step = w.step, "resumed from {}", path.display());
-                return Ok(w);
+                tracing::info!(run = run.id, step = row.step, "resumed from {}", path.display());
+                return Ok(state);
             }
-            Ok(w) => tracing::warn!(
+            Ok(saved) => tracing::warn!(
                 run = run.id,
                 "checkpoint {} holds step {} instead of {}; falling back to the previous one",
                 path.display(),
-                w.step,
+                saved.world.step,
                 row.step
             ),
             Err(e) if e.is_damage() => tracing::warn!(
@@ -338,7 +320,8 @@ fn restore(
         );
     }
     rt.block_on(store.discard_after(run.id, None))?;
-    build_world(spec).map_err(|e| anyhow::anyhow!("run {}: building the scene: {e}", run.id))
+    RunState::start(experiment, &spec.common(), observers)
+        .map_err(|e| anyhow::anyhow!("run {}: building the scene: {e}", run.id))
 }
 
 /// Delete checkpoint files (and temporaries) that no committed row names: leftovers of a crash

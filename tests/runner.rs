@@ -116,7 +116,9 @@ fn final_states(db: &Path) -> Vec<(i64, u64, u64)> {
             let step: u64 = f.next().and_then(|x| x.parse().ok()).expect("step");
             let path = polydem::checkpoint::run_dir(db, id)
                 .join(f.next().expect("path").trim_matches('"'));
-            let w = polydem::checkpoint::read(&path).expect("final checkpoint reads");
+            let w = polydem::checkpoint::read(&path)
+                .expect("final checkpoint reads")
+                .world;
             (
                 id,
                 step,
@@ -463,14 +465,14 @@ fn bad_job_files_are_rejected_with_the_place_and_nothing_is_written() {
         "negative-kn",
         "kn = 400.0",
         "kn = -400.0",
-        &["negative-kn.toml:20:", "material.kn", "kn > 0"],
+        &["negative-kn.toml:20:", "material.kn", "k_n > 0"],
     );
     rejected(
         &s,
         "eps-above-one",
         "eps_n = 0.9875",
         "eps_n = 1.2",
-        &["eps-above-one.toml:23:", "material.eps_n", "0 < ε <= 1"],
+        &["eps-above-one.toml:23:", "material.eps_n", "0 < ε_n <= 1"],
     );
     rejected(
         &s,
@@ -682,4 +684,60 @@ fn results_do_not_depend_on_the_number_of_workers() {
         .arg("1");
     ok(c);
     assert_same_as_reference(&db, &reference);
+}
+
+/// An observer's state is part of the checkpoint: with `kinetic_energy_peak` on and checkpoints
+/// falling between samples, a run stopped and resumed reports the same peaks as an
+/// uninterrupted one; the peaks bound E_k from above and catch maxima between samples.
+#[test]
+fn observer_state_survives_interruption() {
+    let s = Scratch::new(12_000);
+    let text = std::fs::read_to_string(s.job()).expect("job").replace(
+        "checkpoint_every = 1000",
+        "checkpoint_every = 750\nobservers = [\"kinetic_energy_peak\"]",
+    );
+    std::fs::write(s.job(), text).expect("write");
+    let reference = reference(&s);
+    let db = s.db("observer");
+    interrupted_job(&s, &db);
+    let stopped_mid_interval = count(
+        &db,
+        "SELECT count(*) FROM runs WHERE status = 'interrupted' AND last_checkpoint_step % 100 != 0",
+    );
+    ok(s.run(&db));
+    assert_same_as_reference(&db, &reference);
+    assert_eq!(
+        count(
+            &db,
+            "SELECT count(*) FROM samples WHERE kinetic_energy_peak IS NULL \
+             OR kinetic_energy_peak < kinetic_energy"
+        ),
+        0
+    );
+    assert!(
+        count(
+            &db,
+            "SELECT count(*) FROM samples WHERE kinetic_energy_peak > kinetic_energy"
+        ) > 0,
+        "no peak between samples: the observer looks only at sampled steps"
+    );
+    // Checkpoints every 750 steps fall between samples in any case; a stop mid-interval adds one.
+    eprintln!("runs stopped between two samples: {stopped_mid_interval}");
+}
+
+#[test]
+fn an_unknown_observer_is_rejected_with_the_known_ones() {
+    let s = Scratch::new(6_000);
+    rejected(
+        &s,
+        "bad-observer",
+        "checkpoint_every = 1000",
+        "checkpoint_every = 1000\nobservers = [\"avalanche_oracle\"]",
+        &[
+            "bad-observer.toml:",
+            "run.observers",
+            "avalanche_oracle",
+            "kinetic_energy_peak",
+        ],
+    );
 }

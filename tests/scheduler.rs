@@ -34,6 +34,7 @@ fn hung_and_failing_workers_are_retried_then_failed() {
                 params_json: "{}".into(),
                 swept: Vec::new(),
                 total_steps: 10,
+                dt: 1e-3,
             })
             .collect();
         store.ensure_runs(job, &runs).await.expect("runs");

@@ -1,5 +1,6 @@
 //! The SQLite catalogue (`polydem::store`) against real database files in a temporary folder.
 
+use polydem::quantity::Quantity;
 use polydem::store::{CheckpointRow, NewRun, RunStatus, Sample, Store, StoreError, SweptKey};
 use serde_json::{json, Value};
 use std::path::PathBuf;
@@ -28,6 +29,7 @@ fn sweep() -> Vec<NewRun> {
                 .to_string(),
             swept: vec![swept("lambda"), swept("seed")],
             total_steps: 1000,
+            dt: 1e-4,
         })
         .collect()
 }
@@ -44,18 +46,17 @@ async fn job_with_runs(store: &Store) -> (i64, Vec<i64>) {
 
 fn sample(step: u64) -> Sample {
     let t = step as f64 * 1e-4;
-    Sample {
-        step,
-        time: t,
-        strain: t * 0.01,
-        kinetic_energy: 1.0 + t,
-        rotational_energy: 0.5 * t,
-        stored_energy: 2.0 - t,
-        contacts: 40 + step % 7,
-        sliding_fraction: 0.125,
-        shear_force: -3.5 + t,
-        normal_force: 10.0,
-    }
+    let mut s = Sample::at(step);
+    s.set(Quantity::Time, t)
+        .set(Quantity::Strain, t * 0.01)
+        .set(Quantity::KineticEnergy, 1.0 + t)
+        .set(Quantity::RotationalEnergy, 0.5 * t)
+        .set(Quantity::StoredEnergy, 2.0 - t)
+        .set(Quantity::Contacts, (40 + step % 7) as f64)
+        .set(Quantity::SlidingFraction, 0.125)
+        .set(Quantity::ShearForce, -3.5 + t)
+        .set(Quantity::NormalForce, 10.0);
+    s
 }
 
 fn ckpt(run_id: i64, step: u64) -> CheckpointRow {
@@ -110,14 +111,14 @@ async fn open_creates_the_file_applies_migrations_and_reopens_idempotently() {
         assert!(tables.contains(&json!(t)), "table {t} missing: {tables:?}");
     }
     let migrations = column(&store, "SELECT version FROM _sqlx_migrations WHERE success").await;
-    assert_eq!(migrations, vec![json!(1)]);
+    assert_eq!(migrations, vec![json!(1), json!(2)]);
     let (job, runs) = job_with_runs(&store).await;
     store.close().await;
 
     let store = Store::open(&path).await.expect("reopen");
     assert_eq!(
         column(&store, "SELECT version FROM _sqlx_migrations").await,
-        vec![json!(1)],
+        vec![json!(1), json!(2)],
         "reopening applies nothing twice"
     );
     assert_eq!(
@@ -370,7 +371,7 @@ async fn commit_checkpoint_lands_samples_checkpoint_and_progress_together() {
         .unwrap_err();
     assert!(matches!(err, StoreError::Invalid { .. }), "{err:?}");
     let mut nan = sample(10);
-    nan.kinetic_energy = f64::NAN;
+    nan.set(Quantity::KineticEnergy, f64::NAN);
     let err = store
         .commit_checkpoint(&ckpt(runs[1], 10), &[nan], false)
         .await
@@ -664,4 +665,76 @@ async fn two_stores_on_one_file_both_write_under_contention() {
     }
     assert_eq!(first.samples(b).await.unwrap(), samples_between(0, 4000));
     assert_eq!(second.samples(a).await.unwrap(), samples_between(0, 4000));
+}
+
+/// `samples` has exactly one column per [`Quantity`] besides its key, so that every quantity an
+/// experiment declares has its column and rows are written and read by name.
+#[tokio::test]
+async fn samples_columns_are_the_quantities() {
+    let (_dir, path) = temp_db();
+    let store = Store::open(&path).await.expect("open");
+    store.close().await;
+    let pool = sqlx::SqlitePool::connect(&format!("sqlite://{}", path.display()))
+        .await
+        .expect("connect");
+    let columns: Vec<String> = sqlx::query_scalar("SELECT name FROM pragma_table_info('samples')")
+        .fetch_all(&pool)
+        .await
+        .expect("columns");
+    let mut expected = vec!["run_id".to_string(), "step".to_string()];
+    expected.extend(Quantity::ALL.iter().map(|q| q.column().to_string()));
+    assert_eq!(columns, expected);
+}
+
+/// A catalogue written before samples were stored by name (schema 0001) is migrated in place:
+/// its rows keep every value, and the new columns are NULL.
+#[tokio::test]
+async fn an_old_catalogue_is_migrated_without_losing_rows() {
+    let (dir, path) = temp_db();
+    std::fs::create_dir_all(path.parent().expect("parent")).expect("mkdir");
+    let first = dir.path().join("first-migration");
+    std::fs::create_dir_all(&first).expect("mkdir");
+    std::fs::copy(
+        concat!(env!("CARGO_MANIFEST_DIR"), "/migrations/0001_initial.sql"),
+        first.join("0001_initial.sql"),
+    )
+    .expect("copy");
+    let options = sqlx::sqlite::SqliteConnectOptions::new()
+        .filename(&path)
+        .create_if_missing(true);
+    let pool = sqlx::SqlitePool::connect_with(options)
+        .await
+        .expect("create");
+    sqlx::migrate::Migrator::new(first.as_path())
+        .await
+        .expect("migrator")
+        .run(&pool)
+        .await
+        .expect("schema 0001");
+    sqlx::query(
+        "INSERT INTO jobs (name, path, content_hash, spec) VALUES ('old', 'old.toml', '0', '');
+         INSERT INTO runs (job_id, run_key, params, total_steps) VALUES (1, '{}', '{}', 100);
+         INSERT INTO samples VALUES (1, 10, 0.05, 0.001, 1.5, 0.25, 2.5, 42, 0.125, -3.0, 7.0);",
+    )
+    .execute(&pool)
+    .await
+    .expect("old rows");
+    pool.close().await;
+
+    let store = Store::open(&path).await.expect("open migrates");
+    let rows = store.samples(1).await.expect("samples");
+    let mut expected = Sample::at(10);
+    expected
+        .set(Quantity::Time, 0.05)
+        .set(Quantity::Strain, 0.001)
+        .set(Quantity::KineticEnergy, 1.5)
+        .set(Quantity::RotationalEnergy, 0.25)
+        .set(Quantity::StoredEnergy, 2.5)
+        .set(Quantity::Contacts, 42.0)
+        .set(Quantity::SlidingFraction, 0.125)
+        .set(Quantity::ShearForce, -3.0)
+        .set(Quantity::NormalForce, 7.0);
+    assert_eq!(rows, vec![expected]);
+    let run = store.run(1).await.expect("run");
+    assert_eq!(run.dt, None, "runs recorded before dt was stored have none");
 }

@@ -7,12 +7,7 @@ use crate::scheduler::{self, Config};
 use crate::store::{NewRun, RunRow, Store, SweptKey};
 use anyhow::Context;
 use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
-
-/// The database used for `job` when no `--db` is given: `polydem.db` next to the job file.
-pub fn default_db(job: &Path) -> PathBuf {
-    job.with_file_name("polydem.db")
-}
+use std::path::Path;
 
 /// Column names for the swept paths: the last segment when unique, else the whole path.
 fn columns(job: &Job) -> Vec<SweptKey> {
@@ -54,6 +49,7 @@ fn new_runs(job: &Job) -> anyhow::Result<Vec<NewRun>> {
                 params_json: serde_json::to_string(&r.spec)?,
                 swept: swept.clone(),
                 total_steps: r.total_steps,
+                dt: r.dt,
             })
         })
         .collect()
@@ -70,16 +66,16 @@ fn runtime() -> anyhow::Result<tokio::runtime::Runtime> {
 /// `polydem run`.
 pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     let job = job::load(&args.job)?;
-    let db = args.db.clone().unwrap_or_else(|| default_db(&args.job));
+    let db = &args.db;
     eprintln!(
         "{}: {} run(s); {}",
         job.path.display(),
         job.runs.len(),
-        job.runs[0].timestep
+        job.runs[0].timestep()
     );
     let rt = runtime()?;
     rt.block_on(async {
-        let store = Store::open(&db)
+        let store = Store::open(db)
             .await
             .with_context(|| format!("opening the database {}", db.display()))?;
         let job_id = store
@@ -92,7 +88,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
             .await?;
         store.ensure_runs(job_id, &new_runs(&job)?).await?;
         let runs = store.runs_of_job(job_id).await?;
-        schedule(&store, &db, runs, args.workers, args.retry_failed).await
+        schedule(&store, db, runs, args.workers, args.retry_failed).await
     })
 }
 
@@ -138,10 +134,7 @@ async fn schedule(
         finished,
         todo.len()
     );
-    let attempts = |r: &RunRow| {
-        serde_json::from_str::<crate::job::schema::RunSpec>(&r.params_json)
-            .map_or(3, |s| s.job.max_attempts)
-    };
+    let attempts = |r: &RunRow| r.spec().map_or(3, |s| s.job.max_attempts);
     let summary = scheduler::run(
         store.clone(),
         todo,

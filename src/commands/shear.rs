@@ -1,93 +1,92 @@
-//! `polydem shear`: the Chapter 5 slow-shear cell run from the command line.
+//! `polydem shear`: the Chapter 5 slow-shear cell run from the command line, without a
+//! database: the `slow_shear` experiment with the thesis's parameters, its samples printed as
+//! tab-separated columns.
 
 use crate::cli::{Axis, IntegratorArg, ShearArgs, Tangential};
-use anyhow::Context;
+use crate::experiment::slow_shear::SlowShear;
+use crate::experiment::{Common, Experiment};
+use crate::quantity::Sample;
+use crate::run_state::RunState;
 use polydem_engine::contact::TangentialModel;
 use polydem_engine::integrate::Integrator;
-use polydem_engine::measure::{contact_summary, kinetic_energy};
-use polydem_engine::scene::{slow_shear, timestep_info, SlowShearConfig};
+use polydem_engine::scene::{timestep_info, SlowShearConfig};
 use polydem_engine::snapshot::state_hash;
 use polydem_engine::tessellation::StretchAxis;
-use polydem_engine::World;
 
-/// Convert CLI choices to engine settings.
-pub fn config(args: &ShearArgs) -> SlowShearConfig {
-    let mut cfg = SlowShearConfig {
+/// The experiment and its common settings from the command line; everything not given is the
+/// thesis's (Sec. 5.2, 6.2; see [`SlowShearConfig::default`]).
+pub fn config(args: &ShearArgs) -> (SlowShear, Common) {
+    let d = SlowShearConfig::default();
+    let experiment = SlowShear {
         nx: args.size,
         ny: args.size,
+        cell: d.ell,
+        disorder: d.disorder,
         lambda: args.lambda,
         axis: match args.axis {
             Axis::H => StretchAxis::H,
             Axis::V => StretchAxis::V,
         },
+        random_rotation: d.random_rotation,
         seed: args.seed,
-        tangential: match args.tangential {
-            Tangential::Cundall => TangentialModel::Cundall,
-            Tangential::Geometric => TangentialModel::Geometric,
-        },
+        rotation: d.rotation,
+        shear_rate: d.shear_rate,
+    };
+    let mut material = d.material;
+    material.mu = args.mu;
+    let common = Common {
+        material,
+        dt: d.dt,
         integrator: match args.integrator {
             IntegratorArg::Gear => Integrator::Gear5,
             IntegratorArg::Verlet => Integrator::VelocityVerlet,
         },
-        ..SlowShearConfig::default()
+        tangential: match args.tangential {
+            Tangential::Cundall => TangentialModel::Cundall,
+            Tangential::Geometric => TangentialModel::Geometric,
+        },
     };
-    cfg.material.mu = args.mu;
-    cfg
+    (experiment, common)
 }
 
-fn print_sample(w: &World, height: f64) {
-    let e = kinetic_energy(w);
-    let c = contact_summary(w);
-    let top = w.blocks.last().map(|b| b.force).unwrap_or_default();
-    let gamma = w
-        .blocks
+fn print_row(columns: &[crate::quantity::Quantity], s: &Sample) {
+    let values: Vec<String> = columns
         .iter()
-        .map(|b| b.displacement(w.time()))
-        .fold(0.0, |a: f64, d| a.max(d))
-        * 2.0
-        / height;
-    println!(
-        "{}\t{:.6e}\t{:.6e}\t{:.6e}\t{:.6e}\t{}\t{:.4}\t{:.6e}\t{:.6e}",
-        w.step,
-        w.time(),
-        gamma,
-        e.total(),
-        c.stored_energy,
-        c.contacts,
-        c.sliding_fraction(),
-        top.x,
-        top.y
-    );
+        .map(|q| match s.get(*q) {
+            None => String::new(),
+            Some(v) if q.is_integer() => format!("{v}"),
+            Some(v) => format!("{v:.6e}"),
+        })
+        .collect();
+    println!("{}\t{}", s.step, values.join("\t"));
 }
 
 /// Build, run and report.
 pub fn run(args: &ShearArgs) -> anyhow::Result<()> {
-    let cfg = config(args);
-    let mut w = slow_shear(&cfg).context("building the slow-shear scene")?;
-    let height = cfg.ell * cfg.ny as f64
-        / match cfg.axis {
-            StretchAxis::H => cfg.lambda.sqrt(),
-            StretchAxis::V => 1.0 / cfg.lambda.sqrt(),
-        };
+    let (experiment, common) = config(args);
+    experiment.check()?;
+    let mut state = RunState::start(&experiment, &common, &[])
+        .map_err(|e| anyhow::anyhow!("building the slow-shear scene: {e}"))?;
     eprintln!(
         "slow shear {0}x{0}, λ = {1}: {2}",
         args.size,
         args.lambda,
-        timestep_info(&w)
+        timestep_info(&state.world)
     );
-    println!("step\ttime_s\tgamma\tEk_J\tstored_J\tcontacts\tn_s\tFs_top_N\tFn_top_N");
+    let columns = experiment.columns();
+    let names: Vec<&str> = columns.iter().map(|q| q.column()).collect();
+    println!("step\t{}", names.join("\t"));
     let every = if args.every == 0 {
         args.steps.max(1)
     } else {
         args.every
     };
-    let mut done = 0;
-    while done < args.steps {
-        let n = every.min(args.steps - done);
-        w.run(n);
-        done += n;
-        print_sample(&w, height);
+    for _ in 0..args.steps {
+        state.step();
+        if state.world.step % every == 0 || state.world.step == args.steps {
+            print_row(columns, &state.sample());
+        }
     }
-    eprintln!("state hash {:016x}", state_hash(&w)?);
+    eprintln!("state hash {:016x}", state_hash(&state.world)?);
     Ok(())
 }

@@ -183,6 +183,7 @@ mod tests {
             error: error.map(str::to_string),
             worker_pid: None,
             updated_at: None,
+            dt: None,
         }
     }
 

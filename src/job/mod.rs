@@ -25,6 +25,14 @@ pub enum JobError {
         /// Cause.
         source: std::io::Error,
     },
+    /// A run's stored parameters do not parse (a database written by another polydem).
+    #[error("run {run}: its stored parameters do not parse ({source}); was the database written by another polydem version?")]
+    Stored {
+        /// The run.
+        run: i64,
+        /// Cause.
+        source: serde_json::Error,
+    },
     /// A problem at a place in the file.
     #[error("{}:{line}: {message}", path.display())]
     At {
@@ -37,20 +45,33 @@ pub enum JobError {
     },
 }
 
-/// The whole file as written, with the sweep as raw TOML. Parsed for its errors (which carry
-/// their place in the file); expansion works on the raw table.
+/// The whole file as written: the run's sections, typed (so that unknown keys and wrong types
+/// are reported with their place in the file), and the sweep as raw TOML.
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
-#[allow(dead_code)]
 struct JobFile {
     #[serde(default)]
     job: schema::JobSection,
-    scene: schema::SceneSpec,
+    scene: crate::experiment::SceneSpec,
     material: schema::MaterialSection,
     #[serde(default)]
     numerics: schema::NumericsSection,
     run: schema::RunSection,
     sweep: Option<toml::Table>,
+}
+
+impl JobFile {
+    /// The run as written (before the sweep) and the sweep.
+    fn split(self) -> (RunSpec, Option<toml::Table>) {
+        let spec = RunSpec {
+            job: self.job,
+            scene: self.scene,
+            material: self.material,
+            numerics: self.numerics,
+            run: self.run,
+        };
+        (spec, self.sweep)
+    }
 }
 
 /// A parsed, checked and expanded job.
@@ -68,6 +89,16 @@ pub struct Job {
     pub runs: Vec<ExpandedRun>,
     /// Swept parameter paths, e.g. `scene.lambda`, in expansion order.
     pub swept: Vec<String>,
+}
+
+impl crate::store::RunRow {
+    /// The run's complete parameters, as stored in `runs.params` when its job was expanded.
+    pub fn spec(&self) -> Result<RunSpec, JobError> {
+        serde_json::from_str(&self.params_json).map_err(|source| JobError::Stored {
+            run: self.id,
+            source,
+        })
+    }
 }
 
 /// Read, check and expand a job file.
@@ -92,11 +123,12 @@ pub fn parse(path: &Path, text: &str) -> Result<Job, JobError> {
         let (line, message) = locate::refine(text, line, e.message().trim());
         at(line, message)
     })?;
-    let mut base: toml::Table = text
-        .parse()
-        .map_err(|e: toml::de::Error| at(0, e.message().trim().to_string()))?;
-    base.remove("sweep");
-    let axes = sweep::axes(file.sweep.as_ref(), text).map_err(|(line, m)| at(line, m))?;
+    let (written, sweep) = file.split();
+    let base = match toml::Value::try_from(&written) {
+        Ok(toml::Value::Table(t)) => t,
+        Ok(_) | Err(_) => return Err(at(0, "the job does not re-encode as TOML".into())),
+    };
+    let axes = sweep::axes(sweep.as_ref(), text).map_err(|(line, m)| at(line, m))?;
     let swept: Vec<String> = axes.iter().flat_map(|a| a.paths.iter().cloned()).collect();
     let mut runs = Vec::new();
     for combo in sweep::combinations(&axes) {

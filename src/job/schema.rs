@@ -1,11 +1,11 @@
 //! The typed schema of a job file: every key, its unit and its default. Unknown keys are
-//! rejected (`deny_unknown_fields`); the registration table of scenes is the `kind`-tagged
-//! [`SceneSpec`] enum.
+//! rejected (`deny_unknown_fields`); `[scene]` is the experiment registry's
+//! [`SceneSpec`], each kind owning its keys.
 
+use crate::experiment::{Common, SceneSpec};
 use polydem_engine::contact::{DampingSpec, TangentialModel};
 use polydem_engine::integrate::Integrator;
-use polydem_engine::scene::{MaterialSpec, SlowShearConfig, TimeStep};
-use polydem_engine::tessellation::StretchAxis;
+use polydem_engine::scene::{MaterialSpec, TimeStep};
 use serde::{Deserialize, Serialize};
 
 /// One run's complete parameters: a job file with its sweep applied. This is what the `params`
@@ -16,7 +16,7 @@ pub struct RunSpec {
     /// `[job]`: bookkeeping.
     #[serde(default)]
     pub job: JobSection,
-    /// `[scene]`: what is simulated.
+    /// `[scene]`: the experiment and its own keys.
     pub scene: SceneSpec,
     /// `[material]`: contact and rod parameters.
     pub material: MaterialSection,
@@ -50,58 +50,6 @@ impl Default for JobSection {
 
 fn default_attempts() -> u32 {
     3
-}
-
-/// `[scene]`: the registration table of scene kinds.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
-pub enum SceneSpec {
-    /// The Chapter 5 slow-shear (fault gouge) cell: intact tiling, periodic in x, driven rows.
-    SlowShear {
-        /// Lattice cells along x.
-        nx: usize,
-        /// Lattice cells along y, including the two driven rows.
-        ny: usize,
-        /// Voronoi cell size ℓ (m).
-        #[serde(default = "default_cell")]
-        cell: f64,
-        /// Disorder a/ℓ ∈ [0, 1] of the lattice.
-        #[serde(default = "one")]
-        disorder: f64,
-        /// Aspect ratio λ ≥ 1.
-        #[serde(default = "one")]
-        lambda: f64,
-        /// Stretch axis, "H" or "V".
-        #[serde(default = "default_axis")]
-        axis: StretchAxis,
-        /// Random rotation of each polygon (HR/VR samples).
-        #[serde(default)]
-        random_rotation: bool,
-        /// Seed of the tessellation.
-        #[serde(default = "one_u64")]
-        seed: u64,
-        /// Whether gouge particles may rotate.
-        #[serde(default = "yes")]
-        rotation: bool,
-        /// Shear rate γ̇ (1/s).
-        shear_rate: f64,
-    },
-}
-
-fn default_cell() -> f64 {
-    0.01
-}
-fn one() -> f64 {
-    1.0
-}
-fn one_u64() -> u64 {
-    1
-}
-fn yes() -> bool {
-    true
-}
-fn default_axis() -> StretchAxis {
-    StretchAxis::H
 }
 
 /// `[material]`
@@ -183,38 +131,20 @@ pub struct RunSection {
     pub checkpoint_every: Option<u64>,
     /// A checkpoint every this many wall-clock minutes.
     pub checkpoint_minutes: Option<f64>,
+    /// Per-step observers to run, by name (see `crate::observer`), e.g.
+    /// `["kinetic_energy_peak"]`; their columns join the samples.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub observers: Vec<String>,
 }
 
 impl RunSpec {
-    /// The engine's slow-shear configuration (unchecked; validation is in `job::validate`).
-    pub fn slow_shear_config(&self) -> SlowShearConfig {
-        let SceneSpec::SlowShear {
-            nx,
-            ny,
-            cell,
-            disorder,
-            lambda,
-            axis,
-            random_rotation,
-            seed,
-            rotation,
-            shear_rate,
-        } = self.scene.clone();
-        SlowShearConfig {
-            nx,
-            ny,
-            ell: cell,
-            disorder,
-            lambda,
-            axis,
-            random_rotation,
-            seed,
+    /// What every experiment is built with: material, time step, integrator, spring model.
+    pub fn common(&self) -> Common {
+        Common {
             material: self.material_spec(),
             dt: self.time_step(),
-            shear_rate,
             integrator: self.numerics.integrator,
             tangential: self.numerics.tangential,
-            rotation,
         }
     }
 

@@ -1,10 +1,13 @@
 //! Physical and logical checks of one run's parameters, and what follows from them: the time
-//! step, the number of steps.
+//! step and the number of steps. Each section is checked once, here or by the code that owns it
+//! (the experiment's [`check`](crate::experiment::Experiment::check), the engine's
+//! [`Material::new`]); no world is built.
 
 use super::locate;
-use super::schema::{RunSpec, SceneSpec};
-use polydem_engine::scene::{slow_shear, timestep_info, TimestepInfo};
-use polydem_engine::World;
+use super::schema::{MaterialSection, NumericsSection, RunSection, RunSpec};
+use polydem_engine::contact::material::contact_time;
+use polydem_engine::contact::{Material, MaterialError};
+use polydem_engine::scene::TimeStep;
 use std::collections::BTreeMap;
 
 /// One run of a job: its swept values, its complete parameters and derived numbers.
@@ -16,14 +19,26 @@ pub struct ExpandedRun {
     pub spec: RunSpec,
     /// Steps to run.
     pub total_steps: u64,
-    /// Time-step guidance (Δt against t_c and t_s).
-    pub timestep: TimestepInfo,
+    /// The time step Δt (s).
+    pub dt: f64,
+    /// Contact time t_c of two mean particles (s, Eq. 2.15).
+    pub contact_time: f64,
+}
+
+impl ExpandedRun {
+    /// Δt against t_c, for the messages printed when a job starts.
+    pub fn timestep(&self) -> String {
+        format!(
+            "dt = {:.4e} s = {:.4} t_c (t_c = {:.4e} s for two mean particles; the thesis advises dt < t_c/5, and dt <= 1e-3 t_c for converged relaxation with the Cundall spring)",
+            self.dt,
+            self.dt / self.contact_time,
+            self.contact_time
+        )
+    }
 }
 
 type Failure = (usize, String);
 
-/// Largest scene a job may ask for.
-const MAX_PARTICLES: usize = 10_000_000;
 /// Largest run, in steps (far beyond any practical run; keeps counts exact in SQLite's i64).
 const MAX_STEPS: u64 = 1_000_000_000_000_000;
 /// Longest wall-clock checkpoint interval: a year.
@@ -85,77 +100,83 @@ impl Checker<'_> {
     }
 }
 
-/// Check a run and derive its step count; builds the scene once to check what the engine checks
-/// and to compute t_c.
+/// Check a run and derive its time step and step count.
 pub fn expand(
     spec: RunSpec,
     key: BTreeMap<String, toml::Value>,
     text: &str,
 ) -> Result<ExpandedRun, Failure> {
     let c = Checker { text, swept: &key };
-    let SceneSpec::SlowShear {
-        nx,
-        ny,
-        cell,
-        disorder,
-        lambda,
-        shear_rate,
-        ..
-    } = spec.scene;
-    if nx.saturating_mul(ny) > MAX_PARTICLES {
+    let experiment = spec.scene.experiment();
+    experiment
+        .check()
+        .map_err(|e| c.fail(&format!("scene.{}", e.key), e.message))?;
+    check_material_keys(&c, &spec.material)?;
+    check_numerics(&c, &spec.numerics)?;
+    check_run(&c, &spec.run)?;
+    if spec.job.max_attempts == 0 {
         return Err(c.fail(
-            "scene.nx",
+            "job.max_attempts",
+            "0 is out of range; allowed: max_attempts >= 1".into(),
+        ));
+    }
+    let mean_mass =
+        spec.material.density * spec.material.thickness * experiment.mean_particle_area();
+    let common = spec.common();
+    let m = &common.material;
+    let material = Material::new(m.kn, m.kt_over_kn, m.mu, m.damping, m.nu_b, mean_mass)
+        .map_err(|e| material_failure(&c, e))?;
+    let tc = contact_time(material.kn, 0.5 * mean_mass, material.nu_n);
+    let dt = match common.dt {
+        TimeStep::Seconds(dt) => dt,
+        TimeStep::FractionOfContactTime(f) => f * tc,
+    };
+    if dt > 0.2 * tc {
+        let key = if spec.numerics.dt.is_some() {
+            "numerics.dt"
+        } else {
+            "numerics.dt_over_tc"
+        };
+        return Err(c.fail(
+            key,
             format!(
-                "nx × ny = {nx} × {ny} is too large; allowed: at most {MAX_PARTICLES} particles"
+                "Δt = {dt:.4e} s is {:.3} t_c, above the limit t_c/5 = {:.4e} s (t_c = {tc:.4e} s for two mean particles); use dt <= {:.4e} or dt_over_tc <= 0.2",
+                dt / tc,
+                0.2 * tc,
+                0.2 * tc
             ),
         ));
     }
-    if nx < 3 {
-        return Err(c.fail(
-            "scene.nx",
-            format!("{nx} is too small; allowed: nx >= 3 (periodic axis)"),
-        ));
-    }
-    if ny < 3 {
-        return Err(c.fail(
-            "scene.ny",
-            format!("{ny} is too small; allowed: ny >= 3 (two driven rows and a gouge)"),
-        ));
-    }
-    c.range(
-        "scene.cell",
-        cell,
-        cell > 0.0,
-        "cell > 0 m (the thesis uses 0.01)",
-    )?;
-    c.range(
-        "scene.disorder",
-        disorder,
-        (0.0..=1.0).contains(&disorder),
-        "0 <= disorder <= 1 (a/ℓ)",
-    )?;
-    c.range(
-        "scene.lambda",
-        lambda,
-        (1.0..=10.0).contains(&lambda),
-        "1 <= lambda <= 10 (the thesis uses up to 4)",
-    )?;
-    c.range(
-        "scene.shear_rate",
-        shear_rate,
-        (0.0..=1.0e6).contains(&shear_rate),
-        "0 <= shear_rate <= 1e6 1/s",
-    )?;
+    let total_steps = total_steps(&c, &spec.run, dt, experiment.strain_rate())?;
+    Ok(ExpandedRun {
+        key,
+        spec,
+        total_steps,
+        dt,
+        contact_time: tc,
+    })
+}
 
-    let m = &spec.material;
-    c.range("material.kn", m.kn, m.kn > 0.0, "kn > 0 N/m")?;
-    c.range(
-        "material.kt_over_kn",
-        m.kt_over_kn,
-        m.kt_over_kn >= 0.0,
-        "kt_over_kn >= 0",
-    )?;
-    c.range("material.mu", m.mu, m.mu >= 0.0, "mu >= 0")?;
+/// The material error of the engine at its job-file key.
+fn material_failure(c: &Checker, e: MaterialError) -> Failure {
+    let MaterialError::OutOfRange {
+        name,
+        value,
+        allowed,
+    } = e;
+    let key = match name {
+        "nu_b" => "background_damping",
+        "mean mass" => "density",
+        other => other,
+    };
+    c.fail(
+        &format!("material.{key}"),
+        format!("{value} is out of range; allowed: {allowed}"),
+    )
+}
+
+/// Which damping keys go together (the ranges are the engine's, checked by `Material::new`).
+fn check_material_keys(c: &Checker, m: &MaterialSection) -> Result<(), Failure> {
     c.range(
         "material.density",
         m.density,
@@ -168,36 +189,11 @@ pub fn expand(
         m.thickness > 0.0,
         "thickness > 0 m",
     )?;
-    c.range(
-        "material.background_damping",
-        m.background_damping,
-        m.background_damping >= 0.0,
-        "background_damping >= 0 1/s",
-    )?;
     c.one_of(
         "material",
         &[("eps_n", m.eps_n.is_some()), ("nu_n", m.nu_n.is_some())],
         "a normal damping",
     )?;
-    for (k, v) in [("eps_n", m.eps_n), ("eps_t", m.eps_t)] {
-        if let Some(e) = v {
-            c.range(
-                &format!("material.{k}"),
-                e,
-                e > 0.0 && e <= 1.0,
-                "0 < ε <= 1",
-            )?;
-        }
-    }
-    for (k, v) in [
-        ("nu_n", m.nu_n),
-        ("nu_t", m.nu_t),
-        ("nu_t_over_nu_n", m.nu_t_over_nu_n),
-    ] {
-        if let Some(x) = v {
-            c.range(&format!("material.{k}"), x, x >= 0.0, ">= 0")?;
-        }
-    }
     if m.eps_t.is_some() && m.nu_t_over_nu_n.is_some() {
         return Err(c.fail(
             "material.nu_t_over_nu_n",
@@ -216,8 +212,10 @@ pub fn expand(
             "with eps_n give the tangential damping as eps_t or nu_t_over_nu_n".into(),
         ));
     }
+    Ok(())
+}
 
-    let n = &spec.numerics;
+fn check_numerics(c: &Checker, n: &NumericsSection) -> Result<(), Failure> {
     c.one_of(
         "numerics",
         &[
@@ -237,8 +235,10 @@ pub fn expand(
             "0 < dt_over_tc <= 0.2 (t_c/5)",
         )?;
     }
+    Ok(())
+}
 
-    let r = &spec.run;
+fn check_run(c: &Checker, r: &RunSection) -> Result<(), Failure> {
     c.one_of(
         "run",
         &[
@@ -257,7 +257,7 @@ pub fn expand(
     match (r.checkpoint_every, r.checkpoint_minutes) {
         (None, None) => {
             return Err((
-                locate::key_line(text, "run"),
+                locate::key_line(c.text, "run"),
                 "[run] needs run.checkpoint_every (steps) or run.checkpoint_minutes (wall clock)"
                     .into(),
             ))
@@ -276,38 +276,26 @@ pub fn expand(
         }
         _ => {}
     }
-    if spec.job.max_attempts == 0 {
-        return Err(c.fail(
-            "job.max_attempts",
-            "0 is out of range; allowed: max_attempts >= 1".into(),
-        ));
+    if let Err(e) = crate::observer::build_all(&r.observers) {
+        return Err(c.fail("run.observers", e));
     }
+    Ok(())
+}
 
-    let world = build_world(&spec).map_err(|e| c.fail("scene", e))?;
-    let timestep = timestep_info(&world);
-    if timestep.dt > 0.2 * timestep.contact_time {
-        let key = if n.dt.is_some() {
-            "numerics.dt"
-        } else {
-            "numerics.dt_over_tc"
-        };
-        return Err(c.fail(
-            key,
-            format!(
-                "Δt = {:.4e} s is {:.3} t_c, above the limit t_c/5 = {:.4e} s (t_c = {:.4e} s for two mean particles); use dt <= {:.4e} or dt_over_tc <= 0.2",
-                timestep.dt,
-                timestep.dt / timestep.contact_time,
-                0.2 * timestep.contact_time,
-                timestep.contact_time,
-                0.2 * timestep.contact_time
-            ),
-        ));
-    }
+/// Steps of the run's duration, given as steps, simulated time or strain.
+fn total_steps(
+    c: &Checker,
+    r: &RunSection,
+    dt: f64,
+    strain_rate: Option<f64>,
+) -> Result<u64, Failure> {
     let total_steps = match (r.steps, r.time, r.strain) {
         (Some(s), _, _) if s > 0 => s,
-        (None, Some(t), _) if t > 0.0 && t.is_finite() => (t / timestep.dt).ceil() as u64,
-        (None, None, Some(g)) if g > 0.0 && g.is_finite() && shear_rate > 0.0 => {
-            (g / shear_rate / timestep.dt).ceil() as u64
+        (None, Some(t), _) if t > 0.0 && t.is_finite() => (t / dt).ceil() as u64,
+        (None, None, Some(g))
+            if g > 0.0 && g.is_finite() && strain_rate.is_some_and(|r| r > 0.0) =>
+        {
+            (g / strain_rate.unwrap_or(1.0) / dt).ceil() as u64
         }
         (Some(_), _, _) => {
             return Err(c.fail("run.steps", "0 is out of range; allowed: steps >= 1".into()))
@@ -319,10 +307,12 @@ pub fn expand(
             ))
         }
         (None, None, _) => {
-            return Err(c.fail(
-                "run.strain",
-                "needs strain > 0 and scene.shear_rate > 0".into(),
-            ));
+            let why = if strain_rate.is_some() {
+                "needs strain > 0 and scene.shear_rate > 0"
+            } else {
+                "this experiment has no prescribed strain rate: give run.steps or run.time"
+            };
+            return Err(c.fail("run.strain", why.into()));
         }
     };
     if total_steps > MAX_STEPS {
@@ -336,15 +326,5 @@ pub fn expand(
             format!("the run would take {total_steps} steps; allowed: at most {MAX_STEPS}"),
         ));
     }
-    Ok(ExpandedRun {
-        key,
-        spec,
-        total_steps,
-        timestep,
-    })
-}
-
-/// The run's initial world.
-pub fn build_world(spec: &RunSpec) -> Result<World, String> {
-    slow_shear(&spec.slow_shear_config()).map_err(|e| e.to_string())
+    Ok(total_steps)
 }

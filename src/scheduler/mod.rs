@@ -1,10 +1,12 @@
 //! The scheduler: one owner loop that runs a queue of runs on up to N worker processes.
 //!
 //! # Design
-//! All scheduling state — the queue, the active workers, per-run failure counts — lives in the
-//! loop of [`run`]. Each worker process is started by [`supervisor::spawn`], which hands its exit
-//! (status and the tail of its stderr) back to the loop as a [`Message`] from a watcher task; the
-//! loop also wakes on a ticker (progress, stall detection) and on SIGINT/SIGTERM.
+//! All scheduling state — the queue, the active workers, per-run failure counts — lives in one
+//! `Session` owned by the loop of [`run_with`]. The scheduler decides what runs; a
+//! [`Launcher`] starts, watches and stops the workers ([`local::LocalLauncher`]: processes on
+//! this machine) and hands each worker's exit (status and the tail of its stderr) back to the
+//! loop as a [`Message`]. The loop also wakes on a ticker (progress from the catalogue, stall
+//! detection) and on SIGINT/SIGTERM/SIGHUP.
 //!
 //! - A worker that exits 0 has committed its final checkpoint with status `done`.
 //! - A worker that exits with [`crate::worker::EXIT_INTERRUPTED`] checkpointed and marked itself
@@ -23,19 +25,23 @@
 //! worker's exclusive lock on the run's folder, not by pids (which a reboot reuses): claims in
 //! the catalogue only skip runs that are `done` or `failed`.
 
+pub mod launcher;
+pub mod local;
 pub mod progress;
-pub mod supervisor;
+
+pub use launcher::Launcher;
 
 use crate::store::{RunRow, RunStatus, Store};
 use std::collections::{BTreeMap, VecDeque};
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
+use tokio::signal::unix::{signal, Signal, SignalKind};
 use tokio::sync::mpsc;
 
-/// What the loop hears from its worker watchers.
+/// What the loop hears from its launcher.
 #[derive(Debug)]
 pub enum Message {
-    /// A worker process ended.
+    /// A worker ended.
     Exited {
         /// Its run.
         run_id: i64,
@@ -55,9 +61,10 @@ pub struct Config {
     pub db: PathBuf,
     /// Workers at once.
     pub workers: usize,
-    /// The program started as `PROGRAM worker --db DB --run ID` (normally this binary).
+    /// The program the local launcher starts as `PROGRAM worker --db DB --run ID` (normally
+    /// this binary).
     pub program: PathBuf,
-    /// Time a worker gets to checkpoint and exit after SIGTERM.
+    /// Time a worker gets to checkpoint and exit after a stop.
     pub grace: Duration,
     /// A worker whose progress does not change for this long is killed and retried.
     pub stall: Duration,
@@ -90,7 +97,6 @@ pub struct Summary {
 }
 
 struct Active {
-    pid: Option<u32>,
     last_step: u64,
     last_change: Instant,
 }
@@ -108,159 +114,284 @@ pub fn runnable(runs: &[RunRow], retry_failed: bool) -> Vec<RunRow> {
         .collect()
 }
 
-/// Run `runs` to completion (or until a signal), `max_attempts` failures per run.
+/// Run `runs` to completion (or until a signal) on local worker processes, `max_attempts`
+/// failures per run.
 pub async fn run(
     store: Store,
     runs: Vec<RunRow>,
     max_attempts: impl Fn(&RunRow) -> u32,
     cfg: Config,
 ) -> anyhow::Result<Summary> {
+    let mut launcher = local::LocalLauncher::new(&cfg);
+    run_with(store, runs, max_attempts, &cfg, &mut launcher).await
+}
+
+/// Run `runs` to completion (or until a signal) on the workers of `launcher`.
+pub async fn run_with(
+    store: Store,
+    runs: Vec<RunRow>,
+    max_attempts: impl Fn(&RunRow) -> u32,
+    cfg: &Config,
+    launcher: &mut dyn Launcher,
+) -> anyhow::Result<Summary> {
     let (tx, mut rx) = mpsc::unbounded_channel::<Message>();
-    let mut queue: VecDeque<RunRow> = runs.into();
-    let limits: BTreeMap<i64, u32> = queue
-        .iter()
-        .map(|r| (r.id, max_attempts(r).max(1)))
-        .collect();
-    let mut failures: BTreeMap<i64, u32> = BTreeMap::new();
-    let mut active: BTreeMap<i64, Active> = BTreeMap::new();
-    let mut summary = Summary::default();
-    let mut progress = progress::Progress::new(queue.iter().cloned().collect());
+    let mut signals = Signals::new()?;
+    let mut session = Session::new(store, runs, max_attempts, cfg, launcher);
     let mut ticker = tokio::time::interval(Duration::from_millis(500));
-    use tokio::signal::unix::{signal, SignalKind};
-    let mut sigterm = signal(SignalKind::terminate())?;
-    let mut sigint = signal(SignalKind::interrupt())?;
-    let mut sighup = signal(SignalKind::hangup())?;
-    let owner = std::process::id();
     loop {
-        while active.len() < cfg.workers {
-            let Some(r) = queue.pop_front() else { break };
-            if store.start_attempt(r.id, Some(owner)).await?.is_none() {
+        session.fill(&tx).await?;
+        if session.active.is_empty() {
+            break;
+        }
+        tokio::select! {
+            Some(msg) = rx.recv() => session.exited(msg).await?,
+            _ = ticker.tick() => session.tick().await?,
+            _ = signals.recv() => session.summary.stopped = true,
+        }
+        if session.summary.stopped {
+            session.shut_down(&mut rx, &mut signals).await?;
+            break;
+        }
+    }
+    session.progress.clear();
+    Ok(session.summary)
+}
+
+/// SIGINT, SIGTERM and SIGHUP as one stream.
+struct Signals {
+    int: Signal,
+    term: Signal,
+    hup: Signal,
+}
+
+impl Signals {
+    fn new() -> std::io::Result<Self> {
+        Ok(Self {
+            int: signal(SignalKind::interrupt())?,
+            term: signal(SignalKind::terminate())?,
+            hup: signal(SignalKind::hangup())?,
+        })
+    }
+
+    async fn recv(&mut self) {
+        tokio::select! {
+            _ = self.int.recv() => {}
+            _ = self.term.recv() => {}
+            _ = self.hup.recv() => {}
+        }
+    }
+}
+
+/// The state of one scheduling session, owned by its loop.
+struct Session<'a> {
+    store: Store,
+    cfg: &'a Config,
+    launcher: &'a mut dyn Launcher,
+    queue: VecDeque<RunRow>,
+    limits: BTreeMap<i64, u32>,
+    failures: BTreeMap<i64, u32>,
+    active: BTreeMap<i64, Active>,
+    summary: Summary,
+    progress: progress::Progress,
+}
+
+impl<'a> Session<'a> {
+    fn new(
+        store: Store,
+        runs: Vec<RunRow>,
+        max_attempts: impl Fn(&RunRow) -> u32,
+        cfg: &'a Config,
+        launcher: &'a mut dyn Launcher,
+    ) -> Self {
+        let limits = runs
+            .iter()
+            .map(|r| (r.id, max_attempts(r).max(1)))
+            .collect();
+        Self {
+            store,
+            cfg,
+            launcher,
+            progress: progress::Progress::new(runs.clone()),
+            queue: runs.into(),
+            limits,
+            failures: BTreeMap::new(),
+            active: BTreeMap::new(),
+            summary: Summary::default(),
+        }
+    }
+
+    /// Start queued runs until every worker slot is busy.
+    async fn fill(&mut self, tx: &mpsc::UnboundedSender<Message>) -> anyhow::Result<()> {
+        let owner = std::process::id();
+        while self.active.len() < self.cfg.workers {
+            let Some(r) = self.queue.pop_front() else {
+                break;
+            };
+            if self.store.start_attempt(r.id, Some(owner)).await?.is_none() {
                 continue; // finished or failed meanwhile (another scheduler)
             }
-            let pid = supervisor::spawn(&cfg, r.id, tx.clone())?;
-            progress.started(r.id);
-            active.insert(
+            self.launcher.launch(r.id, tx.clone())?;
+            self.progress.started(r.id);
+            self.active.insert(
                 r.id,
                 Active {
-                    pid,
                     last_step: r.step,
                     last_change: Instant::now(),
                 },
             );
         }
-        if active.is_empty() {
-            break;
-        }
-        tokio::select! {
-            Some(msg) = rx.recv() => {
-                let Message::Exited { run_id, code, signal, stderr_tail } = msg;
-                active.remove(&run_id);
-                let row = store.run(run_id).await?;
-                if row.status == RunStatus::Done && code == Some(0) {
-                    summary.done.push(run_id);
-                    progress.finished(&row);
-                } else if code == Some(crate::worker::EXIT_BUSY) {
-                    tracing::warn!(run = run_id, "run {run_id} is being run by another worker; leaving it");
-                    progress.finished(&row);
-                } else if code == Some(crate::worker::EXIT_INTERRUPTED) {
-                    summary.interrupted.push(run_id);
-                    progress.finished(&row);
-                } else {
-                    let n = failures.entry(run_id).or_insert(0);
-                    *n += 1;
-                    let why = match (code, signal) {
-                        (_, Some(s)) => format!("worker killed by signal {s}"),
-                        (Some(0), _) => "worker exited with status 0 without finishing the run".to_string(),
-                        (Some(c), _) => format!("worker exited with status {c}"),
-                        _ => "worker ended".to_string(),
-                    };
-                    let text = if stderr_tail.trim().is_empty() { why.clone() } else { format!("{why}: {}", stderr_tail.trim()) };
-                    let limit = limits.get(&run_id).copied().unwrap_or(1);
-                    if *n < limit {
-                        tracing::warn!(run = run_id, attempt = *n, limit, "{why}; retrying from the last checkpoint");
-                        store.set_status(run_id, RunStatus::Queued, Some(&text)).await?;
-                        queue.push_back(store.run(run_id).await?);
-                    } else {
-                        tracing::error!(run = run_id, "{why}; giving up after {n} failed attempts");
-                        store.set_status(run_id, RunStatus::Failed, Some(&text)).await?;
-                        summary.failed.push(run_id);
-                        progress.finished(&store.run(run_id).await?);
-                    }
-                }
-            }
-            _ = ticker.tick() => {
-                for (id, a) in active.iter_mut() {
-                    let row = store.run(*id).await?;
-                    progress.update(&row);
-                    if row.step != a.last_step {
-                        a.last_step = row.step;
-                        a.last_change = Instant::now();
-                    } else if a.last_change.elapsed() > cfg.stall {
-                        tracing::error!(run = id, "no progress for {:?}: killing the worker", cfg.stall);
-                        if let Some(pid) = a.pid { supervisor::kill(pid); }
-                        a.last_change = Instant::now();
-                    }
-                }
-            }
-            _ = sigint.recv() => { summary.stopped = true; }
-            _ = sighup.recv() => { summary.stopped = true; }
-            _ = sigterm.recv() => { summary.stopped = true; }
-        }
-        if summary.stopped {
-            tracing::warn!(
-                "stopping: asking {} worker(s) to checkpoint and exit",
-                active.len()
-            );
-            for a in active.values() {
-                if let Some(pid) = a.pid {
-                    supervisor::terminate(pid);
-                }
-            }
-            let deadline = tokio::time::Instant::now() + cfg.grace;
-            while !active.is_empty() {
-                let msg = tokio::select! {
-                    m = tokio::time::timeout_at(deadline, rx.recv()) => m.ok(),
-                    _ = sigint.recv() => None,
-                    _ = sigterm.recv() => None,
-                };
-                match msg {
-                    Some(Some(Message::Exited { run_id, .. })) => {
-                        active.remove(&run_id);
-                        let row = store.run(run_id).await?;
-                        if row.status == RunStatus::Done {
-                            summary.done.push(run_id);
-                        } else {
-                            store
-                                .set_status(run_id, RunStatus::Interrupted, None)
-                                .await?;
-                            summary.interrupted.push(run_id);
-                        }
-                    }
-                    Some(None) => break,
-                    None => {
-                        // Grace expired, or a second signal: stop now. The runs resume from
-                        // their last checkpoints.
-                        for (id, a) in &active {
-                            tracing::error!(
-                                run = id,
-                                "stopping the worker without a final checkpoint"
-                            );
-                            if let Some(pid) = a.pid {
-                                supervisor::kill(pid);
-                            }
-                            store.set_status(*id, RunStatus::Interrupted, None).await?;
-                            summary.interrupted.push(*id);
-                        }
-                        break;
-                    }
-                }
-            }
-            for r in queue {
-                store.set_status(r.id, RunStatus::Queued, None).await?;
-            }
-            break;
-        }
+        Ok(())
     }
-    progress.clear();
-    Ok(summary)
+
+    /// A worker ended: done, busy elsewhere, interrupted, or failed (retried up to its limit).
+    async fn exited(&mut self, msg: Message) -> anyhow::Result<()> {
+        let Message::Exited {
+            run_id,
+            code,
+            signal,
+            stderr_tail,
+        } = msg;
+        self.active.remove(&run_id);
+        self.launcher.forget(run_id);
+        let row = self.store.run(run_id).await?;
+        if row.status == RunStatus::Done && code == Some(0) {
+            self.summary.done.push(run_id);
+            self.progress.finished(&row);
+        } else if code == Some(crate::worker::EXIT_BUSY) {
+            tracing::warn!(
+                run = run_id,
+                "run {run_id} is being run by another worker; leaving it"
+            );
+            self.progress.finished(&row);
+        } else if code == Some(crate::worker::EXIT_INTERRUPTED) {
+            self.summary.interrupted.push(run_id);
+            self.progress.finished(&row);
+        } else {
+            self.failed(run_id, code, signal, &stderr_tail).await?;
+        }
+        Ok(())
+    }
+
+    async fn failed(
+        &mut self,
+        run_id: i64,
+        code: Option<i32>,
+        signal: Option<i32>,
+        stderr_tail: &str,
+    ) -> anyhow::Result<()> {
+        let n = self.failures.entry(run_id).or_insert(0);
+        *n += 1;
+        let n = *n;
+        let why = match (code, signal) {
+            (_, Some(s)) => format!("worker killed by signal {s}"),
+            (Some(0), _) => "worker exited with status 0 without finishing the run".to_string(),
+            (Some(c), _) => format!("worker exited with status {c}"),
+            _ => "worker ended".to_string(),
+        };
+        let text = if stderr_tail.trim().is_empty() {
+            why.clone()
+        } else {
+            format!("{why}: {}", stderr_tail.trim())
+        };
+        let limit = self.limits.get(&run_id).copied().unwrap_or(1);
+        if n < limit {
+            tracing::warn!(
+                run = run_id,
+                attempt = n,
+                limit,
+                "{why}; retrying from the last checkpoint"
+            );
+            self.store
+                .set_status(run_id, RunStatus::Queued, Some(&text))
+                .await?;
+            self.queue.push_back(self.store.run(run_id).await?);
+        } else {
+            tracing::error!(run = run_id, "{why}; giving up after {n} failed attempts");
+            self.store
+                .set_status(run_id, RunStatus::Failed, Some(&text))
+                .await?;
+            self.summary.failed.push(run_id);
+            self.progress.finished(&self.store.run(run_id).await?);
+        }
+        Ok(())
+    }
+
+    /// Progress of the active runs; kill a worker whose step has not moved for the stall time.
+    async fn tick(&mut self) -> anyhow::Result<()> {
+        for (id, a) in self.active.iter_mut() {
+            let row = self.store.run(*id).await?;
+            self.progress.update(&row);
+            if row.step != a.last_step {
+                a.last_step = row.step;
+                a.last_change = Instant::now();
+            } else if a.last_change.elapsed() > self.cfg.stall {
+                tracing::error!(
+                    run = id,
+                    "no progress for {:?}: killing the worker",
+                    self.cfg.stall
+                );
+                self.launcher.kill(*id);
+                a.last_change = Instant::now();
+            }
+        }
+        Ok(())
+    }
+
+    /// Stop every worker: ask them to checkpoint, wait up to the grace period (a second signal
+    /// cuts it short), kill the rest. Unfinished runs are left `interrupted`, queued ones
+    /// `queued`.
+    async fn shut_down(
+        &mut self,
+        rx: &mut mpsc::UnboundedReceiver<Message>,
+        signals: &mut Signals,
+    ) -> anyhow::Result<()> {
+        tracing::warn!(
+            "stopping: asking {} worker(s) to checkpoint and exit",
+            self.active.len()
+        );
+        for id in self.active.keys() {
+            self.launcher.stop(*id);
+        }
+        let deadline = tokio::time::Instant::now() + self.cfg.grace;
+        while !self.active.is_empty() {
+            let msg = tokio::select! {
+                m = tokio::time::timeout_at(deadline, rx.recv()) => m.ok(),
+                _ = signals.recv() => None,
+            };
+            match msg {
+                Some(Some(Message::Exited { run_id, .. })) => {
+                    self.active.remove(&run_id);
+                    self.launcher.forget(run_id);
+                    let row = self.store.run(run_id).await?;
+                    if row.status == RunStatus::Done {
+                        self.summary.done.push(run_id);
+                    } else {
+                        self.store
+                            .set_status(run_id, RunStatus::Interrupted, None)
+                            .await?;
+                        self.summary.interrupted.push(run_id);
+                    }
+                }
+                Some(None) => break,
+                None => {
+                    // Grace expired, or a second signal: stop now. The runs resume from their
+                    // last checkpoints.
+                    let ids: Vec<i64> = self.active.keys().copied().collect();
+                    for id in ids {
+                        tracing::error!(run = id, "stopping the worker without a final checkpoint");
+                        self.launcher.kill(id);
+                        self.store
+                            .set_status(id, RunStatus::Interrupted, None)
+                            .await?;
+                        self.summary.interrupted.push(id);
+                    }
+                    break;
+                }
+            }
+        }
+        for r in std::mem::take(&mut self.queue) {
+            self.store.set_status(r.id, RunStatus::Queued, None).await?;
+        }
+        Ok(())
+    }
 }

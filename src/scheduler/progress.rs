@@ -13,16 +13,28 @@ pub struct Progress {
     overall: Option<ProgressBar>,
     bars: BTreeMap<i64, ProgressBar>,
     labels: BTreeMap<i64, String>,
-    strain: BTreeMap<i64, f64>,
+    measure: BTreeMap<i64, Measure>,
     last_log: BTreeMap<i64, Instant>,
     started: BTreeMap<i64, (Instant, u64)>,
 }
 
-/// Shear strain per step of a run, when its parameters give it directly (γ̇ Δt).
-fn strain_per_step(r: &RunRow) -> Option<f64> {
-    let spec: crate::job::schema::RunSpec = serde_json::from_str(&r.params_json).ok()?;
-    let crate::job::schema::SceneSpec::SlowShear { shear_rate, .. } = spec.scene;
-    Some(shear_rate * spec.numerics.dt?)
+/// What a run's progress is measured in: its experiment's own terms at a given step.
+struct Measure {
+    scene: crate::experiment::SceneSpec,
+    dt: f64,
+}
+
+impl Measure {
+    fn of(r: &RunRow) -> Option<Self> {
+        Some(Self {
+            scene: r.spec().ok()?.scene,
+            dt: r.dt?,
+        })
+    }
+
+    fn at(&self, step: u64) -> String {
+        self.scene.experiment().progress(step, self.dt)
+    }
 }
 
 fn label(r: &RunRow) -> String {
@@ -56,9 +68,9 @@ impl Progress {
             overall,
             bars: BTreeMap::new(),
             labels: runs.iter().map(|r| (r.id, label(r))).collect(),
-            strain: runs
+            measure: runs
                 .iter()
-                .filter_map(|r| Some((r.id, strain_per_step(r)?)))
+                .filter_map(|r| Some((r.id, Measure::of(r)?)))
                 .collect(),
             last_log: BTreeMap::new(),
             started: BTreeMap::new(),
@@ -95,9 +107,9 @@ impl Progress {
             entry.1 = r.step;
         }
         let gamma = self
-            .strain
+            .measure
             .get(&r.id)
-            .map(|g| format!("γ = {:.3e}", g * r.step as f64))
+            .map(|m| m.at(r.step))
             .unwrap_or_default();
         if let Some(b) = self.bars.get(&r.id) {
             b.set_length(r.total_steps);
@@ -157,5 +169,46 @@ impl Progress {
         if let Some(o) = &self.overall {
             o.finish_and_clear();
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::store::RunStatus;
+
+    /// A run whose Δt is given as a fraction of t_c shows its strain: progress is measured with
+    /// the resolved Δt stored with the run, not with the raw `numerics.dt` key.
+    #[test]
+    fn progress_uses_the_resolved_time_step() {
+        let text = std::fs::read_to_string(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/jobs/smoke-sweep.toml"
+        ))
+        .expect("smoke job")
+        .replace("dt = 0.005", "dt_over_tc = 0.026");
+        let job = crate::job::parse(std::path::Path::new("smoke.toml"), &text).expect("job");
+        let run = &job.runs[0];
+        assert!(run.spec.numerics.dt.is_none());
+        let row = RunRow {
+            id: 1,
+            job_id: 1,
+            job_name: "smoke".into(),
+            run_key: "{}".into(),
+            params_json: serde_json::to_string(&run.spec).expect("json"),
+            status: RunStatus::Running,
+            attempts: 1,
+            total_steps: run.total_steps,
+            step: 1000,
+            last_checkpoint_step: None,
+            error: None,
+            worker_pid: None,
+            updated_at: None,
+            dt: Some(run.dt),
+        };
+        let m = Measure::of(&row).expect("a progress measure");
+        let gamma = 5.0e-4 * run.dt * 1000.0;
+        assert_eq!(m.at(1000), format!("γ = {gamma:.3e}"));
+        assert!((run.dt / run.contact_time - 0.026).abs() < 1e-12);
     }
 }

@@ -114,12 +114,6 @@ impl StoreError {
             _ => None,
         }
     }
-
-    /// Whether the database stayed locked by another connection for longer than the busy
-    /// timeout (SQLITE_BUSY / SQLITE_LOCKED): the caller may retry later.
-    pub fn is_busy(&self) -> bool {
-        matches!(self.sqlite_code(), Some(SQLITE_BUSY | SQLITE_LOCKED))
-    }
 }
 
 const SQLITE_BUSY: i32 = 5;

@@ -1,4 +1,4 @@
-//! The SQLite catalogue: jobs, runs, samples and checkpoints (SPEC §14, issue 3).
+//! The SQLite catalogue: jobs, runs, samples and checkpoints.
 //!
 //! One [`Store`] owns the database and nothing else in polydem writes SQL. It is a cheap,
 //! cloneable handle on a connection pool opened the way long multi-process batch work needs:
@@ -20,7 +20,7 @@
 //! together with the samples taken since the previous one, and [`Store::discard_after`] removes
 //! whatever lies beyond the checkpoint a run resumes from.
 //!
-//! The schema is documented in `migrations/0001_initial.sql`. Swept keys additionally become
+//! The schema is documented in `migrations/` (each file says what it changes). Swept keys additionally become
 //! indexed virtual columns `p_<key>` of `runs` (see [`SweptKey`]).
 //!
 //! Every method runs under a `tracing` span named after it, with the database path as a field.
@@ -31,8 +31,9 @@ mod runs;
 mod schema;
 mod types;
 
+pub use crate::quantity::Sample;
 pub use error::StoreError;
-pub use types::{CheckpointRow, ConnectionSettings, NewRun, RunRow, RunStatus, Sample, SweptKey};
+pub use types::{CheckpointRow, ConnectionSettings, NewRun, RunRow, RunStatus, SweptKey};
 
 use sqlx::sqlite::{
     SqliteConnectOptions, SqliteJournalMode, SqlitePool, SqlitePoolOptions, SqliteSynchronous,

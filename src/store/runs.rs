@@ -1,7 +1,8 @@
 //! Jobs, runs, checkpoints and samples: the methods the scheduler and the workers call.
 
 use super::schema;
-use super::{CheckpointRow, NewRun, RunRow, RunStatus, Sample, Store, StoreError};
+use super::{CheckpointRow, NewRun, RunRow, RunStatus, Store, StoreError};
+use crate::quantity::{Quantity, Sample};
 use sqlx::sqlite::{SqliteConnection, SqliteRow};
 use sqlx::{Row, Sqlite, Transaction};
 
@@ -9,9 +10,12 @@ use sqlx::{Row, Sqlite, Transaction};
 const NOW: &str = "strftime('%Y-%m-%dT%H:%M:%fZ', 'now')";
 
 /// The columns of a [`RunRow`], joined with the job's name.
-const RUN_COLUMNS: &str = "SELECT r.id, r.job_id, j.name, r.run_key, r.params, r.status, \
-     r.attempts, r.total_steps, r.step, r.last_checkpoint_step, r.error, r.worker_pid, \
-     r.updated_at FROM runs r JOIN jobs j ON j.id = r.job_id";
+const RUN_COLUMNS: &str = "SELECT r.id, r.job_id, j.name AS job_name, r.run_key, r.params, \
+     r.status, r.attempts, r.total_steps, r.step, r.last_checkpoint_step, r.error, r.worker_pid, \
+     r.updated_at, r.dt FROM runs r JOIN jobs j ON j.id = r.job_id";
+
+/// The columns of a [`CheckpointRow`].
+const CHECKPOINT_COLUMNS: &str = "SELECT run_id, step, path, bytes, checksum FROM checkpoints";
 
 /// A count or step for an INTEGER column; values beyond `i64::MAX` are refused, not wrapped.
 fn to_i64(what: &str, value: u64) -> Result<i64, StoreError> {
@@ -63,34 +67,34 @@ impl Store {
         }
     }
 
-    /// Decode a row selected with [`RUN_COLUMNS`].
+    /// Decode a row selected with [`RUN_COLUMNS`], reading every column by name.
     fn run_row(&self, row: &SqliteRow) -> Result<RunRow, StoreError> {
-        let get_err = |e| self.sql_error("reading a run", e);
-        let id: i64 = row.try_get(0).map_err(get_err)?;
+        let id: i64 = self.get(row, "id", "a run")?;
         let what = |field: &str| format!("runs.{field} of run {id}");
-        let status: String = row.try_get(5).map_err(get_err)?;
+        let status: String = self.get(row, "status", "a run")?;
         let status = status
             .parse::<RunStatus>()
             .map_err(|_| self.corrupt(&what("status"), format!("unknown status {status:?}")))?;
-        let attempts: i64 = row.try_get(6).map_err(get_err)?;
-        let worker_pid: Option<i64> = row.try_get(11).map_err(get_err)?;
-        let last_checkpoint_step: Option<i64> = row.try_get(9).map_err(get_err)?;
+        let attempts: i64 = self.get(row, "attempts", "a run")?;
+        let worker_pid: Option<i64> = self.get(row, "worker_pid", "a run")?;
+        let last_checkpoint_step: Option<i64> = self.get(row, "last_checkpoint_step", "a run")?;
         Ok(RunRow {
             id,
-            job_id: row.try_get(1).map_err(get_err)?,
-            job_name: row.try_get(2).map_err(get_err)?,
-            run_key: row.try_get(3).map_err(get_err)?,
-            params_json: row.try_get(4).map_err(get_err)?,
+            job_id: self.get(row, "job_id", "a run")?,
+            job_name: self.get(row, "job_name", "a run")?,
+            run_key: self.get(row, "run_key", "a run")?,
+            params_json: self.get(row, "params", "a run")?,
             status,
             attempts: u32::try_from(attempts).map_err(|_| {
                 self.corrupt(&what("attempts"), format!("{attempts} is out of range"))
             })?,
-            total_steps: self.to_u64(&what("total_steps"), row.try_get(7).map_err(get_err)?)?,
-            step: self.to_u64(&what("step"), row.try_get(8).map_err(get_err)?)?,
+            total_steps: self
+                .to_u64(&what("total_steps"), self.get(row, "total_steps", "a run")?)?,
+            step: self.to_u64(&what("step"), self.get(row, "step", "a run")?)?,
             last_checkpoint_step: last_checkpoint_step
                 .map(|s| self.to_u64(&what("last_checkpoint_step"), s))
                 .transpose()?,
-            error: row.try_get(10).map_err(get_err)?,
+            error: self.get(row, "error", "a run")?,
             worker_pid: worker_pid
                 .map(|p| {
                     u32::try_from(p).map_err(|_| {
@@ -98,22 +102,32 @@ impl Store {
                     })
                 })
                 .transpose()?,
-            updated_at: row.try_get(12).map_err(get_err)?,
+            updated_at: self.get(row, "updated_at", "a run")?,
+            dt: self.get(row, "dt", "a run")?,
         })
     }
 
-    /// Decode a `(run_id, step, path, bytes, checksum)` row.
+    /// Column `name` of `row`, decoded; `what` names the row for the message.
+    fn get<'r, T>(&self, row: &'r SqliteRow, name: &str, what: &str) -> Result<T, StoreError>
+    where
+        T: sqlx::Decode<'r, Sqlite> + sqlx::Type<Sqlite>,
+    {
+        row.try_get(name)
+            .map_err(|e| self.sql_error(format!("reading column {name} of {what}"), e))
+    }
+
+    /// Decode a row selected with [`CHECKPOINT_COLUMNS`].
     fn checkpoint_row(&self, row: &SqliteRow) -> Result<CheckpointRow, StoreError> {
-        let get_err = |e| self.sql_error("reading a checkpoint row", e);
-        let run_id: i64 = row.try_get(0).map_err(get_err)?;
-        let step: i64 = row.try_get(1).map_err(get_err)?;
+        let w = "a checkpoint row";
+        let run_id: i64 = self.get(row, "run_id", w)?;
+        let step: i64 = self.get(row, "step", w)?;
         let what = |field: &str| format!("checkpoints.{field} of run {run_id} at step {step}");
         Ok(CheckpointRow {
             run_id,
             step: self.to_u64(&what("step"), step)?,
-            path: row.try_get(2).map_err(get_err)?,
-            bytes: self.to_u64(&what("bytes"), row.try_get(3).map_err(get_err)?)?,
-            checksum: row.try_get(4).map_err(get_err)?,
+            path: self.get(row, "path", w)?,
+            bytes: self.to_u64(&what("bytes"), self.get(row, "bytes", w)?)?,
+            checksum: self.get(row, "checksum", w)?,
         })
     }
 
@@ -173,13 +187,14 @@ impl Store {
         for (run, total_steps) in runs.iter().zip(checked) {
             let what = format!("recording run {} of job {job_id}", run.run_key);
             sqlx::query(
-                "INSERT INTO runs (job_id, run_key, params, total_steps) VALUES (?, ?, ?, ?) \
+                "INSERT INTO runs (job_id, run_key, params, total_steps, dt) VALUES (?, ?, ?, ?, ?) \
                  ON CONFLICT (job_id, run_key) DO NOTHING",
             )
             .bind(job_id)
             .bind(&run.run_key)
             .bind(&run.params_json)
             .bind(total_steps)
+            .bind(run.dt)
             .execute(&mut *tx)
             .await
             .map_err(|e| self.sql_error(&what, e))?;
@@ -340,13 +355,20 @@ impl Store {
                     ),
                 });
             }
-            if let Some((name, value)) = s.reals().into_iter().find(|(_, v)| !v.is_finite()) {
+            if let Some((q, value)) = s.values.iter().find(|(_, v)| !v.is_finite()) {
                 return Err(StoreError::Invalid {
                     what: format!("sample at step {} of run {run_id}", s.step),
-                    reason: format!("{name} is {value} (the simulation has blown up?)"),
+                    reason: format!("{} is {value} (the simulation has blown up?)", q.column()),
                 });
             }
-            to_i64("contacts", s.contacts)?;
+            if let Some((q, value)) = s.values.iter().find(|(q, v)| {
+                q.is_integer() && (v.fract() != 0.0 || **v < 0.0 || **v >= 2f64.powi(63))
+            }) {
+                return Err(StoreError::Invalid {
+                    what: format!("sample at step {} of run {run_id}", s.step),
+                    reason: format!("{} is {value}, not a count", q.column()),
+                });
+            }
         }
         let action = format!(
             "committing the checkpoint at step {} of run {run_id}",
@@ -389,10 +411,9 @@ impl Store {
     /// The checkpoint rows of a run, newest (highest step) first.
     #[tracing::instrument(level = "debug", skip(self), fields(db = %self.path().display()))]
     pub async fn checkpoints(&self, run_id: i64) -> Result<Vec<CheckpointRow>, StoreError> {
-        sqlx::query(
-            "SELECT run_id, step, path, bytes, checksum FROM checkpoints WHERE run_id = ? \
-             ORDER BY step DESC",
-        )
+        sqlx::query(&format!(
+            "{CHECKPOINT_COLUMNS} WHERE run_id = ? ORDER BY step DESC"
+        ))
         .bind(run_id)
         .fetch_all(&self.inner.pool)
         .await
@@ -452,10 +473,9 @@ impl Store {
         let keep = i64::try_from(keep).unwrap_or(i64::MAX);
         let action = format!("pruning the checkpoints of run {run_id}");
         let mut tx = self.begin_write(&action).await?;
-        let removed = sqlx::query(
-            "SELECT run_id, step, path, bytes, checksum FROM checkpoints WHERE run_id = ? \
-             ORDER BY step DESC LIMIT -1 OFFSET ?",
-        )
+        let removed = sqlx::query(&format!(
+            "{CHECKPOINT_COLUMNS} WHERE run_id = ? ORDER BY step DESC LIMIT -1 OFFSET ?"
+        ))
         .bind(run_id)
         .bind(keep)
         .fetch_all(&mut *tx)
@@ -477,42 +497,43 @@ impl Store {
         Ok(removed)
     }
 
-    /// The samples of a run, ordered by step.
+    /// The samples of a run, ordered by step, with the quantities that are not NULL.
     #[tracing::instrument(level = "debug", skip(self), fields(db = %self.path().display()))]
     pub async fn samples(&self, run_id: i64) -> Result<Vec<Sample>, StoreError> {
         let action = format!("reading the samples of run {run_id}");
-        let rows = sqlx::query(
-            "SELECT step, time, strain, kinetic_energy, rotational_energy, stored_energy, \
-             contacts, sliding_fraction, shear_force, normal_force FROM samples \
-             WHERE run_id = ? ORDER BY step",
-        )
+        let columns: Vec<&str> = Quantity::ALL.iter().map(|q| q.column()).collect();
+        let rows = sqlx::query(&format!(
+            "SELECT step, {} FROM samples WHERE run_id = ? ORDER BY step",
+            columns.join(", ")
+        ))
         .bind(run_id)
         .fetch_all(&self.inner.pool)
         .await
         .map_err(|e| self.sql_error(&action, e))?;
         rows.iter()
             .map(|row| {
-                let get_err = |e| self.sql_error(&action, e);
-                let step: i64 = row.try_get(0).map_err(get_err)?;
-                let what = |field: &str| format!("samples.{field} of run {run_id} at step {step}");
-                Ok(Sample {
-                    step: self.to_u64(&what("step"), step)?,
-                    time: row.try_get(1).map_err(get_err)?,
-                    strain: row.try_get(2).map_err(get_err)?,
-                    kinetic_energy: row.try_get(3).map_err(get_err)?,
-                    rotational_energy: row.try_get(4).map_err(get_err)?,
-                    stored_energy: row.try_get(5).map_err(get_err)?,
-                    contacts: self.to_u64(&what("contacts"), row.try_get(6).map_err(get_err)?)?,
-                    sliding_fraction: row.try_get(7).map_err(get_err)?,
-                    shear_force: row.try_get(8).map_err(get_err)?,
-                    normal_force: row.try_get(9).map_err(get_err)?,
-                })
+                let step: i64 = self.get(row, "step", "a sample")?;
+                let mut s =
+                    Sample::at(self.to_u64(&format!("samples.step of run {run_id}"), step)?);
+                for q in Quantity::ALL {
+                    let value = if q.is_integer() {
+                        self.get::<Option<i64>>(row, q.column(), "a sample")?
+                            .map(|v| v as f64)
+                    } else {
+                        self.get::<Option<f64>>(row, q.column(), "a sample")?
+                    };
+                    if let Some(v) = value {
+                        s.set(q, v);
+                    }
+                }
+                Ok(s)
             })
             .collect()
     }
 }
 
-/// Insert one sample row (values already validated by the caller).
+/// Insert one sample row by column name (values already validated by the caller). The names
+/// come from [`Quantity::column`], never from input, so splicing them into the SQL is safe.
 async fn insert_sample(
     conn: &mut SqliteConnection,
     run_id: i64,
@@ -520,16 +541,19 @@ async fn insert_sample(
 ) -> Result<(), sqlx::Error> {
     // Checked by the caller; a failure here would be a bug, reported as an SQL error all the same.
     let step = i64::try_from(s.step).map_err(|e| sqlx::Error::Encode(Box::new(e)))?;
-    let contacts = i64::try_from(s.contacts).map_err(|e| sqlx::Error::Encode(Box::new(e)))?;
-    let mut q = sqlx::query(
-        "INSERT INTO samples (run_id, step, time, strain, kinetic_energy, rotational_energy, \
-         stored_energy, sliding_fraction, shear_force, normal_force, contacts) \
-         VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
-    )
-    .bind(run_id)
-    .bind(step);
-    for (_, value) in s.reals() {
-        q = q.bind(value);
+    let names: Vec<&str> = s.values.keys().map(|q| q.column()).collect();
+    let sql = format!(
+        "INSERT INTO samples (run_id, step{}) VALUES (?, ?{})",
+        names.iter().map(|n| format!(", {n}")).collect::<String>(),
+        ", ?".repeat(names.len())
+    );
+    let mut q = sqlx::query(&sql).bind(run_id).bind(step);
+    for (quantity, &value) in &s.values {
+        q = if quantity.is_integer() {
+            q.bind(value as i64)
+        } else {
+            q.bind(value)
+        };
     }
-    q.bind(contacts).execute(conn).await.map(|_| ())
+    q.execute(conn).await.map(|_| ())
 }

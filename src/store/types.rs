@@ -18,6 +18,8 @@ pub struct NewRun {
     pub swept: Vec<SweptKey>,
     /// Steps the run takes from start to finish (progress is `step / total_steps`).
     pub total_steps: u64,
+    /// The run's time step Δt (s).
+    pub dt: f64,
 }
 
 /// A swept parameter exposed as the generated column `p_<column>` of `runs`, so that
@@ -124,6 +126,8 @@ pub struct RunRow {
     pub worker_pid: Option<u32>,
     /// Wall clock of the latest change (ISO 8601, UTC).
     pub updated_at: Option<String>,
+    /// The run's time step Δt (s); `None` for runs recorded before it was stored.
+    pub dt: Option<f64>,
 }
 
 impl RunRow {
@@ -155,48 +159,6 @@ pub struct CheckpointRow {
     pub bytes: u64,
     /// Checksum of the file contents, as the checkpoint module writes it.
     pub checksum: String,
-}
-
-/// One row of a run's time series (`samples`): simulation quantities only, no wall clock, so two
-/// databases of the same job compare row by row.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-pub struct Sample {
-    /// Step number.
-    pub step: u64,
-    /// Simulated time.
-    pub time: f64,
-    /// Accumulated shear strain.
-    pub strain: f64,
-    /// Translational kinetic energy.
-    pub kinetic_energy: f64,
-    /// Rotational kinetic energy.
-    pub rotational_energy: f64,
-    /// Elastic energy stored in the contacts.
-    pub stored_energy: f64,
-    /// Number of contacts.
-    pub contacts: u64,
-    /// Fraction of contacts at the Coulomb limit.
-    pub sliding_fraction: f64,
-    /// Shear force on the driving boundary.
-    pub shear_force: f64,
-    /// Normal force on the driving boundary.
-    pub normal_force: f64,
-}
-
-impl Sample {
-    /// The floating-point fields by column name (for validation and binding in column order).
-    pub(crate) fn reals(&self) -> [(&'static str, f64); 8] {
-        [
-            ("time", self.time),
-            ("strain", self.strain),
-            ("kinetic_energy", self.kinetic_energy),
-            ("rotational_energy", self.rotational_energy),
-            ("stored_energy", self.stored_energy),
-            ("sliding_fraction", self.sliding_fraction),
-            ("shear_force", self.shear_force),
-            ("normal_force", self.normal_force),
-        ]
-    }
 }
 
 /// The settings of a writable connection as SQLite reports them (see

@@ -3,6 +3,8 @@
 
 pub mod contacts;
 pub mod energy;
+pub mod stress;
 
 pub use contacts::{contact_summary, ContactSummary};
 pub use energy::{kinetic_energy, KineticEnergy};
+pub use stress::StressTensor;

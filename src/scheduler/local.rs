@@ -1,25 +1,73 @@
-//! Worker processes: started in their own process group, killed if the scheduler dies, stderr
-//! forwarded to the log and its tail kept for the run's error text.
+//! The local launcher: worker processes (`polydem worker --db DB --run ID`, normally this
+//! binary) started in their own process group, killed if the scheduler dies, stderr forwarded to
+//! the log and its tail kept for the run's error text.
 
+use super::launcher::Launcher;
 use super::{Config, Message};
-use std::collections::VecDeque;
+use std::collections::{BTreeMap, VecDeque};
+use std::path::PathBuf;
 use std::process::Stdio;
 use tokio::io::{AsyncBufReadExt, BufReader};
 use tokio::sync::mpsc::UnboundedSender;
 
 const TAIL_LINES: usize = 8;
 
-/// Start `polydem worker` for `run_id`; its exit is reported on `tx` with the worker's last
+/// Worker processes on this machine.
+#[derive(Debug)]
+pub struct LocalLauncher {
+    program: PathBuf,
+    db: PathBuf,
+    pids: BTreeMap<i64, u32>,
+}
+
+impl LocalLauncher {
+    /// Workers of `cfg.db`, started as `cfg.program`.
+    pub fn new(cfg: &Config) -> Self {
+        Self {
+            program: cfg.program.clone(),
+            db: cfg.db.clone(),
+            pids: BTreeMap::new(),
+        }
+    }
+}
+
+impl Launcher for LocalLauncher {
+    fn launch(&mut self, run_id: i64, events: UnboundedSender<Message>) -> anyhow::Result<()> {
+        if let Some(pid) = spawn(&self.program, &self.db, run_id, events)? {
+            self.pids.insert(run_id, pid);
+        }
+        Ok(())
+    }
+
+    fn stop(&mut self, run_id: i64) {
+        if let Some(&pid) = self.pids.get(&run_id) {
+            signal(pid, nix::sys::signal::Signal::SIGTERM);
+        }
+    }
+
+    fn kill(&mut self, run_id: i64) {
+        if let Some(&pid) = self.pids.get(&run_id) {
+            signal(pid, nix::sys::signal::Signal::SIGKILL);
+        }
+    }
+
+    fn forget(&mut self, run_id: i64) {
+        self.pids.remove(&run_id);
+    }
+}
+
+/// Start `PROGRAM worker` for `run_id`; its exit is reported on `tx` with the worker's last
 /// error line (or the last lines of its stderr). Returns its pid.
-pub fn spawn(
-    cfg: &Config,
+fn spawn(
+    program: &std::path::Path,
+    db: &std::path::Path,
     run_id: i64,
     tx: UnboundedSender<Message>,
 ) -> anyhow::Result<Option<u32>> {
-    let mut cmd = tokio::process::Command::new(&cfg.program);
+    let mut cmd = tokio::process::Command::new(program);
     cmd.arg("worker")
         .arg("--db")
-        .arg(&cfg.db)
+        .arg(db)
         .arg("--run")
         .arg(run_id.to_string())
         .stdin(Stdio::null())
@@ -43,7 +91,7 @@ pub fn spawn(
     }
     let mut child = cmd
         .spawn()
-        .map_err(|e| anyhow::anyhow!("cannot start the worker {}: {e}", cfg.program.display()))?;
+        .map_err(|e| anyhow::anyhow!("cannot start the worker {}: {e}", program.display()))?;
     let pid = child.id();
     let stderr = child.stderr.take();
     tokio::spawn(async move {
@@ -86,23 +134,6 @@ pub fn spawn(
     Ok(pid)
 }
 
-/// Ask a worker to checkpoint and stop.
-pub fn terminate(pid: u32) {
-    let _ = nix::sys::signal::kill(
-        nix::unistd::Pid::from_raw(pid as i32),
-        nix::sys::signal::Signal::SIGTERM,
-    );
-}
-
-/// Kill a worker now.
-pub fn kill(pid: u32) {
-    let _ = nix::sys::signal::kill(
-        nix::unistd::Pid::from_raw(pid as i32),
-        nix::sys::signal::Signal::SIGKILL,
-    );
-}
-
-/// Whether a process with this pid exists.
-pub fn alive(pid: u32) -> bool {
-    nix::sys::signal::kill(nix::unistd::Pid::from_raw(pid as i32), None).is_ok()
+fn signal(pid: u32, sig: nix::sys::signal::Signal) {
+    let _ = nix::sys::signal::kill(nix::unistd::Pid::from_raw(pid as i32), sig);
 }

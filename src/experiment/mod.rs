@@ -1,0 +1,133 @@
+//! The experiment registry: one file per experiment kind, each owning its typed `[scene]`
+//! config (checked once, in [`Experiment::check`]), its builder, its protocol (what it controls
+//! step by step, and what it samples) and its progress measure.
+//!
+//! Adding a kind means its file, one line in the `registry!` call below and its section in
+//! `docs/jobs.md`. Job files name the kind with `scene.kind`; the runner reaches an experiment
+//! only through [`SceneSpec::experiment`] and the [`Protocol`] it builds.
+
+pub mod slow_shear;
+
+use crate::quantity::{Quantity, Sample};
+use crate::run_state::StateError;
+use polydem_engine::contact::TangentialModel;
+use polydem_engine::integrate::Integrator;
+use polydem_engine::scene::{MaterialSpec, TimeStep};
+use polydem_engine::{SceneError, World};
+use serde::{Deserialize, Serialize};
+
+/// What every experiment is built with besides its own config: the `[material]` and
+/// `[numerics]` sections of the job file.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Common {
+    /// Contact and rod parameters.
+    pub material: MaterialSpec,
+    /// Δt, absolute or as a fraction of t_c.
+    pub dt: TimeStep,
+    /// Time integrator.
+    pub integrator: Integrator,
+    /// Tangential spring model.
+    pub tangential: TangentialModel,
+}
+
+/// A `[scene]` value that fails a check: the key (relative to `[scene]`) and what is wrong,
+/// naming the allowed range.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("scene.{key}: {message}")]
+pub struct KeyError {
+    /// The key inside `[scene]`, e.g. `lambda`.
+    pub key: &'static str,
+    /// What is wrong and what is allowed.
+    pub message: String,
+}
+
+impl KeyError {
+    /// `value` is out of range; `allowed` says what is.
+    pub fn range(key: &'static str, value: impl std::fmt::Display, allowed: &str) -> Self {
+        Self {
+            key,
+            message: format!("{value} is out of range; allowed: {allowed}"),
+        }
+    }
+}
+
+/// An experiment kind, implemented by its `[scene]` config type.
+pub trait Experiment {
+    /// Check the config beyond its types (ranges, sizes). Called once per run when a job is
+    /// expanded; everything after relies on it.
+    fn check(&self) -> Result<(), KeyError>;
+
+    /// Number of particles the scene will hold (for size limits and estimates).
+    fn particles(&self) -> usize;
+
+    /// Mean particle area ⟨A⟩ (m²), known from the config without building the scene; with the
+    /// density and thickness it gives the mean mass that t_c is defined with (Eq. 2.15).
+    fn mean_particle_area(&self) -> f64;
+
+    /// Rate of the experiment's strain measure (1/s) when it is prescribed, so that a job may
+    /// give its duration as a strain (`run.strain`); `None` when it is not.
+    fn strain_rate(&self) -> Option<f64>;
+
+    /// The initial world.
+    fn build(&self, common: &Common) -> Result<World, SceneError>;
+
+    /// A fresh protocol for this config (its state at step 0; a resumed run restores the saved
+    /// state into it).
+    fn protocol(&self) -> Box<dyn Protocol>;
+
+    /// The `samples` columns its protocol fills.
+    fn columns(&self) -> &'static [Quantity];
+
+    /// Progress in the experiment's own terms at `step` with time step `dt`, e.g. `γ = 1.2e-3`.
+    fn progress(&self, step: u64, dt: f64) -> String;
+}
+
+/// What an experiment does while it runs: the controlled quantities as functions of the step
+/// (walls, loads, phases), and the row it samples. Part of the checkpointed run state.
+pub trait Protocol: Send {
+    /// Before each step: set what the protocol controls for the step about to be taken.
+    fn before_step(&mut self, _world: &mut World) {}
+
+    /// The measured row at the world's current step (the columns of
+    /// [`Experiment::columns`]).
+    fn sample(&self, world: &World) -> Sample;
+
+    /// The protocol's state, encoded (empty when everything follows from the config and the
+    /// step, as for a prescribed shear).
+    fn save(&self) -> Result<Vec<u8>, StateError>;
+
+    /// Take back a state written by [`Protocol::save`].
+    fn restore(&mut self, bytes: &[u8]) -> Result<(), StateError>;
+}
+
+/// Declares the `[scene]` registration table: one line per kind, `Variant(Type) = "kind"`.
+macro_rules! registry {
+    ($($variant:ident($ty:ty) = $kind:literal),+ $(,)?) => {
+        /// `[scene]`: the registration table of experiment kinds, tagged by `kind`.
+        #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+        #[serde(tag = "kind")]
+        pub enum SceneSpec {
+            $(
+                #[doc = concat!("`kind = \"", $kind, "\"`")]
+                #[serde(rename = $kind)]
+                $variant($ty),
+            )+
+        }
+
+        impl SceneSpec {
+            /// The experiment this config describes.
+            pub fn experiment(&self) -> &dyn Experiment {
+                match self {
+                    $(SceneSpec::$variant(e) => e,)+
+                }
+            }
+
+            /// The `kind` names, for messages.
+            pub const KINDS: &'static [&'static str] = &[$($kind),+];
+        }
+    };
+}
+
+registry! {
+    SlowShear(slow_shear::SlowShear) = "slow_shear",
+}

@@ -1,0 +1,136 @@
+//! The quantities a run can sample: one column of `samples` each, named once here.
+//!
+//! `samples` is one wide table whose quantity columns are all nullable: an experiment fills the
+//! columns it measures and leaves the others NULL, so `SELECT strain, sin_phi, void_ratio FROM
+//! samples WHERE run_id = 3` works whatever kind of experiment run 3 is. The migration that
+//! creates the table and [`Quantity::ALL`] must agree; a test checks that they do.
+
+use serde::Serialize;
+use std::collections::BTreeMap;
+
+/// A sampled quantity (SI units; 2D, so stresses are forces per length).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Quantity {
+    /// Simulated time t = step · Δt (s).
+    Time,
+    /// The experiment's strain measure: γ = D_x/h of a shear cell (Sec. 4.3, 5.2).
+    Strain,
+    /// Kinetic energy E_k of the free particles, translational + rotational (J, Eq. 6.1).
+    KineticEnergy,
+    /// The rotational part of E_k (J).
+    RotationalEnergy,
+    /// Elastic energy stored in the contacts, Σ ½ (k_n δ² + k_t ξ²), δ = A/l_c (J).
+    StoredEnergy,
+    /// Number of touching pairs N_c.
+    Contacts,
+    /// Fraction of contacts at the Coulomb limit n_s.
+    SlidingFraction,
+    /// Shear force F_s on the driving boundary (N).
+    ShearForce,
+    /// Normal force F_n on the driving boundary (N).
+    NormalForce,
+    /// σ_xx of the contact stress tensor σ = (1/V) Σ l ⊗ f, compression positive (N/m, Sec. 2.8).
+    StressXx,
+    /// σ_yy (N/m).
+    StressYy,
+    /// σ_xy, symmetrised (N/m).
+    StressXy,
+    /// Mean stress p′ = (σ₁ + σ₂)/2 (N/m, Sec. 3.3).
+    MeanStress,
+    /// Deviatoric stress q = σ₁ − σ₂ (N/m, Sec. 3.3).
+    DeviatoricStress,
+    /// sin φ = (σ₁ − σ₂)/(σ₁ + σ₂) (Sec. 3.2).
+    SinPhi,
+    /// Void ratio e = V_v/V_s (Sec. 3.3).
+    VoidRatio,
+    /// Coordination number Z = 2 N_c / N, contacts per particle over all N particles (Sec. 2.8).
+    Coordination,
+    /// Largest E_k reached at any step since the previous sample (J): the peaks of the
+    /// avalanche signal that a coarse output interval would miss (Sec. 5.3).
+    KineticEnergyPeak,
+}
+
+impl Quantity {
+    /// Every quantity, in column order of `samples`.
+    pub const ALL: [Quantity; 18] = [
+        Quantity::Time,
+        Quantity::Strain,
+        Quantity::KineticEnergy,
+        Quantity::RotationalEnergy,
+        Quantity::StoredEnergy,
+        Quantity::Contacts,
+        Quantity::SlidingFraction,
+        Quantity::ShearForce,
+        Quantity::NormalForce,
+        Quantity::StressXx,
+        Quantity::StressYy,
+        Quantity::StressXy,
+        Quantity::MeanStress,
+        Quantity::DeviatoricStress,
+        Quantity::SinPhi,
+        Quantity::VoidRatio,
+        Quantity::Coordination,
+        Quantity::KineticEnergyPeak,
+    ];
+
+    /// The column name in `samples`.
+    pub fn column(self) -> &'static str {
+        match self {
+            Quantity::Time => "time",
+            Quantity::Strain => "strain",
+            Quantity::KineticEnergy => "kinetic_energy",
+            Quantity::RotationalEnergy => "rotational_energy",
+            Quantity::StoredEnergy => "stored_energy",
+            Quantity::Contacts => "contacts",
+            Quantity::SlidingFraction => "sliding_fraction",
+            Quantity::ShearForce => "shear_force",
+            Quantity::NormalForce => "normal_force",
+            Quantity::StressXx => "stress_xx",
+            Quantity::StressYy => "stress_yy",
+            Quantity::StressXy => "stress_xy",
+            Quantity::MeanStress => "mean_stress",
+            Quantity::DeviatoricStress => "deviatoric_stress",
+            Quantity::SinPhi => "sin_phi",
+            Quantity::VoidRatio => "void_ratio",
+            Quantity::Coordination => "coordination",
+            Quantity::KineticEnergyPeak => "kinetic_energy_peak",
+        }
+    }
+
+    /// Whether the column holds whole numbers (SQLite INTEGER) rather than REAL.
+    pub fn is_integer(self) -> bool {
+        self == Quantity::Contacts
+    }
+}
+
+/// One row of `samples`: the step and the quantities measured at it, by name. Quantities an
+/// experiment does not measure are absent (NULL in the table).
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+pub struct Sample {
+    /// Step number.
+    pub step: u64,
+    /// Measured values by quantity; integer quantities hold whole numbers.
+    pub values: BTreeMap<Quantity, f64>,
+}
+
+impl Sample {
+    /// An empty row at `step`.
+    pub fn at(step: u64) -> Self {
+        Self {
+            step,
+            values: BTreeMap::new(),
+        }
+    }
+
+    /// Set a quantity.
+    pub fn set(&mut self, q: Quantity, value: f64) -> &mut Self {
+        self.values.insert(q, value);
+        self
+    }
+
+    /// A quantity's value, if measured.
+    pub fn get(&self, q: Quantity) -> Option<f64> {
+        self.values.get(&q).copied()
+    }
+}

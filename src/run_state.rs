@@ -1,0 +1,174 @@
+//! The state of one run: the engine's world, the experiment's protocol and every observer,
+//! checkpointed as one versioned payload in which each part serialises itself.
+//!
+//! The encoding is bincode (fixed-width integers, as the engine's snapshots) of [`Saved`]: the
+//! whole world (every body with all integrator derivatives, the sorted pair list with every
+//! tangential spring, walls, blocks, step), then the protocol's bytes, then each observer's name
+//! and bytes. A new protocol or observer never edits this file: it writes its own state through
+//! [`Protocol::save`] / [`Observer::save`].
+
+use crate::experiment::{Common, Experiment, Protocol};
+use crate::observer::{self, Observer};
+use crate::quantity::Sample;
+use polydem_engine::World;
+use serde::{Deserialize, Serialize};
+
+/// A run state that cannot be encoded, decoded or put back together.
+#[derive(Debug, thiserror::Error)]
+pub enum StateError {
+    /// bincode could not encode a part.
+    #[error("the run state does not encode: {0}")]
+    Encode(#[from] bincode::error::EncodeError),
+    /// The bytes are not a run state of this format.
+    #[error("the run state does not decode: {0}")]
+    Decode(#[from] bincode::error::DecodeError),
+    /// Decoded, but bytes were left over.
+    #[error("the run state has {0} trailing bytes")]
+    Trailing(usize),
+    /// One part's state does not fit the part that is to take it back.
+    #[error("{part}: {reason}")]
+    Part {
+        /// Which part (a protocol or an observer).
+        part: String,
+        /// What does not fit.
+        reason: String,
+    },
+    /// The saved observers are not the ones the run is configured with.
+    #[error("the checkpoint holds the observers [{saved}] but the run has [{configured}]")]
+    Observers {
+        /// Names in the checkpoint.
+        saved: String,
+        /// Names the run's parameters give.
+        configured: String,
+    },
+}
+
+fn config() -> impl bincode::config::Config {
+    bincode::config::standard().with_fixed_int_encoding()
+}
+
+/// Encode one part's state with the run state's encoding.
+pub fn encode_part<T: Serialize>(value: &T) -> Result<Vec<u8>, StateError> {
+    Ok(bincode::serde::encode_to_vec(value, config())?)
+}
+
+/// Decode one part's state written by [`encode_part`]; all bytes must be used.
+pub fn decode_part<T: for<'de> Deserialize<'de>>(bytes: &[u8]) -> Result<T, StateError> {
+    let (value, used): (T, usize) = bincode::serde::decode_from_slice(bytes, config())?;
+    if used != bytes.len() {
+        return Err(StateError::Trailing(bytes.len() - used));
+    }
+    Ok(value)
+}
+
+/// The saved form of a run state, as a checkpoint holds it.
+#[derive(Debug, Clone, Deserialize)]
+pub struct Saved {
+    /// The engine state.
+    pub world: World,
+    /// The protocol's own bytes.
+    pub protocol: Vec<u8>,
+    /// Each observer's name and bytes, in the run's order.
+    pub observers: Vec<(String, Vec<u8>)>,
+}
+
+/// The same layout as [`Saved`], borrowing the world.
+#[derive(Serialize)]
+struct SavedRef<'a> {
+    world: &'a World,
+    protocol: Vec<u8>,
+    observers: Vec<(String, Vec<u8>)>,
+}
+
+impl Saved {
+    /// Decode a payload written by [`RunState::save`].
+    pub fn decode(bytes: &[u8]) -> Result<Self, StateError> {
+        decode_part(bytes)
+    }
+}
+
+/// A run in memory: what one step reads and writes.
+pub struct RunState {
+    /// The engine state.
+    pub world: World,
+    protocol: Box<dyn Protocol>,
+    observers: Vec<Box<dyn Observer>>,
+}
+
+impl RunState {
+    /// The state at step 0: the experiment's world, a fresh protocol, fresh observers (names
+    /// checked when the job was expanded).
+    pub fn start(
+        experiment: &dyn Experiment,
+        common: &Common,
+        observers: &[String],
+    ) -> Result<Self, String> {
+        let world = experiment.build(common).map_err(|e| e.to_string())?;
+        Ok(Self {
+            world,
+            protocol: experiment.protocol(),
+            observers: observer::build_all(observers)?,
+        })
+    }
+
+    /// Put a saved state back together with the run's experiment and observers.
+    pub fn restore(
+        saved: Saved,
+        experiment: &dyn Experiment,
+        observers: &[String],
+    ) -> Result<Self, StateError> {
+        let names: Vec<&str> = saved.observers.iter().map(|(n, _)| n.as_str()).collect();
+        if names != observers.iter().map(String::as_str).collect::<Vec<_>>() {
+            return Err(StateError::Observers {
+                saved: names.join(", "),
+                configured: observers.join(", "),
+            });
+        }
+        let mut protocol = experiment.protocol();
+        protocol.restore(&saved.protocol)?;
+        let mut built = observer::build_all(observers).map_err(|reason| StateError::Part {
+            part: "observers".into(),
+            reason,
+        })?;
+        for (o, (_, bytes)) in built.iter_mut().zip(&saved.observers) {
+            o.restore(bytes)?;
+        }
+        Ok(Self {
+            world: saved.world,
+            protocol,
+            observers: built,
+        })
+    }
+
+    /// Encode the whole state (the checkpoint payload).
+    pub fn save(&self) -> Result<Vec<u8>, StateError> {
+        let observers = self
+            .observers
+            .iter()
+            .map(|o| Ok((o.name().to_string(), o.save()?)))
+            .collect::<Result<_, StateError>>()?;
+        encode_part(&SavedRef {
+            world: &self.world,
+            protocol: self.protocol.save()?,
+            observers,
+        })
+    }
+
+    /// One step: the protocol sets its controls, the engine steps, the observers look.
+    pub fn step(&mut self) {
+        self.protocol.before_step(&mut self.world);
+        self.world.step();
+        for o in &mut self.observers {
+            o.after_step(&self.world);
+        }
+    }
+
+    /// The row measured now: the protocol's columns and the observers'.
+    pub fn sample(&mut self) -> Sample {
+        let mut row = self.protocol.sample(&self.world);
+        for o in &mut self.observers {
+            o.sample(&self.world, &mut row);
+        }
+        row
+    }
+}

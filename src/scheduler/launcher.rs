@@ -1,0 +1,27 @@
+//! The seam between deciding what to run and running it: a [`Launcher`] starts, watches and
+//! stops the workers of the runs the scheduler hands it, and reports each worker's end as a
+//! [`Message`]. The scheduler never sees a pid or a host.
+//!
+//! [`super::local::LocalLauncher`] starts worker processes on this machine. A launcher whose
+//! workers run elsewhere (a batch system's nodes) implements the same three calls; how its
+//! workers' rows reach the database exactly once is described in ARCHITECTURE.md.
+
+use super::Message;
+use tokio::sync::mpsc::UnboundedSender;
+
+/// Starts, watches and stops workers, one per run.
+pub trait Launcher {
+    /// Start a worker for `run_id`. When it ends, however it ends, the launcher sends one
+    /// [`Message::Exited`] for it on `events`.
+    fn launch(&mut self, run_id: i64, events: UnboundedSender<Message>) -> anyhow::Result<()>;
+
+    /// Ask the worker of `run_id` to checkpoint and exit (graceful stop).
+    fn stop(&mut self, run_id: i64);
+
+    /// End the worker of `run_id` now, without a final checkpoint (a stall, or the grace
+    /// period ran out). It still reports its end.
+    fn kill(&mut self, run_id: i64);
+
+    /// The worker of `run_id` has been reported ended; forget it.
+    fn forget(&mut self, run_id: i64);
+}
