@@ -5,7 +5,7 @@
 //! rebuilt from it at every step, so a deserialised world continues bitwise identically.
 
 use crate::boundary::{BlockVertical, DrivenBlock, Periodic, Wall, WallControl, WallLength};
-use crate::contact::law::{pair_force, reduced_mass};
+use crate::contact::law::{normal_force, pair_force, reduced_mass};
 use crate::contact::{Material, TangentialModel};
 use crate::geometry::clip::ClipBuffer;
 use crate::geometry::contact_disc_disc::disc_disc;
@@ -529,7 +529,7 @@ impl World {
         let b = &self.bodies;
         let wv = &self.scratch.world_vertices;
         let force = &mut self.scratch.force;
-        let nu_n = self.material.nu_n;
+        let mat = self.material;
         let kn = self.material.kn;
         for w in self.walls.iter_mut() {
             let (n, s, vw) = (w.normal, w.state[0], w.state[1]);
@@ -542,8 +542,8 @@ impl World {
                 let v = b.velocity(k);
                 let omega = b.kin[k][1].z;
                 let mut push = |arm: Vec2, delta: Real| {
-                    let vn = (v + cross_scalar(omega, arm)).dot(&n) - vw;
-                    let fmag = kn * delta - b.mass[k] * nu_n * vn;
+                    let vn = -((v + cross_scalar(omega, arm)).dot(&n) - vw);
+                    let fmag = -normal_force(&mat, kn * delta, b.mass[k], vn);
                     let f = n * fmag;
                     force[k] += Vec3::new(f.x, f.y, cross(arm, f));
                     load += fmag;
