@@ -4,6 +4,8 @@
 pub type Real = f64;
 /// A 2D vector (position, velocity, force).
 pub type Vec2 = nalgebra::Vector2<Real>;
+/// (x, y, θ) of a body, or (f_x, f_y, τ).
+pub type Vec3 = nalgebra::Vector3<Real>;
 
 /// 2D cross product (z-component of `a × b`).
 #[inline(always)]

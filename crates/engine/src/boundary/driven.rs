@@ -6,7 +6,9 @@
 //! either fixed (constant volume, Chapter 5) or integrated under a constant normal force
 //! (Chapter 4) with the summed contact forces of its members.
 
-use crate::math::{Real, Vec2};
+use crate::integrate::Stepper;
+use crate::math::{Real, Vec2, Vec3};
+use crate::world::Bodies;
 use serde::{Deserialize, Serialize};
 
 /// Vertical behaviour of a driven block.
@@ -46,5 +48,53 @@ impl DrivenBlock {
     /// Horizontal displacement D_x at time `t`.
     pub fn displacement(&self, t: Real) -> Real {
         self.vx * t
+    }
+
+    /// Predictor stage of the vertical displacement Y; a fixed block stays at Y = 0.
+    pub(crate) fn predict(&mut self, stepper: &Stepper) {
+        stepper.predict(&mut self.state);
+        if self.vertical == BlockVertical::Fixed {
+            self.state = [0.0; 6];
+        }
+    }
+
+    /// Corrector stage: records the members' total contact force `force` (summed over the
+    /// members' entries of the per-body `forces`, in member order) and, for a loaded block,
+    /// corrects Y with (F_y + Σf_y) / M.
+    fn correct(&mut self, forces: &[Vec3], stepper: &Stepper) {
+        let mut f = Vec2::zeros();
+        for &m in &self.members {
+            let fm = forces[m as usize];
+            f += Vec2::new(fm.x, fm.y);
+        }
+        self.force = f;
+        match self.vertical {
+            BlockVertical::Fixed => self.state = [0.0; 6],
+            BlockVertical::Load { force_y, mass } => {
+                stepper.correct(&mut self.state, (force_y + f.y) / mass)
+            }
+        }
+    }
+}
+
+/// Block kinematics: set every member's state to its block's rigid motion at time `t`, position
+/// `reference + (D_x(t), Y)` with the reference angle, velocity (v_x, Ẏ, 0) and all higher
+/// derivatives zero, so members neither rotate nor accelerate in the integrator.
+pub(crate) fn apply_block_kinematics(blocks: &[DrivenBlock], bodies: &mut Bodies, t: Real) {
+    for b in blocks {
+        let dx = b.displacement(t);
+        for (m, &(r0, th0)) in b.members.iter().zip(&b.reference) {
+            let d = &mut bodies.kin[*m as usize];
+            *d = [Vec3::zeros(); 6];
+            d[0] = Vec3::new(r0.x + dx, r0.y + b.state[0], th0);
+            d[1] = Vec3::new(b.vx, b.state[1], 0.0);
+        }
+    }
+}
+
+/// Corrector stage of every block from the per-body contact forces `forces` of this step.
+pub(crate) fn correct_blocks(blocks: &mut [DrivenBlock], forces: &[Vec3], stepper: &Stepper) {
+    for b in blocks.iter_mut() {
+        b.correct(forces, stepper);
     }
 }

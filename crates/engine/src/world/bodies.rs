@@ -1,0 +1,116 @@
+//! The particles in structure-of-arrays layout, and the body-wise stages of the step: predictor,
+//! corrector and the world-frame vertex transform.
+
+use crate::geometry::contact_polygon_polygon::PolygonPose;
+use crate::integrate::Stepper;
+use crate::math::{Real, Vec2, Vec3};
+use serde::{Deserialize, Serialize};
+
+/// Bodies in structure-of-arrays layout.
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+pub struct Bodies {
+    /// Integrator state per body: derivatives 0..5 of (x, y, θ); positions are never wrapped.
+    pub kin: Vec<[Vec3; 6]>,
+    /// Mass m = ρ A t (kg).
+    pub mass: Vec<Real>,
+    /// Polar moment of inertia I (kg m²).
+    pub inertia: Vec<Real>,
+    /// 1/m, or 0 when translation is disabled.
+    pub inv_mass: Vec<Real>,
+    /// 1/I, or 0 when rotation is disabled.
+    pub inv_inertia: Vec<Real>,
+    /// Halo radius R (polygons) or radius a (discs).
+    pub radius: Vec<Real>,
+    /// Area A_p (m²).
+    pub area: Vec<Real>,
+    /// c = sqrt(A_p/π), entering l_c = c_i + c_j (Eq. 2.3).
+    pub char_radius: Vec<Real>,
+    /// Rigid-group id: 0 for free bodies, b + 1 for members of driven block b.
+    pub group: Vec<u32>,
+    /// Offsets into `body_vertices`: body k owns `vertex_start[k]..vertex_start[k+1]`.
+    pub vertex_start: Vec<u32>,
+    /// Polygon vertices in body frames (empty for discs).
+    pub body_vertices: Vec<Vec2>,
+    /// Predicted (x, y, θ) of the previous step: the geometric spring's reference (Sec. 6.3).
+    pub prev_predicted: Vec<Vec3>,
+}
+
+impl Bodies {
+    /// Number of bodies.
+    pub fn len(&self) -> usize {
+        self.kin.len()
+    }
+
+    /// Whether there are no bodies.
+    pub fn is_empty(&self) -> bool {
+        self.kin.is_empty()
+    }
+
+    /// Position of body k.
+    #[inline(always)]
+    pub fn position(&self, k: usize) -> Vec2 {
+        Vec2::new(self.kin[k][0].x, self.kin[k][0].y)
+    }
+
+    /// Velocity of body k.
+    #[inline(always)]
+    pub fn velocity(&self, k: usize) -> Vec2 {
+        Vec2::new(self.kin[k][1].x, self.kin[k][1].y)
+    }
+
+    /// Body-frame vertices of body k.
+    pub fn vertices(&self, k: usize) -> &[Vec2] {
+        &self.body_vertices[self.vertex_start[k] as usize..self.vertex_start[k + 1] as usize]
+    }
+
+    /// Body k as the polygon contact kernel sees it, with its world vertices taken from
+    /// `world_vertices` (all bodies, laid out like `body_vertices`).
+    #[inline(always)]
+    pub fn pose<'a>(&self, k: usize, world_vertices: &'a [Vec2]) -> PolygonPose<'a> {
+        PolygonPose {
+            vertices: &world_vertices
+                [self.vertex_start[k] as usize..self.vertex_start[k + 1] as usize],
+            centroid: self.position(k),
+            area: self.area[k],
+        }
+    }
+
+    /// Predictor stage (Eq. 2.10) for every body.
+    pub(crate) fn predict(&mut self, stepper: &Stepper) {
+        for d in self.kin.iter_mut() {
+            stepper.predict(d);
+        }
+    }
+
+    /// Corrector stage (Eqs. 2.11–2.12) for every body with the total force and torque `force`
+    /// evaluated at the prediction; first records the prediction as the next step's geometric
+    /// spring reference (Sec. 6.3). A body with translation or rotation disabled has 1/m or 1/I
+    /// zero, so its acceleration is 0 there.
+    pub(crate) fn correct(&mut self, stepper: &Stepper, force: &[Vec3]) {
+        for (k, &f) in force.iter().enumerate().take(self.len()) {
+            self.prev_predicted[k] = self.kin[k][0];
+            let a = Vec3::new(
+                f.x * self.inv_mass[k],
+                f.y * self.inv_mass[k],
+                f.z * self.inv_inertia[k],
+            );
+            stepper.correct(&mut self.kin[k], a);
+        }
+    }
+}
+
+/// World-frame vertices of every polygon, in body order (the layout of `vertex_start`).
+pub fn transform_vertices(b: &Bodies, out: &mut Vec<Vec2>) {
+    out.clear();
+    out.reserve(b.body_vertices.len());
+    for k in 0..b.len() {
+        let d = b.kin[k][0];
+        let (s, c) = d.z.sin_cos();
+        let r = Vec2::new(d.x, d.y);
+        out.extend(
+            b.vertices(k)
+                .iter()
+                .map(|v| r + crate::math::rotate(*v, c, s)),
+        );
+    }
+}

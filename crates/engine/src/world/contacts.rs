@@ -1,0 +1,248 @@
+//! Contact stages of the step (steps 3–4 of the thesis's algorithm): the geometry of
+//! every listed pair and its force, in the pair kernel monomorphised over the scene's
+//! [`Features`](super::Features) and shape family.
+
+use super::{Bodies, World};
+use crate::contact::law::{pair_force, reduced_mass};
+use crate::contact::{ContactHistory, Material};
+use crate::geometry::clip::ClipBuffer;
+use crate::geometry::contact_disc_disc::disc_disc;
+use crate::geometry::contact_polygon_polygon::polygon_polygon;
+use crate::geometry::ContactGeometry;
+use crate::math::{cross, cross_scalar, Real, Vec2, Vec3};
+use crate::neighbor::Pair;
+use crate::shape::ShapeFamily;
+
+use super::bodies::transform_vertices;
+
+impl World {
+    /// Run only the contact-geometry stage at the current positions and count overlapping pairs
+    /// of the Verlet list (no forces, no state change). Benchmarks time it to split the contact
+    /// stage into geometry and force parts.
+    pub fn geometry_pass(&mut self) -> usize {
+        let mut verts = std::mem::take(&mut self.scratch.world_vertices);
+        let mut clip = std::mem::take(&mut self.scratch.clip);
+        transform_vertices(&self.bodies, &mut verts);
+        let count = self
+            .neighbors
+            .pairs
+            .iter()
+            .filter(|p| self.pair_geometry(p, &verts, &mut clip).is_some())
+            .count();
+        self.scratch.world_vertices = verts;
+        self.scratch.clip = clip;
+        count
+    }
+
+    /// Geometry of one listed pair at the current positions, oriented like its history, with the
+    /// elastic overlap measure δ (A/l_c for polygons). `vertices` are all world-frame vertices in
+    /// body order ([`transform_vertices`]; empty for discs).
+    pub fn pair_geometry(
+        &self,
+        p: &Pair,
+        vertices: &[Vec2],
+        buf: &mut ClipBuffer,
+    ) -> Option<(ContactGeometry, Real)> {
+        let b = &self.bodies;
+        let (i, j) = (p.i as usize, p.j as usize);
+        let ri = b.position(i);
+        let rj = b.position(j) + p.shift;
+        match self.family {
+            ShapeFamily::Polygon => {
+                let rsum = b.radius[i] + b.radius[j];
+                if (rj - ri).norm_squared() >= rsum * rsum {
+                    return None;
+                }
+                let reference = if p.hist.touching {
+                    p.hist.normal
+                } else {
+                    Vec2::zeros()
+                };
+                let g = polygon_polygon(
+                    b.pose(i, vertices),
+                    b.pose(j, vertices),
+                    p.shift,
+                    reference,
+                    buf,
+                )?;
+                Some((g, g.overlap / (b.char_radius[i] + b.char_radius[j])))
+            }
+            ShapeFamily::Disc => {
+                disc_disc(ri, b.radius[i], rj, b.radius[j]).map(|g| (g, g.overlap))
+            }
+        }
+    }
+
+    /// Contact stage: zero the force accumulators, then geometry and law for every listed pair,
+    /// through the pair kernel specialised for this scene's features.
+    pub(super) fn contact_forces(&mut self) {
+        let n = self.bodies.len();
+        self.scratch.force.clear();
+        self.scratch.force.resize(n, Vec3::zeros());
+        let f = self.features();
+        if f.geometric && f.rotation {
+            let b = &self.bodies;
+            self.scratch.turn.clear();
+            self.scratch
+                .turn
+                .extend(b.kin.iter().zip(&b.prev_predicted).map(|(q, p)| {
+                    let (s, c) = (q[0].z - p.z).sin_cos();
+                    (c, s)
+                }));
+        }
+        macro_rules! dispatch {
+            ($poly:literal) => {
+                match (f.periodic, f.rotation, f.friction, f.geometric) {
+                    (false, false, false, _) => {
+                        self.pair_kernel::<false, false, false, false, $poly>()
+                    }
+                    (false, false, true, false) => {
+                        self.pair_kernel::<false, false, true, false, $poly>()
+                    }
+                    (false, false, true, true) => {
+                        self.pair_kernel::<false, false, true, true, $poly>()
+                    }
+                    (false, true, false, _) => {
+                        self.pair_kernel::<false, true, false, false, $poly>()
+                    }
+                    (false, true, true, false) => {
+                        self.pair_kernel::<false, true, true, false, $poly>()
+                    }
+                    (false, true, true, true) => {
+                        self.pair_kernel::<false, true, true, true, $poly>()
+                    }
+                    (true, false, false, _) => {
+                        self.pair_kernel::<true, false, false, false, $poly>()
+                    }
+                    (true, false, true, false) => {
+                        self.pair_kernel::<true, false, true, false, $poly>()
+                    }
+                    (true, false, true, true) => {
+                        self.pair_kernel::<true, false, true, true, $poly>()
+                    }
+                    (true, true, false, _) => self.pair_kernel::<true, true, false, false, $poly>(),
+                    (true, true, true, false) => {
+                        self.pair_kernel::<true, true, true, false, $poly>()
+                    }
+                    (true, true, true, true) => self.pair_kernel::<true, true, true, true, $poly>(),
+                }
+            };
+        }
+        match self.family {
+            ShapeFamily::Polygon => {
+                transform_vertices(&self.bodies, &mut self.scratch.world_vertices);
+                dispatch!(true)
+            }
+            ShapeFamily::Disc => dispatch!(false),
+        }
+    }
+
+    /// The contact loop over the Verlet list, monomorphised over the scene's features and shape
+    /// family (`POLY`): geometry, then the law, then accumulation into `scratch.force`.
+    fn pair_kernel<
+        const PERIODIC: bool,
+        const ROT: bool,
+        const FRICTION: bool,
+        const GEOM: bool,
+        const POLY: bool,
+    >(
+        &mut self,
+    ) {
+        let b = &self.bodies;
+        let wv = &self.scratch.world_vertices;
+        let force = &mut self.scratch.force;
+        let clip = &mut self.scratch.clip;
+        let ctx = PairContext {
+            bodies: b,
+            material: self.material,
+            dt: self.dt,
+            turn: &self.scratch.turn,
+        };
+        let kn = self.material.kn;
+        for p in self.neighbors.pairs.iter_mut() {
+            let (i, j) = (p.i as usize, p.j as usize);
+            let shift = if PERIODIC { p.shift } else { Vec2::zeros() };
+            let ri = b.position(i);
+            let rj = b.position(j) + shift;
+            let contact = if POLY {
+                let rsum = b.radius[i] + b.radius[j];
+                if (rj - ri).norm_squared() < rsum * rsum {
+                    let reference = if p.hist.touching {
+                        p.hist.normal
+                    } else {
+                        Vec2::zeros()
+                    };
+                    polygon_polygon(b.pose(i, wv), b.pose(j, wv), shift, reference, clip)
+                        .map(|g| (g, kn * g.overlap / (b.char_radius[i] + b.char_radius[j])))
+                } else {
+                    None
+                }
+            } else {
+                disc_disc(ri, b.radius[i], rj, b.radius[j]).map(|g| (g, kn * g.overlap))
+            };
+            let Some((g, f_el)) = contact else {
+                p.hist = Default::default();
+                continue;
+            };
+            apply_pair::<ROT, FRICTION, GEOM>(&ctx, force, i, j, ri, rj, &g, f_el, &mut p.hist);
+        }
+    }
+}
+
+/// What the pair kernels read besides the pair itself.
+struct PairContext<'a> {
+    bodies: &'a Bodies,
+    material: Material,
+    dt: Real,
+    /// (cos, sin) of each body's predicted turn since the previous step (geometric spring only).
+    turn: &'a [(Real, Real)],
+}
+
+/// Relative velocity, spring increment, law and accumulation for one touching pair; `rj`
+/// includes the periodic image shift.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn apply_pair<const ROT: bool, const FRICTION: bool, const GEOM: bool>(
+    ctx: &PairContext,
+    force: &mut [Vec3],
+    i: usize,
+    j: usize,
+    ri: Vec2,
+    rj: Vec2,
+    g: &ContactGeometry,
+    f_el: Real,
+    hist: &mut ContactHistory,
+) {
+    let (b, mat) = (ctx.bodies, &ctx.material);
+    let li = g.branch_i;
+    let lj = li + ri - rj;
+    let (di, dj) = (b.kin[i][1], b.kin[j][1]);
+    let mut vc = Vec2::new(di.x - dj.x, di.y - dj.y);
+    if ROT {
+        vc += cross_scalar(di.z, li) - cross_scalar(dj.z, lj);
+    }
+    let dxi = if !FRICTION {
+        0.0
+    } else if GEOM {
+        let (pi, pj) = (b.prev_predicted[i], b.prev_predicted[j]);
+        let (qi, qj) = (b.kin[i][0], b.kin[j][0]);
+        let mut disp = Vec2::new(qi.x - pi.x - (qj.x - pj.x), qi.y - pi.y - (qj.y - pj.y));
+        if ROT {
+            disp += rotation_chord(ctx.turn[i], li) - rotation_chord(ctx.turn[j], lj);
+        }
+        disp.dot(&g.tangent)
+    } else {
+        vc.dot(&g.tangent) * ctx.dt
+    };
+    let m_r = reduced_mass(b.inv_mass[i], b.inv_mass[j], b.mass[i], b.mass[j]);
+    let f = pair_force::<FRICTION>(mat, f_el, m_r, g, vc, dxi, hist);
+    force[i] += Vec3::new(f.x, f.y, cross(li, f));
+    force[j] -= Vec3::new(f.x, f.y, cross(lj, f));
+}
+
+/// Displacement of a material point now at branch `l` caused by turning the body by Δθ, given
+/// as (cos Δθ, sin Δθ): l − R(−Δθ) l.
+#[inline(always)]
+fn rotation_chord((c, s): (Real, Real), l: Vec2) -> Vec2 {
+    l - crate::math::rotate(l, c, -s)
+}
