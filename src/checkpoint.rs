@@ -113,7 +113,7 @@ pub fn write(dir: &Path, world: &World) -> Result<Written, CheckpointError> {
         move |source| CheckpointError::Io { path, source }
     };
     std::fs::create_dir_all(dir).map_err(io(dir))?;
-    let path = dir.join(file_name(world.step));
+    let path = dir.join(file_name(world.step_count()));
     let payload = snapshot::encode(world).map_err(|source| CheckpointError::Snapshot {
         path: path.clone(),
         source,
@@ -125,7 +125,7 @@ pub fn write(dir: &Path, world: &World) -> Result<Written, CheckpointError> {
     bytes.extend_from_slice(&(payload.len() as u64).to_le_bytes());
     bytes.extend_from_slice(&crc.to_le_bytes());
     bytes.extend_from_slice(&payload);
-    let tmp = dir.join(format!(".ckpt-{:012}.tmp", world.step));
+    let tmp = dir.join(format!(".ckpt-{:012}.tmp", world.step_count()));
     {
         let mut f = std::fs::File::create(&tmp).map_err(io(&tmp))?;
         f.write_all(&bytes).map_err(io(&tmp))?;

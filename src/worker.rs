@@ -148,11 +148,11 @@ pub fn sample(w: &World, height: f64) -> Sample {
     let e = kinetic_energy(w);
     let c = contact_summary(w);
     let t = w.time();
-    let (bottom, top) = (w.blocks.first(), w.blocks.last());
+    let (bottom, top) = (w.blocks().first(), w.blocks().last());
     let dx = top.map_or(0.0, |b| b.displacement(t)) - bottom.map_or(0.0, |b| b.displacement(t));
-    let f = top.map(|b| b.force).unwrap_or_default();
+    let f = top.map(|b| b.force()).unwrap_or_default();
     Sample {
-        step: w.step,
+        step: w.step_count(),
         time: t,
         strain: dx / height,
         kinetic_energy: e.total(),
@@ -191,27 +191,27 @@ fn work(
         .with_context(|| format!("run {}: stored parameters do not parse", run.id))?;
     let plan = plan(&spec, run);
     let mut world = restore(rt, store, run, &spec, dir)?;
-    if world.step >= plan.total {
+    if world.step_count() >= plan.total {
         // The final checkpoint is committed: the run is done whatever its status says.
         rt.block_on(store.set_status(run.id, RunStatus::Done, None))?;
         return Ok(Outcome::Done);
     }
     let fault = fault_step(run);
     let mut pending: Vec<Sample> = Vec::new();
-    if world.step == 0 {
+    if world.step_count() == 0 {
         pending.push(sample(&world, plan.height));
     }
     tracing::info!(
         run = run.id,
-        step = world.step,
+        step = world.step_count(),
         total = plan.total,
         "running"
     );
     let mut last_checkpoint = Instant::now();
     let mut last_beat = Instant::now();
-    while world.step < plan.total {
+    while world.step_count() < plan.total {
         world.step();
-        let step = world.step;
+        let step = world.step_count();
         if fault == Some(step) {
             panic!("injected fault at step {step} (POLYDEM_FAULT_PANIC_AT_STEP)");
         }
@@ -223,13 +223,7 @@ fn work(
                 .is_some_and(|d| last_checkpoint.elapsed() >= d)
             || step == plan.total
             || stopping;
-        if (sampling || due)
-            && !world
-                .bodies
-                .kin
-                .iter()
-                .all(|d| d[0].iter().all(|x| x.is_finite()))
-        {
+        if (sampling || due) && !world.is_finite() {
             bail!(
                 "run {}: the simulation blew up before step {step} (non-finite positions); reduce numerics.dt or check the material",
                 run.id
@@ -273,8 +267,8 @@ fn commit(
         .with_context(|| format!("run {}: writing a checkpoint", run.id))?;
     let row = CheckpointRow {
         run_id: run.id,
-        step: world.step,
-        path: checkpoint::file_name(world.step),
+        step: world.step_count(),
+        path: checkpoint::file_name(world.step_count()),
         bytes: written.bytes,
         checksum: written.checksum,
     };
@@ -301,7 +295,7 @@ fn restore(
     for (k, row) in rows.iter().enumerate() {
         let path = dir.join(&row.path);
         match checkpoint::read(&path) {
-            Ok(w) if w.step == row.step => {
+            Ok(w) if w.step_count() == row.step => {
                 if k > 0 {
                     tracing::warn!(
                         run = run.id,
@@ -310,14 +304,14 @@ fn restore(
                     );
                     rt.block_on(store.discard_after(run.id, Some(row.step)))?;
                 }
-                tracing::info!(run = run.id, step = w.step, "resumed from {}", path.display());
+                tracing::info!(run = run.id, step = w.step_count(), "resumed from {}", path.display());
                 return Ok(w);
             }
             Ok(w) => tracing::warn!(
                 run = run.id,
                 "checkpoint {} holds step {} instead of {}; falling back to the previous one",
                 path.display(),
-                w.step,
+                w.step_count(),
                 row.step
             ),
             Err(e) if e.is_damage() => tracing::warn!(

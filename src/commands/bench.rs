@@ -94,14 +94,14 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
             }
             geom = geom.min(g0.elapsed().as_secs_f64() * block as f64 / block.min(50) as f64);
         }
-        let n = w.bodies.len() as f64;
+        let n = w.bodies().len() as f64;
         let total = t.integration + t.neighbors + t.contacts + t.boundaries;
         let pct = |x: f64| 100.0 * x / total;
         println!(
             "{:<30} {:>6} {:>9.2} {:>9.2} {:>12.3e}  {:>6.1} {:>6.1} {:>6.1} {:>6.1} {:>6.1}",
             name,
-            w.bodies.len(),
-            w.neighbors.pairs.len() as f64 / n,
+            w.bodies().len(),
+            w.neighbors().pairs.len() as f64 / n,
             contacts as f64 / n,
             n * block as f64 / wall,
             pct(t.neighbors),

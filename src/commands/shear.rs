@@ -38,9 +38,9 @@ pub fn config(args: &ShearArgs) -> SlowShearConfig {
 fn print_sample(w: &World, height: f64) {
     let e = kinetic_energy(w);
     let c = contact_summary(w);
-    let top = w.blocks.last().map(|b| b.force).unwrap_or_default();
+    let top = w.blocks().last().map(|b| b.force()).unwrap_or_default();
     let gamma = w
-        .blocks
+        .blocks()
         .iter()
         .map(|b| b.displacement(w.time()))
         .fold(0.0, |a: f64, d| a.max(d))
@@ -48,7 +48,7 @@ fn print_sample(w: &World, height: f64) {
         / height;
     println!(
         "{}\t{:.6e}\t{:.6e}\t{:.6e}\t{:.6e}\t{}\t{:.4}\t{:.6e}\t{:.6e}",
-        w.step,
+        w.step_count(),
         w.time(),
         gamma,
         e.total(),

@@ -175,8 +175,6 @@ pub struct SceneBuilder {
     pub loads: Vec<BodyLoad>,
     /// Verlet skin as a fraction of the mean halo radius.
     pub skin_fraction: Real,
-    /// Seed of the run's random stream.
-    pub seed: u64,
 }
 
 impl SceneBuilder {
@@ -193,7 +191,6 @@ impl SceneBuilder {
             periodic: Periodic::default(),
             loads: Vec::new(),
             skin_fraction: 0.2,
-            seed: 0,
         }
     }
 
@@ -215,7 +212,9 @@ impl SceneBuilder {
         self.material.density * self.material.thickness * area
     }
 
-    /// Build the world.
+    /// Build the world. Checks run in this order and the first failure is returned: density and
+    /// thickness, at least one particle, material, each particle (finite pose, one shape
+    /// family), block members, periodic lengths, Δt.
     pub fn build(self) -> Result<World, SceneError> {
         let m = &self.material;
         if !(m.density.is_finite() && m.density > 0.0) {
@@ -233,6 +232,40 @@ impl SceneBuilder {
         };
         let mean_mass = self.mean_mass();
         let material = Material::new(m.kn, m.kt_over_kn, m.mu, m.damping, m.nu_b, mean_mass)?;
+        let mut b = self.bodies(family)?;
+        let blocks = self.driven_blocks(&mut b)?;
+        let n = b.len();
+        let mean_radius = b.radius.iter().sum::<Real>() / n as Real;
+        let skin = self.skin_fraction * mean_radius;
+        let rmax = b.radius.iter().copied().fold(0.0, Real::max);
+        self.check_periodic(2.0 * rmax + skin)?;
+        let tc = contact_time(material.kn, 0.5 * mean_mass, material.nu_n);
+        let dt = match self.dt {
+            TimeStep::Seconds(dt) => dt,
+            TimeStep::FractionOfContactTime(f) => f * tc,
+        };
+        if !(dt.is_finite() && dt > 0.0) {
+            return Err(out_of_range("dt", dt, "Δt > 0 s"));
+        }
+        Ok(World::from_parts(
+            family,
+            material,
+            self.tangential,
+            self.integrator,
+            dt,
+            b,
+            skin,
+            self.walls,
+            blocks,
+            self.periodic,
+            self.loads,
+        ))
+    }
+
+    /// The particles as [`Bodies`], all free; every particle must have a finite pose and be of
+    /// `family`.
+    fn bodies(&self, family: ShapeFamily) -> Result<Bodies, SceneError> {
+        let m = &self.material;
         let mut b = Bodies::default();
         b.vertex_start.push(0);
         let rho_t = m.density * m.thickness;
@@ -282,6 +315,12 @@ impl SceneBuilder {
             b.char_radius.push((area / std::f64::consts::PI).sqrt());
             b.group.push(0);
         }
+        Ok(b)
+    }
+
+    /// The driven blocks, marking their members in `b` (group id, translation and rotation
+    /// handed to the block) and recording their reference poses.
+    fn driven_blocks(&self, b: &mut Bodies) -> Result<Vec<DrivenBlock>, SceneError> {
         let n = b.len();
         let mut blocks = Vec::new();
         for (bi, (members, vx, vertical)) in self.blocks.iter().enumerate() {
@@ -319,10 +358,12 @@ impl SceneBuilder {
                 force: Vec2::zeros(),
             });
         }
-        let mean_radius = b.radius.iter().sum::<Real>() / n as Real;
-        let skin = self.skin_fraction * mean_radius;
-        let rmax = b.radius.iter().copied().fold(0.0, Real::max);
-        let range = 2.0 * rmax + skin;
+        Ok(blocks)
+    }
+
+    /// Each periodic length must exceed twice the interaction `range` (2 R_max + skin) so that
+    /// the minimum image of a pair is unique (Sec. 2.6.2).
+    fn check_periodic(&self, range: Real) -> Result<(), SceneError> {
         for (name, l) in [
             ("periodic length x", self.periodic.lx),
             ("periodic length y", self.periodic.ly),
@@ -340,28 +381,7 @@ impl SceneBuilder {
                 }
             }
         }
-        let tc = contact_time(material.kn, 0.5 * mean_mass, material.nu_n);
-        let dt = match self.dt {
-            TimeStep::Seconds(dt) => dt,
-            TimeStep::FractionOfContactTime(f) => f * tc,
-        };
-        if !(dt.is_finite() && dt > 0.0) {
-            return Err(out_of_range("dt", dt, "Δt > 0 s"));
-        }
-        Ok(World::from_parts(
-            family,
-            material,
-            self.tangential,
-            self.integrator,
-            dt,
-            b,
-            skin,
-            self.walls,
-            blocks,
-            self.periodic,
-            self.loads,
-            ChaCha8Rng::seed_from_u64(self.seed),
-        ))
+        Ok(())
     }
 }
 
@@ -397,7 +417,7 @@ pub struct SlowShearConfig {
     pub axis: StretchAxis,
     /// Random rotation of each polygon (HR/VR samples).
     pub random_rotation: bool,
-    /// Seed of the tessellation and of the run.
+    /// Seed of the tessellation and of the random rotations.
     pub seed: u64,
     /// Material.
     pub material: MaterialSpec,
@@ -483,7 +503,6 @@ pub fn slow_shear(cfg: &SlowShearConfig) -> Result<World, SceneError> {
         lx: Some(t.width),
         ly: None,
     };
-    sb.seed = cfg.seed;
     let mut bottom = Vec::new();
     let mut top = Vec::new();
     for (k, cell) in t.cells.iter().enumerate() {
@@ -537,7 +556,6 @@ pub fn dense_polygon_packing(
         lx: Some(t.width),
         ly: Some(t.height),
     };
-    sb.seed = seed;
     for (k, cell) in t.cells.iter().enumerate() {
         let (mut poly, c) = ConvexPolygon::from_world(cell)
             .map_err(|source| SceneError::Shape { index: k, source })?;
@@ -588,7 +606,6 @@ pub fn dense_disc_packing(
         ly: Some(side),
     };
     sb.material.nu_b = 200.0;
-    sb.seed = seed;
     for k in 0..n {
         let r = if k % 2 == 0 { r1 } else { r2 };
         let pos = Vec2::new(rng.random::<Real>() * side, rng.random::<Real>() * side);
@@ -598,12 +615,15 @@ pub fn dense_disc_packing(
     }
     let mut w = sb.build()?;
     w.run(3000);
-    w.material.nu_b = 0.0;
-    for d in w.bodies.kin.iter_mut() {
-        d[1] = Vec3::new(
-            (rng.random::<Real>() - 0.5) * speed,
-            (rng.random::<Real>() - 0.5) * speed,
-            (rng.random::<Real>() - 0.5) * speed / r1,
+    w.material_mut().nu_b = 0.0;
+    for k in 0..n {
+        w.set_velocity(
+            k,
+            Vec3::new(
+                (rng.random::<Real>() - 0.5) * speed,
+                (rng.random::<Real>() - 0.5) * speed,
+                (rng.random::<Real>() - 0.5) * speed / r1,
+            ),
         );
     }
     Ok(w)

@@ -37,8 +37,8 @@ fn square_bounces_off_a_wall() {
         ));
         let mut w = sb.build().unwrap();
         w.run(20_000);
-        let v = w.bodies.velocity(0);
-        let m = w.bodies.mass[0];
+        let v = w.bodies().velocity(0);
+        let m = w.bodies().mass(0);
         // Two vertices: stiffness 2 k_n, damping 2 m ν → m ẍ = −2k x − 2 m ν ẋ.
         let (k2, c) = (2.0e5, 2.0 * nu);
         let omega = (k2 / m - c * c / 4.0).sqrt();
@@ -50,7 +50,7 @@ fn square_bounces_off_a_wall() {
             v.y / 0.1
         );
         assert!(
-            v.x.abs() < 1e-12 && w.bodies.kin[0][1].z.abs() < 1e-9,
+            v.x.abs() < 1e-12 && w.bodies().angular_velocity(0).abs() < 1e-9,
             "symmetric bounce got sideways motion"
         );
     }
@@ -91,11 +91,11 @@ fn stress_controlled_wall_reaches_its_pressure() {
     ));
     let mut w = sb.build().unwrap();
     w.run(100_000);
-    let top = &w.walls[1];
+    let top = &w.walls()[1];
     assert!(
-        (top.load - p * len).abs() < 1e-6 * p * len,
+        (top.load() - p * len).abs() < 1e-6 * p * len,
         "wall load {} vs p L = {}",
-        top.load,
+        top.load(),
         p * len
     );
     assert!(
@@ -105,17 +105,17 @@ fn stress_controlled_wall_reaches_its_pressure() {
     );
     // Two vertices on each wall share the load: δ = pL / (2 k_n) at top and bottom.
     let delta = p * len / 2.0e5;
-    let gap = -top.offset() - w.walls[0].offset();
+    let gap = -top.offset() - w.walls()[0].offset();
     assert!(
         (gap - (0.01 - 2.0 * delta)).abs() < 1e-9,
         "gap {gap} vs {}",
         0.01 - 2.0 * delta
     );
-    let side = &w.walls[2];
+    let side = &w.walls()[2];
     assert_eq!(side.offset(), -0.05 + 1e-3 * w.time());
     // The side walls' span form: distance between two facing walls.
     assert_eq!(
-        polydem_engine::boundary::wall::separation(&w.walls[0], &w.walls[1]),
+        polydem_engine::boundary::wall::separation(&w.walls()[0], &w.walls()[1]),
         gap
     );
 }
@@ -153,21 +153,21 @@ fn loaded_driven_block_carries_its_normal_force() {
     ));
     let mut w = sb.build().unwrap();
     w.run(100_000);
-    let top = &w.blocks[1];
+    let top = &w.blocks()[1];
     assert!(
-        (top.force.y - load).abs() < 1e-6 * load,
+        (top.force().y - load).abs() < 1e-6 * load,
         "block carries {} of {load}",
-        top.force.y
+        top.force().y
     );
-    let x0 = w.blocks[1].reference[0].0.x;
-    assert_eq!(w.bodies.position(2).x, x0 + 1e-4 * w.time());
-    assert_eq!(w.bodies.kin[2][0].z, 0.0, "a driven block must not rotate");
+    let x0 = w.blocks()[1].reference()[0].0.x;
+    assert_eq!(w.bodies().position(2).x, x0 + 1e-4 * w.time());
+    assert_eq!(w.bodies().angle(2), 0.0, "a driven block must not rotate");
     // The middle particle is dragged by friction but held by the bottom block: F_s on the top
     // block is what the spring transmits, below μ F_n.
     assert!(
-        top.force.x.abs() <= 0.5 * load * 1.0001,
+        top.force().x.abs() <= 0.5 * load * 1.0001,
         "F_s = {} exceeds μ F_n",
-        top.force.x
+        top.force().x
     );
 }
 
@@ -179,16 +179,9 @@ fn shear_cell_is_invariant_under_a_shift_across_the_seam() {
     cfg.shear_rate *= 400.0;
     let mut a = slow_shear(&cfg).unwrap();
     let mut b = slow_shear(&cfg).unwrap();
-    let l = b.periodic.lx.unwrap();
+    let l = b.periodic().lx.unwrap();
     let shift = l / 3.0 + 1e-4;
-    for d in b.bodies.kin.iter_mut() {
-        d[0].x += shift;
-    }
-    for blk in b.blocks.iter_mut() {
-        for r in blk.reference.iter_mut() {
-            r.0.x += shift;
-        }
-    }
+    b.translate(Vec2::new(shift, 0.0));
     for _ in 0..10 {
         a.run(300);
         b.run(300);
@@ -197,13 +190,13 @@ fn shear_cell_is_invariant_under_a_shift_across_the_seam() {
         assert!(
             (ea - eb).abs() <= 1e-6 * ea,
             "E_k {ea} vs {eb} at step {}",
-            a.step
+            a.step_count()
         );
         assert!((ca.stored_energy - cb.stored_energy).abs() <= 1e-6 * ca.stored_energy);
         assert_eq!(ca.contacts, cb.contacts);
     }
     let seam_pairs = a
-        .neighbors
+        .neighbors()
         .pairs
         .iter()
         .filter(|p| p.shift.x != 0.0 && p.hist.touching)

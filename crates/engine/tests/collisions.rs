@@ -32,10 +32,10 @@ fn head_on(eps: Real, integrator: Integrator) -> (Real, Real, Real) {
     ));
     sb.integrator = integrator;
     let mut w = sb.clone().build().unwrap();
-    let m = w.bodies.mass[0];
+    let m = w.bodies().mass(0);
     let nu = viscosity_from_restitution(eps, kn, m / 2.0);
     let tc = contact_time(kn, m / 2.0, nu);
-    w.dt = tc / 2000.0;
+    w.set_dt(tc / 2000.0);
     let p0 = momentum(&w);
     let mut t_in = None;
     let mut t_out = None;
@@ -47,7 +47,7 @@ fn head_on(eps: Real, integrator: Integrator) -> (Real, Real, Real) {
             "momentum drift {:?}",
             pm - p0
         );
-        let touching = w.neighbors.pairs.iter().any(|p| p.hist.touching);
+        let touching = w.neighbors().pairs.iter().any(|p| p.hist.touching);
         if touching && t_in.is_none() {
             t_in = Some(w.time());
         }
@@ -57,7 +57,7 @@ fn head_on(eps: Real, integrator: Integrator) -> (Real, Real, Real) {
         }
     }
     let dur = t_out.unwrap() - t_in.unwrap();
-    let vrel = w.bodies.velocity(1).x - w.bodies.velocity(0).x;
+    let vrel = w.bodies().velocity(1).x - w.bodies().velocity(0).x;
     (vrel / (2.0 * v0), dur, tc)
 }
 
@@ -100,11 +100,11 @@ fn frictionless_undamped_polygon_collision_conserves_energy() {
         let mut touched = false;
         for _ in 0..40_000 {
             w.step();
-            touched |= w.neighbors.pairs.iter().any(|p| p.hist.touching);
+            touched |= w.neighbors().pairs.iter().any(|p| p.hist.touching);
         }
         assert!(touched, "the polygons never collided");
         assert!(
-            !w.neighbors.pairs.iter().any(|p| p.hist.touching),
+            !w.neighbors().pairs.iter().any(|p| p.hist.touching),
             "still in contact"
         );
         let e1 = kinetic(&w);
@@ -137,13 +137,13 @@ fn oblique_polygon_collision_conserves_momentum() {
     let mut w = sb.build().unwrap();
     let p0 = momentum(&w);
     let scale: Real = (0..2)
-        .map(|k| w.bodies.mass[k] * w.bodies.velocity(k).norm())
+        .map(|k| w.bodies().mass(k) * w.bodies().velocity(k).norm())
         .sum();
     let l0 = angular_momentum(&w);
     let mut touched = false;
     for _ in 0..20_000 {
         w.step();
-        touched |= w.neighbors.pairs.iter().any(|p| p.hist.touching);
+        touched |= w.neighbors().pairs.iter().any(|p| p.hist.touching);
         let pm = momentum(&w);
         assert!(
             (pm - p0).norm() <= 1e-14 * scale,
@@ -160,12 +160,12 @@ fn oblique_polygon_collision_conserves_momentum() {
 }
 
 fn angular_momentum(w: &polydem_engine::World) -> Real {
-    let b = &w.bodies;
+    let b = &w.bodies();
     (0..b.len())
         .map(|k| {
             let r = b.position(k);
             let v = b.velocity(k);
-            b.mass[k] * (r.x * v.y - r.y * v.x) + b.inertia[k] * b.kin[k][1].z
+            b.mass(k) * (r.x * v.y - r.y * v.x) + b.inertia(k) * b.angular_velocity(k)
         })
         .sum()
 }

@@ -43,7 +43,7 @@ fn assert_resume_exact(make: impl Fn() -> World, split: u64, total: u64) {
         );
     }
     let springs = a
-        .neighbors
+        .neighbors()
         .pairs
         .iter()
         .filter(|p| p.hist.touching && p.hist.xi != 0.0)

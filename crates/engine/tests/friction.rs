@@ -43,15 +43,15 @@ fn block_on_block(
         kind: LoadKind::Force(Vec2::new(ft_over_fn * fn_load, -fn_load)),
     });
     let mut w = sb.build().unwrap();
-    let x0 = w.bodies.position(1).x;
+    let x0 = w.bodies().position(1).x;
     w.run(steps);
-    let sliding = w.neighbors.pairs[0].hist.sliding;
+    let sliding = w.neighbors().pairs[0].hist.sliding;
     (
-        w.bodies.velocity(1).x,
-        w.bodies.position(1).x - x0,
+        w.bodies().velocity(1).x,
+        w.bodies().position(1).x - x0,
         sliding,
-        w.material.nu_t,
-        w.bodies.mass[1],
+        w.material().nu_t,
+        w.bodies().mass(1),
     )
 }
 

@@ -81,23 +81,21 @@ fn engine_oscillator_error(integrator: Integrator, steps_per_period: usize) -> R
         kind: LoadKind::Force(Vec2::new(-force, 0.0)),
     });
     let mut w = sb.build().unwrap();
-    let m = w.bodies.mass[1];
+    let m = w.bodies().mass(1);
     let omega = (kn / m).sqrt();
     let period = 2.0 * std::f64::consts::PI / omega;
-    w.dt = period / steps_per_period as Real;
+    w.set_dt(period / steps_per_period as Real);
     // Gear starts from consistent derivatives: a = −ω² (x − x_eq), etc.
     let x_eq = 2.0 * r - delta0;
-    let u = w.bodies.kin[1][0].x - x_eq;
+    let u = w.bodies().position(1).x - x_eq;
+    w.set_derivative(1, 2, Vec3::new(-omega * omega * u, 0.0, 0.0));
     if integrator == Integrator::Gear5 {
-        w.bodies.kin[1][2].x = -omega * omega * u;
-        w.bodies.kin[1][4].x = omega.powi(4) * u;
-    } else {
-        w.bodies.kin[1][2].x = -omega * omega * u;
+        w.set_derivative(1, 4, Vec3::new(omega.powi(4) * u, 0.0, 0.0));
     }
     // 3¼ periods: at whole periods Verlet's phase error cancels to fourth order.
     w.run(13 * steps_per_period as u64 / 4);
     let exact = x_eq + u * (omega * w.time()).cos();
-    (w.bodies.position(1).x - exact).abs() / amp
+    (w.bodies().position(1).x - exact).abs() / amp
 }
 
 #[test]

@@ -19,32 +19,32 @@ fn overlapping(
     shift: Vec2,
     buf: &mut ClipBuffer,
 ) -> bool {
-    let b = &w.bodies;
+    let b = &w.bodies();
     let (ri, rj) = (b.position(i), b.position(j) + shift);
-    match w.family {
+    match w.family() {
         ShapeFamily::Polygon => {
             let pose = |k: usize| PolygonPose {
                 vertices: &verts[k],
                 centroid: b.position(k),
-                area: b.area[k],
+                area: b.area(k),
             };
             polygon_polygon(pose(i), pose(j), shift, Vec2::zeros(), buf).is_some()
         }
-        ShapeFamily::Disc => disc_disc(ri, b.radius[i], rj, b.radius[j]).is_some(),
+        ShapeFamily::Disc => disc_disc(ri, b.radius(i), rj, b.radius(j)).is_some(),
     }
 }
 
 /// Check one state: list-found overlapping pairs == brute-force overlapping pairs, and every
 /// halo-overlapping pair is in the list. Returns the number of overlapping pairs.
 fn check(w: &World, buf: &mut ClipBuffer) -> usize {
-    let b = &w.bodies;
-    let verts: Vec<Vec<Vec2>> = match w.family {
+    let b = &w.bodies();
+    let verts: Vec<Vec<Vec2>> = match w.family() {
         ShapeFamily::Polygon => (0..b.len()).map(|k| w.world_vertices(k)).collect(),
         ShapeFamily::Disc => Vec::new(),
     };
-    let listed: BTreeSet<(u32, u32)> = w.neighbors.pairs.iter().map(|p| (p.i, p.j)).collect();
+    let listed: BTreeSet<(u32, u32)> = w.neighbors().pairs.iter().map(|p| (p.i, p.j)).collect();
     let from_list: BTreeSet<(u32, u32)> = w
-        .neighbors
+        .neighbors()
         .pairs
         .iter()
         .filter(|p| overlapping(w, &verts, p.i as usize, p.j as usize, p.shift, buf))
@@ -54,13 +54,13 @@ fn check(w: &World, buf: &mut ClipBuffer) -> usize {
     for i in 0..b.len() {
         for j in i + 1..b.len() {
             let d = b.position(j) - b.position(i);
-            let shift = w.periodic.image_shift(d);
-            let halo = b.radius[i] + b.radius[j];
+            let shift = w.periodic().image_shift(d);
+            let halo = b.radius(i) + b.radius(j);
             if (d + shift).norm() < halo {
                 assert!(
                     listed.contains(&(i as u32, j as u32)),
                     "halo pair ({i},{j}) missing at step {}",
-                    w.step
+                    w.step_count()
                 );
                 if overlapping(w, &verts, i, j, shift, buf) {
                     brute.insert((i as u32, j as u32));
@@ -68,19 +68,19 @@ fn check(w: &World, buf: &mut ClipBuffer) -> usize {
             }
         }
     }
-    assert_eq!(from_list, brute, "step {}", w.step);
+    assert_eq!(from_list, brute, "step {}", w.step_count());
     brute.len()
 }
 
 fn run_and_check(mut w: World, steps: usize) {
     let mut buf = ClipBuffer::default();
-    let (lx, ly) = (w.periodic.lx.unwrap(), w.periodic.ly.unwrap());
+    let (lx, ly) = (w.periodic().lx.unwrap(), w.periodic().ly.unwrap());
     let mut seen = 0;
     for _ in 0..steps {
         w.step();
         seen += check(&w, &mut buf);
     }
-    let b = &w.bodies;
+    let b = &w.bodies();
     let crossed = (0..b.len())
         .filter(|&k| {
             let r = b.position(k);
@@ -92,9 +92,9 @@ fn run_and_check(mut w: World, steps: usize) {
         "only {crossed} particles crossed a seam"
     );
     assert!(
-        w.neighbors.builds > 10,
+        w.neighbors().builds > 10,
         "the list was rebuilt only {} times",
-        w.neighbors.builds
+        w.neighbors().builds
     );
     assert!(seen > steps, "too few contacts to be a test: {seen}");
 }

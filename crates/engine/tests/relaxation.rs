@@ -66,14 +66,14 @@ fn relaxation_time(model: TangentialModel, loading: Loading, dt_over_tc: Real) -
     sb.particles.push(j);
     sb.loads.push(BodyLoad { body: 1, kind });
     let mut w = sb.build().unwrap();
-    let m = w.bodies.mass[1];
-    let tc = contact_time(kn, m / 2.0, w.material.nu_n);
-    w.dt = dt_over_tc * tc;
+    let m = w.bodies().mass(1);
+    let tc = contact_time(kn, m / 2.0, w.material().nu_n);
+    w.set_dt(dt_over_tc * tc);
     let big_m = match loading {
         Loading::ThesisNoRotation => m,
         Loading::CentralWithRotation => m / 3.0,
     };
-    let t_r_exact = big_m / (m * w.material.nu_t) / tc;
+    let t_r_exact = big_m / (m * w.material().nu_t) / tc;
     // Envelope: maxima of E_k over windows of 2 t_c (several tangential periods).
     let t_end = 5.0 * t_r_exact;
     let win = (2.0 / dt_over_tc).round() as u64;

@@ -31,23 +31,58 @@ pub enum BlockVertical {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct DrivenBlock {
     /// Member particle indices (ascending).
-    pub members: Vec<u32>,
+    pub(crate) members: Vec<u32>,
     /// Member (x, y, θ) at the reference time t = 0.
-    pub reference: Vec<(Vec2, Real)>,
+    pub(crate) reference: Vec<(Vec2, Real)>,
     /// Prescribed horizontal velocity (m/s).
-    pub vx: Real,
+    pub(crate) vx: Real,
     /// Vertical behaviour.
-    pub vertical: BlockVertical,
+    pub(crate) vertical: BlockVertical,
     /// Integrator state of the vertical displacement Y from the reference.
-    pub state: [Real; 6],
+    pub(crate) state: [Real; 6],
     /// Total contact force on the members at the last step: (F_s, F_n) = (Σf_x, Σf_y).
-    pub force: Vec2,
+    pub(crate) force: Vec2,
 }
 
 impl DrivenBlock {
     /// Horizontal displacement D_x at time `t`.
     pub fn displacement(&self, t: Real) -> Real {
         self.vx * t
+    }
+
+    /// Total contact force on the members at the last step: (F_s, F_n) = (Σf_x, Σf_y) (N).
+    pub fn force(&self) -> Vec2 {
+        self.force
+    }
+
+    /// Member particle indices (ascending).
+    pub fn members(&self) -> &[u32] {
+        &self.members
+    }
+
+    /// Member (position, angle) at the reference time t = 0.
+    pub fn reference(&self) -> &[(Vec2, Real)] {
+        &self.reference
+    }
+
+    /// Prescribed horizontal velocity v_x (m/s).
+    pub fn velocity_x(&self) -> Real {
+        self.vx
+    }
+
+    /// Vertical behaviour.
+    pub fn vertical(&self) -> BlockVertical {
+        self.vertical
+    }
+
+    /// Vertical displacement Y from the reference (m): 0 for a fixed block.
+    pub fn vertical_displacement(&self) -> Real {
+        self.state[0]
+    }
+
+    /// Integrator state of Y: derivatives Y, Ẏ, Ÿ, … (unscaled, Sec. 2.3).
+    pub fn derivatives(&self) -> &[Real; 6] {
+        &self.state
     }
 
     /// Predictor stage of the vertical displacement Y; a fixed block stays at Y = 0.

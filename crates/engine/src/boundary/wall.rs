@@ -48,16 +48,16 @@ pub enum WallLength {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Wall {
     /// Unit normal pointing into the domain.
-    pub normal: Vec2,
+    pub(crate) normal: Vec2,
     /// Integrator state of the offset s (n̂·x = s on the wall): derivatives s, ṡ, s̈, …
-    pub state: [Real; 6],
+    pub(crate) state: [Real; 6],
     /// How the wall moves.
-    pub control: WallControl,
+    pub(crate) control: WallControl,
     /// Normal force the particles exerted on the wall at the last step (N), along −n̂ positive.
-    pub load: Real,
+    pub(crate) load: Real,
     /// Offset at t = 0: a strain-controlled wall sits at `origin + v t`, computed from the time
     /// (never accumulated, so it does not depend on how a run is split).
-    pub origin: Real,
+    pub(crate) origin: Real,
 }
 
 impl Wall {
@@ -78,10 +78,31 @@ impl Wall {
     }
 
     /// Set the prescribed state of a strain-controlled wall at time `t`; no-op otherwise.
-    pub fn apply_prescribed(&mut self, t: Real) {
+    pub(crate) fn apply_prescribed(&mut self, t: Real) {
         if let WallControl::Velocity(v) = self.control {
             self.state = [self.origin + v * t, v, 0.0, 0.0, 0.0, 0.0];
         }
+    }
+
+    /// Unit normal n̂, pointing into the domain.
+    pub fn normal(&self) -> Vec2 {
+        self.normal
+    }
+
+    /// How the wall moves.
+    pub fn control(&self) -> WallControl {
+        self.control
+    }
+
+    /// Normal force the particles exerted on the wall at the last step (N), positive when they
+    /// push it outwards (along −n̂).
+    pub fn load(&self) -> Real {
+        self.load
+    }
+
+    /// Integrator state of the offset: derivatives s, ṡ, s̈, … (unscaled, Sec. 2.3).
+    pub fn derivatives(&self) -> &[Real; 6] {
+        &self.state
     }
 
     /// Current offset s.

@@ -10,29 +10,29 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, Default, Serialize, Deserialize)]
 pub struct Bodies {
     /// Integrator state per body: derivatives 0..5 of (x, y, θ); positions are never wrapped.
-    pub kin: Vec<[Vec3; 6]>,
+    pub(crate) kin: Vec<[Vec3; 6]>,
     /// Mass m = ρ A t (kg).
-    pub mass: Vec<Real>,
+    pub(crate) mass: Vec<Real>,
     /// Polar moment of inertia I (kg m²).
-    pub inertia: Vec<Real>,
+    pub(crate) inertia: Vec<Real>,
     /// 1/m, or 0 when translation is disabled.
-    pub inv_mass: Vec<Real>,
+    pub(crate) inv_mass: Vec<Real>,
     /// 1/I, or 0 when rotation is disabled.
-    pub inv_inertia: Vec<Real>,
+    pub(crate) inv_inertia: Vec<Real>,
     /// Halo radius R (polygons) or radius a (discs).
-    pub radius: Vec<Real>,
+    pub(crate) radius: Vec<Real>,
     /// Area A_p (m²).
-    pub area: Vec<Real>,
+    pub(crate) area: Vec<Real>,
     /// c = sqrt(A_p/π), entering l_c = c_i + c_j (Eq. 2.3).
-    pub char_radius: Vec<Real>,
+    pub(crate) char_radius: Vec<Real>,
     /// Rigid-group id: 0 for free bodies, b + 1 for members of driven block b.
-    pub group: Vec<u32>,
+    pub(crate) group: Vec<u32>,
     /// Offsets into `body_vertices`: body k owns `vertex_start[k]..vertex_start[k+1]`.
-    pub vertex_start: Vec<u32>,
+    pub(crate) vertex_start: Vec<u32>,
     /// Polygon vertices in body frames (empty for discs).
-    pub body_vertices: Vec<Vec2>,
+    pub(crate) body_vertices: Vec<Vec2>,
     /// Predicted (x, y, θ) of the previous step: the geometric spring's reference (Sec. 6.3).
-    pub prev_predicted: Vec<Vec3>,
+    pub(crate) prev_predicted: Vec<Vec3>,
 }
 
 impl Bodies {
@@ -58,7 +58,51 @@ impl Bodies {
         Vec2::new(self.kin[k][1].x, self.kin[k][1].y)
     }
 
-    /// Body-frame vertices of body k.
+    /// Angle θ of body k (rad): its body frame's turn from the scene's reference orientation.
+    #[inline(always)]
+    pub fn angle(&self, k: usize) -> Real {
+        self.kin[k][0].z
+    }
+
+    /// Angular velocity ω of body k (rad/s).
+    #[inline(always)]
+    pub fn angular_velocity(&self, k: usize) -> Real {
+        self.kin[k][1].z
+    }
+
+    /// The integrator state of body k: derivatives 0..5 of (x, y, θ), unscaled (Sec. 2.3);
+    /// Velocity Verlet carries only the first three, the rest stay zero.
+    pub fn derivatives(&self, k: usize) -> &[Vec3; 6] {
+        &self.kin[k]
+    }
+
+    /// Mass m = ρ A t of body k (kg).
+    pub fn mass(&self, k: usize) -> Real {
+        self.mass[k]
+    }
+
+    /// Polar moment of inertia I of body k about its centroid (kg m²).
+    pub fn inertia(&self, k: usize) -> Real {
+        self.inertia[k]
+    }
+
+    /// Halo radius R of polygon k (largest centroid–vertex distance, Sec. 2.5), or radius a of
+    /// disc k (m).
+    pub fn radius(&self, k: usize) -> Real {
+        self.radius[k]
+    }
+
+    /// Area A_p of body k (m²).
+    pub fn area(&self, k: usize) -> Real {
+        self.area[k]
+    }
+
+    /// Whether body k is a member of a driven block (its motion is prescribed).
+    pub fn is_driven(&self, k: usize) -> bool {
+        self.group[k] != 0
+    }
+
+    /// Body-frame vertices of body k (empty for discs).
     pub fn vertices(&self, k: usize) -> &[Vec2] {
         &self.body_vertices[self.vertex_start[k] as usize..self.vertex_start[k + 1] as usize]
     }
@@ -66,7 +110,7 @@ impl Bodies {
     /// Body k as the polygon contact kernel sees it, with its world vertices taken from
     /// `world_vertices` (all bodies, laid out like `body_vertices`).
     #[inline(always)]
-    pub fn pose<'a>(&self, k: usize, world_vertices: &'a [Vec2]) -> PolygonPose<'a> {
+    pub(crate) fn pose<'a>(&self, k: usize, world_vertices: &'a [Vec2]) -> PolygonPose<'a> {
         PolygonPose {
             vertices: &world_vertices
                 [self.vertex_start[k] as usize..self.vertex_start[k + 1] as usize],
@@ -100,7 +144,7 @@ impl Bodies {
 }
 
 /// World-frame vertices of every polygon, in body order (the layout of `vertex_start`).
-pub fn transform_vertices(b: &Bodies, out: &mut Vec<Vec2>) {
+pub(crate) fn transform_vertices(b: &Bodies, out: &mut Vec<Vec2>) {
     out.clear();
     out.reserve(b.body_vertices.len());
     for k in 0..b.len() {

@@ -37,7 +37,7 @@ impl World {
     /// Geometry of one listed pair at the current positions, oriented like its history, with the
     /// elastic overlap measure δ (A/l_c for polygons). `vertices` are all world-frame vertices in
     /// body order ([`transform_vertices`]; empty for discs).
-    pub fn pair_geometry(
+    pub(crate) fn pair_geometry(
         &self,
         p: &Pair,
         vertices: &[Vec2],

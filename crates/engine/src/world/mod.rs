@@ -1,20 +1,23 @@
 //! The simulation state and the step, which reads as the thesis's algorithm:
 //! predict → neighbours → contact geometry + forces → boundaries → correct.
 //!
-//! Each stage's body lives in the room that owns it: the body-wise predictor and corrector in
-//! [`bodies`], the pair kernel in [`contacts`], walls in [`crate::boundary::wall`], driven blocks
-//! in [`crate::boundary::driven`], external loads and background damping in
-//! [`crate::boundary::loads`].
+//! Each stage's body lives in the room that owns it: the body-wise predictor and corrector next to
+//! [`Bodies`] (`world/bodies.rs`), the pair kernel in `world/contacts.rs`, walls in
+//! [`crate::boundary::wall`], driven blocks in [`crate::boundary::driven`], external loads and
+//! background damping in [`crate::boundary::loads`].
 //!
 //! Everything a continuation reads is in [`World`] and serialisable; the `scratch` part is
-//! rebuilt from it at every step, so a deserialised world continues bitwise identically.
+//! rebuilt from it at every step, so a deserialised world continues bitwise identically. The
+//! fields are private: the runner and the tests read the state through accessors, and the few
+//! set-up changes tests need go through the documented setters below.
 
-pub mod bodies;
-pub mod contacts;
+mod bodies;
+mod contacts;
 
 pub use crate::boundary::loads::{BodyLoad, LoadKind};
 pub use crate::math::Vec3;
-pub use bodies::{transform_vertices, Bodies};
+pub(crate) use bodies::transform_vertices;
+pub use bodies::Bodies;
 
 use crate::boundary::{driven, loads, wall, DrivenBlock, Periodic, Wall};
 use crate::contact::{Material, TangentialModel};
@@ -23,7 +26,6 @@ use crate::integrate::{Integrator, Stepper};
 use crate::math::{Real, Vec2};
 use crate::neighbor::NeighborList;
 use crate::shape::ShapeFamily;
-use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 /// Seconds spent in each stage of the step (see [`World::step_profiled`]).
@@ -53,31 +55,29 @@ struct Scratch {
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct World {
     /// Shape family of every body.
-    pub family: ShapeFamily,
+    pub(crate) family: ShapeFamily,
     /// Contact material.
-    pub material: Material,
+    pub(crate) material: Material,
     /// Tangential spring model.
-    pub tangential: TangentialModel,
+    pub(crate) tangential: TangentialModel,
     /// Time integrator.
-    pub integrator: Integrator,
+    pub(crate) integrator: Integrator,
     /// Time step Δt (s).
-    pub dt: Real,
+    pub(crate) dt: Real,
     /// Steps taken; time is `step · dt` (never accumulated).
-    pub step: u64,
+    pub(crate) step: u64,
     /// The particles.
-    pub bodies: Bodies,
+    pub(crate) bodies: Bodies,
     /// Verlet list with contact histories.
-    pub neighbors: NeighborList,
+    pub(crate) neighbors: NeighborList,
     /// Rigid walls.
-    pub walls: Vec<Wall>,
+    pub(crate) walls: Vec<Wall>,
     /// Driven rigid layers.
-    pub blocks: Vec<DrivenBlock>,
+    pub(crate) blocks: Vec<DrivenBlock>,
     /// Periodic axes.
-    pub periodic: Periodic,
+    pub(crate) periodic: Periodic,
     /// External loads.
-    pub loads: Vec<BodyLoad>,
-    /// Random stream of the run (sample generation, perturbations), part of the state.
-    pub rng: ChaCha8Rng,
+    pub(crate) loads: Vec<BodyLoad>,
     #[serde(skip)]
     scratch: Scratch,
 }
@@ -85,21 +85,22 @@ pub struct World {
 /// Which optional physics a scene uses; the contact kernel is monomorphised over it so that a
 /// scene without rotation, friction or periodicity does not pay for them.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct Features {
+pub(crate) struct Features {
     /// Some body rotates.
-    pub rotation: bool,
+    pub(crate) rotation: bool,
     /// μ > 0 and k_t > 0.
-    pub friction: bool,
+    pub(crate) friction: bool,
     /// Some axis is periodic.
-    pub periodic: bool,
+    pub(crate) periodic: bool,
     /// Geometric tangential model.
-    pub geometric: bool,
+    pub(crate) geometric: bool,
 }
 
 impl World {
-    /// Assemble a world from its parts (normally through `crate::scene`).
+    /// Assemble a world from its parts (through [`crate::scene::SceneBuilder::build`]); block
+    /// members are put at their blocks' motion at t = 0.
     #[allow(clippy::too_many_arguments)]
-    pub fn from_parts(
+    pub(crate) fn from_parts(
         family: ShapeFamily,
         material: Material,
         tangential: TangentialModel,
@@ -111,7 +112,6 @@ impl World {
         blocks: Vec<DrivenBlock>,
         periodic: Periodic,
         loads: Vec<BodyLoad>,
-        rng: ChaCha8Rng,
     ) -> Self {
         let mut w = Self {
             family,
@@ -126,7 +126,6 @@ impl World {
             blocks,
             periodic,
             loads,
-            rng,
             scratch: Scratch::default(),
         };
         w.bodies.prev_predicted = w.bodies.kin.iter().map(|d| d[0]).collect();
@@ -134,13 +133,136 @@ impl World {
         w
     }
 
-    /// Simulated time t = step · Δt.
+    /// Steps taken since the scene was built (`step` advances it by one).
+    pub fn step_count(&self) -> u64 {
+        self.step
+    }
+
+    /// Simulated time t = step · Δt, computed from the step count, never accumulated.
     pub fn time(&self) -> Real {
         self.step as Real * self.dt
     }
 
+    /// Time step Δt (s).
+    pub fn dt(&self) -> Real {
+        self.dt
+    }
+
+    /// The particles.
+    pub fn bodies(&self) -> &Bodies {
+        &self.bodies
+    }
+
+    /// Driven rigid layers (Sec. 4.3, 5.2), in scene order.
+    pub fn blocks(&self) -> &[DrivenBlock] {
+        &self.blocks
+    }
+
+    /// Rigid walls (Sec. 2.6.1), in scene order.
+    pub fn walls(&self) -> &[Wall] {
+        &self.walls
+    }
+
+    /// External loads, applied in this order each step.
+    pub fn loads(&self) -> &[BodyLoad] {
+        &self.loads
+    }
+
+    /// Resolved contact material.
+    pub fn material(&self) -> &Material {
+        &self.material
+    }
+
+    /// The Verlet list: candidate pairs with their contact histories.
+    pub fn neighbors(&self) -> &NeighborList {
+        &self.neighbors
+    }
+
+    /// Periodic axes.
+    pub fn periodic(&self) -> &Periodic {
+        &self.periodic
+    }
+
+    /// Shape family of every body.
+    pub fn family(&self) -> ShapeFamily {
+        self.family
+    }
+
+    /// Time integrator.
+    pub fn integrator(&self) -> Integrator {
+        self.integrator
+    }
+
+    /// Tangential spring model.
+    pub fn tangential(&self) -> TangentialModel {
+        self.tangential
+    }
+
+    /// Whether every body's position and angle is finite: false once a run has blown up (Δt too
+    /// large for the stiffness, or an unphysical material), after which the state means nothing.
+    pub fn is_finite(&self) -> bool {
+        self.bodies
+            .kin
+            .iter()
+            .all(|d| d[0].iter().all(|x| x.is_finite()))
+    }
+
+    /// Set the time step Δt (s). Time is step · Δt, so this is meant before the first step,
+    /// e.g. to choose Δt from the masses the scene builder computed; later it also rescales the
+    /// elapsed time and the prescribed motions that depend on it.
+    pub fn set_dt(&mut self, dt: Real) {
+        self.dt = dt;
+    }
+
+    /// The contact material, for changes between steps: e.g. switching background damping off
+    /// after a damped relaxation (the forces of the next step use the new values).
+    pub fn material_mut(&mut self) -> &mut Material {
+        &mut self.material
+    }
+
+    /// Set body k's velocity (v_x, v_y, ω), for set-up between steps. A member of a driven block
+    /// is reset to its block's motion at the end of the next step.
+    pub fn set_velocity(&mut self, k: usize, v: Vec3) {
+        self.bodies.kin[k][1] = v;
+    }
+
+    /// Set derivative `order` (0 position and angle, 1 velocity, 2 acceleration, … up to 5) of
+    /// body k's integrator state, for set-up between steps: e.g. starting Gear's predictor from
+    /// derivatives consistent with a known force law. Only the first three are used by Velocity
+    /// Verlet.
+    pub fn set_derivative(&mut self, k: usize, order: usize, value: Vec3) {
+        self.bodies.kin[k][order] = value;
+    }
+
+    /// Translate the whole scene rigidly by `shift`: bodies (with the geometric spring's
+    /// reference), driven-block references and walls. For invariance tests, e.g. moving a
+    /// periodic packing across its seam; the contacts and their histories do not change.
+    pub fn translate(&mut self, shift: Vec2) {
+        for (d, p) in self
+            .bodies
+            .kin
+            .iter_mut()
+            .zip(self.bodies.prev_predicted.iter_mut())
+        {
+            d[0].x += shift.x;
+            d[0].y += shift.y;
+            p.x += shift.x;
+            p.y += shift.y;
+        }
+        for b in self.blocks.iter_mut() {
+            for r in b.reference.iter_mut() {
+                r.0 += shift;
+            }
+        }
+        for w in self.walls.iter_mut() {
+            let ds = w.normal.dot(&shift);
+            w.state[0] += ds;
+            w.origin += ds;
+        }
+    }
+
     /// The optional physics in use.
-    pub fn features(&self) -> Features {
+    pub(crate) fn features(&self) -> Features {
         Features {
             rotation: self.bodies.inv_inertia.iter().any(|&x| x > 0.0),
             friction: self.material.mu > 0.0 && self.material.kt > 0.0,

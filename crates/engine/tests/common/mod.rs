@@ -63,17 +63,17 @@ pub fn builder(material: MaterialSpec, dt: Real) -> SceneBuilder {
 
 /// Total linear momentum of all bodies.
 pub fn momentum(w: &polydem_engine::World) -> Vec2 {
-    let b = &w.bodies;
-    (0..b.len()).fold(Vec2::zeros(), |s, k| s + b.velocity(k) * b.mass[k])
+    let b = &w.bodies();
+    (0..b.len()).fold(Vec2::zeros(), |s, k| s + b.velocity(k) * b.mass(k))
 }
 
 /// Kinetic energy of all bodies (including fixed ones).
 pub fn kinetic(w: &polydem_engine::World) -> Real {
-    let b = &w.bodies;
+    let b = &w.bodies();
     (0..b.len())
         .map(|k| {
-            let d = b.kin[k][1];
-            0.5 * b.mass[k] * (d.x * d.x + d.y * d.y) + 0.5 * b.inertia[k] * d.z * d.z
+            let d = b.derivatives(k)[1];
+            0.5 * b.mass(k) * (d.x * d.x + d.y * d.y) + 0.5 * b.inertia(k) * d.z * d.z
         })
         .sum()
 }
