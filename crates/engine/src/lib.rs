@@ -7,6 +7,12 @@
 //! axes and driven layers; [`integrate`] moves the state; [`neighbor`] keeps the pair list;
 //! [`world`] holds the state and the step; [`scene`] assembles worlds; [`measure`] reads them;
 //! [`snapshot`] serialises them. No async, database or CLI code lives here.
+//!
+//! A run goes scene configuration → [`World`] → [`World::step`] → [`measure`] / [`snapshot`].
+//! The state's fields are private: [`World`] and [`world::Bodies`] offer read accessors and a
+//! few set-up setters, so the step's invariants (block members follow their blocks, histories
+//! match the pair list, time is step · Δt) cannot be broken from outside. The types a runner
+//! needs are re-exported here.
 #![warn(missing_docs)]
 
 pub mod boundary;
@@ -22,5 +28,11 @@ pub mod snapshot;
 pub mod tessellation;
 pub mod world;
 
-pub use scene::{SceneBuilder, SceneError};
+pub use contact::{Material, TangentialModel};
+pub use integrate::Integrator;
+pub use scene::{
+    slow_shear, timestep_info, MaterialSpec, SceneBuilder, SceneError, SlowShearConfig, TimeStep,
+    TimestepInfo,
+};
+pub use tessellation::StretchAxis;
 pub use world::World;

@@ -68,7 +68,8 @@ pub enum TimeStep {
     FractionOfContactTime(Real),
 }
 
-/// Material and rod parameters of a scene (SPEC §2).
+/// Material and rod parameters of a scene, as job files give them; [`Material`] is the
+/// resolved form the contact law reads.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct MaterialSpec {
     /// Normal stiffness k_n (N/m).

@@ -2,7 +2,9 @@
 //!
 //! The encoding is bincode of the serde form of [`World`]: every body with all integrator
 //! derivatives, the pair list in its (sorted) order with every tangential spring, walls, blocks,
-//! step, RNG. Decoding gives a world that continues bitwise identically.
+//! loads, step. Decoding gives a world that continues bitwise identically. The world holds no
+//! random stream: randomness is used only while a scene is built, by the builder's own seeded
+//! generator.
 
 use crate::world::World;
 

@@ -1,4 +1,4 @@
-//! Overlap geometry of two convex polygons (SPEC §4, thesis Sec. 2.2): overlap area and centroid,
+//! Overlap geometry of two convex polygons (Sec. 2.2): overlap area and centroid,
 //! contact line S from the boundary intersection points, n̂ ⟂ t̂ from i to j.
 //!
 //! Properties checked on seeded random convex polygons (3–12 vertices) and on hand-built

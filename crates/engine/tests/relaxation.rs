@@ -1,4 +1,4 @@
-//! The two-particle relaxation test of Sec. 6.2–6.3 (SPEC §10): disc j touching a fixed disc i at
+//! The two-particle relaxation test of Sec. 6.2–6.3: disc j touching a fixed disc i at
 //! 45°, μ = 500 (elastic regime), loaded by a constant force along x, rotation suppressed (the
 //! thesis's loading, well-posed only without rotation). E_k decays as exp(−t/t_R); in the Δt → 0
 //! limit t_R = m/(m_r ν_t) = 1/ν_t for a fixed i. The Cundall spring reaches it only for very
@@ -17,7 +17,7 @@ use polydem_engine::world::{BodyLoad, LoadKind, Vec3};
 enum Loading {
     /// The thesis's: constant force along −x at j's centre, rotation suppressed; t_R = 1/ν_t.
     ThesisNoRotation,
-    /// SPEC §10 for rotation on: central force towards i's centre, start at the normal equilibrium
+    /// For rotation on: central force towards i's centre, start at the normal equilibrium
     /// overlap with a slip that carries no rolling momentum; t_R = M/(m_r ν_t), M = m/3.
     CentralWithRotation,
 }

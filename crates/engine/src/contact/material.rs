@@ -1,4 +1,4 @@
-//! Material parameters and the damping convention (SPEC §2).
+//! Material parameters and the damping convention.
 //!
 //! Viscous force f_v = −m_r (ν_n v_n n̂ + ν_t v_t t̂) with ν in 1/s and m_r = (1/m_i + 1/m_j)⁻¹,
 //! so ε_n = exp(−π / sqrt(4 k_n / (m_r ν_n²) − 1)) (Eq. 2.9 in this convention) and
@@ -154,7 +154,7 @@ impl Material {
     }
 }
 
-/// ν from ε for a spring k and reduced mass m_r, inverting Eq. 2.9 in the SPEC's convention:
+/// ν from ε for a spring k and reduced mass m_r, inverting Eq. 2.9 in this module's convention:
 /// with L = −ln ε / π, ν = 2 ω₀ L / sqrt(1 + L²).
 pub fn viscosity_from_restitution(eps: Real, k: Real, m_r: Real) -> Real {
     if k == 0.0 {
@@ -164,7 +164,7 @@ pub fn viscosity_from_restitution(eps: Real, k: Real, m_r: Real) -> Real {
     2.0 * (k / m_r).sqrt() * l / (1.0 + l * l).sqrt()
 }
 
-/// ε from ν (Eq. 2.9, SPEC convention).
+/// ε from ν (Eq. 2.9 in this module's convention).
 pub fn restitution_from_viscosity(nu: Real, k: Real, m_r: Real) -> Real {
     if nu == 0.0 {
         return 1.0;

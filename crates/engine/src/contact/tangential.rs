@@ -1,4 +1,5 @@
-//! The two models of the tangential-spring increment (SPEC §5).
+//! The two models of the tangential-spring increment: Cundall–Strack (Eq. 2.5) and the
+//! thesis's geometric one (Sec. 6.3).
 
 use serde::{Deserialize, Serialize};
 

@@ -12,7 +12,7 @@ use crate::shape::MAX_VERTICES;
 /// Tags at or above this value mark edges that lie on polygon j's boundary.
 pub const J_TAG: u8 = 128;
 /// Buffer capacity: each clip adds at most two vertices even under rounding.
-pub const CLIP_CAPACITY: usize = 3 * MAX_VERTICES + 2;
+pub(crate) const CLIP_CAPACITY: usize = 3 * MAX_VERTICES + 2;
 
 /// One vertex of the overlap polygon and the provenance of the edge that leaves it.
 #[derive(Debug, Clone, Copy, Default)]

@@ -1,4 +1,4 @@
-//! Disc–disc contact: linear penetration δ along the line of centres (SPEC §3).
+//! Disc–disc contact: linear penetration δ along the line of centres (Chapter 6).
 
 use super::ContactGeometry;
 use crate::math::{Real, Vec2};

@@ -1,4 +1,4 @@
-//! Particle shapes and their mass properties (SPEC §3).
+//! Particle shapes and their mass properties: convex polygons, and discs for the Chapter 6 tests.
 //!
 //! A scene holds one [`ShapeFamily`]. Shapes are rigid: polygons are stored once in the body frame
 //! (centroid at the origin, counter-clockwise) and transformed to the world frame each step.
