@@ -1,0 +1,261 @@
+//! Golden trajectories: the exact bits of a few thousand steps of representative scenes, so that
+//! a refactor of the step (stage moves, contact-law slots, visibility changes) is proven not to
+//! change the physics. The hash covers the kinematic state only: every body's integrator
+//! derivatives, every listed pair with its spring, walls and blocks; not the snapshot layout.
+//!
+//! The values are those of this platform's floating-point library (sin/cos): a change in the
+//! physics, the order of a floating-point sum or the platform changes them. Update them only
+//! for a deliberate change of the physics, and say so in the commit.
+
+use polydem_engine::boundary::{BlockVertical, Wall, WallControl, WallLength};
+use polydem_engine::contact::{DampingSpec, TangentialModel};
+use polydem_engine::math::{Real, Vec2};
+use polydem_engine::scene::{
+    dense_disc_packing, dense_polygon_packing, slow_shear, MaterialSpec, ParticleShape,
+    ParticleSpec, SceneBuilder, SlowShearConfig, TimeStep,
+};
+use polydem_engine::shape::{ConvexPolygon, Disc};
+use polydem_engine::snapshot::fnv1a;
+use polydem_engine::world::{BodyLoad, LoadKind, Vec3};
+use polydem_engine::World;
+
+/// FNV-1a over the little-endian bytes of the kinematic state.
+fn trajectory_hash(w: &World) -> u64 {
+    let mut bytes = Vec::new();
+    let mut u = |x: u64| bytes.extend_from_slice(&x.to_le_bytes());
+    u(w.step_count());
+    let b = w.bodies();
+    u(b.len() as u64);
+    for k in 0..b.len() {
+        for d in b.derivatives(k) {
+            d.iter().for_each(|x| u(x.to_bits()));
+        }
+    }
+    u(w.neighbors().builds);
+    u(w.neighbors().pairs.len() as u64);
+    for p in &w.neighbors().pairs {
+        u(p.i as u64);
+        u(p.j as u64);
+        p.shift.iter().for_each(|x| u(x.to_bits()));
+        u(p.hist.xi.to_bits());
+        u(p.hist.touching as u64);
+        u(p.hist.sliding as u64);
+        p.hist.normal.iter().for_each(|x| u(x.to_bits()));
+    }
+    for wl in w.walls() {
+        wl.derivatives().iter().for_each(|x| u(x.to_bits()));
+        u(wl.load().to_bits());
+    }
+    for bl in w.blocks() {
+        bl.derivatives().iter().for_each(|x| u(x.to_bits()));
+        bl.force().iter().for_each(|x| u(x.to_bits()));
+    }
+    fnv1a(&bytes)
+}
+
+fn mat(kn: f64, mu: f64, nu_b: f64) -> MaterialSpec {
+    MaterialSpec {
+        kn,
+        kt_over_kn: 1.0 / 3.0,
+        mu,
+        damping: DampingSpec::Restitution {
+            eps_n: 0.5,
+            eps_t: 0.6,
+        },
+        nu_b,
+        density: 1000.0,
+        thickness: 0.01,
+    }
+}
+
+/// Polygons in a biaxial box: fixed bottom, stress-controlled top acting on the side-wall span,
+/// a moving side wall, background damping, a constant and a central load.
+fn polygon_box() -> World {
+    let mut sb = SceneBuilder::new(mat(1.0e5, 0.4, 5.0), TimeStep::Seconds(2.0e-6));
+    let s = 0.01;
+    for r in 0..4 {
+        for c in 0..5 {
+            let ctr = Vec2::new(
+                0.006 + c as f64 * 0.0105 + 0.001 * (r % 2) as f64,
+                0.006 + r as f64 * 0.0105,
+            );
+            let n = 4 + (r * 5 + c) % 4;
+            let v: Vec<Vec2> = (0..n)
+                .map(|k| {
+                    let t = 0.3 * (r + c) as f64 + 2.0 * std::f64::consts::PI * k as f64 / n as f64;
+                    ctr + Vec2::new(0.5 * s * t.cos(), 0.5 * s * t.sin())
+                })
+                .collect();
+            let (poly, cen) = ConvexPolygon::from_world(&v).unwrap();
+            let mut p = ParticleSpec::new(ParticleShape::Polygon(poly), cen);
+            p.velocity = Vec3::new(
+                0.01 * ((r * 7 + c * 3) % 5) as f64 - 0.02,
+                -0.05,
+                1.0 * (c as f64 - 2.0),
+            );
+            sb.particles.push(p);
+        }
+    }
+    sb.walls.push(Wall::new(
+        Vec2::zeros(),
+        Vec2::new(0.0, 1.0),
+        WallControl::Velocity(0.0),
+    ));
+    sb.walls.push(Wall::new(
+        Vec2::zeros(),
+        Vec2::new(1.0, 0.0),
+        WallControl::Velocity(0.0),
+    ));
+    sb.walls.push(Wall::new(
+        Vec2::new(0.055, 0.0),
+        Vec2::new(-1.0, 0.0),
+        WallControl::Velocity(-0.01),
+    ));
+    sb.walls.push(Wall::new(
+        Vec2::new(0.0, 0.045),
+        Vec2::new(0.0, -1.0),
+        WallControl::Stress {
+            pressure: 20.0,
+            mass: 5e-3,
+            length: WallLength::Between(1, 2),
+        },
+    ));
+    sb.loads.push(BodyLoad {
+        body: 3,
+        kind: LoadKind::Force(Vec2::new(0.0, -0.2)),
+    });
+    sb.loads.push(BodyLoad {
+        body: 7,
+        kind: LoadKind::Central {
+            center: Vec2::new(0.03, 0.0),
+            magnitude: 0.1,
+        },
+    });
+    sb.build().unwrap()
+}
+
+/// Discs in a box with a stress-controlled fixed-length lid, plus a loaded driven block.
+fn disc_box() -> World {
+    let mut sb = SceneBuilder::new(mat(1.0e4, 0.3, 0.0), TimeStep::FractionOfContactTime(0.02));
+    sb.integrator = polydem_engine::integrate::Integrator::VelocityVerlet;
+    let mut k = 0;
+    for r in 0..6 {
+        for c in 0..6 {
+            let rad = if k % 2 == 0 { 0.004 } else { 0.0055 };
+            let mut p = ParticleSpec::new(
+                ParticleShape::Disc(Disc::new(rad).unwrap()),
+                Vec2::new(
+                    0.006 + c as f64 * 0.012 + 0.0007 * (r % 2) as f64,
+                    0.006 + r as f64 * 0.012,
+                ),
+            );
+            p.velocity = Vec3::new(
+                0.02 * ((k * 5) % 7) as f64 - 0.06,
+                -0.03,
+                3.0 * ((k % 3) as f64 - 1.0),
+            );
+            sb.particles.push(p);
+            k += 1;
+        }
+    }
+    sb.walls.push(Wall::new(
+        Vec2::zeros(),
+        Vec2::new(0.0, 1.0),
+        WallControl::Velocity(0.0),
+    ));
+    sb.walls.push(Wall::new(
+        Vec2::zeros(),
+        Vec2::new(1.0, 0.0),
+        WallControl::Velocity(0.0),
+    ));
+    sb.walls.push(Wall::new(
+        Vec2::new(0.072, 0.0),
+        Vec2::new(-1.0, 0.0),
+        WallControl::Velocity(0.0),
+    ));
+    sb.walls.push(Wall::new(
+        Vec2::new(0.0, 0.08),
+        Vec2::new(0.0, -1.0),
+        WallControl::Stress {
+            pressure: 5.0,
+            mass: 1e-2,
+            length: WallLength::Fixed(0.072),
+        },
+    ));
+    sb.blocks.push((
+        vec![32, 33],
+        1e-3,
+        BlockVertical::Load {
+            force_y: -0.05,
+            mass: 0.01,
+        },
+    ));
+    sb.build().unwrap()
+}
+
+fn check(name: &str, mut w: World, steps: u64, expected: u64) {
+    w.run(steps);
+    assert!(w.is_finite(), "{name}: blew up");
+    let h = trajectory_hash(&w);
+    assert_eq!(
+        h, expected,
+        "{name}: trajectory hash {h:016x}, expected {expected:016x}"
+    );
+}
+
+fn shear(tangential: TangentialModel, rate_factor: Real) -> World {
+    let mut cfg = SlowShearConfig {
+        tangential,
+        ..SlowShearConfig::default()
+    };
+    cfg.shear_rate *= rate_factor;
+    slow_shear(&cfg).unwrap()
+}
+
+#[test]
+fn slow_shear_trajectories_are_unchanged() {
+    use TangentialModel::{Cundall, Geometric};
+    check(
+        "shear Cundall",
+        shear(Cundall, 1.0),
+        3000,
+        0xda12f543bdec88e9,
+    );
+    check(
+        "shear ×400 Cundall",
+        shear(Cundall, 400.0),
+        3000,
+        0x7548205953d1e6c4,
+    );
+    check(
+        "shear Geometric",
+        shear(Geometric, 1.0),
+        3000,
+        0x14e6864155c54e20,
+    );
+    check(
+        "shear ×400 Geometric",
+        shear(Geometric, 400.0),
+        3000,
+        0xd54a952a25cb57d7,
+    );
+}
+
+#[test]
+fn periodic_packing_trajectories_are_unchanged() {
+    let polygons = dense_polygon_packing(16, 1.0, 0.1, 0.05, TangentialModel::Geometric, 3);
+    check(
+        "polygon packing",
+        polygons.unwrap(),
+        2000,
+        0xbc147095420b65d6,
+    );
+    let discs = dense_disc_packing(256, 0.84, 0.05, 3).unwrap();
+    check("disc packing", discs, 3000, 0xb63409c62cc97898);
+}
+
+#[test]
+fn wall_and_block_trajectories_are_unchanged() {
+    check("polygon box", polygon_box(), 5000, 0x61f09e7604e27e0d);
+    check("disc box", disc_box(), 5000, 0xfe02453919c9afa2);
+}
