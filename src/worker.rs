@@ -14,7 +14,6 @@ use crate::run_state::RunState;
 use crate::store::{CheckpointRow, RunRow, RunStatus, Store};
 use anyhow::{bail, Context};
 use polydem_engine::scene::timestep_info;
-use polydem_engine::World;
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
@@ -157,28 +156,28 @@ fn work(
     let spec = run.spec()?;
     let plan = Plan::new(&spec, run);
     let mut state = restore(rt, store, run, &spec, dir)?;
-    if state.world.step >= plan.total {
+    if state.world.step_count() >= plan.total {
         // The final checkpoint is committed: the run is done whatever its status says.
         rt.block_on(store.set_status(run.id, RunStatus::Done, None))?;
         return Ok(Outcome::Done);
     }
     let fault = fault_step(run);
     let mut pending: Vec<Sample> = Vec::new();
-    if state.world.step == 0 {
+    if state.world.step_count() == 0 {
         tracing::info!(run = run.id, "{}", timestep_info(&state.world));
         pending.push(state.sample());
     }
     tracing::info!(
         run = run.id,
-        step = state.world.step,
+        step = state.world.step_count(),
         total = plan.total,
         "running"
     );
     let mut last_checkpoint = Instant::now();
     let mut last_beat = Instant::now();
-    while state.world.step < plan.total {
+    while state.world.step_count() < plan.total {
         state.step();
-        let step = state.world.step;
+        let step = state.world.step_count();
         if fault == Some(step) {
             panic!("injected fault at step {step} (POLYDEM_FAULT_PANIC_AT_STEP)");
         }
@@ -190,7 +189,7 @@ fn work(
                 .is_some_and(|d| last_checkpoint.elapsed() >= d)
             || step == plan.total
             || stopping;
-        if (sampling || due) && !is_finite(&state.world) {
+        if (sampling || due) && !state.world.is_finite() {
             bail!(
                 "run {}: the simulation blew up before step {step} (non-finite positions); reduce numerics.dt or check the material",
                 run.id
@@ -221,14 +220,6 @@ fn work(
     Ok(Outcome::Done)
 }
 
-/// Whether every position and angle is finite (a blown-up simulation is not).
-fn is_finite(w: &World) -> bool {
-    w.bodies
-        .kin
-        .iter()
-        .all(|d| d[0].iter().all(|x| x.is_finite()))
-}
-
 fn commit(
     rt: &tokio::runtime::Runtime,
     store: &Store,
@@ -238,7 +229,7 @@ fn commit(
     pending: &mut Vec<Sample>,
     done: bool,
 ) -> anyhow::Result<()> {
-    let step = state.world.step;
+    let step = state.world.step_count();
     let payload = state
         .save()
         .with_context(|| format!("run {}: encoding the run state", run.id))?;
@@ -276,7 +267,7 @@ fn restore(
     for (k, row) in rows.iter().enumerate() {
         let path = dir.join(&row.path);
         match checkpoint::read(&path) {
-            Ok(saved) if saved.world.step == row.step => {
+            Ok(saved) if saved.world.step_count() == row.step => {
                 let state = RunState::restore(saved, experiment, observers).with_context(|| {
                     format!(
                         "run {}: checkpoint {} does not fit the run's parameters; nothing was discarded",
@@ -299,7 +290,7 @@ fn restore(
                 run = run.id,
                 "checkpoint {} holds step {} instead of {}; falling back to the previous one",
                 path.display(),
-                saved.world.step,
+                saved.world.step_count(),
                 row.step
             ),
             Err(e) if e.is_damage() => tracing::warn!(

@@ -83,7 +83,7 @@ pub fn run(args: &ShearArgs) -> anyhow::Result<()> {
     };
     for _ in 0..args.steps {
         state.step();
-        if state.world.step % every == 0 || state.world.step == args.steps {
+        if state.world.step_count() % every == 0 || state.world.step_count() == args.steps {
             print_row(columns, &state.sample());
         }
     }

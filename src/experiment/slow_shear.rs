@@ -216,14 +216,15 @@ impl Protocol for ShearProtocol {
         let e = kinetic_energy(w);
         let c = contact_summary(w);
         let t = w.time();
-        let (bottom, top) = (w.blocks.first(), w.blocks.last());
+        let (bottom, top) = (w.blocks().first(), w.blocks().last());
         let dx = top.map_or(0.0, |b| b.displacement(t)) - bottom.map_or(0.0, |b| b.displacement(t));
-        let f = top.map(|b| b.force).unwrap_or_default();
-        let width = w.periodic.lx.unwrap_or(0.0);
+        let f = top.map(|b| b.force()).unwrap_or_default();
+        let width = w.periodic().lx.unwrap_or(0.0);
         let volume = width * self.height;
-        let solid: f64 = w.bodies.area.iter().sum();
+        let b = w.bodies();
+        let solid: f64 = (0..b.len()).map(|k| b.area(k)).sum();
         let stress = StressTensor::from_moment(&c.moment, volume);
-        let mut s = Sample::at(w.step);
+        let mut s = Sample::at(w.step_count());
         s.set(Quantity::Time, t)
             .set(Quantity::Strain, dx / self.height)
             .set(Quantity::KineticEnergy, e.total())
@@ -236,7 +237,7 @@ impl Protocol for ShearProtocol {
             .set(Quantity::VoidRatio, (volume - solid) / solid)
             .set(
                 Quantity::Coordination,
-                2.0 * c.contacts as f64 / w.bodies.len().max(1) as f64,
+                2.0 * c.contacts as f64 / b.len().max(1) as f64,
             )
             .set(Quantity::StressXx, stress.xx)
             .set(Quantity::StressYy, stress.yy)

@@ -1,0 +1,386 @@
+//! The simulation state and the step, which reads as the thesis's algorithm:
+//! predict → neighbours → contact geometry + forces → boundaries → correct.
+//!
+//! Each stage's body lives in the room that owns it: the body-wise predictor and corrector next to
+//! [`Bodies`] (`world/bodies.rs`), the pair kernel in `world/contacts.rs`, walls in
+//! [`crate::boundary::wall`], driven blocks in [`crate::boundary::driven`], external loads and
+//! background damping in [`crate::boundary::loads`].
+//!
+//! Everything a continuation reads is in [`World`] and serialisable; the `scratch` part is
+//! rebuilt from it at every step, so a deserialised world continues bitwise identically. The
+//! fields are private: the runner and the tests read the state through accessors, and the few
+//! set-up changes tests need go through the documented setters below.
+
+mod bodies;
+mod contacts;
+
+pub use crate::boundary::loads::{BodyLoad, LoadKind};
+pub use crate::math::Vec3;
+pub(crate) use bodies::transform_vertices;
+pub use bodies::Bodies;
+
+use crate::boundary::{driven, loads, wall, DrivenBlock, Periodic, Wall};
+use crate::contact::{Material, TangentialModel};
+use crate::geometry::clip::ClipBuffer;
+use crate::integrate::{Integrator, Stepper};
+use crate::math::{Real, Vec2};
+use crate::neighbor::NeighborList;
+use crate::shape::ShapeFamily;
+use serde::{Deserialize, Serialize};
+
+/// Seconds spent in each stage of the step (see [`World::step_profiled`]).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct StageTimes {
+    /// Predictor, corrector, block kinematics.
+    pub integration: f64,
+    /// Verlet-list check and rebuilds.
+    pub neighbors: f64,
+    /// Contact geometry and contact forces (vertex transform included).
+    pub contacts: f64,
+    /// Walls, background damping, external loads.
+    pub boundaries: f64,
+}
+
+/// Work buffers rebuilt every step; never serialised.
+#[derive(Debug, Clone, Default)]
+struct Scratch {
+    world_vertices: Vec<Vec2>,
+    force: Vec<Vec3>,
+    positions: Vec<Vec2>,
+    turn: Vec<(Real, Real)>,
+    clip: ClipBuffer,
+}
+
+/// The complete simulation state.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct World {
+    /// Shape family of every body.
+    pub(crate) family: ShapeFamily,
+    /// Contact material.
+    pub(crate) material: Material,
+    /// Tangential spring model.
+    pub(crate) tangential: TangentialModel,
+    /// Time integrator.
+    pub(crate) integrator: Integrator,
+    /// Time step Δt (s).
+    pub(crate) dt: Real,
+    /// Steps taken; time is `step · dt` (never accumulated).
+    pub(crate) step: u64,
+    /// The particles.
+    pub(crate) bodies: Bodies,
+    /// Verlet list with contact histories.
+    pub(crate) neighbors: NeighborList,
+    /// Rigid walls.
+    pub(crate) walls: Vec<Wall>,
+    /// Driven rigid layers.
+    pub(crate) blocks: Vec<DrivenBlock>,
+    /// Periodic axes.
+    pub(crate) periodic: Periodic,
+    /// External loads.
+    pub(crate) loads: Vec<BodyLoad>,
+    #[serde(skip)]
+    scratch: Scratch,
+}
+
+/// Which optional physics a scene uses; the contact kernel is monomorphised over it so that a
+/// scene without rotation, friction or periodicity does not pay for them.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) struct Features {
+    /// Some body rotates.
+    pub(crate) rotation: bool,
+    /// μ > 0 and k_t > 0.
+    pub(crate) friction: bool,
+    /// Some axis is periodic.
+    pub(crate) periodic: bool,
+    /// Geometric tangential model.
+    pub(crate) geometric: bool,
+}
+
+impl World {
+    /// Assemble a world from its parts (through [`crate::scene::SceneBuilder::build`]); block
+    /// members are put at their blocks' motion at t = 0.
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn from_parts(
+        family: ShapeFamily,
+        material: Material,
+        tangential: TangentialModel,
+        integrator: Integrator,
+        dt: Real,
+        bodies: Bodies,
+        skin: Real,
+        walls: Vec<Wall>,
+        blocks: Vec<DrivenBlock>,
+        periodic: Periodic,
+        loads: Vec<BodyLoad>,
+    ) -> Self {
+        let mut w = Self {
+            family,
+            material,
+            tangential,
+            integrator,
+            dt,
+            step: 0,
+            bodies,
+            neighbors: NeighborList::new(skin),
+            walls,
+            blocks,
+            periodic,
+            loads,
+            scratch: Scratch::default(),
+        };
+        w.bodies.prev_predicted = w.bodies.kin.iter().map(|d| d[0]).collect();
+        driven::apply_block_kinematics(&w.blocks, &mut w.bodies, 0.0);
+        w
+    }
+
+    /// Steps taken since the scene was built (`step` advances it by one).
+    pub fn step_count(&self) -> u64 {
+        self.step
+    }
+
+    /// Simulated time t = step · Δt, computed from the step count, never accumulated.
+    pub fn time(&self) -> Real {
+        self.step as Real * self.dt
+    }
+
+    /// Time step Δt (s).
+    pub fn dt(&self) -> Real {
+        self.dt
+    }
+
+    /// The particles.
+    pub fn bodies(&self) -> &Bodies {
+        &self.bodies
+    }
+
+    /// Driven rigid layers (Sec. 4.3, 5.2), in scene order.
+    pub fn blocks(&self) -> &[DrivenBlock] {
+        &self.blocks
+    }
+
+    /// Rigid walls (Sec. 2.6.1), in scene order.
+    pub fn walls(&self) -> &[Wall] {
+        &self.walls
+    }
+
+    /// External loads, applied in this order each step.
+    pub fn loads(&self) -> &[BodyLoad] {
+        &self.loads
+    }
+
+    /// Resolved contact material.
+    pub fn material(&self) -> &Material {
+        &self.material
+    }
+
+    /// The Verlet list: candidate pairs with their contact histories.
+    pub fn neighbors(&self) -> &NeighborList {
+        &self.neighbors
+    }
+
+    /// Periodic axes.
+    pub fn periodic(&self) -> &Periodic {
+        &self.periodic
+    }
+
+    /// Shape family of every body.
+    pub fn family(&self) -> ShapeFamily {
+        self.family
+    }
+
+    /// Time integrator.
+    pub fn integrator(&self) -> Integrator {
+        self.integrator
+    }
+
+    /// Tangential spring model.
+    pub fn tangential(&self) -> TangentialModel {
+        self.tangential
+    }
+
+    /// Whether every body's position and angle is finite: false once a run has blown up (Δt too
+    /// large for the stiffness, or an unphysical material), after which the state means nothing.
+    pub fn is_finite(&self) -> bool {
+        self.bodies
+            .kin
+            .iter()
+            .all(|d| d[0].iter().all(|x| x.is_finite()))
+    }
+
+    /// Set the time step Δt (s). Time is step · Δt, so this is meant before the first step,
+    /// e.g. to choose Δt from the masses the scene builder computed; later it also rescales the
+    /// elapsed time and the prescribed motions that depend on it.
+    pub fn set_dt(&mut self, dt: Real) {
+        self.dt = dt;
+    }
+
+    /// The contact material, for changes between steps: e.g. switching background damping off
+    /// after a damped relaxation (the forces of the next step use the new values).
+    pub fn material_mut(&mut self) -> &mut Material {
+        &mut self.material
+    }
+
+    /// Set body k's velocity (v_x, v_y, ω), for set-up between steps. A member of a driven block
+    /// is reset to its block's motion at the end of the next step.
+    pub fn set_velocity(&mut self, k: usize, v: Vec3) {
+        self.bodies.kin[k][1] = v;
+    }
+
+    /// Set derivative `order` (0 position and angle, 1 velocity, 2 acceleration, … up to 5) of
+    /// body k's integrator state, for set-up between steps: e.g. starting Gear's predictor from
+    /// derivatives consistent with a known force law. Only the first three are used by Velocity
+    /// Verlet.
+    pub fn set_derivative(&mut self, k: usize, order: usize, value: Vec3) {
+        self.bodies.kin[k][order] = value;
+    }
+
+    /// Translate the whole scene rigidly by `shift`: bodies (with the geometric spring's
+    /// reference), driven-block references and walls. For invariance tests, e.g. moving a
+    /// periodic packing across its seam; the contacts and their histories do not change.
+    pub fn translate(&mut self, shift: Vec2) {
+        for (d, p) in self
+            .bodies
+            .kin
+            .iter_mut()
+            .zip(self.bodies.prev_predicted.iter_mut())
+        {
+            d[0].x += shift.x;
+            d[0].y += shift.y;
+            p.x += shift.x;
+            p.y += shift.y;
+        }
+        for b in self.blocks.iter_mut() {
+            for r in b.reference.iter_mut() {
+                r.0 += shift;
+            }
+        }
+        for w in self.walls.iter_mut() {
+            let ds = w.normal.dot(&shift);
+            w.state[0] += ds;
+            w.origin += ds;
+        }
+    }
+
+    /// The optional physics in use.
+    pub(crate) fn features(&self) -> Features {
+        Features {
+            rotation: self.bodies.inv_inertia.iter().any(|&x| x > 0.0),
+            friction: self.material.mu > 0.0 && self.material.kt > 0.0,
+            periodic: self.periodic.any(),
+            geometric: self.tangential == TangentialModel::Geometric,
+        }
+    }
+
+    /// World-frame vertices of body k as of the last step (polygons only).
+    pub fn world_vertices(&self, k: usize) -> Vec<Vec2> {
+        let d = self.bodies.kin[k][0];
+        let (s, c) = d.z.sin_cos();
+        let r = Vec2::new(d.x, d.y);
+        self.bodies
+            .vertices(k)
+            .iter()
+            .map(|v| r + crate::math::rotate(*v, c, s))
+            .collect()
+    }
+
+    /// Advance `n` steps.
+    pub fn run(&mut self, n: u64) {
+        for _ in 0..n {
+            self.step();
+        }
+    }
+
+    /// One time step.
+    pub fn step(&mut self) {
+        self.step_profiled(None);
+    }
+
+    /// One time step, adding the wall-clock time of each stage to `times` when given.
+    pub fn step_profiled(&mut self, mut times: Option<&mut StageTimes>) {
+        let mut clock = times.as_ref().map(|_| std::time::Instant::now());
+        let mut lap = |slot: fn(&mut StageTimes) -> &mut f64,
+                       times: &mut Option<&mut StageTimes>| {
+            if let (Some(t), Some(c)) = (times.as_deref_mut(), clock.as_mut()) {
+                let now = std::time::Instant::now();
+                *slot(t) += (now - *c).as_secs_f64();
+                *c = now;
+            }
+        };
+        let stepper = Stepper::new(self.integrator, self.dt);
+        // Prescribed motions are functions of the end-of-step time, never accumulated.
+        let t_next = (self.step + 1) as Real * self.dt;
+
+        // 1. predict
+        self.predict(&stepper, t_next);
+        lap(|t| &mut t.integration, &mut times);
+
+        // 2. neighbours
+        self.update_neighbors();
+        lap(|t| &mut t.neighbors, &mut times);
+
+        // 3–4. contact geometry and forces
+        self.contact_forces();
+        lap(|t| &mut t.contacts, &mut times);
+
+        // 5. boundaries and external loads
+        self.boundary_forces();
+        lap(|t| &mut t.boundaries, &mut times);
+
+        // 6. correct
+        self.correct(&stepper, t_next);
+        lap(|t| &mut t.integration, &mut times);
+    }
+
+    /// Stage 1: predict bodies, walls and blocks to the end of the step, then set the block
+    /// members to their blocks' rigid motion at `t_next`.
+    fn predict(&mut self, stepper: &Stepper, t_next: Real) {
+        self.bodies.predict(stepper);
+        for w in self.walls.iter_mut() {
+            w.predict(stepper, t_next);
+        }
+        for b in self.blocks.iter_mut() {
+            b.predict(stepper);
+        }
+        driven::apply_block_kinematics(&self.blocks, &mut self.bodies, t_next);
+    }
+
+    /// Stage 2: rebuild the Verlet list if some body moved more than half the skin.
+    fn update_neighbors(&mut self) {
+        self.scratch.positions.clear();
+        self.scratch
+            .positions
+            .extend(self.bodies.kin.iter().map(|d| Vec2::new(d[0].x, d[0].y)));
+        self.neighbors.update(
+            &self.scratch.positions,
+            &self.bodies.radius,
+            &self.bodies.group,
+            &self.periodic,
+        );
+    }
+
+    /// Stage 5: wall contacts, then background damping, then external loads, added to the
+    /// contact forces.
+    fn boundary_forces(&mut self) {
+        let force = &mut self.scratch.force;
+        wall::wall_forces(
+            &mut self.walls,
+            &self.bodies,
+            &self.scratch.world_vertices,
+            self.family,
+            &self.material,
+            force,
+        );
+        loads::background_damping(&self.bodies, self.material.nu_b, force);
+        loads::apply_loads(&self.loads, &self.bodies, force);
+    }
+
+    /// Stage 6: correct bodies, walls and blocks with the forces at the prediction, re-impose
+    /// the block kinematics at `t_next` and count the step.
+    fn correct(&mut self, stepper: &Stepper, t_next: Real) {
+        self.bodies.correct(stepper, &self.scratch.force);
+        wall::correct_walls(&mut self.walls, stepper, t_next);
+        driven::correct_blocks(&mut self.blocks, &self.scratch.force, stepper);
+        driven::apply_block_kinematics(&self.blocks, &mut self.bodies, t_next);
+        self.step += 1;
+    }
+}
