@@ -19,12 +19,12 @@ const HEADER: usize = 8 + 4 + 8 + 4;
 #[derive(Debug, thiserror::Error)]
 pub enum CheckpointError {
     /// File system failure (full or read-only disk, missing folder, …).
-    #[error("{}: {source}", path.display())]
+    #[error("{}: {cause}", path.display())]
     Io {
         /// The file.
         path: PathBuf,
-        /// Cause.
-        source: std::io::Error,
+        /// Cause (in the message, not as a source: it would be printed twice).
+        cause: std::io::Error,
     },
     /// Not a checkpoint file.
     #[error("{}: not a polydem checkpoint (bad magic)", path.display())]
@@ -60,13 +60,24 @@ pub enum CheckpointError {
         /// CRC of the payload.
         found: u32,
     },
+    /// Intact, but not the file the catalogue recorded for this run and step (another run's
+    /// checkpoint copied into the folder, or an older file under the same name).
+    #[error("{}: checksum {found} is not the {expected} recorded for this run and step: the file belongs to another run or attempt", path.display())]
+    Foreign {
+        /// The file.
+        path: PathBuf,
+        /// CRC the catalogue recorded.
+        expected: String,
+        /// CRC of the file's payload.
+        found: String,
+    },
     /// Payload does not decode.
-    #[error("{}: {source}", path.display())]
+    #[error("{}: {cause}", path.display())]
     State {
         /// The file.
         path: PathBuf,
-        /// Cause.
-        source: StateError,
+        /// Cause (in the message).
+        cause: StateError,
     },
 }
 
@@ -77,8 +88,11 @@ impl CheckpointError {
     /// cost the run its progress.
     pub fn is_damage(&self) -> bool {
         match self {
-            Self::Truncated { .. } | Self::Checksum { .. } | Self::BadMagic { .. } => true,
-            Self::Io { source, .. } => source.kind() == std::io::ErrorKind::NotFound,
+            Self::Truncated { .. }
+            | Self::Checksum { .. }
+            | Self::BadMagic { .. }
+            | Self::Foreign { .. } => true,
+            Self::Io { cause, .. } => cause.kind() == std::io::ErrorKind::NotFound,
             Self::Version { .. } | Self::State { .. } => false,
         }
     }
@@ -111,7 +125,10 @@ pub fn is_checkpoint_file(name: &str) -> bool {
 pub fn write(dir: &Path, step: u64, payload: &[u8]) -> Result<Written, CheckpointError> {
     let io = |path: &Path| {
         let path = path.to_owned();
-        move |source| CheckpointError::Io { path, source }
+        move |source| CheckpointError::Io {
+            path,
+            cause: source,
+        }
     };
     std::fs::create_dir_all(dir).map_err(io(dir))?;
     let path = dir.join(file_name(step));
@@ -139,11 +156,23 @@ pub fn write(dir: &Path, step: u64, payload: &[u8]) -> Result<Written, Checkpoin
     })
 }
 
+/// Read and verify a checkpoint, check that its payload's CRC is `expected` (the checksum the
+/// catalogue recorded when the file was committed, hex), and decode its run state. An intact
+/// file of another run or attempt is [`CheckpointError::Foreign`]: the run falls back as from a
+/// damaged file, it never continues another trajectory.
+pub fn read_recorded(path: &Path, expected: &str) -> Result<Saved, CheckpointError> {
+    read_checked(path, Some(expected))
+}
+
 /// Read and verify a checkpoint and decode its run state.
 pub fn read(path: &Path) -> Result<Saved, CheckpointError> {
+    read_checked(path, None)
+}
+
+fn read_checked(path: &Path, expected: Option<&str>) -> Result<Saved, CheckpointError> {
     let bytes = std::fs::read(path).map_err(|source| CheckpointError::Io {
         path: path.to_owned(),
-        source,
+        cause: source,
     })?;
     let p = || path.to_owned();
     if bytes.len() < HEADER || &bytes[..8] != MAGIC {
@@ -186,7 +215,17 @@ pub fn read(path: &Path) -> Result<Saved, CheckpointError> {
             found,
         });
     }
-    Saved::decode(payload).map_err(|source| CheckpointError::State { path: p(), source })
+    if let Some(expected) = expected {
+        let found = format!("{crc:08x}");
+        if !found.eq_ignore_ascii_case(expected) {
+            return Err(CheckpointError::Foreign {
+                path: p(),
+                expected: expected.to_string(),
+                found,
+            });
+        }
+    }
+    Saved::decode(payload).map_err(|cause| CheckpointError::State { path: p(), cause })
 }
 
 /// Folder of a run's checkpoints: beside the database, never inside it

@@ -42,6 +42,11 @@ pub enum Command {
 /// job; `--db` or the environment variable `POLYDEM_DB` choose another.
 pub const DEFAULT_DB: &str = "jobs/polydem.db";
 
+/// One worker per core available to this process.
+fn default_workers() -> usize {
+    std::thread::available_parallelism().map_or(1, |n| n.get())
+}
+
 /// `polydem run`
 #[derive(Debug, clap::Args)]
 pub struct RunArgs {
@@ -50,12 +55,16 @@ pub struct RunArgs {
     /// Database.
     #[arg(long, env = "POLYDEM_DB", default_value = DEFAULT_DB)]
     pub db: PathBuf,
-    /// Worker processes running at once.
-    #[arg(long, default_value_t = 2)]
+    /// Worker processes running at once (default: the number of cores).
+    #[arg(long, default_value_t = default_workers())]
     pub workers: usize,
     /// Also retry runs that are `failed`.
     #[arg(long)]
     pub retry_failed: bool,
+    /// Start without asking even when the estimate of CPU time, memory or checkpoint storage is
+    /// large.
+    #[arg(long)]
+    pub yes: bool,
 }
 
 /// `polydem resume`
@@ -64,8 +73,8 @@ pub struct ResumeArgs {
     /// Database.
     #[arg(long, env = "POLYDEM_DB", default_value = DEFAULT_DB)]
     pub db: PathBuf,
-    /// Worker processes running at once.
-    #[arg(long, default_value_t = 2)]
+    /// Worker processes running at once (default: the number of cores).
+    #[arg(long, default_value_t = default_workers())]
     pub workers: usize,
     /// Also retry runs that are `failed`.
     #[arg(long)]
@@ -78,9 +87,16 @@ pub struct StatusArgs {
     /// Database.
     #[arg(long, env = "POLYDEM_DB", default_value = DEFAULT_DB)]
     pub db: PathBuf,
-    /// Print JSON instead of a table.
+    /// Print JSON instead of a table (parameters as JSON objects).
     #[arg(long)]
     pub json: bool,
+    /// Only the runs of this job (by name).
+    #[arg(long)]
+    pub job: Option<String>,
+    /// Only runs with this status (queued, running, done, failed, interrupted, stale); may be
+    /// repeated.
+    #[arg(long = "status", value_name = "STATUS")]
+    pub statuses: Vec<String>,
 }
 
 /// Output format of `polydem query`.

@@ -63,6 +63,7 @@ pub fn main(args: &WorkerArgs) -> anyhow::Result<()> {
         );
         std::process::exit(EXIT_BUSY);
     };
+    rt.block_on(store.set_worker_pid(run.id, std::process::id()))?;
     match work(&rt, &store, &run, &dir, &stop) {
         Ok(Outcome::Done) => Ok(()),
         Ok(Outcome::Interrupted) => {
@@ -181,7 +182,7 @@ fn work(
         if fault == Some(step) {
             panic!("injected fault at step {step} (POLYDEM_FAULT_PANIC_AT_STEP)");
         }
-        let sampling = step % plan.sample_every == 0;
+        let sampling = step % plan.sample_every == 0 || step == plan.total;
         let stopping = stop.load(Ordering::Relaxed);
         let due = plan.checkpoint_every.is_some_and(|n| step % n == 0)
             || plan
@@ -266,7 +267,7 @@ fn restore(
     remove_strays(dir, &rows);
     for (k, row) in rows.iter().enumerate() {
         let path = dir.join(&row.path);
-        match checkpoint::read(&path) {
+        match checkpoint::read_recorded(&path, &row.checksum) {
             Ok(saved) if saved.world.step_count() == row.step => {
                 let state = RunState::restore(saved, experiment, observers).with_context(|| {
                     format!(

@@ -4,227 +4,13 @@
 //! byte for byte, as an uninterrupted run of the same job.
 
 use rand::{Rng, SeedableRng};
-use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Output, Stdio};
-use std::time::{Duration, Instant};
+use std::path::PathBuf;
+use std::process::Stdio;
+use std::time::Duration;
 
-fn polydem() -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_polydem"));
-    c.env("RUST_LOG", "info")
-        .env_remove("POLYDEM_FAULT_PANIC_AT_STEP");
-    c
-}
+mod common;
 
-/// A scratch folder holding `jobs/<name>.toml` (the smoke sweep with `steps` steps).
-struct Scratch {
-    dir: tempfile::TempDir,
-}
-
-impl Scratch {
-    fn new(steps: u64) -> Self {
-        let dir = tempfile::tempdir().expect("tempdir");
-        std::fs::create_dir_all(dir.path().join("jobs")).expect("mkdir");
-        let text = std::fs::read_to_string(concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/jobs/smoke-sweep.toml"
-        ))
-        .expect("smoke job")
-        .replace("steps = 6000", &format!("steps = {steps}"));
-        std::fs::write(dir.path().join("jobs/smoke.toml"), text).expect("write job");
-        Self { dir }
-    }
-
-    fn job(&self) -> PathBuf {
-        self.dir.path().join("jobs/smoke.toml")
-    }
-
-    fn db(&self, name: &str) -> PathBuf {
-        self.dir.path().join(format!("{name}.db"))
-    }
-
-    fn run(&self, db: &Path) -> Command {
-        let mut c = polydem();
-        c.arg("run")
-            .arg(self.job())
-            .arg("--db")
-            .arg(db)
-            .arg("--workers")
-            .arg("2");
-        c
-    }
-}
-
-/// Start `c` in the background, its output discarded.
-fn background(mut c: Command) -> Child {
-    c.stdin(Stdio::null())
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .expect("spawn")
-}
-
-/// The single integer a counting query returns (0 when there is none).
-fn count(db: &Path, sql: &str) -> i64 {
-    query(db, sql)
-        .lines()
-        .nth(1)
-        .and_then(|l| l.trim().parse().ok())
-        .unwrap_or(0)
-}
-
-fn output(mut c: Command) -> Output {
-    c.stdin(Stdio::null()).output().expect("run polydem")
-}
-
-fn ok(c: Command) -> Output {
-    let out = output(c);
-    assert!(
-        out.status.success(),
-        "polydem failed: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    out
-}
-
-fn query(db: &Path, sql: &str) -> String {
-    let mut c = polydem();
-    c.arg("query")
-        .arg("--db")
-        .arg(db)
-        .arg("--format")
-        .arg("csv")
-        .arg(sql);
-    String::from_utf8(ok(c).stdout).expect("utf8")
-}
-
-fn samples(db: &Path) -> String {
-    query(db, "SELECT * FROM samples ORDER BY run_id, step")
-}
-
-/// State hash of each run's final checkpoint, by run id.
-fn final_states(db: &Path) -> Vec<(i64, u64, u64)> {
-    let csv = query(
-        db,
-        "SELECT c.run_id, c.step, c.path FROM checkpoints c JOIN runs r ON r.id = c.run_id \
-         WHERE c.step = r.total_steps ORDER BY c.run_id",
-    );
-    csv.lines()
-        .skip(1)
-        .map(|l| {
-            let mut f = l.splitn(3, ',');
-            let id: i64 = f.next().and_then(|x| x.parse().ok()).expect("run id");
-            let step: u64 = f.next().and_then(|x| x.parse().ok()).expect("step");
-            let path = polydem::checkpoint::run_dir(db, id)
-                .join(f.next().expect("path").trim_matches('"'));
-            let w = polydem::checkpoint::read(&path)
-                .expect("final checkpoint reads")
-                .world;
-            (
-                id,
-                step,
-                polydem_engine::snapshot::state_hash(&w).expect("hash"),
-            )
-        })
-        .collect()
-}
-
-/// The checkpoint file of an `id,name` row of `checkpoints`.
-fn checkpoint_path(db: &Path, line: &str) -> PathBuf {
-    let (id, name) = line.split_once(',').expect("row");
-    polydem::checkpoint::run_dir(db, id.parse().expect("run id")).join(name.trim_matches('"'))
-}
-
-fn statuses(db: &Path) -> Vec<(i64, String, u64)> {
-    let csv = query(db, "SELECT id, status, step FROM runs ORDER BY id");
-    csv.lines()
-        .skip(1)
-        .map(|l| {
-            let f: Vec<&str> = l.split(',').collect();
-            (
-                f[0].parse().expect("id"),
-                f[1].to_string(),
-                f[2].parse().expect("step"),
-            )
-        })
-        .collect()
-}
-
-/// An uninterrupted reference run of the scratch job.
-fn reference(s: &Scratch) -> (String, Vec<(i64, u64, u64)>) {
-    let db = s.db("reference");
-    ok(s.run(&db));
-    let st = statuses(&db);
-    assert!(st.iter().all(|(_, status, _)| status == "done"), "{st:?}");
-    (samples(&db), final_states(&db))
-}
-
-fn assert_same_as_reference(db: &Path, reference: &(String, Vec<(i64, u64, u64)>)) {
-    let st = statuses(db);
-    assert!(
-        st.iter().all(|(_, status, _)| status == "done"),
-        "not all done: {st:?}"
-    );
-    let got = samples(db);
-    assert_eq!(
-        got.lines().count(),
-        reference.0.lines().count(),
-        "different number of sample rows"
-    );
-    assert!(
-        got == reference.0,
-        "samples differ from the uninterrupted run"
-    );
-    assert_eq!(
-        final_states(db),
-        reference.1,
-        "final states differ from the uninterrupted run"
-    );
-}
-
-/// Wait until some run of `db` has made progress (or `limit` passes).
-fn wait_for_progress(db: &Path, child: &mut Child, limit: Duration) -> bool {
-    let t0 = Instant::now();
-    while t0.elapsed() < limit {
-        if child.try_wait().ok().flatten().is_some() {
-            return false;
-        }
-        if db.exists() {
-            let mut c = polydem();
-            c.arg("query")
-                .arg("--db")
-                .arg(db)
-                .arg("--format")
-                .arg("csv")
-                .arg("SELECT count(*) FROM runs WHERE status = 'running' AND step > 0");
-            if let Ok(out) = c.output() {
-                let n: i64 = String::from_utf8_lossy(&out.stdout)
-                    .lines()
-                    .nth(1)
-                    .and_then(|l| l.trim().parse().ok())
-                    .unwrap_or(0);
-                if n > 0 {
-                    return true;
-                }
-            }
-        }
-        std::thread::sleep(Duration::from_millis(50));
-    }
-    false
-}
-
-fn signal(pid: u32, sig: nix::sys::signal::Signal) {
-    let _ = nix::sys::signal::kill(nix::unistd::Pid::from_raw(pid as i32), sig);
-}
-
-/// Worker processes of a scheduler (its children).
-fn children(pid: u32) -> Vec<u32> {
-    let path = format!("/proc/{pid}/task/{pid}/children");
-    std::fs::read_to_string(path)
-        .unwrap_or_default()
-        .split_whitespace()
-        .filter_map(|p| p.parse().ok())
-        .collect()
-}
+use common::*;
 
 #[test]
 fn sigkill_of_scheduler_and_workers_at_random_moments_resumes_bitwise() {
@@ -312,24 +98,6 @@ fn sigterm_and_sigint_leave_a_valid_checkpoint_and_status_interrupted() {
     }
 }
 
-/// Stop a run gracefully after some progress, so that at least two checkpoints exist.
-fn interrupted_job(s: &Scratch, db: &Path) {
-    let mut child = background(s.run(db));
-    assert!(wait_for_progress(db, &mut child, Duration::from_secs(60)));
-    loop {
-        let n: i64 = count(
-            db,
-            "SELECT min(n) FROM (SELECT count(*) AS n FROM checkpoints GROUP BY run_id)",
-        );
-        if n >= 2 || child.try_wait().ok().flatten().is_some() {
-            break;
-        }
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    signal(child.id(), nix::sys::signal::Signal::SIGTERM);
-    let _ = child.wait();
-}
-
 #[test]
 fn truncated_or_bit_flipped_newest_checkpoint_falls_back_to_the_previous_one() {
     let s = Scratch::new(12_000);
@@ -412,35 +180,6 @@ fn crashing_worker_is_retried_and_a_persistent_crash_fails_only_its_run() {
         "error text missing: {rows}"
     );
     assert!(lines[2].starts_with("2,done,"), "{rows}");
-}
-
-fn rejected(s: &Scratch, name: &str, from: &str, to: &str, expect: &[&str]) {
-    let text = std::fs::read_to_string(s.job())
-        .expect("job")
-        .replace(from, to);
-    assert_ne!(
-        text,
-        std::fs::read_to_string(s.job()).expect("job"),
-        "{name}: edit did not apply"
-    );
-    let path = s.dir.path().join(format!("jobs/{name}.toml"));
-    std::fs::write(&path, text).expect("write");
-    let db = s.db(name);
-    let mut c = polydem();
-    c.arg("run").arg(&path).arg("--db").arg(&db);
-    let out = output(c);
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(!out.status.success(), "{name}: accepted");
-    for e in expect {
-        assert!(
-            err.contains(e),
-            "{name}: error does not mention {e:?}:\n{err}"
-        );
-    }
-    assert!(
-        !db.exists(),
-        "{name}: a database was created for a rejected job"
-    );
 }
 
 #[test]
@@ -740,4 +479,44 @@ fn an_unknown_observer_is_rejected_with_the_known_ones() {
             "kinetic_energy_peak",
         ],
     );
+}
+
+/// An intact checkpoint of another run, copied under this run's newest file name, is refused
+/// like a damaged one: the run falls back to its own previous checkpoint instead of continuing
+/// the other run's trajectory (the file's CRC is checked against the catalogue's record).
+#[test]
+fn another_runs_checkpoint_is_refused_not_resumed() {
+    let s = Scratch::new(14_000);
+    let text = std::fs::read_to_string(s.job())
+        .expect("job")
+        .replace("max_attempts = 3", "max_attempts = 1");
+    std::fs::write(s.job(), text).expect("write");
+    let reference = reference(&s);
+    let db = s.db("foreign");
+    // Both runs stop at step 12500: their newest checkpoints are both at step 12000.
+    let mut c = s.run(&db);
+    c.env("POLYDEM_FAULT_PANIC_AT_STEP", "12500");
+    assert!(!output(c).status.success());
+    let newest = |id: i64| {
+        query(
+            &db,
+            &format!("SELECT run_id, path FROM checkpoints WHERE run_id = {id} ORDER BY step DESC LIMIT 1"),
+        )
+        .lines()
+        .nth(1)
+        .map(|l| checkpoint_path(&db, l))
+        .expect("a checkpoint")
+    };
+    let (one, two) = (newest(1), newest(2));
+    assert_eq!(one.file_name(), two.file_name(), "both at the same step");
+    std::fs::copy(&two, &one).expect("copy run 2's checkpoint over run 1's");
+    let mut c = s.run(&db);
+    c.arg("--retry-failed");
+    let out = ok(c);
+    let log = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        log.contains("belongs to another run") && log.contains("falling back"),
+        "the foreign file is not reported:\n{log}"
+    );
+    assert_same_as_reference(&db, &reference);
 }

@@ -68,3 +68,60 @@ fn hung_and_failing_workers_are_retried_then_failed() {
         );
     });
 }
+
+/// A worker killed by a signal gets the signal's meaning as its error, not whatever line it
+/// printed last; a run that keeps failing is retried after growing delays (a read-only
+/// database or a full disk must not burn every attempt within milliseconds).
+#[test]
+fn a_signal_death_is_named_and_retries_back_off() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let db = dir.path().join("s.db");
+    let rt = tokio::runtime::Builder::new_current_thread()
+        .enable_all()
+        .build()
+        .expect("rt");
+    rt.block_on(async {
+        let store = Store::open(&db).await.expect("open");
+        let job = store
+            .ensure_job("fake", "fake.toml", "0", "")
+            .await
+            .expect("job");
+        let runs = vec![NewRun {
+            run_key: "{}".into(),
+            params_json: "{}".into(),
+            swept: Vec::new(),
+            total_steps: 10,
+            dt: 1e-3,
+        }];
+        store.ensure_runs(job, &runs).await.expect("runs");
+        let log = dir.path().join("starts");
+        let script = fake_worker(
+            dir.path(),
+            &format!(
+                "date +%s.%N >> {}\necho \"INFO writing the checkpoint\" >&2\nkill -XFSZ $$",
+                log.display()
+            ),
+        );
+        let mut cfg = Config::new(db.clone(), 1).expect("config");
+        cfg.program = script;
+        cfg.retry_delay = Duration::from_millis(300);
+        let todo = store.all_runs().await.expect("runs");
+        let summary = scheduler::run(store.clone(), todo, |_| 3, cfg)
+            .await
+            .expect("scheduler");
+        assert_eq!(summary.failed, vec![1]);
+        let r = store.run(1).await.expect("run");
+        let err = r.error.unwrap_or_default();
+        assert!(err.contains("SIGXFSZ"), "error text: {err}");
+        assert!(!err.contains("writing the checkpoint"), "error text: {err}");
+        let starts: Vec<f64> = std::fs::read_to_string(&log)
+            .expect("starts")
+            .lines()
+            .filter_map(|l| l.trim().parse().ok())
+            .collect();
+        assert_eq!(starts.len(), 3);
+        // 300 ms before the second attempt, 600 ms before the third (at least).
+        assert!(starts[1] - starts[0] >= 0.3, "{starts:?}");
+        assert!(starts[2] - starts[1] >= 0.6, "{starts:?}");
+    });
+}

@@ -111,14 +111,18 @@ async fn open_creates_the_file_applies_migrations_and_reopens_idempotently() {
         assert!(tables.contains(&json!(t)), "table {t} missing: {tables:?}");
     }
     let migrations = column(&store, "SELECT version FROM _sqlx_migrations WHERE success").await;
-    assert_eq!(migrations, vec![json!(1), json!(2)]);
+    let ours: Vec<Value> = sqlx::migrate!("./migrations")
+        .iter()
+        .map(|m| json!(m.version))
+        .collect();
+    assert_eq!(migrations, ours);
     let (job, runs) = job_with_runs(&store).await;
     store.close().await;
 
     let store = Store::open(&path).await.expect("reopen");
     assert_eq!(
         column(&store, "SELECT version FROM _sqlx_migrations").await,
-        vec![json!(1), json!(2)],
+        ours,
         "reopening applies nothing twice"
     );
     assert_eq!(
@@ -737,4 +741,61 @@ async fn an_old_catalogue_is_migrated_without_losing_rows() {
     assert_eq!(rows, vec![expected]);
     let run = store.run(1).await.expect("run");
     assert_eq!(run.dt, None, "runs recorded before dt was stored have none");
+}
+
+/// A database of another program is refused before anything is written to it: no polydem
+/// tables, no migration record, no journal-mode change.
+#[tokio::test]
+async fn a_foreign_database_is_refused_and_left_unchanged() {
+    let (_dir, path) = temp_db();
+    std::fs::create_dir_all(path.parent().expect("parent")).expect("mkdir");
+    let options = sqlx::sqlite::SqliteConnectOptions::new()
+        .filename(&path)
+        .create_if_missing(true);
+    let pool = sqlx::SqlitePool::connect_with(options)
+        .await
+        .expect("create");
+    sqlx::query("CREATE TABLE jobs (id INTEGER PRIMARY KEY, owner TEXT); INSERT INTO jobs (owner) VALUES ('payroll');")
+        .execute(&pool)
+        .await
+        .expect("foreign schema");
+    pool.close().await;
+    let before = std::fs::read(&path).expect("read");
+    let err = Store::open(&path)
+        .await
+        .expect_err("a foreign database is refused");
+    assert!(matches!(err, StoreError::Foreign { .. }), "{err}");
+    assert!(err.to_string().contains("jobs"), "{err}");
+    assert_eq!(
+        std::fs::read(&path).expect("read"),
+        before,
+        "the file was changed"
+    );
+    assert!(!path.with_extension("db-wal").exists());
+}
+
+/// A catalogue written by a newer polydem (a migration this binary does not know) is refused
+/// with a message that says so in plain words.
+#[tokio::test]
+async fn a_newer_catalogue_is_refused_with_a_readable_message() {
+    let (_dir, path) = temp_db();
+    let store = Store::open(&path).await.expect("open");
+    store.close().await;
+    let pool = sqlx::SqlitePool::connect(&format!("sqlite://{}", path.display()))
+        .await
+        .expect("connect");
+    sqlx::query(
+        "INSERT INTO _sqlx_migrations (version, description, success, checksum, execution_time) \
+         VALUES (9999, 'from the future', 1, x'00', 0)",
+    )
+    .execute(&pool)
+    .await
+    .expect("future migration");
+    pool.close().await;
+    let err = Store::open(&path).await.expect_err("refused").to_string();
+    assert!(
+        err.contains("9999") && err.contains("newer polydem"),
+        "{err}"
+    );
+    assert!(!err.contains("  "), "a run of spaces: {err:?}");
 }

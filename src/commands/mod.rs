@@ -2,6 +2,7 @@
 
 pub mod bench;
 pub mod inspect;
+pub mod output;
 pub mod query;
 pub mod run;
 pub mod shear;

@@ -1,21 +1,28 @@
 //! `polydem query "SQL"`: read-only SQL against the database, printed as an aligned table, CSV or
 //! JSON, so nobody needs the sqlite3 program.
 
+use super::output::Out;
 use crate::cli::{QueryArgs, QueryFormat};
-use crate::store::StoreError;
+use crate::store::{QuerySink, StoreError};
 use anyhow::Context;
 use serde_json::Value;
 use std::fmt::Write as _;
 
-/// Open the database read-only, run the SQL and print the result in the chosen format.
+/// Rows a table is aligned on: the widths come from the first this many rows, later rows are
+/// printed as they come (a longer cell only shifts its own line).
+const TABLE_ALIGN_ROWS: usize = 1000;
+
+/// Open the database read-only, run the SQL and print the result in the chosen format, row by
+/// row as SQLite returns them.
 pub fn run(args: &QueryArgs) -> anyhow::Result<()> {
     let runtime = tokio::runtime::Builder::new_current_thread()
         .enable_all()
         .build()
         .context("starting the async runtime")?;
-    let (columns, rows) = runtime.block_on(async {
+    let mut printer = Printer::new(args.format);
+    runtime.block_on(async {
         let store = super::status::open(&args.db).await?;
-        let result = store.query(&args.sql).await;
+        let result = store.query_each(&args.sql, &mut printer).await;
         store.close().await;
         result.map_err(|e| match e {
             StoreError::WriteRefused { message, .. } => anyhow::anyhow!(
@@ -25,13 +32,100 @@ pub fn run(args: &QueryArgs) -> anyhow::Result<()> {
             other => anyhow::Error::new(other),
         })
     })?;
-    let out = match args.format {
-        QueryFormat::Table => table(&columns, &rows),
-        QueryFormat::Csv => csv(&columns, &rows),
-        QueryFormat::Json => json(&columns, &rows),
-    };
-    print!("{out}");
-    Ok(())
+    printer.finish()
+}
+
+/// Turns columns and rows into the chosen format as they arrive.
+struct Printer {
+    format: QueryFormat,
+    out: Out,
+    columns: Vec<String>,
+    /// Table rows held back until the widths are known.
+    held: Vec<Vec<Value>>,
+    widths: Option<(Vec<usize>, Vec<bool>)>,
+    json_keys: Vec<String>,
+    rows: usize,
+}
+
+impl Printer {
+    fn new(format: QueryFormat) -> Self {
+        Self {
+            format,
+            out: Out::default(),
+            columns: Vec::new(),
+            held: Vec::new(),
+            widths: None,
+            json_keys: Vec::new(),
+            rows: 0,
+        }
+    }
+
+    /// Print the table header and the rows held back for alignment.
+    fn flush_table(&mut self) -> bool {
+        let held = std::mem::take(&mut self.held);
+        let text = table(&self.columns, &held);
+        self.widths = Some(table_layout(&self.columns, &held));
+        self.out.write(&text)
+    }
+
+    fn finish(mut self) -> anyhow::Result<()> {
+        match self.format {
+            QueryFormat::Json if self.rows == 0 => self.out.write("[]\n"),
+            QueryFormat::Json => self.out.write("\n]\n"),
+            QueryFormat::Table if self.widths.is_none() => self.flush_table(),
+            _ => true,
+        };
+        self.out.finish()
+    }
+}
+
+impl QuerySink for Printer {
+    fn columns(&mut self, columns: &[String]) -> bool {
+        self.columns = columns.to_vec();
+        match self.format {
+            QueryFormat::Csv => {
+                let header: Vec<String> = columns
+                    .iter()
+                    .map(|c| csv_field(&Value::String(c.clone())))
+                    .collect();
+                self.out.write(&format!("{}\n", header.join(",")))
+            }
+            QueryFormat::Json => {
+                self.json_keys = json_keys(columns);
+                true
+            }
+            QueryFormat::Table => true,
+        }
+    }
+
+    fn row(&mut self, row: Vec<Value>) -> bool {
+        self.rows += 1;
+        match self.format {
+            QueryFormat::Csv => {
+                let fields: Vec<String> = row.iter().map(csv_field).collect();
+                self.out.write(&format!("{}\n", fields.join(",")))
+            }
+            QueryFormat::Json => {
+                let open = if self.rows == 1 { "[\n" } else { ",\n" };
+                self.out
+                    .write(&format!("{open}{}", json_row(&self.json_keys, &row)))
+            }
+            QueryFormat::Table => match &self.widths {
+                Some((widths, numeric)) => self.out.write(&table_line(
+                    &row.iter().map(table_cell).collect::<Vec<_>>(),
+                    widths,
+                    numeric,
+                )),
+                None => {
+                    self.held.push(row);
+                    if self.held.len() >= TABLE_ALIGN_ROWS {
+                        return self.flush_table();
+                    }
+                    true
+                }
+            },
+        }
+    }
 }
 
 /// A cell as table text: NULL spelled out, control characters escaped so a row stays one line.
@@ -52,13 +146,8 @@ fn table_cell(v: &Value) -> String {
     }
 }
 
-/// Aligned columns: header, a rule line, the rows. Columns holding only numbers (and NULL) are
-/// right-aligned.
-fn table(columns: &[String], rows: &[Vec<Value>]) -> String {
-    let cells: Vec<Vec<String>> = rows
-        .iter()
-        .map(|row| row.iter().map(table_cell).collect())
-        .collect();
+/// Column widths and which columns are numeric (only numbers and NULL: right-aligned).
+fn table_layout(columns: &[String], rows: &[Vec<Value>]) -> (Vec<usize>, Vec<bool>) {
     let numeric: Vec<bool> = (0..columns.len())
         .map(|i| {
             rows.iter().any(|r| r[i].is_number())
@@ -66,33 +155,42 @@ fn table(columns: &[String], rows: &[Vec<Value>]) -> String {
         })
         .collect();
     let mut widths: Vec<usize> = columns.iter().map(|c| c.chars().count()).collect();
-    for row in &cells {
-        for (w, cell) in widths.iter_mut().zip(row) {
-            *w = (*w).max(cell.chars().count());
+    for row in rows {
+        for (w, v) in widths.iter_mut().zip(row) {
+            *w = (*w).max(table_cell(v).chars().count());
         }
     }
-    let mut out = String::new();
-    let mut line = |cells: &mut dyn Iterator<Item = (usize, &str)>| {
-        let mut l = String::new();
-        for (i, cell) in cells {
-            if i > 0 {
-                l.push_str("  ");
-            }
-            let w = widths[i];
-            if numeric[i] {
-                let _ = write!(l, "{cell:>w$}");
-            } else {
-                let _ = write!(l, "{cell:<w$}");
-            }
+    (widths, numeric)
+}
+
+/// One aligned line.
+fn table_line(cells: &[String], widths: &[usize], numeric: &[bool]) -> String {
+    let mut l = String::new();
+    for (i, cell) in cells.iter().enumerate() {
+        if i > 0 {
+            l.push_str("  ");
         }
-        out.push_str(l.trim_end());
-        out.push('\n');
-    };
-    line(&mut columns.iter().map(String::as_str).enumerate());
+        let w = widths.get(i).copied().unwrap_or(0);
+        if numeric.get(i).copied().unwrap_or(false) {
+            let _ = write!(l, "{cell:>w$}");
+        } else {
+            let _ = write!(l, "{cell:<w$}");
+        }
+    }
+    let mut l = l.trim_end().to_string();
+    l.push('\n');
+    l
+}
+
+/// Aligned columns: header, a rule line, the rows.
+fn table(columns: &[String], rows: &[Vec<Value>]) -> String {
+    let (widths, numeric) = table_layout(columns, rows);
+    let mut out = table_line(columns, &widths, &numeric);
     let rules: Vec<String> = widths.iter().map(|&w| "-".repeat(w)).collect();
-    line(&mut rules.iter().map(String::as_str).enumerate());
-    for row in &cells {
-        line(&mut row.iter().map(String::as_str).enumerate());
+    out.push_str(&table_line(&rules, &widths, &numeric));
+    for row in rows {
+        let cells: Vec<String> = row.iter().map(table_cell).collect();
+        out.push_str(&table_line(&cells, &widths, &numeric));
     }
     out
 }
@@ -113,29 +211,9 @@ fn csv_field(v: &Value) -> String {
     }
 }
 
-/// A header line and one line per row.
-fn csv(columns: &[String], rows: &[Vec<Value>]) -> String {
-    let mut out = String::new();
-    let header: Vec<String> = columns
-        .iter()
-        .map(|c| csv_field(&Value::String(c.clone())))
-        .collect();
-    out.push_str(&header.join(","));
-    out.push('\n');
-    for row in rows {
-        let fields: Vec<String> = row.iter().map(csv_field).collect();
-        out.push_str(&fields.join(","));
-        out.push('\n');
-    }
-    out
-}
-
-/// A JSON array with one object per row, keys in column order (a repeated column name gets a
-/// `_2`, `_3`, … suffix so no value is lost).
-fn json(columns: &[String], rows: &[Vec<Value>]) -> String {
-    if rows.is_empty() {
-        return "[]\n".into();
-    }
+/// JSON object keys in column order (a repeated column name gets a `_2`, `_3`, … suffix so no
+/// value is lost), already quoted.
+fn json_keys(columns: &[String]) -> Vec<String> {
     let mut keys: Vec<String> = Vec::with_capacity(columns.len());
     for c in columns {
         let mut key = c.clone();
@@ -146,76 +224,20 @@ fn json(columns: &[String], rows: &[Vec<Value>]) -> String {
         }
         keys.push(key);
     }
-    let keys: Vec<String> = keys
-        .iter()
+    keys.iter()
         .map(|k| Value::String(k.clone()).to_string())
-        .collect();
-    let mut out = String::from("[\n");
-    for (r, row) in rows.iter().enumerate() {
-        out.push_str("  {");
-        for (i, (key, value)) in keys.iter().zip(row).enumerate() {
-            if i > 0 {
-                out.push_str(", ");
-            }
-            let _ = write!(out, "{key}: {value}");
-        }
-        out.push('}');
-        if r + 1 < rows.len() {
-            out.push(',');
-        }
-        out.push('\n');
-    }
-    out.push_str("]\n");
-    out
+        .collect()
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use serde_json::json;
-
-    fn sample() -> (Vec<String>, Vec<Vec<Value>>) {
-        (
-            vec!["id".into(), "name".into(), "x".into()],
-            vec![
-                vec![json!(1), json!("a,b"), json!(2.5)],
-                vec![json!(10), json!("say \"hi\"\nbye"), Value::Null],
-            ],
-        )
+/// One row as a JSON object line of the output array.
+fn json_row(keys: &[String], row: &[Value]) -> String {
+    let mut out = String::from("  {");
+    for (i, (key, value)) in keys.iter().zip(row).enumerate() {
+        if i > 0 {
+            out.push_str(", ");
+        }
+        let _ = write!(out, "{key}: {value}");
     }
-
-    #[test]
-    fn table_is_aligned_with_a_rule() {
-        let (c, r) = sample();
-        let t = table(&c, &r);
-        let lines: Vec<&str> = t.lines().collect();
-        assert_eq!(lines[0], format!("id  name{}x", " ".repeat(14)));
-        assert_eq!(lines[1], "--  -------------  ----");
-        assert_eq!(lines[2], " 1  a,b             2.5");
-        assert_eq!(lines[3], "10  say \"hi\"\\nbye  NULL");
-        assert_eq!(table(&c, &[]).lines().count(), 2);
-    }
-
-    #[test]
-    fn csv_quotes_per_rfc_4180() {
-        let (c, r) = sample();
-        assert_eq!(
-            csv(&c, &r),
-            "id,name,x\n1,\"a,b\",2.5\n10,\"say \"\"hi\"\"\nbye\",\n"
-        );
-        assert_eq!(csv(&c, &[]), "id,name,x\n");
-        assert_eq!(csv_field(&json!("")), "\"\"");
-    }
-
-    #[test]
-    fn json_keeps_column_order() {
-        let (c, r) = sample();
-        let s = json(&c, &r);
-        assert!(s.starts_with("[\n  {\"id\": 1, \"name\": \"a,b\", \"x\": 2.5},\n"));
-        let v: Value = serde_json::from_str(&s).unwrap();
-        assert_eq!(v[1]["x"], Value::Null);
-        assert_eq!(json(&c, &[]), "[]\n");
-        let dup = json(&["a".into(), "a".into()], &[vec![json!(1), json!(2)]]);
-        assert_eq!(dup, "[\n  {\"a\": 1, \"a_2\": 2}\n]\n");
-    }
+    out.push('}');
+    out
 }

@@ -63,16 +63,84 @@ fn runtime() -> anyhow::Result<tokio::runtime::Runtime> {
         .build()?)
 }
 
+/// Refuse a database path whose checkpoint folder would be the database itself (`x.runs`), and
+/// a worker count of 0, before anything is written.
+fn check_args(db: &Path, workers: usize) -> anyhow::Result<()> {
+    if workers == 0 {
+        anyhow::bail!("--workers 0: at least one worker is needed (default: the number of cores)");
+    }
+    if crate::checkpoint::run_dir(db, 0).parent() == Some(db) {
+        anyhow::bail!(
+            "--db {}: the checkpoints of a catalogue live in a folder named after it with .runs, \
+             which would be the database itself; name the database e.g. {}",
+            db.display(),
+            db.with_extension("db").display()
+        );
+    }
+    Ok(())
+}
+
+/// Δt against t_c for every run (or its range, for a large sweep).
+fn print_timesteps(job: &Job) {
+    const EACH_UP_TO: usize = 10;
+    if job.runs.len() <= EACH_UP_TO {
+        for r in &job.runs {
+            let swept = crate::job::sweep::describe(&r.key);
+            let name = if swept.is_empty() {
+                "run".into()
+            } else {
+                swept
+            };
+            eprintln!("  {name}: {}", r.timestep());
+        }
+        return;
+    }
+    let ratios = job.runs.iter().map(|r| r.dt / r.contact_time);
+    let (lo, hi) = ratios.fold((f64::INFINITY, 0.0_f64), |(lo, hi), x| {
+        (lo.min(x), hi.max(x))
+    });
+    eprintln!(
+        "  dt = {lo:.4} … {hi:.4} t_c over the {} runs (the thesis advises dt < t_c/5)",
+        job.runs.len()
+    );
+}
+
+/// Print the job's estimate; above the limits ask on a terminal, or refuse without `--yes`.
+fn confirm(job: &Job, args: &RunArgs) -> anyhow::Result<()> {
+    use crate::job::estimate;
+    let e = estimate::estimate(job);
+    eprintln!("{}", e.describe(args.workers));
+    let concerns = e.concerns(args.workers, estimate::memory_total());
+    if concerns.is_empty() || args.yes {
+        return Ok(());
+    }
+    let what = concerns.join(", ");
+    if !std::io::IsTerminal::is_terminal(&std::io::stdin()) {
+        anyhow::bail!(
+            "{}: this job needs {what}; nothing was started. Run it with --yes if that is intended.",
+            job.path.display()
+        );
+    }
+    eprint!("this job needs {what}. Start it? [y/N] ");
+    let mut answer = String::new();
+    std::io::stdin()
+        .read_line(&mut answer)
+        .context("reading the answer")?;
+    if matches!(answer.trim(), "y" | "Y" | "yes") {
+        Ok(())
+    } else {
+        anyhow::bail!("not started")
+    }
+}
+
 /// `polydem run`.
 pub fn run(args: &RunArgs) -> anyhow::Result<()> {
+    check_args(&args.db, args.workers)?;
     let job = job::load(&args.job)?;
     let db = &args.db;
-    eprintln!(
-        "{}: {} run(s); {}",
-        job.path.display(),
-        job.runs.len(),
-        job.runs[0].timestep()
-    );
+    eprintln!("{}: {} run(s)", job.path.display(), job.runs.len());
+    print_timesteps(&job);
+    confirm(&job, args)?;
     let rt = runtime()?;
     rt.block_on(async {
         let store = Store::open(db)
@@ -94,6 +162,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
 
 /// `polydem resume`.
 pub fn resume(args: &ResumeArgs) -> anyhow::Result<()> {
+    check_args(&args.db, args.workers)?;
     if !args.db.exists() {
         anyhow::bail!(
             "no database at {} (start a job with: polydem run jobs/quickstart.toml)",
@@ -128,12 +197,28 @@ async fn schedule(
         .iter()
         .filter(|r| r.status == crate::store::RunStatus::Done)
         .count();
+    let failed = runs
+        .iter()
+        .filter(|r| r.status == crate::store::RunStatus::Failed)
+        .count();
+    let skipped = if failed > 0 && !retry_failed {
+        format!(", {failed} failed (not retried; add --retry-failed to retry them)")
+    } else {
+        String::new()
+    };
     eprintln!(
-        "{} run(s): {} done, {} to run",
+        "{} run(s): {} done, {} to run{skipped}",
         runs.len(),
         finished,
         todo.len()
     );
+    if todo.is_empty() && failed > 0 && !retry_failed {
+        anyhow::bail!(
+            "nothing to run, but {failed} run(s) failed earlier: see polydem status --db {}; \
+             retry them with --retry-failed",
+            db.display()
+        );
+    }
     let attempts = |r: &RunRow| r.spec().map_or(3, |s| s.job.max_attempts);
     let summary = scheduler::run(
         store.clone(),
@@ -153,6 +238,12 @@ async fn schedule(
     eprintln!("     polydem status --db {db_s}");
     if summary.stopped {
         anyhow::bail!("stopped by a signal; continue with: polydem resume --db {db_s}");
+    }
+    if !summary.interrupted.is_empty() {
+        anyhow::bail!(
+            "{} run(s) were interrupted by a signal to their worker; continue with: polydem resume --db {db_s}",
+            summary.interrupted.len()
+        );
     }
     if !summary.failed.is_empty() {
         anyhow::bail!(

@@ -43,10 +43,13 @@ pub struct KeyError {
 
 impl KeyError {
     /// `value` is out of range; `allowed` says what is.
-    pub fn range(key: &'static str, value: impl std::fmt::Display, allowed: &str) -> Self {
+    pub fn range(key: &'static str, value: f64, allowed: &str) -> Self {
         Self {
             key,
-            message: format!("{value} is out of range; allowed: {allowed}"),
+            message: format!(
+                "{} is out of range; allowed: {allowed}",
+                crate::job::validate::num(value)
+            ),
         }
     }
 }

@@ -15,6 +15,9 @@ use serde::{Deserialize, Serialize};
 
 /// Largest scene a job may ask for.
 const MAX_PARTICLES: usize = 10_000_000;
+/// Largest Voronoi cell (m): beyond it the lattice's coordinates lose the precision the
+/// overlap geometry needs.
+const MAX_CELL: f64 = 10.0;
 
 /// `[scene]` of a slow-shear job.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -109,12 +112,12 @@ impl Experiment for SlowShear {
             });
         }
         if nx < 3 {
-            return Err(KeyError::range("nx", nx, "nx >= 3 (periodic axis)"));
+            return Err(KeyError::range("nx", nx as f64, "nx >= 3 (periodic axis)"));
         }
         if ny < 3 {
             return Err(KeyError::range(
                 "ny",
-                ny,
+                ny as f64,
                 "ny >= 3 (two driven rows and a gouge)",
             ));
         }
@@ -122,8 +125,8 @@ impl Experiment for SlowShear {
             (
                 "cell",
                 self.cell,
-                self.cell > 0.0,
-                "cell > 0 m (the thesis uses 0.01)",
+                self.cell > 0.0 && self.cell <= MAX_CELL,
+                "0 < cell <= 10 m (the thesis uses 0.01)",
             ),
             (
                 "disorder",

@@ -77,6 +77,23 @@ pub fn key_at(text: &str, line: usize) -> Option<String> {
     })
 }
 
+/// The value a serde message quotes: the first `` `…` `` or `"…"` in it (`invalid type:
+/// floating point `16.5`, expected usize`, `unknown variant `X`, expected …`, `invalid value:
+/// integer `-1`, expected u64`, `invalid type: string "sixteen", …`).
+fn quoted_value(message: &str) -> Option<String> {
+    let cut = |open: char, close: char| {
+        let start = message.find(open)? + open.len_utf8();
+        let len = message[start..].find(close)?;
+        Some(message[start..start + len].to_string())
+    };
+    match (message.find('`'), message.find('"')) {
+        (Some(b), Some(q)) if q < b => cut('"', '"'),
+        (Some(_), _) => cut('`', '`'),
+        (None, Some(_)) => cut('"', '"'),
+        (None, None) => None,
+    }
+}
+
 /// Sharpen a parse error that points at a whole `[section]` (as errors inside the `kind`-tagged
 /// scene table do): find the key whose written value the message quotes, and name the key or the
 /// section. Returns the line and the message to report.
@@ -99,22 +116,16 @@ pub fn refine(text: &str, line: usize, message: &str) -> (usize, String) {
         return (line, message.to_string());
     }
     let section = header.trim_matches(|c| c == '[' || c == ']').trim();
-    let quoted = message
-        .strip_prefix("invalid type: ")
-        .and_then(|m| m.split_once(", expected"))
-        .map(|(found, _)| {
-            found
-                .split_once(' ')
-                .map_or(found, |(_, v)| v)
-                .trim_matches('`')
-                .to_string()
-        });
-    if let Some(value) = quoted {
+    if let Some(value) = quoted_value(message) {
         for (k, l) in lines.iter().enumerate().skip(line) {
             if l.trim_start().starts_with('[') {
                 break;
             }
-            if l.split_once('=').is_some_and(|(_, v)| v.trim() == value) {
+            let written = l.split_once('=').map(|(_, v)| {
+                let v = v.split_once(" #").map_or(v, |(v, _)| v).trim();
+                v.trim_matches('"').to_string()
+            });
+            if written.as_deref() == Some(value.as_str()) {
                 let key = key_at(text, k + 1).unwrap_or_else(|| section.to_string());
                 return (k + 1, format!("{key}: {message}"));
             }

@@ -2,6 +2,7 @@
 //! anything runs (every error names the file, line, key and the allowed range) and expanded into
 //! runs. Keys are documented in `docs/jobs.md`.
 
+pub mod estimate;
 pub mod locate;
 pub mod schema;
 pub mod sweep;
@@ -14,24 +15,27 @@ use std::path::{Path, PathBuf};
 
 pub use validate::ExpandedRun;
 
+/// Most runs one job may expand to.
+pub const MAX_RUNS: usize = 1_000_000;
+
 /// A job file that could not be accepted.
 #[derive(Debug, thiserror::Error)]
 pub enum JobError {
     /// The file cannot be read.
-    #[error("{}: cannot read the job file: {source}", path.display())]
+    #[error("{}: cannot read the job file: {cause}", path.display())]
     Io {
         /// File.
         path: PathBuf,
-        /// Cause.
-        source: std::io::Error,
+        /// Cause (in the message, not as a source: it would be printed twice).
+        cause: std::io::Error,
     },
     /// A run's stored parameters do not parse (a database written by another polydem).
-    #[error("run {run}: its stored parameters do not parse ({source}); was the database written by another polydem version?")]
+    #[error("run {run}: its stored parameters do not parse ({cause}); was the database written by another polydem version?")]
     Stored {
         /// The run.
         run: i64,
-        /// Cause.
-        source: serde_json::Error,
+        /// Cause (in the message).
+        cause: serde_json::Error,
     },
     /// A problem at a place in the file.
     #[error("{}:{line}: {message}", path.display())]
@@ -94,18 +98,18 @@ pub struct Job {
 impl crate::store::RunRow {
     /// The run's complete parameters, as stored in `runs.params` when its job was expanded.
     pub fn spec(&self) -> Result<RunSpec, JobError> {
-        serde_json::from_str(&self.params_json).map_err(|source| JobError::Stored {
+        serde_json::from_str(&self.params_json).map_err(|cause| JobError::Stored {
             run: self.id,
-            source,
+            cause,
         })
     }
 }
 
 /// Read, check and expand a job file.
 pub fn load(path: &Path) -> Result<Job, JobError> {
-    let text = std::fs::read_to_string(path).map_err(|source| JobError::Io {
+    let text = std::fs::read_to_string(path).map_err(|cause| JobError::Io {
         path: path.to_owned(),
-        source,
+        cause,
     })?;
     parse(path, &text)
 }
@@ -130,7 +134,19 @@ pub fn parse(path: &Path, text: &str) -> Result<Job, JobError> {
     };
     let axes = sweep::axes(sweep.as_ref(), text).map_err(|(line, m)| at(line, m))?;
     let swept: Vec<String> = axes.iter().flat_map(|a| a.paths.iter().cloned()).collect();
-    let mut runs = Vec::new();
+    let count = axes
+        .iter()
+        .fold(1usize, |n, a| n.saturating_mul(a.points.len()));
+    if count > MAX_RUNS {
+        return Err(at(
+            locate::key_line(text, "sweep"),
+            format!("the sweep makes {count} runs; allowed: at most {MAX_RUNS} per job (split it into several jobs)"),
+        ));
+    }
+    if count > 10_000 {
+        tracing::info!("{}: checking the {count} runs of the sweep", path.display());
+    }
+    let mut runs = Vec::with_capacity(count);
     for combo in sweep::combinations(&axes) {
         let mut table = base.clone();
         let mut key = BTreeMap::new();

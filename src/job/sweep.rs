@@ -26,7 +26,7 @@ pub fn axes(sweep: Option<&toml::Table>, text: &str) -> Result<Vec<Axis>, Failur
         if k == "zip" {
             continue;
         }
-        flatten(k, v, &mut lists, text)?;
+        flatten(k, v, &mut lists, text, true)?;
     }
     for (path, values) in lists {
         out.push(Axis {
@@ -50,7 +50,7 @@ pub fn axes(sweep: Option<&toml::Table>, text: &str) -> Result<Vec<Axis>, Failur
             };
             let mut lists = Vec::new();
             for (k, v) in t {
-                flatten(k, v, &mut lists, text)?;
+                flatten(k, v, &mut lists, text, false)?;
             }
             let Some(n) = lists.first().map(|(_, v)| v.len()) else {
                 continue;
@@ -66,11 +66,22 @@ pub fn axes(sweep: Option<&toml::Table>, text: &str) -> Result<Vec<Axis>, Failur
                     ),
                 ));
             }
+            let points: Vec<Vec<toml::Value>> = (0..n)
+                .map(|k| lists.iter().map(|(_, v)| v[k].clone()).collect())
+                .collect();
+            if let Some(k) = (0..n).find(|&k| points[..k].contains(&points[k])) {
+                return Err((
+                    locate::sweep_line(text, &lists[0].0),
+                    format!(
+                        "sweep.zip entry {}: point {} repeats an earlier one; each point makes one run, so remove the repeat",
+                        g + 1,
+                        k + 1
+                    ),
+                ));
+            }
             out.push(Axis {
                 paths: lists.iter().map(|(p, _)| p.clone()).collect(),
-                points: (0..n)
-                    .map(|k| lists.iter().map(|(_, v)| v[k].clone()).collect())
-                    .collect(),
+                points,
             });
         }
     }
@@ -86,20 +97,37 @@ pub fn axes(sweep: Option<&toml::Table>, text: &str) -> Result<Vec<Axis>, Failur
     Ok(out)
 }
 
+/// The lists under a sweep table, by dotted path; with `unique`, a value listed twice is an
+/// error (two identical runs).
 fn flatten(
     prefix: &str,
     v: &toml::Value,
     out: &mut Vec<(String, Vec<toml::Value>)>,
     text: &str,
+    unique: bool,
 ) -> Result<(), Failure> {
     match v {
         toml::Value::Table(t) => {
             for (k, v) in t {
-                flatten(&format!("{prefix}.{k}"), v, out, text)?;
+                flatten(&format!("{prefix}.{k}"), v, out, text, unique)?;
             }
             Ok(())
         }
         toml::Value::Array(a) if !a.is_empty() => {
+            if let Some((k, v)) = a
+                .iter()
+                .enumerate()
+                .filter(|_| unique)
+                .find(|(k, v)| a[..*k].contains(v))
+            {
+                return Err((
+                    locate::sweep_line(text, prefix),
+                    format!(
+                        "sweep key {prefix} lists {v} twice (value {} of the list); each value makes one run, so remove the repeat",
+                        k + 1
+                    ),
+                ));
+            }
             out.push((prefix.to_string(), a.clone()));
             Ok(())
         }

@@ -39,6 +39,22 @@ impl ExpandedRun {
 
 type Failure = (usize, String);
 
+/// A number for a message: plain when it reads well, in scientific notation when it is very
+/// large or small (`1e300`, not three hundred digits).
+pub fn num(v: f64) -> String {
+    let a = v.abs();
+    if v != 0.0 && a.is_finite() && !(1e-3..1e6).contains(&a) {
+        format!("{v:.4e}")
+    } else if a.is_finite() && v.fract() != 0.0 {
+        format!("{:.6}", v)
+            .trim_end_matches('0')
+            .trim_end_matches('.')
+            .to_string()
+    } else {
+        format!("{v}")
+    }
+}
+
 /// Largest run, in steps (far beyond any practical run; keeps counts exact in SQLite's i64).
 const MAX_STEPS: u64 = 1_000_000_000_000_000;
 /// Longest wall-clock checkpoint interval: a year.
@@ -67,11 +83,26 @@ impl Checker<'_> {
         (self.line(path), format!("{path}: {message}{place}"))
     }
 
+    /// A failure of a value derived from several keys (Δt against t_c): tagged with the run's
+    /// swept values whenever it has any, since one of them may be the cause.
+    fn fail_derived(&self, path: &str, message: String) -> Failure {
+        let place = if self.swept.is_empty() || self.swept.contains_key(path) {
+            String::new()
+        } else {
+            format!(" (swept: {})", super::sweep::describe(self.swept))
+        };
+        let (line, m) = self.fail(path, message);
+        (line, format!("{m}{place}"))
+    }
+
     fn range(&self, path: &str, value: f64, ok: bool, allowed: &str) -> Result<(), Failure> {
         if ok && value.is_finite() {
             Ok(())
         } else {
-            Err(self.fail(path, format!("{value} is out of range; allowed: {allowed}")))
+            Err(self.fail(
+                path,
+                format!("{} is out of range; allowed: {allowed}", num(value)),
+            ))
         }
     }
 
@@ -137,11 +168,11 @@ pub fn expand(
         } else {
             "numerics.dt_over_tc"
         };
-        return Err(c.fail(
+        return Err(c.fail_derived(
             key,
             format!(
-                "Δt = {dt:.4e} s is {:.3} t_c, above the limit t_c/5 = {:.4e} s (t_c = {tc:.4e} s for two mean particles); use dt <= {:.4e} or dt_over_tc <= 0.2",
-                dt / tc,
+                "Δt = {dt:.4e} s is {} t_c, above the limit t_c/5 = {:.4e} s (t_c = {tc:.4e} s for two mean particles); use dt <= {:.4e} or dt_over_tc <= 0.2",
+                num(dt / tc),
                 0.2 * tc,
                 0.2 * tc
             ),
@@ -171,7 +202,7 @@ fn material_failure(c: &Checker, e: MaterialError) -> Failure {
     };
     c.fail(
         &format!("material.{key}"),
-        format!("{value} is out of range; allowed: {allowed}"),
+        format!("{} is out of range; allowed: {allowed}", num(value)),
     )
 }
 

@@ -100,13 +100,18 @@ fn spawn(
         if let Some(err) = stderr {
             let mut lines = BufReader::new(err).lines();
             while let Ok(Some(line)) = lines.next_line().await {
+                // Re-logged at the worker's level, without the worker's own level word, and
+                // naming the run once.
                 let l = line.trim_start();
-                if l.starts_with("ERROR") {
-                    tracing::error!(target: "worker", run = run_id, "{line}");
-                } else if l.starts_with("WARN") {
-                    tracing::warn!(target: "worker", run = run_id, "{line}");
-                } else {
-                    tracing::debug!(target: "worker", run = run_id, "{line}");
+                let (level, rest) = l.split_once(' ').unwrap_or(("", l));
+                let rest = rest.trim_start();
+                let named = rest.contains(&format!("run={run_id}"));
+                match (level, named) {
+                    ("ERROR", true) => tracing::error!(target: "worker", "{rest}"),
+                    ("ERROR", false) => tracing::error!(target: "worker", run = run_id, "{rest}"),
+                    ("WARN", true) => tracing::warn!(target: "worker", "{rest}"),
+                    ("WARN", false) => tracing::warn!(target: "worker", run = run_id, "{rest}"),
+                    _ => tracing::debug!(target: "worker", run = run_id, "{l}"),
                 }
                 if l.starts_with("ERROR") || l.starts_with("error:") || l.contains("panicked") {
                     last_error = Some(line.clone());
@@ -123,12 +128,17 @@ fn spawn(
             Ok(s) => (s.code(), s.signal()),
             Err(_) => (None, None),
         };
+        // A worker killed by a signal said nothing about why: its last lines would only mislead.
+        let stderr_tail = match (last_error, signal) {
+            (Some(e), _) => e,
+            (None, Some(_)) => String::new(),
+            (None, None) => tail.into_iter().collect::<Vec<_>>().join("\n"),
+        };
         let _ = tx.send(Message::Exited {
             run_id,
             code,
             signal,
-            stderr_tail: last_error
-                .unwrap_or_else(|| tail.into_iter().collect::<Vec<_>>().join("\n")),
+            stderr_tail,
         });
     });
     Ok(pid)

@@ -68,10 +68,17 @@ pub struct Config {
     pub grace: Duration,
     /// A worker whose progress does not change for this long is killed and retried.
     pub stall: Duration,
+    /// Wait before the first retry of a failed run; doubled for each further failure, at most
+    /// [`MAX_RETRY_DELAY`] (a read-only database or a full disk does not burn every attempt at
+    /// once).
+    pub retry_delay: Duration,
 }
 
+/// Longest wait between two attempts of a failing run.
+pub const MAX_RETRY_DELAY: Duration = Duration::from_secs(60);
+
 impl Config {
-    /// Defaults for `db`: this binary, 60 s grace, 10 min stall limit.
+    /// Defaults for `db`: this binary, 60 s grace, 10 min stall limit, retries after 1 s, 2 s, 4 s, …
     pub fn new(db: PathBuf, workers: usize) -> std::io::Result<Self> {
         Ok(Self {
             db,
@@ -79,6 +86,7 @@ impl Config {
             program: std::env::current_exe()?,
             grace: Duration::from_secs(60),
             stall: Duration::from_secs(600),
+            retry_delay: Duration::from_secs(1),
         })
     }
 }
@@ -140,7 +148,7 @@ pub async fn run_with(
     let mut ticker = tokio::time::interval(Duration::from_millis(500));
     loop {
         session.fill(&tx).await?;
-        if session.active.is_empty() {
+        if session.active.is_empty() && session.queue.is_empty() {
             break;
         }
         tokio::select! {
@@ -155,6 +163,22 @@ pub async fn run_with(
     }
     session.progress.clear();
     Ok(session.summary)
+}
+
+/// What a signal number means, for error texts.
+fn signal_name(signal: i32) -> String {
+    match nix::sys::signal::Signal::try_from(signal) {
+        Ok(nix::sys::signal::Signal::SIGXFSZ) => "SIGXFSZ: the file size limit was exceeded".into(),
+        Ok(nix::sys::signal::Signal::SIGKILL) => {
+            "SIGKILL: killed, e.g. by the kernel's out-of-memory killer or kill -9".into()
+        }
+        Ok(nix::sys::signal::Signal::SIGSEGV) => "SIGSEGV: invalid memory access".into(),
+        Ok(nix::sys::signal::Signal::SIGBUS) => {
+            "SIGBUS: bus error, e.g. a file truncated under a mapping".into()
+        }
+        Ok(s) => s.as_str().to_string(),
+        Err(_) => "unknown signal".into(),
+    }
 }
 
 /// SIGINT, SIGTERM and SIGHUP as one stream.
@@ -190,6 +214,8 @@ struct Session<'a> {
     queue: VecDeque<RunRow>,
     limits: BTreeMap<i64, u32>,
     failures: BTreeMap<i64, u32>,
+    /// Earliest start of a failed run's next attempt.
+    retry_at: BTreeMap<i64, Instant>,
     active: BTreeMap<i64, Active>,
     summary: Summary,
     progress: progress::Progress,
@@ -215,19 +241,25 @@ impl<'a> Session<'a> {
             queue: runs.into(),
             limits,
             failures: BTreeMap::new(),
+            retry_at: BTreeMap::new(),
             active: BTreeMap::new(),
             summary: Summary::default(),
         }
     }
 
-    /// Start queued runs until every worker slot is busy.
+    /// Start queued runs (whose retry time has come) until every worker slot is busy.
     async fn fill(&mut self, tx: &mpsc::UnboundedSender<Message>) -> anyhow::Result<()> {
-        let owner = std::process::id();
+        let now = Instant::now();
+        let mut waiting = VecDeque::new();
         while self.active.len() < self.cfg.workers {
             let Some(r) = self.queue.pop_front() else {
                 break;
             };
-            if self.store.start_attempt(r.id, Some(owner)).await?.is_none() {
+            if self.retry_at.get(&r.id).is_some_and(|&t| t > now) {
+                waiting.push_back(r);
+                continue;
+            }
+            if self.store.start_attempt(r.id, None).await?.is_none() {
                 continue; // finished or failed meanwhile (another scheduler)
             }
             self.launcher.launch(r.id, tx.clone())?;
@@ -239,6 +271,9 @@ impl<'a> Session<'a> {
                     last_change: Instant::now(),
                 },
             );
+        }
+        for r in waiting.into_iter().rev() {
+            self.queue.push_front(r);
         }
         Ok(())
     }
@@ -283,7 +318,7 @@ impl<'a> Session<'a> {
         *n += 1;
         let n = *n;
         let why = match (code, signal) {
-            (_, Some(s)) => format!("worker killed by signal {s}"),
+            (_, Some(s)) => format!("worker killed by signal {s} ({})", signal_name(s)),
             (Some(0), _) => "worker exited with status 0 without finishing the run".to_string(),
             (Some(c), _) => format!("worker exited with status {c}"),
             _ => "worker ended".to_string(),
@@ -295,12 +330,18 @@ impl<'a> Session<'a> {
         };
         let limit = self.limits.get(&run_id).copied().unwrap_or(1);
         if n < limit {
+            let delay = self
+                .cfg
+                .retry_delay
+                .saturating_mul(1 << (n - 1).min(16))
+                .min(MAX_RETRY_DELAY);
             tracing::warn!(
                 run = run_id,
                 attempt = n,
                 limit,
-                "{why}; retrying from the last checkpoint"
+                "{why}; retrying from the last checkpoint in {delay:?}"
             );
+            self.retry_at.insert(run_id, Instant::now() + delay);
             self.store
                 .set_status(run_id, RunStatus::Queued, Some(&text))
                 .await?;

@@ -55,10 +55,11 @@ impl Progress {
             let m = MultiProgress::with_draw_target(ProgressDrawTarget::stderr());
             let o = m.add(ProgressBar::new(runs.len() as u64));
             o.set_style(
-                ProgressStyle::with_template("{prefix:>12} [{bar:30}] {pos}/{len} runs, {elapsed}")
+                ProgressStyle::with_template("{prefix:>24} [{bar:30}] {pos}/{len} runs, {elapsed}")
                     .unwrap_or_else(|_| ProgressStyle::default_bar()),
             );
             o.set_prefix("overall");
+            o.enable_steady_tick(Duration::from_secs(1));
             (Some(m), Some(o))
         } else {
             (None, None)
@@ -89,8 +90,16 @@ impl Progress {
             let b = m.add(ProgressBar::new(1));
             b.set_style(
                 ProgressStyle::with_template(
-                    "{msg:>24} [{bar:30}] {pos}/{len} steps, {per_sec}, ETA {eta}",
+                    "{prefix:>24} [{bar:30}] {pos}/{len} steps, {msg}, {rate}, ETA {eta}",
                 )
+                .map(|s| {
+                    s.with_key(
+                        "rate",
+                        |state: &indicatif::ProgressState, w: &mut dyn std::fmt::Write| {
+                            let _ = write!(w, "{:.0} steps/s", state.per_sec());
+                        },
+                    )
+                })
                 .unwrap_or_else(|_| ProgressStyle::default_bar()),
             );
             b.set_prefix(name);
@@ -205,6 +214,9 @@ mod tests {
             worker_pid: None,
             updated_at: None,
             dt: Some(run.dt),
+            started_at: None,
+            attempt_started_at: None,
+            attempt_start_step: None,
         };
         let m = Measure::of(&row).expect("a progress measure");
         let gamma = 5.0e-4 * run.dt * 1000.0;

@@ -48,6 +48,15 @@ pub enum StoreError {
         /// The database file.
         path: PathBuf,
     },
+    /// `open` was pointed at an SQLite database that holds tables of something else: polydem
+    /// will not add its own tables to it.
+    #[error("{} is an SQLite database of something else (tables: {tables}); polydem leaves it alone: give --db a new file or an existing polydem catalogue", path.display())]
+    Foreign {
+        /// The database file.
+        path: PathBuf,
+        /// Some of its tables, for the message.
+        tables: String,
+    },
     /// A statement failed. `action` says what the store was doing ("committing the checkpoint at
     /// step 400 of run 3").
     #[error("{action} in {}: {}{}", path.display(), describe(cause), hint(cause))]
@@ -141,6 +150,11 @@ pub(crate) fn is_readonly_refusal(e: &sqlx::Error) -> bool {
     sqlite_primary_code(e) == Some(SQLITE_READONLY)
 }
 
+/// Whether SQLite answered SQLITE_BUSY or SQLITE_LOCKED.
+pub(crate) fn is_busy(e: &sqlx::Error) -> bool {
+    matches!(sqlite_primary_code(e), Some(SQLITE_BUSY | SQLITE_LOCKED))
+}
+
 /// The driver's error in one line: SQLite's own message for database errors (e.g.
 /// `near "SELEC": syntax error`), the driver's text otherwise.
 fn describe(e: &sqlx::Error) -> String {
@@ -160,7 +174,7 @@ fn describe_migrate(e: &sqlx::migrate::MigrateError) -> String {
             format!("migration {version}: {}{}", describe(e), hint(e))
         }
         MigrateError::VersionMissing(v) => format!(
-            "it has migration {v} applied, which this polydem does not know (the database was              made by a newer polydem; use that one)"
+            "it has migration {v} applied, which this polydem does not know (the database was made by a newer polydem; use that one)"
         ),
         other => other.to_string(),
     }

@@ -33,12 +33,13 @@ mod types;
 
 pub use crate::quantity::Sample;
 pub use error::StoreError;
+pub use query::QuerySink;
 pub use types::{CheckpointRow, ConnectionSettings, NewRun, RunRow, RunStatus, SweptKey};
 
 use sqlx::sqlite::{
     SqliteConnectOptions, SqliteJournalMode, SqlitePool, SqlitePoolOptions, SqliteSynchronous,
 };
-use sqlx::Row;
+use sqlx::{ConnectOptions, Row};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::Duration;
@@ -86,13 +87,15 @@ impl Store {
                 })?;
         }
         let file = absolute(path)?;
+        refuse_foreign(path, &file).await?;
         let options = SqliteConnectOptions::new()
             .filename(&file)
             .create_if_missing(true)
             .journal_mode(SqliteJournalMode::Wal)
             .synchronous(SqliteSynchronous::Full)
             .busy_timeout(BUSY_TIMEOUT)
-            .foreign_keys(true);
+            .foreign_keys(true)
+            .disable_statement_logging();
         let pool = SqlitePoolOptions::new()
             .max_connections(MAX_CONNECTIONS)
             .acquire_timeout(BUSY_TIMEOUT * 2)
@@ -235,6 +238,46 @@ impl Store {
     }
 }
 
+/// Refuse an existing SQLite file that is not a polydem catalogue before anything writes to it
+/// (even switching it to WAL would change it): one with tables but no migration record.
+async fn refuse_foreign(path: &Path, file: &Path) -> Result<(), StoreError> {
+    if !tokio::fs::metadata(file)
+        .await
+        .is_ok_and(|m| m.is_file() && m.len() > 0)
+    {
+        return Ok(());
+    }
+    let open_err = |cause| StoreError::Open {
+        path: path.to_path_buf(),
+        cause,
+    };
+    let mut conn = sqlx::Connection::connect_with(&read_only_options(file))
+        .await
+        .map_err(open_err)?;
+    let tables: Vec<String> = sqlx::query_scalar(
+        "SELECT name FROM sqlite_schema WHERE type = 'table' AND name NOT LIKE 'sqlite_%' \
+         ORDER BY name",
+    )
+    .fetch_all(&mut conn)
+    .await
+    .map_err(open_err)?;
+    // Ours: the migration record of sqlx (a record of another program's migrations makes the
+    // migrator fail on versions it does not know, before it applies anything).
+    let ours = tables.iter().any(|t| t == "_sqlx_migrations");
+    let _ = sqlx::Connection::close(conn).await;
+    if tables.is_empty() || ours {
+        return Ok(());
+    }
+    let mut shown: Vec<&str> = tables.iter().map(String::as_str).take(5).collect();
+    if tables.len() > shown.len() {
+        shown.push("…");
+    }
+    Err(StoreError::Foreign {
+        path: path.to_path_buf(),
+        tables: shown.join(", "),
+    })
+}
+
 /// Options of the read-only connections: SQLite's read-only open flag (no file is created, no
 /// statement can write), `query_only` as a second guard, the same busy timeout.
 fn read_only_options(file: &Path) -> SqliteConnectOptions {
@@ -244,6 +287,7 @@ fn read_only_options(file: &Path) -> SqliteConnectOptions {
         .busy_timeout(BUSY_TIMEOUT)
         .foreign_keys(true)
         .pragma("query_only", "ON")
+        .disable_statement_logging()
 }
 
 /// The path made absolute without resolving links. sqlx opens with `SQLITE_OPEN_URI`, so a

@@ -1,22 +1,51 @@
 //! Arbitrary read-only SQL for `polydem query`, so nobody needs the sqlite3 program.
 
-use super::error::is_readonly_refusal;
+use super::error::{is_busy, is_readonly_refusal};
 use super::{Store, StoreError};
+use futures_core::Stream;
 use serde_json::Value;
 use sqlx::sqlite::SqliteRow;
 use sqlx::{Column, Executor, Row, Statement, TypeInfo, ValueRef};
 
+/// Receives a query's result as it is read: the column names once, then each row.
+pub trait QuerySink {
+    /// The column names; `false` stops the query.
+    fn columns(&mut self, columns: &[String]) -> bool;
+    /// One row, a value per column; `false` stops the query.
+    fn row(&mut self, row: Vec<Value>) -> bool;
+}
+
+/// Collects the whole result.
+#[derive(Debug, Default)]
+struct Collect {
+    columns: Vec<String>,
+    rows: Vec<Vec<Value>>,
+}
+
+impl QuerySink for Collect {
+    fn columns(&mut self, columns: &[String]) -> bool {
+        self.columns = columns.to_vec();
+        true
+    }
+    fn row(&mut self, row: Vec<Value>) -> bool {
+        self.rows.push(row);
+        true
+    }
+}
+
 impl Store {
     /// Run arbitrary SQL on a read-only connection (SQLite's read-only open flag plus
-    /// `query_only = ON`, even when this store is writable) and return the column names and the
-    /// rows as JSON values: INTEGER → number, REAL → number (non-finite → null), TEXT → string,
-    /// BLOB → lowercase hex string, NULL → null.
+    /// `query_only = ON`, even when this store is writable): the column names go to `sink`
+    /// once, then each row as it is read, as JSON values: INTEGER →
+    /// number, REAL → number (non-finite → null), TEXT → string, BLOB → lowercase hex string,
+    /// NULL → null. A result of any size streams through in constant memory; a callback returns
+    /// `false` to stop early (e.g. the reader of the output went away).
     ///
     /// A statement that would write is [`StoreError::WriteRefused`]; any other SQL error is
     /// [`StoreError::Sql`] carrying SQLite's message. Several statements separated by `;` run in
     /// order; their rows must share the first statement's columns.
-    #[tracing::instrument(level = "debug", skip(self), fields(db = %self.path().display()))]
-    pub async fn query(&self, sql: &str) -> Result<(Vec<String>, Vec<Vec<Value>>), StoreError> {
+    #[tracing::instrument(level = "debug", skip_all, fields(db = %self.path().display()))]
+    pub async fn query_each(&self, sql: &str, sink: &mut dyn QuerySink) -> Result<(), StoreError> {
         // `VACUUM INTO 'file'` is refused by the read-only connection only after SQLite has
         // created the (empty) target file; refuse it before it gets that far.
         if has_keyword(sql, "vacuum") {
@@ -38,41 +67,56 @@ impl Store {
         let statement = (&mut *conn)
             .prepare(sql)
             .await
-            .map_err(|e| self.query_error(e))?;
+            .map_err(|e| self.query_error(e, sql))?;
         let columns: Vec<String> = statement
             .columns()
             .iter()
             .map(|c| c.name().to_string())
             .collect();
-        let rows = statement
-            .query()
-            .fetch_all(&mut *conn)
-            .await
-            .map_err(|e| self.query_error(e))?;
-        let rows = rows
-            .iter()
-            .map(|row| {
-                if row.len() != columns.len() {
-                    return Err(StoreError::Invalid {
-                        what: "query".into(),
-                        reason: format!(
-                            "its statements return different columns ({} and {}); run them one \
-                             at a time",
-                            columns.len(),
-                            row.len()
-                        ),
-                    });
-                }
-                (0..row.len())
-                    .map(|i| json_value(row, i).map_err(|e| self.query_error(e)))
-                    .collect()
-            })
-            .collect::<Result<Vec<Vec<Value>>, StoreError>>()?;
-        Ok((columns, rows))
+        if !sink.columns(&columns) {
+            return Ok(());
+        }
+        let mut rows = std::pin::pin!(statement.query().fetch(&mut *conn));
+        while let Some(row) = std::future::poll_fn(|cx| rows.as_mut().poll_next(cx)).await {
+            let row = row.map_err(|e| self.query_error(e, sql))?;
+            if row.len() != columns.len() {
+                return Err(StoreError::Invalid {
+                    what: "query".into(),
+                    reason: format!(
+                        "its statements return different columns ({} and {}); run them one \
+                         at a time",
+                        columns.len(),
+                        row.len()
+                    ),
+                });
+            }
+            let values = (0..row.len())
+                .map(|i| json_value(&row, i).map_err(|e| self.query_error(e, sql)))
+                .collect::<Result<Vec<Value>, StoreError>>()?;
+            if !sink.row(values) {
+                break;
+            }
+        }
+        Ok(())
     }
 
-    /// A write refusal becomes [`StoreError::WriteRefused`]; anything else an SQL error.
-    fn query_error(&self, e: sqlx::Error) -> StoreError {
+    /// [`Store::query_each`] collected: the column names and every row.
+    pub async fn query(&self, sql: &str) -> Result<(Vec<String>, Vec<Vec<Value>>), StoreError> {
+        let mut all = Collect::default();
+        self.query_each(sql, &mut all).await?;
+        Ok((all.columns, all.rows))
+    }
+
+    /// A write refusal becomes [`StoreError::WriteRefused`]; anything else an SQL error. A
+    /// PRAGMA that changes the file (`journal_mode = DELETE`) fails on a read-only connection
+    /// with SQLITE_BUSY at once, not after a wait: that too is a refusal, not a lock.
+    fn query_error(&self, e: sqlx::Error, sql: &str) -> StoreError {
+        if has_keyword(sql, "pragma") && is_busy(&e) {
+            return StoreError::WriteRefused {
+                path: self.inner.path.clone(),
+                message: "this PRAGMA changes the database file".into(),
+            };
+        }
         if is_readonly_refusal(&e) {
             let message = match &e {
                 sqlx::Error::Database(db) => db.message().to_string(),

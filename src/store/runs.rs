@@ -12,7 +12,8 @@ const NOW: &str = "strftime('%Y-%m-%dT%H:%M:%fZ', 'now')";
 /// The columns of a [`RunRow`], joined with the job's name.
 const RUN_COLUMNS: &str = "SELECT r.id, r.job_id, j.name AS job_name, r.run_key, r.params, \
      r.status, r.attempts, r.total_steps, r.step, r.last_checkpoint_step, r.error, r.worker_pid, \
-     r.updated_at, r.dt FROM runs r JOIN jobs j ON j.id = r.job_id";
+     r.updated_at, r.dt, r.started_at, r.attempt_started_at, r.attempt_start_step \
+     FROM runs r JOIN jobs j ON j.id = r.job_id";
 
 /// The columns of a [`CheckpointRow`].
 const CHECKPOINT_COLUMNS: &str = "SELECT run_id, step, path, bytes, checksum FROM checkpoints";
@@ -104,6 +105,12 @@ impl Store {
                 .transpose()?,
             updated_at: self.get(row, "updated_at", "a run")?,
             dt: self.get(row, "dt", "a run")?,
+            started_at: self.get(row, "started_at", "a run")?,
+            attempt_started_at: self.get(row, "attempt_started_at", "a run")?,
+            attempt_start_step: self
+                .get::<Option<i64>>(row, "attempt_start_step", "a run")?
+                .map(|s| self.to_u64(&what("attempt_start_step"), s))
+                .transpose()?,
         })
     }
 
@@ -164,9 +171,11 @@ impl Store {
         Ok(id)
     }
 
-    /// In one transaction: insert each run unless `(job_id, run_key)` exists, and make sure the
+    /// In one transaction: insert each run unless a run with the same parameters (`[job]`
+    /// bookkeeping aside) exists in any job, list it as a run of `job_id`, and make sure the
     /// generated columns of its swept keys exist and are indexed. Returns the run ids in the
-    /// order given, whether new or existing, so expanding a sweep again adds nothing.
+    /// order given, whether new or existing, so expanding a sweep again (or an edited copy of
+    /// the job file) adds only the runs that are really new.
     #[tracing::instrument(level = "debug", skip(self, runs), fields(db = %self.path().display(), runs = runs.len()))]
     pub async fn ensure_runs(&self, job_id: i64, runs: &[NewRun]) -> Result<Vec<i64>, StoreError> {
         let columns = schema::collect(runs.iter().flat_map(|r| r.swept.iter()))?;
@@ -186,25 +195,30 @@ impl Store {
         let mut ids = Vec::with_capacity(runs.len());
         for (run, total_steps) in runs.iter().zip(checked) {
             let what = format!("recording run {} of job {job_id}", run.run_key);
-            sqlx::query(
-                "INSERT INTO runs (job_id, run_key, params, total_steps, dt) VALUES (?, ?, ?, ?, ?) \
-                 ON CONFLICT (job_id, run_key) DO NOTHING",
-            )
-            .bind(job_id)
-            .bind(&run.run_key)
-            .bind(&run.params_json)
-            .bind(total_steps)
-            .bind(run.dt)
-            .execute(&mut *tx)
-            .await
-            .map_err(|e| self.sql_error(&what, e))?;
-            let id: i64 =
-                sqlx::query_scalar("SELECT id FROM runs WHERE job_id = ? AND run_key = ?")
-                    .bind(job_id)
-                    .bind(&run.run_key)
-                    .fetch_one(&mut *tx)
-                    .await
-                    .map_err(|e| self.sql_error(&what, e))?;
+            let id = match existing_run(&mut tx, &run.params_json)
+                .await
+                .map_err(|e| self.sql_error(&what, e))?
+            {
+                Some(id) => id,
+                None => sqlx::query_scalar(
+                    "INSERT INTO runs (job_id, run_key, params, total_steps, dt) \
+                     VALUES (?, ?, ?, ?, ?) RETURNING id",
+                )
+                .bind(job_id)
+                .bind(&run.run_key)
+                .bind(&run.params_json)
+                .bind(total_steps)
+                .bind(run.dt)
+                .fetch_one(&mut *tx)
+                .await
+                .map_err(|e| self.sql_error(&what, e))?,
+            };
+            sqlx::query("INSERT OR IGNORE INTO job_runs (job_id, run_id) VALUES (?, ?)")
+                .bind(job_id)
+                .bind(id)
+                .execute(&mut *tx)
+                .await
+                .map_err(|e| self.sql_error(&what, e))?;
             ids.push(id);
         }
         self.commit(tx, &action).await?;
@@ -223,10 +237,13 @@ impl Store {
         self.run_row(&row)
     }
 
-    /// The runs of a job, ordered by id (the order of its sweep expansion).
+    /// The runs of a job version, ordered by id (the order of its sweep expansion), including
+    /// runs it shares with other versions of the job.
     #[tracing::instrument(level = "debug", skip(self), fields(db = %self.path().display()))]
     pub async fn runs_of_job(&self, job_id: i64) -> Result<Vec<RunRow>, StoreError> {
-        sqlx::query(&format!("{RUN_COLUMNS} WHERE r.job_id = ? ORDER BY r.id"))
+        sqlx::query(&format!(
+            "{RUN_COLUMNS} WHERE r.id IN (SELECT run_id FROM job_runs WHERE job_id = ?) ORDER BY r.id"
+        ))
             .bind(job_id)
             .fetch_all(&self.inner.pool)
             .await
@@ -248,8 +265,9 @@ impl Store {
             .collect()
     }
 
-    /// Claim a run for a new attempt: status `running`, `attempts += 1`, the owner's pid, error
-    /// cleared — only if it is `queued`, `interrupted` or `running` (a stale or contested run;
+    /// Claim a run for a new attempt: status `running`, `attempts += 1`, `worker_pid` = `pid`
+    /// (normally `None`: the worker records its own pid with [`Store::set_worker_pid`]), error
+    /// cleared, the attempt's start time and step recorded — only if it is `queued`, `interrupted` or `running` (a stale or contested run;
     /// the worker's run lock settles who really runs it). Returns the new attempt count, or
     /// `None` when the run is `done` or `failed` by now.
     #[tracing::instrument(level = "debug", skip(self), fields(db = %self.path().display()))]
@@ -261,7 +279,8 @@ impl Store {
         let action = format!("starting an attempt of run {run_id}");
         let attempts: Option<i64> = sqlx::query_scalar(&format!(
             "UPDATE runs SET status = 'running', attempts = attempts + 1, worker_pid = ?, \
-             error = NULL, updated_at = {NOW} \
+             error = NULL, updated_at = {NOW}, started_at = coalesce(started_at, {NOW}), \
+             attempt_started_at = {NOW}, attempt_start_step = step \
              WHERE id = ? AND status IN ('queued', 'interrupted', 'running') RETURNING attempts"
         ))
         .bind(pid.map(i64::from))
@@ -280,6 +299,30 @@ impl Store {
                 format!("{attempts} is out of range"),
             )
         })
+    }
+
+    /// The database's wall clock, in the format of the stored time stamps.
+    pub async fn now(&self) -> Result<String, StoreError> {
+        sqlx::query_scalar(&format!("SELECT {NOW}"))
+            .fetch_one(&self.inner.read_pool)
+            .await
+            .map_err(|e| self.sql_error("reading the clock", e))
+    }
+
+    /// Record the pid of the worker process running `run_id` now (called by the worker once it
+    /// holds the run's lock), so that `status` can tell a live worker from a dead one.
+    #[tracing::instrument(level = "debug", skip(self), fields(db = %self.path().display()))]
+    pub async fn set_worker_pid(&self, run_id: i64, pid: u32) -> Result<(), StoreError> {
+        let done = sqlx::query("UPDATE runs SET worker_pid = ? WHERE id = ?")
+            .bind(i64::from(pid))
+            .bind(run_id)
+            .execute(&self.inner.pool)
+            .await
+            .map_err(|e| self.sql_error(format!("recording the worker of run {run_id}"), e))?;
+        if done.rows_affected() == 0 {
+            return Err(self.not_found(format!("run {run_id}")));
+        }
+        Ok(())
     }
 
     /// Set a run's status and error text (`None` clears the error).
@@ -530,6 +573,21 @@ impl Store {
             })
             .collect()
     }
+}
+
+/// The run whose parameters, without the `[job]` bookkeeping, are those of `params`: the same
+/// run whatever job file (or version of it) asks for it.
+async fn existing_run(
+    conn: &mut SqliteConnection,
+    params: &str,
+) -> Result<Option<i64>, sqlx::Error> {
+    sqlx::query_scalar(
+        "SELECT id FROM runs WHERE json_remove(params, '$.job') = json_remove(?, '$.job') \
+         ORDER BY id LIMIT 1",
+    )
+    .bind(params)
+    .fetch_optional(conn)
+    .await
 }
 
 /// Insert one sample row by column name (values already validated by the caller). The names

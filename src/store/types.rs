@@ -122,12 +122,18 @@ pub struct RunRow {
     pub last_checkpoint_step: Option<u64>,
     /// Error text of the last failure.
     pub error: Option<String>,
-    /// Process id of the worker of the latest attempt.
+    /// Process id of the worker of the latest attempt (recorded by the worker itself).
     pub worker_pid: Option<u32>,
     /// Wall clock of the latest change (ISO 8601, UTC).
     pub updated_at: Option<String>,
     /// The run's time step Δt (s); `None` for runs recorded before it was stored.
     pub dt: Option<f64>,
+    /// Wall clock of the run's first start (ISO 8601, UTC).
+    pub started_at: Option<String>,
+    /// Wall clock of the latest attempt's start.
+    pub attempt_started_at: Option<String>,
+    /// Step the latest attempt started from.
+    pub attempt_start_step: Option<u64>,
 }
 
 impl RunRow {

@@ -22,12 +22,12 @@ pub enum SceneError {
     #[error(transparent)]
     Material(#[from] MaterialError),
     /// A particle shape is invalid.
-    #[error("particle {index}: {source}")]
+    #[error("particle {index}: {cause}")]
     Shape {
         /// Particle index.
         index: usize,
-        /// The shape error.
-        source: ShapeError,
+        /// The shape error (in the message, not as a source: it would be printed twice).
+        cause: ShapeError,
     },
     /// Sample generation failed.
     #[error(transparent)]
@@ -274,7 +274,7 @@ impl SceneBuilder {
             if !(p.position.iter().all(|x| x.is_finite()) && p.angle.is_finite()) {
                 return Err(SceneError::Shape {
                     index,
-                    source: ShapeError::NonFinite(0),
+                    cause: ShapeError::NonFinite(0),
                 });
             }
             let (area, j, radius, fam) = match &p.shape {
@@ -507,8 +507,10 @@ pub fn slow_shear(cfg: &SlowShearConfig) -> Result<World, SceneError> {
     let mut bottom = Vec::new();
     let mut top = Vec::new();
     for (k, cell) in t.cells.iter().enumerate() {
-        let (poly, c) = ConvexPolygon::from_world(cell)
-            .map_err(|source| SceneError::Shape { index: k, source })?;
+        let (poly, c) = ConvexPolygon::from_world(cell).map_err(|source| SceneError::Shape {
+            index: k,
+            cause: source,
+        })?;
         let row = k / t.nx;
         let mut p = ParticleSpec::new(ParticleShape::Polygon(poly), c);
         p.rotation = cfg.rotation;
@@ -558,12 +560,18 @@ pub fn dense_polygon_packing(
         ly: Some(t.height),
     };
     for (k, cell) in t.cells.iter().enumerate() {
-        let (mut poly, c) = ConvexPolygon::from_world(cell)
-            .map_err(|source| SceneError::Shape { index: k, source })?;
+        let (mut poly, c) =
+            ConvexPolygon::from_world(cell).map_err(|source| SceneError::Shape {
+                index: k,
+                cause: source,
+            })?;
         if scale != 1.0 {
             let scaled: Vec<Vec2> = poly.vertices.iter().map(|v| v * scale).collect();
             poly = ConvexPolygon::from_world(&scaled)
-                .map_err(|source| SceneError::Shape { index: k, source })?
+                .map_err(|source| SceneError::Shape {
+                    index: k,
+                    cause: source,
+                })?
                 .0;
         }
         let shift = Vec2::new(rng.random::<Real>() - 0.5, rng.random::<Real>() - 0.5)
@@ -610,7 +618,10 @@ pub fn dense_disc_packing(
     for k in 0..n {
         let r = if k % 2 == 0 { r1 } else { r2 };
         let pos = Vec2::new(rng.random::<Real>() * side, rng.random::<Real>() * side);
-        let disc = Disc::new(r).map_err(|source| SceneError::Shape { index: k, source })?;
+        let disc = Disc::new(r).map_err(|source| SceneError::Shape {
+            index: k,
+            cause: source,
+        })?;
         sb.particles
             .push(ParticleSpec::new(ParticleShape::Disc(disc), pos));
     }

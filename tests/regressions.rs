@@ -1,0 +1,366 @@
+//! Defects found by probing the runner as a new user would, each pinned by a test: foreign
+//! files, broken pipes, quiet failures, misleading messages, job files whose errors pointed at
+//! the wrong place, runs whose last step went unsampled.
+
+mod common;
+
+use common::*;
+use std::io::{BufRead, BufReader};
+use std::process::Stdio;
+
+fn stderr(out: &std::process::Output) -> String {
+    String::from_utf8_lossy(&out.stderr).into_owned()
+}
+
+/// A catalogue of the smoke job (two short runs).
+fn catalogue(steps: u64) -> (Scratch, std::path::PathBuf) {
+    let s = Scratch::new(steps);
+    let db = s.db("catalogue");
+    ok(s.run(&db));
+    (s, db)
+}
+
+#[test]
+fn query_and_status_end_quietly_when_the_reader_goes_away() {
+    let (_s, db) = catalogue(1_000);
+    // A result far larger than a pipe's buffer, read one line of.
+    let mut c = polydem();
+    c.args(["query", "--format", "csv", "--db"]).arg(&db).arg(
+        "WITH RECURSIVE c(x) AS (SELECT 1 UNION ALL SELECT x + 1 FROM c LIMIT 2000000) SELECT x FROM c",
+    );
+    let mut child = c
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("spawn");
+    let mut first = String::new();
+    BufReader::new(child.stdout.take().expect("stdout"))
+        .read_line(&mut first)
+        .expect("read");
+    assert_eq!(first, "x\n");
+    let out = child.wait_with_output().expect("wait");
+    assert!(
+        out.status.success(),
+        "exit {:?}: {}",
+        out.status,
+        stderr(&out)
+    );
+    assert!(!stderr(&out).contains("panicked"), "{}", stderr(&out));
+
+    let mut c = polydem();
+    c.args(["status", "--db"]).arg(&db);
+    let mut child = c
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("spawn");
+    drop(child.stdout.take()); // the reader is gone before anything is written
+    let out = child.wait_with_output().expect("wait");
+    assert!(
+        out.status.success(),
+        "exit {:?}: {}",
+        out.status,
+        stderr(&out)
+    );
+    assert!(!stderr(&out).contains("panicked"), "{}", stderr(&out));
+}
+
+#[test]
+fn query_prints_no_sql_warnings_and_refuses_a_settings_pragma_as_a_write() {
+    let (_s, db) = catalogue(1_000);
+    let mut c = polydem();
+    c.args(["query", "--db"])
+        .arg(&db)
+        .arg("PRAGMA journal_mode=DELETE");
+    let out = output(c);
+    assert!(!out.status.success());
+    let err = stderr(&out);
+    assert!(
+        err.contains("read-only") && !err.contains("locked"),
+        "{err}"
+    );
+    let mut c = polydem();
+    c.args(["query", "--db"])
+        .arg(&db)
+        .arg("SELECT count(*) FROM samples");
+    let out = ok(c);
+    assert!(out.stderr.is_empty(), "{}", stderr(&out));
+}
+
+#[test]
+fn failed_runs_are_not_skipped_quietly() {
+    let s = Scratch::new(3_000);
+    let text = std::fs::read_to_string(s.job())
+        .expect("job")
+        .replace("max_attempts = 3", "max_attempts = 1");
+    std::fs::write(s.job(), text).expect("write");
+    let db = s.db("failed");
+    let mut c = s.run(&db);
+    c.env("POLYDEM_FAULT_PANIC_AT_STEP", "1500");
+    assert!(!output(c).status.success());
+    let out = output(s.run(&db));
+    assert!(
+        !out.status.success(),
+        "a job with only failed runs left exits 0"
+    );
+    let err = stderr(&out);
+    assert!(
+        err.contains("2 failed") && err.contains("--retry-failed"),
+        "{err}"
+    );
+}
+
+#[test]
+fn a_worker_stopped_alone_makes_the_session_fail_and_status_tells_live_from_dead() {
+    let s = Scratch::new(60_000);
+    let db = s.db("alone");
+    let mut child = background(s.run(&db));
+    assert!(wait_for_progress(
+        &db,
+        &mut child,
+        std::time::Duration::from_secs(60)
+    ));
+    // The worker records its own pid, and it is a worker of that run.
+    let pid: u32 = query(&db, "SELECT worker_pid FROM runs WHERE id = 1")
+        .lines()
+        .nth(1)
+        .and_then(|l| l.trim().parse().ok())
+        .expect("a worker pid");
+    let cmdline = std::fs::read(format!("/proc/{pid}/cmdline")).expect("the worker is alive");
+    let cmdline = String::from_utf8_lossy(&cmdline).replace('\0', " ");
+    assert!(
+        cmdline.contains("worker") && cmdline.contains("--run 1"),
+        "{cmdline}"
+    );
+    let mut c = polydem();
+    c.args(["status", "--db"]).arg(&db);
+    let shown = String::from_utf8_lossy(&ok(c).stdout).into_owned();
+    assert!(
+        shown.lines().nth(1).is_some_and(|l| l.contains("running")),
+        "{shown}"
+    );
+    // SIGTERM to that worker alone: it checkpoints, and the session must not report success.
+    signal(pid, nix::sys::signal::Signal::SIGTERM);
+    let status = child.wait().expect("wait");
+    assert!(
+        !status.success(),
+        "the scheduler exited 0 with an interrupted run"
+    );
+    // Everything killed with SIGKILL while running: status says stale, not running.
+    let mut child = background(s.run(&db));
+    assert!(wait_for_progress(
+        &db,
+        &mut child,
+        std::time::Duration::from_secs(60)
+    ));
+    let workers = children(child.id());
+    signal(child.id(), nix::sys::signal::Signal::SIGKILL);
+    for w in workers {
+        signal(w, nix::sys::signal::Signal::SIGKILL);
+    }
+    let _ = child.wait();
+    std::thread::sleep(std::time::Duration::from_millis(300));
+    let mut c = polydem();
+    c.args(["status", "--db"]).arg(&db);
+    let shown = String::from_utf8_lossy(&ok(c).stdout).into_owned();
+    assert!(
+        shown.contains("stale") && !shown.contains(" running "),
+        "{shown}"
+    );
+}
+
+#[test]
+fn a_database_named_like_a_checkpoint_folder_is_refused_up_front() {
+    let s = Scratch::new(1_000);
+    let db = s.dir.path().join("x.runs");
+    let mut c = polydem();
+    c.arg("run").arg(s.job()).arg("--db").arg(&db);
+    let out = output(c);
+    assert!(!out.status.success());
+    assert!(stderr(&out).contains("x.db"), "{}", stderr(&out));
+    assert!(!db.exists(), "something was created");
+    let mut c = polydem();
+    c.arg("run")
+        .arg(s.job())
+        .args(["--workers", "0", "--db"])
+        .arg(s.db("w"));
+    let out = output(c);
+    assert!(!out.status.success() && stderr(&out).contains("--workers 0"));
+}
+
+#[test]
+fn job_file_errors_point_at_the_key_and_say_why() {
+    let s = Scratch::new(6_000);
+    // Wrong types inside [scene] are located at their key, not at the section header.
+    rejected(
+        &s,
+        "nx-float",
+        "nx = 16",
+        "nx = 16.5",
+        &["nx-float.toml:10:", "scene.nx"],
+    );
+    rejected(
+        &s,
+        "axis",
+        "axis = \"H\"",
+        "axis = \"X\"",
+        &["axis.toml:15:", "scene.axis", "`H` or `V`"],
+    );
+    rejected(
+        &s,
+        "seed",
+        "seed = 1",
+        "seed = -1",
+        &["seed.toml:16:", "scene.seed"],
+    );
+    // A value swept twice would make two identical runs.
+    rejected(
+        &s,
+        "duplicate",
+        "material.mu = [0.5, 5.0]",
+        "material.mu = [0.5, 5.0, 0.5]",
+        &["duplicate.toml:39:", "material.mu", "twice"],
+    );
+    // A swept stiffness that breaks the Δt limit names the sweep point.
+    rejected(
+        &s,
+        "swept-kn",
+        "material.mu = [0.5, 5.0]",
+        "material.kn = [400.0, 4.0e9]",
+        &["numerics.dt", "t_c/5", "(swept: kn=4000000000.0)"],
+    );
+    // Absurd sizes are reported as the key that is absurd, in readable numbers.
+    rejected(
+        &s,
+        "cell",
+        "cell = 0.01",
+        "cell = 1e300",
+        &["scene.cell", "1.0000e300", "10 m"],
+    );
+    let text = std::fs::read_to_string(s.job())
+        .expect("job")
+        .replace("kn = 400.0", "kn = 1e300");
+    let path = s.dir.path().join("jobs/kn.toml");
+    std::fs::write(&path, text).expect("write");
+    let mut c = polydem();
+    c.arg("run").arg(&path).arg("--db").arg(s.db("kn"));
+    let err = stderr(&output(c));
+    assert!(err.contains("numerics.dt"), "{err}");
+    assert!(
+        !err.split(|c: char| !c.is_ascii_digit())
+            .any(|d| d.len() > 20),
+        "a number of more than 20 digits: {err}"
+    );
+    // A missing file is reported once, not twice.
+    let mut c = polydem();
+    c.arg("run").arg(s.dir.path().join("missing.toml"));
+    let err = stderr(&output(c));
+    assert_eq!(err.matches("os error 2").count(), 1, "{err}");
+}
+
+#[test]
+fn a_huge_job_asks_first_and_every_run_prints_its_time_step() {
+    let s = Scratch::new(1_000_000);
+    let text = std::fs::read_to_string(s.job())
+        .expect("job")
+        .replace("nx = 16", "nx = 100000");
+    std::fs::write(s.job(), text).expect("write");
+    let db = s.db("huge");
+    let out = output(s.run(&db));
+    assert!(
+        !out.status.success(),
+        "a 1.6·10⁶-particle job started unasked"
+    );
+    let err = stderr(&out);
+    assert!(err.contains("estimate:") && err.contains("--yes"), "{err}");
+    assert!(err.contains("CPU") && err.contains("GB per worker"), "{err}");
+    assert!(!db.exists(), "the database was created before the answer");
+    assert_eq!(
+        err.matches("t_c (t_c =").count(),
+        2,
+        "Δt not printed per run: {err}"
+    );
+}
+
+#[test]
+fn the_last_step_is_sampled_when_the_interval_does_not_divide_the_run() {
+    let s = Scratch::new(1_050);
+    let db = s.db("last");
+    ok(s.run(&db));
+    assert_eq!(
+        count(
+            &db,
+            "SELECT count(*) FROM samples WHERE run_id = 1 AND step = 1050"
+        ),
+        1
+    );
+    assert_eq!(
+        count(&db, "SELECT count(*) FROM samples WHERE run_id = 1"),
+        12
+    );
+}
+
+#[test]
+fn worker_warnings_are_relogged_once() {
+    let s = Scratch::new(12_000);
+    let db = s.db("warn");
+    interrupted_job(&s, &db);
+    // Damage every run's newest checkpoint: each resume warns and falls back.
+    let csv = query(
+        &db,
+        "SELECT run_id, path FROM checkpoints c WHERE step = (SELECT max(step) FROM checkpoints d WHERE d.run_id = c.run_id) AND (SELECT status FROM runs WHERE id = c.run_id) != 'done'",
+    );
+    for line in csv.lines().skip(1) {
+        let path = checkpoint_path(&db, line);
+        let mut bytes = std::fs::read(&path).expect("read");
+        bytes.truncate(bytes.len() / 2);
+        std::fs::write(&path, bytes).expect("write");
+    }
+    let out = ok(s.run(&db));
+    let err = stderr(&out);
+    let line = err
+        .lines()
+        .find(|l| l.contains("falling back"))
+        .unwrap_or_else(|| panic!("no fallback warning: {err}"));
+    assert_eq!(line.matches("WARN").count(), 1, "{line}");
+    assert!(line.matches("run=").count() <= 1, "{line}");
+}
+
+#[test]
+fn progress_bars_name_their_run_and_print_a_readable_rate() {
+    let s = Scratch::new(20_000);
+    let db = s.db("tty");
+    let cmd = format!(
+        "{} run {} --db {} --workers 2",
+        env!("CARGO_BIN_EXE_polydem"),
+        s.job().display(),
+        db.display()
+    );
+    // `script` gives the scheduler a terminal, so it draws bars.
+    let out = std::process::Command::new("script")
+        .args(["-qec", &cmd, "/dev/null"])
+        .env("COLUMNS", "200")
+        .stdin(Stdio::null())
+        .output()
+        .expect("script");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stdout)
+    );
+    let screen = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        screen.contains("run 1 mu=0.5 ["),
+        "bars do not name their run: {screen}"
+    );
+    assert!(screen.contains(" steps/s"), "{screen}");
+    let mut parts: Vec<&str> = screen.split(" steps/s").collect();
+    parts.pop();
+    for p in parts {
+        let rate = p.rsplit(' ').next().unwrap_or("");
+        assert!(
+            !rate.is_empty() && rate.chars().all(|c| c.is_ascii_digit()),
+            "rate {rate:?} is not a plain number of steps/s"
+        );
+    }
+}
