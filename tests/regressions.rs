@@ -273,7 +273,10 @@ fn a_huge_job_asks_first_and_every_run_prints_its_time_step() {
     );
     let err = stderr(&out);
     assert!(err.contains("estimate:") && err.contains("--yes"), "{err}");
-    assert!(err.contains("CPU") && err.contains("GB per worker"), "{err}");
+    assert!(
+        err.contains("CPU") && err.contains("GB per worker"),
+        "{err}"
+    );
     assert!(!db.exists(), "the database was created before the answer");
     assert_eq!(
         err.matches("t_c (t_c =").count(),
