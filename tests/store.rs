@@ -111,14 +111,14 @@ async fn open_creates_the_file_applies_migrations_and_reopens_idempotently() {
         assert!(tables.contains(&json!(t)), "table {t} missing: {tables:?}");
     }
     let migrations = column(&store, "SELECT version FROM _sqlx_migrations WHERE success").await;
-    assert_eq!(migrations, vec![json!(1), json!(2)]);
+    assert_eq!(migrations, vec![json!(1), json!(2), json!(4)]);
     let (job, runs) = job_with_runs(&store).await;
     store.close().await;
 
     let store = Store::open(&path).await.expect("reopen");
     assert_eq!(
         column(&store, "SELECT version FROM _sqlx_migrations").await,
-        vec![json!(1), json!(2)],
+        vec![json!(1), json!(2), json!(4)],
         "reopening applies nothing twice"
     );
     assert_eq!(

@@ -184,6 +184,7 @@ mod tests {
             worker_pid: None,
             updated_at: None,
             dt: None,
+            cancelled_at: None,
         }
     }
 

@@ -102,9 +102,11 @@ struct Active {
 }
 
 /// Runs that a new session should (re)start: queued, interrupted, running (stale, or contested:
-/// the worker's run lock lets only one process run it), and failed ones when `retry_failed`.
+/// the worker's run lock lets only one process run it), and failed ones when `retry_failed`;
+/// never a cancelled one.
 pub fn runnable(runs: &[RunRow], retry_failed: bool) -> Vec<RunRow> {
     runs.iter()
+        .filter(|r| r.cancelled_at.is_none()) // `polydem cancel`: never again until --undo
         .filter(|r| match r.status {
             RunStatus::Queued | RunStatus::Interrupted | RunStatus::Running => true,
             RunStatus::Failed => retry_failed,

@@ -205,6 +205,7 @@ mod tests {
             worker_pid: None,
             updated_at: None,
             dt: Some(run.dt),
+            cancelled_at: None,
         };
         let m = Measure::of(&row).expect("a progress measure");
         let gamma = 5.0e-4 * run.dt * 1000.0;

@@ -12,7 +12,7 @@ const NOW: &str = "strftime('%Y-%m-%dT%H:%M:%fZ', 'now')";
 /// The columns of a [`RunRow`], joined with the job's name.
 const RUN_COLUMNS: &str = "SELECT r.id, r.job_id, j.name AS job_name, r.run_key, r.params, \
      r.status, r.attempts, r.total_steps, r.step, r.last_checkpoint_step, r.error, r.worker_pid, \
-     r.updated_at, r.dt FROM runs r JOIN jobs j ON j.id = r.job_id";
+     r.updated_at, r.dt, r.cancelled_at FROM runs r JOIN jobs j ON j.id = r.job_id";
 
 /// The columns of a [`CheckpointRow`].
 const CHECKPOINT_COLUMNS: &str = "SELECT run_id, step, path, bytes, checksum FROM checkpoints";
@@ -104,6 +104,7 @@ impl Store {
                 .transpose()?,
             updated_at: self.get(row, "updated_at", "a run")?,
             dt: self.get(row, "dt", "a run")?,
+            cancelled_at: self.get(row, "cancelled_at", "a run")?,
         })
     }
 
@@ -250,8 +251,8 @@ impl Store {
 
     /// Claim a run for a new attempt: status `running`, `attempts += 1`, the owner's pid, error
     /// cleared — only if it is `queued`, `interrupted` or `running` (a stale or contested run;
-    /// the worker's run lock settles who really runs it). Returns the new attempt count, or
-    /// `None` when the run is `done` or `failed` by now.
+    /// the worker's run lock settles who really runs it) and not cancelled. Returns the new
+    /// attempt count, or `None` when the run is `done`, `failed` or cancelled by now.
     #[tracing::instrument(level = "debug", skip(self), fields(db = %self.path().display()))]
     pub async fn start_attempt(
         &self,
@@ -262,7 +263,8 @@ impl Store {
         let attempts: Option<i64> = sqlx::query_scalar(&format!(
             "UPDATE runs SET status = 'running', attempts = attempts + 1, worker_pid = ?, \
              error = NULL, updated_at = {NOW} \
-             WHERE id = ? AND status IN ('queued', 'interrupted', 'running') RETURNING attempts"
+             WHERE id = ? AND status IN ('queued', 'interrupted', 'running') \
+             AND cancelled_at IS NULL RETURNING attempts"
         ))
         .bind(pid.map(i64::from))
         .bind(run_id)
@@ -270,7 +272,7 @@ impl Store {
         .await
         .map_err(|e| self.sql_error(&action, e))?;
         let Some(attempts) = attempts else {
-            // Missing, or finished/failed meanwhile (another scheduler): not claimable.
+            // Missing, or finished/failed/cancelled meanwhile: not claimable.
             self.run(run_id).await?;
             return Ok(None);
         };

@@ -128,6 +128,9 @@ pub struct RunRow {
     pub updated_at: Option<String>,
     /// The run's time step Δt (s); `None` for runs recorded before it was stored.
     pub dt: Option<f64>,
+    /// When `polydem cancel` cancelled the run (ISO 8601, UTC); `None` unless cancelled. A
+    /// cancelled run is never started again until `polydem cancel --undo` clears it.
+    pub cancelled_at: Option<String>,
 }
 
 impl RunRow {
