@@ -26,6 +26,7 @@
 //! Every method runs under a `tracing` span named after it, with the database path as a field.
 
 mod error;
+pub mod manage;
 mod query;
 mod runs;
 mod schema;

@@ -1,0 +1,386 @@
+//! Job management: the SQL behind `polydem jobs`, `cancel`, `forget` and `export`.
+//!
+//! Listing jobs, finding runs by job name, setting and clearing `runs.cancelled_at`, deleting
+//! runs with everything that hangs off them, and reading a run's samples page by page so an
+//! export of 10⁶ rows never holds them all in memory.
+
+use super::{RunRow, Store, StoreError};
+use crate::quantity::{Quantity, Sample};
+use serde::Serialize;
+use sqlx::sqlite::SqliteRow;
+use sqlx::{Row, Sqlite, Transaction};
+
+/// Wall clock as stored in `cancelled_at` and `updated_at`.
+const NOW: &str = "strftime('%Y-%m-%dT%H:%M:%fZ', 'now')";
+
+/// Runs of one job name by state, as `polydem jobs` counts them. A run with `cancelled_at` set
+/// counts as `cancelled` (whatever its status), unless it is `done`: a run that finished is done.
+#[derive(Debug, Clone, Default, PartialEq, Eq, Serialize)]
+pub struct RunCounts {
+    /// Waiting for a worker.
+    pub queued: u64,
+    /// A worker is (or was, until it died) running it.
+    pub running: u64,
+    /// Finished.
+    pub done: u64,
+    /// Gave up after errors.
+    pub failed: u64,
+    /// Stopped after a checkpoint; resumable.
+    pub interrupted: u64,
+    /// Cancelled with `polydem cancel` (not done).
+    pub cancelled: u64,
+    /// All runs of the job's versions.
+    pub total: u64,
+}
+
+/// One job name of the catalogue: a job file may have been run in several versions (each a
+/// `jobs` row with the same name and another content hash); they are listed together.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize)]
+pub struct JobSummary {
+    /// The job's name (its file's stem).
+    pub name: String,
+    /// How many versions (`jobs` rows) have this name.
+    pub versions: u64,
+    /// When the newest version was first recorded (ISO 8601, UTC).
+    pub newest_created_at: String,
+    /// Its runs, over every version, by state.
+    pub runs: RunCounts,
+}
+
+/// What [`Store::forget_runs`] deleted.
+#[derive(Debug, Clone, Default, PartialEq, Eq, Serialize)]
+pub struct Forgotten {
+    /// `runs` rows.
+    pub runs: u64,
+    /// `samples` rows.
+    pub samples: u64,
+    /// `checkpoints` rows (their files are the caller's to delete, after the commit).
+    pub checkpoints: u64,
+    /// `jobs` rows left without runs, by id.
+    pub jobs: Vec<i64>,
+}
+
+/// The ids as a JSON array, for `IN (SELECT value FROM json_each(?))`: one bound parameter
+/// however many ids there are.
+fn id_list(ids: &[i64]) -> String {
+    serde_json::Value::from(ids.to_vec()).to_string()
+}
+
+impl Store {
+    /// A write transaction holding the write lock from the start (`BEGIN IMMEDIATE`).
+    async fn begin_manage(&self, action: &str) -> Result<Transaction<'static, Sqlite>, StoreError> {
+        self.inner
+            .pool
+            .begin_with("BEGIN IMMEDIATE")
+            .await
+            .map_err(|e| self.sql_error(format!("starting a transaction for {action}"), e))
+    }
+
+    /// Column `name` of `row` as a count.
+    fn count_column(&self, row: &SqliteRow, name: &str, what: &str) -> Result<u64, StoreError> {
+        let n: i64 = row
+            .try_get(name)
+            .map_err(|e| self.sql_error(format!("reading column {name} of {what}"), e))?;
+        u64::try_from(n).map_err(|_| StoreError::Corrupt {
+            path: self.inner.path.clone(),
+            what: format!("{name} of {what}"),
+            reason: format!("{n} is negative"),
+        })
+    }
+
+    /// Every job name with its number of versions, the newest version's creation time and its
+    /// runs counted by state, ordered by name. Jobs without runs are listed with zero counts.
+    #[tracing::instrument(level = "debug", skip(self), fields(db = %self.path().display()))]
+    pub async fn job_summaries(&self) -> Result<Vec<JobSummary>, StoreError> {
+        let action = "listing the jobs";
+        // `count(CASE … END)` rather than `sum(…)`: a job without runs joins one all-NULL row,
+        // which must count as zero, not NULL.
+        let live = "r.cancelled_at IS NULL OR r.status = 'done'";
+        let by_status =
+            |s: &str| format!("count(CASE WHEN ({live}) AND r.status = '{s}' THEN 1 END) AS {s}");
+        let sql = format!(
+            "SELECT j.name, count(DISTINCT j.id) AS versions, max(j.created_at) AS newest, \
+             {}, {}, {}, {}, {}, \
+             count(CASE WHEN NOT ({live}) THEN 1 END) AS cancelled, count(r.id) AS total \
+             FROM jobs j LEFT JOIN runs r ON r.job_id = j.id GROUP BY j.name ORDER BY j.name",
+            by_status("queued"),
+            by_status("running"),
+            by_status("done"),
+            by_status("failed"),
+            by_status("interrupted"),
+        );
+        let rows = sqlx::query(&sql)
+            .fetch_all(&self.inner.pool)
+            .await
+            .map_err(|e| self.sql_error(action, e))?;
+        rows.iter()
+            .map(|row| {
+                let name: String = row
+                    .try_get("name")
+                    .map_err(|e| self.sql_error(format!("{action} (name)"), e))?;
+                let what = format!("job {name:?}");
+                let count = |c: &str| self.count_column(row, c, &what);
+                Ok(JobSummary {
+                    versions: count("versions")?,
+                    newest_created_at: row
+                        .try_get("newest")
+                        .map_err(|e| self.sql_error(format!("{action} (created_at)"), e))?,
+                    runs: RunCounts {
+                        queued: count("queued")?,
+                        running: count("running")?,
+                        done: count("done")?,
+                        failed: count("failed")?,
+                        interrupted: count("interrupted")?,
+                        cancelled: count("cancelled")?,
+                        total: count("total")?,
+                    },
+                    name,
+                })
+            })
+            .collect()
+    }
+
+    /// The runs of every version of the job called `name`, ordered by id;
+    /// [`StoreError::NotFound`] ("job \"NAME\"") if no job has that name.
+    #[tracing::instrument(level = "debug", skip(self), fields(db = %self.path().display()))]
+    pub async fn runs_of_job_named(&self, name: &str) -> Result<Vec<RunRow>, StoreError> {
+        let versions: Vec<i64> =
+            sqlx::query_scalar("SELECT id FROM jobs WHERE name = ? ORDER BY id")
+                .bind(name)
+                .fetch_all(&self.inner.pool)
+                .await
+                .map_err(|e| self.sql_error(format!("looking up job {name:?}"), e))?;
+        if versions.is_empty() {
+            return Err(StoreError::NotFound {
+                path: self.inner.path.clone(),
+                what: format!("job {name:?}"),
+            });
+        }
+        let mut runs = Vec::new();
+        for job_id in versions {
+            runs.extend(self.runs_of_job(job_id).await?);
+        }
+        runs.sort_by_key(|r| r.id);
+        Ok(runs)
+    }
+
+    /// The runs with these ids, in the order given, each once; [`StoreError::NotFound`] for the
+    /// first id that does not exist.
+    #[tracing::instrument(level = "debug", skip(self), fields(db = %self.path().display()))]
+    pub async fn runs_by_id(&self, ids: &[i64]) -> Result<Vec<RunRow>, StoreError> {
+        let mut runs: Vec<RunRow> = Vec::with_capacity(ids.len());
+        for &id in ids {
+            if !runs.iter().any(|r| r.id == id) {
+                runs.push(self.run(id).await?);
+            }
+        }
+        Ok(runs)
+    }
+
+    /// In one transaction: set `cancelled_at` to now on those of `ids` that are neither
+    /// cancelled already nor `done` (`cancel = true`), or clear it on those that are cancelled
+    /// (`cancel = false`). Returns the ids that changed, in ascending order.
+    #[tracing::instrument(level = "debug", skip(self), fields(db = %self.path().display()))]
+    pub async fn set_cancelled(&self, ids: &[i64], cancel: bool) -> Result<Vec<i64>, StoreError> {
+        let action = if cancel {
+            "cancelling runs"
+        } else {
+            "undoing the cancellation of runs"
+        };
+        let sql = if cancel {
+            format!(
+                "UPDATE runs SET cancelled_at = {NOW}, updated_at = {NOW} \
+                 WHERE id IN (SELECT value FROM json_each(?)) AND cancelled_at IS NULL \
+                 AND status <> 'done' RETURNING id"
+            )
+        } else {
+            format!(
+                "UPDATE runs SET cancelled_at = NULL, updated_at = {NOW} \
+                 WHERE id IN (SELECT value FROM json_each(?)) AND cancelled_at IS NOT NULL \
+                 RETURNING id"
+            )
+        };
+        let mut tx = self.begin_manage(action).await?;
+        let mut changed: Vec<i64> = sqlx::query_scalar(&sql)
+            .bind(id_list(ids))
+            .fetch_all(&mut *tx)
+            .await
+            .map_err(|e| self.sql_error(action, e))?;
+        tx.commit()
+            .await
+            .map_err(|e| self.sql_error(format!("{action} (at commit)"), e))?;
+        changed.sort_unstable();
+        Ok(changed)
+    }
+
+    /// How many `samples` and `checkpoints` rows a run has.
+    #[tracing::instrument(level = "debug", skip(self), fields(db = %self.path().display()))]
+    pub async fn output_counts(&self, run_id: i64) -> Result<(u64, u64), StoreError> {
+        let row = sqlx::query(
+            "SELECT (SELECT count(*) FROM samples WHERE run_id = ?1) AS samples, \
+             (SELECT count(*) FROM checkpoints WHERE run_id = ?1) AS checkpoints",
+        )
+        .bind(run_id)
+        .fetch_one(&self.inner.pool)
+        .await
+        .map_err(|e| self.sql_error(format!("counting the rows of run {run_id}"), e))?;
+        let what = format!("run {run_id}");
+        Ok((
+            self.count_column(&row, "samples", &what)?,
+            self.count_column(&row, "checkpoints", &what)?,
+        ))
+    }
+
+    /// In one transaction: delete the runs `ids` with their samples and checkpoint rows, and
+    /// the jobs rows those runs belonged to that are left without runs. If any id is missing
+    /// (forgotten meanwhile) nothing is deleted and the error is [`StoreError::NotFound`].
+    /// Checkpoint files and run folders are not touched: the caller deletes them after this
+    /// returns (a folder without rows is harmless; rows without their files are not).
+    #[tracing::instrument(level = "debug", skip(self), fields(db = %self.path().display()))]
+    pub async fn forget_runs(&self, ids: &[i64]) -> Result<Forgotten, StoreError> {
+        let mut ids = ids.to_vec();
+        ids.sort_unstable();
+        ids.dedup();
+        let list = id_list(&ids);
+        let action = format!("forgetting {} run(s)", ids.len());
+        let mut tx = self.begin_manage(&action).await?;
+        let err = |part: &str| {
+            let action = format!("{action} ({part})");
+            move |e| self.sql_error(action, e)
+        };
+        let present: Vec<i64> = sqlx::query_scalar(
+            "SELECT id FROM runs WHERE id IN (SELECT value FROM json_each(?)) ORDER BY id",
+        )
+        .bind(&list)
+        .fetch_all(&mut *tx)
+        .await
+        .map_err(err("finding the runs"))?;
+        if let Some(missing) = ids.iter().find(|id| !present.contains(id)) {
+            // Dropping `tx` rolls back (nothing was written yet anyway).
+            return Err(StoreError::NotFound {
+                path: self.inner.path.clone(),
+                what: format!("run {missing}"),
+            });
+        }
+        let jobs: Vec<i64> = sqlx::query_scalar(
+            "SELECT DISTINCT job_id FROM runs WHERE id IN (SELECT value FROM json_each(?))",
+        )
+        .bind(&list)
+        .fetch_all(&mut *tx)
+        .await
+        .map_err(err("finding their jobs"))?;
+        let mut out = Forgotten::default();
+        for (table, column, counter) in [
+            ("samples", "run_id", &mut out.samples),
+            ("checkpoints", "run_id", &mut out.checkpoints),
+            ("runs", "id", &mut out.runs),
+        ] {
+            *counter = sqlx::query(&format!(
+                "DELETE FROM {table} WHERE {column} IN (SELECT value FROM json_each(?))"
+            ))
+            .bind(&list)
+            .execute(&mut *tx)
+            .await
+            .map_err(err(table))?
+            .rows_affected();
+        }
+        out.jobs = sqlx::query_scalar(
+            "DELETE FROM jobs WHERE id IN (SELECT value FROM json_each(?)) \
+             AND NOT EXISTS (SELECT 1 FROM runs WHERE runs.job_id = jobs.id) RETURNING id",
+        )
+        .bind(id_list(&jobs))
+        .fetch_all(&mut *tx)
+        .await
+        .map_err(err("jobs left without runs"))?;
+        out.jobs.sort_unstable();
+        tx.commit().await.map_err(err("at commit"))?;
+        Ok(out)
+    }
+
+    /// The quantities a run has sampled: the columns of `samples` that are not NULL in at least
+    /// one of its rows, in [`Quantity::ALL`] order (none for a run without samples).
+    #[tracing::instrument(level = "debug", skip(self), fields(db = %self.path().display()))]
+    pub async fn sampled_quantities(&self, run_id: i64) -> Result<Vec<Quantity>, StoreError> {
+        // Column names come from `Quantity::column`, never from input.
+        let counts: Vec<String> = Quantity::ALL
+            .iter()
+            .map(|q| format!("count({0}) AS {0}", q.column()))
+            .collect();
+        let row = sqlx::query(&format!(
+            "SELECT {} FROM samples WHERE run_id = ?",
+            counts.join(", ")
+        ))
+        .bind(run_id)
+        .fetch_one(&self.inner.pool)
+        .await
+        .map_err(|e| self.sql_error(format!("finding the sampled columns of run {run_id}"), e))?;
+        let what = format!("the samples of run {run_id}");
+        let mut out = Vec::new();
+        for q in Quantity::ALL {
+            if self.count_column(&row, q.column(), &what)? > 0 {
+                out.push(q);
+            }
+        }
+        Ok(out)
+    }
+
+    /// Up to `limit` samples of a run after step `after` (from the first with `None`), ordered
+    /// by step, with the `quantities` that are not NULL. Reading a long run page by page (the
+    /// next page starts after the last step of this one) keeps memory bounded.
+    #[tracing::instrument(level = "debug", skip(self, quantities), fields(db = %self.path().display()))]
+    pub async fn samples_page(
+        &self,
+        run_id: i64,
+        after: Option<u64>,
+        quantities: &[Quantity],
+        limit: u32,
+    ) -> Result<Vec<Sample>, StoreError> {
+        let action = format!("reading the samples of run {run_id}");
+        let after = match after {
+            None => -1,
+            Some(s) => i64::try_from(s).map_err(|_| StoreError::Invalid {
+                what: format!("step {s}"),
+                reason: format!("it exceeds the largest value SQLite stores ({})", i64::MAX),
+            })?,
+        };
+        let columns: String = quantities
+            .iter()
+            .map(|q| format!(", {}", q.column()))
+            .collect();
+        let rows = sqlx::query(&format!(
+            "SELECT step{columns} FROM samples WHERE run_id = ? AND step > ? ORDER BY step LIMIT ?"
+        ))
+        .bind(run_id)
+        .bind(after)
+        .bind(i64::from(limit))
+        .fetch_all(&self.inner.pool)
+        .await
+        .map_err(|e| self.sql_error(&action, e))?;
+        let get_err = |name: &str, e| self.sql_error(format!("{action} (column {name})"), e);
+        rows.iter()
+            .map(|row| {
+                let step: i64 = row.try_get("step").map_err(|e| get_err("step", e))?;
+                let step = u64::try_from(step).map_err(|_| StoreError::Corrupt {
+                    path: self.inner.path.clone(),
+                    what: format!("samples.step of run {run_id}"),
+                    reason: format!("{step} is negative"),
+                })?;
+                let mut s = Sample::at(step);
+                for &q in quantities {
+                    let value = if q.is_integer() {
+                        row.try_get::<Option<i64>, _>(q.column())
+                            .map_err(|e| get_err(q.column(), e))?
+                            .map(|v| v as f64)
+                    } else {
+                        row.try_get::<Option<f64>, _>(q.column())
+                            .map_err(|e| get_err(q.column(), e))?
+                    };
+                    if let Some(v) = value {
+                        s.set(q, v);
+                    }
+                }
+                Ok(s)
+            })
+            .collect()
+    }
+}
