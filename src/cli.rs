@@ -36,6 +36,14 @@ pub enum Command {
     /// Internal: run one run of the database as a worker process (started by the scheduler).
     #[command(hide = true)]
     Worker(WorkerArgs),
+    /// List the jobs of the database: versions and runs by state.
+    Jobs(JobsArgs),
+    /// Cancel runs so that run/resume never start them again (or undo that with --undo).
+    Cancel(CancelArgs),
+    /// Delete runs with their samples, checkpoints and folders from the database.
+    Forget(ForgetArgs),
+    /// Write one run's time series with its parameters as CSV or JSON.
+    Export(ExportArgs),
 }
 
 /// Default database of every command: `jobs/polydem.db` in the current folder, shared by every
@@ -196,4 +204,80 @@ pub struct BenchArgs {
     /// Only scenes whose name contains this.
     #[arg(long)]
     pub only: Option<String>,
+}
+
+/// `polydem jobs`
+#[derive(Debug, clap::Args)]
+pub struct JobsArgs {
+    /// Database.
+    #[arg(long, env = "POLYDEM_DB", default_value = DEFAULT_DB)]
+    pub db: PathBuf,
+    /// Print JSON instead of a table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Which runs `cancel` and `forget` act on: every run of a job, or runs by id.
+#[derive(Debug, clap::Args)]
+#[group(required = true, multiple = false)]
+pub struct RunSelection {
+    /// Every run of the job of this name (all its versions; `polydem jobs` lists the names).
+    #[arg(long, value_name = "NAME")]
+    pub job: Option<String>,
+    /// These runs (`polydem status` lists the ids): `--run 3 4` or `--run 3 --run 4`.
+    #[arg(long = "run", value_name = "ID", num_args = 1..)]
+    pub runs: Vec<i64>,
+}
+
+/// `polydem cancel`
+#[derive(Debug, clap::Args)]
+pub struct CancelArgs {
+    /// The runs.
+    #[command(flatten)]
+    pub select: RunSelection,
+    /// Undo an earlier cancel: the runs become runnable again where they stopped.
+    #[arg(long)]
+    pub undo: bool,
+    /// Database.
+    #[arg(long, env = "POLYDEM_DB", default_value = DEFAULT_DB)]
+    pub db: PathBuf,
+}
+
+/// `polydem forget`
+#[derive(Debug, clap::Args)]
+pub struct ForgetArgs {
+    /// The runs.
+    #[command(flatten)]
+    pub select: RunSelection,
+    /// Do not ask for confirmation (required when stdin is not a terminal).
+    #[arg(long)]
+    pub yes: bool,
+    /// Database.
+    #[arg(long, env = "POLYDEM_DB", default_value = DEFAULT_DB)]
+    pub db: PathBuf,
+}
+
+/// Output format of `polydem export`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum ExportFormat {
+    /// `# key = value` header lines (run and parameters), a header row, one row per sample.
+    Csv,
+    /// One object: `run`, `params`, `columns` and `samples` (an array of rows).
+    Json,
+}
+
+/// `polydem export`
+#[derive(Debug, clap::Args)]
+pub struct ExportArgs {
+    /// The run id (`polydem status` lists them).
+    pub run: i64,
+    /// Database.
+    #[arg(long, env = "POLYDEM_DB", default_value = DEFAULT_DB)]
+    pub db: PathBuf,
+    /// Output format.
+    #[arg(long, value_enum, default_value_t = ExportFormat::Csv)]
+    pub format: ExportFormat,
+    /// Write to this file (replaced only once the export is complete) instead of stdout.
+    #[arg(long, value_name = "FILE")]
+    pub out: Option<PathBuf>,
 }

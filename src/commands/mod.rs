@@ -1,7 +1,11 @@
 //! One file per subcommand.
 
 pub mod bench;
+pub mod cancel;
+pub mod export;
+pub mod forget;
 pub mod inspect;
+pub mod jobs;
 pub mod query;
 pub mod run;
 pub mod shear;
@@ -22,5 +26,9 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Status(args) => status::run(&args),
         Command::Query(args) => query::run(&args),
         Command::Worker(args) => crate::worker::main(&args),
+        Command::Jobs(args) => jobs::run(&args),
+        Command::Cancel(args) => cancel::run(&args),
+        Command::Forget(args) => forget::run(&args),
+        Command::Export(args) => export::run(&args),
     }
 }
