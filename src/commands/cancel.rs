@@ -88,7 +88,11 @@ fn stop_worker(run: &RunRow, db: &Path) -> String {
         return "; no worker pid recorded, nothing to stop".into();
     };
     if !is_worker_of(pid, run.id, db) {
-        return format!("; pid {pid} is not its worker (the worker is gone), nothing to stop");
+        return format!(
+            "; pid {pid} is not its worker (not `polydem worker --run {}` of this database), \
+             so nothing was signalled",
+            run.id
+        );
     }
     let Ok(raw) = i32::try_from(pid) else {
         return format!("; pid {pid} is out of range, nothing to stop");
