@@ -358,6 +358,7 @@ mod tests {
             started_at: Some("2026-12-14T09:59:00.000Z".into()),
             attempt_started_at: Some("2026-12-14T10:00:00.000Z".into()),
             attempt_start_step: Some(0),
+            cancelled_at: None,
         }
     }
 

@@ -12,8 +12,8 @@ const NOW: &str = "strftime('%Y-%m-%dT%H:%M:%fZ', 'now')";
 /// The columns of a [`RunRow`], joined with the job's name.
 const RUN_COLUMNS: &str = "SELECT r.id, r.job_id, j.name AS job_name, r.run_key, r.params, \
      r.status, r.attempts, r.total_steps, r.step, r.last_checkpoint_step, r.error, r.worker_pid, \
-     r.updated_at, r.dt, r.started_at, r.attempt_started_at, r.attempt_start_step \
-     FROM runs r JOIN jobs j ON j.id = r.job_id";
+     r.updated_at, r.dt, r.started_at, r.attempt_started_at, r.attempt_start_step, \
+     r.cancelled_at FROM runs r JOIN jobs j ON j.id = r.job_id";
 
 /// The columns of a [`CheckpointRow`].
 const CHECKPOINT_COLUMNS: &str = "SELECT run_id, step, path, bytes, checksum FROM checkpoints";
@@ -111,6 +111,7 @@ impl Store {
                 .get::<Option<i64>>(row, "attempt_start_step", "a run")?
                 .map(|s| self.to_u64(&what("attempt_start_step"), s))
                 .transpose()?,
+            cancelled_at: self.get(row, "cancelled_at", "a run")?,
         })
     }
 
@@ -267,9 +268,10 @@ impl Store {
 
     /// Claim a run for a new attempt: status `running`, `attempts += 1`, `worker_pid` = `pid`
     /// (normally `None`: the worker records its own pid with [`Store::set_worker_pid`]), error
-    /// cleared, the attempt's start time and step recorded — only if it is `queued`, `interrupted` or `running` (a stale or contested run;
-    /// the worker's run lock settles who really runs it). Returns the new attempt count, or
-    /// `None` when the run is `done` or `failed` by now.
+    /// cleared, the attempt's start time and step recorded — only if it is `queued`,
+    /// `interrupted` or `running` (a stale or contested run; the worker's run lock settles who
+    /// really runs it) and not cancelled. Returns the new attempt count, or `None` when the run
+    /// is `done`, `failed` or cancelled by now.
     #[tracing::instrument(level = "debug", skip(self), fields(db = %self.path().display()))]
     pub async fn start_attempt(
         &self,
@@ -281,7 +283,8 @@ impl Store {
             "UPDATE runs SET status = 'running', attempts = attempts + 1, worker_pid = ?, \
              error = NULL, updated_at = {NOW}, started_at = coalesce(started_at, {NOW}), \
              attempt_started_at = {NOW}, attempt_start_step = step \
-             WHERE id = ? AND status IN ('queued', 'interrupted', 'running') RETURNING attempts"
+             WHERE id = ? AND status IN ('queued', 'interrupted', 'running') \
+             AND cancelled_at IS NULL RETURNING attempts"
         ))
         .bind(pid.map(i64::from))
         .bind(run_id)
@@ -289,7 +292,7 @@ impl Store {
         .await
         .map_err(|e| self.sql_error(&action, e))?;
         let Some(attempts) = attempts else {
-            // Missing, or finished/failed meanwhile (another scheduler): not claimable.
+            // Missing, or finished/failed/cancelled meanwhile: not claimable.
             self.run(run_id).await?;
             return Ok(None);
         };

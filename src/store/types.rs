@@ -134,6 +134,9 @@ pub struct RunRow {
     pub attempt_started_at: Option<String>,
     /// Step the latest attempt started from.
     pub attempt_start_step: Option<u64>,
+    /// When `polydem cancel` cancelled the run (ISO 8601, UTC); `None` unless cancelled. A
+    /// cancelled run is never started again until `polydem cancel --undo` clears it.
+    pub cancelled_at: Option<String>,
 }
 
 impl RunRow {
