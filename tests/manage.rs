@@ -2,51 +2,44 @@
 //! `--undo`), `forget` (exactly its rows and folders, confirmation, locked runs) and `export`
 //! (values identical to the table's, params as an object, a closed pipe).
 
+mod common;
+
+use common::{background, count, ok, output, polydem, query};
 use std::collections::BTreeMap;
 use std::io::BufRead;
 use std::os::fd::AsRawFd;
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Output, Stdio};
+use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
-fn polydem() -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_polydem"));
-    c.env("RUST_LOG", "info")
-        .env_remove("POLYDEM_DB")
-        .env_remove("POLYDEM_FAULT_PANIC_AT_STEP");
-    c
-}
-
-/// A scratch folder holding `jobs/smoke.toml`: the smoke sweep (two runs, μ = 0.5 and 5) with
-/// `steps` steps and the given text replacements.
+/// The smoke job (two runs, μ = 0.5 and 5) with `steps` steps and the given text
+/// replacements, and its database `m.db`.
 struct Scratch {
-    dir: tempfile::TempDir,
+    s: common::Scratch,
 }
 
 impl Scratch {
     fn new(steps: u64, edits: &[(&str, &str)]) -> Self {
-        let dir = tempfile::tempdir().expect("tempdir");
-        std::fs::create_dir_all(dir.path().join("jobs")).expect("mkdir");
-        let mut text = std::fs::read_to_string(concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/jobs/smoke-sweep.toml"
-        ))
-        .expect("smoke job")
-        .replace("steps = 6000", &format!("steps = {steps}"));
+        let s = common::Scratch::new(steps);
+        let mut text = std::fs::read_to_string(s.job()).expect("job");
         for (from, to) in edits {
             assert!(text.contains(from), "edit {from:?} does not apply");
             text = text.replace(from, to);
         }
-        std::fs::write(dir.path().join("jobs/smoke.toml"), text).expect("write job");
-        Self { dir }
+        std::fs::write(s.job(), text).expect("write job");
+        Self { s }
+    }
+
+    fn dir(&self) -> &Path {
+        self.s.dir.path()
     }
 
     fn job(&self) -> PathBuf {
-        self.dir.path().join("jobs/smoke.toml")
+        self.s.job()
     }
 
     fn db(&self) -> PathBuf {
-        self.dir.path().join("m.db")
+        self.s.db("m")
     }
 
     fn run(&self, workers: u32) -> Command {
@@ -68,20 +61,6 @@ impl Scratch {
     }
 }
 
-fn output(mut c: Command) -> Output {
-    c.stdin(Stdio::null()).output().expect("run polydem")
-}
-
-fn ok(c: Command) -> Output {
-    let out = output(c);
-    assert!(
-        out.status.success(),
-        "polydem failed: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    out
-}
-
 /// Runs and must fail; returns its stderr.
 fn fails(c: Command) -> String {
     let out = output(c);
@@ -94,26 +73,6 @@ fn fails(c: Command) -> String {
 
 fn stdout(out: &Output) -> String {
     String::from_utf8(out.stdout.clone()).expect("utf8")
-}
-
-fn query(db: &Path, sql: &str) -> String {
-    let mut c = polydem();
-    c.arg("query")
-        .arg("--db")
-        .arg(db)
-        .arg("--format")
-        .arg("csv")
-        .arg(sql);
-    stdout(&ok(c))
-}
-
-/// The single integer a counting query returns.
-fn count(db: &Path, sql: &str) -> i64 {
-    query(db, sql)
-        .lines()
-        .nth(1)
-        .and_then(|l| l.trim().parse().ok())
-        .unwrap_or_else(|| panic!("no count from {sql}"))
 }
 
 /// Every row of every table, and every file under the run folders with its bytes.
@@ -216,14 +175,6 @@ fn wait_until(what: &str, limit: Duration, mut cond: impl FnMut() -> bool) {
     }
 }
 
-fn background(mut c: Command) -> Child {
-    c.stdin(Stdio::null())
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .expect("spawn")
-}
-
 /// Take a run folder's lock as a worker does; `None` if someone holds it.
 fn try_lock(db: &Path, run: i64) -> Option<std::fs::File> {
     let dir = polydem::checkpoint::run_dir(db, run);
@@ -246,9 +197,14 @@ fn forget_removes_exactly_its_runs_and_jobs_counts_follow() {
     ok(s.run(2));
     assert_jobs_match_the_table(&s);
     assert_eq!(jobs_json(&s)[0]["runs"]["done"], 2);
-    // An edited job file is a second version of the job, with two runs of its own.
+    // An edited job file with other friction values is a second version of the job, with two
+    // runs of its own (an edit of the description alone would reuse the runs it has).
     let text = std::fs::read_to_string(s.job()).expect("job");
-    std::fs::write(s.job(), text.replace("smoke test", "smoke test v2")).expect("write");
+    let v2 = text
+        .replace("smoke test", "smoke test v2")
+        .replace("material.mu = [0.5, 5.0]", "material.mu = [0.25, 2.5]");
+    assert_ne!(v2, text);
+    std::fs::write(s.job(), v2).expect("write");
     ok(s.run(2));
     let j = jobs_json(&s);
     assert_eq!(
@@ -385,9 +341,9 @@ fn forget_refuses_without_a_terminal_or_for_a_locked_run_and_changes_nothing() {
     assert!(err.contains("no run 99"), "{err}");
     let mut c = polydem();
     c.args(["forget", "--run", "1", "--yes", "--db"])
-        .arg(s.dir.path().join("missing.db"));
+        .arg(s.dir().join("missing.db"));
     assert!(fails(c).contains("no database at"));
-    assert!(!s.dir.path().join("missing.db").exists());
+    assert!(!s.dir().join("missing.db").exists());
     assert_eq!(everything(&db), before);
 
     drop(held);
@@ -650,12 +606,12 @@ fn export_gives_the_stored_values_exactly_and_ends_quietly_on_a_closed_pipe() {
         }
 
         // --out writes the same bytes, and leaves no temporary file behind.
-        let file = s.dir.path().join(format!("run-{run}.csv"));
+        let file = s.dir().join(format!("run-{run}.csv"));
         let mut c = s.cmd("export", &[&run.to_string(), "--out"]);
         c.arg(&file);
         ok(c);
         assert_eq!(std::fs::read_to_string(&file).expect("out"), csv);
-        let stray = std::fs::read_dir(s.dir.path())
+        let stray = std::fs::read_dir(s.dir())
             .expect("ls")
             .flatten()
             .any(|e| e.file_name().to_string_lossy().contains(".tmp-"));

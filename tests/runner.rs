@@ -253,6 +253,49 @@ fn running_the_same_job_twice_adds_no_runs_and_no_rows() {
     assert_eq!(before, after);
 }
 
+/// A run is its parameters: an edited comment and description, a renamed file, and a sweep
+/// extended by one value recompute nothing that exists; only the new point runs.
+#[test]
+fn edited_renamed_or_extended_jobs_recompute_only_new_runs() {
+    let s = Scratch::new(3_000);
+    let db = s.db("identity");
+    ok(s.run(&db));
+    let before = samples(&db);
+    let text = std::fs::read_to_string(s.job())
+        .expect("job")
+        .replace("[job]", "# tuned for the paper\n[job]")
+        .replace("description = \"", "description = \"renamed: ");
+    let renamed = s.dir.path().join("jobs/renamed.toml");
+    std::fs::write(&renamed, &text).expect("write");
+    let run = |path: &std::path::Path| {
+        let mut c = polydem();
+        c.arg("run").arg(path).arg("--db").arg(&db);
+        String::from_utf8_lossy(&ok(c).stderr).into_owned()
+    };
+    let log = run(&renamed);
+    assert!(log.contains("2 done, 0 to run"), "{log}");
+    assert_eq!(count(&db, "SELECT count(*) FROM runs"), 2);
+    assert_eq!(samples(&db), before);
+    let extended = s.dir.path().join("jobs/extended.toml");
+    std::fs::write(
+        &extended,
+        text.replace("material.mu = [0.5, 5.0]", "material.mu = [0.5, 5.0, 1.0]"),
+    )
+    .expect("write");
+    let log = run(&extended);
+    assert!(log.contains("3 run(s): 2 done, 1 to run"), "{log}");
+    assert_eq!(count(&db, "SELECT count(*) FROM runs"), 3);
+    assert_eq!(
+        count(&db, "SELECT count(*) FROM runs WHERE status = 'done'"),
+        3
+    );
+    let old_rows: Vec<&str> = before.lines().skip(1).collect();
+    let now = samples(&db);
+    assert!(old_rows.iter().all(|l| now.lines().any(|m| m == *l)));
+    // Each version of the job lists its runs, shared ones included.
+    assert_eq!(count(&db, "SELECT count(*) FROM job_runs"), 2 + 2 + 3);
+}
+
 /// Checkpoints every few wall-clock milliseconds (at moments that differ from run to run), with
 /// the run killed and resumed from one of them, give the same samples and final states as
 /// checkpoints every 1000 steps.

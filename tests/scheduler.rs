@@ -14,30 +14,40 @@ fn fake_worker(dir: &std::path::Path, body: &str) -> std::path::PathBuf {
     p
 }
 
+/// A catalogue in `dir` with `n` runs of a fake job; runs are identified by their parameters,
+/// so each gets its own (`{"k": 0}`, `{"k": 1}`, …).
+async fn catalogue(dir: &std::path::Path, n: usize) -> (std::path::PathBuf, Store) {
+    let db = dir.join("s.db");
+    let store = Store::open(&db).await.expect("open");
+    let job = store
+        .ensure_job("fake", "fake.toml", "0", "")
+        .await
+        .expect("job");
+    let runs: Vec<NewRun> = (0..n)
+        .map(|k| NewRun {
+            run_key: format!("{{\"k\":{k}}}"),
+            params_json: format!("{{\"k\":{k}}}"),
+            swept: Vec::new(),
+            total_steps: 10,
+            dt: 1e-3,
+        })
+        .collect();
+    store.ensure_runs(job, &runs).await.expect("runs");
+    (db, store)
+}
+
+fn runtime() -> tokio::runtime::Runtime {
+    tokio::runtime::Builder::new_current_thread()
+        .enable_all()
+        .build()
+        .expect("rt")
+}
+
 #[test]
 fn hung_and_failing_workers_are_retried_then_failed() {
     let dir = tempfile::tempdir().expect("tempdir");
-    let db = dir.path().join("s.db");
-    let rt = tokio::runtime::Builder::new_current_thread()
-        .enable_all()
-        .build()
-        .expect("rt");
-    rt.block_on(async {
-        let store = Store::open(&db).await.expect("open");
-        let job = store
-            .ensure_job("fake", "fake.toml", "0", "")
-            .await
-            .expect("job");
-        let runs: Vec<NewRun> = (0..2)
-            .map(|k| NewRun {
-                run_key: format!("{{\"k\":{k}}}"),
-                params_json: "{}".into(),
-                swept: Vec::new(),
-                total_steps: 10,
-                dt: 1e-3,
-            })
-            .collect();
-        store.ensure_runs(job, &runs).await.expect("runs");
+    runtime().block_on(async {
+        let (db, store) = catalogue(dir.path(), 2).await;
         // Run 1 hangs forever; run 2 fails at once with an error line; neither marks itself done.
         let script = fake_worker(
             dir.path(),
@@ -75,25 +85,8 @@ fn hung_and_failing_workers_are_retried_then_failed() {
 #[test]
 fn a_signal_death_is_named_and_retries_back_off() {
     let dir = tempfile::tempdir().expect("tempdir");
-    let db = dir.path().join("s.db");
-    let rt = tokio::runtime::Builder::new_current_thread()
-        .enable_all()
-        .build()
-        .expect("rt");
-    rt.block_on(async {
-        let store = Store::open(&db).await.expect("open");
-        let job = store
-            .ensure_job("fake", "fake.toml", "0", "")
-            .await
-            .expect("job");
-        let runs = vec![NewRun {
-            run_key: "{}".into(),
-            params_json: "{}".into(),
-            swept: Vec::new(),
-            total_steps: 10,
-            dt: 1e-3,
-        }];
-        store.ensure_runs(job, &runs).await.expect("runs");
+    runtime().block_on(async {
+        let (db, store) = catalogue(dir.path(), 1).await;
         let log = dir.path().join("starts");
         let script = fake_worker(
             dir.path(),

@@ -18,9 +18,9 @@ const ERROR_WIDTH: usize = 72;
 /// Print one line per run and a summary (or, with `--json`, a JSON array of the runs).
 pub fn run(args: &StatusArgs) -> anyhow::Result<()> {
     for s in &args.statuses {
-        if s != "stale" && s.parse::<RunStatus>().is_err() {
+        if s != "stale" && s != "cancelled" && s.parse::<RunStatus>().is_err() {
             anyhow::bail!(
-                "--status {s}: unknown status; allowed: queued, running, done, failed, interrupted, stale"
+                "--status {s}: unknown status; allowed: queued, running, done, failed, interrupted, stale, cancelled"
             );
         }
     }
@@ -97,6 +97,8 @@ impl<'a> View<'a> {
     fn of(run: &'a RunRow, now: f64) -> Self {
         let updated = run.updated_at.as_deref().and_then(seconds);
         let state = match run.status {
+            RunStatus::Done => "done",
+            _ if run.cancelled_at.is_some() => "cancelled",
             RunStatus::Running if !run.worker_pid.is_some_and(|p| is_worker(p, run.id)) => "stale",
             s => s.as_str(),
         };

@@ -261,8 +261,12 @@ impl<'a> Session<'a> {
                 waiting.push_back(r);
                 continue;
             }
-            if self.store.start_attempt(r.id, None).await?.is_none() {
-                continue; // finished or failed meanwhile (another scheduler)
+            match self.store.start_attempt(r.id, None).await {
+                Ok(Some(_)) => {}
+                // Finished, failed or cancelled meanwhile (another scheduler, `polydem cancel`),
+                // or forgotten (`polydem forget`): not ours to run.
+                Ok(None) | Err(crate::store::StoreError::NotFound { .. }) => continue,
+                Err(e) => return Err(e.into()),
             }
             self.launcher.launch(r.id, tx.clone())?;
             self.progress.started(r.id);

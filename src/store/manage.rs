@@ -96,8 +96,9 @@ impl Store {
         // `count(CASE … END)` rather than `sum(…)`: a job without runs joins one all-NULL row,
         // which must count as zero, not NULL.
         let live = "r.cancelled_at IS NULL OR r.status = 'done'";
-        let by_status =
-            |s: &str| format!("count(DISTINCT CASE WHEN ({live}) AND r.status = '{s}' THEN r.id END) AS {s}");
+        let by_status = |s: &str| {
+            format!("count(DISTINCT CASE WHEN ({live}) AND r.status = '{s}' THEN r.id END) AS {s}")
+        };
         let sql = format!(
             "SELECT j.name, count(DISTINCT j.id) AS versions, max(j.created_at) AS newest, \
              {}, {}, {}, {}, {}, \

@@ -9,6 +9,7 @@ use std::time::{Duration, Instant};
 pub fn polydem() -> Command {
     let mut c = Command::new(env!("CARGO_BIN_EXE_polydem"));
     c.env("RUST_LOG", "info")
+        .env_remove("POLYDEM_DB")
         .env_remove("POLYDEM_FAULT_PANIC_AT_STEP");
     c
 }
