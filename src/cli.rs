@@ -33,6 +33,8 @@ pub enum Command {
     Status(StatusArgs),
     /// Run read-only SQL against the database.
     Query(QueryArgs),
+    /// Statistics of the avalanche catalogue (Gutenberg–Richter, Omori), per run and pooled.
+    Analyze(AnalyzeArgs),
     /// Internal: run one run of the database as a worker process (started by the scheduler).
     #[command(hide = true)]
     Worker(WorkerArgs),
@@ -296,4 +298,97 @@ pub struct ExportArgs {
     /// Write to this file (replaced only once the export is complete) instead of stdout.
     #[arg(long, value_name = "FILE")]
     pub out: Option<PathBuf>,
+}
+
+/// `polydem analyze …`
+#[derive(Debug, clap::Args)]
+pub struct AnalyzeArgs {
+    /// Which analysis.
+    #[command(subcommand)]
+    pub analysis: Analysis,
+}
+
+/// The analyses of the avalanche catalogue.
+#[derive(Debug, Subcommand)]
+pub enum Analysis {
+    /// Distribution of the released energy E_r: maximum-likelihood power law (α ± se, x_min by
+    /// the Kolmogorov–Smirnov distance) and the thesis's log-binned exponent c (Sec. 5.4).
+    GutenbergRichter(GutenbergRichterArgs),
+    /// Mainshock/aftershock sequences and the fit of n(t) = c/(1+t)^p to the waiting times
+    /// (Eq. 5.3, Sec. 5.5).
+    Omori(OmoriArgs),
+    /// P(A_E | Δτ/Δγ) and P(A_E | F_s/F_n) by Bayes (Eq. 5.4) on strain increments, with the
+    /// fitted logarithmic decay q (Sec. 5.6).
+    FailureProbability(FailureArgs),
+}
+
+impl Analysis {
+    /// The selection options.
+    pub fn select(&self) -> &SelectArgs {
+        match self {
+            Analysis::GutenbergRichter(a) => &a.select,
+            Analysis::Omori(a) => &a.select,
+            Analysis::FailureProbability(a) => &a.select,
+        }
+    }
+
+    /// The name recorded in `fits.analysis`.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Analysis::GutenbergRichter(_) => "gutenberg-richter",
+            Analysis::Omori(_) => "omori",
+            Analysis::FailureProbability(_) => "failure-probability",
+        }
+    }
+}
+
+/// Which events an analysis reads, and how it prints.
+#[derive(Debug, clap::Args)]
+pub struct SelectArgs {
+    /// Database.
+    #[arg(long, env = "POLYDEM_DB", default_value = DEFAULT_DB)]
+    pub db: PathBuf,
+    /// SQL condition over the columns of the `catalogue` view, e.g. "lambda = 2.3 AND
+    /// orientation = 'H'" (evaluated read-only).
+    #[arg(long = "where", value_name = "SQL")]
+    pub r#where: Option<String>,
+    /// Output format.
+    #[arg(long, value_enum, default_value_t = QueryFormat::Table)]
+    pub format: QueryFormat,
+}
+
+/// `polydem analyze gutenberg-richter`
+#[derive(Debug, clap::Args)]
+pub struct GutenbergRichterArgs {
+    /// Events and output.
+    #[command(flatten)]
+    pub select: SelectArgs,
+    /// Logarithmic bins per decade of E_r for the thesis's straight-line exponent.
+    #[arg(long, default_value_t = 5)]
+    pub bins_per_decade: usize,
+}
+
+/// `polydem analyze omori`
+#[derive(Debug, clap::Args)]
+pub struct OmoriArgs {
+    /// Events and output.
+    #[command(flatten)]
+    pub select: SelectArgs,
+    /// Seconds of simulated time per unit of t in n(t) = c/(1+t)^p.
+    #[arg(long, default_value_t = 1.0)]
+    pub time_scale: f64,
+}
+
+/// `polydem analyze failure-probability`
+#[derive(Debug, clap::Args)]
+pub struct FailureArgs {
+    /// Events and output.
+    #[command(flatten)]
+    pub select: SelectArgs,
+    /// Strain increment dγ of the series (the thesis's 0.0016); the samples must be finer.
+    #[arg(long, default_value_t = 0.0016)]
+    pub dgamma: f64,
+    /// Equal-width bins of the stiffness and of F_s/F_n.
+    #[arg(long, default_value_t = 12)]
+    pub bins: usize,
 }

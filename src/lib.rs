@@ -2,9 +2,11 @@
 //! The physics lives in the `polydem-engine` crate; this crate only reaches it through scene
 //! config → world → step → measurements.
 
+pub mod analysis;
 pub mod checkpoint;
 pub mod cli;
 pub mod commands;
+pub mod event;
 pub mod experiment;
 pub mod job;
 pub mod observer;

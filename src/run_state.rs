@@ -7,8 +7,9 @@
 //! and bytes. A new protocol or observer never edits this file: it writes its own state through
 //! [`Protocol::save`] / [`Observer::save`].
 
+use crate::event::Avalanche;
 use crate::experiment::{Common, Experiment, Protocol};
-use crate::observer::{self, Observer};
+use crate::observer::Observer;
 use crate::quantity::Sample;
 use polydem_engine::World;
 use serde::{Deserialize, Serialize};
@@ -96,47 +97,45 @@ pub struct RunState {
 }
 
 impl RunState {
-    /// The state at step 0: the experiment's world, a fresh protocol, fresh observers (names
-    /// checked when the job was expanded).
+    /// The state at step 0: the experiment's world, a fresh protocol, the run's fresh
+    /// observers.
     pub fn start(
         experiment: &dyn Experiment,
         common: &Common,
-        observers: &[String],
+        observers: Vec<Box<dyn Observer>>,
     ) -> Result<Self, String> {
         let world = experiment.build(common).map_err(|e| e.to_string())?;
         Ok(Self {
             world,
             protocol: experiment.protocol(),
-            observers: observer::build_all(observers)?,
+            observers,
         })
     }
 
-    /// Put a saved state back together with the run's experiment and observers.
+    /// Put a saved state back together with the run's experiment and its fresh observers (the
+    /// same ones, in the same order, as the saved state holds).
     pub fn restore(
         saved: Saved,
         experiment: &dyn Experiment,
-        observers: &[String],
+        mut observers: Vec<Box<dyn Observer>>,
     ) -> Result<Self, StateError> {
         let names: Vec<&str> = saved.observers.iter().map(|(n, _)| n.as_str()).collect();
-        if names != observers.iter().map(String::as_str).collect::<Vec<_>>() {
+        let configured: Vec<&str> = observers.iter().map(|o| o.name()).collect();
+        if names != configured {
             return Err(StateError::Observers {
                 saved: names.join(", "),
-                configured: observers.join(", "),
+                configured: configured.join(", "),
             });
         }
         let mut protocol = experiment.protocol();
         protocol.restore(&saved.protocol)?;
-        let mut built = observer::build_all(observers).map_err(|reason| StateError::Part {
-            part: "observers".into(),
-            reason,
-        })?;
-        for (o, (_, bytes)) in built.iter_mut().zip(&saved.observers) {
+        for (o, (_, bytes)) in observers.iter_mut().zip(&saved.observers) {
             o.restore(bytes)?;
         }
         Ok(Self {
             world: saved.world,
             protocol,
-            observers: built,
+            observers,
         })
     }
 
@@ -159,8 +158,16 @@ impl RunState {
         self.protocol.before_step(&mut self.world);
         self.world.step();
         for o in &mut self.observers {
-            o.after_step(&self.world);
+            o.after_step(&self.world, self.protocol.as_ref());
         }
+    }
+
+    /// The events the observers detected since the last call.
+    pub fn drain_events(&mut self) -> Vec<Avalanche> {
+        self.observers
+            .iter_mut()
+            .flat_map(|o| o.drain_events())
+            .collect()
     }
 
     /// The row measured now: the protocol's columns and the observers'.

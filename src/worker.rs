@@ -8,6 +8,7 @@
 
 use crate::checkpoint;
 use crate::cli::WorkerArgs;
+use crate::event::Avalanche;
 use crate::job::schema::RunSpec;
 use crate::quantity::Sample;
 use crate::run_state::RunState;
@@ -164,6 +165,7 @@ fn work(
     }
     let fault = fault_step(run);
     let mut pending: Vec<Sample> = Vec::new();
+    let mut events: Vec<Avalanche> = Vec::new();
     if state.world.step_count() == 0 {
         tracing::info!(run = run.id, "{}", timestep_info(&state.world));
         pending.push(state.sample());
@@ -178,6 +180,7 @@ fn work(
     let mut last_beat = Instant::now();
     while state.world.step_count() < plan.total {
         state.step();
+        events.extend(state.drain_events());
         let step = state.world.step_count();
         if fault == Some(step) {
             panic!("injected fault at step {step} (POLYDEM_FAULT_PANIC_AT_STEP)");
@@ -206,7 +209,7 @@ fn work(
                 run,
                 dir,
                 &state,
-                &mut pending,
+                (&mut pending, &mut events),
                 step == plan.total,
             )?;
             last_checkpoint = Instant::now();
@@ -227,7 +230,7 @@ fn commit(
     run: &RunRow,
     dir: &Path,
     state: &RunState,
-    pending: &mut Vec<Sample>,
+    (pending, events): (&mut Vec<Sample>, &mut Vec<Avalanche>),
     done: bool,
 ) -> anyhow::Result<()> {
     let step = state.world.step_count();
@@ -243,8 +246,9 @@ fn commit(
         bytes: written.bytes,
         checksum: written.checksum,
     };
-    rt.block_on(store.commit_checkpoint(&row, pending, done))?;
+    rt.block_on(store.commit_checkpoint_with_events(&row, pending, events, done))?;
     pending.clear();
+    events.clear();
     for old in rt.block_on(store.prune_checkpoints(run.id, KEEP_CHECKPOINTS))? {
         let _ = std::fs::remove_file(dir.join(&old.path));
     }
@@ -262,14 +266,17 @@ fn restore(
     dir: &Path,
 ) -> anyhow::Result<RunState> {
     let experiment = spec.scene.experiment();
-    let observers = &spec.run.observers;
+    let observers = || {
+        spec.observers()
+            .map_err(|e| anyhow::anyhow!("run {}: {e}", run.id))
+    };
     let rows = rt.block_on(store.checkpoints(run.id))?;
     remove_strays(dir, &rows);
     for (k, row) in rows.iter().enumerate() {
         let path = dir.join(&row.path);
         match checkpoint::read_recorded(&path, &row.checksum) {
             Ok(saved) if saved.world.step_count() == row.step => {
-                let state = RunState::restore(saved, experiment, observers).with_context(|| {
+                let state = RunState::restore(saved, experiment, observers()?).with_context(|| {
                     format!(
                         "run {}: checkpoint {} does not fit the run's parameters; nothing was discarded",
                         run.id,
@@ -312,7 +319,7 @@ fn restore(
         );
     }
     rt.block_on(store.discard_after(run.id, None))?;
-    RunState::start(experiment, &spec.common(), observers)
+    RunState::start(experiment, &spec.common(), observers()?)
         .map_err(|e| anyhow::anyhow!("run {}: building the scene: {e}", run.id))
 }
 

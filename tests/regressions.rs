@@ -367,3 +367,58 @@ fn progress_bars_name_their_run_and_print_a_readable_rate() {
         );
     }
 }
+
+/// `analyze --where` is the user's SQL, evaluated where nothing can write: neither a second
+/// statement nor an ATTACH changes the catalogue or creates a file; a valid selection is fitted
+/// and its result recorded in `fits`.
+#[test]
+fn analysis_selections_cannot_write() {
+    let s = Scratch::new(1);
+    let text = std::fs::read_to_string(s.job())
+        .expect("job")
+        .replace("steps = 1\n", "strain = 0.3\n")
+        .replace("material.mu = [0.5, 5.0]", "material.mu = [0.5]")
+        + "\n[avalanches]\ndiscard_strain = 0.2\ncalibrate_strain = 0.02\n";
+    std::fs::write(s.job(), text).expect("write");
+    let db = s.db("analysis");
+    ok(s.run(&db));
+    let before = query(&db, "SELECT * FROM runs");
+    let events = count(&db, "SELECT count(*) FROM avalanches");
+    assert!(events > 0, "no events to analyse");
+    let attached = s.dir.path().join("evil.db");
+    for evil in [
+        "1; DROP TABLE runs".to_string(),
+        "1) ; DELETE FROM runs; SELECT (1".to_string(),
+        format!("1; ATTACH '{}' AS evil", attached.display()),
+        "(SELECT count(*) FROM (SELECT 1)) > 0 AND (DELETE FROM runs) IS NULL".to_string(),
+    ] {
+        let mut c = polydem();
+        c.args(["analyze", "gutenberg-richter", "--db"])
+            .arg(&db)
+            .args(["--where", &evil]);
+        let out = output(c);
+        assert!(!out.status.success(), "{evil:?} was accepted");
+        assert_eq!(
+            query(&db, "SELECT * FROM runs"),
+            before,
+            "{evil:?} changed runs"
+        );
+        assert!(!attached.exists(), "{evil:?} created a file");
+    }
+    assert_eq!(count(&db, "SELECT count(*) FROM fits"), 0);
+    let mut c = polydem();
+    c.args(["analyze", "omori", "--db"]).arg(&db).args([
+        "--where",
+        "mu = 0.5 AND orientation = 'H'",
+        "--format",
+        "json",
+    ]);
+    let out = ok(c);
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
+    assert_eq!(v[0]["run"], 1);
+    assert!(v[0]["sequences"].as_u64().is_some_and(|n| n > 0), "{v}");
+    assert_eq!(
+        count(&db, "SELECT count(*) FROM fits WHERE analysis = 'omori'"),
+        1
+    );
+}

@@ -563,3 +563,52 @@ fn another_runs_checkpoint_is_refused_not_resumed() {
     );
     assert_same_as_reference(&db, &reference);
 }
+
+/// The avalanche catalogue is exactly-once: a run killed (SIGKILL, scheduler and workers) while
+/// events are open and resumed from its checkpoints ends with the same `avalanches` rows, bit
+/// for bit, as an uninterrupted run; and the detector finds events at all after the transient.
+#[test]
+fn avalanches_survive_kills_identically() {
+    let s = Scratch::new(1);
+    let text = std::fs::read_to_string(s.job())
+        .expect("job")
+        .replace("steps = 1\n", "strain = 0.32\n")
+        .replace("checkpoint_every = 1000", "checkpoint_every = 7000")
+        .replace("material.mu = [0.5, 5.0]", "material.mu = [0.5]")
+        + "\n[avalanches]\ndiscard_strain = 0.2\ncalibrate_strain = 0.02\n";
+    std::fs::write(s.job(), text).expect("write");
+    let catalogue =
+        |db: &std::path::Path| query(db, "SELECT * FROM avalanches ORDER BY run_id, start_step");
+    let reference_db = s.db("reference");
+    ok(s.run(&reference_db));
+    let reference = catalogue(&reference_db);
+    let events = reference.lines().count() - 1;
+    assert!(events >= 5, "only {events} avalanches: {reference}");
+    let db = s.db("killed");
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+    for _ in 0..2 {
+        let mut child = background(s.run(&db));
+        if !wait_for_progress(&db, &mut child, Duration::from_secs(60)) {
+            let _ = child.wait();
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(rng.random_range(500..2500)));
+        let workers = children(child.id());
+        signal(child.id(), nix::sys::signal::Signal::SIGKILL);
+        for w in workers {
+            signal(w, nix::sys::signal::Signal::SIGKILL);
+        }
+        let _ = child.wait();
+    }
+    ok(s.run(&db));
+    assert_eq!(catalogue(&db), reference, "the avalanche catalogue differs");
+    assert_eq!(samples(&db), samples(&reference_db));
+    // The catalogue view carries the run's parameters.
+    assert_eq!(
+        count(
+            &db,
+            "SELECT count(*) FROM catalogue WHERE mu = 0.5 AND lambda = 1.0 AND orientation = 'H'"
+        ),
+        events as i64
+    );
+}

@@ -1,5 +1,6 @@
 //! One file per subcommand.
 
+pub mod analyze;
 pub mod bench;
 pub mod cancel;
 pub mod export;
@@ -26,6 +27,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Resume(args) => run::resume(&args),
         Command::Status(args) => status::run(&args),
         Command::Query(args) => query::run(&args),
+        Command::Analyze(args) => analyze::run(&args),
         Command::Worker(args) => crate::worker::main(&args),
         Command::Jobs(args) => jobs::run(&args),
         Command::Cancel(args) => cancel::run(&args),

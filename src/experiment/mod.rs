@@ -81,6 +81,12 @@ pub trait Experiment {
     /// The `samples` columns its protocol fills.
     fn columns(&self) -> &'static [Quantity];
 
+    /// Length of the driving boundary (m), so that a boundary force F gives the stress F/L;
+    /// `None` when there is none.
+    fn boundary_length(&self) -> Option<f64> {
+        None
+    }
+
     /// Progress in the experiment's own terms at `step` with time step `dt`, e.g. `γ = 1.2e-3`.
     fn progress(&self, step: u64, dt: f64) -> String;
 }
@@ -94,6 +100,22 @@ pub trait Protocol: Send {
     /// The measured row at the world's current step (the columns of
     /// [`Experiment::columns`]).
     fn sample(&self, world: &World) -> Sample;
+
+    /// The experiment's strain measure now, if it has one (γ = D_x/h of a shear cell).
+    fn strain(&self, _world: &World) -> Option<f64> {
+        None
+    }
+
+    /// Shear and normal force (F_s, F_n) on the driving boundary, if it has one.
+    fn boundary_forces(&self, _world: &World) -> Option<(f64, f64)> {
+        None
+    }
+
+    /// Kinetic energy of the free particles moving with the imposed mean velocity profile
+    /// (the stationary level E_k⁰ of the avalanche detector, Sec. 5.3), if there is one.
+    fn profile_kinetic_energy(&self, _world: &World) -> Option<f64> {
+        None
+    }
 
     /// The protocol's state, encoded (empty when everything follows from the config and the
     /// step, as for a prescribed shear).

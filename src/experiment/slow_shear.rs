@@ -168,6 +168,15 @@ impl Experiment for SlowShear {
         Some(self.shear_rate)
     }
 
+    fn boundary_length(&self) -> Option<f64> {
+        // The periodic width: nx ℓ stretched by √λ (H) or 1/√λ (V), area-preserving.
+        let stretch = match self.axis {
+            StretchAxis::H => self.lambda.sqrt(),
+            StretchAxis::V => 1.0 / self.lambda.sqrt(),
+        };
+        Some(self.nx as f64 * self.cell * stretch)
+    }
+
     fn build(&self, common: &Common) -> Result<World, SceneError> {
         slow_shear(&self.engine_config(common))
     }
@@ -215,6 +224,42 @@ pub struct ShearProtocol {
 }
 
 impl Protocol for ShearProtocol {
+    fn strain(&self, w: &World) -> Option<f64> {
+        let t = w.time();
+        let (bottom, top) = (w.blocks().first()?, w.blocks().last()?);
+        Some((top.displacement(t) - bottom.displacement(t)) / self.height)
+    }
+
+    fn boundary_forces(&self, w: &World) -> Option<(f64, f64)> {
+        let f = w.blocks().last()?.force();
+        Some((-f.x, f.y))
+    }
+
+    fn profile_kinetic_energy(&self, w: &World) -> Option<f64> {
+        // The linear profile between the blocks: v_x(y) = γ̇ (y − y_c), y_c midway between
+        // the blocks' mean heights, γ̇ = (v_top − v_bottom)/h.
+        let (bottom, top) = (w.blocks().first()?, w.blocks().last()?);
+        let b = w.bodies();
+        let mean_y = |members: &[u32]| {
+            members
+                .iter()
+                .map(|&m| b.position(m as usize).y)
+                .sum::<f64>()
+                / members.len().max(1) as f64
+        };
+        let yc = 0.5 * (mean_y(bottom.members()) + mean_y(top.members()));
+        let rate = (top.velocity_x() - bottom.velocity_x()) / self.height;
+        Some(
+            (0..b.len())
+                .filter(|&k| !b.is_driven(k))
+                .map(|k| {
+                    let v = rate * (b.position(k).y - yc);
+                    0.5 * b.mass(k) * v * v
+                })
+                .sum(),
+        )
+    }
+
     fn sample(&self, w: &World) -> Sample {
         let e = kinetic_energy(w);
         let c = contact_summary(w);

@@ -61,6 +61,7 @@ struct JobFile {
     #[serde(default)]
     numerics: schema::NumericsSection,
     run: schema::RunSection,
+    avalanches: Option<crate::observer::avalanches::AvalancheConfig>,
     sweep: Option<toml::Table>,
 }
 
@@ -73,6 +74,7 @@ impl JobFile {
             material: self.material,
             numerics: self.numerics,
             run: self.run,
+            avalanches: self.avalanches,
         };
         (spec, self.sweep)
     }

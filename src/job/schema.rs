@@ -25,6 +25,9 @@ pub struct RunSpec {
     pub numerics: NumericsSection,
     /// `[run]`: duration and output intervals.
     pub run: RunSection,
+    /// `[avalanches]`: the avalanche detector, when the job asks for it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub avalanches: Option<crate::observer::avalanches::AvalancheConfig>,
 }
 
 /// `[job]`
@@ -138,6 +141,12 @@ pub struct RunSection {
 }
 
 impl RunSpec {
+    /// The run's observers, fresh: those named in `run.observers`, then the avalanche detector
+    /// if configured (names checked when the job was expanded).
+    pub fn observers(&self) -> Result<Vec<Box<dyn crate::observer::Observer>>, String> {
+        crate::observer::configured(&self.run.observers, self.avalanches.as_ref())
+    }
+
     /// What every experiment is built with: material, time step, integrator, spring model.
     pub fn common(&self) -> Common {
         Common {

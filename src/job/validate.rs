@@ -145,6 +145,9 @@ pub fn expand(
     check_material_keys(&c, &spec.material)?;
     check_numerics(&c, &spec.numerics)?;
     check_run(&c, &spec.run)?;
+    if let Some(a) = &spec.avalanches {
+        check_avalanches(&c, a)?;
+    }
     if spec.job.max_attempts == 0 {
         return Err(c.fail(
             "job.max_attempts",
@@ -311,6 +314,41 @@ fn check_run(c: &Checker, r: &RunSection) -> Result<(), Failure> {
         return Err(c.fail("run.observers", e));
     }
     Ok(())
+}
+
+fn check_avalanches(
+    c: &Checker,
+    a: &crate::observer::avalanches::AvalancheConfig,
+) -> Result<(), Failure> {
+    if a.every == Some(0) {
+        return Err(c.fail(
+            "avalanches.every",
+            "0 is out of range; allowed: every >= 1 step".into(),
+        ));
+    }
+    if let Some(t) = a.threshold {
+        c.range("avalanches.threshold", t, t > 0.0, "threshold > 0 J")?;
+    }
+    if let Some(f) = a.threshold_factor {
+        c.range(
+            "avalanches.threshold_factor",
+            f,
+            f > 0.0,
+            "threshold_factor > 0",
+        )?;
+    }
+    c.range(
+        "avalanches.calibrate_strain",
+        a.calibrate_strain,
+        a.calibrate_strain > 0.0,
+        "calibrate_strain > 0",
+    )?;
+    c.range(
+        "avalanches.discard_strain",
+        a.discard_strain,
+        a.discard_strain >= 0.0,
+        "discard_strain >= 0",
+    )
 }
 
 /// Steps of the run's duration, given as steps, simulated time or strain.

@@ -4,6 +4,7 @@
 //! checkpoints, so a resumed run reports the same peaks.
 
 use super::Observer;
+use crate::experiment::Protocol;
 use crate::quantity::{Quantity, Sample};
 use crate::run_state::{decode_part, encode_part, StateError};
 use polydem_engine::measure::kinetic_energy;
@@ -31,7 +32,7 @@ impl Observer for KineticEnergyPeak {
         NAME
     }
 
-    fn after_step(&mut self, world: &World) {
+    fn after_step(&mut self, world: &World, _protocol: &dyn Protocol) {
         let e = kinetic_energy(world).total();
         self.peak = Some(self.peak.map_or(e, |p| p.max(e)));
     }

@@ -3,10 +3,14 @@
 //! checkpointed run state.
 //!
 //! An observer is one file here and one line in [`REGISTRY`]; a job switches it on by name in
-//! `run.observers`. Read-only: it takes `&World`.
+//! `run.observers`. The avalanche detector has its own job section, `[avalanches]`, since it has
+//! settings. Read-only: it takes `&World`, and the protocol for the experiment's own measures.
 
+pub mod avalanches;
 pub mod kinetic_energy_peak;
 
+use crate::event::Avalanche;
+use crate::experiment::Protocol;
 use crate::quantity::{Quantity, Sample};
 use crate::run_state::StateError;
 use polydem_engine::World;
@@ -16,14 +20,20 @@ pub trait Observer: Send {
     /// Its name in job files and checkpoints.
     fn name(&self) -> &'static str;
 
-    /// After every step.
-    fn after_step(&mut self, world: &World);
+    /// After every step; `protocol` gives the experiment's strain, boundary forces and mean
+    /// velocity profile.
+    fn after_step(&mut self, world: &World, protocol: &dyn Protocol);
 
     /// At a sample: add its columns to `row` (and start its next interval).
     fn sample(&mut self, world: &World, row: &mut Sample);
 
     /// The `samples` columns it fills.
     fn columns(&self) -> &'static [Quantity];
+
+    /// Events detected since the last call (the rows of `avalanches`).
+    fn drain_events(&mut self) -> Vec<Avalanche> {
+        Vec::new()
+    }
 
     /// Its state, encoded.
     fn save(&self) -> Result<Vec<u8>, StateError>;
@@ -47,6 +57,19 @@ pub fn build(name: &str) -> Option<Box<dyn Observer>> {
         .iter()
         .find(|(n, _)| *n == name)
         .map(|(_, make)| make())
+}
+
+/// The observers a run is configured with: those named in `run.observers`, then the avalanche
+/// detector when the job has an `[avalanches]` section.
+pub fn configured(
+    names: &[String],
+    avalanches: Option<&avalanches::AvalancheConfig>,
+) -> Result<Vec<Box<dyn Observer>>, String> {
+    let mut out = build_all(names)?;
+    if let Some(config) = avalanches {
+        out.push(Box::new(avalanches::AvalancheObserver::new(config.clone())));
+    }
+    Ok(out)
 }
 
 /// Fresh observers for `names`; an unknown name is an error naming the known ones.

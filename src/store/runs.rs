@@ -2,6 +2,7 @@
 
 use super::schema;
 use super::{CheckpointRow, NewRun, RunRow, RunStatus, Store, StoreError};
+use crate::event::Avalanche;
 use crate::quantity::{Quantity, Sample};
 use sqlx::sqlite::{SqliteConnection, SqliteRow};
 use sqlx::{Row, Sqlite, Transaction};
@@ -381,41 +382,32 @@ impl Store {
     ///
     /// Refused up front: a sample after `ckpt.step` (it belongs to the next checkpoint), or with a
     /// non-finite value (SQLite would store NaN as NULL; a blown-up simulation is an error).
-    #[tracing::instrument(level = "debug", skip(self, ckpt, samples), fields(db = %self.path().display(), run_id = ckpt.run_id, step = ckpt.step, samples = samples.len()))]
     pub async fn commit_checkpoint(
         &self,
         ckpt: &CheckpointRow,
         samples: &[Sample],
         done: bool,
     ) -> Result<(), StoreError> {
+        self.commit_checkpoint_with_events(ckpt, samples, &[], done)
+            .await
+    }
+
+    /// [`Store::commit_checkpoint`] with the avalanche events that closed since the previous
+    /// checkpoint, inserted in the same transaction (an event ending after `ckpt.step` is
+    /// refused: it belongs to the next checkpoint).
+    #[tracing::instrument(level = "debug", skip(self, ckpt, samples, events), fields(db = %self.path().display(), run_id = ckpt.run_id, step = ckpt.step, samples = samples.len(), events = events.len()))]
+    pub async fn commit_checkpoint_with_events(
+        &self,
+        ckpt: &CheckpointRow,
+        samples: &[Sample],
+        events: &[Avalanche],
+        done: bool,
+    ) -> Result<(), StoreError> {
         let run_id = ckpt.run_id;
         let step = to_i64("checkpoint step", ckpt.step)?;
         let bytes = to_i64("checkpoint size", ckpt.bytes)?;
-        for s in samples {
-            if s.step > ckpt.step {
-                return Err(StoreError::Invalid {
-                    what: format!("sample at step {} of run {run_id}", s.step),
-                    reason: format!(
-                        "it lies after the checkpoint at step {} it is committed with",
-                        ckpt.step
-                    ),
-                });
-            }
-            if let Some((q, value)) = s.values.iter().find(|(_, v)| !v.is_finite()) {
-                return Err(StoreError::Invalid {
-                    what: format!("sample at step {} of run {run_id}", s.step),
-                    reason: format!("{} is {value} (the simulation has blown up?)", q.column()),
-                });
-            }
-            if let Some((q, value)) = s.values.iter().find(|(q, v)| {
-                q.is_integer() && (v.fract() != 0.0 || **v < 0.0 || **v >= 2f64.powi(63))
-            }) {
-                return Err(StoreError::Invalid {
-                    what: format!("sample at step {} of run {run_id}", s.step),
-                    reason: format!("{} is {value}, not a count", q.column()),
-                });
-            }
-        }
+        check_samples(run_id, ckpt.step, samples)?;
+        check_events(run_id, ckpt.step, events)?;
         let action = format!(
             "committing the checkpoint at step {} of run {run_id}",
             ckpt.step
@@ -425,6 +417,14 @@ impl Store {
             insert_sample(&mut tx, run_id, s)
                 .await
                 .map_err(|e| self.sql_error(format!("{action} (sample at step {})", s.step), e))?;
+        }
+        for e in events {
+            insert_event(&mut tx, run_id, e).await.map_err(|err| {
+                self.sql_error(
+                    format!("{action} (avalanche at step {})", e.start_step),
+                    err,
+                )
+            })?;
         }
         sqlx::query(
             "INSERT INTO checkpoints (run_id, step, path, bytes, checksum) VALUES (?, ?, ?, ?, ?)",
@@ -452,6 +452,61 @@ impl Store {
             return Err(self.not_found(format!("run {run_id}")));
         }
         self.commit(tx, &action).await
+    }
+
+    /// Record an analysis result (`polydem analyze`) in `fits`; returns its id.
+    #[tracing::instrument(level = "debug", skip(self, result), fields(db = %self.path().display()))]
+    pub async fn record_fit(
+        &self,
+        analysis: &str,
+        selection: &str,
+        run_id: Option<i64>,
+        result: &serde_json::Value,
+    ) -> Result<i64, StoreError> {
+        sqlx::query_scalar(
+            "INSERT INTO fits (analysis, selection, run_id, result) VALUES (?, ?, ?, ?) RETURNING id",
+        )
+        .bind(analysis)
+        .bind(selection)
+        .bind(run_id)
+        .bind(result.to_string())
+        .fetch_one(&self.inner.pool)
+        .await
+        .map_err(|e| self.sql_error(format!("recording the {analysis} fit"), e))
+    }
+
+    /// The avalanches of a run, ordered by start step.
+    #[tracing::instrument(level = "debug", skip(self), fields(db = %self.path().display()))]
+    pub async fn avalanches(&self, run_id: i64) -> Result<Vec<Avalanche>, StoreError> {
+        let rows = sqlx::query("SELECT * FROM avalanches WHERE run_id = ? ORDER BY start_step")
+            .bind(run_id)
+            .fetch_all(&self.inner.pool)
+            .await
+            .map_err(|e| self.sql_error(format!("reading the avalanches of run {run_id}"), e))?;
+        rows.iter()
+            .map(|row| {
+                let w = "an avalanche";
+                let what = |f: &str| format!("avalanches.{f} of run {run_id}");
+                Ok(Avalanche {
+                    start_step: self
+                        .to_u64(&what("start_step"), self.get(row, "start_step", w)?)?,
+                    end_step: self.to_u64(&what("end_step"), self.get(row, "end_step", w)?)?,
+                    start_time: self.get(row, "start_time", w)?,
+                    duration: self.get(row, "duration", w)?,
+                    start_strain: self.get(row, "start_strain", w)?,
+                    peak_kinetic_energy: self.get(row, "peak_kinetic_energy", w)?,
+                    released_energy: self.get(row, "released_energy", w)?,
+                    energy_integral: self.get(row, "energy_integral", w)?,
+                    interval: self.get(row, "interval", w)?,
+                    threshold: self.get(row, "threshold", w)?,
+                    friction_drop: self.get(row, "friction_drop", w)?,
+                    stored_energy_drop: self.get(row, "stored_energy_drop", w)?,
+                    sliding_before: self.get(row, "sliding_before", w)?,
+                    sliding_after: self.get(row, "sliding_after", w)?,
+                    stiffness_before: self.get(row, "stiffness_before", w)?,
+                })
+            })
+            .collect()
     }
 
     /// The checkpoint rows of a run, newest (highest step) first.
@@ -482,9 +537,13 @@ impl Store {
             None => format!("discarding all output of run {run_id}"),
         };
         let mut tx = self.begin_write(&action).await?;
-        for table in ["samples", "checkpoints"] {
+        for (table, step_column) in [
+            ("samples", "step"),
+            ("checkpoints", "step"),
+            ("avalanches", "end_step"),
+        ] {
             sqlx::query(&format!(
-                "DELETE FROM {table} WHERE run_id = ? AND step > ?"
+                "DELETE FROM {table} WHERE run_id = ? AND {step_column} > ?"
             ))
             .bind(run_id)
             .bind(after)
@@ -576,6 +635,81 @@ impl Store {
             })
             .collect()
     }
+}
+
+/// Samples must lie at or before their checkpoint, hold finite values, and whole counts.
+fn check_samples(run_id: i64, ckpt_step: u64, samples: &[Sample]) -> Result<(), StoreError> {
+    for s in samples {
+        let invalid = |reason: String| StoreError::Invalid {
+            what: format!("sample at step {} of run {run_id}", s.step),
+            reason,
+        };
+        if s.step > ckpt_step {
+            return Err(invalid(format!(
+                "it lies after the checkpoint at step {ckpt_step} it is committed with"
+            )));
+        }
+        if let Some((q, value)) = s.values.iter().find(|(_, v)| !v.is_finite()) {
+            return Err(invalid(format!(
+                "{} is {value} (the simulation has blown up?)",
+                q.column()
+            )));
+        }
+        if let Some((q, value)) = s.values.iter().find(|(q, v)| {
+            q.is_integer() && (v.fract() != 0.0 || **v < 0.0 || **v >= 2f64.powi(63))
+        }) {
+            return Err(invalid(format!("{} is {value}, not a count", q.column())));
+        }
+    }
+    Ok(())
+}
+
+/// Events must have ended at or before their checkpoint and hold finite values.
+fn check_events(run_id: i64, ckpt_step: u64, events: &[Avalanche]) -> Result<(), StoreError> {
+    for e in events {
+        let invalid = |reason: String| StoreError::Invalid {
+            what: format!("avalanche at step {} of run {run_id}", e.start_step),
+            reason,
+        };
+        if e.end_step > ckpt_step || e.start_step > e.end_step {
+            return Err(invalid(format!(
+                "it ends at step {} after the checkpoint at step {ckpt_step}",
+                e.end_step
+            )));
+        }
+        if let Some((name, v)) = e
+            .reals()
+            .into_iter()
+            .find(|(_, v)| v.is_some_and(|x| !x.is_finite()))
+        {
+            return Err(invalid(format!("{name} is {v:?}")));
+        }
+        to_i64("avalanche end step", e.end_step)?;
+    }
+    Ok(())
+}
+
+/// Insert one avalanche row (values already checked).
+async fn insert_event(
+    conn: &mut SqliteConnection,
+    run_id: i64,
+    e: &Avalanche,
+) -> Result<(), sqlx::Error> {
+    let encode = |v: u64| i64::try_from(v).map_err(|x| sqlx::Error::Encode(Box::new(x)));
+    let reals = e.reals();
+    let names: String = reals.iter().map(|(n, _)| format!(", {n}")).collect();
+    let sql = format!(
+        "INSERT INTO avalanches (run_id, start_step, end_step{names}) VALUES (?, ?, ?{})",
+        ", ?".repeat(reals.len())
+    );
+    let mut q = sqlx::query(&sql)
+        .bind(run_id)
+        .bind(encode(e.start_step)?)
+        .bind(encode(e.end_step)?);
+    for (_, v) in reals {
+        q = q.bind(v);
+    }
+    q.execute(conn).await.map(|_| ())
 }
 
 /// The run whose parameters, without the `[job]` bookkeeping, are those of `params`: the same
