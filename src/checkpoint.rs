@@ -228,6 +228,36 @@ fn read_checked(path: &Path, expected: Option<&str>) -> Result<Saved, Checkpoint
     Saved::decode(payload).map_err(|cause| CheckpointError::State { path: p(), cause })
 }
 
+/// Take a run folder's exclusive lock (`DIR/lock`, flock, without waiting), creating the folder
+/// and the lock file if missing: whoever holds it is the only process that writes (or removes)
+/// the run's checkpoints and rows. The kernel releases it when the process ends, however it
+/// ends. `None`: another process holds it.
+pub fn lock_run(dir: &Path) -> Result<Option<std::fs::File>, CheckpointError> {
+    use std::os::fd::AsRawFd;
+    let io = |path: &Path| {
+        let path = path.to_owned();
+        move |cause| CheckpointError::Io { path, cause }
+    };
+    std::fs::create_dir_all(dir).map_err(io(dir))?;
+    let path = dir.join("lock");
+    let file = std::fs::OpenOptions::new()
+        .create(true)
+        .truncate(false)
+        .write(true)
+        .open(&path)
+        .map_err(io(&path))?;
+    // SAFETY: flock on a file descriptor we own.
+    if unsafe { libc::flock(file.as_raw_fd(), libc::LOCK_EX | libc::LOCK_NB) } == 0 {
+        return Ok(Some(file));
+    }
+    let e = std::io::Error::last_os_error();
+    if e.kind() == std::io::ErrorKind::WouldBlock {
+        Ok(None)
+    } else {
+        Err(io(&path)(e))
+    }
+}
+
 /// Folder of a run's checkpoints: beside the database, never inside it
 /// (`jobs/polydem.db` → `jobs/polydem.runs/run-7/`).
 pub fn run_dir(db: &Path, run_id: i64) -> PathBuf {

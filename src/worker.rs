@@ -57,7 +57,7 @@ pub fn main(args: &WorkerArgs) -> anyhow::Result<()> {
         .with_context(|| format!("opening {}", args.db.display()))?;
     let run = rt.block_on(store.run(args.run))?;
     let dir = checkpoint::run_dir(&args.db, run.id);
-    let Some(_lock) = lock_run(&dir)? else {
+    let Some(_lock) = checkpoint::lock_run(&dir)? else {
         tracing::warn!(
             run = run.id,
             "another worker holds this run's lock; leaving it alone"
@@ -77,32 +77,6 @@ pub fn main(args: &WorkerArgs) -> anyhow::Result<()> {
             let _ = rt.block_on(store.set_status(run.id, RunStatus::Failed, Some(&text)));
             Err(e)
         }
-    }
-}
-
-/// Take the run's exclusive lock (`run-ID/lock`, flock): whoever holds it is the only process
-/// that writes the run's checkpoints and rows. Released by the kernel when the process ends,
-/// however it ends, so a stale `running` status never blocks a resume. `None`: held elsewhere.
-fn lock_run(dir: &Path) -> anyhow::Result<Option<std::fs::File>> {
-    use std::os::fd::AsRawFd;
-    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-    let path = dir.join("lock");
-    let file = std::fs::OpenOptions::new()
-        .create(true)
-        .truncate(false)
-        .write(true)
-        .open(&path)
-        .with_context(|| format!("opening {}", path.display()))?;
-    // SAFETY: flock on a file descriptor we own.
-    let r = unsafe { libc::flock(file.as_raw_fd(), libc::LOCK_EX | libc::LOCK_NB) };
-    if r == 0 {
-        return Ok(Some(file));
-    }
-    let e = std::io::Error::last_os_error();
-    if e.kind() == std::io::ErrorKind::WouldBlock {
-        Ok(None)
-    } else {
-        Err(e).with_context(|| format!("locking {}", path.display()))
     }
 }
 

@@ -13,7 +13,6 @@ use crate::cli::ForgetArgs;
 use crate::store::RunRow;
 use anyhow::Context;
 use std::io::{BufRead, IsTerminal, Write};
-use std::os::fd::AsRawFd;
 use std::path::{Path, PathBuf};
 
 /// Forget the selected runs after confirmation; prints what was deleted.
@@ -167,26 +166,14 @@ impl RunLock {
             file: None,
             created,
         };
-        let path = dir.join("lock");
-        let file = std::fs::OpenOptions::new()
-            .create(true)
-            .truncate(false)
-            .write(true)
-            .open(&path)
-            .with_context(|| format!("opening {}", path.display()))?;
-        // SAFETY: flock on a file descriptor we own.
-        let r = unsafe { libc::flock(file.as_raw_fd(), libc::LOCK_EX | libc::LOCK_NB) };
-        if r != 0 {
-            let e = std::io::Error::last_os_error();
-            // Held, or failed: the folder and lock file are not ours to remove.
-            lock.created = false;
-            return if e.kind() == std::io::ErrorKind::WouldBlock {
-                Ok(None)
-            } else {
-                Err(e).with_context(|| format!("locking {}", path.display()))
-            };
+        match crate::checkpoint::lock_run(dir)? {
+            Some(file) => lock.file = Some(file),
+            None => {
+                // Held by a worker: the folder and lock file are not ours to remove.
+                lock.created = false;
+                return Ok(None);
+            }
         }
-        lock.file = Some(file);
         Ok(Some(lock))
     }
 
