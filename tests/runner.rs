@@ -612,3 +612,64 @@ fn avalanches_survive_kills_identically() {
         events as i64
     );
 }
+
+/// The same on the real `jobs/avalanches-small.toml` (two seeds, about 400 events): three
+/// SIGKILLs of the whole session at random moments, then a resume, give the uninterrupted
+/// catalogue bit for bit. Long (about four minutes on 2 cores): run it with `--ignored`.
+#[test]
+#[ignore = "long: runs jobs/avalanches-small.toml twice, about 4 minutes on 2 cores"]
+fn avalanches_small_survives_kills_identically() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    // Checkpoints every 20 000 steps instead of every wall-clock minute, so that the kills land
+    // after some (results do not depend on when checkpoints are taken).
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/jobs/avalanches-small.toml"
+    ))
+    .expect("job")
+    .replace("checkpoint_minutes = 1.0", "checkpoint_every = 20000");
+    let job = dir.path().join("avalanches-small.toml");
+    std::fs::write(&job, text).expect("write");
+    let run = |db: &std::path::Path| {
+        let mut c = polydem();
+        c.arg("run")
+            .arg(&job)
+            .arg("--db")
+            .arg(db)
+            .args(["--workers", "2"]);
+        c
+    };
+    let catalogue =
+        |db: &std::path::Path| query(db, "SELECT * FROM avalanches ORDER BY run_id, start_step");
+    let reference_db = dir.path().join("reference.db");
+    ok(run(&reference_db));
+    let reference = catalogue(&reference_db);
+    assert!(reference.lines().count() > 300, "fewer than 300 events");
+    let db = dir.path().join("killed.db");
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+    for _ in 0..3 {
+        let mut child = background(run(&db));
+        if !wait_for_progress(&db, &mut child, Duration::from_secs(60)) {
+            let _ = child.wait();
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(rng.random_range(5_000..25_000)));
+        let workers = children(child.id());
+        signal(child.id(), nix::sys::signal::Signal::SIGKILL);
+        for w in workers {
+            signal(w, nix::sys::signal::Signal::SIGKILL);
+        }
+        let _ = child.wait();
+    }
+    assert!(
+        count(
+            &db,
+            "SELECT count(*) FROM runs WHERE status != 'done' AND last_checkpoint_step > 0"
+        ) > 0
+            || count(&db, "SELECT count(*) FROM avalanches") > 0,
+        "no kill landed after a checkpoint: the test proves nothing"
+    );
+    ok(run(&db));
+    assert_eq!(catalogue(&db), reference, "the avalanche catalogue differs");
+    assert_eq!(samples(&db), samples(&reference_db));
+}

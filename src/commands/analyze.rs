@@ -170,6 +170,12 @@ fn omori_fits(events: &Events, time_scale: f64) -> Results {
         }
         let mut v =
             json!({ "sequences": sequences, "aftershocks": waits.len(), "time_scale": time_scale });
+        // The distribution n(t) of the waiting times (the thesis's Fig. 5.9), on logarithmic
+        // bins: [t, density, count] per bin; zero waiting times cannot be binned.
+        v["distribution"] = power_law::log_binned(&waits, 5)
+            .iter()
+            .map(|b| json!([b.centre, b.density, b.count]))
+            .collect::<Value>();
         match omori::fit_waiting_times(&waits, None) {
             Ok(f) => {
                 v["p"] = json!(f.p);
