@@ -44,7 +44,11 @@ fn label(r: &RunRow) -> String {
         .iter()
         .map(|(k, v)| format!("{}={}", k.rsplit('.').next().unwrap_or(k), v))
         .collect();
-    format!("run {} {}", r.id, parts.join(" "))
+    if parts.is_empty() {
+        format!("run {}", r.id)
+    } else {
+        format!("run {} {}", r.id, parts.join(" "))
+    }
 }
 
 impl Progress {
