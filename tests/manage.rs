@@ -4,7 +4,7 @@
 
 mod common;
 
-use common::{background, count, ok, output, polydem, query};
+use common::{background, count, ok, output, polydem, query, query_command};
 use std::collections::BTreeMap;
 use std::io::BufRead;
 use std::os::fd::AsRawFd;
@@ -150,13 +150,7 @@ fn status_of(db: &Path, run: i64) -> (String, u64, bool) {
 
 /// Run 1's step, or `None` while the database is missing or not yet set up by its scheduler.
 fn progress_of_run_1(db: &Path) -> Option<u64> {
-    let mut c = polydem();
-    c.arg("query")
-        .arg("--db")
-        .arg(db)
-        .arg("--format")
-        .arg("csv")
-        .arg("SELECT step FROM runs WHERE id = 1");
+    let mut c = query_command(db, "SELECT step FROM runs WHERE id = 1");
     let out = c.stdin(Stdio::null()).output().ok()?;
     String::from_utf8_lossy(&out.stdout)
         .lines()

@@ -12,6 +12,17 @@ fn stderr(out: &std::process::Output) -> String {
     String::from_utf8_lossy(&out.stderr).into_owned()
 }
 
+/// The command ended with success and did not panic.
+fn assert_quiet_success(out: std::process::Output) {
+    assert!(
+        out.status.success(),
+        "exit {:?}: {}",
+        out.status,
+        stderr(&out)
+    );
+    assert!(!stderr(&out).contains("panicked"), "{}", stderr(&out));
+}
+
 /// A catalogue of the smoke job (two short runs).
 fn catalogue(steps: u64) -> (Scratch, std::path::PathBuf) {
     let s = Scratch::new(steps);
@@ -38,14 +49,7 @@ fn query_and_status_end_quietly_when_the_reader_goes_away() {
         .read_line(&mut first)
         .expect("read");
     assert_eq!(first, "x\n");
-    let out = child.wait_with_output().expect("wait");
-    assert!(
-        out.status.success(),
-        "exit {:?}: {}",
-        out.status,
-        stderr(&out)
-    );
-    assert!(!stderr(&out).contains("panicked"), "{}", stderr(&out));
+    assert_quiet_success(child.wait_with_output().expect("wait"));
 
     let mut c = polydem();
     c.args(["status", "--db"]).arg(&db);
@@ -55,14 +59,7 @@ fn query_and_status_end_quietly_when_the_reader_goes_away() {
         .spawn()
         .expect("spawn");
     drop(child.stdout.take()); // the reader is gone before anything is written
-    let out = child.wait_with_output().expect("wait");
-    assert!(
-        out.status.success(),
-        "exit {:?}: {}",
-        out.status,
-        stderr(&out)
-    );
-    assert!(!stderr(&out).contains("panicked"), "{}", stderr(&out));
+    assert_quiet_success(child.wait_with_output().expect("wait"));
 }
 
 #[test]

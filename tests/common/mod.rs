@@ -85,7 +85,8 @@ pub fn ok(c: Command) -> Output {
     out
 }
 
-pub fn query(db: &Path, sql: &str) -> String {
+/// `polydem query --db DB --format csv SQL`, not yet run.
+pub fn query_command(db: &Path, sql: &str) -> Command {
     let mut c = polydem();
     c.arg("query")
         .arg("--db")
@@ -93,7 +94,11 @@ pub fn query(db: &Path, sql: &str) -> String {
         .arg("--format")
         .arg("csv")
         .arg(sql);
-    String::from_utf8(ok(c).stdout).expect("utf8")
+    c
+}
+
+pub fn query(db: &Path, sql: &str) -> String {
+    String::from_utf8(ok(query_command(db, sql)).stdout).expect("utf8")
 }
 
 pub fn samples(db: &Path) -> String {
@@ -188,13 +193,10 @@ pub fn wait_for_progress(db: &Path, child: &mut Child, limit: Duration) -> bool 
             return false;
         }
         if db.exists() {
-            let mut c = polydem();
-            c.arg("query")
-                .arg("--db")
-                .arg(db)
-                .arg("--format")
-                .arg("csv")
-                .arg("SELECT count(*) FROM runs WHERE status = 'running' AND step > 0");
+            let mut c = query_command(
+                db,
+                "SELECT count(*) FROM runs WHERE status = 'running' AND step > 0",
+            );
             if let Ok(out) = c.output() {
                 let n: i64 = String::from_utf8_lossy(&out.stdout)
                     .lines()
