@@ -14,6 +14,7 @@ pub mod quantity;
 pub mod run_state;
 pub mod scheduler;
 pub mod store;
+pub mod table;
 pub mod worker;
 
 /// Log to stderr with `RUST_LOG` filtering (default: info). A worker logs compact lines (no time,

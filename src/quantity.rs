@@ -49,11 +49,52 @@ pub enum Quantity {
     /// Largest E_k reached at any step since the previous sample (J): the peaks of the
     /// avalanche signal that a coarse output interval would miss (Sec. 5.3).
     KineticEnergyPeak,
+    /// ⟨F⟩_xx of the mean fabric tensor ⟨F⟩ = (1/N_p) Σ_p Σ_c n̂⊗n̂ over contact normals
+    /// (Eq. 2.16–2.17); trace = Z. In a biaxial test the thesis's axial direction 1 is y.
+    FabricXx,
+    /// ⟨F⟩_yy.
+    FabricYy,
+    /// ⟨F⟩_xy.
+    FabricXy,
+    /// θ_F: major principal direction of ⟨F⟩, degrees from +x in [0, 180) (Sec. 2.8).
+    FabricAngle,
+    /// ⟨I⟩_xx of the mean inertia tensor, ρ t ∫(δ_ij r² − x_i x_j) dA per particle (kg·m²,
+    /// Eq. 2.18–2.19).
+    InertiaXx,
+    /// ⟨I⟩_yy (kg·m²).
+    InertiaYy,
+    /// ⟨I⟩_xy (kg·m²).
+    InertiaXy,
+    /// θ_I: mean long-axis direction of the particles (the axis of least moment of ⟨I⟩),
+    /// degrees from +x in [0, 180) (Sec. 2.8, Fig. 4.7).
+    InertiaAngle,
+    /// θ_σ: major principal direction of the contact stress tensor, degrees in [0, 180).
+    StressAngle,
+    /// Mean stress of the viscous part of the contact forces (N/m): what the contact damping
+    /// adds to p′; small in a quasi-static test.
+    ViscousMeanStress,
+    /// Axial strain ε₁ = (L₁⁰ − L₁)/L₁⁰ of a biaxial test (Eq. 3.1; 1 = vertical).
+    Strain1,
+    /// Lateral strain ε₂ = (L₂⁰ − L₂)/L₂⁰ (Eq. 3.2).
+    Strain2,
+    /// Axial boundary stress σ₁: the force on the top and bottom walls per length (N/m).
+    Sigma1,
+    /// Lateral boundary stress σ₂: the force on the side walls per length (N/m).
+    Sigma2,
+    /// Volume V (area, m²) of the sample: between the walls, or between the driven layers.
+    Volume,
+    /// Mean accumulated rotation ⟨Θ⟩ of the free particles since the test began (rad,
+    /// Sec. 3.2).
+    RotationMean,
+    /// Mean absolute accumulated rotation ⟨|Θ|⟩ (rad).
+    RotationAbsMean,
+    /// Phase of a protocol with stages: 0 gravity, 1 compression, 2 relaxation, 3 the test.
+    Phase,
 }
 
 impl Quantity {
     /// Every quantity, in column order of `samples`.
-    pub const ALL: [Quantity; 18] = [
+    pub const ALL: [Quantity; 36] = [
         Quantity::Time,
         Quantity::Strain,
         Quantity::KineticEnergy,
@@ -72,6 +113,24 @@ impl Quantity {
         Quantity::VoidRatio,
         Quantity::Coordination,
         Quantity::KineticEnergyPeak,
+        Quantity::FabricXx,
+        Quantity::FabricYy,
+        Quantity::FabricXy,
+        Quantity::FabricAngle,
+        Quantity::InertiaXx,
+        Quantity::InertiaYy,
+        Quantity::InertiaXy,
+        Quantity::InertiaAngle,
+        Quantity::StressAngle,
+        Quantity::ViscousMeanStress,
+        Quantity::Strain1,
+        Quantity::Strain2,
+        Quantity::Sigma1,
+        Quantity::Sigma2,
+        Quantity::Volume,
+        Quantity::RotationMean,
+        Quantity::RotationAbsMean,
+        Quantity::Phase,
     ];
 
     /// The column name in `samples`.
@@ -95,12 +154,30 @@ impl Quantity {
             Quantity::VoidRatio => "void_ratio",
             Quantity::Coordination => "coordination",
             Quantity::KineticEnergyPeak => "kinetic_energy_peak",
+            Quantity::FabricXx => "fabric_xx",
+            Quantity::FabricYy => "fabric_yy",
+            Quantity::FabricXy => "fabric_xy",
+            Quantity::FabricAngle => "fabric_angle",
+            Quantity::InertiaXx => "inertia_xx",
+            Quantity::InertiaYy => "inertia_yy",
+            Quantity::InertiaXy => "inertia_xy",
+            Quantity::InertiaAngle => "inertia_angle",
+            Quantity::StressAngle => "stress_angle",
+            Quantity::ViscousMeanStress => "viscous_mean_stress",
+            Quantity::Strain1 => "strain_1",
+            Quantity::Strain2 => "strain_2",
+            Quantity::Sigma1 => "sigma_1",
+            Quantity::Sigma2 => "sigma_2",
+            Quantity::Volume => "volume",
+            Quantity::RotationMean => "rotation_mean",
+            Quantity::RotationAbsMean => "rotation_abs_mean",
+            Quantity::Phase => "phase",
         }
     }
 
     /// Whether the column holds whole numbers (SQLite INTEGER) rather than REAL.
     pub fn is_integer(self) -> bool {
-        self == Quantity::Contacts
+        matches!(self, Quantity::Contacts | Quantity::Phase)
     }
 }
 

@@ -11,6 +11,7 @@ use crate::event::Avalanche;
 use crate::experiment::{Common, Experiment, Protocol};
 use crate::observer::Observer;
 use crate::quantity::Sample;
+use crate::table::Tables;
 use polydem_engine::World;
 use serde::{Deserialize, Serialize};
 
@@ -157,6 +158,7 @@ impl RunState {
     pub fn step(&mut self) {
         self.protocol.before_step(&mut self.world);
         self.world.step();
+        self.protocol.after_step(&self.world);
         for o in &mut self.observers {
             o.after_step(&self.world, self.protocol.as_ref());
         }
@@ -168,6 +170,16 @@ impl RunState {
             .iter_mut()
             .flat_map(|o| o.drain_events())
             .collect()
+    }
+
+    /// The snapshot rows the protocol took since the last call.
+    pub fn drain_tables(&mut self) -> Tables {
+        self.protocol.drain_tables()
+    }
+
+    /// Whether the experiment has reached its own end.
+    pub fn finished(&self) -> bool {
+        self.protocol.finished(&self.world)
     }
 
     /// The row measured now: the protocol's columns and the observers'.

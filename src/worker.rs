@@ -12,6 +12,7 @@ use crate::event::Avalanche;
 use crate::job::schema::RunSpec;
 use crate::quantity::Sample;
 use crate::run_state::RunState;
+use crate::table::Tables;
 use crate::store::{CheckpointRow, RunRow, RunStatus, Store};
 use anyhow::{bail, Context};
 use polydem_engine::scene::timestep_info;
@@ -132,7 +133,7 @@ fn work(
     let spec = run.spec()?;
     let plan = Plan::new(&spec, run);
     let mut state = restore(rt, store, run, &spec, dir)?;
-    if state.world.step_count() >= plan.total {
+    if state.world.step_count() >= plan.total || state.finished() {
         // The final checkpoint is committed: the run is done whatever its status says.
         rt.block_on(store.set_status(run.id, RunStatus::Done, None))?;
         return Ok(Outcome::Done);
@@ -140,6 +141,7 @@ fn work(
     let fault = fault_step(run);
     let mut pending: Vec<Sample> = Vec::new();
     let mut events: Vec<Avalanche> = Vec::new();
+    let mut tables = Tables::default();
     if state.world.step_count() == 0 {
         tracing::info!(run = run.id, "{}", timestep_info(&state.world));
         pending.push(state.sample());
@@ -155,17 +157,19 @@ fn work(
     while state.world.step_count() < plan.total {
         state.step();
         events.extend(state.drain_events());
+        tables.append(&mut state.drain_tables());
         let step = state.world.step_count();
+        let end = step == plan.total || state.finished();
         if fault == Some(step) {
             panic!("injected fault at step {step} (POLYDEM_FAULT_PANIC_AT_STEP)");
         }
-        let sampling = step % plan.sample_every == 0 || step == plan.total;
+        let sampling = step % plan.sample_every == 0 || end;
         let stopping = stop.load(Ordering::Relaxed);
         let due = plan.checkpoint_every.is_some_and(|n| step % n == 0)
             || plan
                 .checkpoint_after
                 .is_some_and(|d| last_checkpoint.elapsed() >= d)
-            || step == plan.total
+            || end
             || stopping;
         if (sampling || due) && !state.world.is_finite() {
             bail!(
@@ -183,11 +187,17 @@ fn work(
                 run,
                 dir,
                 &state,
-                (&mut pending, &mut events),
-                step == plan.total,
+                (&mut pending, &mut events, &mut tables),
+                end,
             )?;
             last_checkpoint = Instant::now();
-            if stopping && step < plan.total {
+            if end {
+                if step < plan.total {
+                    tracing::info!(run = run.id, step, "the experiment reached its end");
+                }
+                return Ok(Outcome::Done);
+            }
+            if stopping {
                 return Ok(Outcome::Interrupted);
             }
         } else if last_beat.elapsed() >= HEARTBEAT {
@@ -204,7 +214,7 @@ fn commit(
     run: &RunRow,
     dir: &Path,
     state: &RunState,
-    (pending, events): (&mut Vec<Sample>, &mut Vec<Avalanche>),
+    (pending, events, tables): (&mut Vec<Sample>, &mut Vec<Avalanche>, &mut Tables),
     done: bool,
 ) -> anyhow::Result<()> {
     let step = state.world.step_count();
@@ -220,9 +230,10 @@ fn commit(
         bytes: written.bytes,
         checksum: written.checksum,
     };
-    rt.block_on(store.commit_checkpoint_with_events(&row, pending, events, done))?;
+    rt.block_on(store.commit_checkpoint_with_events(&row, pending, events, tables, done))?;
     pending.clear();
     events.clear();
+    tables.clear();
     for old in rt.block_on(store.prune_checkpoints(run.id, KEEP_CHECKPOINTS))? {
         let _ = std::fs::remove_file(dir.join(&old.path));
     }

@@ -10,6 +10,7 @@ pub mod slow_shear;
 
 use crate::quantity::{Quantity, Sample};
 use crate::run_state::StateError;
+use crate::table::Tables;
 use polydem_engine::contact::TangentialModel;
 use polydem_engine::integrate::Integrator;
 use polydem_engine::scene::{MaterialSpec, TimeStep};
@@ -96,6 +97,20 @@ pub trait Experiment {
 pub trait Protocol: Send {
     /// Before each step: set what the protocol controls for the step about to be taken.
     fn before_step(&mut self, _world: &mut World) {}
+
+    /// After each step: look at the new state (phase changes, snapshots due at a strain).
+    fn after_step(&mut self, _world: &World) {}
+
+    /// Whether the experiment has reached its own end (e.g. a preparation that has relaxed):
+    /// the run then stops before its step budget, with a final sample and checkpoint.
+    fn finished(&self, _world: &World) -> bool {
+        false
+    }
+
+    /// Snapshot rows (`profiles`, `distributions`) taken since the last call.
+    fn drain_tables(&mut self) -> Tables {
+        Tables::default()
+    }
 
     /// The measured row at the world's current step (the columns of
     /// [`Experiment::columns`]).

@@ -56,6 +56,14 @@ pub struct Forgotten {
     pub samples: u64,
     /// `checkpoints` rows (their files are the caller's to delete, after the commit).
     pub checkpoints: u64,
+    /// `avalanches` rows.
+    pub events: u64,
+    /// `profiles` rows.
+    pub profiles: u64,
+    /// `distributions` rows.
+    pub distributions: u64,
+    /// `fits` rows made for one of the runs.
+    pub fits: u64,
     /// `jobs` rows left without runs, by id.
     pub jobs: Vec<i64>,
 }
@@ -277,6 +285,10 @@ impl Store {
         let mut links = 0;
         for (table, column, counter) in [
             ("samples", "run_id", &mut out.samples),
+            ("avalanches", "run_id", &mut out.events),
+            ("profiles", "run_id", &mut out.profiles),
+            ("distributions", "run_id", &mut out.distributions),
+            ("fits", "run_id", &mut out.fits),
             ("checkpoints", "run_id", &mut out.checkpoints),
             ("job_runs", "run_id", &mut links),
             ("runs", "id", &mut out.runs),

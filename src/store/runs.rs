@@ -4,6 +4,7 @@ use super::schema;
 use super::{CheckpointRow, NewRun, RunRow, RunStatus, Store, StoreError};
 use crate::event::Avalanche;
 use crate::quantity::{Quantity, Sample};
+use crate::table::Tables;
 use sqlx::sqlite::{SqliteConnection, SqliteRow};
 use sqlx::{Row, Sqlite, Transaction};
 
@@ -388,19 +389,21 @@ impl Store {
         samples: &[Sample],
         done: bool,
     ) -> Result<(), StoreError> {
-        self.commit_checkpoint_with_events(ckpt, samples, &[], done)
+        self.commit_checkpoint_with_events(ckpt, samples, &[], &Tables::default(), done)
             .await
     }
 
     /// [`Store::commit_checkpoint`] with the avalanche events that closed since the previous
-    /// checkpoint, inserted in the same transaction (an event ending after `ckpt.step` is
+    /// checkpoint and the snapshot rows (`profiles`, `distributions`) taken since, inserted in
+    /// the same transaction (an event ending, or a snapshot taken, after `ckpt.step` is
     /// refused: it belongs to the next checkpoint).
-    #[tracing::instrument(level = "debug", skip(self, ckpt, samples, events), fields(db = %self.path().display(), run_id = ckpt.run_id, step = ckpt.step, samples = samples.len(), events = events.len()))]
+    #[tracing::instrument(level = "debug", skip(self, ckpt, samples, events, tables), fields(db = %self.path().display(), run_id = ckpt.run_id, step = ckpt.step, samples = samples.len(), events = events.len()))]
     pub async fn commit_checkpoint_with_events(
         &self,
         ckpt: &CheckpointRow,
         samples: &[Sample],
         events: &[Avalanche],
+        tables: &Tables,
         done: bool,
     ) -> Result<(), StoreError> {
         let run_id = ckpt.run_id;
@@ -408,6 +411,7 @@ impl Store {
         let bytes = to_i64("checkpoint size", ckpt.bytes)?;
         check_samples(run_id, ckpt.step, samples)?;
         check_events(run_id, ckpt.step, events)?;
+        check_tables(run_id, ckpt.step, tables)?;
         let action = format!(
             "committing the checkpoint at step {} of run {run_id}",
             ckpt.step
@@ -426,6 +430,9 @@ impl Store {
                 )
             })?;
         }
+        insert_tables(&mut tx, run_id, tables)
+            .await
+            .map_err(|e| self.sql_error(format!("{action} (profiles and distributions)"), e))?;
         sqlx::query(
             "INSERT INTO checkpoints (run_id, step, path, bytes, checksum) VALUES (?, ?, ?, ?, ?)",
         )
@@ -541,6 +548,8 @@ impl Store {
             ("samples", "step"),
             ("checkpoints", "step"),
             ("avalanches", "end_step"),
+            ("profiles", "step"),
+            ("distributions", "step"),
         ] {
             sqlx::query(&format!(
                 "DELETE FROM {table} WHERE run_id = ? AND {step_column} > ?"
@@ -685,6 +694,76 @@ fn check_events(run_id: i64, ckpt_step: u64, events: &[Avalanche]) -> Result<(),
             return Err(invalid(format!("{name} is {v:?}")));
         }
         to_i64("avalanche end step", e.end_step)?;
+    }
+    Ok(())
+}
+
+fn check_tables(run_id: i64, ckpt_step: u64, tables: &Tables) -> Result<(), StoreError> {
+    if let Some(step) = tables.last_step().filter(|&s| s > ckpt_step) {
+        return Err(StoreError::Invalid {
+            what: format!("snapshot at step {step} of run {run_id}"),
+            reason: format!("it was taken after the checkpoint at step {ckpt_step}"),
+        });
+    }
+    let bad = |v: f64| !v.is_finite();
+    let profile = tables
+        .profiles
+        .iter()
+        .find(|r| r.value.is_some_and(bad) || bad(r.position))
+        .map(|r| (r.name, r.step));
+    let distribution = tables
+        .distributions
+        .iter()
+        .find(|r| bad(r.value) || bad(r.lo) || bad(r.hi))
+        .map(|r| (r.name, r.step));
+    if let Some((name, step)) = profile.or(distribution) {
+        return Err(StoreError::Invalid {
+            what: format!("{name} at step {step} of run {run_id}"),
+            reason: "a value is not finite".into(),
+        });
+    }
+    Ok(())
+}
+
+/// Insert the snapshot rows (values already checked).
+async fn insert_tables(
+    conn: &mut SqliteConnection,
+    run_id: i64,
+    t: &Tables,
+) -> Result<(), sqlx::Error> {
+    let encode = |v: u64| i64::try_from(v).map_err(|x| sqlx::Error::Encode(Box::new(x)));
+    for r in &t.profiles {
+        sqlx::query(
+            "INSERT INTO profiles (run_id, step, strain, name, bin, position, value, count) \
+             VALUES (?, ?, ?, ?, ?, ?, ?, ?)",
+        )
+        .bind(run_id)
+        .bind(encode(r.step)?)
+        .bind(r.strain)
+        .bind(r.name)
+        .bind(r.bin)
+        .bind(r.position)
+        .bind(r.value)
+        .bind(encode(r.count)?)
+        .execute(&mut *conn)
+        .await?;
+    }
+    for r in &t.distributions {
+        sqlx::query(
+            "INSERT INTO distributions (run_id, step, strain, name, bin, lo, hi, value, count) \
+             VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?)",
+        )
+        .bind(run_id)
+        .bind(encode(r.step)?)
+        .bind(r.strain)
+        .bind(r.name)
+        .bind(r.bin)
+        .bind(r.lo)
+        .bind(r.hi)
+        .bind(r.value)
+        .bind(encode(r.count)?)
+        .execute(&mut *conn)
+        .await?;
     }
     Ok(())
 }

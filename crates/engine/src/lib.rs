@@ -31,8 +31,8 @@ pub mod world;
 pub use contact::{Material, TangentialModel};
 pub use integrate::Integrator;
 pub use scene::{
-    slow_shear, timestep_info, MaterialSpec, SceneBuilder, SceneError, SlowShearConfig, TimeStep,
-    TimestepInfo,
+    preparation_box, slow_shear, timestep_info, MaterialSpec, PreparationBox, SceneBuilder,
+    SceneError, SlowShearConfig, TimeStep, TimestepInfo,
 };
 pub use tessellation::StretchAxis;
 pub use world::World;

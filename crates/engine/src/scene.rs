@@ -3,7 +3,7 @@
 //! [`SceneBuilder`] is the general entry point; [`slow_shear`] builds the Chapter 5 fault-gouge
 //! cell from the intact tiling.
 
-use crate::boundary::{BlockVertical, DrivenBlock, Periodic, Wall};
+use crate::boundary::{BlockVertical, DrivenBlock, Periodic, Wall, WallControl, WallLength};
 use crate::contact::material::{contact_time, oscillation_period};
 use crate::contact::{DampingSpec, Material, MaterialError, TangentialModel};
 use crate::integrate::Integrator;
@@ -524,6 +524,137 @@ pub fn slow_shear(cfg: &SlowShearConfig) -> Result<World, SceneError> {
     let v = 0.5 * cfg.shear_rate * t.height;
     sb.blocks.push((bottom, -v, BlockVertical::Fixed));
     sb.blocks.push((top, v, BlockVertical::Fixed));
+    sb.build()
+}
+
+/// The box of a sample preparation (Sec. 2.4.2): an nx × ny vectorizable random lattice,
+/// stretched to λ and optionally turned at random, its centroids moved apart from the centre by
+/// `expansion` (the shapes are kept), inside four frictionless stress-controlled walls at the
+/// expanded tiling's edges. Walls, in this order: 0 bottom, 1 top, 2 left, 3 right; each pair
+/// is pushed by `pressure` acting on the current separation of the other pair, so `pressure`
+/// is an isotropic stress (N/m). The protocol that compacts and compresses the box (gravity,
+/// pressure steps, relaxation) is the caller's: the engine provides the box.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct PreparationBox {
+    /// Lattice cells along x.
+    pub nx: usize,
+    /// Lattice cells along y.
+    pub ny: usize,
+    /// Cell size ℓ (m).
+    pub ell: Real,
+    /// Disorder a/ℓ of the lattice.
+    pub disorder: Real,
+    /// Aspect ratio λ ≥ 1.
+    pub lambda: Real,
+    /// Stretch axis.
+    pub axis: StretchAxis,
+    /// Random rotation of each polygon (HR/VR samples).
+    pub random_rotation: bool,
+    /// Seed of the tessellation and of the random rotations.
+    pub seed: u64,
+    /// Factor (≥ 1) by which the centroids are moved apart from the centre.
+    pub expansion: Real,
+    /// Mass of each wall (kg).
+    pub wall_mass: Real,
+    /// Initial pressure on the walls (N/m).
+    pub pressure: Real,
+    /// Material.
+    pub material: MaterialSpec,
+    /// Time step.
+    pub dt: TimeStep,
+    /// Integrator.
+    pub integrator: Integrator,
+    /// Tangential model.
+    pub tangential: TangentialModel,
+}
+
+/// Index of the bottom wall of a [`PreparationBox`] world (then top, left, right).
+pub const BOX_BOTTOM: usize = 0;
+/// Index of the top wall.
+pub const BOX_TOP: usize = 1;
+/// Index of the left wall.
+pub const BOX_LEFT: usize = 2;
+/// Index of the right wall.
+pub const BOX_RIGHT: usize = 3;
+
+/// Build the preparation box described by `cfg`.
+pub fn preparation_box(cfg: &PreparationBox) -> Result<World, SceneError> {
+    if !(cfg.expansion.is_finite() && cfg.expansion >= 1.0) {
+        return Err(out_of_range("expansion", cfg.expansion, "expansion >= 1"));
+    }
+    for (name, v) in [("wall_mass", cfg.wall_mass), ("pressure", cfg.pressure)] {
+        if !(v.is_finite() && v > 0.0) {
+            return Err(out_of_range(name, v, "> 0"));
+        }
+    }
+    let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed);
+    let mut t = tessellation::vectorizable_lattice(
+        &LatticeParams {
+            nx: cfg.nx,
+            ny: cfg.ny,
+            ell: cfg.ell,
+            a: cfg.disorder * cfg.ell,
+            periodic_x: false,
+            periodic_y: false,
+        },
+        &mut rng,
+    )?;
+    tessellation::stretch(&mut t, cfg.lambda, cfg.axis)?;
+    if cfg.random_rotation {
+        tessellation::rotate_randomly(&mut t, &mut rng);
+    }
+    let centre = Vec2::new(0.5 * t.width, 0.5 * t.height);
+    let mut sb = SceneBuilder::new(cfg.material, cfg.dt);
+    sb.integrator = cfg.integrator;
+    sb.tangential = cfg.tangential;
+    for (k, cell) in t.cells.iter().enumerate() {
+        let (poly, c) = ConvexPolygon::from_world(cell).map_err(|source| SceneError::Shape {
+            index: k,
+            cause: source,
+        })?;
+        let mut p = ParticleSpec::new(
+            ParticleShape::Polygon(poly),
+            centre + (c - centre) * cfg.expansion,
+        );
+        p.angle = 0.0;
+        sb.particles.push(p);
+    }
+    // The expanded tiling's edges: a vertex lies at most as far from the centre as its own
+    // centroid's expanded position allows, so no particle starts inside a wall. Turned cells
+    // may reach further out; the margin of one halo radius keeps them clear.
+    let margin = if cfg.random_rotation {
+        cfg.ell * cfg.lambda.sqrt()
+    } else {
+        0.0
+    };
+    let half = Vec2::new(0.5 * t.width, 0.5 * t.height) * cfg.expansion + Vec2::new(margin, margin);
+    let stress = |between: (usize, usize)| WallControl::Stress {
+        pressure: cfg.pressure,
+        mass: cfg.wall_mass,
+        length: WallLength::Between(between.0, between.1),
+    };
+    sb.walls = vec![
+        Wall::new(
+            centre - Vec2::new(0.0, half.y),
+            Vec2::new(0.0, 1.0),
+            stress((BOX_LEFT, BOX_RIGHT)),
+        ),
+        Wall::new(
+            centre + Vec2::new(0.0, half.y),
+            Vec2::new(0.0, -1.0),
+            stress((BOX_LEFT, BOX_RIGHT)),
+        ),
+        Wall::new(
+            centre - Vec2::new(half.x, 0.0),
+            Vec2::new(1.0, 0.0),
+            stress((BOX_BOTTOM, BOX_TOP)),
+        ),
+        Wall::new(
+            centre + Vec2::new(half.x, 0.0),
+            Vec2::new(-1.0, 0.0),
+            stress((BOX_BOTTOM, BOX_TOP)),
+        ),
+    ];
     sb.build()
 }
 

@@ -19,7 +19,7 @@ pub use crate::math::Vec3;
 pub(crate) use bodies::transform_vertices;
 pub use bodies::Bodies;
 
-use crate::boundary::{driven, loads, wall, DrivenBlock, Periodic, Wall};
+use crate::boundary::{driven, loads, wall, DrivenBlock, Periodic, Wall, WallControl};
 use crate::contact::{Material, TangentialModel};
 use crate::geometry::clip::ClipBuffer;
 use crate::integrate::{Integrator, Stepper};
@@ -232,6 +232,45 @@ impl World {
     /// Verlet.
     pub fn set_derivative(&mut self, k: usize, order: usize, value: Vec3) {
         self.bodies.kin[k][order] = value;
+    }
+
+    /// Replace the external loads (e.g. switch the centripetal gravity of a sample preparation
+    /// on or off, Sec. 2.4.2); the next step applies the new list.
+    pub fn set_loads(&mut self, loads: Vec<BodyLoad>) {
+        self.loads = loads;
+    }
+
+    /// Change how wall `index` moves, continuously: a wall made strain-controlled moves on from
+    /// where it is now at its new velocity (its origin is set so that `origin + v t` is the
+    /// current offset); a wall made stress-controlled keeps its position and velocity. Used by
+    /// protocols with stages, e.g. a biaxial test after the isotropic compression (Sec. 3.1).
+    pub fn set_wall_control(&mut self, index: usize, control: WallControl) {
+        let t = self.time();
+        let w = &mut self.walls[index];
+        w.control = control;
+        if let WallControl::Velocity(v) = control {
+            w.origin = w.state[0] - v * t;
+            w.apply_prescribed(t);
+        }
+    }
+
+    /// Start the clock again at step 0 with the state as it is: strain-controlled walls and
+    /// driven blocks take their present positions as their t = 0 positions, so nothing moves.
+    /// For a test that starts from a prepared sample, whose strains and prescribed motions
+    /// count from the start of the test.
+    pub fn reset_clock(&mut self) {
+        self.step = 0;
+        for w in self.walls.iter_mut() {
+            w.origin = w.state[0];
+            w.apply_prescribed(0.0);
+        }
+        for b in self.blocks.iter_mut() {
+            for (r, &m) in b.reference.iter_mut().zip(&b.members) {
+                let d = self.bodies.kin[m as usize][0];
+                *r = (Vec2::new(d.x, d.y), d.z);
+            }
+            b.state = [0.0; 6];
+        }
     }
 
     /// Translate the whole scene rigidly by `shift`: bodies (with the geometric spring's

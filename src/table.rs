@@ -1,0 +1,142 @@
+//! Rows of the snapshot tables `profiles` and `distributions`: what an experiment measures at
+//! chosen strains rather than at every sample (per-layer rotation profiles, rotation PDFs, polar
+//! distributions of contact directions and particle orientations; thesis Sec. 3.2, 4.3.3–4.3.4).
+//! Written by the worker in the same transaction as the checkpoint that follows them, like
+//! samples and avalanches, so a kill and a resume neither lose nor repeat one.
+
+use serde::Serialize;
+
+/// One layer of a profile along the sample height.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ProfileRow {
+    /// Step of the snapshot.
+    pub step: u64,
+    /// The experiment's strain at the snapshot.
+    pub strain: Option<f64>,
+    /// What is profiled, e.g. `rotation_mean`.
+    pub name: &'static str,
+    /// Layer index from the bottom.
+    pub bin: u32,
+    /// Layer centre height y (m).
+    pub position: f64,
+    /// The layer's mean; `None` for an empty layer.
+    pub value: Option<f64>,
+    /// Particles in the layer.
+    pub count: u64,
+}
+
+/// One bin of a distribution.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct DistributionRow {
+    /// Step of the snapshot.
+    pub step: u64,
+    /// The experiment's strain at the snapshot.
+    pub strain: Option<f64>,
+    /// What is distributed, e.g. `rotation_pdf`.
+    pub name: &'static str,
+    /// Bin index.
+    pub bin: u32,
+    /// Lower bin edge.
+    pub lo: f64,
+    /// Upper bin edge.
+    pub hi: f64,
+    /// Probability density: count / (total · width).
+    pub value: f64,
+    /// Entries in the bin.
+    pub count: u64,
+}
+
+/// Snapshot rows waiting for the next checkpoint.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Tables {
+    /// `profiles` rows.
+    pub profiles: Vec<ProfileRow>,
+    /// `distributions` rows.
+    pub distributions: Vec<DistributionRow>,
+}
+
+impl Tables {
+    /// No rows.
+    pub fn is_empty(&self) -> bool {
+        self.profiles.is_empty() && self.distributions.is_empty()
+    }
+
+    /// Move `other`'s rows to the end of these.
+    pub fn append(&mut self, other: &mut Tables) {
+        self.profiles.append(&mut other.profiles);
+        self.distributions.append(&mut other.distributions);
+    }
+
+    /// Forget every row.
+    pub fn clear(&mut self) {
+        self.profiles.clear();
+        self.distributions.clear();
+    }
+
+    /// The last step any row belongs to.
+    pub fn last_step(&self) -> Option<u64> {
+        let p = self.profiles.iter().map(|r| r.step);
+        let d = self.distributions.iter().map(|r| r.step);
+        p.chain(d).max()
+    }
+}
+
+/// A normalised histogram of `values` over `bins` equal bins on [lo, hi) as rows named `name`
+/// (values outside the range are dropped; densities integrate to 1 over the kept entries).
+pub fn histogram(
+    name: &'static str,
+    step: u64,
+    strain: Option<f64>,
+    values: impl Iterator<Item = f64>,
+    (lo, hi, bins): (f64, f64, u32),
+) -> Vec<DistributionRow> {
+    let width = (hi - lo) / bins as f64;
+    let mut counts = vec![0u64; bins as usize];
+    for v in values {
+        if v >= lo && v < hi {
+            let b = (((v - lo) / width) as usize).min(bins as usize - 1);
+            counts[b] += 1;
+        }
+    }
+    let total: u64 = counts.iter().sum();
+    counts
+        .iter()
+        .enumerate()
+        .map(|(b, &count)| DistributionRow {
+            step,
+            strain,
+            name,
+            bin: b as u32,
+            lo: lo + b as f64 * width,
+            hi: lo + (b + 1) as f64 * width,
+            value: if total == 0 {
+                0.0
+            } else {
+                count as f64 / (total as f64 * width)
+            },
+            count,
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_histogram_is_a_density() {
+        let rows = histogram(
+            "x",
+            7,
+            Some(0.5),
+            [0.1, 0.2, 0.6, 0.9, 1.5, -0.1].into_iter(),
+            (0.0, 1.0, 4),
+        );
+        let counts: Vec<u64> = rows.iter().map(|r| r.count).collect();
+        assert_eq!(counts, [2, 0, 1, 1]);
+        let integral: f64 = rows.iter().map(|r| r.value * (r.hi - r.lo)).sum();
+        assert!((integral - 1.0).abs() < 1e-12);
+        assert_eq!(rows[2].lo, 0.5);
+        assert!(rows.iter().all(|r| r.step == 7 && r.strain == Some(0.5)));
+    }
+}
