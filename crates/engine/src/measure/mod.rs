@@ -1,10 +1,19 @@
 //! Read-only measurements of a [`crate::world::World`] (Sec. 2.8): pure functions of the state,
 //! so a sample taken after a resume equals the one an uninterrupted run takes.
+//!
+//! [`fabric`](mod@fabric) holds the tensors of Sec. 2.8: the contact list with forces, the fabric
+//! tensor, the stress split into elastic and viscous parts, and the inertia tensors with the
+//! particle orientations.
 
 pub mod contacts;
 pub mod energy;
+pub mod fabric;
 pub mod stress;
 
 pub use contacts::{contact_summary, ContactSummary};
 pub use energy::{kinetic_energy, KineticEnergy};
+pub use fabric::{
+    contact_points, fabric, mean_inertia, mean_orientation, particle_inertia, particle_orientation,
+    stress_parts, ContactPoint, StressParts, Tensor2,
+};
 pub use stress::StressTensor;
