@@ -8,7 +8,7 @@
 //! [`Protocol::save`] / [`Observer::save`].
 
 use crate::event::Avalanche;
-use crate::experiment::{Common, Experiment, Protocol};
+use crate::experiment::{BuildContext, Common, Experiment, Protocol};
 use crate::observer::Observer;
 use crate::quantity::Sample;
 use crate::table::Tables;
@@ -63,6 +63,16 @@ pub fn decode_part<T: for<'de> Deserialize<'de>>(bytes: &[u8]) -> Result<T, Stat
     Ok(value)
 }
 
+/// A world alone as a run-state payload (no protocol, no observers): what the preparation
+/// store keeps, readable with the checkpoint reader.
+pub fn encode_world(world: &World) -> Result<Vec<u8>, StateError> {
+    encode_part(&SavedRef {
+        world,
+        protocol: Vec::new(),
+        observers: Vec::new(),
+    })
+}
+
 /// The saved form of a run state, as a checkpoint holds it.
 #[derive(Debug, Clone, Deserialize)]
 pub struct Saved {
@@ -103,9 +113,10 @@ impl RunState {
     pub fn start(
         experiment: &dyn Experiment,
         common: &Common,
+        ctx: &BuildContext,
         observers: Vec<Box<dyn Observer>>,
     ) -> Result<Self, String> {
-        let world = experiment.build(common).map_err(|e| e.to_string())?;
+        let world = experiment.build(common, ctx).map_err(|e| e.to_string())?;
         Ok(Self {
             world,
             protocol: experiment.protocol(),

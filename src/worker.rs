@@ -304,7 +304,10 @@ fn restore(
         );
     }
     rt.block_on(store.discard_after(run.id, None))?;
-    RunState::start(experiment, &spec.common(), observers()?)
+    let ctx = crate::experiment::BuildContext {
+        prepared_dir: Some(crate::experiment::prepare::store_dir(store.path())),
+    };
+    RunState::start(experiment, &spec.common(), &ctx, observers()?)
         .map_err(|e| anyhow::anyhow!("run {}: building the scene: {e}", run.id))
 }
 

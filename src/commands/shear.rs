@@ -65,7 +65,7 @@ fn print_row(columns: &[crate::quantity::Quantity], s: &Sample) {
 pub fn run(args: &ShearArgs) -> anyhow::Result<()> {
     let (experiment, common) = config(args);
     experiment.check()?;
-    let mut state = RunState::start(&experiment, &common, Vec::new())
+    let mut state = RunState::start(&experiment, &common, &Default::default(), Vec::new())
         .map_err(|e| anyhow::anyhow!("building the slow-shear scene: {e}"))?;
     eprintln!(
         "slow shear {0}x{0}, λ = {1}: {2}",

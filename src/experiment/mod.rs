@@ -6,6 +6,10 @@
 //! `docs/jobs.md`. Job files name the kind with `scene.kind`; the runner reaches an experiment
 //! only through [`SceneSpec::experiment`] and the [`Protocol`] it builds.
 
+pub mod biaxial;
+pub mod packing;
+pub mod prepare;
+pub mod shear_cell;
 pub mod slow_shear;
 
 use crate::quantity::{Quantity, Sample};
@@ -55,6 +59,41 @@ impl KeyError {
     }
 }
 
+/// Where a world is built: the preparation store that tests starting from a prepared sample
+/// share (none: prepare in memory every time).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct BuildContext {
+    /// Folder of the preparation store (`<db stem>.runs/prepared/`).
+    pub prepared_dir: Option<std::path::PathBuf>,
+}
+
+/// Why an experiment's world could not be built.
+#[derive(Debug, thiserror::Error)]
+pub enum BuildError {
+    /// The engine refused the scene.
+    #[error(transparent)]
+    Scene(#[from] SceneError),
+    /// A preparation did not relax within its step limit.
+    #[error("the sample preparation did not end within scene.prepare.max_steps = {steps} steps (it was in phase {phase}: 0 gravity, 1 compression, 2 relaxation); raise max_steps, or relax_energy for a looser criterion")]
+    NotRelaxed {
+        /// The limit.
+        steps: u64,
+        /// The phase it was in.
+        phase: u8,
+    },
+    /// The settings would make the integration unstable.
+    #[error("{0}")]
+    Unstable(String),
+    /// The preparation store could not be read or written.
+    #[error("the preparation store {}: {reason}", path.display())]
+    Store {
+        /// The prepared sample's folder.
+        path: std::path::PathBuf,
+        /// What failed.
+        reason: String,
+    },
+}
+
 /// An experiment kind, implemented by its `[scene]` config type.
 pub trait Experiment {
     /// Check the config beyond its types (ranges, sizes). Called once per run when a job is
@@ -72,8 +111,9 @@ pub trait Experiment {
     /// give its duration as a strain (`run.strain`); `None` when it is not.
     fn strain_rate(&self) -> Option<f64>;
 
-    /// The initial world.
-    fn build(&self, common: &Common) -> Result<World, SceneError>;
+    /// The initial world (for a test that starts from a prepared sample: the prepared sample,
+    /// from `ctx`'s store or prepared now, set up for the test with its clock at 0).
+    fn build(&self, common: &Common, ctx: &BuildContext) -> Result<World, BuildError>;
 
     /// A fresh protocol for this config (its state at step 0; a resumed run restores the saved
     /// state into it).
@@ -170,4 +210,7 @@ macro_rules! registry {
 
 registry! {
     SlowShear(slow_shear::SlowShear) = "slow_shear",
+    Prepare(prepare::PrepareConfig) = "prepare",
+    Biaxial(biaxial::Biaxial) = "biaxial",
+    ShearCell(shear_cell::ShearCell) = "shear_cell",
 }

@@ -4,13 +4,13 @@
 //! prescribed shear; the shear strain is γ = D_x/h with D_x the relative displacement of the
 //! blocks and h the sample height.
 
-use super::{Common, Experiment, KeyError, Protocol};
+use super::{BuildContext, BuildError, Common, Experiment, KeyError, Protocol};
 use crate::quantity::{Quantity, Sample};
 use crate::run_state::StateError;
 use polydem_engine::measure::{contact_summary, kinetic_energy, StressTensor};
 use polydem_engine::scene::{slow_shear, SlowShearConfig};
 use polydem_engine::tessellation::StretchAxis;
-use polydem_engine::{SceneError, World};
+use polydem_engine::World;
 use serde::{Deserialize, Serialize};
 
 /// Largest scene a job may ask for.
@@ -177,8 +177,8 @@ impl Experiment for SlowShear {
         Some(self.nx as f64 * self.cell * stretch)
     }
 
-    fn build(&self, common: &Common) -> Result<World, SceneError> {
-        slow_shear(&self.engine_config(common))
+    fn build(&self, common: &Common, _ctx: &BuildContext) -> Result<World, BuildError> {
+        Ok(slow_shear(&self.engine_config(common))?)
     }
 
     fn protocol(&self) -> Box<dyn Protocol> {

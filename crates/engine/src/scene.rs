@@ -556,6 +556,14 @@ pub struct PreparationBox {
     pub expansion: Real,
     /// Mass of each wall (kg).
     pub wall_mass: Real,
+    /// Speed (m/s) of the random initial velocities that jumble the expanded tiling, so that
+    /// the compression builds a random packing instead of closing the tiling again: each
+    /// particle gets a velocity of this magnitude in a random direction and an angular velocity
+    /// uniform in ±agitation/ℓ (drawn after the tessellation, in particle order).
+    pub agitation: Real,
+    /// Put the grains at a random permutation of the expanded tiling's sites (keeping each
+    /// grain's shape and orientation), so that the compaction cannot close the tiling again.
+    pub shuffle: bool,
     /// Initial pressure on the walls (N/m).
     pub pressure: Real,
     /// Material.
@@ -582,6 +590,9 @@ pub fn preparation_box(cfg: &PreparationBox) -> Result<World, SceneError> {
     if !(cfg.expansion.is_finite() && cfg.expansion >= 1.0) {
         return Err(out_of_range("expansion", cfg.expansion, "expansion >= 1"));
     }
+    if !(cfg.agitation.is_finite() && cfg.agitation >= 0.0) {
+        return Err(out_of_range("agitation", cfg.agitation, "agitation >= 0 m/s"));
+    }
     for (name, v) in [("wall_mass", cfg.wall_mass), ("pressure", cfg.pressure)] {
         if !(v.is_finite() && v > 0.0) {
             return Err(out_of_range(name, v, "> 0"));
@@ -603,20 +614,38 @@ pub fn preparation_box(cfg: &PreparationBox) -> Result<World, SceneError> {
     if cfg.random_rotation {
         tessellation::rotate_randomly(&mut t, &mut rng);
     }
+    use rand::Rng;
     let centre = Vec2::new(0.5 * t.width, 0.5 * t.height);
     let mut sb = SceneBuilder::new(cfg.material, cfg.dt);
     sb.integrator = cfg.integrator;
     sb.tangential = cfg.tangential;
+    let mut shapes = Vec::with_capacity(t.cells.len());
     for (k, cell) in t.cells.iter().enumerate() {
         let (poly, c) = ConvexPolygon::from_world(cell).map_err(|source| SceneError::Shape {
             index: k,
             cause: source,
         })?;
+        shapes.push((poly, c));
+    }
+    let mut sites: Vec<Vec2> = shapes.iter().map(|(_, c)| *c).collect();
+    if cfg.shuffle {
+        for k in (1..sites.len()).rev() {
+            let j = rng.random_range(0..=k);
+            sites.swap(k, j);
+        }
+    }
+    for (poly, c) in shapes.into_iter().zip(sites).map(|((p, _), c)| (p, c)) {
         let mut p = ParticleSpec::new(
             ParticleShape::Polygon(poly),
             centre + (c - centre) * cfg.expansion,
         );
-        p.angle = 0.0;
+        let direction = rng.random::<Real>() * std::f64::consts::TAU;
+        let spin = (2.0 * rng.random::<Real>() - 1.0) * cfg.agitation / cfg.ell;
+        p.velocity = Vec3::new(
+            cfg.agitation * direction.cos(),
+            cfg.agitation * direction.sin(),
+            spin,
+        );
         sb.particles.push(p);
     }
     // The expanded tiling's edges: a vertex lies at most as far from the centre as its own

@@ -1,0 +1,200 @@
+//! Measurements every packing experiment shares, computed only when a row or a snapshot is
+//! taken (Sec. 2.8, 3.2, 4.3): the contact network (N_c, n_s, Z, the fabric tensor ⟨F⟩ and its
+//! direction θ_F), the stress tensor from the contacts with its viscous part and direction θ_σ,
+//! the mean inertia tensor ⟨I⟩ and the mean orientation θ_I, energies, volume and void ratio,
+//! and the accumulated rotations of the free particles since the test began.
+
+use crate::quantity::{Quantity, Sample};
+use crate::table::{histogram, DistributionRow, ProfileRow, Tables};
+use polydem_engine::measure::{
+    contact_points, fabric, kinetic_energy, mean_inertia, mean_orientation, particle_orientation,
+    stress_parts, StressParts,
+};
+use polydem_engine::World;
+
+/// The contact network's and the particles' state measured into `row`; `volume` is the
+/// sample's area (m²) and `reference` the free particles' angles at the start of the test (empty
+/// before it started: rotations are then 0). Returns the stress parts for the caller's
+/// invariants.
+pub fn measure(w: &World, volume: f64, reference: &[f64], row: &mut Sample) -> StressParts {
+    let b = w.bodies();
+    let contacts = contact_points(w);
+    let f = fabric(w, &contacts);
+    let stress = stress_parts(&contacts, volume);
+    let total = stress.total();
+    let inertia = mean_inertia(w);
+    let e = kinetic_energy(w);
+    let summary = polydem_engine::measure::contact_summary(w);
+    let solid: f64 = (0..b.len()).map(|k| b.area(k)).sum();
+    let sliding = contacts.iter().filter(|c| c.sliding).count();
+    let (mean_rot, abs_rot) = rotations(w, reference);
+    row.set(Quantity::KineticEnergy, e.total())
+        .set(Quantity::RotationalEnergy, e.rotational)
+        .set(Quantity::StoredEnergy, summary.stored_energy)
+        .set(Quantity::Contacts, contacts.len() as f64)
+        .set(
+            Quantity::SlidingFraction,
+            if contacts.is_empty() {
+                0.0
+            } else {
+                sliding as f64 / contacts.len() as f64
+            },
+        )
+        .set(Quantity::Coordination, f.trace())
+        .set(Quantity::FabricXx, f.xx)
+        .set(Quantity::FabricYy, f.yy)
+        .set(Quantity::FabricXy, 0.5 * (f.xy + f.yx))
+        .set(Quantity::FabricAngle, f.major_angle())
+        .set(Quantity::InertiaXx, inertia.xx)
+        .set(Quantity::InertiaYy, inertia.yy)
+        .set(Quantity::InertiaXy, 0.5 * (inertia.xy + inertia.yx))
+        .set(Quantity::InertiaAngle, mean_orientation(w))
+        .set(Quantity::StressXx, total.xx)
+        .set(Quantity::StressYy, total.yy)
+        .set(Quantity::StressXy, 0.5 * (total.xy + total.yx))
+        .set(Quantity::StressAngle, total.major_angle())
+        .set(Quantity::ViscousMeanStress, 0.5 * stress.viscous.trace())
+        .set(Quantity::Volume, volume)
+        .set(Quantity::VoidRatio, (volume - solid) / solid)
+        .set(Quantity::RotationMean, mean_rot)
+        .set(Quantity::RotationAbsMean, abs_rot);
+    stress
+}
+
+/// The free particles' angles now, in body order (the reference of accumulated rotations).
+pub fn free_angles(w: &World) -> Vec<f64> {
+    let b = w.bodies();
+    (0..b.len())
+        .filter(|&k| !b.is_driven(k))
+        .map(|k| b.angle(k))
+        .collect()
+}
+
+/// Accumulated rotation Θ of each free particle since `reference` was taken (rad); zeros when
+/// there is no reference yet.
+pub fn accumulated_rotations(w: &World, reference: &[f64]) -> Vec<f64> {
+    let now = free_angles(w);
+    if reference.len() != now.len() {
+        return vec![0.0; now.len()];
+    }
+    now.iter().zip(reference).map(|(a, r)| a - r).collect()
+}
+
+/// (⟨Θ⟩, ⟨|Θ|⟩) over the free particles.
+fn rotations(w: &World, reference: &[f64]) -> (f64, f64) {
+    let theta = accumulated_rotations(w, reference);
+    let n = theta.len().max(1) as f64;
+    (
+        theta.iter().sum::<f64>() / n,
+        theta.iter().map(|t| t.abs()).sum::<f64>() / n,
+    )
+}
+
+/// What a snapshot takes: per-layer profiles of the accumulated rotation and of the horizontal
+/// velocity over `layers` equal layers of the free particles' height range, and the
+/// distributions of rotations (PDF on [−π, π)), of contact normal and branch vector
+/// directions (polar, both senses, on [0°, 360°)) and of particle orientations θᵖ (on
+/// [0°, 180°)).
+pub fn snapshot(
+    w: &World,
+    reference: &[f64],
+    strain: Option<f64>,
+    layers: u32,
+    out: &mut Tables,
+) {
+    let step = w.step_count();
+    let b = w.bodies();
+    let free: Vec<usize> = (0..b.len()).filter(|&k| !b.is_driven(k)).collect();
+    let theta = accumulated_rotations(w, reference);
+    let ys: Vec<f64> = free.iter().map(|&k| b.position(k).y).collect();
+    let (lo, hi) = ys
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, c), &y| {
+            (a.min(y), c.max(y))
+        });
+    let layers = layers.max(1);
+    let width = ((hi - lo) / layers as f64).max(f64::MIN_POSITIVE);
+    let layer_of = |y: f64| (((y - lo) / width) as usize).min(layers as usize - 1);
+    let mut sums = vec![(0.0, 0.0, 0.0, 0u64); layers as usize];
+    for (n, &k) in free.iter().enumerate() {
+        let s = &mut sums[layer_of(ys[n])];
+        s.0 += theta[n];
+        s.1 += theta[n].abs();
+        s.2 += b.velocity(k).x;
+        s.3 += 1;
+    }
+    let names: [&'static str; 3] = ["rotation_mean", "rotation_abs_mean", "velocity_x"];
+    for (which, name) in names.into_iter().enumerate() {
+        for (bin, s) in sums.iter().enumerate() {
+            let total = [s.0, s.1, s.2][which];
+            out.profiles.push(ProfileRow {
+                step,
+                strain,
+                name,
+                bin: bin as u32,
+                position: lo + (bin as f64 + 0.5) * width,
+                value: (s.3 > 0).then(|| total / s.3 as f64),
+                count: s.3,
+            });
+        }
+    }
+    let pi = std::f64::consts::PI;
+    let contacts = contact_points(w);
+    let polar = |v: polydem_engine::math::Vec2| {
+        let a = v.y.atan2(v.x).to_degrees().rem_euclid(360.0);
+        [a, (a + 180.0).rem_euclid(360.0)]
+    };
+    let mut rows: Vec<DistributionRow> = Vec::new();
+    rows.extend(histogram(
+        "rotation_pdf",
+        step,
+        strain,
+        theta.iter().copied(),
+        (-pi, pi, 40),
+    ));
+    rows.extend(histogram(
+        "normal_polar",
+        step,
+        strain,
+        contacts.iter().flat_map(|c| polar(c.normal)),
+        (0.0, 360.0, 36),
+    ));
+    rows.extend(histogram(
+        "branch_polar",
+        step,
+        strain,
+        contacts.iter().flat_map(|c| polar(c.branch)),
+        (0.0, 360.0, 36),
+    ));
+    rows.extend(histogram(
+        "orientation_polar",
+        step,
+        strain,
+        free.iter().map(|&k| particle_orientation(w, k)),
+        (0.0, 180.0, 18),
+    ));
+    out.distributions.extend(rows);
+}
+
+/// Snapshot strains still to be taken: the configured list, sorted, past the ones already taken.
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Snapshots {
+    /// How many of the sorted strains have been taken.
+    pub taken: usize,
+}
+
+impl Snapshots {
+    /// Whether the next snapshot of `strains` (sorted) is due at `strain`; marks it taken.
+    pub fn due(&mut self, strains: &[f64], strain: f64) -> bool {
+        match strains.get(self.taken) {
+            Some(&s) if strain >= s => {
+                // Several strains passed within one step are taken once.
+                while strains.get(self.taken).is_some_and(|&s| strain >= s) {
+                    self.taken += 1;
+                }
+                true
+            }
+            _ => false,
+        }
+    }
+}

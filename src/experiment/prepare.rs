@@ -1,0 +1,642 @@
+//! `kind = "prepare"`: the sample preparation every test of thesis Chapters 3 and 4 starts from
+//! (Sec. 2.4.2), and the preparation step of the tests themselves.
+//!
+//! The tiling of an nx × ny vectorizable random lattice, stretched to λ along x (H) or y (V),
+//! optionally turned at random (HR, VR), is expanded about its centre inside four frictionless
+//! stress-controlled walls, then:
+//! 0. *gravity*: a centripetal field of constant magnitude g pulls every particle, and every
+//!    wall, towards the centre of mass, until every wall carries the packing; particles near
+//!    the centre arrive first, so the tiling does not close again (g is set so that its
+//!    hydrostatic pressure over half the box is p₀/10);
+//! 1. *compression*: the field is switched off and the walls push with p₀, until their mean
+//!    stress first reaches p₀ within 1 %;
+//! 2. *relaxation*: until the kinetic energy is below `relax_energy` · N (p₀ ℓ)²/k_n (that
+//!    many times the elastic energy of a contact carrying p₀ ℓ, per particle) and every wall
+//!    holds p₀ within 1 %.
+//!
+//! Dense samples are built with μ = 0, loose ones with the contact damping ×100; a weak
+//! background damping (0.01/t_c) acts while building, so that caged grains come to rest. All
+//! three are restored to the test's values when the preparation ends.
+//!
+//! A test that starts from a preparation (`[scene.prepare]` of `biaxial` and `shear_cell`)
+//! runs the same protocol, step for step, when it builds its world, and keeps the prepared
+//! sample in the preparation store beside the run folders, keyed by everything the
+//! preparation depends on: the next test with the same preparation (another p₀ of a sweep
+//! over the test's own keys, a stress- and a strain-controlled test, another shear rate)
+//! starts from the stored sample instead of preparing it again. The stored sample is the world
+//! a `prepare` run of the same keys ends with, bitwise.
+
+use super::packing::measure;
+use super::{BuildContext, BuildError, Common, Experiment, KeyError, Protocol};
+use crate::quantity::{Quantity, Sample};
+use crate::run_state::{decode_part, encode_part, StateError};
+use polydem_engine::boundary::wall::separation;
+use polydem_engine::boundary::{BodyLoad, LoadKind, WallControl, WallLength};
+use polydem_engine::math::Vec2;
+use polydem_engine::measure::kinetic_energy;
+use polydem_engine::scene::{preparation_box, PreparationBox, BOX_BOTTOM, BOX_LEFT, BOX_RIGHT, BOX_TOP};
+use polydem_engine::tessellation::StretchAxis;
+use polydem_engine::World;
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// Largest preparation a job may ask for.
+const MAX_PARTICLES: usize = 1_000_000;
+
+/// How the sample is made dense or loose (Sec. 2.4.2).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Density {
+    /// μ = 0 during construction.
+    #[default]
+    Dense,
+    /// Contact damping ×`loose_damping` (default 100) during construction.
+    Loose,
+}
+
+/// `[scene]` of a `prepare` run, and `[scene.prepare]` of the tests that start from one.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PrepareConfig {
+    /// Lattice cells along x.
+    pub nx: usize,
+    /// Lattice cells along y.
+    pub ny: usize,
+    /// Voronoi cell size ℓ (m).
+    #[serde(default = "default_cell")]
+    pub cell: f64,
+    /// Disorder a/ℓ ∈ [0, 1] of the lattice.
+    #[serde(default = "one")]
+    pub disorder: f64,
+    /// Aspect ratio λ ≥ 1.
+    #[serde(default = "one")]
+    pub lambda: f64,
+    /// Stretch axis, "H" or "V".
+    #[serde(default = "default_axis")]
+    pub axis: StretchAxis,
+    /// Random rotation of each polygon before the compression (HR/VR samples).
+    #[serde(default)]
+    pub random_rotation: bool,
+    /// Seed of the tessellation.
+    #[serde(default = "one_u64")]
+    pub seed: u64,
+    /// Isotropic confining pressure p₀ (N/m).
+    pub pressure: f64,
+    /// "dense" (μ = 0 while building) or "loose" (damping ×`loose_damping`).
+    #[serde(default)]
+    pub protocol: Density,
+    /// Factor of the contact damping while a loose sample is built.
+    #[serde(default = "default_loose_damping")]
+    pub loose_damping: f64,
+    /// Factor by which the centroids are moved apart before the compaction; default 2
+    /// (2 √λ for turned grains, whose neighbours would otherwise overlap).
+    pub expansion: Option<f64>,
+    /// Place the grains at a random permutation of the expanded lattice's sites (default
+    /// true): the thesis does not say what keeps its compacted tiling from closing again; with
+    /// every grain on its own site it does (e ≈ 0), so the grains are dealt out at random.
+    #[serde(default = "yes")]
+    pub shuffle: bool,
+    /// Mass of each wall (kg); default √N ⟨m⟩.
+    pub wall_mass: Option<f64>,
+    /// Speed of random initial velocities (m/s) that jumble the expanded tiling further;
+    /// default 0 (the centripetal field alone randomises the packing).
+    pub agitation: Option<f64>,
+    /// Background damping ν_b (1/s) while the sample is built, so that grains caged while
+    /// moving (rattlers, which keep their energy forever in a frictionless packing) come to
+    /// rest; default 0.01/t_c. The test's own ν_b is restored at the end.
+    pub construction_damping: Option<f64>,
+    /// Relaxation criterion: E_k < relax_energy · N (p₀ ℓ)²/k_n.
+    #[serde(default = "default_relax")]
+    pub relax_energy: f64,
+    /// Steps after which a preparation that has not relaxed is an error (when a test prepares
+    /// its own sample; a `prepare` run ends at its step budget instead).
+    #[serde(default = "default_max_steps")]
+    pub max_steps: u64,
+}
+
+fn default_cell() -> f64 {
+    0.01
+}
+fn one() -> f64 {
+    1.0
+}
+fn yes() -> bool {
+    true
+}
+fn one_u64() -> u64 {
+    1
+}
+fn default_axis() -> StretchAxis {
+    StretchAxis::H
+}
+fn default_loose_damping() -> f64 {
+    100.0
+}
+fn default_relax() -> f64 {
+    1.0e-3
+}
+fn default_max_steps() -> u64 {
+    5_000_000
+}
+
+/// Contact time t_c of two mean particles of a world (Eq. 2.15).
+pub fn contact_time(w: &World) -> f64 {
+    polydem_engine::scene::timestep_info(w).contact_time
+}
+
+/// Default speed of the initial random velocities (m/s).
+const DEFAULT_AGITATION: f64 = 0.0;
+/// Default expansion of the tiling.
+const DEFAULT_EXPANSION: f64 = 2.0;
+/// Default construction damping, in units of 1/t_c.
+const CONSTRUCTION_DAMPING: f64 = 0.01;
+/// Largest ν Δt the explicit integrators hold for the construction damping of a loose sample.
+const MAX_NU_DT: f64 = 0.5;
+/// Steps between relaxation checks.
+const CHECK_EVERY: u64 = 50;
+/// Gravity-phase wall pressure as a fraction of p₀.
+const GRAVITY_PRESSURE: f64 = 0.1;
+/// Tolerance on the wall stresses.
+const STRESS_TOLERANCE: f64 = 0.01;
+
+impl PrepareConfig {
+    /// Check the keys (relative to where the preparation sits in `[scene]`).
+    pub fn check_keys(&self) -> Result<(), KeyError> {
+        let (nx, ny) = (self.nx, self.ny);
+        if nx.saturating_mul(ny) > MAX_PARTICLES {
+            return Err(KeyError {
+                key: "nx",
+                message: format!(
+                    "nx × ny = {nx} × {ny} is too large; allowed: at most {MAX_PARTICLES} particles"
+                ),
+            });
+        }
+        if nx < 2 {
+            return Err(KeyError::range("nx", nx as f64, "nx >= 2"));
+        }
+        if ny < 2 {
+            return Err(KeyError::range("ny", ny as f64, "ny >= 2"));
+        }
+        let expansion = self.expansion.unwrap_or(DEFAULT_EXPANSION);
+        let ranges: [(&'static str, f64, bool, &str); 7] = [
+            ("cell", self.cell, self.cell > 0.0 && self.cell <= 10.0, "0 < cell <= 10 m (the thesis uses 0.01)"),
+            ("disorder", self.disorder, (0.0..=1.0).contains(&self.disorder), "0 <= disorder <= 1 (a/ℓ)"),
+            ("lambda", self.lambda, (1.0..=10.0).contains(&self.lambda), "1 <= lambda <= 10 (the thesis uses up to 4)"),
+            ("pressure", self.pressure, self.pressure > 0.0, "pressure > 0 N/m (the thesis uses 16e3 to 320e3)"),
+            ("loose_damping", self.loose_damping, self.loose_damping >= 1.0, "loose_damping >= 1"),
+            ("expansion", expansion, (1.0..=10.0).contains(&expansion), "1 <= expansion <= 10"),
+            ("relax_energy", self.relax_energy, self.relax_energy > 0.0, "relax_energy > 0"),
+        ];
+        for (key, value, ok, allowed) in ranges {
+            if !(ok && value.is_finite()) {
+                return Err(KeyError::range(key, value, allowed));
+            }
+        }
+        if let Some(a) = self.agitation.filter(|a| !(a.is_finite() && *a >= 0.0)) {
+            return Err(KeyError::range("agitation", a, "agitation >= 0 m/s"));
+        }
+        if let Some(d) = self
+            .construction_damping
+            .filter(|d| !(d.is_finite() && *d >= 0.0))
+        {
+            return Err(KeyError::range("construction_damping", d, "construction_damping >= 0 1/s"));
+        }
+        if let Some(m) = self.wall_mass {
+            if !(m.is_finite() && m > 0.0) {
+                return Err(KeyError::range("wall_mass", m, "wall_mass > 0 kg"));
+            }
+        }
+        Ok(())
+    }
+
+    /// The engine's box for this preparation.
+    pub fn engine_box(&self, common: &Common) -> PreparationBox {
+        let n = (self.nx * self.ny) as f64;
+        let mean_mass = common.material.density * common.material.thickness * self.cell * self.cell;
+        let expansion = self.expansion.unwrap_or(if self.random_rotation {
+            DEFAULT_EXPANSION * self.lambda.sqrt()
+        } else {
+            DEFAULT_EXPANSION
+        });
+        PreparationBox {
+            nx: self.nx,
+            ny: self.ny,
+            ell: self.cell,
+            disorder: self.disorder,
+            lambda: self.lambda,
+            axis: self.axis,
+            random_rotation: self.random_rotation,
+            seed: self.seed,
+            expansion,
+            wall_mass: self.wall_mass.unwrap_or(n.sqrt() * mean_mass),
+            agitation: self.agitation.unwrap_or(DEFAULT_AGITATION),
+            shuffle: self.shuffle,
+            pressure: GRAVITY_PRESSURE * self.pressure,
+            material: common.material,
+            dt: common.dt,
+            integrator: common.integrator,
+            tangential: common.tangential,
+        }
+    }
+
+    /// The box, refused when the loose protocol's damping is more than the integrator holds.
+    pub fn build_box(&self, common: &Common) -> Result<World, BuildError> {
+        let w = preparation_box(&self.engine_box(common))?;
+        if self.protocol == Density::Loose {
+            let m = w.material();
+            let nu_dt = m.nu_n.max(m.nu_t) * self.loose_damping * w.dt();
+            if nu_dt > MAX_NU_DT {
+                let tc = contact_time(&w);
+                return Err(BuildError::Unstable(format!(
+                    "the loose preparation multiplies the contact damping by loose_damping = {}: ν Δt = {:.3} exceeds {MAX_NU_DT}, which the explicit integrator does not hold (the run would blow up); use numerics.dt_over_tc <= {:.2e} (Δt = {:.3e} s) or a smaller scene.prepare.loose_damping",
+                    self.loose_damping,
+                    nu_dt,
+                    MAX_NU_DT / (m.nu_n.max(m.nu_t) * self.loose_damping * tc),
+                    MAX_NU_DT / (m.nu_n.max(m.nu_t) * self.loose_damping),
+                )));
+            }
+        }
+        Ok(w)
+    }
+
+    /// Prepare the sample in memory: the box, then the protocol step by step until it has
+    /// relaxed (the same steps a `prepare` run takes).
+    pub fn run(&self, common: &Common) -> Result<World, BuildError> {
+        let mut w = self.build_box(common)?;
+        let mut p = Preparation::new(self.clone());
+        while !p.finished(&w) {
+            if w.step_count() >= self.max_steps {
+                return Err(BuildError::NotRelaxed {
+                    steps: self.max_steps,
+                    phase: p.state.phase,
+                });
+            }
+            p.before_step(&mut w);
+            w.step();
+            p.after_step(&w);
+        }
+        Ok(w)
+    }
+
+    /// The prepared sample: from the preparation store when it holds one for these keys,
+    /// otherwise prepared now and stored there (under a lock, so that tests sharing a
+    /// preparation wait for the first instead of repeating it).
+    pub fn prepared(&self, common: &Common, ctx: &BuildContext) -> Result<World, BuildError> {
+        let Some(root) = &ctx.prepared_dir else {
+            return self.run(common);
+        };
+        let dir = root.join(self.key(common));
+        let cache = |reason: String| BuildError::Store {
+            path: dir.clone(),
+            reason,
+        };
+        let _lock = wait_for_lock(&dir).map_err(cache)?;
+        let file = dir.join(crate::checkpoint::file_name(0));
+        if file.exists() {
+            match crate::checkpoint::read(&file) {
+                Ok(saved) => return Ok(saved.world),
+                Err(e) => tracing::warn!("prepared sample unusable, preparing again: {e}"),
+            }
+        }
+        let world = self.run(common)?;
+        let bytes = crate::run_state::encode_world(&world).map_err(|e| cache(e.to_string()))?;
+        crate::checkpoint::write(&dir, 0, &bytes).map_err(|e| cache(e.to_string()))?;
+        std::fs::write(
+            dir.join("prepare.json"),
+            serde_json::to_string_pretty(&(self, common_key(common))).unwrap_or_default(),
+        )
+        .map_err(|e| cache(e.to_string()))?;
+        Ok(world)
+    }
+
+    /// The preparation store's key: a hash of the preparation keys and of everything of the
+    /// material and numerics the preparation reads.
+    pub fn key(&self, common: &Common) -> String {
+        let text = serde_json::to_string(&(self, common_key(common))).unwrap_or_default();
+        format!("{:016x}", polydem_engine::snapshot::fnv1a(text.as_bytes()))
+    }
+}
+
+fn common_key(common: &Common) -> serde_json::Value {
+    serde_json::json!({
+        "material": common.material,
+        "dt": common.dt,
+        "integrator": common.integrator,
+        "tangential": common.tangential,
+    })
+}
+
+/// `prepare.`-prefixed key names for errors of the nested preparation.
+pub fn nested_key(key: &'static str) -> &'static str {
+    match key {
+        "nx" => "prepare.nx",
+        "ny" => "prepare.ny",
+        "cell" => "prepare.cell",
+        "disorder" => "prepare.disorder",
+        "lambda" => "prepare.lambda",
+        "pressure" => "prepare.pressure",
+        "loose_damping" => "prepare.loose_damping",
+        "expansion" => "prepare.expansion",
+        "relax_energy" => "prepare.relax_energy",
+        "wall_mass" => "prepare.wall_mass",
+        "agitation" => "prepare.agitation",
+        "construction_damping" => "prepare.construction_damping",
+        other => other,
+    }
+}
+
+
+/// Take the preparation's lock, waiting while another process prepares the same sample.
+fn wait_for_lock(dir: &Path) -> Result<std::fs::File, String> {
+    loop {
+        match crate::checkpoint::lock_run(dir) {
+            Ok(Some(f)) => return Ok(f),
+            Ok(None) => std::thread::sleep(std::time::Duration::from_millis(200)),
+            Err(e) => return Err(e.to_string()),
+        }
+    }
+}
+
+/// Where the preparation store of a database lives: `jobs/polydem.db` → `jobs/polydem.runs/prepared/`.
+pub fn store_dir(db: &Path) -> PathBuf {
+    let run = crate::checkpoint::run_dir(db, 0);
+    run.with_file_name("prepared")
+}
+
+impl Experiment for PrepareConfig {
+    fn check(&self) -> Result<(), KeyError> {
+        self.check_keys()
+    }
+
+    fn particles(&self) -> usize {
+        self.nx.saturating_mul(self.ny)
+    }
+
+    fn mean_particle_area(&self) -> f64 {
+        self.cell * self.cell
+    }
+
+    fn strain_rate(&self) -> Option<f64> {
+        None
+    }
+
+    fn build(&self, common: &Common, _ctx: &BuildContext) -> Result<World, BuildError> {
+        self.build_box(common)
+    }
+
+    fn protocol(&self) -> Box<dyn Protocol> {
+        Box::new(Preparation::new(self.clone()))
+    }
+
+    fn columns(&self) -> &'static [Quantity] {
+        &COLUMNS
+    }
+
+    fn progress(&self, step: u64, dt: f64) -> String {
+        format!("t = {:.3e} s", step as f64 * dt)
+    }
+}
+
+const COLUMNS: [Quantity; 30] = [
+    Quantity::Time,
+    Quantity::Phase,
+    Quantity::KineticEnergy,
+    Quantity::RotationalEnergy,
+    Quantity::StoredEnergy,
+    Quantity::Contacts,
+    Quantity::SlidingFraction,
+    Quantity::Coordination,
+    Quantity::FabricXx,
+    Quantity::FabricYy,
+    Quantity::FabricXy,
+    Quantity::FabricAngle,
+    Quantity::InertiaXx,
+    Quantity::InertiaYy,
+    Quantity::InertiaXy,
+    Quantity::InertiaAngle,
+    Quantity::StressXx,
+    Quantity::StressYy,
+    Quantity::StressXy,
+    Quantity::StressAngle,
+    Quantity::ViscousMeanStress,
+    Quantity::Volume,
+    Quantity::VoidRatio,
+    Quantity::RotationMean,
+    Quantity::RotationAbsMean,
+    Quantity::Sigma1,
+    Quantity::Sigma2,
+    Quantity::MeanStress,
+    Quantity::DeviatoricStress,
+    Quantity::SinPhi,
+];
+
+/// The contact parameters the construction changes, as the test uses them.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+struct TestMaterial {
+    mu: f64,
+    nu_n: f64,
+    nu_t: f64,
+    nu_b: f64,
+}
+
+/// The preparation's state: its phase and the material to restore.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+struct PrepState {
+    /// 0 gravity, 1 compression, 2 relaxation, 3 done.
+    phase: u8,
+    /// The test's material, saved when the construction material was set (`None` before).
+    test_material: Option<TestMaterial>,
+}
+
+/// The preparation protocol (Sec. 2.4.2).
+#[derive(Debug, Clone)]
+pub struct Preparation {
+    cfg: PrepareConfig,
+    state: PrepState,
+}
+
+/// The four walls' stresses (N/m): bottom, top, left, right, each its load over the
+/// separation of the other pair.
+pub fn wall_stresses(w: &World) -> [f64; 4] {
+    let walls = w.walls();
+    let width = separation(&walls[BOX_LEFT], &walls[BOX_RIGHT]);
+    let height = separation(&walls[BOX_BOTTOM], &walls[BOX_TOP]);
+    [
+        walls[BOX_BOTTOM].load() / width,
+        walls[BOX_TOP].load() / width,
+        walls[BOX_LEFT].load() / height,
+        walls[BOX_RIGHT].load() / height,
+    ]
+}
+
+/// The box's area between the walls (m²).
+pub fn box_volume(w: &World) -> f64 {
+    let walls = w.walls();
+    separation(&walls[BOX_LEFT], &walls[BOX_RIGHT]) * separation(&walls[BOX_BOTTOM], &walls[BOX_TOP])
+}
+
+/// Boundary stresses σ₁ (vertical, the thesis's axial direction) and σ₂ (lateral) of a box,
+/// and the invariants the thesis plots from them: p′, q, sin φ (Sec. 3.1).
+pub fn set_boundary_stresses(w: &World, row: &mut Sample) {
+    let s = wall_stresses(w);
+    let s1 = 0.5 * (s[0] + s[1]);
+    let s2 = 0.5 * (s[2] + s[3]);
+    let sum = s1 + s2;
+    row.set(Quantity::Sigma1, s1)
+        .set(Quantity::Sigma2, s2)
+        .set(Quantity::MeanStress, 0.5 * sum)
+        .set(Quantity::DeviatoricStress, s1 - s2)
+        .set(Quantity::SinPhi, if sum == 0.0 { 0.0 } else { (s1 - s2) / sum });
+}
+
+impl Preparation {
+    fn new(cfg: PrepareConfig) -> Self {
+        Self {
+            cfg,
+            state: PrepState::default(),
+        }
+    }
+
+    /// Set the construction material and the centripetal field (phase 0).
+    fn start(&mut self, w: &mut World) {
+        let m = *w.material();
+        self.state.test_material = Some(TestMaterial {
+            mu: m.mu,
+            nu_n: m.nu_n,
+            nu_t: m.nu_t,
+            nu_b: m.nu_b,
+        });
+        let construction = self
+            .cfg
+            .construction_damping
+            .unwrap_or_else(|| CONSTRUCTION_DAMPING / contact_time(w));
+        let mm = w.material_mut();
+        match self.cfg.protocol {
+            Density::Dense => mm.mu = 0.0,
+            Density::Loose => {
+                mm.nu_n *= self.cfg.loose_damping;
+                mm.nu_t *= self.cfg.loose_damping;
+            }
+        }
+        mm.nu_b = construction;
+        let b = w.bodies();
+        let total: f64 = (0..b.len()).map(|k| b.mass(k)).sum();
+        let centre = (0..b.len()).fold(Vec2::zeros(), |c, k| c + b.position(k) * b.mass(k)) / total;
+        // The field whose hydrostatic pressure over half the box equals the walls' p₀/10.
+        let walls = w.walls();
+        let half = 0.5
+            * separation(&walls[BOX_LEFT], &walls[BOX_RIGHT])
+                .max(separation(&walls[BOX_BOTTOM], &walls[BOX_TOP]));
+        let rho_2d = total / (0..b.len()).map(|k| b.area(k)).sum::<f64>();
+        let g = GRAVITY_PRESSURE * self.cfg.pressure / (rho_2d * half);
+        let loads = (0..b.len())
+            .map(|k| BodyLoad {
+                body: k as u32,
+                kind: LoadKind::Central {
+                    center: centre,
+                    magnitude: b.mass(k) * g,
+                },
+            })
+            .collect();
+        w.set_loads(loads);
+        // The walls fall with the particles: each is pulled inwards by its own weight M g.
+        for k in 0..4 {
+            if let WallControl::Stress { mass, .. } = w.walls()[k].control() {
+                w.set_wall_control(
+                    k,
+                    WallControl::Stress {
+                        pressure: mass * g,
+                        mass,
+                        length: WallLength::Fixed(1.0),
+                    },
+                );
+            }
+        }
+    }
+
+    /// Every wall pushed with `pressure` acting on the other pair's separation.
+    fn set_wall_pressure(w: &mut World, pressure: f64) {
+        let other = [(BOX_LEFT, BOX_RIGHT), (BOX_LEFT, BOX_RIGHT), (BOX_BOTTOM, BOX_TOP), (BOX_BOTTOM, BOX_TOP)];
+        for (k, (a, b)) in other.into_iter().enumerate() {
+            if let WallControl::Stress { mass, .. } = w.walls()[k].control() {
+                w.set_wall_control(
+                    k,
+                    WallControl::Stress {
+                        pressure,
+                        mass,
+                        length: WallLength::Between(a, b),
+                    },
+                );
+            }
+        }
+    }
+
+    fn relaxed(&self, w: &World) -> bool {
+        let p0 = self.cfg.pressure;
+        let held = wall_stresses(w)
+            .iter()
+            .all(|s| (s - p0).abs() <= STRESS_TOLERANCE * p0);
+        let n = w.bodies().len() as f64;
+        let scale = n * (p0 * self.cfg.cell).powi(2) / w.material().kn;
+        held && kinetic_energy(w).total() < self.cfg.relax_energy * scale
+    }
+}
+
+impl Protocol for Preparation {
+    /// Phase changes are decided here, on the state the previous step left, and made before
+    /// the next step; the step that follows the end of the relaxation is the first with the
+    /// test's material.
+    fn before_step(&mut self, w: &mut World) {
+        if self.state.test_material.is_none() {
+            self.start(w);
+        }
+        let p0 = self.cfg.pressure;
+        match self.state.phase {
+            0 if w.walls().iter().all(|wall| wall.load() > 0.0) => {
+                w.set_loads(Vec::new());
+                Self::set_wall_pressure(w, p0);
+                self.state.phase = 1;
+            }
+            1 => {
+                let s = wall_stresses(w);
+                if s.iter().sum::<f64>() / 4.0 >= (1.0 - STRESS_TOLERANCE) * p0 {
+                    self.state.phase = 2;
+                }
+            }
+            2 if w.step_count() % CHECK_EVERY == 0 && self.relaxed(w) => {
+                if let Some(m) = self.state.test_material {
+                    let mm = w.material_mut();
+                    mm.mu = m.mu;
+                    mm.nu_n = m.nu_n;
+                    mm.nu_t = m.nu_t;
+                    mm.nu_b = m.nu_b;
+                }
+                self.state.phase = 3;
+            }
+            _ => {}
+        }
+    }
+
+    fn finished(&self, _w: &World) -> bool {
+        self.state.phase >= 3
+    }
+
+    fn sample(&self, w: &World) -> Sample {
+        let mut row = Sample::at(w.step_count());
+        row.set(Quantity::Time, w.time())
+            .set(Quantity::Phase, f64::from(self.state.phase));
+        measure(w, box_volume(w), &[], &mut row);
+        set_boundary_stresses(w, &mut row);
+        row
+    }
+
+    fn save(&self) -> Result<Vec<u8>, StateError> {
+        encode_part(&self.state)
+    }
+
+    fn restore(&mut self, bytes: &[u8]) -> Result<(), StateError> {
+        self.state = decode_part(bytes)?;
+        Ok(())
+    }
+}
+
