@@ -5,7 +5,7 @@
 //! optionally turned at random (HR, VR), is expanded about its centre inside four frictionless
 //! stress-controlled walls, then:
 //! 0. *gravity*: a centripetal field of constant magnitude g pulls every particle, and every
-//!    wall, towards the centre of mass, until every wall carries the packing; particles near
+//!    wall, towards the centre of mass, until every wall has touched the packing; particles near
 //!    the centre arrive first, so the tiling does not close again (g is set so that its
 //!    hydrostatic pressure over half the box is p₀/10);
 //! 1. *compression*: the field is switched off and the walls push with p₀, until their mean
@@ -14,7 +14,8 @@
 //!    many times the elastic energy of a contact carrying p₀ ℓ, per particle) and every wall
 //!    holds p₀ within 1 %.
 //!
-//! Dense samples are built with μ = 0, loose ones with the contact damping ×100; a weak
+//! Dense samples are built with μ = 0, loose ones with friction and the contact damping ×3
+//! (the thesis's ×100 is not stable with an explicit integrator, see `loose_damping`); a weak
 //! background damping (0.01/t_c) acts while building, so that caged grains come to rest. All
 //! three are restored to the test's values when the preparation ends.
 //!
@@ -50,7 +51,7 @@ pub enum Density {
     /// μ = 0 during construction.
     #[default]
     Dense,
-    /// Contact damping ×`loose_damping` (default 100) during construction.
+    /// Friction on and contact damping ×`loose_damping` (default 3) during construction.
     Loose,
 }
 
@@ -85,7 +86,11 @@ pub struct PrepareConfig {
     /// "dense" (μ = 0 while building) or "loose" (damping ×`loose_damping`).
     #[serde(default)]
     pub protocol: Density,
-    /// Factor of the contact damping while a loose sample is built.
+    /// Factor of the contact damping while a loose sample is built (with friction on). The
+    /// thesis uses 100; an explicit integrator does not hold that in a compressed packing at
+    /// any practical Δt (see `MAX_NU_DT`), so the default is 3, which with friction during the
+    /// construction already gives e ≈ 0.33 against 0.18 for the dense protocol (10 × 10, p₀ =
+    /// 64 kN/m).
     #[serde(default = "default_loose_damping")]
     pub loose_damping: f64,
     /// Factor by which the centroids are moved apart before the compaction; default 2
@@ -130,7 +135,7 @@ fn default_axis() -> StretchAxis {
     StretchAxis::H
 }
 fn default_loose_damping() -> f64 {
-    100.0
+    3.0
 }
 fn default_relax() -> f64 {
     1.0e-3
@@ -150,8 +155,10 @@ const DEFAULT_AGITATION: f64 = 0.0;
 const DEFAULT_EXPANSION: f64 = 2.0;
 /// Default construction damping, in units of 1/t_c.
 const CONSTRUCTION_DAMPING: f64 = 0.01;
-/// Largest ν Δt the explicit integrators hold for the construction damping of a loose sample.
-const MAX_NU_DT: f64 = 0.5;
+/// Largest ν Δt of the construction damping of a loose sample: measured on a 10 × 10 sample at
+/// p₀ = 64 kN/m (k_n = 1.6·10⁸ N/m, ε_n = 0.8, Gear): stable at 0.013, E_k grows without
+/// bound at 0.045, blows up at 0.067.
+const MAX_NU_DT: f64 = 0.02;
 /// Steps between relaxation checks.
 const CHECK_EVERY: u64 = 50;
 /// Gravity-phase wall pressure as a fraction of p₀.
@@ -244,15 +251,16 @@ impl PrepareConfig {
         let w = preparation_box(&self.engine_box(common))?;
         if self.protocol == Density::Loose {
             let m = w.material();
-            let nu_dt = m.nu_n.max(m.nu_t) * self.loose_damping * w.dt();
+            let nu = m.nu_n.max(m.nu_t) * self.loose_damping;
+            let nu_dt = nu * w.dt();
             if nu_dt > MAX_NU_DT {
                 let tc = contact_time(&w);
                 return Err(BuildError::Unstable(format!(
-                    "the loose preparation multiplies the contact damping by loose_damping = {}: ν Δt = {:.3} exceeds {MAX_NU_DT}, which the explicit integrator does not hold (the run would blow up); use numerics.dt_over_tc <= {:.2e} (Δt = {:.3e} s) or a smaller scene.prepare.loose_damping",
+                    "the loose preparation multiplies the contact damping by loose_damping = {}: ν Δt = {:.3} exceeds {MAX_NU_DT}, above which the explicit integrator was measured to gain energy or blow up in a compressed packing; use numerics.dt_over_tc <= {:.2e} (Δt = {:.3e} s) or a smaller scene.prepare.loose_damping",
                     self.loose_damping,
                     nu_dt,
-                    MAX_NU_DT / (m.nu_n.max(m.nu_t) * self.loose_damping * tc),
-                    MAX_NU_DT / (m.nu_n.max(m.nu_t) * self.loose_damping),
+                    MAX_NU_DT / (nu * tc),
+                    MAX_NU_DT / nu,
                 )));
             }
         }
@@ -444,6 +452,8 @@ struct TestMaterial {
 struct PrepState {
     /// 0 gravity, 1 compression, 2 relaxation, 3 done.
     phase: u8,
+    /// Walls that have touched the packing (bit k for wall k).
+    touched: u8,
     /// The test's material, saved when the construction material was set (`None` before).
     test_material: Option<TestMaterial>,
 }
@@ -591,8 +601,13 @@ impl Protocol for Preparation {
             self.start(w);
         }
         let p0 = self.cfg.pressure;
+        for (k, wall) in w.walls().iter().enumerate() {
+            if wall.load() > 0.0 {
+                self.state.touched |= 1 << k;
+            }
+        }
         match self.state.phase {
-            0 if w.walls().iter().all(|wall| wall.load() > 0.0) => {
+            0 if self.state.touched == 0b1111 => {
                 w.set_loads(Vec::new());
                 Self::set_wall_pressure(w, p0);
                 self.state.phase = 1;
