@@ -33,7 +33,8 @@ pub enum Command {
     Status(StatusArgs),
     /// Run read-only SQL against the database.
     Query(QueryArgs),
-    /// Statistics of the avalanche catalogue (Gutenberg–Richter, Omori), per run and pooled.
+    /// Statistics of the avalanche catalogue (Gutenberg–Richter, Omori, failure probability) and
+    /// of packings (critical state, Mohr–Coulomb), per run and pooled.
     Analyze(AnalyzeArgs),
     /// Internal: run one run of the database as a worker process (started by the scheduler).
     #[command(hide = true)]
@@ -308,7 +309,8 @@ pub struct AnalyzeArgs {
     pub analysis: Analysis,
 }
 
-/// The analyses of the avalanche catalogue.
+/// The analyses: of the avalanche catalogue (selection over the `catalogue` view) and of packing
+/// runs (selection over the `packing_runs` view).
 #[derive(Debug, Subcommand)]
 pub enum Analysis {
     /// Distribution of the released energy E_r: maximum-likelihood power law (α ± se, x_min by
@@ -320,15 +322,47 @@ pub enum Analysis {
     /// P(A_E | Δτ/Δγ) and P(A_E | F_s/F_n) by Bayes (Eq. 5.4) on strain increments, with the
     /// fitted logarithmic decay q (Sec. 5.6).
     FailureProbability(FailureArgs),
+    /// Steady (critical) state of each run: e, p′, q, sin φ, Z and deviatoric fabric with their
+    /// standard deviations; across the runs the critical state line e = e_ref exp(−n p′/p′_ref)
+    /// (Eq. 3.6) and M = q/p′ = 2 sin φ_cs (Eq. 3.7) (Sec. 3.3.1).
+    CriticalState(CriticalStateArgs),
+    /// Peak state of each run, the Mohr–Coulomb envelope (φ_peak, cohesion c) of each friction
+    /// μ over its confining pressures, and φ_peak = a φ_micro^b + d across μ (Sec. 3.3.3,
+    /// Fig. 3.15).
+    MohrCoulomb(MohrCoulombArgs),
 }
 
 impl Analysis {
-    /// The selection options.
-    pub fn select(&self) -> &SelectArgs {
+    /// The database.
+    pub fn db(&self) -> &PathBuf {
         match self {
-            Analysis::GutenbergRichter(a) => &a.select,
-            Analysis::Omori(a) => &a.select,
-            Analysis::FailureProbability(a) => &a.select,
+            Analysis::GutenbergRichter(a) => &a.select.db,
+            Analysis::Omori(a) => &a.select.db,
+            Analysis::FailureProbability(a) => &a.select.db,
+            Analysis::CriticalState(a) => &a.select.db,
+            Analysis::MohrCoulomb(a) => &a.select.db,
+        }
+    }
+
+    /// The `--where` condition, if given.
+    pub fn condition(&self) -> Option<&str> {
+        match self {
+            Analysis::GutenbergRichter(a) => a.select.r#where.as_deref(),
+            Analysis::Omori(a) => a.select.r#where.as_deref(),
+            Analysis::FailureProbability(a) => a.select.r#where.as_deref(),
+            Analysis::CriticalState(a) => a.select.r#where.as_deref(),
+            Analysis::MohrCoulomb(a) => a.select.r#where.as_deref(),
+        }
+    }
+
+    /// The output format.
+    pub fn format(&self) -> QueryFormat {
+        match self {
+            Analysis::GutenbergRichter(a) => a.select.format,
+            Analysis::Omori(a) => a.select.format,
+            Analysis::FailureProbability(a) => a.select.format,
+            Analysis::CriticalState(a) => a.select.format,
+            Analysis::MohrCoulomb(a) => a.select.format,
         }
     }
 
@@ -338,6 +372,8 @@ impl Analysis {
             Analysis::GutenbergRichter(_) => "gutenberg-richter",
             Analysis::Omori(_) => "omori",
             Analysis::FailureProbability(_) => "failure-probability",
+            Analysis::CriticalState(_) => "critical-state",
+            Analysis::MohrCoulomb(_) => "mohr-coulomb",
         }
     }
 }
@@ -391,4 +427,43 @@ pub struct FailureArgs {
     /// Equal-width bins of the stiffness and of F_s/F_n.
     #[arg(long, default_value_t = 12)]
     pub bins: usize,
+}
+
+/// Which packing runs an analysis reads, and how it prints.
+#[derive(Debug, clap::Args)]
+pub struct PackingSelectArgs {
+    /// Database.
+    #[arg(long, env = "POLYDEM_DB", default_value = DEFAULT_DB)]
+    pub db: PathBuf,
+    /// SQL condition over the columns of the `packing_runs` view (run_id, job_id, job, kind, p0,
+    /// p0_source, mu, lambda, protocol, seed, status), e.g. "mu = 0.5 AND protocol = 'dense'"
+    /// (evaluated read-only).
+    #[arg(long = "where", value_name = "SQL")]
+    pub r#where: Option<String>,
+    /// Output format.
+    #[arg(long, value_enum, default_value_t = QueryFormat::Table)]
+    pub format: QueryFormat,
+}
+
+/// `polydem analyze critical-state`
+#[derive(Debug, clap::Args)]
+pub struct CriticalStateArgs {
+    /// Runs and output.
+    #[command(flatten)]
+    pub select: PackingSelectArgs,
+    /// Largest drift (and offset from the final window's mean) of e and sin φ within a window of
+    /// the steady state, in units of their fluctuation about the window's fitted line.
+    #[arg(long, default_value_t = 2.0)]
+    pub tolerance: f64,
+    /// Strain span W of the windows, and the shortest steady state.
+    #[arg(long, value_name = "W", default_value_t = 0.05)]
+    pub window: f64,
+}
+
+/// `polydem analyze mohr-coulomb`
+#[derive(Debug, clap::Args)]
+pub struct MohrCoulombArgs {
+    /// Runs and output.
+    #[command(flatten)]
+    pub select: PackingSelectArgs,
 }
