@@ -75,32 +75,36 @@ impl Experiment for Biaxial {
             message: e.message,
         })?;
         match self.control {
-            Control::Strain => match self.strain_rate {
-                Some(r) if r.is_finite() && r > 0.0 => {}
-                Some(r) => {
-                    return Err(KeyError::range(
-                        "strain_rate",
-                        r,
-                        "strain_rate > 0 1/s (the axial strain rate)",
-                    ))
-                }
-                None => {
-                    return Err(KeyError {
+            Control::Strain => {
+                match self.strain_rate {
+                    Some(r) if r.is_finite() && r > 0.0 => {}
+                    Some(r) => {
+                        return Err(KeyError::range(
+                            "strain_rate",
+                            r,
+                            "strain_rate > 0 1/s (the axial strain rate)",
+                        ))
+                    }
+                    None => return Err(KeyError {
                         key: "strain_rate",
-                        message: "missing: a strain-controlled test needs the axial strain rate ε̇₁ (1/s)".into(),
-                    })
+                        message:
+                            "missing: a strain-controlled test needs the axial strain rate ε̇₁ (1/s)"
+                                .into(),
+                    }),
                 }
-            },
-            Control::Stress => match self.delta_sigma {
-                Some(d) if d.is_finite() && d > 0.0 => {}
-                Some(d) => return Err(KeyError::range("delta_sigma", d, "delta_sigma > 0")),
-                None => {
-                    return Err(KeyError {
+            }
+            Control::Stress => {
+                match self.delta_sigma {
+                    Some(d) if d.is_finite() && d > 0.0 => {}
+                    Some(d) => return Err(KeyError::range("delta_sigma", d, "delta_sigma > 0")),
+                    None => return Err(KeyError {
                         key: "delta_sigma",
-                        message: "missing: a stress-controlled test needs Δσ of σ₁ = p₀ (1 + Δσ f(t))".into(),
-                    })
+                        message:
+                            "missing: a stress-controlled test needs Δσ of σ₁ = p₀ (1 + Δσ f(t))"
+                                .into(),
+                    }),
                 }
-            },
+            }
         }
         if !(self.period.is_finite() && self.period > 0.0) {
             return Err(KeyError::range("period", self.period, "period > 0"));
@@ -175,7 +179,6 @@ impl Experiment for Biaxial {
         }
     }
 }
-
 
 const COLUMNS: [Quantity; 33] = [
     Quantity::Time,

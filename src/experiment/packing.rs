@@ -95,13 +95,7 @@ fn rotations(w: &World, reference: &[f64]) -> (f64, f64) {
 /// distributions of rotations (PDF on [−π, π)), of contact normal and branch vector
 /// directions (polar, both senses, on [0°, 360°)) and of particle orientations θᵖ (on
 /// [0°, 180°)).
-pub fn snapshot(
-    w: &World,
-    reference: &[f64],
-    strain: Option<f64>,
-    layers: u32,
-    out: &mut Tables,
-) {
+pub fn snapshot(w: &World, reference: &[f64], strain: Option<f64>, layers: u32, out: &mut Tables) {
     let step = w.step_count();
     let b = w.bodies();
     let free: Vec<usize> = (0..b.len()).filter(|&k| !b.is_driven(k)).collect();

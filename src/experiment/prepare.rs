@@ -35,7 +35,9 @@ use polydem_engine::boundary::wall::separation;
 use polydem_engine::boundary::{BodyLoad, LoadKind, WallControl, WallLength};
 use polydem_engine::math::Vec2;
 use polydem_engine::measure::kinetic_energy;
-use polydem_engine::scene::{preparation_box, PreparationBox, BOX_BOTTOM, BOX_LEFT, BOX_RIGHT, BOX_TOP};
+use polydem_engine::scene::{
+    preparation_box, PreparationBox, BOX_BOTTOM, BOX_LEFT, BOX_RIGHT, BOX_TOP,
+};
 use polydem_engine::tessellation::StretchAxis;
 use polydem_engine::World;
 use serde::{Deserialize, Serialize};
@@ -186,13 +188,48 @@ impl PrepareConfig {
         }
         let expansion = self.expansion.unwrap_or(DEFAULT_EXPANSION);
         let ranges: [(&'static str, f64, bool, &str); 7] = [
-            ("cell", self.cell, self.cell > 0.0 && self.cell <= 10.0, "0 < cell <= 10 m (the thesis uses 0.01)"),
-            ("disorder", self.disorder, (0.0..=1.0).contains(&self.disorder), "0 <= disorder <= 1 (a/ℓ)"),
-            ("lambda", self.lambda, (1.0..=10.0).contains(&self.lambda), "1 <= lambda <= 10 (the thesis uses up to 4)"),
-            ("pressure", self.pressure, self.pressure > 0.0, "pressure > 0 N/m (the thesis uses 16e3 to 320e3)"),
-            ("loose_damping", self.loose_damping, self.loose_damping >= 1.0, "loose_damping >= 1"),
-            ("expansion", expansion, (1.0..=10.0).contains(&expansion), "1 <= expansion <= 10"),
-            ("relax_energy", self.relax_energy, self.relax_energy > 0.0, "relax_energy > 0"),
+            (
+                "cell",
+                self.cell,
+                self.cell > 0.0 && self.cell <= 10.0,
+                "0 < cell <= 10 m (the thesis uses 0.01)",
+            ),
+            (
+                "disorder",
+                self.disorder,
+                (0.0..=1.0).contains(&self.disorder),
+                "0 <= disorder <= 1 (a/ℓ)",
+            ),
+            (
+                "lambda",
+                self.lambda,
+                (1.0..=10.0).contains(&self.lambda),
+                "1 <= lambda <= 10 (the thesis uses up to 4)",
+            ),
+            (
+                "pressure",
+                self.pressure,
+                self.pressure > 0.0,
+                "pressure > 0 N/m (the thesis uses 16e3 to 320e3)",
+            ),
+            (
+                "loose_damping",
+                self.loose_damping,
+                self.loose_damping >= 1.0,
+                "loose_damping >= 1",
+            ),
+            (
+                "expansion",
+                expansion,
+                (1.0..=10.0).contains(&expansion),
+                "1 <= expansion <= 10",
+            ),
+            (
+                "relax_energy",
+                self.relax_energy,
+                self.relax_energy > 0.0,
+                "relax_energy > 0",
+            ),
         ];
         for (key, value, ok, allowed) in ranges {
             if !(ok && value.is_finite()) {
@@ -206,7 +243,11 @@ impl PrepareConfig {
             .construction_damping
             .filter(|d| !(d.is_finite() && *d >= 0.0))
         {
-            return Err(KeyError::range("construction_damping", d, "construction_damping >= 0 1/s"));
+            return Err(KeyError::range(
+                "construction_damping",
+                d,
+                "construction_damping >= 0 1/s",
+            ));
         }
         if let Some(m) = self.wall_mass {
             if !(m.is_finite() && m > 0.0) {
@@ -353,7 +394,6 @@ pub fn nested_key(key: &'static str) -> &'static str {
     }
 }
 
-
 /// Take the preparation's lock, waiting while another process prepares the same sample.
 fn wait_for_lock(dir: &Path) -> Result<std::fs::File, String> {
     loop {
@@ -482,7 +522,8 @@ pub fn wall_stresses(w: &World) -> [f64; 4] {
 /// The box's area between the walls (m²).
 pub fn box_volume(w: &World) -> f64 {
     let walls = w.walls();
-    separation(&walls[BOX_LEFT], &walls[BOX_RIGHT]) * separation(&walls[BOX_BOTTOM], &walls[BOX_TOP])
+    separation(&walls[BOX_LEFT], &walls[BOX_RIGHT])
+        * separation(&walls[BOX_BOTTOM], &walls[BOX_TOP])
 }
 
 /// Boundary stresses σ₁ (vertical, the thesis's axial direction) and σ₂ (lateral) of a box,
@@ -496,7 +537,10 @@ pub fn set_boundary_stresses(w: &World, row: &mut Sample) {
         .set(Quantity::Sigma2, s2)
         .set(Quantity::MeanStress, 0.5 * sum)
         .set(Quantity::DeviatoricStress, s1 - s2)
-        .set(Quantity::SinPhi, if sum == 0.0 { 0.0 } else { (s1 - s2) / sum });
+        .set(
+            Quantity::SinPhi,
+            if sum == 0.0 { 0.0 } else { (s1 - s2) / sum },
+        );
 }
 
 impl Preparation {
@@ -566,7 +610,12 @@ impl Preparation {
 
     /// Every wall pushed with `pressure` acting on the other pair's separation.
     fn set_wall_pressure(w: &mut World, pressure: f64) {
-        let other = [(BOX_LEFT, BOX_RIGHT), (BOX_LEFT, BOX_RIGHT), (BOX_BOTTOM, BOX_TOP), (BOX_BOTTOM, BOX_TOP)];
+        let other = [
+            (BOX_LEFT, BOX_RIGHT),
+            (BOX_LEFT, BOX_RIGHT),
+            (BOX_BOTTOM, BOX_TOP),
+            (BOX_BOTTOM, BOX_TOP),
+        ];
         for (k, (a, b)) in other.into_iter().enumerate() {
             if let WallControl::Stress { mass, .. } = w.walls()[k].control() {
                 w.set_wall_control(
@@ -654,4 +703,3 @@ impl Protocol for Preparation {
         Ok(())
     }
 }
-

@@ -591,7 +591,11 @@ pub fn preparation_box(cfg: &PreparationBox) -> Result<World, SceneError> {
         return Err(out_of_range("expansion", cfg.expansion, "expansion >= 1"));
     }
     if !(cfg.agitation.is_finite() && cfg.agitation >= 0.0) {
-        return Err(out_of_range("agitation", cfg.agitation, "agitation >= 0 m/s"));
+        return Err(out_of_range(
+            "agitation",
+            cfg.agitation,
+            "agitation >= 0 m/s",
+        ));
     }
     for (name, v) in [("wall_mass", cfg.wall_mass), ("pressure", cfg.pressure)] {
         if !(v.is_finite() && v > 0.0) {
