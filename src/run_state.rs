@@ -188,6 +188,11 @@ impl RunState {
         self.protocol.drain_tables()
     }
 
+    /// The experiment's strain measure now, if it has one.
+    pub fn strain(&self) -> Option<f64> {
+        self.protocol.strain(&self.world)
+    }
+
     /// Whether the experiment has reached its own end.
     pub fn finished(&self) -> bool {
         self.protocol.finished(&self.world)
