@@ -1,0 +1,277 @@
+//! The packing experiments through the runner: tests of one sweep share one prepared sample,
+//! a `prepare` run ends at exactly that sample, snapshot tables are committed exactly once
+//! across a kill and a resume, and bad preparation keys are refused with their place.
+
+mod common;
+
+use common::*;
+use std::path::Path;
+use std::time::Duration;
+
+const BIAXIAL: &str = r#"
+[job]
+description = "biaxial, tiny"
+
+[scene]
+kind = "biaxial"
+control = "strain"
+strain_rate = 20.0
+snapshots = [0.004, 0.012]
+layers = 3
+
+[scene.prepare]
+nx = 6
+ny = 6
+pressure = 64.0e3
+protocol = "dense"
+seed = 3
+
+[material]
+kn = 1.6e8
+kt_over_kn = 0.33
+mu = 0.5
+eps_n = 0.8
+eps_t = 0.88
+density = 1000.0
+thickness = 0.01
+
+[numerics]
+dt_over_tc = 0.01
+
+[run]
+strain = 0.016
+sample_every = 500
+checkpoint_every = 1000
+
+[sweep]
+"scene.strain_rate" = [20.0, 30.0]
+"#;
+
+fn write_job(dir: &Path, name: &str, text: &str) -> std::path::PathBuf {
+    let path = dir.join(format!("{name}.toml"));
+    std::fs::write(&path, text).expect("write job");
+    path
+}
+
+fn run_job(job: &Path, db: &Path) -> std::process::Command {
+    let mut c = polydem();
+    c.arg("run")
+        .arg(job)
+        .arg("--db")
+        .arg(db)
+        .arg("--workers")
+        .arg("2")
+        .arg("--yes");
+    c
+}
+
+/// Everything a run committed, as text: samples and both snapshot tables.
+fn output(db: &Path) -> String {
+    [
+        "SELECT * FROM samples ORDER BY run_id, step",
+        "SELECT * FROM profiles ORDER BY run_id, step, name, bin",
+        "SELECT * FROM distributions ORDER BY run_id, step, name, bin",
+    ]
+    .iter()
+    .map(|sql| query(db, sql))
+    .collect::<Vec<_>>()
+    .join("\n")
+}
+
+fn prepared(db: &Path) -> Vec<std::path::PathBuf> {
+    let dir = polydem::experiment::prepare::store_dir(db);
+    let mut v: Vec<_> = std::fs::read_dir(&dir)
+        .map(|d| d.flatten().map(|e| e.path()).collect())
+        .unwrap_or_default();
+    v.sort();
+    v
+}
+
+#[test]
+fn a_sweep_shares_one_preparation_and_resumes_identically() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let job = write_job(dir.path(), "biaxial", BIAXIAL);
+    let reference = dir.path().join("reference.db");
+    ok(run_job(&job, &reference));
+    let st = statuses(&reference);
+    assert!(st.iter().all(|(_, s, _)| s == "done"), "{st:?}");
+    // Two tests, one preparation.
+    let stored = prepared(&reference);
+    assert_eq!(stored.len(), 1, "{stored:?}");
+    // Each test starts from the same prepared sample: the same e and Z at step 0.
+    let starts = query(
+        &reference,
+        "SELECT void_ratio, coordination, fabric_xx FROM samples WHERE step = 0 ORDER BY run_id",
+    );
+    let rows: Vec<&str> = starts.lines().skip(1).collect();
+    assert_eq!(rows.len(), 2);
+    assert_eq!(rows[0], rows[1], "both tests start from one sample");
+    // Two snapshots per run, each with 3 layers × 3 profiles and 40 + 36 + 36 + 18 bins.
+    assert_eq!(
+        count(&reference, "SELECT count(*) FROM profiles"),
+        2 * 2 * 9
+    );
+    assert_eq!(
+        count(&reference, "SELECT count(*) FROM distributions"),
+        2 * 2 * 130
+    );
+    assert_eq!(
+        count(
+            &reference,
+            "SELECT count(*) FROM (SELECT run_id, step, name, sum(value * (hi - lo)) AS area \
+             FROM distributions GROUP BY run_id, step, name HAVING abs(area - 1) > 1e-9)"
+        ),
+        0,
+        "every distribution integrates to 1"
+    );
+    let want = output(&reference);
+
+    // Killed (SIGKILL of the workers, then of the scheduler) and resumed: identical rows,
+    // each snapshot once.
+    let db = dir.path().join("killed.db");
+    let mut child = background(run_job(&job, &db));
+    assert!(wait_for_progress(&db, &mut child, Duration::from_secs(120)));
+    while count(&db, "SELECT count(*) FROM checkpoints") < 2
+        && child.try_wait().ok().flatten().is_none()
+    {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    for pid in children(child.id()) {
+        signal(pid, nix::sys::signal::Signal::SIGKILL);
+    }
+    signal(child.id(), nix::sys::signal::Signal::SIGKILL);
+    let _ = child.wait();
+    ok(run_job(&job, &db));
+    assert_eq!(output(&db), want, "rows differ after a kill and a resume");
+    assert_eq!(final_states(&db), final_states(&reference));
+}
+
+#[test]
+fn a_prepare_run_ends_at_the_sample_the_tests_start_from() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let job = write_job(dir.path(), "biaxial", BIAXIAL);
+    let db = dir.path().join("p.db");
+    ok(run_job(&job, &db));
+    let prepare = BIAXIAL
+        .replace("kind = \"biaxial\"\ncontrol = \"strain\"\nstrain_rate = 20.0\nsnapshots = [0.004, 0.012]\nlayers = 3\n\n[scene.prepare]\n", "kind = \"prepare\"\n")
+        .replace("strain = 0.016", "steps = 2000000")
+        .replace("\"scene.strain_rate\" = [20.0, 30.0]", "");
+    assert!(prepare.contains("kind = \"prepare\"\nnx = 6"), "{prepare}");
+    let pjob = write_job(dir.path(), "prepare", &prepare);
+    ok(run_job(&pjob, &db));
+    // The prepare run ends by itself once relaxed, long before its step budget.
+    let (status, step, total) = {
+        let q = query(
+            &db,
+            "SELECT status, step, total_steps FROM runs WHERE json_extract(params, '$.scene.kind') = 'prepare'",
+        );
+        let l: Vec<String> = q
+            .lines()
+            .nth(1)
+            .expect("row")
+            .split(',')
+            .map(String::from)
+            .collect();
+        (
+            l[0].clone(),
+            l[1].parse::<u64>().expect("step"),
+            l[2].parse::<u64>().expect("total"),
+        )
+    };
+    assert_eq!(status, "done");
+    assert!(step < total, "ended at {step} of {total}");
+    assert_eq!(
+        query(&db, "SELECT phase FROM samples s JOIN runs r ON r.id = s.run_id WHERE json_extract(r.params, '$.scene.kind') = 'prepare' ORDER BY s.step DESC LIMIT 1").lines().nth(1),
+        Some("3")
+    );
+    // Its final state is the stored sample, bitwise.
+    let stored = prepared(&db);
+    assert_eq!(stored.len(), 1);
+    let sample = polydem::checkpoint::read(&stored[0].join(polydem::checkpoint::file_name(0)))
+        .expect("stored sample reads")
+        .world;
+    let id: i64 = count(
+        &db,
+        "SELECT id FROM runs WHERE json_extract(params, '$.scene.kind') = 'prepare'",
+    );
+    let last = query(
+        &db,
+        &format!(
+            "SELECT run_id, path FROM checkpoints WHERE run_id = {id} ORDER BY step DESC LIMIT 1"
+        ),
+    );
+    let ckpt = checkpoint_path(&db, last.lines().nth(1).expect("checkpoint"));
+    let ended = polydem::checkpoint::read(&ckpt)
+        .expect("final checkpoint")
+        .world;
+    assert_eq!(
+        polydem_engine::snapshot::state_hash(&ended).expect("hash"),
+        polydem_engine::snapshot::state_hash(&sample).expect("hash"),
+        "the prepare run and the tests' stored sample differ"
+    );
+    // And the tests' first row has the e the preparation ended with.
+    let e_prepared = query(
+        &db,
+        &format!("SELECT void_ratio FROM samples WHERE run_id = {id} ORDER BY step DESC LIMIT 1"),
+    );
+    let e_test = query(
+        &db,
+        "SELECT void_ratio FROM samples WHERE run_id = 1 AND step = 0",
+    );
+    assert_eq!(e_prepared.lines().nth(1), e_test.lines().nth(1));
+}
+
+#[test]
+fn bad_preparation_keys_are_refused_with_their_place() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    for (from, to, expect) in [
+        (
+            "pressure = 64.0e3",
+            "pressure = -5.0",
+            vec!["scene.prepare.pressure", "pressure > 0"],
+        ),
+        (
+            "strain_rate = 20.0\n",
+            "",
+            vec!["scene.strain_rate", "missing"],
+        ),
+        (
+            "protocol = \"dense\"",
+            "protocol = \"medium\"",
+            vec!["medium"],
+        ),
+    ] {
+        let text = BIAXIAL
+            .replace(from, to)
+            .replace("\"scene.strain_rate\" = [20.0, 30.0]", "");
+        let job = write_job(dir.path(), "bad", &text);
+        let db = dir.path().join("bad.db");
+        let out = output_of(run_job(&job, &db));
+        assert!(!out.status.success(), "{from} -> {to} accepted");
+        let err = String::from_utf8_lossy(&out.stderr);
+        for e in &expect {
+            assert!(err.contains(e), "{from} -> {to}: {e:?} not in {err}");
+        }
+        assert!(!db.exists() || count(&db, "SELECT count(*) FROM runs") == 0);
+    }
+    // A loose preparation whose damping the integrator does not hold fails with the Δt to use.
+    let text = BIAXIAL
+        .replace(
+            "protocol = \"dense\"",
+            "protocol = \"loose\"\nloose_damping = 100.0",
+        )
+        .replace("\"scene.strain_rate\" = [20.0, 30.0]", "");
+    let job = write_job(dir.path(), "unstable", &text);
+    let db = dir.path().join("unstable.db");
+    let out = output_of(run_job(&job, &db));
+    assert!(!out.status.success());
+    let error = query(&db, "SELECT error FROM runs");
+    assert!(
+        error.contains("loose_damping = 100") && error.contains("dt_over_tc <="),
+        "{error}"
+    );
+}
+
+fn output_of(mut c: std::process::Command) -> std::process::Output {
+    c.output().expect("polydem runs")
+}
