@@ -192,8 +192,12 @@ fn work(
             )?;
             last_checkpoint = Instant::now();
             if end {
-                if step < plan.total {
+                if state.finished() {
                     tracing::info!(run = run.id, step, "the experiment reached its end");
+                    spec.scene
+                        .experiment()
+                        .finish(&state.world, &spec.common(), &build_context(store))
+                        .with_context(|| format!("run {}: after its end", run.id))?;
                 }
                 return Ok(Outcome::Done);
             }
@@ -304,11 +308,20 @@ fn restore(
         );
     }
     rt.block_on(store.discard_after(run.id, None))?;
-    let ctx = crate::experiment::BuildContext {
+    RunState::start(
+        experiment,
+        &spec.common(),
+        &build_context(store),
+        observers()?,
+    )
+    .map_err(|e| anyhow::anyhow!("run {}: building the scene: {e}", run.id))
+}
+
+/// Where this database's runs build their worlds: its preparation store.
+fn build_context(store: &Store) -> crate::experiment::BuildContext {
+    crate::experiment::BuildContext {
         prepared_dir: Some(crate::experiment::prepare::store_dir(store.path())),
-    };
-    RunState::start(experiment, &spec.common(), &ctx, observers()?)
-        .map_err(|e| anyhow::anyhow!("run {}: building the scene: {e}", run.id))
+    }
 }
 
 /// Delete checkpoint files (and temporaries) that no committed row names: leftovers of a crash

@@ -209,6 +209,27 @@ fn a_prepare_run_ends_at_the_sample_the_tests_start_from() {
         polydem_engine::snapshot::state_hash(&sample).expect("hash"),
         "the prepare run and the tests' stored sample differ"
     );
+    // A prepare run first: the tests then start from its sample, with the same results.
+    let db2 = dir.path().join("prepare-first.db");
+    ok(run_job(&pjob, &db2));
+    assert_eq!(prepared(&db2).len(), 1, "the prepare run stored its sample");
+    let stored = prepared(&db2)[0].join(polydem::checkpoint::file_name(0));
+    let written = std::fs::metadata(&stored)
+        .and_then(|m| m.modified())
+        .expect("mtime");
+    ok(run_job(&job, &db2));
+    assert_eq!(
+        std::fs::metadata(&stored)
+            .and_then(|m| m.modified())
+            .expect("mtime"),
+        written,
+        "the tests prepared again instead of starting from the prepare run's sample"
+    );
+    let tests = "SELECT s.step, s.void_ratio, s.sin_phi, s.coordination, s.fabric_xx \
+                 FROM samples s JOIN runs r ON r.id = s.run_id \
+                 WHERE json_extract(r.params, '$.scene.kind') = 'biaxial' \
+                 ORDER BY json_extract(r.params, '$.scene.strain_rate'), s.step";
+    assert_eq!(query(&db2, tests), query(&db, tests));
     // And the tests' first row has the e the preparation ended with.
     let e_prepared = query(
         &db,

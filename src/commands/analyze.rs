@@ -629,8 +629,8 @@ async fn load_packing(store: &Store, condition: Option<&str>) -> anyhow::Result<
     let (_, rows) = store.query(&sql).await.map_err(|e| {
         anyhow::anyhow!(
             "--where {condition:?}: {e} (a selection is an SQL condition over the columns of \
-             the packing_runs view: run_id, job_id, job, kind, p0, p0_source, mu, lambda, \
-             protocol, seed, status; e.g. \"mu = 0.5 AND protocol = 'dense'\")"
+             the packing_runs view: run_id, job_id, job, kind, p0, p0_source, mu, lambda, axis, \
+             random_rotation, protocol, seed, status; e.g. \"mu = 0.5 AND protocol = 'dense'\")"
         )
     })?;
     let text = |v: &Value| v.as_str().map(str::to_string);

@@ -115,6 +115,17 @@ pub trait Experiment {
     /// from `ctx`'s store or prepared now, set up for the test with its clock at 0).
     fn build(&self, common: &Common, ctx: &BuildContext) -> Result<World, BuildError>;
 
+    /// After the run's final checkpoint, when its protocol reached its own end: e.g. a
+    /// preparation hands its sample to the tests that start from it.
+    fn finish(
+        &self,
+        _world: &World,
+        _common: &Common,
+        _ctx: &BuildContext,
+    ) -> Result<(), BuildError> {
+        Ok(())
+    }
+
     /// A fresh protocol for this config (its state at step 0; a resumed run restores the saved
     /// state into it).
     fn protocol(&self) -> Box<dyn Protocol>;

@@ -343,19 +343,38 @@ impl PrepareConfig {
         let file = dir.join(crate::checkpoint::file_name(0));
         if file.exists() {
             match crate::checkpoint::read(&file) {
-                Ok(saved) => return Ok(saved.world),
+                Ok(saved) => {
+                    tracing::info!("starting from the prepared sample {}", file.display());
+                    return Ok(saved.world);
+                }
                 Err(e) => tracing::warn!("prepared sample unusable, preparing again: {e}"),
             }
         }
+        tracing::info!(
+            "preparing the sample ({} × {} grains, p₀ = {} N/m, {:?}); it will be kept in {}",
+            self.nx,
+            self.ny,
+            self.pressure,
+            self.protocol,
+            dir.display()
+        );
         let world = self.run(common)?;
-        let bytes = crate::run_state::encode_world(&world).map_err(|e| cache(e.to_string()))?;
-        crate::checkpoint::write(&dir, 0, &bytes).map_err(|e| cache(e.to_string()))?;
-        std::fs::write(
-            dir.join("prepare.json"),
-            serde_json::to_string_pretty(&(self, common_key(common))).unwrap_or_default(),
-        )
-        .map_err(|e| cache(e.to_string()))?;
+        tracing::info!(steps = world.step_count(), "sample prepared");
+        self.store(&dir, &world, common)?;
         Ok(world)
+    }
+
+    /// Keep `world` as the prepared sample in `dir` (the caller holds the lock).
+    fn store(&self, dir: &Path, world: &World, common: &Common) -> Result<(), BuildError> {
+        let cache = |reason: String| BuildError::Store {
+            path: dir.to_owned(),
+            reason,
+        };
+        let bytes = crate::run_state::encode_world(world).map_err(|e| cache(e.to_string()))?;
+        crate::checkpoint::write(dir, 0, &bytes).map_err(|e| cache(e.to_string()))?;
+        let keys = serde_json::to_string_pretty(&(self, common_key(common)))
+            .map_err(|e| cache(e.to_string()))?;
+        std::fs::write(dir.join("prepare.json"), keys).map_err(|e| cache(e.to_string()))
     }
 
     /// The preparation store's key: a hash of the preparation keys and of everything of the
@@ -430,6 +449,23 @@ impl Experiment for PrepareConfig {
 
     fn build(&self, common: &Common, _ctx: &BuildContext) -> Result<World, BuildError> {
         self.build_box(common)
+    }
+
+    /// A finished preparation becomes the prepared sample of every test with the same keys
+    /// (unless the store holds it already: it is the same world, bitwise).
+    fn finish(&self, world: &World, common: &Common, ctx: &BuildContext) -> Result<(), BuildError> {
+        let Some(root) = &ctx.prepared_dir else {
+            return Ok(());
+        };
+        let dir = root.join(self.key(common));
+        let _lock = wait_for_lock(&dir).map_err(|reason| BuildError::Store {
+            path: dir.clone(),
+            reason,
+        })?;
+        if crate::checkpoint::read(&dir.join(crate::checkpoint::file_name(0))).is_ok() {
+            return Ok(());
+        }
+        self.store(&dir, world, common)
     }
 
     fn protocol(&self) -> Box<dyn Protocol> {
