@@ -4,10 +4,11 @@
 //! The tiling of an nx × ny vectorizable random lattice, stretched to λ along x (H) or y (V),
 //! optionally turned at random (HR, VR), is expanded about its centre inside four frictionless
 //! stress-controlled walls, then:
-//! 0. *gravity*: a centripetal field of constant magnitude g pulls every particle, and every
-//!    wall, towards the centre of mass, until every wall has touched the packing; particles near
-//!    the centre arrive first, so the tiling does not close again (g is set so that its
-//!    hydrostatic pressure over half the box is p₀/10);
+//! 0. *gravity*: a centripetal field pulls every particle, and every wall, towards the centre
+//!    of mass, until every wall has touched the packing. The field grows with the distance from
+//!    the centre (f = −m ω² r), so that everything arrives at once and the box keeps its shape
+//!    (a field of constant magnitude flattens an elongated box into a strip a few grains
+//!    high); ω is set so that the field's hydrostatic pressure at the centre is p₀/10;
 //! 1. *compression*: the field is switched off and the walls push with p₀, until their mean
 //!    stress first reaches p₀ within 1 %;
 //! 2. *relaxation*: until the kinetic energy is below `relax_energy` · N (p₀ ℓ)²/k_n (that
@@ -530,6 +531,8 @@ struct PrepState {
     phase: u8,
     /// Walls that have touched the packing (bit k for wall k).
     touched: u8,
+    /// The centripetal field of phase 0: centre (x, y) and ω² (1/s²).
+    field: Option<(f64, f64, f64)>,
     /// The test's material, saved when the construction material was set (`None` before).
     test_material: Option<TestMaterial>,
 }
@@ -612,30 +615,43 @@ impl Preparation {
         let b = w.bodies();
         let total: f64 = (0..b.len()).map(|k| b.mass(k)).sum();
         let centre = (0..b.len()).fold(Vec2::zeros(), |c, k| c + b.position(k) * b.mass(k)) / total;
-        // The field whose hydrostatic pressure over half the box equals the walls' p₀/10.
+        // The harmonic field f = −m ω² (r − c): grains and walls (pulled with M ω² d, d their
+        // distance from the centre) all reach the centre at t = π/2ω, so the box shrinks
+        // keeping its shape. ω is set so that the field's hydrostatic pressure at the centre,
+        // ρ ω² R²/2 over the half-size R, is the walls' p₀/10.
         let walls = w.walls();
         let half = 0.5
             * separation(&walls[BOX_LEFT], &walls[BOX_RIGHT])
                 .max(separation(&walls[BOX_BOTTOM], &walls[BOX_TOP]));
         let rho_2d = total / (0..b.len()).map(|k| b.area(k)).sum::<f64>();
-        let g = GRAVITY_PRESSURE * self.cfg.pressure / (rho_2d * half);
+        let omega2 = 2.0 * GRAVITY_PRESSURE * self.cfg.pressure / (rho_2d * half * half);
         let loads = (0..b.len())
             .map(|k| BodyLoad {
                 body: k as u32,
-                kind: LoadKind::Central {
+                kind: LoadKind::Harmonic {
                     center: centre,
-                    magnitude: b.mass(k) * g,
+                    stiffness: b.mass(k) * omega2,
                 },
             })
             .collect();
         w.set_loads(loads);
-        // The walls fall with the particles: each is pulled inwards by its own weight M g.
+        self.state.field = Some((centre.x, centre.y, omega2));
+        self.pull_walls(w);
+    }
+
+    /// Phase 0: every wall pulled towards the centre with its weight in the field, M ω² d.
+    fn pull_walls(&self, w: &mut World) {
+        let Some((cx, cy, omega2)) = self.state.field else {
+            return;
+        };
         for k in 0..4 {
-            if let WallControl::Stress { mass, .. } = w.walls()[k].control() {
+            let wall = &w.walls()[k];
+            if let WallControl::Stress { mass, .. } = wall.control() {
+                let d = (Vec2::new(cx, cy).dot(&wall.normal()) - wall.offset()).max(0.0);
                 w.set_wall_control(
                     k,
                     WallControl::Stress {
-                        pressure: mass * g,
+                        pressure: mass * omega2 * d,
                         mass,
                         length: WallLength::Fixed(1.0),
                     },
@@ -690,6 +706,9 @@ impl Protocol for Preparation {
             if wall.load() > 0.0 {
                 self.state.touched |= 1 << k;
             }
+        }
+        if self.state.phase == 0 {
+            self.pull_walls(w);
         }
         match self.state.phase {
             0 if self.state.touched == 0b1111 => {

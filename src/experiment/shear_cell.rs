@@ -1,7 +1,7 @@
 //! `kind = "shear_cell"`: the constant-pressure shear cell of thesis Sec. 4.3. A sample prepared
 //! between four walls (`[scene.prepare]`, Sec. 2.4.2; the thesis's 50 × 30 grains) becomes a
 //! cell periodic in x with the width of the box: the side walls are removed, and the particles
-//! within one row height of the bottom and top walls become rigid driven layers moving at
+//! within one row height (`layer_rows`) of the bottom and top walls become rigid driven layers moving at
 //! ∓γ̇h₀/2, the bottom one fixed vertically, the top one free under the normal force p₀L (its
 //! mass is that of its members unless `top_mass` says otherwise). The contact springs start
 //! afresh in the new cell and the particles at rest. The shear strain is γ = D_x/h₀ with D_x the
@@ -36,6 +36,10 @@ pub struct ShearCell {
     pub pressure: Option<f64>,
     /// Mass of the top layer in its vertical equation of motion (kg); default: its members'.
     pub top_mass: Option<f64>,
+    /// Thickness of each driven layer in lattice rows: the grains whose centroid lies within
+    /// this many row heights of the bottom or top wall. Default 1, and 1.5 for turned grains,
+    /// whose single row leaves gaps a gouge grain can slip through.
+    pub layer_rows: Option<f64>,
     /// Shear strains γ at which to record profiles and distributions.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub snapshots: Vec<f64>,
@@ -48,16 +52,21 @@ impl ShearCell {
         self.pressure.unwrap_or(self.prepare.pressure)
     }
 
-    /// Height of one lattice row after the stretch: the thickness of a driven layer.
-    fn row_height(&self) -> f64 {
+    /// Thickness of a driven layer: `layer_rows` lattice rows after the stretch.
+    fn layer_thickness(&self) -> f64 {
         let p = &self.prepare;
-        if p.random_rotation {
-            return p.cell;
-        }
-        match p.axis {
-            StretchAxis::H => p.cell / p.lambda.sqrt(),
-            StretchAxis::V => p.cell * p.lambda.sqrt(),
-        }
+        let row = if p.random_rotation {
+            p.cell
+        } else {
+            match p.axis {
+                StretchAxis::H => p.cell / p.lambda.sqrt(),
+                StretchAxis::V => p.cell * p.lambda.sqrt(),
+            }
+        };
+        let rows = self
+            .layer_rows
+            .unwrap_or(if p.random_rotation { 1.5 } else { 1.0 });
+        rows * row
     }
 }
 
@@ -82,6 +91,12 @@ impl Experiment for ShearCell {
                 self.shear_rate,
                 "0 <= shear_rate <= 1e6 1/s",
             ));
+        }
+        if let Some(r) = self
+            .layer_rows
+            .filter(|r| !(r.is_finite() && (0.5..=3.0).contains(r)))
+        {
+            return Err(KeyError::range("layer_rows", r, "0.5 <= layer_rows <= 3"));
         }
         for (key, v) in [("pressure", self.pressure), ("top_mass", self.top_mass)] {
             if let Some(v) = v.filter(|v| !(v.is_finite() && *v > 0.0)) {
@@ -108,7 +123,9 @@ impl Experiment for ShearCell {
 
     fn build(&self, common: &Common, ctx: &BuildContext) -> Result<World, BuildError> {
         let prepared = self.prepare.prepared(common, ctx)?;
-        Ok(self.cell_from(&prepared, common)?)
+        let mut w = self.cell_from(&prepared, common)?;
+        w.refresh_neighbors();
+        Ok(w)
     }
 
     fn protocol(&self) -> Box<dyn Protocol> {
@@ -150,7 +167,7 @@ impl ShearCell {
             lx: Some(width),
             ly: None,
         };
-        let row = self.row_height();
+        let row = self.layer_thickness();
         let (mut bottom, mut top) = (Vec::new(), Vec::new());
         for k in 0..w.bodies().len() {
             let (poly, c) = ConvexPolygon::from_world(&w.world_vertices(k))

@@ -20,6 +20,15 @@ pub enum LoadKind {
         /// Force magnitude (N).
         magnitude: Real,
     },
+    /// A force towards `center` proportional to the distance from it, f = k (c − r): the
+    /// centripetal field of a sample preparation (Sec. 2.4.2) with k = m ω², under which every
+    /// body reaches the centre at the same time, so a box of grains shrinks keeping its shape.
+    Harmonic {
+        /// Attracting point.
+        center: Vec2,
+        /// Stiffness k (N/m).
+        stiffness: Real,
+    },
 }
 
 /// An external load applied to `body` every step.
@@ -52,6 +61,7 @@ pub(crate) fn apply_loads(loads: &[BodyLoad], b: &Bodies, force: &mut [Vec3]) {
         let k = l.body as usize;
         let f = match l.kind {
             LoadKind::Force(f) => f,
+            LoadKind::Harmonic { center, stiffness } => (center - b.position(k)) * stiffness,
             LoadKind::Central { center, magnitude } => {
                 let d = center - b.position(k);
                 let len = d.norm();

@@ -254,6 +254,14 @@ impl World {
         }
     }
 
+    /// Build the neighbour list at the current positions, as the next step would, so that
+    /// measurements of a freshly built world (which read the list) see its contacts. The list
+    /// and its contact histories are state: calling this changes nothing that follows except
+    /// when a later rebuild happens.
+    pub fn refresh_neighbors(&mut self) {
+        self.update_neighbors();
+    }
+
     /// Start the clock again at step 0 with the state as it is: strain-controlled walls and
     /// driven blocks take their present positions as their t = 0 positions, so nothing moves.
     /// For a test that starts from a prepared sample, whose strains and prescribed motions

@@ -1,0 +1,37 @@
+//! Every job file shipped in `jobs/` parses, checks and expands: a full-size study that only
+//! fails when someone finally runs it for days is a bug found too late.
+
+#[test]
+fn every_shipped_job_file_expands() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("jobs");
+    let mut names = Vec::new();
+    for entry in std::fs::read_dir(&dir).expect("jobs/") {
+        let path = entry.expect("entry").path();
+        if path.extension().is_some_and(|e| e == "toml") {
+            let job =
+                polydem::job::load(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+            assert!(!job.runs.is_empty(), "{}: no runs", path.display());
+            names.push((job.name, job.runs.len()));
+        }
+    }
+    names.sort();
+    // The thesis's studies, each full size beside a small one.
+    for study in [
+        "critical-state",
+        "friction",
+        "shape-shear-cell",
+        "isotropic-compression",
+    ] {
+        for name in [study.to_string(), format!("{study}-small")] {
+            assert!(
+                names.iter().any(|(n, _)| *n == name),
+                "jobs/{name}.toml missing: {names:?}"
+            );
+        }
+    }
+    let runs = |n: &str| names.iter().find(|(m, _)| m == n).map(|(_, r)| *r);
+    assert_eq!(runs("critical-state"), Some(36));
+    assert_eq!(runs("friction"), Some(75));
+    assert_eq!(runs("shape-shear-cell"), Some(16));
+    assert_eq!(runs("isotropic-compression"), Some(60));
+}
