@@ -70,7 +70,15 @@ fn drive(
             None => state.finished(),
         };
         if row_due || done {
-            rows.push(state.sample());
+            let row = state.sample();
+            let filled: std::collections::BTreeSet<Quantity> = row.values.keys().copied().collect();
+            let declared: std::collections::BTreeSet<Quantity> =
+                e.columns().iter().copied().collect();
+            assert_eq!(
+                filled, declared,
+                "the row's columns are the kind's declared ones"
+            );
+            rows.push(row);
         }
         assert!(state.world.is_finite(), "blew up at step {s}");
         if done {

@@ -9,23 +9,22 @@ use anyhow::Context;
 use std::collections::BTreeMap;
 use std::path::Path;
 
-/// Column names for the swept paths: the last segment when unique, else the whole path.
+/// Column names for the swept paths: the key within its section when unique in the job, else
+/// the whole path.
 fn columns(job: &Job) -> Vec<SweptKey> {
     job.swept
         .iter()
         .map(|p| {
-            let last = p.rsplit('.').next().unwrap_or(p);
-            let unique = job
-                .swept
-                .iter()
-                .filter(|q| q.rsplit('.').next() == Some(last))
-                .count()
-                == 1;
-            let column = if unique {
-                last.to_string()
-            } else {
-                p.replace('.', "_")
+            // The key within its section: `scene.lambda` → lambda, `material.mu` → mu,
+            // `scene.prepare.lambda` → prepare_lambda (so that it never takes the column of
+            // another job's `scene.lambda`).
+            let in_section = |q: &str| {
+                q.split_once('.')
+                    .map_or(q.to_string(), |(_, rest)| rest.replace('.', "_"))
             };
+            let last = in_section(p);
+            let unique = job.swept.iter().filter(|q| in_section(q) == last).count() == 1;
+            let column = if unique { last } else { p.replace('.', "_") };
             SweptKey {
                 column: column.to_lowercase(),
                 json_path: format!("$.{p}"),

@@ -166,7 +166,7 @@ impl Experiment for Biaxial {
     }
 
     fn columns(&self) -> &'static [Quantity] {
-        &COLUMNS
+        COLUMNS
     }
 
     fn progress(&self, step: u64, dt: f64) -> String {
@@ -180,41 +180,7 @@ impl Experiment for Biaxial {
     }
 }
 
-const COLUMNS: [Quantity; 33] = [
-    Quantity::Time,
-    Quantity::Strain,
-    Quantity::Strain1,
-    Quantity::Strain2,
-    Quantity::KineticEnergy,
-    Quantity::RotationalEnergy,
-    Quantity::StoredEnergy,
-    Quantity::Contacts,
-    Quantity::SlidingFraction,
-    Quantity::Coordination,
-    Quantity::FabricXx,
-    Quantity::FabricYy,
-    Quantity::FabricXy,
-    Quantity::FabricAngle,
-    Quantity::InertiaXx,
-    Quantity::InertiaYy,
-    Quantity::InertiaXy,
-    Quantity::InertiaAngle,
-    Quantity::StressXx,
-    Quantity::StressYy,
-    Quantity::StressXy,
-    Quantity::StressAngle,
-    Quantity::ViscousMeanStress,
-    Quantity::Volume,
-    Quantity::VoidRatio,
-    Quantity::RotationMean,
-    Quantity::RotationAbsMean,
-    Quantity::Sigma1,
-    Quantity::Sigma2,
-    Quantity::MeanStress,
-    Quantity::DeviatoricStress,
-    Quantity::SinPhi,
-    Quantity::Phase,
-];
+const COLUMNS: &[Quantity] = crate::packing_columns!(Time, Phase, Strain, Strain1, Strain2);
 
 /// What the test remembers: the sample's size and the particles' angles at its start, and
 /// the snapshots taken.

@@ -61,6 +61,45 @@ pub fn measure(w: &World, volume: f64, reference: &[f64], row: &mut Sample) -> S
     stress
 }
 
+/// The `samples` columns of a packing experiment: the kind's own (`$extra`, first) and those
+/// `experiment::packing::measure` fills, as a `&'static [Quantity]`.
+#[macro_export]
+macro_rules! packing_columns {
+    ($($extra:ident),* $(,)?) => {
+        &[
+            $($crate::quantity::Quantity::$extra,)*
+            $crate::quantity::Quantity::KineticEnergy,
+            $crate::quantity::Quantity::RotationalEnergy,
+            $crate::quantity::Quantity::StoredEnergy,
+            $crate::quantity::Quantity::Contacts,
+            $crate::quantity::Quantity::SlidingFraction,
+            $crate::quantity::Quantity::Coordination,
+            $crate::quantity::Quantity::FabricXx,
+            $crate::quantity::Quantity::FabricYy,
+            $crate::quantity::Quantity::FabricXy,
+            $crate::quantity::Quantity::FabricAngle,
+            $crate::quantity::Quantity::InertiaXx,
+            $crate::quantity::Quantity::InertiaYy,
+            $crate::quantity::Quantity::InertiaXy,
+            $crate::quantity::Quantity::InertiaAngle,
+            $crate::quantity::Quantity::StressXx,
+            $crate::quantity::Quantity::StressYy,
+            $crate::quantity::Quantity::StressXy,
+            $crate::quantity::Quantity::StressAngle,
+            $crate::quantity::Quantity::ViscousMeanStress,
+            $crate::quantity::Quantity::Volume,
+            $crate::quantity::Quantity::VoidRatio,
+            $crate::quantity::Quantity::RotationMean,
+            $crate::quantity::Quantity::RotationAbsMean,
+            $crate::quantity::Quantity::Sigma1,
+            $crate::quantity::Quantity::Sigma2,
+            $crate::quantity::Quantity::MeanStress,
+            $crate::quantity::Quantity::DeviatoricStress,
+            $crate::quantity::Quantity::SinPhi,
+        ]
+    };
+}
+
 /// The free particles' angles now, in body order (the reference of accumulated rotations).
 pub fn free_angles(w: &World) -> Vec<f64> {
     let b = w.bodies();
@@ -101,11 +140,14 @@ pub fn snapshot(w: &World, reference: &[f64], strain: Option<f64>, layers: u32, 
     let free: Vec<usize> = (0..b.len()).filter(|&k| !b.is_driven(k)).collect();
     let theta = accumulated_rotations(w, reference);
     let ys: Vec<f64> = free.iter().map(|&k| b.position(k).y).collect();
-    let (lo, hi) = ys
-        .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, c), &y| {
-            (a.min(y), c.max(y))
-        });
+    let (lo, hi) = if ys.is_empty() {
+        (0.0, 0.0)
+    } else {
+        ys.iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, c), &y| {
+                (a.min(y), c.max(y))
+            })
+    };
     let layers = layers.max(1);
     let width = ((hi - lo) / layers as f64).max(f64::MIN_POSITIVE);
     let layer_of = |y: f64| (((y - lo) / width) as usize).min(layers as usize - 1);

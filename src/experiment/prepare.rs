@@ -96,8 +96,8 @@ pub struct PrepareConfig {
     /// 64 kN/m).
     #[serde(default = "default_loose_damping")]
     pub loose_damping: f64,
-    /// Factor by which the centroids are moved apart before the compaction; default 2
-    /// (2 √λ for turned grains, whose neighbours would otherwise overlap).
+    /// Factor by which the centroids are moved apart before the compaction; default 2. Turned
+    /// grains (HR/VR) are spread evenly: their lattice's short spacing is widened by a further λ.
     pub expansion: Option<f64>,
     /// Place the grains at a random permutation of the expanded lattice's sites (default
     /// true): the thesis does not say what keeps its compacted tiling from closing again; with
@@ -262,11 +262,7 @@ impl PrepareConfig {
     pub fn engine_box(&self, common: &Common) -> PreparationBox {
         let n = (self.nx * self.ny) as f64;
         let mean_mass = common.material.density * common.material.thickness * self.cell * self.cell;
-        let expansion = self.expansion.unwrap_or(if self.random_rotation {
-            DEFAULT_EXPANSION * self.lambda.sqrt()
-        } else {
-            DEFAULT_EXPANSION
-        });
+        let expansion = self.expansion.unwrap_or(DEFAULT_EXPANSION);
         PreparationBox {
             nx: self.nx,
             ny: self.ny,
@@ -474,7 +470,7 @@ impl Experiment for PrepareConfig {
     }
 
     fn columns(&self) -> &'static [Quantity] {
-        &COLUMNS
+        COLUMNS
     }
 
     fn progress(&self, step: u64, dt: f64) -> String {
@@ -482,38 +478,7 @@ impl Experiment for PrepareConfig {
     }
 }
 
-const COLUMNS: [Quantity; 30] = [
-    Quantity::Time,
-    Quantity::Phase,
-    Quantity::KineticEnergy,
-    Quantity::RotationalEnergy,
-    Quantity::StoredEnergy,
-    Quantity::Contacts,
-    Quantity::SlidingFraction,
-    Quantity::Coordination,
-    Quantity::FabricXx,
-    Quantity::FabricYy,
-    Quantity::FabricXy,
-    Quantity::FabricAngle,
-    Quantity::InertiaXx,
-    Quantity::InertiaYy,
-    Quantity::InertiaXy,
-    Quantity::InertiaAngle,
-    Quantity::StressXx,
-    Quantity::StressYy,
-    Quantity::StressXy,
-    Quantity::StressAngle,
-    Quantity::ViscousMeanStress,
-    Quantity::Volume,
-    Quantity::VoidRatio,
-    Quantity::RotationMean,
-    Quantity::RotationAbsMean,
-    Quantity::Sigma1,
-    Quantity::Sigma2,
-    Quantity::MeanStress,
-    Quantity::DeviatoricStress,
-    Quantity::SinPhi,
-];
+const COLUMNS: &[Quantity] = crate::packing_columns!(Time, Phase);
 
 /// The contact parameters the construction changes, as the test uses them.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]

@@ -141,7 +141,7 @@ impl Experiment for ShearCell {
     }
 
     fn columns(&self) -> &'static [Quantity] {
-        &COLUMNS
+        COLUMNS
     }
 
     fn boundary_length(&self) -> Option<f64> {
@@ -198,41 +198,7 @@ impl ShearCell {
     }
 }
 
-const COLUMNS: [Quantity; 33] = [
-    Quantity::Time,
-    Quantity::Strain,
-    Quantity::KineticEnergy,
-    Quantity::RotationalEnergy,
-    Quantity::StoredEnergy,
-    Quantity::Contacts,
-    Quantity::SlidingFraction,
-    Quantity::Coordination,
-    Quantity::ShearForce,
-    Quantity::NormalForce,
-    Quantity::FabricXx,
-    Quantity::FabricYy,
-    Quantity::FabricXy,
-    Quantity::FabricAngle,
-    Quantity::InertiaXx,
-    Quantity::InertiaYy,
-    Quantity::InertiaXy,
-    Quantity::InertiaAngle,
-    Quantity::StressXx,
-    Quantity::StressYy,
-    Quantity::StressXy,
-    Quantity::StressAngle,
-    Quantity::ViscousMeanStress,
-    Quantity::Volume,
-    Quantity::VoidRatio,
-    Quantity::RotationMean,
-    Quantity::RotationAbsMean,
-    Quantity::MeanStress,
-    Quantity::DeviatoricStress,
-    Quantity::SinPhi,
-    Quantity::Sigma1,
-    Quantity::Sigma2,
-    Quantity::Phase,
-];
+const COLUMNS: &[Quantity] = crate::packing_columns!(Time, Phase, Strain, ShearForce, NormalForce);
 
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 struct CellState {

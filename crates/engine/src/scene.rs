@@ -469,6 +469,32 @@ impl Default for SlowShearConfig {
     }
 }
 
+/// The vectorizable random lattice of (nx, ny, ℓ, a/ℓ), periodic in x or not, stretched to λ
+/// along `axis` and, for HR/VR samples, turned at random (Sec. 2.4), from `rng`.
+fn stretched_lattice(
+    (nx, ny, ell, disorder): (usize, usize, Real, Real),
+    (lambda, axis, random_rotation): (Real, StretchAxis, bool),
+    periodic_x: bool,
+    rng: &mut ChaCha8Rng,
+) -> Result<tessellation::Tessellation, SceneError> {
+    let mut t = tessellation::vectorizable_lattice(
+        &LatticeParams {
+            nx,
+            ny,
+            ell,
+            a: disorder * ell,
+            periodic_x,
+            periodic_y: false,
+        },
+        rng,
+    )?;
+    tessellation::stretch(&mut t, lambda, axis)?;
+    if random_rotation {
+        tessellation::rotate_randomly(&mut t, rng);
+    }
+    Ok(t)
+}
+
 /// Build the slow-shear cell described by `cfg`.
 pub fn slow_shear(cfg: &SlowShearConfig) -> Result<World, SceneError> {
     if cfg.ny < 3 {
@@ -482,21 +508,12 @@ pub fn slow_shear(cfg: &SlowShearConfig) -> Result<World, SceneError> {
         return Err(out_of_range("shear_rate", cfg.shear_rate, "finite"));
     }
     let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed);
-    let mut t = tessellation::vectorizable_lattice(
-        &LatticeParams {
-            nx: cfg.nx,
-            ny: cfg.ny,
-            ell: cfg.ell,
-            a: cfg.disorder * cfg.ell,
-            periodic_x: true,
-            periodic_y: false,
-        },
+    let t = stretched_lattice(
+        (cfg.nx, cfg.ny, cfg.ell, cfg.disorder),
+        (cfg.lambda, cfg.axis, cfg.random_rotation),
+        true,
         &mut rng,
     )?;
-    tessellation::stretch(&mut t, cfg.lambda, cfg.axis)?;
-    if cfg.random_rotation {
-        tessellation::rotate_randomly(&mut t, &mut rng);
-    }
     let mut sb = SceneBuilder::new(cfg.material, cfg.dt);
     sb.integrator = cfg.integrator;
     sb.tangential = cfg.tangential;
@@ -603,21 +620,12 @@ pub fn preparation_box(cfg: &PreparationBox) -> Result<World, SceneError> {
         }
     }
     let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed);
-    let mut t = tessellation::vectorizable_lattice(
-        &LatticeParams {
-            nx: cfg.nx,
-            ny: cfg.ny,
-            ell: cfg.ell,
-            a: cfg.disorder * cfg.ell,
-            periodic_x: false,
-            periodic_y: false,
-        },
+    let t = stretched_lattice(
+        (cfg.nx, cfg.ny, cfg.ell, cfg.disorder),
+        (cfg.lambda, cfg.axis, cfg.random_rotation),
+        false,
         &mut rng,
     )?;
-    tessellation::stretch(&mut t, cfg.lambda, cfg.axis)?;
-    if cfg.random_rotation {
-        tessellation::rotate_randomly(&mut t, &mut rng);
-    }
     use rand::Rng;
     let centre = Vec2::new(0.5 * t.width, 0.5 * t.height);
     let mut sb = SceneBuilder::new(cfg.material, cfg.dt);
@@ -638,10 +646,22 @@ pub fn preparation_box(cfg: &PreparationBox) -> Result<World, SceneError> {
             sites.swap(k, j);
         }
     }
+    // Turned grains have no preferred direction, so their sites are spread evenly: the short
+    // spacing of the stretched lattice is widened by λ to match the long one, and the box
+    // shrinks to the shape of an unstretched one (otherwise the compaction jams the short
+    // direction first and leaves a strip a few grains high).
+    let scale = if cfg.random_rotation {
+        match cfg.axis {
+            StretchAxis::H => Vec2::new(cfg.expansion, cfg.expansion * cfg.lambda),
+            StretchAxis::V => Vec2::new(cfg.expansion * cfg.lambda, cfg.expansion),
+        }
+    } else {
+        Vec2::new(cfg.expansion, cfg.expansion)
+    };
     for (poly, c) in shapes.into_iter().zip(sites).map(|((p, _), c)| (p, c)) {
         let mut p = ParticleSpec::new(
             ParticleShape::Polygon(poly),
-            centre + (c - centre) * cfg.expansion,
+            centre + (c - centre).component_mul(&scale),
         );
         let direction = rng.random::<Real>() * std::f64::consts::TAU;
         let spin = (2.0 * rng.random::<Real>() - 1.0) * cfg.agitation / cfg.ell;
@@ -660,7 +680,8 @@ pub fn preparation_box(cfg: &PreparationBox) -> Result<World, SceneError> {
     } else {
         0.0
     };
-    let half = Vec2::new(0.5 * t.width, 0.5 * t.height) * cfg.expansion + Vec2::new(margin, margin);
+    let half =
+        Vec2::new(0.5 * t.width, 0.5 * t.height).component_mul(&scale) + Vec2::new(margin, margin);
     let stress = |between: (usize, usize)| WallControl::Stress {
         pressure: cfg.pressure,
         mass: cfg.wall_mass,
