@@ -54,6 +54,8 @@ const MAX_CONNECTIONS: u32 = 4;
 const MAX_READ_CONNECTIONS: u32 = 2;
 /// Attempts at applying the migrations when another process migrates the same file at once.
 const MIGRATE_ATTEMPTS: u32 = 4;
+/// Attempts to open a database that another process is switching to WAL at the same moment.
+const OPEN_ATTEMPTS: u32 = 20;
 
 /// The catalogue: a handle on one SQLite database file. Clones share the pool.
 #[derive(Clone, Debug)]
@@ -88,9 +90,29 @@ impl Store {
                 })?;
         }
         let file = absolute(path)?;
-        refuse_foreign(path, &file).await?;
+        // Opening a fresh file switches it to WAL, which needs a lock SQLite does not wait for
+        // through the busy handler: a process opening the same fresh file at that moment gets
+        // "database is locked" at once, and tries again.
+        let mut attempt = 1;
+        loop {
+            match Self::open_once(path, &file).await {
+                Err(StoreError::Open { cause, .. })
+                    if is_busy(&cause) && attempt < OPEN_ATTEMPTS =>
+                {
+                    tracing::debug!(attempt, "database busy while opening; retrying");
+                    tokio::time::sleep(Duration::from_millis(20 * u64::from(attempt))).await;
+                    attempt += 1;
+                }
+                other => return other,
+            }
+        }
+    }
+
+    /// One attempt of [`Store::open`].
+    async fn open_once(path: &Path, file: &Path) -> Result<Self, StoreError> {
+        refuse_foreign(path, file).await?;
         let options = SqliteConnectOptions::new()
-            .filename(&file)
+            .filename(file)
             .create_if_missing(true)
             .journal_mode(SqliteJournalMode::Wal)
             .synchronous(SqliteSynchronous::Full)
@@ -110,7 +132,7 @@ impl Store {
         let read_pool = SqlitePoolOptions::new()
             .max_connections(MAX_READ_CONNECTIONS)
             .acquire_timeout(BUSY_TIMEOUT * 2)
-            .connect_lazy_with(read_only_options(&file));
+            .connect_lazy_with(read_only_options(file));
         tracing::debug!("database open");
         Ok(Store {
             inner: Arc::new(Inner {
@@ -277,6 +299,17 @@ async fn refuse_foreign(path: &Path, file: &Path) -> Result<(), StoreError> {
         path: path.to_path_buf(),
         tables: shown.join(", "),
     })
+}
+
+/// Whether an error is SQLite's SQLITE_BUSY ("database is locked"), plain or extended.
+fn is_busy(e: &sqlx::Error) -> bool {
+    match e {
+        sqlx::Error::Database(db) => db
+            .code()
+            .and_then(|c| c.parse::<i32>().ok())
+            .is_some_and(|c| c & 0xff == 5),
+        _ => false,
+    }
 }
 
 /// Options of the read-only connections: SQLite's read-only open flag (no file is created, no
