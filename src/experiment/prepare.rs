@@ -1,8 +1,9 @@
 //! `kind = "prepare"`: the sample preparation every test of thesis Chapters 3 and 4 starts from
 //! (Sec. 2.4.2), and the preparation step of the tests themselves.
 //!
-//! The tiling of an nx × ny vectorizable random lattice, stretched to λ along x (H) or y (V),
-//! optionally turned at random (HR, VR), is expanded about its centre inside four frictionless
+//! The grains of an nx × ny vectorizable random lattice, stretched to λ along x (H) or y (V),
+//! optionally turned at random (HR, VR), are dealt to random sites of the tiling expanded about
+//! its centre (so that the compaction cannot close the tiling again), inside four frictionless
 //! stress-controlled walls, then:
 //! 0. *gravity*: a centripetal field pulls every particle, and every wall, towards the centre
 //!    of mass, until every wall has touched the packing. The field grows with the distance from
@@ -23,9 +24,9 @@
 //! A test that starts from a preparation (`[scene.prepare]` of `biaxial` and `shear_cell`)
 //! runs the same protocol, step for step, when it builds its world, and keeps the prepared
 //! sample in the preparation store beside the run folders, keyed by everything the
-//! preparation depends on: the next test with the same preparation (another p₀ of a sweep
-//! over the test's own keys, a stress- and a strain-controlled test, another shear rate)
-//! starts from the stored sample instead of preparing it again. The stored sample is the world
+//! preparation depends on: the next test with the same preparation (another strain rate, a
+//! stress- and a strain-controlled test, another shear rate) starts from the stored sample
+//! instead of preparing it again. The stored sample is the world
 //! a `prepare` run of the same keys ends with, bitwise.
 
 use super::packing::measure;
