@@ -116,11 +116,11 @@ impl Experiment for Biaxial {
     }
 
     fn particles(&self) -> usize {
-        self.prepare.nx.saturating_mul(self.prepare.ny)
+        self.prepare.particles()
     }
 
     fn mean_particle_area(&self) -> f64 {
-        self.prepare.cell * self.prepare.cell
+        self.prepare.mean_particle_area()
     }
 
     fn strain_rate(&self) -> Option<f64> {
@@ -162,6 +162,7 @@ impl Experiment for Biaxial {
             layers: self.layers.unwrap_or(self.prepare.ny as u32),
             state: BiaxialState::default(),
             tables: Tables::default(),
+            period_seconds: None,
         })
     }
 
@@ -204,6 +205,8 @@ pub struct BiaxialProtocol {
     layers: u32,
     state: BiaxialState,
     tables: Tables,
+    /// t_a in seconds, computed once from the masses (they do not change).
+    period_seconds: Option<f64>,
 }
 
 /// (L₁, L₂): the vertical and horizontal separations of a box's walls.
@@ -225,10 +228,12 @@ impl BiaxialProtocol {
 
     /// σ₁(t) = p₀ [1 + Δσ f(t)], f = ½ (1 − cos 2πt/t_a) (Eq. 3.4–3.5), t_a from the period
     /// in units of √(⟨m⟩/k_n).
-    fn axial_stress(&self, w: &World, t: f64) -> f64 {
-        let b = w.bodies();
-        let mean_mass = (0..b.len()).map(|k| b.mass(k)).sum::<f64>() / b.len().max(1) as f64;
-        let ta = self.period * (mean_mass / w.material().kn).sqrt();
+    fn axial_stress(&mut self, w: &World, t: f64) -> f64 {
+        let ta = *self.period_seconds.get_or_insert_with(|| {
+            let b = w.bodies();
+            let mean_mass = (0..b.len()).map(|k| b.mass(k)).sum::<f64>() / b.len().max(1) as f64;
+            self.period * (mean_mass / w.material().kn).sqrt()
+        });
         let f = 0.5 * (1.0 - (std::f64::consts::TAU * t / ta).cos());
         self.p0 * (1.0 + self.delta_sigma * f)
     }

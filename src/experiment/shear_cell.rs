@@ -110,11 +110,11 @@ impl Experiment for ShearCell {
     }
 
     fn particles(&self) -> usize {
-        self.prepare.nx.saturating_mul(self.prepare.ny)
+        self.prepare.particles()
     }
 
     fn mean_particle_area(&self) -> f64 {
-        self.prepare.cell * self.prepare.cell
+        self.prepare.mean_particle_area()
     }
 
     fn strain_rate(&self) -> Option<f64> {
