@@ -3,6 +3,8 @@
 //! [`SceneBuilder`] is the general entry point; [`slow_shear`] builds the Chapter 5 fault-gouge
 //! cell from the intact tiling.
 
+pub mod two_particle;
+
 use crate::boundary::{BlockVertical, DrivenBlock, Periodic, Wall, WallControl, WallLength};
 use crate::contact::material::{contact_time, oscillation_period};
 use crate::contact::{DampingSpec, Material, MaterialError, TangentialModel};

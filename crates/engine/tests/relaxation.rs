@@ -1,131 +1,94 @@
-//! The two-particle relaxation test of Sec. 6.2–6.3: disc j touching a fixed disc i at
-//! 45°, μ = 500 (elastic regime), loaded by a constant force along x, rotation suppressed (the
-//! thesis's loading, well-posed only without rotation). E_k decays as exp(−t/t_R); in the Δt → 0
-//! limit t_R = m/(m_r ν_t) = 1/ν_t for a fixed i. The Cundall spring reaches it only for very
-//! small Δt/t_c; the geometric spring at any Δt the integrator resolves.
+//! The two-particle relaxation test of Sec. 6.2–6.3 (`scene::two_particle`): E_k of j decays
+//! as exp(−t/t_R) (Eq. 6.2); in the Δt → 0 limit t_R = M/(m_r ν_t). The Cundall spring reaches
+//! it only for small Δt/t_c; the geometric spring at any Δt the integrator resolves.
 
 mod common;
 use common::*;
 use polydem_engine::contact::material::contact_time;
 use polydem_engine::contact::{DampingSpec, TangentialModel};
-use polydem_engine::math::{Real, Vec2};
+use polydem_engine::integrate::Integrator;
+use polydem_engine::math::Real;
+use polydem_engine::measure::envelope::{fit_decay, DecayFit, PeakDetector};
 use polydem_engine::measure::kinetic_energy;
-use polydem_engine::world::{BodyLoad, LoadKind, Vec3};
+use polydem_engine::scene::two_particle::{PairLoading, PairShape, TwoParticle};
+use polydem_engine::scene::TimeStep;
 
-/// Loading of the two-particle test.
-#[derive(Debug, Clone, Copy, PartialEq)]
-enum Loading {
-    /// The thesis's: constant force along −x at j's centre, rotation suppressed; t_R = 1/ν_t.
-    ThesisNoRotation,
-    /// For rotation on: central force towards i's centre, start at the normal equilibrium
-    /// overlap with a slip that carries no rolling momentum; t_R = M/(m_r ν_t), M = m/3.
-    CentralWithRotation,
+fn setup(shape: PairShape, loading: PairLoading, rotation: bool) -> TwoParticle {
+    TwoParticle {
+        radius: 0.005,
+        shape,
+        loading,
+        rotation,
+        load: 1e-3,
+        slip: 0.1,
+        material: material(
+            1.0e5,
+            500.0,
+            DampingSpec::NormalRestitution {
+                eps_n: 0.9875,
+                nu_t_over_nu_n: 1.0 / 3.0,
+            },
+        ),
+        dt: TimeStep::FractionOfContactTime(0.01),
+        integrator: Integrator::Gear5,
+        tangential: TangentialModel::Cundall,
+    }
 }
 
-/// Relaxation time t_R (in units of t_c) fitted to the envelope of E_k, and its Δt → 0 limit.
-fn relaxation_time(model: TangentialModel, loading: Loading, dt_over_tc: Real) -> (Real, Real) {
-    let (a, kn) = (0.005, 1.0e5);
-    let damping = DampingSpec::NormalRestitution {
-        eps_n: 0.9875,
-        nu_t_over_nu_n: 1.0 / 3.0,
-    };
-    let mut sb = builder(material(kn, 500.0, damping), 1.0);
-    sb.tangential = model;
-    let mut i = disc(a, Vec2::zeros(), Vec3::zeros());
-    i.translation = false;
-    i.rotation = false;
-    sb.particles.push(i);
-    let s = std::f64::consts::FRAC_1_SQRT_2;
-    let force = 1e-3 * kn * a;
-    let normal = Vec2::new(s, s);
-    let tangent = Vec2::new(s, -s);
-    let (mut j, kind) = match loading {
-        Loading::ThesisNoRotation => {
-            let mut j = disc(a, normal * (2.0 * a), Vec3::zeros());
-            j.rotation = false;
-            (j, LoadKind::Force(Vec2::new(-force, 0.0)))
-        }
-        Loading::CentralWithRotation => {
-            let delta = force / kn;
-            let j = disc(a, normal * (2.0 * a - delta), Vec3::zeros());
-            (
-                j,
-                LoadKind::Central {
-                    center: Vec2::zeros(),
-                    magnitude: force,
-                },
-            )
-        }
-    };
-    if loading == Loading::CentralWithRotation {
-        // Slip mode: centre speed u along t̂ and spin ω with m a u − I ω = 0 in this sign
-        // convention (the contact point of j moves at u + a ω along t̂), i.e. ω = 2u/a.
-        let u = 1e-4 * force / kn * (kn / 1e-3).sqrt();
-        j.velocity = Vec3::new(u * tangent.x, u * tangent.y, 2.0 * u / a);
-    }
-    sb.particles.push(j);
-    sb.loads.push(BodyLoad { body: 1, kind });
-    let mut w = sb.build().unwrap();
+/// Runs the test to `t_end` contact times and fits the envelope between `from` and `to`
+/// e-folds of decay. Returns the fit (times in t_c) and the Δt → 0 limit in t_c, if known.
+fn relax(
+    mut cfg: TwoParticle,
+    model: TangentialModel,
+    dt_over_tc: Real,
+    t_end: Real,
+    (from, to): (Real, Real),
+) -> (DecayFit, Option<Real>) {
+    cfg.tangential = model;
+    cfg.dt = TimeStep::FractionOfContactTime(dt_over_tc);
+    let mut w = cfg.build().unwrap();
     let m = w.bodies().mass(1);
-    let tc = contact_time(kn, m / 2.0, w.material().nu_n);
-    w.set_dt(dt_over_tc * tc);
-    let big_m = match loading {
-        Loading::ThesisNoRotation => m,
-        Loading::CentralWithRotation => m / 3.0,
-    };
-    let t_r_exact = big_m / (m * w.material().nu_t) / tc;
-    // Envelope: maxima of E_k over windows of 2 t_c (several tangential periods).
-    let t_end = 5.0 * t_r_exact;
-    let win = (2.0 / dt_over_tc).round() as u64;
-    let mut env = Vec::new();
-    let total = (t_end / dt_over_tc) as u64;
-    let mut k = 0;
-    while k + win <= total {
-        let mut emax: Real = 0.0;
-        let mut tmax = 0.0;
-        for _ in 0..win {
-            w.step();
-            let e = kinetic_energy(&w).total();
-            if e > emax {
-                emax = e;
-                tmax = w.time() / tc;
-            }
-        }
-        env.push((tmax, emax.ln()));
-        k += win;
+    let tc = contact_time(cfg.material.kn, 0.5 * m, w.material().nu_n);
+    let limit = cfg.relaxation_limit(&w).map(|t| t / tc);
+    let dt = w.dt() / tc;
+    let mut det = PeakDetector::default();
+    let mut peaks = Vec::new();
+    let steps = (t_end / dt_over_tc).ceil() as u64;
+    for k in 1..=steps {
+        w.step();
+        peaks.extend(det.push(k, w.time() / tc, kinetic_energy(&w).total(), dt));
     }
-    // Fit log E over [t_R, 4 t_R]: the faster normal mode (ν_n = 3 ν_t) has died by then.
-    let pts: Vec<(Real, Real)> = env
-        .into_iter()
-        .filter(|(t, _)| *t > t_r_exact && *t < 4.0 * t_r_exact)
-        .collect();
-    let n = pts.len() as Real;
-    let (sx, sy) = pts.iter().fold((0.0, 0.0), |(a, b), (x, y)| (a + x, b + y));
-    let (mx, my) = (sx / n, sy / n);
-    let (sxy, sxx) = pts.iter().fold((0.0, 0.0), |(a, b), (x, y)| {
-        (a + (x - mx) * (y - my), b + (x - mx) * (x - mx))
-    });
-    (-sxx / sxy, t_r_exact)
+    (fit_decay(&peaks, from, to).expect("a decay to fit"), limit)
 }
 
-/// Thesis Fig. 6.5/6.6/6.9 in one table: the geometric spring gives the Δt → 0 relaxation time
-/// at every Δt from 0.1 t_c down, with rotation on or off; the Cundall spring is far off at
-/// Δt = 0.01 t_c and converges slowly (first order) as Δt decreases.
+/// Thesis Fig. 6.5/6.6/6.8 in one table: the geometric spring gives the Δt → 0 relaxation time
+/// at every Δt from 0.1 t_c down, with rotation on or off (within 10⁻³ at 0.1 t_c, where the
+/// integrator's own error shows, and 5·10⁻⁵ below); the Cundall spring is far off at
+/// Δt = 0.01 t_c and converges slowly as Δt decreases.
 #[test]
 fn geometric_spring_removes_the_time_step_dependence_of_relaxation() {
-    for loading in [Loading::ThesisNoRotation, Loading::CentralWithRotation] {
+    for (loading, rotation) in [(PairLoading::Thesis, false), (PairLoading::Central, true)] {
+        let cfg = setup(PairShape::Disc, loading, rotation);
         let mut cundall = Vec::new();
         for f in [0.1, 0.03, 0.01, 0.003, 0.001] {
-            let (tr, exact) = relaxation_time(TangentialModel::Geometric, loading, f);
-            let err = tr / exact - 1.0;
-            println!("{loading:?} geometric dt/tc = {f}: t_R = {tr:.3} t_c (limit {exact:.3}), error {err:+.2e}");
-            assert!(
-                err.abs() < 0.02,
-                "{loading:?} geometric at dt = {f} t_c: t_R = {tr}, limit {exact}"
+            let (fit, limit) = relax(cfg, TangentialModel::Geometric, f, 1100.0, (4.0, 8.0));
+            let exact = limit.unwrap();
+            let err = fit.relaxation_time / exact - 1.0;
+            println!(
+                "{loading:?} rotation {rotation} geometric dt/tc = {f}: t_R = {:.3} t_c (limit {exact:.3}), error {err:+.2e}",
+                fit.relaxation_time
             );
-            let (tr, _) = relaxation_time(TangentialModel::Cundall, loading, f);
-            let err = tr / exact - 1.0;
-            println!("{loading:?} cundall   dt/tc = {f}: t_R = {tr:.3} t_c (limit {exact:.3}), error {err:+.2e}");
+            assert!(
+                err.abs() < if f > 0.05 { 1e-3 } else { 5e-5 },
+                "{loading:?} geometric at dt = {f} t_c: t_R = {}, limit {exact}",
+                fit.relaxation_time
+            );
+            let (fit, _) = relax(cfg, TangentialModel::Cundall, f, 1100.0, (4.0, 8.0));
+            let err = fit.relaxation_time / exact - 1.0;
+            println!(
+                "{loading:?} rotation {rotation} cundall   dt/tc = {f}: t_R = {:.3} t_c (limit {exact:.3}), error {err:+.2e}",
+                fit.relaxation_time
+            );
             cundall.push(err.abs());
         }
         assert!(
@@ -141,4 +104,27 @@ fn geometric_spring_removes_the_time_step_dependence_of_relaxation() {
             "{loading:?}: Cundall does not approach the limit: {cundall:?}"
         );
     }
+}
+
+/// Without rotation the thesis's loading excites the normal mode as well as the tangential one;
+/// the normal mode decays three times faster (ν_n = 3 ν_t) but is still in the envelope one or
+/// two e-folds into the decay. A fit that starts there finds t_R half a per cent short of
+/// M/(m_r ν_t) at every Δt (a bias of the fit, not of the model); fitting later converges to the
+/// limit to the rounding of the fit.
+#[test]
+fn early_fit_window_biases_the_relaxation_time_not_the_model() {
+    let cfg = setup(PairShape::Disc, PairLoading::Thesis, false);
+    let mut errors = Vec::new();
+    for window in [(1.0, 4.0), (3.0, 7.0), (8.0, 14.0)] {
+        let (fit, limit) = relax(cfg, TangentialModel::Geometric, 0.01, 2000.0, window);
+        let err = fit.relaxation_time / limit.unwrap() - 1.0;
+        println!(
+            "window {window:?} e-folds: t_R = {:.5} t_c, error {err:+.2e}",
+            fit.relaxation_time
+        );
+        errors.push(err);
+    }
+    assert!(errors[0] < -3e-3, "{errors:?}");
+    assert!(errors[0] < errors[1] && errors[1] < 0.0, "{errors:?}");
+    assert!(errors[2].abs() < 1e-6, "{errors:?}");
 }

@@ -7,6 +7,7 @@
 
 pub mod contacts;
 pub mod energy;
+pub mod envelope;
 pub mod fabric;
 pub mod stress;
 
