@@ -330,6 +330,10 @@ pub enum Analysis {
     /// μ over its confining pressures, and φ_peak = a φ_micro^b + d across μ (Sec. 3.3.3,
     /// Fig. 3.15).
     MohrCoulomb(MohrCoulombArgs),
+    /// Relaxation time t_R of each two-particle run fitted to its E_k envelope (Eq. 6.2), and
+    /// for each model the largest Δt/t_c at which t_R is within --tolerance of its converged
+    /// value (T_t of Eq. 6.3), with the geometric/Cundall ratio of it (Sec. 6.2–6.3).
+    Relaxation(RelaxationArgs),
 }
 
 impl Analysis {
@@ -341,6 +345,7 @@ impl Analysis {
             Analysis::FailureProbability(a) => &a.select.db,
             Analysis::CriticalState(a) => &a.select.db,
             Analysis::MohrCoulomb(a) => &a.select.db,
+            Analysis::Relaxation(a) => &a.select.db,
         }
     }
 
@@ -352,6 +357,7 @@ impl Analysis {
             Analysis::FailureProbability(a) => a.select.r#where.as_deref(),
             Analysis::CriticalState(a) => a.select.r#where.as_deref(),
             Analysis::MohrCoulomb(a) => a.select.r#where.as_deref(),
+            Analysis::Relaxation(a) => a.select.r#where.as_deref(),
         }
     }
 
@@ -363,6 +369,7 @@ impl Analysis {
             Analysis::FailureProbability(a) => a.select.format,
             Analysis::CriticalState(a) => a.select.format,
             Analysis::MohrCoulomb(a) => a.select.format,
+            Analysis::Relaxation(a) => a.select.format,
         }
     }
 
@@ -374,6 +381,7 @@ impl Analysis {
             Analysis::FailureProbability(_) => "failure-probability",
             Analysis::CriticalState(_) => "critical-state",
             Analysis::MohrCoulomb(_) => "mohr-coulomb",
+            Analysis::Relaxation(_) => "relaxation",
         }
     }
 }
@@ -466,4 +474,38 @@ pub struct MohrCoulombArgs {
     /// Runs and output.
     #[command(flatten)]
     pub select: PackingSelectArgs,
+}
+
+/// `polydem analyze relaxation`
+#[derive(Debug, clap::Args)]
+pub struct RelaxationArgs {
+    /// Runs and output.
+    #[command(flatten)]
+    pub select: RelaxationSelectArgs,
+    /// Start of the fitted envelope, in e-folds of decay below its largest peak (the normal
+    /// mode excited by the thesis's loading decays three times faster; it must have died).
+    #[arg(long, default_value_t = 4.0)]
+    pub from: f64,
+    /// End of the fitted envelope, in e-folds (at most the runs' scene.decay).
+    #[arg(long, default_value_t = 8.0)]
+    pub to: f64,
+    /// Relative deviation from the converged t_R that still counts as converged.
+    #[arg(long, default_value_t = 0.01)]
+    pub tolerance: f64,
+}
+
+/// Which relaxation runs the analysis reads, and how it prints.
+#[derive(Debug, clap::Args)]
+pub struct RelaxationSelectArgs {
+    /// Database.
+    #[arg(long, env = "POLYDEM_DB", default_value = DEFAULT_DB)]
+    pub db: PathBuf,
+    /// SQL condition over the columns of the `relaxation_runs` view (run_id, job_id, job, shape,
+    /// sides, loading, rotation, tangential, integrator, kn, mu, dt_over_tc, dt, status), e.g.
+    /// "tangential = 'cundall' AND rotation = 0" (evaluated read-only).
+    #[arg(long = "where", value_name = "SQL")]
+    pub r#where: Option<String>,
+    /// Output format.
+    #[arg(long, value_enum, default_value_t = QueryFormat::Table)]
+    pub format: QueryFormat,
 }

@@ -1,6 +1,7 @@
 //! Rows of the snapshot tables `profiles` and `distributions`: what an experiment measures at
 //! chosen strains rather than at every sample (per-layer rotation profiles, rotation PDFs, polar
-//! distributions of contact directions and particle orientations; thesis Sec. 3.2, 4.3.3–4.3.4).
+//! distributions of contact directions and particle orientations; thesis Sec. 3.2, 4.3.3–4.3.4);
+//! and of `envelope`, the maxima of E_k of a relaxation (Eq. 6.2), taken when they occur.
 //! Written by the worker in the same transaction as the checkpoint that follows them, like
 //! samples and avalanches, so a kill and a resume neither lose nor repeat one.
 
@@ -46,6 +47,17 @@ pub struct DistributionRow {
     pub count: u64,
 }
 
+/// A local maximum of the kinetic energy, refined between steps (the envelope of Eq. 6.2).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct EnvelopeRow {
+    /// The step nearest the maximum.
+    pub step: u64,
+    /// Time of the maximum (s).
+    pub time: f64,
+    /// E_k at the maximum (J).
+    pub kinetic_energy: f64,
+}
+
 /// Snapshot rows waiting for the next checkpoint.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Tables {
@@ -53,31 +65,36 @@ pub struct Tables {
     pub profiles: Vec<ProfileRow>,
     /// `distributions` rows.
     pub distributions: Vec<DistributionRow>,
+    /// `envelope` rows.
+    pub envelope: Vec<EnvelopeRow>,
 }
 
 impl Tables {
     /// No rows.
     pub fn is_empty(&self) -> bool {
-        self.profiles.is_empty() && self.distributions.is_empty()
+        self.profiles.is_empty() && self.distributions.is_empty() && self.envelope.is_empty()
     }
 
     /// Move `other`'s rows to the end of these.
     pub fn append(&mut self, other: &mut Tables) {
         self.profiles.append(&mut other.profiles);
         self.distributions.append(&mut other.distributions);
+        self.envelope.append(&mut other.envelope);
     }
 
     /// Forget every row.
     pub fn clear(&mut self) {
         self.profiles.clear();
         self.distributions.clear();
+        self.envelope.clear();
     }
 
     /// The last step any row belongs to.
     pub fn last_step(&self) -> Option<u64> {
         let p = self.profiles.iter().map(|r| r.step);
         let d = self.distributions.iter().map(|r| r.step);
-        p.chain(d).max()
+        let e = self.envelope.iter().map(|r| r.step);
+        p.chain(d).chain(e).max()
     }
 }
 

@@ -95,16 +95,18 @@ struct Plan {
 }
 
 impl Plan {
-    fn new(spec: &RunSpec, run: &RunRow) -> Self {
-        Self {
+    fn new(spec: &RunSpec, run: &RunRow) -> anyhow::Result<Self> {
+        Ok(Self {
             total: run.total_steps,
-            sample_every: spec.run.sample_every,
+            sample_every: spec
+                .sample_interval()
+                .with_context(|| format!("run {}: the sample interval", run.id))?,
             checkpoint_every: spec.run.checkpoint_every,
             checkpoint_after: spec
                 .run
                 .checkpoint_minutes
                 .map(|m| Duration::from_secs_f64(m * 60.0)),
-        }
+        })
     }
 }
 
@@ -131,7 +133,7 @@ fn work(
     stop: &AtomicBool,
 ) -> anyhow::Result<Outcome> {
     let spec = run.spec()?;
-    let plan = Plan::new(&spec, run);
+    let plan = Plan::new(&spec, run)?;
     let mut state = restore(rt, store, run, &spec, dir)?;
     if state.world.step_count() >= plan.total || state.finished() {
         // The final checkpoint is committed: the run is done whatever its status says.

@@ -21,6 +21,7 @@ fn every_shipped_job_file_expands() {
         "friction",
         "shape-shear-cell",
         "isotropic-compression",
+        "chapter6-timestep",
     ] {
         for name in [study.to_string(), format!("{study}-small")] {
             assert!(
@@ -34,4 +35,6 @@ fn every_shipped_job_file_expands() {
     assert_eq!(runs("friction"), Some(75));
     assert_eq!(runs("shape-shear-cell"), Some(16));
     assert_eq!(runs("isotropic-compression"), Some(60));
+    assert_eq!(runs("chapter6-timestep"), Some(858));
+    assert_eq!(runs("chapter6-timestep-small"), Some(84));
 }

@@ -12,6 +12,7 @@ pub mod failure;
 pub mod mohr_coulomb;
 pub mod omori;
 pub mod power_law;
+pub mod relaxation;
 
 pub use critical_state::PackingError;
 pub use power_law::FitError;

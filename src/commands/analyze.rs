@@ -3,9 +3,12 @@
 //! recorded in `fits`.
 //!
 //! The selection (`--where`) is the user's SQL over the columns of the `catalogue` view (the
-//! avalanche analyses) or of the `packing_runs` view (critical state, Mohr–Coulomb). It is
+//! avalanche analyses), of the `packing_runs` view (critical state, Mohr–Coulomb) or of the
+//! `relaxation_runs` view (the two-particle time-step study of Chapter 6). It is
 //! evaluated on a read-only connection, like `polydem query`, so no selection can change the
 //! database; only the fit results are then written, by the store.
+
+mod relaxation;
 
 use super::output::Out;
 use crate::analysis::critical_state::{self, FabricMeasure, Steadiness, SteadyRule, Tested};
@@ -77,6 +80,9 @@ pub fn run(args: &AnalyzeArgs) -> anyhow::Result<()> {
         _ => SteadyRule::default(),
     };
     check_rule(&rule)?;
+    if let Analysis::Relaxation(a) = analysis {
+        relaxation::check_args(a)?;
+    }
     rt.block_on(async {
         let store = Store::open(db)
             .await
@@ -102,6 +108,14 @@ pub fn run(args: &AnalyzeArgs) -> anyhow::Result<()> {
             Analysis::MohrCoulomb(_) => {
                 let runs = load_packing(&store, condition).await?;
                 mohr_coulomb_fits(&runs)
+            }
+            Analysis::Relaxation(a) => {
+                let window = crate::analysis::relaxation::FitWindow {
+                    from: a.from,
+                    to: a.to,
+                };
+                let runs = relaxation::load(&store, condition).await?;
+                relaxation::sections(&runs, window, a.tolerance)
             }
         };
         let name = analysis.name();

@@ -9,6 +9,7 @@
 pub mod biaxial;
 pub mod packing;
 pub mod prepare;
+pub mod relaxation;
 pub mod shear_cell;
 pub mod slow_shear;
 
@@ -224,4 +225,5 @@ registry! {
     Prepare(prepare::PrepareConfig) = "prepare",
     Biaxial(biaxial::Biaxial) = "biaxial",
     ShearCell(shear_cell::ShearCell) = "shear_cell",
+    Relaxation(relaxation::Relaxation) = "relaxation",
 }

@@ -3,7 +3,8 @@
 //! [`SceneSpec`], each kind owning its keys.
 
 use crate::experiment::{Common, SceneSpec};
-use polydem_engine::contact::{DampingSpec, TangentialModel};
+use polydem_engine::contact::material::contact_time;
+use polydem_engine::contact::{DampingSpec, Material, MaterialError, TangentialModel};
 use polydem_engine::integrate::Integrator;
 use polydem_engine::scene::{MaterialSpec, TimeStep};
 use serde::{Deserialize, Serialize};
@@ -122,14 +123,24 @@ fn default_tangential() -> TangentialModel {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RunSection {
-    /// Duration in steps. Exactly one of `steps`, `time`, `strain`.
+    /// Duration in steps. Exactly one of `steps`, `time`, `time_over_tc`, `strain`.
     pub steps: Option<u64>,
     /// Duration in simulated seconds.
     pub time: Option<f64>,
+    /// Duration in contact times t_c (Eq. 2.15), so that a sweep over the stiffness or the time
+    /// step covers the same physics in every run.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub time_over_tc: Option<f64>,
     /// Duration in shear strain γ.
     pub strain: Option<f64>,
-    /// A row of `samples` every this many steps.
-    pub sample_every: u64,
+    /// A row of `samples` every this many steps. Exactly one of `sample_every` and
+    /// `sample_every_tc`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sample_every: Option<u64>,
+    /// A row of `samples` every this many contact times t_c (rounded to whole steps, at least
+    /// one), so that a sweep over Δt samples the same instants.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sample_every_tc: Option<f64>,
     /// A checkpoint every this many steps. At least one of the two checkpoint keys.
     pub checkpoint_every: Option<u64>,
     /// A checkpoint every this many wall-clock minutes.
@@ -186,6 +197,34 @@ impl RunSpec {
             density: m.density,
             thickness: m.thickness,
         }
+    }
+
+    /// The contact time t_c of two mean particles (Eq. 2.15), from the experiment's mean
+    /// particle area and the material, as the job expansion computes it.
+    pub fn contact_time(&self) -> Result<f64, MaterialError> {
+        let mean_mass = self.material.density
+            * self.material.thickness
+            * self.scene.experiment().mean_particle_area();
+        let m = self.material_spec();
+        let material = Material::new(m.kn, m.kt_over_kn, m.mu, m.damping, m.nu_b, mean_mass)?;
+        Ok(contact_time(material.kn, 0.5 * mean_mass, material.nu_n))
+    }
+
+    /// Steps between two `samples` rows: `run.sample_every`, or `run.sample_every_tc` contact
+    /// times rounded to whole steps of the run's Δt (at least one).
+    pub fn sample_interval(&self) -> Result<u64, MaterialError> {
+        Ok(match (self.run.sample_every, self.run.sample_every_tc) {
+            (Some(n), _) => n,
+            (None, Some(f)) => {
+                let tc = self.contact_time()?;
+                let dt = match self.time_step() {
+                    TimeStep::Seconds(dt) => dt,
+                    TimeStep::FractionOfContactTime(g) => g * tc,
+                };
+                ((f * tc / dt).round() as u64).max(1)
+            }
+            (None, None) => 1,
+        })
     }
 
     /// Engine time step from `[numerics]`.

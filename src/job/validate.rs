@@ -5,8 +5,7 @@
 
 use super::locate;
 use super::schema::{MaterialSection, NumericsSection, RunSection, RunSpec};
-use polydem_engine::contact::material::contact_time;
-use polydem_engine::contact::{Material, MaterialError};
+use polydem_engine::contact::MaterialError;
 use polydem_engine::scene::TimeStep;
 use std::collections::BTreeMap;
 
@@ -154,13 +153,8 @@ pub fn expand(
             "0 is out of range; allowed: max_attempts >= 1".into(),
         ));
     }
-    let mean_mass =
-        spec.material.density * spec.material.thickness * experiment.mean_particle_area();
     let common = spec.common();
-    let m = &common.material;
-    let material = Material::new(m.kn, m.kt_over_kn, m.mu, m.damping, m.nu_b, mean_mass)
-        .map_err(|e| material_failure(&c, e))?;
-    let tc = contact_time(material.kn, 0.5 * mean_mass, material.nu_n);
+    let tc = spec.contact_time().map_err(|e| material_failure(&c, e))?;
     let dt = match common.dt {
         TimeStep::Seconds(dt) => dt,
         TimeStep::FractionOfContactTime(f) => f * tc,
@@ -181,7 +175,7 @@ pub fn expand(
             ),
         ));
     }
-    let total_steps = total_steps(&c, &spec.run, dt, experiment.strain_rate())?;
+    let total_steps = total_steps(&c, &spec.run, dt, tc, experiment.strain_rate())?;
     Ok(ExpandedRun {
         key,
         spec,
@@ -278,15 +272,32 @@ fn check_run(c: &Checker, r: &RunSection) -> Result<(), Failure> {
         &[
             ("steps", r.steps.is_some()),
             ("time", r.time.is_some()),
+            ("time_over_tc", r.time_over_tc.is_some()),
             ("strain", r.strain.is_some()),
         ],
         "a duration",
     )?;
-    if r.sample_every == 0 {
+    c.one_of(
+        "run",
+        &[
+            ("sample_every", r.sample_every.is_some()),
+            ("sample_every_tc", r.sample_every_tc.is_some()),
+        ],
+        "a sample interval",
+    )?;
+    if r.sample_every == Some(0) {
         return Err(c.fail(
             "run.sample_every",
             "0 is out of range; allowed: sample_every >= 1 step".into(),
         ));
+    }
+    if let Some(f) = r.sample_every_tc {
+        c.range(
+            "run.sample_every_tc",
+            f,
+            f > 0.0 && f.is_finite(),
+            "sample_every_tc > 0 (contact times)",
+        )?;
     }
     match (r.checkpoint_every, r.checkpoint_minutes) {
         (None, None) => {
@@ -356,9 +367,16 @@ fn total_steps(
     c: &Checker,
     r: &RunSection,
     dt: f64,
+    tc: f64,
     strain_rate: Option<f64>,
 ) -> Result<u64, Failure> {
-    let total_steps = match (r.steps, r.time, r.strain) {
+    let time = r.time.or(r.time_over_tc.map(|f| f * tc));
+    let time_key = if r.time.is_some() {
+        "run.time"
+    } else {
+        "run.time_over_tc"
+    };
+    let total_steps = match (r.steps, time, r.strain) {
         (Some(s), _, _) if s > 0 => s,
         (None, Some(t), _) if t > 0.0 && t.is_finite() => (t / dt).ceil() as u64,
         (None, None, Some(g))
@@ -369,11 +387,12 @@ fn total_steps(
         (Some(_), _, _) => {
             return Err(c.fail("run.steps", "0 is out of range; allowed: steps >= 1".into()))
         }
-        (None, Some(t), _) => {
+        (None, Some(_), _) => {
+            let given = r.time.or(r.time_over_tc).unwrap_or(0.0);
             return Err(c.fail(
-                "run.time",
-                format!("{t} is out of range; allowed: time > 0 s"),
-            ))
+                time_key,
+                format!("{} is out of range; allowed: > 0", num(given)),
+            ));
         }
         (None, None, _) => {
             let why = if strain_rate.is_some() {
@@ -385,9 +404,9 @@ fn total_steps(
         }
     };
     if total_steps > MAX_STEPS {
-        let key = match (r.steps, r.time) {
+        let key = match (r.steps, time) {
             (Some(_), _) => "run.steps",
-            (None, Some(_)) => "run.time",
+            (None, Some(_)) => time_key,
             _ => "run.strain",
         };
         return Err(c.fail(

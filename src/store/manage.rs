@@ -62,6 +62,8 @@ pub struct Forgotten {
     pub profiles: u64,
     /// `distributions` rows.
     pub distributions: u64,
+    /// `envelope` rows.
+    pub envelope: u64,
     /// `fits` rows made for one of the runs.
     pub fits: u64,
     /// `jobs` rows left without runs, by id.
@@ -288,6 +290,7 @@ impl Store {
             ("avalanches", "run_id", &mut out.events),
             ("profiles", "run_id", &mut out.profiles),
             ("distributions", "run_id", &mut out.distributions),
+            ("envelope", "run_id", &mut out.envelope),
             ("fits", "run_id", &mut out.fits),
             ("checkpoints", "run_id", &mut out.checkpoints),
             ("job_runs", "run_id", &mut links),

@@ -430,9 +430,9 @@ impl Store {
                 )
             })?;
         }
-        insert_tables(&mut tx, run_id, tables)
-            .await
-            .map_err(|e| self.sql_error(format!("{action} (profiles and distributions)"), e))?;
+        insert_tables(&mut tx, run_id, tables).await.map_err(|e| {
+            self.sql_error(format!("{action} (profiles, distributions, envelope)"), e)
+        })?;
         sqlx::query(
             "INSERT INTO checkpoints (run_id, step, path, bytes, checksum) VALUES (?, ?, ?, ?, ?)",
         )
@@ -550,6 +550,7 @@ impl Store {
             ("avalanches", "end_step"),
             ("profiles", "step"),
             ("distributions", "step"),
+            ("envelope", "step"),
         ] {
             sqlx::query(&format!(
                 "DELETE FROM {table} WHERE run_id = ? AND {step_column} > ?"
@@ -716,7 +717,12 @@ fn check_tables(run_id: i64, ckpt_step: u64, tables: &Tables) -> Result<(), Stor
         .iter()
         .find(|r| bad(r.value) || bad(r.lo) || bad(r.hi))
         .map(|r| (r.name, r.step));
-    if let Some((name, step)) = profile.or(distribution) {
+    let envelope = tables
+        .envelope
+        .iter()
+        .find(|r| bad(r.time) || bad(r.kinetic_energy))
+        .map(|r| ("envelope", r.step));
+    if let Some((name, step)) = profile.or(distribution).or(envelope) {
         return Err(StoreError::Invalid {
             what: format!("{name} at step {step} of run {run_id}"),
             reason: "a value is not finite".into(),
@@ -762,6 +768,17 @@ async fn insert_tables(
         .bind(r.hi)
         .bind(r.value)
         .bind(encode(r.count)?)
+        .execute(&mut *conn)
+        .await?;
+    }
+    for r in &t.envelope {
+        sqlx::query(
+            "INSERT INTO envelope (run_id, step, time, kinetic_energy) VALUES (?, ?, ?, ?)",
+        )
+        .bind(run_id)
+        .bind(encode(r.step)?)
+        .bind(r.time)
+        .bind(r.kinetic_energy)
         .execute(&mut *conn)
         .await?;
     }

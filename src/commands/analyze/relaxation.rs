@@ -1,0 +1,379 @@
+//! `polydem analyze relaxation`: the two-particle test of Sec. 6.2–6.3 read from the
+//! `relaxation_runs` view and the `envelope` table, fitted per run, and summarised per model as
+//! the admissible time step T_t (Eq. 6.3) and its geometric/Cundall ratio.
+
+use super::{Fit, Section};
+use crate::analysis::relaxation;
+use crate::cli::RelaxationArgs;
+use crate::store::Store;
+use anyhow::Context;
+use serde_json::{json, Value};
+use std::collections::BTreeMap;
+
+/// One relaxation run as the analysis reads it.
+pub(super) struct RelaxationRun {
+    id: i64,
+    /// The view's descriptive columns, as printed.
+    about: serde_json::Map<String, Value>,
+    /// The model: every parameter but the time step.
+    group: String,
+    tangential: String,
+    dt_over_tc: f64,
+    contact_time: f64,
+    /// The Δt → 0 limit of t_R (s), where known in closed form.
+    limit: Option<f64>,
+    peaks: Vec<polydem_engine::measure::envelope::Peak>,
+}
+
+/// A short name of a model (every parameter but Δt and the spring), e.g.
+/// `disc thesis rot=0 gear5 kn=1e5 mu=500`.
+fn model_label(about: &serde_json::Map<String, Value>) -> String {
+    let text = |k: &str| match about.get(k) {
+        Some(Value::String(s)) => s.clone(),
+        Some(Value::Number(n)) => n
+            .as_f64()
+            .map_or_else(|| n.to_string(), crate::job::validate::num),
+        Some(Value::Bool(b)) => u8::from(*b).to_string(),
+        _ => String::new(),
+    };
+    let shape = match about.get("sides") {
+        Some(Value::Number(n)) => format!("{}{n}", text("shape")),
+        _ => text("shape"),
+    };
+    format!(
+        "{shape} {} rot={} {} kn={} mu={}",
+        text("loading"),
+        text("rotation"),
+        text("integrator"),
+        text("kn"),
+        text("mu")
+    )
+}
+
+/// Columns of `relaxation_runs` read, in order.
+const RELAXATION_COLUMNS: [&str; 11] = [
+    "run_id",
+    "shape",
+    "sides",
+    "loading",
+    "rotation",
+    "tangential",
+    "integrator",
+    "kn",
+    "mu",
+    "dt",
+    "status",
+];
+
+pub(super) fn check_args(a: &RelaxationArgs) -> anyhow::Result<()> {
+    if !(a.from >= 0.0 && a.to > a.from && a.to.is_finite()) {
+        anyhow::bail!(
+            "--from {} --to {}: the fitted range must satisfy 0 <= from < to (e-folds of decay)",
+            a.from,
+            a.to
+        );
+    }
+    if !(a.tolerance > 0.0 && a.tolerance < 1.0) {
+        anyhow::bail!(
+            "--tolerance {}: allowed 0 < tolerance < 1 (relative)",
+            a.tolerance
+        );
+    }
+    Ok(())
+}
+
+/// The selected runs with their envelopes, read where nothing can write; t_c and the Δt → 0
+/// limit of each come from its stored parameters.
+pub(super) async fn load(
+    store: &Store,
+    condition: Option<&str>,
+) -> anyhow::Result<Vec<RelaxationRun>> {
+    let condition = condition.unwrap_or("1");
+    let sql = format!(
+        "SELECT {} FROM relaxation_runs WHERE ({condition}) ORDER BY run_id",
+        RELAXATION_COLUMNS.join(", ")
+    );
+    let (_, rows) = store.query(&sql).await.map_err(|e| {
+        anyhow::anyhow!(
+            "--where {condition:?}: {e} (a selection is an SQL condition over the columns of \
+             the relaxation_runs view: run_id, job_id, job, shape, sides, loading, rotation, \
+             tangential, integrator, kn, mu, dt_over_tc, dt, status; e.g. \"rotation = 0\")"
+        )
+    })?;
+    if rows.is_empty() {
+        anyhow::bail!("no relaxation runs match the selection --where {condition:?}");
+    }
+    let mut runs = Vec::new();
+    for r in rows {
+        let id = r
+            .first()
+            .and_then(Value::as_i64)
+            .ok_or_else(|| anyhow::anyhow!("unexpected relaxation_runs row {r:?}"))?;
+        let spec = store.run(id).await?.spec()?;
+        let crate::experiment::SceneSpec::Relaxation(scene) = &spec.scene else {
+            anyhow::bail!("run {id} is not a relaxation run");
+        };
+        let contact_time = spec
+            .contact_time()
+            .with_context(|| format!("run {id}: its contact time"))?;
+        let cfg = scene.engine_config(&spec.common());
+        let world = cfg
+            .build()
+            .with_context(|| format!("run {id}: rebuilding its two particles"))?;
+        let limit = cfg.relaxation_limit(&world);
+        let mut about = serde_json::Map::new();
+        for (name, v) in RELAXATION_COLUMNS.iter().zip(&r).skip(1) {
+            if *name != "dt" && *name != "status" {
+                about.insert(name.to_string(), v.clone());
+            }
+        }
+        if about.get("shape").and_then(Value::as_str) != Some("polygon") {
+            about.insert("sides".into(), Value::Null);
+        }
+        let group = model_label(&about);
+        let tangential = about
+            .get("tangential")
+            .and_then(Value::as_str)
+            .unwrap_or("?")
+            .to_string();
+        about.insert("status".into(), r[10].clone());
+        runs.push(RelaxationRun {
+            id,
+            about,
+            group,
+            tangential,
+            dt_over_tc: world.dt() / contact_time,
+            contact_time,
+            limit,
+            peaks: Vec::new(),
+        });
+    }
+    let ids: Vec<String> = runs.iter().map(|r| r.id.to_string()).collect();
+    let sql = format!(
+        "SELECT run_id, step, time, kinetic_energy FROM envelope WHERE run_id IN ({}) \
+         ORDER BY run_id, step",
+        ids.join(", ")
+    );
+    let (_, rows) = store
+        .query(&sql)
+        .await
+        .context("reading the envelopes of the selected runs")?;
+    let mut by_run: BTreeMap<i64, Vec<polydem_engine::measure::envelope::Peak>> = BTreeMap::new();
+    for r in rows {
+        if let (Some(id), Some(step), Some(time), Some(e)) =
+            (r[0].as_i64(), r[1].as_i64(), r[2].as_f64(), r[3].as_f64())
+        {
+            by_run
+                .entry(id)
+                .or_default()
+                .push(polydem_engine::measure::envelope::Peak {
+                    index: step.max(0) as u64,
+                    time,
+                    value: e,
+                });
+        }
+    }
+    for r in &mut runs {
+        r.peaks = by_run.remove(&r.id).unwrap_or_default();
+    }
+    Ok(runs)
+}
+
+const RELAXATION_RUN_KEYS: [&str; 19] = [
+    "shape",
+    "sides",
+    "loading",
+    "rotation",
+    "tangential",
+    "integrator",
+    "kn",
+    "mu",
+    "dt_over_tc",
+    "t_r",
+    "t_r_se",
+    "limit",
+    "error_vs_limit",
+    "error_vs_reference",
+    "points",
+    "from_tc",
+    "to_tc",
+    "status",
+    "error",
+];
+
+const RELAXATION_MODEL_KEYS: [&str; 15] = [
+    "shape",
+    "sides",
+    "loading",
+    "rotation",
+    "tangential",
+    "integrator",
+    "kn",
+    "mu",
+    "runs",
+    "smallest_dt_over_tc",
+    "t_r_smallest_dt",
+    "limit",
+    "smallest_dt_vs_limit",
+    "reference",
+    "admissible_dt_over_tc",
+];
+
+const RELAXATION_RATIO_KEYS: [&str; 11] = [
+    "shape",
+    "sides",
+    "loading",
+    "rotation",
+    "integrator",
+    "kn",
+    "mu",
+    "cundall_admissible",
+    "geometric_admissible",
+    "ratio",
+    "ratio_is_lower_bound",
+];
+
+/// Per run t_R (in t_c) and its errors; per model the admissible step; per model pair the
+/// geometric/Cundall ratio of admissible steps.
+pub(super) fn sections(
+    runs: &[RelaxationRun],
+    window: relaxation::FitWindow,
+    tolerance: f64,
+) -> Vec<Section> {
+    let fits: Vec<Option<polydem_engine::measure::envelope::DecayFit>> = runs
+        .iter()
+        .map(|r| relaxation::relaxation_time(&r.peaks, r.contact_time, window))
+        .collect();
+    // Models: same parameters but Δt, in a fixed order.
+    let mut models: BTreeMap<(String, String), Vec<usize>> = BTreeMap::new();
+    for (k, r) in runs.iter().enumerate() {
+        models
+            .entry((r.group.clone(), r.tangential.clone()))
+            .or_default()
+            .push(k);
+    }
+    // Per model: the reference t_R, the admissible step (if any) and the largest step run.
+    let mut converged: BTreeMap<(String, String), (f64, Option<f64>, f64)> = BTreeMap::new();
+    let mut model_fits = Vec::new();
+    for (key, members) in &models {
+        let pts: Vec<(f64, f64)> = members
+            .iter()
+            .filter_map(|&k| Some((runs[k].dt_over_tc, fits[k]?.relaxation_time)))
+            .collect();
+        let first = &runs[members[0]];
+        let mut v = Value::Object(first.about.clone());
+        v.as_object_mut().map(|o| o.remove("status"));
+        v["runs"] = json!(members.len());
+        let limit = first.limit.map(|l| l / first.contact_time);
+        v["limit"] = json!(limit);
+        if let Some(smallest) = pts.iter().map(|p| p.0).min_by(f64::total_cmp) {
+            v["smallest_dt_over_tc"] = json!(smallest);
+        }
+        if let Some(&(_, t_r)) = pts.iter().min_by(|a, b| a.0.total_cmp(&b.0)) {
+            v["t_r_smallest_dt"] = json!(t_r);
+            if let Some(l) = limit {
+                v["smallest_dt_vs_limit"] = json!(t_r / l - 1.0);
+            }
+        }
+        if let Some((reference, largest)) = relaxation::admissible_step(&pts, tolerance, limit) {
+            v["reference"] = json!(if limit.is_some() {
+                "limit"
+            } else {
+                "smallest_dt"
+            });
+            v["admissible_dt_over_tc"] = json!(largest);
+            let max_dt = pts.iter().map(|p| p.0).fold(0.0, f64::max);
+            converged.insert(key.clone(), (reference, largest, max_dt));
+        }
+        model_fits.push(Fit {
+            run: None,
+            label: format!("{} {}", key.1, key.0),
+            result: v,
+        });
+    }
+    let per_run = runs
+        .iter()
+        .zip(&fits)
+        .map(|(r, fit)| {
+            let mut v = Value::Object(r.about.clone());
+            v["dt_over_tc"] = json!(r.dt_over_tc);
+            let limit = r.limit.map(|l| l / r.contact_time);
+            v["limit"] = json!(limit);
+            match fit {
+                Some(f) => {
+                    v["t_r"] = json!(f.relaxation_time);
+                    v["t_r_se"] = json!(f.relaxation_time_se);
+                    v["points"] = json!(f.points);
+                    v["from_tc"] = json!(f.span.0);
+                    v["to_tc"] = json!(f.span.1);
+                    if let Some(l) = limit {
+                        v["error_vs_limit"] = json!(f.relaxation_time / l - 1.0);
+                    }
+                    if let Some((c, _, _)) = converged.get(&(r.group.clone(), r.tangential.clone()))
+                    {
+                        v["error_vs_reference"] = json!(f.relaxation_time / c - 1.0);
+                    }
+                }
+                None => {
+                    v["error"] = json!(format!(
+                        "no decay between {} and {} e-folds in {} envelope peaks",
+                        window.from,
+                        window.to,
+                        r.peaks.len()
+                    ));
+                }
+            }
+            Fit {
+                run: Some(r.id),
+                label: format!("run {}", r.id),
+                result: v,
+            }
+        })
+        .collect();
+    let mut ratios = Vec::new();
+    let groups: Vec<&String> = {
+        let mut g: Vec<&String> = models.keys().map(|k| &k.0).collect();
+        g.dedup();
+        g
+    };
+    for g in groups {
+        let get = |t: &str| converged.get(&(g.clone(), t.to_string()));
+        if let (Some(&(_, Some(c), _)), Some(&(_, Some(g_step), g_max))) =
+            (get("cundall"), get("geometric"))
+        {
+            let members = &models[&(g.clone(), "cundall".to_string())];
+            let mut v = Value::Object(runs[members[0]].about.clone());
+            if let Some(o) = v.as_object_mut() {
+                o.remove("status");
+                o.remove("tangential");
+            }
+            v["cundall_admissible"] = json!(c);
+            v["geometric_admissible"] = json!(g_step);
+            v["ratio"] = json!(g_step / c);
+            // The geometric spring converged at the largest step run: the ratio is at least this.
+            v["ratio_is_lower_bound"] = json!(g_step >= g_max);
+            ratios.push(Fit {
+                run: None,
+                label: g.clone(),
+                result: v,
+            });
+        }
+    }
+    vec![
+        Section {
+            title: Some("relaxation time t_R (in t_c) of each run"),
+            keys: &RELAXATION_RUN_KEYS,
+            fits: per_run,
+        },
+        Section {
+            title: Some("admissible time step per model: t_R within the tolerance of the reference (the closed-form limit, else t_R at the smallest step) from there down"),
+            keys: &RELAXATION_MODEL_KEYS,
+            fits: model_fits,
+        },
+        Section {
+            title: Some("admissible step, geometric over Cundall"),
+            keys: &RELAXATION_RATIO_KEYS,
+            fits: ratios,
+        },
+    ]
+}

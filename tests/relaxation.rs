@@ -1,0 +1,217 @@
+//! The Chapter 6 two-particle relaxation test through the runner: the envelope table, the runs
+//! ending by themselves once relaxed, `polydem analyze relaxation` against the closed-form
+//! limit, a crash and a retry that change nothing, and bad keys refused with their place.
+
+mod common;
+
+use common::*;
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+
+const JOB: &str = r#"
+[job]
+description = "relaxation, tiny"
+max_attempts = 2
+
+[scene]
+kind = "relaxation"
+radius = 0.005
+decay = 9.0
+
+[material]
+kn = 1.0e5
+kt_over_kn = 0.3333333333333333
+mu = 500.0
+eps_n = 0.9875
+nu_t_over_nu_n = 0.3333333333333333
+density = 1000.0
+thickness = 0.01
+
+[numerics]
+dt_over_tc = 0.01
+
+[run]
+time_over_tc = 3000.0
+sample_every_tc = 50.0
+checkpoint_every = 20000
+
+[sweep]
+"numerics.dt_over_tc" = [0.03, 0.003]
+"numerics.tangential" = ["cundall", "geometric"]
+"#;
+
+fn write_job(dir: &Path, name: &str, text: &str) -> PathBuf {
+    let path = dir.join(format!("{name}.toml"));
+    std::fs::write(&path, text).expect("write job");
+    path
+}
+
+fn run_job(job: &Path, db: &Path) -> std::process::Command {
+    let mut c = polydem();
+    c.arg("run")
+        .arg(job)
+        .arg("--db")
+        .arg(db)
+        .arg("--workers")
+        .arg("2")
+        .arg("--yes");
+    c
+}
+
+fn analyze(db: &Path, extra: &[&str]) -> Vec<Value> {
+    let mut c = polydem();
+    c.args(["analyze", "relaxation", "--db"])
+        .arg(db)
+        .args(["--format", "json"])
+        .args(extra);
+    serde_json::from_slice(&ok(c).stdout).expect("json")
+}
+
+fn run_row<'a>(fits: &'a [Value], tangential: &str, dt: f64) -> &'a Value {
+    fits.iter()
+        .find(|f| {
+            f["run"].is_i64()
+                && f["tangential"] == tangential
+                && (f["dt_over_tc"].as_f64().unwrap_or(0.0) / dt - 1.0).abs() < 1e-9
+        })
+        .unwrap_or_else(|| panic!("no {tangential} run at {dt}: {fits:?}"))
+}
+
+fn output(db: &Path) -> String {
+    [
+        "SELECT * FROM samples ORDER BY run_id, step",
+        "SELECT * FROM envelope ORDER BY run_id, step",
+    ]
+    .iter()
+    .map(|sql| query(db, sql))
+    .collect::<Vec<_>>()
+    .join("\n")
+}
+
+#[test]
+fn the_time_step_study_runs_fits_and_survives_a_crash() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let job = write_job(dir.path(), "relax", JOB);
+    let db = dir.path().join("r.db");
+    ok(run_job(&job, &db));
+    let st = statuses(&db);
+    assert!(st.iter().all(|(_, s, _)| s == "done"), "{st:?}");
+    // Every run ended by itself once relaxed by 9 e-folds, long before 3000 t_c.
+    assert_eq!(
+        count(&db, "SELECT count(*) FROM runs WHERE step >= total_steps"),
+        0
+    );
+    assert!(
+        count(
+            &db,
+            "SELECT min(n) FROM (SELECT count(*) AS n FROM envelope GROUP BY run_id)"
+        ) > 50
+    );
+    // Samples every 50 t_c whatever Δt: the same number of rows within one for each model.
+    let rows = query(&db, "SELECT count(*) FROM samples s JOIN relaxation_runs v USING (run_id) WHERE v.tangential = 'geometric' GROUP BY run_id ORDER BY run_id");
+    let n: Vec<i64> = rows
+        .lines()
+        .skip(1)
+        .filter_map(|l| l.parse().ok())
+        .collect();
+    assert_eq!(n.len(), 2);
+    assert!((n[0] - n[1]).abs() <= 1, "{n:?}");
+
+    let fits = analyze(&db, &[]);
+    // The geometric spring gives the Δt → 0 limit t_R = m/(m_r ν_t) at both steps; the Cundall
+    // spring is ~100 Δt/t_c too fast (its increment adds a damping k_t Δt/2).
+    for dt in [0.03, 0.003] {
+        let g = run_row(&fits, "geometric", dt);
+        let err = g["error_vs_limit"].as_f64().expect("error");
+        assert!(err.abs() < 1e-4, "geometric at {dt}: {g}");
+        let c = run_row(&fits, "cundall", dt);
+        let err = c["error_vs_limit"].as_f64().expect("error");
+        let expected = -97.0 * dt;
+        assert!(
+            err < 0.0 && (err.max(-0.9) / expected.max(-0.9) - 1.0).abs() < 0.35,
+            "cundall at {dt}: {c}"
+        );
+    }
+    // Per model: the geometric spring admits the largest step run, Cundall neither at 1 %.
+    let model = |t: &str| {
+        fits.iter()
+            .find(|f| f["run"].is_null() && f["tangential"] == t)
+            .unwrap_or_else(|| panic!("no {t} model row: {fits:?}"))
+    };
+    assert_eq!(model("geometric")["admissible_dt_over_tc"], 0.03);
+    assert!(model("cundall")["admissible_dt_over_tc"].is_null());
+    // With a 30 % tolerance Cundall admits 0.003: the ratio is then 10, a lower bound.
+    let loose = analyze(&db, &["--tolerance", "0.3"]);
+    let ratio = loose
+        .iter()
+        .find(|f| f.get("ratio").is_some())
+        .expect("ratio row");
+    assert_eq!(ratio["ratio"], 10.0);
+    assert_eq!(ratio["ratio_is_lower_bound"], true);
+    assert!(
+        count(
+            &db,
+            "SELECT count(*) FROM fits WHERE analysis = 'relaxation'"
+        ) >= 2 * 6
+    );
+
+    // A worker crash mid-run (after a checkpoint) and its retry: the same rows, once each.
+    let crashed = dir.path().join("crashed.db");
+    let mut c = run_job(&job, &crashed);
+    c.env("POLYDEM_FAULT_PANIC_AT_STEP", "50000")
+        .env("POLYDEM_FAULT_ATTEMPTS", "1");
+    ok(c);
+    assert!(
+        count(&crashed, "SELECT max(attempts) FROM runs") >= 2,
+        "the fault did not fire"
+    );
+    assert_eq!(output(&crashed), output(&db));
+    assert_eq!(final_states(&crashed), final_states(&db));
+}
+
+#[test]
+fn bad_relaxation_keys_are_refused_with_their_place() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    for (name, from, to, expect) in [
+        (
+            "rolling",
+            "decay = 9.0",
+            "decay = 9.0\nrotation = true",
+            &["scene.loading", "central"][..],
+        ),
+        (
+            "sides",
+            "decay = 9.0",
+            "decay = 9.0\nshape = \"polygon\"\nsides = 7",
+            &["scene.sides", "even"][..],
+        ),
+        (
+            "two-intervals",
+            "sample_every_tc = 50.0",
+            "sample_every_tc = 50.0\nsample_every = 10",
+            &["sample_every"][..],
+        ),
+        (
+            "negative-interval",
+            "sample_every_tc = 50.0",
+            "sample_every_tc = -1.0",
+            &["run.sample_every_tc", "> 0"][..],
+        ),
+    ] {
+        let text = JOB.replace(from, to);
+        assert_ne!(text, JOB, "{name}: edit did not apply");
+        let job = write_job(dir.path(), name, &text);
+        let db = dir.path().join(format!("{name}.db"));
+        let out = common::output(run_job(&job, &db));
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success(), "{name}: accepted");
+        for e in expect {
+            assert!(err.contains(e), "{name}: error lacks {e:?}:\n{err}");
+        }
+        assert!(
+            err.contains(&format!("{name}.toml")),
+            "{name}: no file in {err}"
+        );
+        assert!(!db.exists(), "{name}: a database was written");
+    }
+}
