@@ -4,6 +4,7 @@
 
 use super::{Bodies, World};
 use crate::contact::law::{pair_force, reduced_mass};
+use crate::contact::tangential::geometric_increment;
 use crate::contact::{ContactHistory, Material};
 use crate::geometry::clip::ClipBuffer;
 use crate::geometry::contact_disc_disc::disc_disc;
@@ -226,11 +227,14 @@ fn apply_pair<const ROT: bool, const FRICTION: bool, const GEOM: bool>(
     } else if GEOM {
         let (pi, pj) = (b.prev_predicted[i], b.prev_predicted[j]);
         let (qi, qj) = (b.kin[i][0], b.kin[j][0]);
-        let mut disp = Vec2::new(qi.x - pi.x - (qj.x - pj.x), qi.y - pi.y - (qj.y - pj.y));
-        if ROT {
-            disp += rotation_chord(ctx.turn[i], li) - rotation_chord(ctx.turn[j], lj);
-        }
-        disp.dot(&g.tangent)
+        let dr_i = Vec2::new(qi.x - pi.x, qi.y - pi.y);
+        let dr_j = Vec2::new(qj.x - pj.x, qj.y - pj.y);
+        let (ti, tj) = if ROT {
+            (ctx.turn[i], ctx.turn[j])
+        } else {
+            ((1.0, 0.0), (1.0, 0.0))
+        };
+        geometric_increment::<ROT>(dr_i, dr_j, ti, tj, li, lj, g.tangent)
     } else {
         vc.dot(&g.tangent) * ctx.dt
     };
@@ -238,11 +242,4 @@ fn apply_pair<const ROT: bool, const FRICTION: bool, const GEOM: bool>(
     let f = pair_force::<FRICTION>(mat, f_el, m_r, g, vc, dxi, hist);
     force[i] += Vec3::new(f.x, f.y, cross(li, f));
     force[j] -= Vec3::new(f.x, f.y, cross(lj, f));
-}
-
-/// Displacement of a material point now at branch `l` caused by turning the body by Δθ, given
-/// as (cos Δθ, sin Δθ): l − R(−Δθ) l.
-#[inline(always)]
-fn rotation_chord((c, s): (Real, Real), l: Vec2) -> Vec2 {
-    l - crate::math::rotate(l, c, -s)
 }
