@@ -139,19 +139,32 @@ pub struct TimestepInfo {
     pub contact_time: Real,
     /// Oscillation period t_s of the lightest particle (Eq. 2.14).
     pub oscillation_period: Real,
+    /// The relative error of relaxation times that the Cundall spring's increment v_t Δt makes
+    /// at this Δt: it adds a damping k_t Δt/2 to the contact's m_r ν_t (two mean particles),
+    /// i.e. k_t Δt/(2 m_r ν_t) (Sec. 6.2, measured in the two-particle test). `None` without
+    /// tangential damping or friction, or with the geometric spring, which has no such term.
+    pub cundall_relaxation_error: Option<Real>,
 }
 
 impl std::fmt::Display for TimestepInfo {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         write!(
             f,
-            "dt = {:.4e} s = {:.4} t_c = {:.4} t_s (t_c = {:.4e} s, t_s = {:.4e} s; the thesis advises dt < t_c/5 and dt < t_s/10, and dt <= 1e-3 t_c for converged relaxation with the Cundall spring)",
+            "dt = {:.4e} s = {:.4} t_c = {:.4} t_s (t_c = {:.4e} s, t_s = {:.4e} s; the thesis advises dt < t_c/5 and dt < t_s/10)",
             self.dt,
             self.dt / self.contact_time,
             self.dt / self.oscillation_period,
             self.contact_time,
             self.oscillation_period
-        )
+        )?;
+        if let Some(e) = self.cundall_relaxation_error {
+            write!(
+                f,
+                "; the Cundall spring's increment adds a damping k_t dt/2 that shortens the relaxation of a contact of two mean particles by about {:.3} % at this dt (the geometric spring has no such error)",
+                100.0 * e
+            )?;
+        }
+        Ok(())
     }
 }
 
@@ -394,10 +407,13 @@ pub fn timestep_info(w: &World) -> TimestepInfo {
     let n = b.len().max(1) as Real;
     let mean = b.mass.iter().sum::<Real>() / n;
     let min = b.mass.iter().copied().fold(Real::INFINITY, Real::min);
+    let m = &w.material;
+    let cundall = w.tangential == TangentialModel::Cundall && m.mu > 0.0 && m.nu_t > 0.0;
     TimestepInfo {
         dt: w.dt,
-        contact_time: contact_time(w.material.kn, 0.5 * mean, w.material.nu_n),
-        oscillation_period: oscillation_period(w.material.kn, min),
+        contact_time: contact_time(m.kn, 0.5 * mean, m.nu_n),
+        oscillation_period: oscillation_period(m.kn, min),
+        cundall_relaxation_error: cundall.then(|| m.kt * w.dt / (2.0 * 0.5 * mean * m.nu_t)),
     }
 }
 

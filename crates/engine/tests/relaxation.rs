@@ -11,7 +11,7 @@ use polydem_engine::math::Real;
 use polydem_engine::measure::envelope::{fit_decay, DecayFit, PeakDetector};
 use polydem_engine::measure::kinetic_energy;
 use polydem_engine::scene::two_particle::{PairLoading, PairShape, TwoParticle};
-use polydem_engine::scene::TimeStep;
+use polydem_engine::scene::{timestep_info, TimeStep};
 
 fn setup(shape: PairShape, loading: PairLoading, rotation: bool) -> TwoParticle {
     TwoParticle {
@@ -36,20 +36,22 @@ fn setup(shape: PairShape, loading: PairLoading, rotation: bool) -> TwoParticle 
 }
 
 /// Runs the test to `t_end` contact times and fits the envelope between `from` and `to`
-/// e-folds of decay. Returns the fit (times in t_c) and the Δt → 0 limit in t_c, if known.
+/// e-folds of decay. Returns the fit (times in t_c), the Δt → 0 limit in t_c, if known, and the
+/// Cundall error estimate that runs log.
 fn relax(
     mut cfg: TwoParticle,
     model: TangentialModel,
     dt_over_tc: Real,
     t_end: Real,
     (from, to): (Real, Real),
-) -> (DecayFit, Option<Real>) {
+) -> (DecayFit, Option<Real>, Option<Real>) {
     cfg.tangential = model;
     cfg.dt = TimeStep::FractionOfContactTime(dt_over_tc);
     let mut w = cfg.build().unwrap();
     let m = w.bodies().mass(1);
     let tc = contact_time(cfg.material.kn, 0.5 * m, w.material().nu_n);
     let limit = cfg.relaxation_limit(&w).map(|t| t / tc);
+    let estimate = timestep_info(&w).cundall_relaxation_error;
     let dt = w.dt() / tc;
     let mut det = PeakDetector::default();
     let mut peaks = Vec::new();
@@ -58,7 +60,11 @@ fn relax(
         w.step();
         peaks.extend(det.push(k, w.time() / tc, kinetic_energy(&w).total(), dt));
     }
-    (fit_decay(&peaks, from, to).expect("a decay to fit"), limit)
+    (
+        fit_decay(&peaks, from, to).expect("a decay to fit"),
+        limit,
+        estimate,
+    )
 }
 
 /// Thesis Fig. 6.5/6.6/6.8 in one table: the geometric spring gives the Δt → 0 relaxation time
@@ -71,7 +77,7 @@ fn geometric_spring_removes_the_time_step_dependence_of_relaxation() {
         let cfg = setup(PairShape::Disc, loading, rotation);
         let mut cundall = Vec::new();
         for f in [0.1, 0.03, 0.01, 0.003, 0.001] {
-            let (fit, limit) = relax(cfg, TangentialModel::Geometric, f, 1100.0, (4.0, 8.0));
+            let (fit, limit, _) = relax(cfg, TangentialModel::Geometric, f, 1100.0, (4.0, 8.0));
             let exact = limit.unwrap();
             let err = fit.relaxation_time / exact - 1.0;
             println!(
@@ -83,8 +89,17 @@ fn geometric_spring_removes_the_time_step_dependence_of_relaxation() {
                 "{loading:?} geometric at dt = {f} t_c: t_R = {}, limit {exact}",
                 fit.relaxation_time
             );
-            let (fit, _) = relax(cfg, TangentialModel::Cundall, f, 1100.0, (4.0, 8.0));
+            let (fit, _, estimate) = relax(cfg, TangentialModel::Cundall, f, 1100.0, (4.0, 8.0));
             let err = fit.relaxation_time / exact - 1.0;
+            // The logged estimate k_t Δt/(2 m_r ν_t) is for two free mean particles; i is
+            // fixed here, so m_r = m_j is twice that and the error half the estimate.
+            let predicted = -0.5 * estimate.expect("an estimate for the Cundall spring");
+            if f <= 0.001 {
+                assert!(
+                    (err / predicted - 1.0).abs() < 0.1,
+                    "{loading:?} cundall at {f}: error {err}, predicted {predicted}"
+                );
+            }
             println!(
                 "{loading:?} rotation {rotation} cundall   dt/tc = {f}: t_R = {:.3} t_c (limit {exact:.3}), error {err:+.2e}",
                 fit.relaxation_time
@@ -116,7 +131,7 @@ fn early_fit_window_biases_the_relaxation_time_not_the_model() {
     let cfg = setup(PairShape::Disc, PairLoading::Thesis, false);
     let mut errors = Vec::new();
     for window in [(1.0, 4.0), (3.0, 7.0), (8.0, 14.0)] {
-        let (fit, limit) = relax(cfg, TangentialModel::Geometric, 0.01, 2000.0, window);
+        let (fit, limit, _) = relax(cfg, TangentialModel::Geometric, 0.01, 2000.0, window);
         let err = fit.relaxation_time / limit.unwrap() - 1.0;
         println!(
             "window {window:?} e-folds: t_R = {:.5} t_c, error {err:+.2e}",
