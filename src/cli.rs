@@ -47,6 +47,9 @@ pub enum Command {
     Forget(ForgetArgs),
     /// Write one run's time series with its parameters as CSV or JSON.
     Export(ExportArgs),
+    /// Choose Δt: run one run of a job, shortened, at a ladder of Δt/t_c for each integrator ×
+    /// tangential model, and report speed against error (thesis Chapter 6).
+    Accuracy(Box<AccuracyArgs>),
 }
 
 /// Default database of every command: `jobs/polydem.db` in the current folder, shared by every
@@ -466,4 +469,82 @@ pub struct MohrCoulombArgs {
     /// Runs and output.
     #[command(flatten)]
     pub select: PackingSelectArgs,
+}
+
+/// Integrator names of job files, for `polydem accuracy`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum IntegratorName {
+    /// Gear 5th-order predictor–corrector (Eqs. 2.10–2.12).
+    #[value(name = "gear5")]
+    Gear5,
+    /// Velocity Verlet.
+    #[value(name = "velocity_verlet")]
+    VelocityVerlet,
+}
+
+/// `polydem accuracy`
+#[derive(Debug, clap::Args)]
+#[command(group(clap::ArgGroup::new("horizon").args(["steps", "strain", "time", "horizon_tc"])))]
+pub struct AccuracyArgs {
+    /// Job file (TOML), of any experiment kind.
+    pub job: PathBuf,
+    /// Database the report is recorded in (the runs themselves write nothing).
+    #[arg(long, env = "POLYDEM_DB", default_value = DEFAULT_DB)]
+    pub db: PathBuf,
+    /// Which run of the sweep, 1-based in expansion order (default: the first).
+    #[arg(long, value_name = "K")]
+    pub run: Option<usize>,
+    /// Pick the first run of the sweep with this swept value, e.g. `lambda=2.3` or
+    /// `material.mu=5`; may be repeated.
+    #[arg(long, value_name = "KEY=VALUE")]
+    pub select: Vec<String>,
+    /// Horizon in steps at the job's own Δt.
+    #[arg(long)]
+    pub steps: Option<u64>,
+    /// Horizon in the experiment's strain.
+    #[arg(long, allow_negative_numbers = true)]
+    pub strain: Option<f64>,
+    /// Horizon in simulated seconds.
+    #[arg(long, allow_negative_numbers = true)]
+    pub time: Option<f64>,
+    /// Horizon in contact times t_c (the default, 200).
+    #[arg(long, allow_negative_numbers = true)]
+    pub horizon_tc: Option<f64>,
+    /// The ladder of Δt/t_c, comma-separated; the smallest is the reference (default
+    /// 0.2,0.1,0.05,0.02,0.01,0.005,0.002).
+    #[arg(
+        long,
+        value_delimiter = ',',
+        allow_negative_numbers = true,
+        value_name = "F,…"
+    )]
+    pub dt_over_tc: Vec<f64>,
+    /// A reference Δt/t_c below the ladder, added to it.
+    #[arg(long, allow_negative_numbers = true, value_name = "F")]
+    pub reference: Option<f64>,
+    /// Integrators to run (default both); may be repeated.
+    #[arg(long = "integrator", value_enum, value_name = "NAME")]
+    pub integrators: Vec<IntegratorName>,
+    /// Tangential models to run (default both); may be repeated.
+    #[arg(long = "model", value_enum, value_name = "NAME")]
+    pub models: Vec<Tangential>,
+    /// Observables to compare (default: per kind): a `samples` column the experiment fills
+    /// (its run average), `trajectory`, or `events`; may be repeated.
+    #[arg(long = "observable", value_name = "NAME")]
+    pub observables: Vec<String>,
+    /// Largest acceptable error of every observable.
+    #[arg(long, default_value_t = 1e-2, allow_negative_numbers = true)]
+    pub tol: f64,
+    /// Relative errors divide by at least this fraction of the reference's largest |x(t)|.
+    #[arg(long, default_value_t = 1e-2, allow_negative_numbers = true)]
+    pub floor: f64,
+    /// Samples over the horizon, at the same instants for every Δt.
+    #[arg(long, default_value_t = 50)]
+    pub samples: u64,
+    /// Time of the trajectory comparison in contact times (capped at the horizon).
+    #[arg(long, default_value_t = 20.0, allow_negative_numbers = true)]
+    pub trajectory_tc: f64,
+    /// Also write the rows to this CSV file.
+    #[arg(long, value_name = "FILE")]
+    pub csv: Option<PathBuf>,
 }

@@ -2,6 +2,7 @@
 //! The physics lives in the `polydem-engine` crate; this crate only reaches it through scene
 //! config → world → step → measurements.
 
+pub mod accuracy;
 pub mod analysis;
 pub mod checkpoint;
 pub mod cli;

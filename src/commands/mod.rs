@@ -1,5 +1,6 @@
 //! One file per subcommand.
 
+pub mod accuracy;
 pub mod analyze;
 pub mod bench;
 pub mod cancel;
@@ -33,5 +34,6 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Cancel(args) => cancel::run(&args),
         Command::Forget(args) => forget::run(&args),
         Command::Export(args) => export::run(&args),
+        Command::Accuracy(args) => accuracy::run(&args),
     }
 }

@@ -170,6 +170,18 @@ impl Experiment for Biaxial {
         COLUMNS
     }
 
+    fn accuracy_observables(&self) -> &'static [Quantity] {
+        &[
+            Quantity::Sigma1,
+            Quantity::Sigma2,
+            Quantity::MeanStress,
+            Quantity::DeviatoricStress,
+            Quantity::VoidRatio,
+            Quantity::Coordination,
+            Quantity::KineticEnergy,
+        ]
+    }
+
     fn progress(&self, step: u64, dt: f64) -> String {
         match self.control {
             Control::Strain => format!(

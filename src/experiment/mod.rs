@@ -133,6 +133,11 @@ pub trait Experiment {
     /// The `samples` columns its protocol fills.
     fn columns(&self) -> &'static [Quantity];
 
+    /// The sampled columns whose run averages `polydem accuracy` compares by default: those
+    /// that converge as Δt → 0 over a short horizon even when the packing is chaotic (stresses,
+    /// boundary forces, Z, E_k; thesis Chapter 6), not instantaneous values of single contacts.
+    fn accuracy_observables(&self) -> &'static [Quantity];
+
     /// Length of the driving boundary (m), so that a boundary force F gives the stress F/L;
     /// `None` when there is none.
     fn boundary_length(&self) -> Option<f64> {

@@ -474,6 +474,16 @@ impl Experiment for PrepareConfig {
         COLUMNS
     }
 
+    fn accuracy_observables(&self) -> &'static [Quantity] {
+        &[
+            Quantity::MeanStress,
+            Quantity::DeviatoricStress,
+            Quantity::VoidRatio,
+            Quantity::Coordination,
+            Quantity::KineticEnergy,
+        ]
+    }
+
     fn progress(&self, step: u64, dt: f64) -> String {
         format!("t = {:.3e} s", step as f64 * dt)
     }

@@ -144,6 +144,17 @@ impl Experiment for ShearCell {
         COLUMNS
     }
 
+    fn accuracy_observables(&self) -> &'static [Quantity] {
+        &[
+            Quantity::ShearForce,
+            Quantity::MeanStress,
+            Quantity::DeviatoricStress,
+            Quantity::VoidRatio,
+            Quantity::Coordination,
+            Quantity::KineticEnergy,
+        ]
+    }
+
     fn boundary_length(&self) -> Option<f64> {
         None
     }

@@ -191,6 +191,17 @@ impl Experiment for SlowShear {
         &COLUMNS
     }
 
+    fn accuracy_observables(&self) -> &'static [Quantity] {
+        &[
+            Quantity::ShearForce,
+            Quantity::NormalForce,
+            Quantity::MeanStress,
+            Quantity::DeviatoricStress,
+            Quantity::Coordination,
+            Quantity::KineticEnergy,
+        ]
+    }
+
     fn progress(&self, step: u64, dt: f64) -> String {
         format!("γ = {:.3e}", self.shear_rate * dt * step as f64)
     }

@@ -25,6 +25,7 @@
 //!
 //! Every method runs under a `tracing` span named after it, with the database path as a field.
 
+mod accuracy;
 mod error;
 pub mod manage;
 mod query;
@@ -33,6 +34,7 @@ mod schema;
 mod types;
 
 pub use crate::quantity::Sample;
+pub use accuracy::{AccuracyRecord, AccuracyRowRecord};
 pub use error::StoreError;
 pub use query::QuerySink;
 pub use types::{CheckpointRow, ConnectionSettings, NewRun, RunRow, RunStatus, SweptKey};
