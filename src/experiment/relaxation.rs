@@ -190,6 +190,15 @@ impl Experiment for Relaxation {
         &COLUMNS
     }
 
+    fn accuracy_observables(&self) -> &'static [Quantity] {
+        // Two particles are not chaotic: their energies converge at every instant.
+        &[
+            Quantity::KineticEnergy,
+            Quantity::StoredEnergy,
+            Quantity::RotationalEnergy,
+        ]
+    }
+
     fn progress(&self, step: u64, dt: f64) -> String {
         format!("t = {:.4e} s", step as f64 * dt)
     }
