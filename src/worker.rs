@@ -15,6 +15,7 @@ use crate::run_state::RunState;
 use crate::store::{CheckpointRow, RunRow, RunStatus, Store};
 use crate::table::Tables;
 use anyhow::{bail, Context};
+use polydem_engine::measure::{HealthError, Monitor};
 use polydem_engine::scene::timestep_info;
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -25,6 +26,10 @@ use std::time::{Duration, Instant};
 pub const EXIT_INTERRUPTED: i32 = 3;
 /// Exit status of a worker that found its run locked by another live worker: it did nothing.
 pub const EXIT_BUSY: i32 = 4;
+/// Exit status of a worker whose run failed its health check (blew up): the run is `failed`
+/// with the reason in its error text, its last good checkpoint kept. Retrying would blow up
+/// again at the same step, so the scheduler does not.
+pub const EXIT_BLOWN_UP: i32 = 5;
 /// Checkpoints kept per run (the newest and its predecessor, the fallback).
 const KEEP_CHECKPOINTS: usize = 2;
 const HEARTBEAT: Duration = Duration::from_secs(1);
@@ -73,6 +78,11 @@ pub fn main(args: &WorkerArgs) -> anyhow::Result<()> {
             tracing::info!(run = run.id, "interrupted after a checkpoint");
             std::process::exit(EXIT_INTERRUPTED);
         }
+        Ok(Outcome::BlownUp(text)) => {
+            rt.block_on(store.set_status(run.id, RunStatus::Failed, Some(&text)))?;
+            tracing::error!(run = run.id, "{text}");
+            std::process::exit(EXIT_BLOWN_UP);
+        }
         Err(e) => {
             let text = format!("{e:#}");
             let _ = rt.block_on(store.set_status(run.id, RunStatus::Failed, Some(&text)));
@@ -84,6 +94,8 @@ pub fn main(args: &WorkerArgs) -> anyhow::Result<()> {
 enum Outcome {
     Done,
     Interrupted,
+    /// The health check failed; the text says where, what and what to change.
+    BlownUp(String),
 }
 
 /// Everything one run needs per step, resolved once.
@@ -152,6 +164,7 @@ fn work(
         total = plan.total,
         "running"
     );
+    let mut health = Monitor::new(spec.health_limits());
     let mut last_checkpoint = Instant::now();
     let mut last_beat = Instant::now();
     while state.world.step_count() < plan.total {
@@ -171,11 +184,10 @@ fn work(
                 .is_some_and(|d| last_checkpoint.elapsed() >= d)
             || end
             || stopping;
-        if (sampling || due) && !state.world.is_finite() {
-            bail!(
-                "run {}: the simulation blew up before step {step} (non-finite positions); reduce numerics.dt or check the material",
-                run.id
-            );
+        if sampling || due {
+            if let Err(e) = health.check(&state.world) {
+                return Ok(Outcome::BlownUp(blown_up(run, &spec, &e, rt, store)?));
+            }
         }
         if sampling {
             pending.push(state.sample());
@@ -210,6 +222,37 @@ fn work(
         }
     }
     Ok(Outcome::Done)
+}
+
+/// The error text of a run that failed its health check: the engine's finding and advice, the
+/// job keys that set Δt and the thresholds, and the checkpoint kept.
+fn blown_up(
+    run: &RunRow,
+    spec: &RunSpec,
+    e: &HealthError,
+    rt: &tokio::runtime::Runtime,
+    store: &Store,
+) -> anyhow::Result<String> {
+    let dt_key = if spec.numerics.dt.is_some() {
+        "numerics.dt"
+    } else {
+        "numerics.dt_over_tc"
+    };
+    let threshold = match e {
+        HealthError::NonFinite { .. } => String::new(),
+        HealthError::Overlap { .. } => " (the limit is numerics.max_overlap_fraction)".to_string(),
+        HealthError::EnergyGrowth { .. } => {
+            " (the limit is numerics.max_energy_growth)".to_string()
+        }
+    };
+    let kept = match rt.block_on(store.checkpoints(run.id))?.first() {
+        Some(c) => format!("the last good checkpoint, step {}, is kept", c.step),
+        None => "no checkpoint had been written".to_string(),
+    };
+    Ok(format!(
+        "run {}: the simulation blew up: {e}; set {dt_key} accordingly, or check the material{threshold}; {kept}",
+        run.id
+    ))
 }
 
 fn commit(

@@ -419,3 +419,122 @@ fn analysis_selections_cannot_write() {
         1
     );
 }
+
+/// A dense 10×10 preparation of λ = 4 needles at Δt = t_c/5 (the largest Δt validation accepts)
+/// overlaps its grains beyond the contact model within a few hundred steps.
+const BLOWING_UP_JOB: &str = r#"
+[job]
+description = "a preparation whose time step is too large for its stiffness"
+
+[scene]
+kind = "prepare"
+nx = 10
+ny = 10
+pressure = 16.0e3
+protocol = "dense"
+lambda = 4.0
+axis = "V"
+seed = 1
+
+[material]
+kn = 1.6e8
+kt_over_kn = 0.33
+mu = 0.5
+eps_n = 0.8
+eps_t = 0.88
+density = 1000.0
+thickness = 0.01
+
+[numerics]
+dt_over_tc = 0.2
+
+[run]
+steps = 20000
+sample_every = 50
+checkpoint_every = 100
+"#;
+
+/// A run that blows up stops `failed` at once (not retried), its error naming the step, the
+/// particles, the quantity with its value and the Δt to try; its last checkpoint is one of a
+/// healthy state before the failure, it reads back, and nothing after it was committed.
+#[test]
+fn a_run_that_blows_up_fails_with_the_place_and_the_time_step_to_try() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let job = dir.path().join("blow-up.toml");
+    std::fs::write(&job, BLOWING_UP_JOB).expect("write");
+    let db = dir.path().join("blow-up.db");
+    let mut c = polydem();
+    c.arg("run").arg(&job).arg("--db").arg(&db);
+    let out = output(c);
+    assert!(!out.status.success(), "{}", stderr(&out));
+    assert!(stderr(&out).contains("1 failed"), "{}", stderr(&out));
+    let row = query(&db, "SELECT status, attempts, error FROM runs WHERE id = 1");
+    assert!(row.contains("failed,1,"), "{row}");
+    let error = row.lines().nth(1).expect("row");
+    let step: u64 = error
+        .split("step ")
+        .nth(1)
+        .and_then(|t| t.split(':').next())
+        .and_then(|t| t.parse().ok())
+        .unwrap_or_else(|| panic!("no step in {error}"));
+    for part in [
+        "blew up",
+        "overlap of particles ",
+        "of the smaller particle's area, above the limit max_overlap_fraction = 0.25",
+        "Δt = 0.200 t_c",
+        "try Δt ≤ 0.05 t_c",
+        "numerics.dt_over_tc",
+    ] {
+        assert!(error.contains(part), "{part:?} missing from {error}");
+    }
+    let kept = query(
+        &db,
+        "SELECT run_id, path, step, checksum FROM checkpoints WHERE run_id = 1 ORDER BY step DESC",
+    );
+    let newest = kept.lines().nth(1).expect("a checkpoint is kept");
+    let f: Vec<&str> = newest.split(',').collect();
+    let kept_step: u64 = f[2].parse().expect("step");
+    assert!(kept_step < step, "checkpoint {kept_step} not before {step}");
+    assert!(
+        error.contains(&format!("checkpoint, step {kept_step}, is kept")),
+        "{error}"
+    );
+    let path = checkpoint_path(&db, &format!("{},{}", f[0], f[1]));
+    let saved = polydem::checkpoint::read_recorded(&path, f[3].trim_matches('"'))
+        .expect("checkpoint reads");
+    assert_eq!(saved.world.step_count(), kept_step);
+    polydem_engine::measure::Monitor::new(Default::default())
+        .check(&saved.world)
+        .expect("the kept state is healthy");
+    assert_eq!(
+        count(
+            &db,
+            &format!("SELECT count(*) FROM samples WHERE step > {kept_step}")
+        ),
+        0
+    );
+}
+
+/// The same preparation at Δt = t_c/50 is healthy for its first 10⁴ steps and is not flagged.
+#[test]
+fn a_healthy_preparation_is_not_flagged() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let text = BLOWING_UP_JOB
+        .replace("dt_over_tc = 0.2", "dt_over_tc = 0.02")
+        .replace("steps = 20000", "steps = 10000");
+    let job = dir.path().join("healthy.toml");
+    std::fs::write(&job, text).expect("write");
+    let db = dir.path().join("healthy.db");
+    let mut c = polydem();
+    c.arg("run").arg(&job).arg("--db").arg(&db);
+    ok(c);
+    assert_eq!(
+        count(
+            &db,
+            "SELECT count(*) FROM runs WHERE status = 'done' AND error IS NULL"
+        ),
+        1,
+        "{}",
+        query(&db, "SELECT status, error FROM runs")
+    );
+}

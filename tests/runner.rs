@@ -222,6 +222,28 @@ fn bad_job_files_are_rejected_with_the_place_and_nothing_is_written() {
     );
     rejected(
         &s,
+        "overlap-limit",
+        "dt = 0.005",
+        "dt = 0.005\nmax_overlap_fraction = 1.5",
+        &[
+            "overlap-limit.toml:32:",
+            "numerics.max_overlap_fraction",
+            "0 < max_overlap_fraction <= 1",
+        ],
+    );
+    rejected(
+        &s,
+        "energy-limit",
+        "dt = 0.005",
+        "dt = 0.005\nmax_energy_growth = -1.0",
+        &[
+            "energy-limit.toml:32:",
+            "numerics.max_energy_growth",
+            "max_energy_growth > 0",
+        ],
+    );
+    rejected(
+        &s,
         "bad-sweep",
         "material.mu = [0.5, 5.0]",
         "material.mu = [0.5, -1.0]",

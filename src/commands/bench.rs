@@ -1,8 +1,11 @@
 //! `polydem bench`: particle-steps per second of the standard scenes, single thread, with a
-//! breakdown by stage. Speed is measured here, never by timed assertions in tests.
+//! breakdown by stage and the cost of the blow-up check in steps (a worker runs it at each sample
+//! and checkpoint, so it adds `check / sample_every` to a run's time). Speed is measured here,
+//! never by timed assertions in tests.
 
 use crate::cli::BenchArgs;
 use polydem_engine::contact::TangentialModel;
+use polydem_engine::measure::{Limits, Monitor};
 use polydem_engine::scene::{
     dense_disc_packing, dense_polygon_packing, slow_shear, SlowShearConfig,
 };
@@ -51,7 +54,7 @@ fn scenes() -> Vec<(&'static str, Builder)> {
 /// Run the benchmark scenes and print one line each.
 pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
     println!(
-        "{:<30} {:>6} {:>9} {:>9} {:>12}  {:>6} {:>6} {:>6} {:>6} {:>6}",
+        "{:<30} {:>6} {:>9} {:>9} {:>12}  {:>6} {:>6} {:>6} {:>6} {:>6} {:>7}",
         "scene",
         "N",
         "pairs/N",
@@ -61,7 +64,8 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
         "geom%",
         "force%",
         "integ%",
-        "bound%"
+        "bound%",
+        "check"
     );
     for (name, build) in scenes() {
         if args.only.as_deref().is_some_and(|o| !name.contains(o)) {
@@ -94,11 +98,19 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
             }
             geom = geom.min(g0.elapsed().as_secs_f64() * block as f64 / block.min(50) as f64);
         }
+        let mut check = f64::INFINITY;
+        let mut monitor = Monitor::new(Limits::default());
+        for _ in 0..BLOCKS {
+            let c0 = Instant::now();
+            // A benchmark scene that fails the check still costs what it costs.
+            let _ = monitor.check(&w);
+            check = check.min(c0.elapsed().as_secs_f64());
+        }
         let n = w.bodies().len() as f64;
         let total = t.integration + t.neighbors + t.contacts + t.boundaries;
         let pct = |x: f64| 100.0 * x / total;
         println!(
-            "{:<30} {:>6} {:>9.2} {:>9.2} {:>12.3e}  {:>6.1} {:>6.1} {:>6.1} {:>6.1} {:>6.1}",
+            "{:<30} {:>6} {:>9.2} {:>9.2} {:>12.3e}  {:>6.1} {:>6.1} {:>6.1} {:>6.1} {:>6.1} {:>7.2}",
             name,
             w.bodies().len(),
             w.neighbors().pairs.len() as f64 / n,
@@ -109,6 +121,7 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
             pct((t.contacts - geom).max(0.0)),
             pct(t.integration),
             pct(t.boundaries),
+            check * block as f64 / wall,
         );
     }
     Ok(())

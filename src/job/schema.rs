@@ -5,6 +5,7 @@
 use crate::experiment::{Common, SceneSpec};
 use polydem_engine::contact::{DampingSpec, TangentialModel};
 use polydem_engine::integrate::Integrator;
+use polydem_engine::measure::Limits;
 use polydem_engine::scene::{MaterialSpec, TimeStep};
 use serde::{Deserialize, Serialize};
 
@@ -98,6 +99,14 @@ pub struct NumericsSection {
     pub dt: Option<f64>,
     /// Δt as a fraction of the contact time t_c of two mean particles.
     pub dt_over_tc: Option<f64>,
+    /// Largest overlap, as a fraction of the smaller particle's area, before the run is
+    /// stopped as blown up (default [`Limits::DEFAULT_MAX_OVERLAP_FRACTION`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_overlap_fraction: Option<f64>,
+    /// Largest relative growth of the energy of an undriven scene before the run is stopped as
+    /// blown up (default [`Limits::DEFAULT_MAX_ENERGY_GROWTH`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_energy_growth: Option<f64>,
 }
 
 impl Default for NumericsSection {
@@ -107,6 +116,8 @@ impl Default for NumericsSection {
             tangential: default_tangential(),
             dt: None,
             dt_over_tc: None,
+            max_overlap_fraction: None,
+            max_energy_growth: None,
         }
     }
 }
@@ -185,6 +196,21 @@ impl RunSpec {
             nu_b: m.background_damping,
             density: m.density,
             thickness: m.thickness,
+        }
+    }
+
+    /// The thresholds of the blow-up check from `[numerics]`, defaults filled in.
+    pub fn health_limits(&self) -> Limits {
+        let d = Limits::default();
+        Limits {
+            max_overlap_fraction: self
+                .numerics
+                .max_overlap_fraction
+                .unwrap_or(d.max_overlap_fraction),
+            max_energy_growth: self
+                .numerics
+                .max_energy_growth
+                .unwrap_or(d.max_energy_growth),
         }
     }
 

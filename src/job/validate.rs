@@ -269,6 +269,22 @@ fn check_numerics(c: &Checker, n: &NumericsSection) -> Result<(), Failure> {
             "0 < dt_over_tc <= 0.2 (t_c/5)",
         )?;
     }
+    if let Some(f) = n.max_overlap_fraction {
+        c.range(
+            "numerics.max_overlap_fraction",
+            f,
+            f > 0.0 && f <= 1.0,
+            "0 < max_overlap_fraction <= 1 (overlap area over the smaller particle's area)",
+        )?;
+    }
+    if let Some(g) = n.max_energy_growth {
+        c.range(
+            "numerics.max_energy_growth",
+            g,
+            g > 0.0,
+            "max_energy_growth > 0 (relative growth of the energy of an undriven scene)",
+        )?;
+    }
     Ok(())
 }
 

@@ -17,6 +17,8 @@
 //! - On SIGINT/SIGTERM/SIGHUP the loop forwards SIGTERM to every worker, waits up to the grace
 //!   period for them to checkpoint and exit (a second signal cuts the wait short), SIGKILLs the
 //!   rest and returns; unfinished runs are left `interrupted`, queued ones `queued`.
+//! - A worker that exits with [`crate::worker::EXIT_BLOWN_UP`] found its run blown up and marked
+//!   it `failed` with the reason; it is not retried (it would blow up again at the same step).
 //! - A worker that exits with [`crate::worker::EXIT_BUSY`] found its run locked by another live
 //!   worker (a second scheduler on the same database) and did nothing; the run is left alone.
 //!
@@ -306,6 +308,14 @@ impl<'a> Session<'a> {
             self.progress.finished(&row);
         } else if code == Some(crate::worker::EXIT_INTERRUPTED) {
             self.summary.interrupted.push(run_id);
+            self.progress.finished(&row);
+        } else if code == Some(crate::worker::EXIT_BLOWN_UP) && row.status == RunStatus::Failed {
+            tracing::error!(
+                run = run_id,
+                "{}",
+                row.error.as_deref().unwrap_or("the simulation blew up")
+            );
+            self.summary.failed.push(run_id);
             self.progress.finished(&row);
         } else {
             self.failed(run_id, code, signal, &stderr_tail).await?;

@@ -4,10 +4,14 @@
 //! [`fabric`](mod@fabric) holds the tensors of Sec. 2.8: the contact list with forces, the fabric
 //! tensor, the stress split into elastic and viscous parts, and the inertia tensors with the
 //! particle orientations.
+//!
+//! [`health`](mod@health) tells a healthy state from one that has blown up (non-finite numbers,
+//! overlaps too deep for the contact model, energy growth without driving).
 
 pub mod contacts;
 pub mod energy;
 pub mod fabric;
+pub mod health;
 pub mod stress;
 
 pub use contacts::{contact_summary, ContactSummary};
@@ -16,4 +20,5 @@ pub use fabric::{
     contact_points, fabric, mean_inertia, mean_orientation, particle_inertia, particle_orientation,
     stress_parts, ContactPoint, StressParts, Tensor2,
 };
+pub use health::{HealthError, Limits, Monitor};
 pub use stress::StressTensor;
