@@ -1,7 +1,7 @@
 //! Physical and logical checks of one run's parameters, and what follows from them: the time
 //! step and the number of steps. Each section is checked once, here or by the code that owns it
 //! (the experiment's [`check`](crate::experiment::Experiment::check), the engine's
-//! [`Material::new`]); no world is built.
+//! [`Material::new`](polydem_engine::Material::new)); no world is built.
 
 use super::locate;
 use super::schema::{MaterialSection, NumericsSection, RunSection, RunSpec};
