@@ -47,24 +47,6 @@ checkpoint_every = 1000
 "scene.strain_rate" = [20.0, 30.0]
 "#;
 
-fn write_job(dir: &Path, name: &str, text: &str) -> std::path::PathBuf {
-    let path = dir.join(format!("{name}.toml"));
-    std::fs::write(&path, text).expect("write job");
-    path
-}
-
-fn run_job(job: &Path, db: &Path) -> std::process::Command {
-    let mut c = polydem();
-    c.arg("run")
-        .arg(job)
-        .arg("--db")
-        .arg(db)
-        .arg("--workers")
-        .arg("2")
-        .arg("--yes");
-    c
-}
-
 /// Everything a run committed, as text: samples and both snapshot tables.
 fn output(db: &Path) -> String {
     [

@@ -6,7 +6,7 @@ mod common;
 
 use common::*;
 use serde_json::Value;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 const JOB: &str = r#"
 [job]
@@ -39,24 +39,6 @@ checkpoint_every = 20000
 "numerics.dt_over_tc" = [0.03, 0.003]
 "numerics.tangential" = ["cundall", "geometric"]
 "#;
-
-fn write_job(dir: &Path, name: &str, text: &str) -> PathBuf {
-    let path = dir.join(format!("{name}.toml"));
-    std::fs::write(&path, text).expect("write job");
-    path
-}
-
-fn run_job(job: &Path, db: &Path) -> std::process::Command {
-    let mut c = polydem();
-    c.arg("run")
-        .arg(job)
-        .arg("--db")
-        .arg(db)
-        .arg("--workers")
-        .arg("2")
-        .arg("--yes");
-    c
-}
 
 fn analyze(db: &Path, extra: &[&str]) -> Vec<Value> {
     let mut c = polydem();

@@ -273,3 +273,23 @@ pub fn rejected(s: &Scratch, name: &str, from: &str, to: &str, expect: &[&str]) 
         "{name}: a database was created for a rejected job"
     );
 }
+
+/// Write `text` as `DIR/NAME.toml`.
+pub fn write_job(dir: &Path, name: &str, text: &str) -> PathBuf {
+    let path = dir.join(format!("{name}.toml"));
+    std::fs::write(&path, text).expect("write job");
+    path
+}
+
+/// `polydem run JOB --db DB --workers 2 --yes`, not yet run.
+pub fn run_job(job: &Path, db: &Path) -> Command {
+    let mut c = polydem();
+    c.arg("run")
+        .arg(job)
+        .arg("--db")
+        .arg(db)
+        .arg("--workers")
+        .arg("2")
+        .arg("--yes");
+    c
+}
