@@ -255,11 +255,28 @@ pub(super) fn sections(
     // Per model: the reference t_R, the admissible step (if any) and the largest step run.
     let mut converged: BTreeMap<(String, String), (f64, Option<f64>, f64)> = BTreeMap::new();
     let mut model_fits = Vec::new();
-    for (key, members) in &models {
-        let pts: Vec<(f64, f64)> = members
+    let points = |members: &[usize]| -> Vec<(f64, f64)> {
+        members
             .iter()
             .filter_map(|&k| Some((runs[k].dt_over_tc, fits[k]?.relaxation_time)))
-            .collect();
+            .collect()
+    };
+    // The closed-form limit assumes a contact that never slides. It is the reference of a
+    // group (both springs) only when some spring's t_R at its smallest step reaches it; a group
+    // whose contact slid (μ small against the load) is judged against its smallest step.
+    let mut limit_holds: BTreeMap<&String, bool> = BTreeMap::new();
+    for ((group, _), members) in &models {
+        let pts = points(members);
+        let first = &runs[members[0]];
+        let reached = first.limit.is_some_and(|l| {
+            pts.iter()
+                .min_by(|a, b| a.0.total_cmp(&b.0))
+                .is_some_and(|&(_, t_r)| (t_r / (l / first.contact_time) - 1.0).abs() <= tolerance)
+        });
+        *limit_holds.entry(group).or_default() |= reached;
+    }
+    for (key, members) in &models {
+        let pts = points(members);
         let first = &runs[members[0]];
         let mut v = Value::Object(first.about.clone());
         v.as_object_mut().map(|o| o.remove("status"));
@@ -275,6 +292,8 @@ pub(super) fn sections(
                 v["smallest_dt_vs_limit"] = json!(t_r / l - 1.0);
             }
         }
+        let holds = limit_holds.get(&key.0).copied().unwrap_or(false);
+        let limit = limit.filter(|_| holds);
         if let Some((reference, largest)) = relaxation::admissible_step(&pts, tolerance, limit) {
             v["reference"] = json!(if limit.is_some() {
                 "limit"
