@@ -226,6 +226,10 @@ pub struct BenchArgs {
     /// Only scenes whose name contains this.
     #[arg(long)]
     pub only: Option<String>,
+    /// Testing: instead of timing, write the disc scene selected by `--only` as a LAMMPS twin
+    /// (`scene.data` and `scene.vars` in this folder) for `scripts/bench-vs-lammps.sh`.
+    #[arg(long, hide = true, value_name = "DIR", requires = "only")]
+    pub write_lammps: Option<PathBuf>,
 }
 
 /// `polydem jobs`

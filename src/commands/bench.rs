@@ -13,6 +13,8 @@ use polydem_engine::world::StageTimes;
 use polydem_engine::World;
 use std::time::Instant;
 
+mod lammps;
+
 type Builder = Box<dyn Fn() -> anyhow::Result<World>>;
 
 /// Timed blocks per scene; the fastest is reported.
@@ -51,8 +53,18 @@ fn scenes() -> Vec<(&'static str, Builder)> {
     ]
 }
 
-/// Run the benchmark scenes and print one line each.
+/// Run the benchmark scenes and print one line each, or with `--write-lammps` write the LAMMPS
+/// twin of the one disc scene `--only` names.
 pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
+    if let (Some(dir), Some(only)) = (&args.write_lammps, &args.only) {
+        let mut picked = scenes()
+            .into_iter()
+            .filter(|(name, _)| name.contains(only.as_str()));
+        let (Some((name, build)), None) = (picked.next(), picked.next()) else {
+            anyhow::bail!("--write-lammps needs --only to name exactly one scene");
+        };
+        return lammps::write(&build()?, name, dir);
+    }
     println!(
         "{:<30} {:>6} {:>9} {:>9} {:>12}  {:>6} {:>6} {:>6} {:>6} {:>6} {:>7}",
         "scene",
