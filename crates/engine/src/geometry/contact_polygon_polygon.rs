@@ -2,6 +2,7 @@
 //! overlap's centroid, contact line S from the boundary intersection points.
 
 use super::clip::{area_centroid_line, clip, intersection_points, ClipBuffer};
+use super::separation::separated;
 use super::ContactGeometry;
 use crate::math::{perp, Real, Vec2};
 
@@ -37,8 +38,30 @@ pub struct PolygonPose<'a> {
 /// oriented like it ([`ContactGeometry::oriented_like`]), which keeps n̂ continuous where the
 /// blended line passes through zero or the centre line reverses as one centroid passes the other;
 /// and it is the fallback normal when the centroids coincide exactly (x̂ without a reference).
+///
+/// A pair that did not touch at the previous step (`reference` zero) and that a separating axis
+/// proves disjoint ([`separated`]) returns `None` before the clip; a pair that touched almost
+/// surely still does and goes straight to the clip. Either way the result is bitwise that of
+/// [`polygon_polygon_clipped`], which always clips.
 #[inline]
 pub fn polygon_polygon(
+    i: PolygonPose,
+    j: PolygonPose,
+    shift_j: Vec2,
+    reference: Vec2,
+    buf: &mut ClipBuffer,
+) -> Option<ContactGeometry> {
+    let (ri, rj) = (i.centroid, j.centroid + shift_j);
+    if reference == Vec2::zeros() && separated(i.vertices, j.vertices, ri, shift_j, rj - ri) {
+        return None;
+    }
+    polygon_polygon_clipped(i, j, shift_j, reference, buf)
+}
+
+/// [`polygon_polygon`] without the separating-axis reject: the overlap polygon by clipping
+/// alone, for every pair. The reference the reject is tested against.
+#[inline]
+pub fn polygon_polygon_clipped(
     i: PolygonPose,
     j: PolygonPose,
     shift_j: Vec2,

@@ -8,6 +8,7 @@ pub mod contact_disc_disc;
 pub mod contact_disc_wall;
 pub mod contact_polygon_polygon;
 pub mod contact_polygon_wall;
+pub mod separation;
 
 use crate::math::{Real, Vec2};
 use serde::{Deserialize, Serialize};

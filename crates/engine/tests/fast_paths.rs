@@ -1,0 +1,456 @@
+//! The fast paths of the polygon contact kernel change nothing: the separating-axis reject never
+//! rejects a pair the clip finds overlapping, and the contact with the reject is bitwise the
+//! contact of the plain clip, on hand-built hard cases, on many seeded random pairs (in the
+//! plane and across a periodic seam), and on every listed pair of a dense packing in motion.
+
+use polydem_engine::contact::TangentialModel;
+use polydem_engine::geometry::clip::{intersection_points, ClipBuffer};
+use polydem_engine::geometry::contact_polygon_polygon::{
+    polygon_polygon, polygon_polygon_clipped, PolygonPose,
+};
+use polydem_engine::geometry::separation::separated;
+use polydem_engine::geometry::ContactGeometry;
+use polydem_engine::math::{Real, Vec2};
+use polydem_engine::neighbor::Pair;
+use polydem_engine::scene::dense_polygon_packing;
+use polydem_engine::shape::ConvexPolygon;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use std::f64::consts::PI;
+
+#[derive(Debug, Clone)]
+struct Poly {
+    v: Vec<Vec2>,
+    c: Vec2,
+    a: Real,
+}
+
+fn poly(v: Vec<Vec2>) -> Poly {
+    let (p, c) = ConvexPolygon::from_world(&v)
+        .unwrap_or_else(|e| panic!("test polygon rejected ({e}): {v:?}"));
+    Poly { v, c, a: p.area }
+}
+
+impl Poly {
+    fn pose(&self) -> PolygonPose<'_> {
+        PolygonPose {
+            vertices: &self.v,
+            centroid: self.c,
+            area: self.a,
+        }
+    }
+
+    fn moved(&self, d: Vec2) -> Poly {
+        poly(self.v.iter().map(|p| p + d).collect())
+    }
+}
+
+fn bits(g: &Option<ContactGeometry>) -> Option<[u64; 7]> {
+    g.map(|g| {
+        [
+            g.overlap.to_bits(),
+            g.branch_i.x.to_bits(),
+            g.branch_i.y.to_bits(),
+            g.normal.x.to_bits(),
+            g.normal.y.to_bits(),
+            g.tangent.x.to_bits(),
+            g.tangent.y.to_bits(),
+        ]
+    })
+}
+
+/// What the pair gives with and without the reject, asserted bitwise equal; whether it was
+/// rejected, and the plain clip's contact.
+fn agree(i: &Poly, j: &Poly, shift: Vec2, reference: Vec2) -> (bool, Option<ContactGeometry>) {
+    let mut buf = ClipBuffer::default();
+    let plain = polygon_polygon_clipped(i.pose(), j.pose(), shift, reference, &mut buf);
+    let fast = polygon_polygon(i.pose(), j.pose(), shift, reference, &mut buf);
+    assert_eq!(
+        bits(&fast),
+        bits(&plain),
+        "i {i:?}\nj {j:?}\nshift {shift:?}"
+    );
+    let rejected = separated(&i.v, &j.v, i.c, shift, j.c + shift - i.c);
+    assert!(
+        !rejected || plain.is_none(),
+        "rejected an overlapping pair: i {i:?}\nj {j:?}\nshift {shift:?}"
+    );
+    (rejected, plain)
+}
+
+fn rotate(p: Vec2, th: Real) -> Vec2 {
+    let (s, c) = th.sin_cos();
+    Vec2::new(c * p.x - s * p.y, s * p.x + c * p.y)
+}
+
+/// n vertices on an ellipse with semi-axes (λ r, r), turned by `psi`, around `centre`.
+fn ellipse(n: usize, lambda: Real, r: Real, psi: Real, centre: Vec2) -> Poly {
+    poly(
+        (0..n)
+            .map(|k| {
+                let t = 2.0 * PI * k as Real / n as Real + 0.1;
+                centre + rotate(Vec2::new(lambda * r * t.cos(), r * t.sin()), psi)
+            })
+            .collect(),
+    )
+}
+
+fn rect(x0: Real, y0: Real, x1: Real, y1: Real) -> Poly {
+    poly(vec![
+        Vec2::new(x0, y0),
+        Vec2::new(x1, y0),
+        Vec2::new(x1, y1),
+        Vec2::new(x0, y1),
+    ])
+}
+
+/// A random convex polygon of 3–12 vertices, jittered on an ellipse of aspect up to `max_lambda`,
+/// like a stretched Voronoi grain.
+fn random_polygon(rng: &mut ChaCha8Rng, centre: Vec2, scale: Real, max_lambda: Real) -> Poly {
+    loop {
+        let n = rng.random_range(3..=12usize);
+        let phase = rng.random::<f64>() * 2.0 * PI;
+        let psi = rng.random::<f64>() * PI;
+        let lambda = 1.0 + (max_lambda - 1.0) * rng.random::<f64>();
+        let v: Vec<Vec2> = (0..n)
+            .map(|k| {
+                let jitter = 0.35 * (2.0 * rng.random::<f64>() - 1.0);
+                let t = phase + 2.0 * PI * (k as Real + jitter) / n as Real;
+                centre + rotate(Vec2::new(scale * t.cos(), scale * t.sin() / lambda), psi)
+            })
+            .collect();
+        if let Ok((p, c)) = ConvexPolygon::from_world(&v) {
+            return Poly { v, c, a: p.area };
+        }
+    }
+}
+
+fn reach(p: &Poly) -> Real {
+    p.v.iter().map(|v| (v - p.c).norm()).fold(0.0, Real::max)
+}
+
+#[test]
+fn hand_built_cases_agree_and_overlaps_are_never_rejected() {
+    let square = rect(0.0, 0.0, 1.0, 1.0);
+    // Touching by a sliver, and a vertex just clear of an edge.
+    for gap in [-1e-6, -1e-9, 0.0, 1e-9, 1e-6, 1e-3] {
+        let (_, g) = agree(
+            &square,
+            &rect(1.0 + gap, 0.2, 2.0, 1.2),
+            Vec2::zeros(),
+            Vec2::zeros(),
+        );
+        assert_eq!(g.is_some(), gap < 0.0, "gap {gap}");
+        let diamond = poly(vec![
+            Vec2::new(1.0 + gap, 0.5),
+            Vec2::new(1.5, 0.0),
+            Vec2::new(2.0, 0.5),
+            Vec2::new(1.5, 1.0),
+        ]);
+        let (_, g) = agree(&square, &diamond, Vec2::zeros(), Vec2::zeros());
+        assert_eq!(g.is_some(), gap < -1e-7, "diamond gap {gap}");
+    }
+    // Parallel edges at ±1e-12: overlapping by 1e-12 is not rejected, apart by 1e-12 is not
+    // proven separated either (below the margin) and goes to the clip.
+    for gap in [-1e-12, 0.0, 1e-12] {
+        let j = rect(0.3, 1.0 + gap, 1.3, 2.0);
+        let (rejected, _) = agree(&square, &j, Vec2::zeros(), Vec2::zeros());
+        assert!(!rejected, "gap {gap} rejected");
+        let (rejected, _) = agree(&j, &square, Vec2::zeros(), Vec2::zeros());
+        assert!(!rejected, "gap {gap} rejected (swapped)");
+    }
+    // A clear gap is rejected, on either side.
+    let (rejected, _) = agree(
+        &square,
+        &rect(1.1, 0.0, 2.0, 1.0),
+        Vec2::zeros(),
+        Vec2::zeros(),
+    );
+    assert!(rejected);
+    // Deep and contained.
+    let (_, g) = agree(
+        &square,
+        &rect(0.2, 0.2, 1.5, 0.9),
+        Vec2::zeros(),
+        Vec2::zeros(),
+    );
+    assert!(g.is_some());
+    let (_, g) = agree(
+        &square,
+        &rect(0.2, 0.2, 0.8, 0.8),
+        Vec2::zeros(),
+        Vec2::zeros(),
+    );
+    assert!(g.is_some());
+    let (_, g) = agree(
+        &rect(0.2, 0.2, 0.8, 0.8),
+        &square,
+        Vec2::zeros(),
+        Vec2::new(1.0, 0.0),
+    );
+    assert!(g.is_some());
+    // λ = 4 needles crossed at right angles (4 intersection points) and at a shallow angle;
+    // a star of two triangles (6).
+    let a = ellipse(6, 4.0, 0.25, 0.0, Vec2::zeros());
+    let b = ellipse(6, 4.0, 0.25, PI / 2.0, Vec2::new(0.1, 0.05));
+    let (_, g) = agree(&a, &b, Vec2::zeros(), Vec2::zeros());
+    assert!(g.is_some());
+    assert_eq!(points(&a, &b), 4);
+    let t1 = ellipse(3, 1.0, 1.0, 0.0, Vec2::zeros());
+    let t2 = ellipse(3, 1.0, 1.0, PI / 3.0, Vec2::new(0.01, 0.0));
+    assert!(agree(&t1, &t2, Vec2::zeros(), Vec2::zeros()).1.is_some());
+    assert_eq!(points(&t1, &t2), 6);
+    let n1 = ellipse(6, 4.0, 0.25, 0.0, Vec2::zeros());
+    let n2 = ellipse(6, 4.0, 0.25, 0.12, Vec2::new(0.05, 0.32));
+    assert!(agree(&n1, &n2, Vec2::zeros(), Vec2::zeros()).1.is_some());
+    // Across the periodic seam: j stored one box length away.
+    let l = 7.0;
+    let j = rect(1.05, 0.0, 2.0, 1.0).moved(Vec2::new(-l, 0.0));
+    let (rejected, _) = agree(&square, &j, Vec2::new(l, 0.0), Vec2::zeros());
+    assert!(rejected);
+    let j = rect(0.95, 0.0, 2.0, 1.0).moved(Vec2::new(0.0, l));
+    let (rejected, g) = agree(&square, &j, Vec2::new(0.0, -l), Vec2::zeros());
+    assert!(!rejected && g.is_some());
+}
+
+fn points(i: &Poly, j: &Poly) -> usize {
+    let mut buf = ClipBuffer::default();
+    polygon_polygon_clipped(i.pose(), j.pose(), Vec2::zeros(), Vec2::zeros(), &mut buf)
+        .expect("overlapping");
+    intersection_points(buf.vertices()).len()
+}
+
+/// Many seeded random pairs, centres within reach of each other (so both near misses and
+/// overlaps are common), round and λ = 4 grains, in the plane and across a seam: the reject
+/// never drops an overlap and the contacts are bitwise equal. The loop must exercise rejects,
+/// overlaps with 2, 4 and 6 intersection points, and near-touching pairs.
+#[test]
+fn random_pairs_agree_bitwise() {
+    let mut rng = ChaCha8Rng::seed_from_u64(0x5eb_a2a7e);
+    let (mut rejected, mut clipped_empty, mut overlapping) = (0, 0, 0);
+    let mut by_points = [0usize; 8];
+    for case in 0..200_000 {
+        let max_lambda = if case % 2 == 0 { 1.5 } else { 4.0 };
+        let ci = Vec2::new(rng.random::<f64>() * 4.0, rng.random::<f64>() * 4.0);
+        let si = 0.5 + rng.random::<f64>();
+        let i = random_polygon(&mut rng, ci, si, max_lambda);
+        let sj = 0.5 + rng.random::<f64>();
+        let t = rng.random::<f64>() * 2.0 * PI;
+        let d = rng.random::<f64>().sqrt() * (reach(&i) + sj);
+        let mut j = random_polygon(
+            &mut rng,
+            ci + Vec2::new(d * t.cos(), d * t.sin()),
+            sj,
+            max_lambda,
+        );
+        // Every eighth pair: pushed to a contact just touching along the centre line.
+        if case % 8 == 1 {
+            j = nudge_to_touch(&i, &j, &mut rng);
+        }
+        let shift = match case % 3 {
+            0 => Vec2::zeros(),
+            1 => Vec2::new(13.0, 0.0),
+            _ => Vec2::new(-13.0, 13.0),
+        };
+        let j = j.moved(-shift);
+        let reference = if case % 5 == 0 {
+            Vec2::new(t.cos(), t.sin())
+        } else {
+            Vec2::zeros()
+        };
+        let (r, g) = agree(&i, &j, shift, reference);
+        if r {
+            rejected += 1;
+        } else if g.is_none() {
+            clipped_empty += 1;
+        } else {
+            overlapping += 1;
+            if shift == Vec2::zeros() {
+                by_points[points(&i, &j).min(7)] += 1;
+            }
+        }
+    }
+    assert!(rejected > 20_000, "{rejected} rejected");
+    assert!(overlapping > 20_000, "{overlapping} overlapping");
+    assert!(clipped_empty > 0, "no near miss left to the clip");
+    assert!(
+        by_points[2] > 1000 && by_points[4] > 10 && by_points[6] > 0,
+        "{by_points:?}"
+    );
+}
+
+/// j moved along the centre line until its gap to i is within ~1e-10 of zero (either sign).
+fn nudge_to_touch(i: &Poly, j: &Poly, rng: &mut ChaCha8Rng) -> Poly {
+    let u = (j.c - i.c).normalize();
+    let (mut lo, mut hi) = (-(reach(i) + reach(j)), reach(i) + reach(j));
+    let mut buf = ClipBuffer::default();
+    for _ in 0..60 {
+        let mid = 0.5 * (lo + hi);
+        let jm = j.moved(u * mid);
+        let hit =
+            polygon_polygon_clipped(i.pose(), jm.pose(), Vec2::zeros(), Vec2::zeros(), &mut buf)
+                .is_some();
+        if hit {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    let s = if rng.random::<bool>() { lo } else { hi };
+    j.moved(u * (s + (rng.random::<f64>() - 0.5) * 1e-10))
+}
+
+/// Every listed pair of the dense benchmark packing in motion, across its periodic seams: with
+/// and without the reject, bitwise equal, and a good share of the near misses rejected.
+#[test]
+fn dense_packing_pairs_agree_bitwise_while_it_moves() {
+    let mut w =
+        dense_polygon_packing(16, 0.9995, 0.02, 0.01, TangentialModel::Cundall, 3).expect("scene");
+    let (mut rejected, mut misses) = (0, 0);
+    for step in 0..400 {
+        w.step();
+        if step % 20 != 0 {
+            continue;
+        }
+        let b = w.bodies();
+        let verts: Vec<Vec<Vec2>> = (0..b.len()).map(|k| w.world_vertices(k)).collect();
+        let pose = |k: usize| Poly {
+            v: verts[k].clone(),
+            c: b.position(k),
+            a: b.area(k),
+        };
+        for p in &w.neighbors().pairs {
+            let (i, j) = (pose(p.i as usize), pose(p.j as usize));
+            let (r, g) = agree(&i, &j, p.shift, p.hist.normal);
+            misses += g.is_none() as usize;
+            rejected += r as usize;
+        }
+    }
+    assert!(rejected > 0 && rejected <= misses, "{rejected} of {misses}");
+}
+
+/// Where the contact stage's time goes on the dense benchmark packing (64×64 grains): per
+/// particle and step, the halo test, the clip of the pairs it passes split into contacts and
+/// near misses, the separating-axis test alone, and the whole step. Timing only, run by hand:
+/// `cargo test --release -p polydem-engine --test fast_paths -- --ignored --nocapture`.
+#[test]
+#[ignore]
+fn profile_the_contact_stage() {
+    use std::hint::black_box;
+    use std::time::Instant;
+    let mut w =
+        dense_polygon_packing(64, 0.9995, 0.02, 0.01, TangentialModel::Cundall, 7).expect("scene");
+    for _ in 0..20 {
+        w.step();
+    }
+    let n = w.bodies().len() as f64;
+    let reps = 20;
+    let t = Instant::now();
+    for _ in 0..reps {
+        w.step();
+    }
+    let step = t.elapsed().as_secs_f64() / reps as f64 / n * 1e9;
+    let b = w.bodies();
+    let t = Instant::now();
+    let mut verts: Vec<Vec<Vec2>> = Vec::new();
+    for _ in 0..reps {
+        verts = (0..b.len()).map(|k| w.world_vertices(k)).collect();
+        black_box(&verts);
+    }
+    let transform = t.elapsed().as_secs_f64() / reps as f64 / n * 1e9;
+    let pose = |k: usize| PolygonPose {
+        vertices: &verts[k],
+        centroid: b.position(k),
+        area: b.area(k),
+    };
+    let pairs = &w.neighbors().pairs;
+    let mut buf = ClipBuffer::default();
+    let halo: Vec<&Pair> = pairs
+        .iter()
+        .filter(|p| {
+            let (i, j) = (p.i as usize, p.j as usize);
+            let r = b.radius(i) + b.radius(j);
+            (b.position(j) + p.shift - b.position(i)).norm_squared() < r * r
+        })
+        .collect();
+    let (touch, miss): (Vec<&Pair>, Vec<&Pair>) = halo.iter().copied().partition(|p| {
+        polygon_polygon_clipped(
+            pose(p.i as usize),
+            pose(p.j as usize),
+            p.shift,
+            Vec2::zeros(),
+            &mut buf,
+        )
+        .is_some()
+    });
+    let sat_rejects = miss
+        .iter()
+        .filter(|p| {
+            let (i, j) = (p.i as usize, p.j as usize);
+            separated(
+                &verts[i],
+                &verts[j],
+                b.position(i),
+                p.shift,
+                b.position(j) + p.shift - b.position(i),
+            )
+        })
+        .count();
+    let mut time = |set: &[&Pair], which: u8| {
+        let t = Instant::now();
+        for _ in 0..reps {
+            for p in set {
+                let (i, j) = (p.i as usize, p.j as usize);
+                let r = match which {
+                    0 => {
+                        polygon_polygon_clipped(pose(i), pose(j), p.shift, Vec2::zeros(), &mut buf)
+                            .is_some()
+                    }
+                    1 => {
+                        let reference = if p.hist.touching {
+                            p.hist.normal
+                        } else {
+                            Vec2::zeros()
+                        };
+                        polygon_polygon(pose(i), pose(j), p.shift, reference, &mut buf).is_some()
+                    }
+                    _ => separated(
+                        &verts[i],
+                        &verts[j],
+                        b.position(i),
+                        p.shift,
+                        b.position(j) + p.shift - b.position(i),
+                    ),
+                };
+                black_box(r);
+            }
+        }
+        t.elapsed().as_secs_f64() / reps as f64 / n * 1e9
+    };
+    println!(
+        "per particle: {:.2} listed, {:.2} pass the halo, {:.2} touch, {:.2} near misses of which {:.2} SAT-rejected",
+        pairs.len() as f64 / n,
+        halo.len() as f64 / n,
+        touch.len() as f64 / n,
+        miss.len() as f64 / n,
+        sat_rejects as f64 / n
+    );
+    println!(
+        "ns per particle-step: whole step {step:.0}, world vertices (allocating) {transform:.0}"
+    );
+    println!(
+        "  clip only: contacts {:.0}, near misses {:.0}",
+        time(&touch, 0),
+        time(&miss, 0)
+    );
+    println!(
+        "  reject (pairs not touching before) + clip: contacts {:.0}, near misses {:.0}",
+        time(&touch, 1),
+        time(&miss, 1)
+    );
+    println!(
+        "  reject test alone: contacts {:.0}, near misses {:.0}",
+        time(&touch, 2),
+        time(&miss, 2)
+    );
+}
