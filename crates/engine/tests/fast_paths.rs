@@ -3,6 +3,8 @@
 //! contact of the plain clip, on hand-built hard cases, on many seeded random pairs (in the
 //! plane and across a periodic seam), and on every listed pair of a dense packing in motion.
 
+mod common;
+use common::{poly, Poly};
 use polydem_engine::contact::TangentialModel;
 use polydem_engine::geometry::clip::{intersection_points, ClipBuffer};
 use polydem_engine::geometry::contact_polygon_polygon::{
@@ -17,33 +19,6 @@ use polydem_engine::shape::ConvexPolygon;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::f64::consts::PI;
-
-#[derive(Debug, Clone)]
-struct Poly {
-    v: Vec<Vec2>,
-    c: Vec2,
-    a: Real,
-}
-
-fn poly(v: Vec<Vec2>) -> Poly {
-    let (p, c) = ConvexPolygon::from_world(&v)
-        .unwrap_or_else(|e| panic!("test polygon rejected ({e}): {v:?}"));
-    Poly { v, c, a: p.area }
-}
-
-impl Poly {
-    fn pose(&self) -> PolygonPose<'_> {
-        PolygonPose {
-            vertices: &self.v,
-            centroid: self.c,
-            area: self.a,
-        }
-    }
-
-    fn moved(&self, d: Vec2) -> Poly {
-        poly(self.v.iter().map(|p| p + d).collect())
-    }
-}
 
 fn bits(g: &Option<ContactGeometry>) -> Option<[u64; 7]> {
     g.map(|g| {

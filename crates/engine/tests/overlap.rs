@@ -7,6 +7,8 @@
 //! through 2-, 4- and 6-point contacts, degenerate geometry, the orientation convention and the
 //! `polygon_polygon_report` construction.
 
+mod common;
+use common::{poly, Poly};
 use polydem_engine::geometry::clip::{
     area_centroid_line, clip, intersection_points, ClipBuffer, J_TAG,
 };
@@ -23,30 +25,6 @@ use std::f64::consts::PI;
 // ---------------------------------------------------------------------------------------------
 // Shared helpers
 // ---------------------------------------------------------------------------------------------
-
-/// A world-frame polygon with the centroid and area the engine derives from it.
-#[derive(Debug, Clone)]
-struct Poly {
-    v: Vec<Vec2>,
-    c: Vec2,
-    a: Real,
-}
-
-fn poly(v: Vec<Vec2>) -> Poly {
-    let (p, c) = ConvexPolygon::from_world(&v)
-        .unwrap_or_else(|e| panic!("test polygon rejected ({e}): {v:?}"));
-    Poly { v, c, a: p.area }
-}
-
-impl Poly {
-    fn pose(&self) -> PolygonPose<'_> {
-        PolygonPose {
-            vertices: &self.v,
-            centroid: self.c,
-            area: self.a,
-        }
-    }
-}
 
 fn contact(i: &Poly, j: &Poly) -> Option<ContactGeometry> {
     contact_like(i, j, Vec2::zeros())

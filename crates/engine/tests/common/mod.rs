@@ -2,6 +2,7 @@
 #![allow(dead_code)]
 
 use polydem_engine::contact::DampingSpec;
+use polydem_engine::geometry::contact_polygon_polygon::PolygonPose;
 use polydem_engine::math::{Real, Vec2};
 use polydem_engine::scene::{MaterialSpec, ParticleShape, ParticleSpec, SceneBuilder, TimeStep};
 use polydem_engine::shape::{ConvexPolygon, Disc};
@@ -76,4 +77,32 @@ pub fn kinetic(w: &polydem_engine::World) -> Real {
             0.5 * b.mass(k) * (d.x * d.x + d.y * d.y) + 0.5 * b.inertia(k) * d.z * d.z
         })
         .sum()
+}
+
+/// A world-frame polygon with the centroid and area the engine derives from it.
+#[derive(Debug, Clone)]
+pub struct Poly {
+    pub v: Vec<Vec2>,
+    pub c: Vec2,
+    pub a: Real,
+}
+
+pub fn poly(v: Vec<Vec2>) -> Poly {
+    let (p, c) = ConvexPolygon::from_world(&v)
+        .unwrap_or_else(|e| panic!("test polygon rejected ({e}): {v:?}"));
+    Poly { v, c, a: p.area }
+}
+
+impl Poly {
+    pub fn pose(&self) -> PolygonPose<'_> {
+        PolygonPose {
+            vertices: &self.v,
+            centroid: self.c,
+            area: self.a,
+        }
+    }
+
+    pub fn moved(&self, d: Vec2) -> Poly {
+        poly(self.v.iter().map(|p| p + d).collect())
+    }
 }
