@@ -259,3 +259,66 @@ fn wall_and_block_trajectories_are_unchanged() {
     check("polygon box", polygon_box(), 5000, 0x61f09e7604e27e0d);
     check("disc box", disc_box(), 5000, 0xfe02453919c9afa2);
 }
+
+/// The contact stage on 2, 3 and 4 threads gives the serial trajectories bit for bit: a sheared
+/// polygon cell (both springs), a periodic polygon packing, a disc packing and the walled boxes.
+#[test]
+fn every_thread_count_gives_the_same_trajectories() {
+    use TangentialModel::{Cundall, Geometric};
+    let scenes: [(&str, fn() -> World, u64, u64); 6] = [
+        (
+            "shear ×400 Cundall",
+            || shear(Cundall, 400.0),
+            3000,
+            0x7548205953d1e6c4,
+        ),
+        (
+            "shear ×400 Geometric",
+            || shear(Geometric, 400.0),
+            3000,
+            0xd54a952a25cb57d7,
+        ),
+        (
+            "polygon packing",
+            || dense_polygon_packing(16, 1.0, 0.1, 0.05, Geometric, 3).expect("polygon packing"),
+            2000,
+            0xbc147095420b65d6,
+        ),
+        (
+            "disc packing",
+            || dense_disc_packing(256, 0.84, 0.05, 3).expect("disc packing"),
+            3000,
+            0xb63409c62cc97898,
+        ),
+        ("polygon box", polygon_box, 5000, 0x61f09e7604e27e0d),
+        ("disc box", disc_box, 5000, 0xfe02453919c9afa2),
+    ];
+    for threads in [2, 3, 4] {
+        for (name, build, steps, expected) in scenes {
+            let mut w = build();
+            w.set_threads(threads).expect("thread pool");
+            assert_eq!(w.threads(), threads);
+            check(&format!("{name} on {threads} threads"), w, steps, expected);
+        }
+    }
+}
+
+/// Not a test: wall time of the 64×64 polygon packing on 1 and 2 threads (run with
+/// `--ignored --nocapture`; speed is measured, never asserted).
+#[test]
+#[ignore]
+fn thread_speedup_of_a_polygon_packing() {
+    for threads in [1, 2] {
+        let mut w = dense_polygon_packing(64, 1.0, 0.1, 0.05, TangentialModel::Cundall, 3)
+            .expect("packing");
+        w.set_threads(threads).expect("pool");
+        w.run(20);
+        let t = std::time::Instant::now();
+        w.run(300);
+        let s = t.elapsed().as_secs_f64();
+        println!(
+            "{threads} thread(s): {:.3e} particle-steps/s",
+            300.0 * w.bodies().len() as f64 / s
+        );
+    }
+}

@@ -13,6 +13,7 @@ use crate::geometry::ContactGeometry;
 use crate::math::{cross, cross_scalar, Real, Vec2, Vec3};
 use crate::neighbor::Pair;
 use crate::shape::ShapeFamily;
+use rayon::prelude::*;
 
 use super::bodies::transform_vertices;
 
@@ -151,8 +152,6 @@ impl World {
     ) {
         let b = &self.bodies;
         let wv = &self.scratch.world_vertices;
-        let force = &mut self.scratch.force;
-        let clip = &mut self.scratch.clip;
         let ctx = PairContext {
             bodies: b,
             material: self.material,
@@ -160,7 +159,9 @@ impl World {
             turn: &self.scratch.turn,
         };
         let kn = self.material.kn;
-        for p in self.neighbors.pairs.iter_mut() {
+        // The contributions (on i, and subtracted from j) of one listed pair; a pair that does
+        // not touch loses its history.
+        let pair = |p: &mut Pair, clip: &mut ClipBuffer| -> Option<(Vec3, Vec3)> {
             let (i, j) = (p.i as usize, p.j as usize);
             let shift = if PERIODIC { p.shift } else { Vec2::zeros() };
             let ri = b.position(i);
@@ -183,9 +184,56 @@ impl World {
             };
             let Some((g, f_el)) = contact else {
                 p.hist = Default::default();
-                continue;
+                return None;
             };
-            apply_pair::<ROT, FRICTION, GEOM>(&ctx, force, i, j, ri, rj, &g, f_el, &mut p.hist);
+            Some(pair_contribution::<ROT, FRICTION, GEOM>(
+                &ctx,
+                i,
+                j,
+                ri,
+                rj,
+                &g,
+                f_el,
+                &mut p.hist,
+            ))
+        };
+        let force = &mut self.scratch.force;
+        let pairs = &mut self.neighbors.pairs;
+        match &self.scratch.pool {
+            None => {
+                let clip = &mut self.scratch.clip;
+                for p in pairs.iter_mut() {
+                    if let Some((on_i, on_j)) = pair(p, clip) {
+                        force[p.i as usize] += on_i;
+                        force[p.j as usize] -= on_j;
+                    }
+                }
+            }
+            Some(pool) => {
+                // Pairs are independent (each owns its history), so they are computed on the
+                // pool in any partition; the sums are then taken in list order, the order of
+                // the serial loop, so the result is bitwise the same for every thread count.
+                let out = &mut self.scratch.pair_forces;
+                out.clear();
+                out.resize(pairs.len(), None);
+                let chunk = (pairs.len() / (8 * pool.current_num_threads())).clamp(16, 1024);
+                pool.install(|| {
+                    pairs
+                        .par_chunks_mut(chunk)
+                        .zip(out.par_chunks_mut(chunk))
+                        .for_each_init(ClipBuffer::default, |clip, (ps, os)| {
+                            for (p, o) in ps.iter_mut().zip(os.iter_mut()) {
+                                *o = pair(p, clip);
+                            }
+                        });
+                });
+                for (p, o) in pairs.iter().zip(out.iter()) {
+                    if let Some((on_i, on_j)) = o {
+                        force[p.i as usize] += *on_i;
+                        force[p.j as usize] -= *on_j;
+                    }
+                }
+            }
         }
     }
 }
@@ -199,13 +247,12 @@ struct PairContext<'a> {
     turn: &'a [(Real, Real)],
 }
 
-/// Relative velocity, spring increment, law and accumulation for one touching pair; `rj`
-/// includes the periodic image shift.
+/// Relative velocity, spring increment and law for one touching pair: the force and torque on
+/// i, and those to subtract from j; `rj` includes the periodic image shift.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn apply_pair<const ROT: bool, const FRICTION: bool, const GEOM: bool>(
+fn pair_contribution<const ROT: bool, const FRICTION: bool, const GEOM: bool>(
     ctx: &PairContext,
-    force: &mut [Vec3],
     i: usize,
     j: usize,
     ri: Vec2,
@@ -213,7 +260,7 @@ fn apply_pair<const ROT: bool, const FRICTION: bool, const GEOM: bool>(
     g: &ContactGeometry,
     f_el: Real,
     hist: &mut ContactHistory,
-) {
+) -> (Vec3, Vec3) {
     let (b, mat) = (ctx.bodies, &ctx.material);
     let li = g.branch_i;
     let lj = li + ri - rj;
@@ -240,6 +287,8 @@ fn apply_pair<const ROT: bool, const FRICTION: bool, const GEOM: bool>(
     };
     let m_r = reduced_mass(b.inv_mass[i], b.inv_mass[j], b.mass[i], b.mass[j]);
     let f = pair_force::<FRICTION>(mat, f_el, m_r, g, vc, dxi, hist);
-    force[i] += Vec3::new(f.x, f.y, cross(li, f));
-    force[j] -= Vec3::new(f.x, f.y, cross(lj, f));
+    (
+        Vec3::new(f.x, f.y, cross(li, f)),
+        Vec3::new(f.x, f.y, cross(lj, f)),
+    )
 }

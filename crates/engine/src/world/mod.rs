@@ -49,6 +49,20 @@ struct Scratch {
     positions: Vec<Vec2>,
     turn: Vec<(Real, Real)>,
     clip: ClipBuffer,
+    /// The contributions of each listed pair, when the contact stage runs on `pool`.
+    pair_forces: Vec<Option<(Vec3, Vec3)>>,
+    /// Worker threads of the contact stage; `None`: the calling thread alone.
+    pool: Option<std::sync::Arc<rayon::ThreadPool>>,
+}
+
+/// The thread pool of the contact stage could not be started.
+#[derive(Debug, thiserror::Error)]
+#[error("cannot start {threads} threads: {reason}")]
+pub struct ThreadsError {
+    /// Threads asked for.
+    pub threads: usize,
+    /// The operating system's reason.
+    pub reason: String,
 }
 
 /// The complete simulation state.
@@ -212,6 +226,34 @@ impl World {
     /// elapsed time and the prescribed motions that depend on it.
     pub fn set_dt(&mut self, dt: Real) {
         self.dt = dt;
+    }
+
+    /// Run the contact stage on `threads` threads (1: the calling thread only). Every listed
+    /// pair is computed independently and the forces are summed in list order whatever the
+    /// partition, so the trajectory is bitwise the same for every thread count. The setting is
+    /// not part of the state: a clone or a restored checkpoint runs on one thread until set.
+    pub fn set_threads(&mut self, threads: usize) -> Result<(), ThreadsError> {
+        self.scratch.pool = if threads <= 1 {
+            None
+        } else {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .map_err(|e| ThreadsError {
+                    threads,
+                    reason: e.to_string(),
+                })?;
+            Some(std::sync::Arc::new(pool))
+        };
+        Ok(())
+    }
+
+    /// Threads of the contact stage.
+    pub fn threads(&self) -> usize {
+        self.scratch
+            .pool
+            .as_ref()
+            .map_or(1, |p| p.current_num_threads())
     }
 
     /// The contact material, for changes between steps: e.g. switching background damping off
