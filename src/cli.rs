@@ -146,6 +146,9 @@ pub struct WorkerArgs {
     /// Run id.
     #[arg(long)]
     pub run: i64,
+    /// Threads of the contact stage (results are bitwise the same for every count).
+    #[arg(long, default_value_t = 1)]
+    pub threads: usize,
 }
 
 /// `polydem inspect …`

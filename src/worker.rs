@@ -71,7 +71,7 @@ pub fn main(args: &WorkerArgs) -> anyhow::Result<()> {
         std::process::exit(EXIT_BUSY);
     };
     rt.block_on(store.set_worker_pid(run.id, std::process::id()))?;
-    match work(&rt, &store, &run, &dir, &stop) {
+    match work(&rt, &store, &run, &dir, &stop, args.threads) {
         Ok(Outcome::Done) => Ok(()),
         Ok(Outcome::Interrupted) => {
             rt.block_on(store.set_status(run.id, RunStatus::Interrupted, None))?;
@@ -143,10 +143,15 @@ fn work(
     run: &RunRow,
     dir: &Path,
     stop: &AtomicBool,
+    threads: usize,
 ) -> anyhow::Result<Outcome> {
     let spec = run.spec()?;
     let plan = Plan::new(&spec, run)?;
     let mut state = restore(rt, store, run, &spec, dir)?;
+    state
+        .world
+        .set_threads(threads)
+        .with_context(|| format!("run {}: --threads {threads}", run.id))?;
     if state.world.step_count() >= plan.total || state.finished() {
         // The final checkpoint is committed: the run is done whatever its status says.
         rt.block_on(store.set_status(run.id, RunStatus::Done, None))?;

@@ -11,9 +11,14 @@ use tokio::sync::mpsc::UnboundedSender;
 
 /// Starts, watches and stops workers, one per run.
 pub trait Launcher {
-    /// Start a worker for `run_id`. When it ends, however it ends, the launcher sends one
-    /// [`Message::Exited`] for it on `events`.
-    fn launch(&mut self, run_id: i64, events: UnboundedSender<Message>) -> anyhow::Result<()>;
+    /// Start a worker for `run_id` stepping on `threads` threads. When it ends, however it
+    /// ends, the launcher sends one [`Message::Exited`] for it on `events`.
+    fn launch(
+        &mut self,
+        run_id: i64,
+        threads: usize,
+        events: UnboundedSender<Message>,
+    ) -> anyhow::Result<()>;
 
     /// Ask the worker of `run_id` to checkpoint and exit (graceful stop).
     fn stop(&mut self, run_id: i64);

@@ -32,8 +32,13 @@ impl LocalLauncher {
 }
 
 impl Launcher for LocalLauncher {
-    fn launch(&mut self, run_id: i64, events: UnboundedSender<Message>) -> anyhow::Result<()> {
-        if let Some(pid) = spawn(&self.program, &self.db, run_id, events)? {
+    fn launch(
+        &mut self,
+        run_id: i64,
+        threads: usize,
+        events: UnboundedSender<Message>,
+    ) -> anyhow::Result<()> {
+        if let Some(pid) = spawn(&self.program, &self.db, run_id, threads, events)? {
             self.pids.insert(run_id, pid);
         }
         Ok(())
@@ -56,12 +61,13 @@ impl Launcher for LocalLauncher {
     }
 }
 
-/// Start `PROGRAM worker` for `run_id`; its exit is reported on `tx` with the worker's last
+/// Start `PROGRAM worker --threads N` for `run_id`; its exit is reported on `tx` with the worker's last
 /// error line (or the last lines of its stderr). Returns its pid.
 fn spawn(
     program: &std::path::Path,
     db: &std::path::Path,
     run_id: i64,
+    threads: usize,
     tx: UnboundedSender<Message>,
 ) -> anyhow::Result<Option<u32>> {
     let mut cmd = tokio::process::Command::new(program);
@@ -70,6 +76,8 @@ fn spawn(
         .arg(db)
         .arg("--run")
         .arg(run_id.to_string())
+        .arg("--threads")
+        .arg(threads.to_string())
         .stdin(Stdio::null())
         .stdout(Stdio::null())
         .stderr(Stdio::piped())

@@ -63,6 +63,8 @@ pub struct Config {
     pub db: PathBuf,
     /// Workers at once.
     pub workers: usize,
+    /// Cores to divide between the workers' threads (default: the machine's).
+    pub cores: usize,
     /// The program the local launcher starts as `PROGRAM worker --db DB --run ID` (normally
     /// this binary).
     pub program: PathBuf,
@@ -85,6 +87,7 @@ impl Config {
         Ok(Self {
             db,
             workers: workers.max(1),
+            cores: std::thread::available_parallelism().map_or(1, |n| n.get()),
             program: std::env::current_exe()?,
             grace: Duration::from_secs(60),
             stall: Duration::from_secs(600),
@@ -109,6 +112,15 @@ pub struct Summary {
 struct Active {
     last_step: u64,
     last_change: Instant,
+    threads: usize,
+}
+
+/// Threads for a worker started now: the cores not busy with running workers, shared equally
+/// by the workers about to start (`starting`, this one included), at least one. So the
+/// workers' threads never exceed the cores (unless there are more workers than cores), and a
+/// run started alone, e.g. the last long run of a sweep, gets every free core.
+pub fn threads_for(cores: usize, busy: usize, starting: usize) -> usize {
+    (cores.saturating_sub(busy) / starting.max(1)).max(1)
 }
 
 /// Runs that a new session should (re)start: queued, interrupted, running (stale, or contested:
@@ -270,13 +282,18 @@ impl<'a> Session<'a> {
                 Ok(None) | Err(crate::store::StoreError::NotFound { .. }) => continue,
                 Err(e) => return Err(e.into()),
             }
-            self.launcher.launch(r.id, tx.clone())?;
+            let busy: usize = self.active.values().map(|a| a.threads).sum();
+            let free_slots = self.cfg.workers - self.active.len();
+            let starting = free_slots.min(self.queue.len() + 1);
+            let threads = threads_for(self.cfg.cores, busy, starting);
+            self.launcher.launch(r.id, threads, tx.clone())?;
             self.progress.started(r.id);
             self.active.insert(
                 r.id,
                 Active {
                     last_step: r.step,
                     last_change: Instant::now(),
+                    threads,
                 },
             );
         }
@@ -450,5 +467,29 @@ impl<'a> Session<'a> {
             self.store.set_status(r.id, RunStatus::Queued, None).await?;
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod thread_tests {
+    use super::threads_for;
+
+    #[test]
+    fn cores_are_shared_and_never_oversubscribed() {
+        // Two cores, a sweep on two workers: one thread each.
+        assert_eq!(threads_for(2, 0, 2), 1);
+        assert_eq!(threads_for(2, 1, 1), 1);
+        // The last run alone gets both cores; on 8 cores three starting workers get 2 each.
+        assert_eq!(threads_for(2, 0, 1), 2);
+        assert_eq!(threads_for(8, 0, 3), 2);
+        assert_eq!(threads_for(8, 6, 1), 2);
+        // More workers than cores: one thread each, never zero.
+        assert_eq!(threads_for(2, 2, 1), 1);
+        assert_eq!(threads_for(1, 0, 4), 1);
+        for cores in 1..=16 {
+            for starting in 1..=cores {
+                assert!(starting * threads_for(cores, 0, starting) <= cores);
+            }
+        }
     }
 }

@@ -260,12 +260,15 @@ fn wall_and_block_trajectories_are_unchanged() {
     check("disc box", disc_box(), 5000, 0xfe02453919c9afa2);
 }
 
+/// A scene for the thread test: name, builder, steps, expected hash.
+type Scene = (&'static str, fn() -> World, u64, u64);
+
 /// The contact stage on 2, 3 and 4 threads gives the serial trajectories bit for bit: a sheared
 /// polygon cell (both springs), a periodic polygon packing, a disc packing and the walled boxes.
 #[test]
 fn every_thread_count_gives_the_same_trajectories() {
     use TangentialModel::{Cundall, Geometric};
-    let scenes: [(&str, fn() -> World, u64, u64); 6] = [
+    let scenes: [Scene; 6] = [
         (
             "shear ×400 Cundall",
             || shear(Cundall, 400.0),
