@@ -230,6 +230,9 @@ pub struct BenchArgs {
     /// (`scene.data` and `scene.vars` in this folder) for `scripts/bench-vs-lammps.sh`.
     #[arg(long, hide = true, value_name = "DIR", requires = "only")]
     pub write_lammps: Option<PathBuf>,
+    /// Print JSON instead of a table: the same rows, with version, date and core count.
+    #[arg(long)]
+    pub json: bool,
 }
 
 /// `polydem jobs`

@@ -53,7 +53,7 @@ fn scenes() -> Vec<(&'static str, Builder)> {
     ]
 }
 
-/// Run the benchmark scenes and print one line each, or with `--write-lammps` write the LAMMPS
+/// Run the benchmark scenes and print one line each (or, with `--json`, a [`Report`]), or with `--write-lammps` write the LAMMPS
 /// twin of the one disc scene `--only` names.
 pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
     if let (Some(dir), Some(only)) = (&args.write_lammps, &args.only) {
@@ -64,6 +64,22 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
             anyhow::bail!("--write-lammps needs --only to name exactly one scene");
         };
         return lammps::write(&build()?, name, dir);
+    }
+    let rows = scenes()
+        .into_iter()
+        .filter(|(name, _)| args.only.as_deref().is_none_or(|o| name.contains(o)))
+        .map(|(name, build)| Ok(measure(name, build()?, args.steps)))
+        .collect::<anyhow::Result<Vec<Row>>>()?;
+    if args.json {
+        let report = Report {
+            version: env!("CARGO_PKG_VERSION"),
+            date: utc_now(),
+            cores: std::thread::available_parallelism().map_or(1, |n| n.get()),
+            steps: args.steps,
+            scenes: rows,
+        };
+        println!("{}", serde_json::to_string_pretty(&report)?);
+        return Ok(());
     }
     println!(
         "{:<30} {:>6} {:>9} {:>9} {:>12}  {:>6} {:>6} {:>6} {:>6} {:>6} {:>7}",
@@ -79,62 +95,143 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
         "bound%",
         "check"
     );
-    for (name, build) in scenes() {
-        if args.only.as_deref().is_some_and(|o| !name.contains(o)) {
-            continue;
-        }
-        let mut w = build()?;
-        w.run(20);
-        // Best of several blocks: the machines are shared, and the fastest block is the one least
-        // disturbed by other load.
-        let block = (args.steps / BLOCKS).max(1);
-        let mut best: Option<(f64, StageTimes)> = None;
-        for _ in 0..BLOCKS {
-            let mut t = StageTimes::default();
-            let start = Instant::now();
-            for _ in 0..block {
-                w.step_profiled(Some(&mut t));
-            }
-            let wall = start.elapsed().as_secs_f64();
-            if best.is_none_or(|(b, _)| wall < b) {
-                best = Some((wall, t));
-            }
-        }
-        let Some((wall, t)) = best else { continue };
-        let mut geom = f64::INFINITY;
-        let mut contacts = 0;
-        for _ in 0..BLOCKS {
-            let g0 = Instant::now();
-            for _ in 0..block.min(50) {
-                contacts = w.geometry_pass();
-            }
-            geom = geom.min(g0.elapsed().as_secs_f64() * block as f64 / block.min(50) as f64);
-        }
-        let mut check = f64::INFINITY;
-        let mut monitor = Monitor::new(Limits::default());
-        for _ in 0..BLOCKS {
-            let c0 = Instant::now();
-            // A benchmark scene that fails the check still costs what it costs.
-            let _ = monitor.check(&w);
-            check = check.min(c0.elapsed().as_secs_f64());
-        }
-        let n = w.bodies().len() as f64;
-        let total = t.integration + t.neighbors + t.contacts + t.boundaries;
-        let pct = |x: f64| 100.0 * x / total;
+    for r in &rows {
         println!(
             "{:<30} {:>6} {:>9.2} {:>9.2} {:>12.3e}  {:>6.1} {:>6.1} {:>6.1} {:>6.1} {:>6.1} {:>7.2}",
-            name,
-            w.bodies().len(),
-            w.neighbors().pairs.len() as f64 / n,
-            contacts as f64 / n,
-            n * block as f64 / wall,
-            pct(t.neighbors),
-            pct(geom.min(t.contacts)),
-            pct((t.contacts - geom).max(0.0)),
-            pct(t.integration),
-            pct(t.boundaries),
-            check * block as f64 / wall,
+            r.scene,
+            r.n,
+            r.pairs_per_particle,
+            r.contacts_per_particle,
+            r.particle_steps_per_s,
+            r.neighbors_pct,
+            r.geometry_pct,
+            r.force_pct,
+            r.integration_pct,
+            r.boundaries_pct,
+            r.check_steps,
         );
     }
     Ok(())
+}
+
+/// One scene's measurement: a row of the table, an element of `--json`'s `scenes`.
+#[derive(Debug, serde::Serialize)]
+struct Row {
+    /// Scene name.
+    scene: &'static str,
+    /// Number of particles.
+    n: usize,
+    /// Neighbour-list pairs per particle.
+    pairs_per_particle: f64,
+    /// Touching pairs (contacts) per particle.
+    contacts_per_particle: f64,
+    /// Particle-steps per second of the fastest block.
+    particle_steps_per_s: f64,
+    /// Share of the step time spent building the neighbour list, in percent.
+    neighbors_pct: f64,
+    /// Share in contact geometry (detection and overlap), in percent.
+    geometry_pct: f64,
+    /// Share in contact forces, in percent.
+    force_pct: f64,
+    /// Share in integration, in percent.
+    integration_pct: f64,
+    /// Share in boundaries, in percent.
+    boundaries_pct: f64,
+    /// Cost of one blow-up check, in steps.
+    check_steps: f64,
+}
+
+/// What `--json` prints: the rows with what is needed to compare them across machines and
+/// versions.
+#[derive(Debug, serde::Serialize)]
+struct Report {
+    /// Version of polydem that measured.
+    version: &'static str,
+    /// When the measurement ended, UTC, ISO 8601.
+    date: String,
+    /// Cores available to the process (the benchmark itself runs on one).
+    cores: usize,
+    /// Steps measured per scene (`--steps`).
+    steps: u64,
+    /// One row per selected scene.
+    scenes: Vec<Row>,
+}
+
+/// Time `steps` steps of `w` (after a warm-up), best of [`BLOCKS`] blocks, and break them down by
+/// stage.
+fn measure(name: &'static str, mut w: World, steps: u64) -> Row {
+    w.run(20);
+    // Best of several blocks: the machines are shared, and the fastest block is the one least
+    // disturbed by other load.
+    let block = (steps / BLOCKS).max(1);
+    let mut best = (f64::INFINITY, StageTimes::default());
+    for _ in 0..BLOCKS {
+        let mut t = StageTimes::default();
+        let start = Instant::now();
+        for _ in 0..block {
+            w.step_profiled(Some(&mut t));
+        }
+        let wall = start.elapsed().as_secs_f64();
+        if wall < best.0 {
+            best = (wall, t);
+        }
+    }
+    let (wall, t) = best;
+    let mut geom = f64::INFINITY;
+    let mut contacts = 0;
+    for _ in 0..BLOCKS {
+        let g0 = Instant::now();
+        for _ in 0..block.min(50) {
+            contacts = w.geometry_pass();
+        }
+        geom = geom.min(g0.elapsed().as_secs_f64() * block as f64 / block.min(50) as f64);
+    }
+    let mut check = f64::INFINITY;
+    let mut monitor = Monitor::new(Limits::default());
+    for _ in 0..BLOCKS {
+        let c0 = Instant::now();
+        // A benchmark scene that fails the check still costs what it costs.
+        let _ = monitor.check(&w);
+        check = check.min(c0.elapsed().as_secs_f64());
+    }
+    let n = w.bodies().len() as f64;
+    let total = t.integration + t.neighbors + t.contacts + t.boundaries;
+    let pct = |x: f64| 100.0 * x / total;
+    Row {
+        scene: name,
+        n: w.bodies().len(),
+        pairs_per_particle: w.neighbors().pairs.len() as f64 / n,
+        contacts_per_particle: contacts as f64 / n,
+        particle_steps_per_s: n * block as f64 / wall,
+        neighbors_pct: pct(t.neighbors),
+        geometry_pct: pct(geom.min(t.contacts)),
+        force_pct: pct((t.contacts - geom).max(0.0)),
+        integration_pct: pct(t.integration),
+        boundaries_pct: pct(t.boundaries),
+        check_steps: check * block as f64 / wall,
+    }
+}
+
+/// The current time, UTC, as ISO 8601 to the second (the days-to-civil conversion of the
+/// proleptic Gregorian calendar, so that no date crate is needed for one timestamp).
+fn utc_now() -> String {
+    let secs = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_secs());
+    let (days, rem) = ((secs / 86_400) as i64, secs % 86_400);
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z.rem_euclid(146_097);
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let day = doy - (153 * mp + 2) / 5 + 1;
+    let month = if mp < 10 { mp + 3 } else { mp - 9 };
+    let year = yoe + era * 400 + i64::from(month <= 2);
+    format!(
+        "{year:04}-{month:02}-{day:02}T{:02}:{:02}:{:02}Z",
+        rem / 3600,
+        rem / 60 % 60,
+        rem % 60
+    )
 }

@@ -1,0 +1,35 @@
+//! `polydem bench --json`, run as the real binary: the output is JSON that a machine can read,
+//! one row per selected scene with the numbers as numbers. Speed itself is never asserted here.
+
+use serde_json::Value;
+use std::process::Command;
+
+#[test]
+fn bench_json_has_one_row_per_selected_scene() {
+    let out = Command::new(env!("CARGO_BIN_EXE_polydem"))
+        .args(["bench", "--only", "discs", "--steps", "20", "--json"])
+        .env_remove("RUST_LOG")
+        .output()
+        .expect("cannot start the polydem binary");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "bench failed: {stderr}");
+    let report: Value = serde_json::from_slice(&out.stdout).expect("stdout is not JSON");
+    assert_eq!(report["version"], env!("CARGO_PKG_VERSION"));
+    assert!(report["cores"].as_u64().is_some_and(|c| c >= 1));
+    assert!(report["date"].as_str().is_some_and(|d| d.ends_with('Z')));
+    assert_eq!(report["steps"], 20);
+    let rows = report["scenes"].as_array().expect("scenes is an array");
+    assert_eq!(rows.len(), 1, "one disc scene is selected: {rows:?}");
+    let row = &rows[0];
+    assert!(row["scene"].as_str().is_some_and(|s| s.contains("discs")));
+    assert_eq!(row["n"], 4096);
+    let speed = row["particle_steps_per_s"].as_f64().expect("a number");
+    assert!(speed > 0.0 && speed.is_finite(), "particle-steps/s {speed}");
+    for key in ["pairs_per_particle", "contacts_per_particle", "check_steps"] {
+        assert!(
+            row[key].as_f64().is_some_and(f64::is_finite),
+            "{key}: {}",
+            row[key]
+        );
+    }
+}
