@@ -53,7 +53,7 @@ fn scenes() -> Vec<(&'static str, Builder)> {
     ]
 }
 
-/// Run the benchmark scenes and print one line each (or, with `--json`, a [`Report`]), or with `--write-lammps` write the LAMMPS
+/// Run the benchmark scenes and print one line each (or, with `--json`, one JSON report), or with `--write-lammps` write the LAMMPS
 /// twin of the one disc scene `--only` names.
 pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
     if let (Some(dir), Some(only)) = (&args.write_lammps, &args.only) {
