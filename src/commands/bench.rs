@@ -50,7 +50,60 @@ fn scenes() -> Vec<(&'static str, Builder)> {
             "discs-4096 verlet+cundall",
             Box::new(|| Ok(dense_disc_packing(4096, 0.84, 0.01, 7)?)),
         ),
+        scale_polygons("scale-polygons-1000", 1_000),
+        scale_polygons("scale-polygons-10000", 10_000),
+        scale_polygons("scale-polygons-100000", 100_000),
+        scale_polygons("scale-polygons-1000000", 1_000_000),
+        scale_discs("scale-discs-1000", 1_000),
+        scale_discs("scale-discs-10000", 10_000),
+        scale_discs("scale-discs-100000", 100_000),
+        scale_discs("scale-discs-1000000", 1_000_000),
     ]
+}
+
+/// Prefix of the scaling family: the scenes of 10³ to 10⁶ particles, run only when `--only`
+/// names them (the largest take minutes and gigabytes to build).
+const SCALE: &str = "scale";
+
+/// The polygons-4096 packing (Gear + Cundall) with about `n` polygons: the nearest square
+/// `m × m`.
+fn scale_polygons(name: &'static str, n: usize) -> (&'static str, Builder) {
+    let m = (n as f64).sqrt().round() as usize;
+    let build: Builder = Box::new(move || {
+        Ok(dense_polygon_packing(
+            m,
+            0.9995,
+            0.02,
+            0.01,
+            TangentialModel::Cundall,
+            7,
+        )?)
+    });
+    (name, build)
+}
+
+/// The discs-4096 packing (Velocity Verlet + Cundall) with `n` discs.
+fn scale_discs(name: &'static str, n: usize) -> (&'static str, Builder) {
+    let build: Builder = Box::new(move || Ok(dense_disc_packing(n, 0.84, 0.01, 7)?));
+    (name, build)
+}
+
+/// Whether `--only` selects the scene `name`: by substring, and the scaling family only when
+/// `--only` itself names it.
+fn selected(name: &str, only: Option<&str>) -> bool {
+    match only {
+        None => !name.starts_with(SCALE),
+        Some(o) => name.contains(o) && (!name.starts_with(SCALE) || o.contains(SCALE)),
+    }
+}
+
+/// Resident memory of this process in bytes, from `/proc/self/statm` (None where there is none).
+fn resident_bytes() -> Option<u64> {
+    let statm = std::fs::read_to_string("/proc/self/statm").ok()?;
+    let pages: u64 = statm.split_whitespace().nth(1)?.parse().ok()?;
+    // SAFETY: sysconf only reads a constant of the system.
+    let page = unsafe { libc::sysconf(libc::_SC_PAGESIZE) };
+    Some(pages * u64::try_from(page).ok()?)
 }
 
 /// Run the benchmark scenes and print one line each (or, with `--json`, one JSON report), or with `--write-lammps` write the LAMMPS
@@ -59,17 +112,65 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
     if let (Some(dir), Some(only)) = (&args.write_lammps, &args.only) {
         let mut picked = scenes()
             .into_iter()
-            .filter(|(name, _)| name.contains(only.as_str()));
+            .filter(|(name, _)| selected(name, Some(only)));
         let (Some((name, build)), None) = (picked.next(), picked.next()) else {
             anyhow::bail!("--write-lammps needs --only to name exactly one scene");
         };
         return lammps::write(&build()?, name, dir);
     }
-    let rows = scenes()
-        .into_iter()
-        .filter(|(name, _)| args.only.as_deref().is_none_or(|o| name.contains(o)))
-        .map(|(name, build)| Ok(measure(name, build()?, args.steps)))
-        .collect::<anyhow::Result<Vec<Row>>>()?;
+    // The table prints each row as it is measured, the largest scenes taking minutes; JSON is
+    // one document at the end.
+    if !args.json {
+        println!(
+            "{:<30} {:>7} {:>9} {:>9} {:>12}  {:>6} {:>6} {:>6} {:>6} {:>6} {:>7} {:>7}",
+            "scene",
+            "N",
+            "pairs/N",
+            "cont/N",
+            "psteps/s",
+            "neigh%",
+            "geom%",
+            "force%",
+            "integ%",
+            "bound%",
+            "check",
+            "B/part"
+        );
+    }
+    let mut rows = Vec::new();
+    for (name, build) in scenes() {
+        if !selected(name, args.only.as_deref()) {
+            continue;
+        }
+        let before = resident_bytes();
+        let w = build()?;
+        let grown = resident_bytes()
+            .zip(before)
+            .map(|(a, b)| a.saturating_sub(b));
+        let mut r = measure(name, w, args.steps);
+        if name.starts_with(SCALE) {
+            r.bytes_per_particle = grown.map(|g| g as f64 / r.n as f64);
+        }
+        if !args.json {
+            println!(
+                "{:<30} {:>7} {:>9.2} {:>9.2} {:>12.3e}  {:>6.1} {:>6.1} {:>6.1} {:>6.1} {:>6.1} {:>7.2} {:>7}",
+                r.scene,
+                r.n,
+                r.pairs_per_particle,
+                r.contacts_per_particle,
+                r.particle_steps_per_s,
+                r.neighbors_pct,
+                r.geometry_pct,
+                r.force_pct,
+                r.integration_pct,
+                r.boundaries_pct,
+                r.check_steps,
+                r.bytes_per_particle
+                    .map_or_else(|| "-".to_owned(), |b| format!("{b:.0}")),
+            );
+        }
+        rows.push(r);
+    }
     if args.json {
         let report = Report {
             version: env!("CARGO_PKG_VERSION"),
@@ -79,37 +180,6 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
             scenes: rows,
         };
         println!("{}", serde_json::to_string_pretty(&report)?);
-        return Ok(());
-    }
-    println!(
-        "{:<30} {:>6} {:>9} {:>9} {:>12}  {:>6} {:>6} {:>6} {:>6} {:>6} {:>7}",
-        "scene",
-        "N",
-        "pairs/N",
-        "cont/N",
-        "psteps/s",
-        "neigh%",
-        "geom%",
-        "force%",
-        "integ%",
-        "bound%",
-        "check"
-    );
-    for r in &rows {
-        println!(
-            "{:<30} {:>6} {:>9.2} {:>9.2} {:>12.3e}  {:>6.1} {:>6.1} {:>6.1} {:>6.1} {:>6.1} {:>7.2}",
-            r.scene,
-            r.n,
-            r.pairs_per_particle,
-            r.contacts_per_particle,
-            r.particle_steps_per_s,
-            r.neighbors_pct,
-            r.geometry_pct,
-            r.force_pct,
-            r.integration_pct,
-            r.boundaries_pct,
-            r.check_steps,
-        );
     }
     Ok(())
 }
@@ -139,6 +209,9 @@ struct Row {
     boundaries_pct: f64,
     /// Cost of one blow-up check, in steps.
     check_steps: f64,
+    /// Scaling family only: growth of resident memory while the scene was built, per particle
+    /// (the world with its neighbour and contact buffers, plus whatever the build left behind).
+    bytes_per_particle: Option<f64>,
 }
 
 /// What `--json` prints: the rows with what is needed to compare them across machines and
@@ -209,6 +282,7 @@ fn measure(name: &'static str, mut w: World, steps: u64) -> Row {
         integration_pct: pct(t.integration),
         boundaries_pct: pct(t.boundaries),
         check_steps: check * block as f64 / wall,
+        bytes_per_particle: None,
     }
 }
 
