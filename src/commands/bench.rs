@@ -122,7 +122,7 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
     // one document at the end.
     if !args.json {
         println!(
-            "{:<30} {:>7} {:>9} {:>9} {:>12}  {:>6} {:>6} {:>6} {:>6} {:>6} {:>7} {:>7}",
+            "{:<30} {:>7} {:>9} {:>9} {:>12}  {:>6} {:>6} {:>6} {:>6} {:>6} {:>7} {:>7} {:>9} {:>7}",
             "scene",
             "N",
             "pairs/N",
@@ -134,7 +134,9 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
             "integ%",
             "bound%",
             "check",
-            "B/part"
+            "B/part",
+            "ckpt MB",
+            "ckpt s"
         );
     }
     let mut rows = Vec::new();
@@ -147,13 +149,16 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
         let grown = resident_bytes()
             .zip(before)
             .map(|(a, b)| a.saturating_sub(b));
-        let mut r = measure(name, w, args.steps);
+        let (w, mut r) = measure(name, w, args.steps);
         if name.starts_with(SCALE) {
             r.bytes_per_particle = grown.map(|g| g as f64 / r.n as f64);
+            let (bytes, secs) = checkpoint_cost(&w)?;
+            r.checkpoint_bytes = Some(bytes);
+            r.checkpoint_write_s = Some(secs);
         }
         if !args.json {
             println!(
-                "{:<30} {:>7} {:>9.2} {:>9.2} {:>12.3e}  {:>6.1} {:>6.1} {:>6.1} {:>6.1} {:>6.1} {:>7.2} {:>7}",
+                "{:<30} {:>7} {:>9.2} {:>9.2} {:>12.3e}  {:>6.1} {:>6.1} {:>6.1} {:>6.1} {:>6.1} {:>7.2} {:>7} {:>9} {:>7}",
                 r.scene,
                 r.n,
                 r.pairs_per_particle,
@@ -167,6 +172,10 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
                 r.check_steps,
                 r.bytes_per_particle
                     .map_or_else(|| "-".to_owned(), |b| format!("{b:.0}")),
+                r.checkpoint_bytes
+                    .map_or_else(|| "-".to_owned(), |b| format!("{:.1}", b as f64 / 1e6)),
+                r.checkpoint_write_s
+                    .map_or_else(|| "-".to_owned(), |t| format!("{t:.3}")),
             );
         }
         rows.push(r);
@@ -212,6 +221,10 @@ struct Row {
     /// Scaling family only: growth of resident memory while the scene was built, per particle
     /// (the world with its neighbour and contact buffers, plus whatever the build left behind).
     bytes_per_particle: Option<f64>,
+    /// Scaling family only: size of the scene's checkpoint file, bytes.
+    checkpoint_bytes: Option<u64>,
+    /// Scaling family only: time to encode and write that checkpoint, seconds.
+    checkpoint_write_s: Option<f64>,
 }
 
 /// What `--json` prints: the rows with what is needed to compare them across machines and
@@ -232,7 +245,7 @@ struct Report {
 
 /// Time `steps` steps of `w` (after a warm-up), best of [`BLOCKS`] blocks, and break them down by
 /// stage.
-fn measure(name: &'static str, mut w: World, steps: u64) -> Row {
+fn measure(name: &'static str, mut w: World, steps: u64) -> (World, Row) {
     w.run(20);
     // Best of several blocks: the machines are shared, and the fastest block is the one least
     // disturbed by other load.
@@ -270,7 +283,7 @@ fn measure(name: &'static str, mut w: World, steps: u64) -> Row {
     let n = w.bodies().len() as f64;
     let total = t.integration + t.neighbors + t.contacts + t.boundaries;
     let pct = |x: f64| 100.0 * x / total;
-    Row {
+    let row = Row {
         scene: name,
         n: w.bodies().len(),
         pairs_per_particle: w.neighbors().pairs.len() as f64 / n,
@@ -283,7 +296,22 @@ fn measure(name: &'static str, mut w: World, steps: u64) -> Row {
         boundaries_pct: pct(t.boundaries),
         check_steps: check * block as f64 / wall,
         bytes_per_particle: None,
-    }
+        checkpoint_bytes: None,
+        checkpoint_write_s: None,
+    };
+    (w, row)
+}
+
+/// Size and write time (encoding included) of the checkpoint of `w` as a worker writes it
+/// (world only, no protocol or observers), into a temporary folder removed afterwards.
+fn checkpoint_cost(w: &World) -> anyhow::Result<(u64, f64)> {
+    let dir = std::env::temp_dir().join(format!("polydem-bench-{}", std::process::id()));
+    let start = Instant::now();
+    let payload = crate::run_state::encode_world(w)?;
+    let written = crate::checkpoint::write(&dir, w.step_count(), &payload)?;
+    let secs = start.elapsed().as_secs_f64();
+    std::fs::remove_dir_all(&dir)?;
+    Ok((written.bytes, secs))
 }
 
 /// The current time, UTC, as ISO 8601 to the second (the days-to-civil conversion of the
