@@ -226,13 +226,18 @@ pub struct BenchArgs {
     /// Steps measured per scene (after warm-up), in five blocks of which the fastest is reported.
     #[arg(long, default_value_t = 1000)]
     pub steps: u64,
-    /// Only scenes whose name contains this.
+    /// Only scenes whose name contains this. The scaling family (`scale-polygons-N`,
+    /// `scale-discs-N`, N = 10³ … 10⁶, with memory per particle) runs only when this names it,
+    /// e.g. `--only scale`.
     #[arg(long)]
     pub only: Option<String>,
     /// Testing: instead of timing, write the disc scene selected by `--only` as a LAMMPS twin
     /// (`scene.data` and `scene.vars` in this folder) for `scripts/bench-vs-lammps.sh`.
     #[arg(long, hide = true, value_name = "DIR", requires = "only")]
     pub write_lammps: Option<PathBuf>,
+    /// Print JSON instead of a table: the same rows, with version, date and core count.
+    #[arg(long)]
+    pub json: bool,
 }
 
 /// `polydem jobs`

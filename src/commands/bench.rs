@@ -50,91 +50,290 @@ fn scenes() -> Vec<(&'static str, Builder)> {
             "discs-4096 verlet+cundall",
             Box::new(|| Ok(dense_disc_packing(4096, 0.84, 0.01, 7)?)),
         ),
+        scale_polygons("scale-polygons-1000", 1_000),
+        scale_polygons("scale-polygons-10000", 10_000),
+        scale_polygons("scale-polygons-100000", 100_000),
+        scale_polygons("scale-polygons-1000000", 1_000_000),
+        scale_discs("scale-discs-1000", 1_000),
+        scale_discs("scale-discs-10000", 10_000),
+        scale_discs("scale-discs-100000", 100_000),
+        scale_discs("scale-discs-1000000", 1_000_000),
     ]
 }
 
-/// Run the benchmark scenes and print one line each, or with `--write-lammps` write the LAMMPS
+/// Prefix of the scaling family: the scenes of 10³ to 10⁶ particles, run only when `--only`
+/// names them (the largest take minutes and gigabytes to build).
+const SCALE: &str = "scale";
+
+/// The polygons-4096 packing (Gear + Cundall) with about `n` polygons: the nearest square
+/// `m × m`.
+fn scale_polygons(name: &'static str, n: usize) -> (&'static str, Builder) {
+    let m = (n as f64).sqrt().round() as usize;
+    let build: Builder = Box::new(move || {
+        Ok(dense_polygon_packing(
+            m,
+            0.9995,
+            0.02,
+            0.01,
+            TangentialModel::Cundall,
+            7,
+        )?)
+    });
+    (name, build)
+}
+
+/// The discs-4096 packing (Velocity Verlet + Cundall) with `n` discs.
+fn scale_discs(name: &'static str, n: usize) -> (&'static str, Builder) {
+    let build: Builder = Box::new(move || Ok(dense_disc_packing(n, 0.84, 0.01, 7)?));
+    (name, build)
+}
+
+/// Whether `--only` selects the scene `name`: by substring, and the scaling family only when
+/// `--only` itself names it.
+fn selected(name: &str, only: Option<&str>) -> bool {
+    match only {
+        None => !name.starts_with(SCALE),
+        Some(o) => name.contains(o) && (!name.starts_with(SCALE) || o.contains(SCALE)),
+    }
+}
+
+/// Resident memory of this process in bytes, from `/proc/self/statm` (None where there is none).
+fn resident_bytes() -> Option<u64> {
+    let statm = std::fs::read_to_string("/proc/self/statm").ok()?;
+    let pages: u64 = statm.split_whitespace().nth(1)?.parse().ok()?;
+    // SAFETY: sysconf only reads a constant of the system.
+    let page = unsafe { libc::sysconf(libc::_SC_PAGESIZE) };
+    Some(pages * u64::try_from(page).ok()?)
+}
+
+/// Run the benchmark scenes and print one line each (or, with `--json`, one JSON report), or with `--write-lammps` write the LAMMPS
 /// twin of the one disc scene `--only` names.
 pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
     if let (Some(dir), Some(only)) = (&args.write_lammps, &args.only) {
         let mut picked = scenes()
             .into_iter()
-            .filter(|(name, _)| name.contains(only.as_str()));
+            .filter(|(name, _)| selected(name, Some(only)));
         let (Some((name, build)), None) = (picked.next(), picked.next()) else {
             anyhow::bail!("--write-lammps needs --only to name exactly one scene");
         };
         return lammps::write(&build()?, name, dir);
     }
-    println!(
-        "{:<30} {:>6} {:>9} {:>9} {:>12}  {:>6} {:>6} {:>6} {:>6} {:>6} {:>7}",
-        "scene",
-        "N",
-        "pairs/N",
-        "cont/N",
-        "psteps/s",
-        "neigh%",
-        "geom%",
-        "force%",
-        "integ%",
-        "bound%",
-        "check"
-    );
-    for (name, build) in scenes() {
-        if args.only.as_deref().is_some_and(|o| !name.contains(o)) {
-            continue;
-        }
-        let mut w = build()?;
-        w.run(20);
-        // Best of several blocks: the machines are shared, and the fastest block is the one least
-        // disturbed by other load.
-        let block = (args.steps / BLOCKS).max(1);
-        let mut best: Option<(f64, StageTimes)> = None;
-        for _ in 0..BLOCKS {
-            let mut t = StageTimes::default();
-            let start = Instant::now();
-            for _ in 0..block {
-                w.step_profiled(Some(&mut t));
-            }
-            let wall = start.elapsed().as_secs_f64();
-            if best.is_none_or(|(b, _)| wall < b) {
-                best = Some((wall, t));
-            }
-        }
-        let Some((wall, t)) = best else { continue };
-        let mut geom = f64::INFINITY;
-        let mut contacts = 0;
-        for _ in 0..BLOCKS {
-            let g0 = Instant::now();
-            for _ in 0..block.min(50) {
-                contacts = w.geometry_pass();
-            }
-            geom = geom.min(g0.elapsed().as_secs_f64() * block as f64 / block.min(50) as f64);
-        }
-        let mut check = f64::INFINITY;
-        let mut monitor = Monitor::new(Limits::default());
-        for _ in 0..BLOCKS {
-            let c0 = Instant::now();
-            // A benchmark scene that fails the check still costs what it costs.
-            let _ = monitor.check(&w);
-            check = check.min(c0.elapsed().as_secs_f64());
-        }
-        let n = w.bodies().len() as f64;
-        let total = t.integration + t.neighbors + t.contacts + t.boundaries;
-        let pct = |x: f64| 100.0 * x / total;
+    // The table prints each row as it is measured, the largest scenes taking minutes; JSON is
+    // one document at the end.
+    if !args.json {
         println!(
-            "{:<30} {:>6} {:>9.2} {:>9.2} {:>12.3e}  {:>6.1} {:>6.1} {:>6.1} {:>6.1} {:>6.1} {:>7.2}",
-            name,
-            w.bodies().len(),
-            w.neighbors().pairs.len() as f64 / n,
-            contacts as f64 / n,
-            n * block as f64 / wall,
-            pct(t.neighbors),
-            pct(geom.min(t.contacts)),
-            pct((t.contacts - geom).max(0.0)),
-            pct(t.integration),
-            pct(t.boundaries),
-            check * block as f64 / wall,
+            "{:<30} {:>7} {:>9} {:>9} {:>12}  {:>6} {:>6} {:>6} {:>6} {:>6} {:>7} {:>7} {:>9} {:>7}",
+            "scene",
+            "N",
+            "pairs/N",
+            "cont/N",
+            "psteps/s",
+            "neigh%",
+            "geom%",
+            "force%",
+            "integ%",
+            "bound%",
+            "check",
+            "B/part",
+            "ckpt MB",
+            "ckpt s"
         );
     }
+    let mut rows = Vec::new();
+    for (name, build) in scenes() {
+        if !selected(name, args.only.as_deref()) {
+            continue;
+        }
+        let before = resident_bytes();
+        let w = build()?;
+        let grown = resident_bytes()
+            .zip(before)
+            .map(|(a, b)| a.saturating_sub(b));
+        let (w, mut r) = measure(name, w, args.steps);
+        if name.starts_with(SCALE) {
+            r.bytes_per_particle = grown.map(|g| g as f64 / r.n as f64);
+            let (bytes, secs) = checkpoint_cost(&w)?;
+            r.checkpoint_bytes = Some(bytes);
+            r.checkpoint_write_s = Some(secs);
+        }
+        if !args.json {
+            println!(
+                "{:<30} {:>7} {:>9.2} {:>9.2} {:>12.3e}  {:>6.1} {:>6.1} {:>6.1} {:>6.1} {:>6.1} {:>7.2} {:>7} {:>9} {:>7}",
+                r.scene,
+                r.n,
+                r.pairs_per_particle,
+                r.contacts_per_particle,
+                r.particle_steps_per_s,
+                r.neighbors_pct,
+                r.geometry_pct,
+                r.force_pct,
+                r.integration_pct,
+                r.boundaries_pct,
+                r.check_steps,
+                r.bytes_per_particle
+                    .map_or_else(|| "-".to_owned(), |b| format!("{b:.0}")),
+                r.checkpoint_bytes
+                    .map_or_else(|| "-".to_owned(), |b| format!("{:.1}", b as f64 / 1e6)),
+                r.checkpoint_write_s
+                    .map_or_else(|| "-".to_owned(), |t| format!("{t:.3}")),
+            );
+        }
+        rows.push(r);
+    }
+    if args.json {
+        let report = Report {
+            version: env!("CARGO_PKG_VERSION"),
+            date: utc_now(),
+            cores: std::thread::available_parallelism().map_or(1, |n| n.get()),
+            steps: args.steps,
+            scenes: rows,
+        };
+        println!("{}", serde_json::to_string_pretty(&report)?);
+    }
     Ok(())
+}
+
+/// One scene's measurement: a row of the table, an element of `--json`'s `scenes`.
+#[derive(Debug, serde::Serialize)]
+struct Row {
+    /// Scene name.
+    scene: &'static str,
+    /// Number of particles.
+    n: usize,
+    /// Neighbour-list pairs per particle.
+    pairs_per_particle: f64,
+    /// Touching pairs (contacts) per particle.
+    contacts_per_particle: f64,
+    /// Particle-steps per second of the fastest block.
+    particle_steps_per_s: f64,
+    /// Share of the step time spent building the neighbour list, in percent.
+    neighbors_pct: f64,
+    /// Share in contact geometry (detection and overlap), in percent.
+    geometry_pct: f64,
+    /// Share in contact forces, in percent.
+    force_pct: f64,
+    /// Share in integration, in percent.
+    integration_pct: f64,
+    /// Share in boundaries, in percent.
+    boundaries_pct: f64,
+    /// Cost of one blow-up check, in steps.
+    check_steps: f64,
+    /// Scaling family only: growth of resident memory while the scene was built, per particle
+    /// (the world with its neighbour and contact buffers, plus whatever the build left behind).
+    bytes_per_particle: Option<f64>,
+    /// Scaling family only: size of the scene's checkpoint file, bytes.
+    checkpoint_bytes: Option<u64>,
+    /// Scaling family only: time to encode and write that checkpoint, seconds.
+    checkpoint_write_s: Option<f64>,
+}
+
+/// What `--json` prints: the rows with what is needed to compare them across machines and
+/// versions.
+#[derive(Debug, serde::Serialize)]
+struct Report {
+    /// Version of polydem that measured.
+    version: &'static str,
+    /// When the measurement ended, UTC, ISO 8601.
+    date: String,
+    /// Cores available to the process (the benchmark itself runs on one).
+    cores: usize,
+    /// Steps measured per scene (`--steps`).
+    steps: u64,
+    /// One row per selected scene.
+    scenes: Vec<Row>,
+}
+
+/// Time `steps` steps of `w` (after a warm-up), best of [`BLOCKS`] blocks, and break them down by
+/// stage.
+fn measure(name: &'static str, mut w: World, steps: u64) -> (World, Row) {
+    w.run(20);
+    // Best of several blocks: the machines are shared, and the fastest block is the one least
+    // disturbed by other load.
+    let block = (steps / BLOCKS).max(1);
+    let mut best = (f64::INFINITY, StageTimes::default());
+    for _ in 0..BLOCKS {
+        let mut t = StageTimes::default();
+        let start = Instant::now();
+        for _ in 0..block {
+            w.step_profiled(Some(&mut t));
+        }
+        let wall = start.elapsed().as_secs_f64();
+        if wall < best.0 {
+            best = (wall, t);
+        }
+    }
+    let (wall, t) = best;
+    let mut geom = f64::INFINITY;
+    let mut contacts = 0;
+    for _ in 0..BLOCKS {
+        let g0 = Instant::now();
+        for _ in 0..block.min(50) {
+            contacts = w.geometry_pass();
+        }
+        geom = geom.min(g0.elapsed().as_secs_f64() * block as f64 / block.min(50) as f64);
+    }
+    let mut check = f64::INFINITY;
+    let mut monitor = Monitor::new(Limits::default());
+    for _ in 0..BLOCKS {
+        let c0 = Instant::now();
+        // A benchmark scene that fails the check still costs what it costs.
+        let _ = monitor.check(&w);
+        check = check.min(c0.elapsed().as_secs_f64());
+    }
+    let n = w.bodies().len() as f64;
+    let total = t.integration + t.neighbors + t.contacts + t.boundaries;
+    let pct = |x: f64| 100.0 * x / total;
+    let row = Row {
+        scene: name,
+        n: w.bodies().len(),
+        pairs_per_particle: w.neighbors().pairs.len() as f64 / n,
+        contacts_per_particle: contacts as f64 / n,
+        particle_steps_per_s: n * block as f64 / wall,
+        neighbors_pct: pct(t.neighbors),
+        geometry_pct: pct(geom.min(t.contacts)),
+        force_pct: pct((t.contacts - geom).max(0.0)),
+        integration_pct: pct(t.integration),
+        boundaries_pct: pct(t.boundaries),
+        check_steps: check * block as f64 / wall,
+        bytes_per_particle: None,
+        checkpoint_bytes: None,
+        checkpoint_write_s: None,
+    };
+    (w, row)
+}
+
+/// Size and write time (encoding included) of the checkpoint of `w` as a worker writes it
+/// (world only, no protocol or observers), into a temporary folder removed afterwards.
+fn checkpoint_cost(w: &World) -> anyhow::Result<(u64, f64)> {
+    let dir = std::env::temp_dir().join(format!("polydem-bench-{}", std::process::id()));
+    let start = Instant::now();
+    let payload = crate::run_state::encode_world(w)?;
+    let written = crate::checkpoint::write(&dir, w.step_count(), &payload)?;
+    let secs = start.elapsed().as_secs_f64();
+    std::fs::remove_dir_all(&dir)?;
+    Ok((written.bytes, secs))
+}
+
+/// The current time, UTC, as ISO 8601 to the second (the days-to-civil conversion of the
+/// proleptic Gregorian calendar, so that no date crate is needed for one timestamp).
+fn utc_now() -> String {
+    let secs = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_secs());
+    let (days, rem) = ((secs / 86_400) as i64, secs % 86_400);
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z.rem_euclid(146_097);
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let day = doy - (153 * mp + 2) / 5 + 1;
+    let month = if mp < 10 { mp + 3 } else { mp - 9 };
+    let year = yoe + era * 400 + i64::from(month <= 2);
+    format!(
+        "{year:04}-{month:02}-{day:02}T{:02}:{:02}:{:02}Z",
+        rem / 3600,
+        rem / 60 % 60,
+        rem % 60
+    )
 }
