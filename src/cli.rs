@@ -238,6 +238,10 @@ pub struct BenchArgs {
     /// Print JSON instead of a table: the same rows, with version, date and core count.
     #[arg(long)]
     pub json: bool,
+    /// Threads to step each scene on; a comma-separated list (e.g. `1,2`) measures each scene
+    /// on each count and adds the speedup over the first count.
+    #[arg(long, value_delimiter = ',', default_value = "1", value_parser = clap::value_parser!(u64).range(1..))]
+    pub threads: Vec<u64>,
 }
 
 /// `polydem jobs`

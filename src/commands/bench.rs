@@ -1,4 +1,5 @@
-//! `polydem bench`: particle-steps per second of the standard scenes, single thread, with a
+//! `polydem bench`: particle-steps per second of the standard scenes, on one thread or on each
+//! count of `--threads` with the speedup over the first, with a
 //! breakdown by stage and the cost of the blow-up check in steps (a worker runs it at each sample
 //! and checkpoint, so it adds `check / sample_every` to a run's time). Speed is measured here,
 //! never by timed assertions in tests.
@@ -122,12 +123,14 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
     // one document at the end.
     if !args.json {
         println!(
-            "{:<30} {:>7} {:>9} {:>9} {:>12}  {:>6} {:>6} {:>6} {:>6} {:>6} {:>7} {:>7} {:>9} {:>7}",
+            "{:<30} {:>7} {:>3} {:>9} {:>9} {:>12} {:>7}  {:>6} {:>6} {:>6} {:>6} {:>6} {:>7} {:>7} {:>9} {:>7}",
             "scene",
             "N",
+            "T",
             "pairs/N",
             "cont/N",
             "psteps/s",
+            "speedup",
             "neigh%",
             "geom%",
             "force%",
@@ -145,40 +148,41 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
             continue;
         }
         let before = resident_bytes();
-        let w = build()?;
+        let mut built = Some(build()?);
         let grown = resident_bytes()
             .zip(before)
             .map(|(a, b)| a.saturating_sub(b));
-        let (w, mut r) = measure(name, w, args.steps);
-        if name.starts_with(SCALE) {
-            r.bytes_per_particle = grown.map(|g| g as f64 / r.n as f64);
-            let (bytes, secs) = checkpoint_cost(&w)?;
-            r.checkpoint_bytes = Some(bytes);
-            r.checkpoint_write_s = Some(secs);
+        let mut first: Option<f64> = None;
+        for (at, &threads) in args.threads.iter().enumerate() {
+            let last = at + 1 == args.threads.len();
+            let mut w = match (last, built.take()) {
+                (true, Some(w)) => w,
+                (_, Some(w)) => {
+                    let copy = w.clone();
+                    built = Some(w);
+                    copy
+                }
+                (_, None) => unreachable!("the scene is taken only by the last count"),
+            };
+            let threads = usize::try_from(threads)?;
+            w.set_threads(threads)?;
+            let (w, mut r) = measure(name, w, args.steps);
+            r.threads = threads;
+            let base = *first.get_or_insert(r.particle_steps_per_s);
+            if args.threads.len() > 1 {
+                r.speedup = Some(r.particle_steps_per_s / base);
+            }
+            if name.starts_with(SCALE) && at == 0 {
+                r.bytes_per_particle = grown.map(|g| g as f64 / r.n as f64);
+                let (bytes, secs) = checkpoint_cost(&w)?;
+                r.checkpoint_bytes = Some(bytes);
+                r.checkpoint_write_s = Some(secs);
+            }
+            if !args.json {
+                print_row(&r);
+            }
+            rows.push(r);
         }
-        if !args.json {
-            println!(
-                "{:<30} {:>7} {:>9.2} {:>9.2} {:>12.3e}  {:>6.1} {:>6.1} {:>6.1} {:>6.1} {:>6.1} {:>7.2} {:>7} {:>9} {:>7}",
-                r.scene,
-                r.n,
-                r.pairs_per_particle,
-                r.contacts_per_particle,
-                r.particle_steps_per_s,
-                r.neighbors_pct,
-                r.geometry_pct,
-                r.force_pct,
-                r.integration_pct,
-                r.boundaries_pct,
-                r.check_steps,
-                r.bytes_per_particle
-                    .map_or_else(|| "-".to_owned(), |b| format!("{b:.0}")),
-                r.checkpoint_bytes
-                    .map_or_else(|| "-".to_owned(), |b| format!("{:.1}", b as f64 / 1e6)),
-                r.checkpoint_write_s
-                    .map_or_else(|| "-".to_owned(), |t| format!("{t:.3}")),
-            );
-        }
-        rows.push(r);
     }
     if args.json {
         let report = Report {
@@ -193,6 +197,32 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// One row of the table, as soon as it is measured.
+fn print_row(r: &Row) {
+    println!(
+        "{:<30} {:>7} {:>3} {:>9.2} {:>9.2} {:>12.3e} {:>7}  {:>6.1} {:>6.1} {:>6.1} {:>6.1} {:>6.1} {:>7.2} {:>7} {:>9} {:>7}",
+        r.scene,
+        r.n,
+        r.threads,
+        r.pairs_per_particle,
+        r.contacts_per_particle,
+        r.particle_steps_per_s,
+        r.speedup.map_or_else(|| "-".to_owned(), |x| format!("{x:.2}")),
+        r.neighbors_pct,
+        r.geometry_pct,
+        r.force_pct,
+        r.integration_pct,
+        r.boundaries_pct,
+        r.check_steps,
+        r.bytes_per_particle
+            .map_or_else(|| "-".to_owned(), |b| format!("{b:.0}")),
+        r.checkpoint_bytes
+            .map_or_else(|| "-".to_owned(), |b| format!("{:.1}", b as f64 / 1e6)),
+        r.checkpoint_write_s
+            .map_or_else(|| "-".to_owned(), |t| format!("{t:.3}")),
+    );
+}
+
 /// One scene's measurement: a row of the table, an element of `--json`'s `scenes`.
 #[derive(Debug, serde::Serialize)]
 struct Row {
@@ -200,6 +230,11 @@ struct Row {
     scene: &'static str,
     /// Number of particles.
     n: usize,
+    /// Threads the scene was stepped on.
+    threads: usize,
+    /// With several `--threads` counts: particle-steps per second over those of the first count
+    /// for the same scene.
+    speedup: Option<f64>,
     /// Neighbour-list pairs per particle.
     pairs_per_particle: f64,
     /// Touching pairs (contacts) per particle.
@@ -235,7 +270,7 @@ struct Report {
     version: &'static str,
     /// When the measurement ended, UTC, ISO 8601.
     date: String,
-    /// Cores available to the process (the benchmark itself runs on one).
+    /// Cores available to the process (each row says the threads it ran on).
     cores: usize,
     /// Steps measured per scene (`--steps`).
     steps: u64,
@@ -286,6 +321,8 @@ fn measure(name: &'static str, mut w: World, steps: u64) -> (World, Row) {
     let row = Row {
         scene: name,
         n: w.bodies().len(),
+        threads: w.threads(),
+        speedup: None,
         pairs_per_particle: w.neighbors().pairs.len() as f64 / n,
         contacts_per_particle: contacts as f64 / n,
         particle_steps_per_s: n * block as f64 / wall,

@@ -4,6 +4,8 @@
 use crate::geometry::contact_polygon_polygon::PolygonPose;
 use crate::integrate::Stepper;
 use crate::math::{Real, Vec2, Vec3};
+use rayon::prelude::*;
+use rayon::ThreadPool;
 use serde::{Deserialize, Serialize};
 
 /// Bodies in structure-of-arrays layout.
@@ -119,28 +121,75 @@ impl Bodies {
         }
     }
 
-    /// Predictor stage (Eq. 2.10) for every body.
-    pub(crate) fn predict(&mut self, stepper: &Stepper) {
-        for d in self.kin.iter_mut() {
-            stepper.predict(d);
+    /// Predictor stage (Eq. 2.10) for every body, on `pool` when it is given and the scene is
+    /// large enough to pay for it ([`par_chunk`]); each body is independent, so the result is
+    /// the same bits either way.
+    pub(crate) fn predict(&mut self, stepper: &Stepper, pool: Option<&ThreadPool>) {
+        match par_chunk(pool, self.len()) {
+            Some((pool, chunk)) => pool.install(|| {
+                self.kin.par_chunks_mut(chunk).for_each(|ds| {
+                    for d in ds {
+                        stepper.predict(d);
+                    }
+                })
+            }),
+            None => {
+                for d in self.kin.iter_mut() {
+                    stepper.predict(d);
+                }
+            }
         }
     }
 
     /// Corrector stage (Eqs. 2.11–2.12) for every body with the total force and torque `force`
     /// evaluated at the prediction; first records the prediction as the next step's geometric
     /// spring reference (Sec. 6.3). A body with translation or rotation disabled has 1/m or 1/I
-    /// zero, so its acceleration is 0 there.
-    pub(crate) fn correct(&mut self, stepper: &Stepper, force: &[Vec3]) {
-        for (k, &f) in force.iter().enumerate().take(self.len()) {
-            self.prev_predicted[k] = self.kin[k][0];
-            let a = Vec3::new(
-                f.x * self.inv_mass[k],
-                f.y * self.inv_mass[k],
-                f.z * self.inv_inertia[k],
-            );
-            stepper.correct(&mut self.kin[k], a);
+    /// zero, so its acceleration is 0 there. Body-wise on `pool` like [`Self::predict`].
+    pub(crate) fn correct(&mut self, stepper: &Stepper, force: &[Vec3], pool: Option<&ThreadPool>) {
+        let n = self.len();
+        let body = |kin: &mut [Vec3; 6], prev: &mut Vec3, f: Vec3, im: Real, ii: Real| {
+            *prev = kin[0];
+            stepper.correct(kin, Vec3::new(f.x * im, f.y * im, f.z * ii));
+        };
+        match par_chunk(pool, n) {
+            Some((pool, chunk)) => pool.install(|| {
+                self.kin
+                    .par_chunks_mut(chunk)
+                    .zip(self.prev_predicted.par_chunks_mut(chunk))
+                    .zip(force[..n].par_chunks(chunk))
+                    .zip(self.inv_mass.par_chunks(chunk))
+                    .zip(self.inv_inertia.par_chunks(chunk))
+                    .for_each(|((((kin, prev), f), im), ii)| {
+                        for k in 0..kin.len() {
+                            body(&mut kin[k], &mut prev[k], f[k], im[k], ii[k]);
+                        }
+                    })
+            }),
+            None => {
+                for (k, &f) in force.iter().enumerate().take(n) {
+                    body(
+                        &mut self.kin[k],
+                        &mut self.prev_predicted[k],
+                        f,
+                        self.inv_mass[k],
+                        self.inv_inertia[k],
+                    );
+                }
+            }
         }
     }
+}
+
+/// Fewest bodies for which a body-wise stage runs on the pool: below it, waking the pool costs
+/// more than the stage (a Gear predictor or corrector takes some 20 ns per body).
+pub(crate) const PAR_MIN_BODIES: usize = 1024;
+
+/// The pool and the chunk length for a body-wise stage over `n` items, or `None` to run it on
+/// the calling thread: without a pool, or with fewer than [`PAR_MIN_BODIES`] items. A few chunks
+/// per thread balance the load without many tasks.
+pub(crate) fn par_chunk(pool: Option<&ThreadPool>, n: usize) -> Option<(&ThreadPool, usize)> {
+    let pool = pool.filter(|_| n >= PAR_MIN_BODIES)?;
+    Some((pool, n.div_ceil(4 * pool.current_num_threads()).max(1)))
 }
 
 /// World-frame vertices of every polygon, in body order (the layout of `vertex_start`).
@@ -157,4 +206,37 @@ pub(crate) fn transform_vertices(b: &Bodies, out: &mut Vec<Vec2>) {
                 .map(|v| r + crate::math::rotate(*v, c, s)),
         );
     }
+}
+
+/// [`transform_vertices`] on `pool` (when given and the scene is large enough): chunks of bodies
+/// each write their own vertex range, with the same arithmetic, so the output is the same bits.
+pub(crate) fn transform_vertices_on(b: &Bodies, out: &mut Vec<Vec2>, pool: Option<&ThreadPool>) {
+    let Some((pool, chunk)) = par_chunk(pool, b.len()) else {
+        return transform_vertices(b, out);
+    };
+    out.clear();
+    out.resize(b.body_vertices.len(), Vec2::zeros());
+    let mut parts = Vec::with_capacity(b.len().div_ceil(chunk));
+    let mut rest = out.as_mut_slice();
+    for k0 in (0..b.len()).step_by(chunk) {
+        let k1 = (k0 + chunk).min(b.len());
+        let len = (b.vertex_start[k1] - b.vertex_start[k0]) as usize;
+        let (part, tail) = std::mem::take(&mut rest).split_at_mut(len);
+        parts.push((k0..k1, part));
+        rest = tail;
+    }
+    pool.install(|| {
+        parts.into_par_iter().for_each(|(bodies, part)| {
+            let mut at = 0;
+            for k in bodies {
+                let d = b.kin[k][0];
+                let (s, c) = d.z.sin_cos();
+                let r = Vec2::new(d.x, d.y);
+                for v in b.vertices(k) {
+                    part[at] = r + crate::math::rotate(*v, c, s);
+                    at += 1;
+                }
+            }
+        })
+    });
 }

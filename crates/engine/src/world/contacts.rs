@@ -15,22 +15,34 @@ use crate::neighbor::Pair;
 use crate::shape::ShapeFamily;
 use rayon::prelude::*;
 
-use super::bodies::transform_vertices;
+use super::bodies::{par_chunk, transform_vertices_on};
+use rayon::ThreadPool;
 
 impl World {
     /// Run only the contact-geometry stage at the current positions and count overlapping pairs
-    /// of the Verlet list (no forces, no state change). Benchmarks time it to split the contact
-    /// stage into geometry and force parts.
+    /// of the Verlet list (no forces, no state change), on the contact stage's threads.
+    /// Benchmarks time it to split the contact stage into geometry and force parts.
     pub fn geometry_pass(&mut self) -> usize {
         let mut verts = std::mem::take(&mut self.scratch.world_vertices);
         let mut clip = std::mem::take(&mut self.scratch.clip);
-        transform_vertices(&self.bodies, &mut verts);
-        let count = self
-            .neighbors
-            .pairs
-            .iter()
-            .filter(|p| self.pair_geometry(p, &verts, &mut clip).is_some())
-            .count();
+        let pool = self.scratch.pool.clone();
+        transform_vertices_on(&self.bodies, &mut verts, pool.as_deref());
+        let pairs = &self.neighbors.pairs;
+        let count = match pool {
+            None => pairs
+                .iter()
+                .filter(|p| self.pair_geometry(p, &verts, &mut clip).is_some())
+                .count(),
+            Some(pool) => pool.install(|| {
+                pairs
+                    .par_iter()
+                    .with_min_len(64)
+                    .map_init(ClipBuffer::default, |clip, p| {
+                        usize::from(self.pair_geometry(p, &verts, clip).is_some())
+                    })
+                    .sum()
+            }),
+        };
         self.scratch.world_vertices = verts;
         self.scratch.clip = clip;
         count
@@ -38,7 +50,7 @@ impl World {
 
     /// Geometry of one listed pair at the current positions, oriented like its history, with the
     /// elastic overlap measure δ (A/l_c for polygons). `vertices` are all world-frame vertices in
-    /// body order ([`transform_vertices`]; empty for discs).
+    /// body order ([`transform_vertices`](super::bodies::transform_vertices); empty for discs).
     pub(crate) fn pair_geometry(
         &self,
         p: &Pair,
@@ -132,7 +144,11 @@ impl World {
         }
         match self.family {
             ShapeFamily::Polygon => {
-                transform_vertices(&self.bodies, &mut self.scratch.world_vertices);
+                transform_vertices_on(
+                    &self.bodies,
+                    &mut self.scratch.world_vertices,
+                    self.scratch.pool.as_deref(),
+                );
                 dispatch!(true)
             }
             ShapeFamily::Disc => dispatch!(false),
@@ -227,14 +243,96 @@ impl World {
                             }
                         });
                 });
-                for (p, o) in pairs.iter().zip(out.iter()) {
-                    if let Some((on_i, on_j)) = o {
-                        force[p.i as usize] += *on_i;
-                        force[p.j as usize] -= *on_j;
+                if let Some((pool, chunk)) = par_chunk(Some(pool), force.len()) {
+                    let touching = &mut self.scratch.touching;
+                    touching.refresh(pairs, force.len(), self.neighbors.builds);
+                    touching.reduce(out, force, pool, chunk);
+                } else {
+                    for (p, o) in pairs.iter().zip(out.iter()) {
+                        if let Some((on_i, on_j)) = o {
+                            force[p.i as usize] += *on_i;
+                            force[p.j as usize] -= *on_j;
+                        }
                     }
                 }
             }
         }
+    }
+}
+
+/// For each body, the list positions of the pairs touching it, in list order (compressed rows),
+/// tagged with the body's side: the per-body form of the serial sum over the list, rebuilt
+/// whenever the list is. Summing a body's row from zero does exactly the additions and
+/// subtractions the serial loop does for that body, in the same order, so the forces are the
+/// same bits, while different bodies are summed on different threads.
+#[derive(Debug, Clone, Default)]
+pub(super) struct TouchingPairs {
+    /// Body k's entries are `entries[start[k]..start[k + 1]]`.
+    start: Vec<u32>,
+    /// List position × 2, plus 1 when the body is the pair's j (its contribution is subtracted).
+    entries: Vec<u32>,
+    /// The list these rows were built from: its build count, pair count and body count.
+    built_for: Option<(u64, usize, usize)>,
+}
+
+impl TouchingPairs {
+    /// Rebuild the rows if the list changed since they were built (`builds` counts its builds).
+    fn refresh(&mut self, pairs: &[Pair], bodies: usize, builds: u64) {
+        let key = (builds, pairs.len(), bodies);
+        if self.built_for == Some(key) {
+            return;
+        }
+        self.start.clear();
+        self.start.resize(bodies + 1, 0);
+        for p in pairs {
+            self.start[p.i as usize + 1] += 1;
+            self.start[p.j as usize + 1] += 1;
+        }
+        for k in 0..bodies {
+            self.start[k + 1] += self.start[k];
+        }
+        self.entries.clear();
+        self.entries.resize(2 * pairs.len(), 0);
+        let mut next = self.start.clone();
+        for (at, p) in pairs.iter().enumerate() {
+            for (body, side) in [(p.i, 0), (p.j, 1)] {
+                let slot = &mut next[body as usize];
+                self.entries[*slot as usize] = 2 * at as u32 + side;
+                *slot += 1;
+            }
+        }
+        self.built_for = Some(key);
+    }
+
+    /// Each body's total contact force and torque from the per-pair contributions `out`, chunks
+    /// of `chunk` bodies on `pool`.
+    fn reduce(
+        &self,
+        out: &[Option<(Vec3, Vec3)>],
+        force: &mut [Vec3],
+        pool: &ThreadPool,
+        chunk: usize,
+    ) {
+        let sum = |k: usize| {
+            let mut f = Vec3::zeros();
+            for &e in &self.entries[self.start[k] as usize..self.start[k + 1] as usize] {
+                if let Some((on_i, on_j)) = &out[(e >> 1) as usize] {
+                    if e & 1 == 0 {
+                        f += *on_i;
+                    } else {
+                        f -= *on_j;
+                    }
+                }
+            }
+            f
+        };
+        pool.install(|| {
+            force.par_chunks_mut(chunk).enumerate().for_each(|(c, fs)| {
+                for (d, f) in fs.iter_mut().enumerate() {
+                    *f = sum(c * chunk + d);
+                }
+            })
+        });
     }
 }
 

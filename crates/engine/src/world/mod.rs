@@ -53,6 +53,8 @@ struct Scratch {
     pair_forces: Vec<Option<(Vec3, Vec3)>>,
     /// Worker threads of the contact stage; `None`: the calling thread alone.
     pool: Option<std::sync::Arc<rayon::ThreadPool>>,
+    /// The pairs touching each body, for the per-body force sums on `pool`.
+    touching: contacts::TouchingPairs,
 }
 
 /// The thread pool of the contact stage could not be started.
@@ -423,7 +425,7 @@ impl World {
     /// Stage 1: predict bodies, walls and blocks to the end of the step, then set the block
     /// members to their blocks' rigid motion at `t_next`.
     fn predict(&mut self, stepper: &Stepper, t_next: Real) {
-        self.bodies.predict(stepper);
+        self.bodies.predict(stepper, self.scratch.pool.as_deref());
         for w in self.walls.iter_mut() {
             w.predict(stepper, t_next);
         }
@@ -466,7 +468,8 @@ impl World {
     /// Stage 6: correct bodies, walls and blocks with the forces at the prediction, re-impose
     /// the block kinematics at `t_next` and count the step.
     fn correct(&mut self, stepper: &Stepper, t_next: Real) {
-        self.bodies.correct(stepper, &self.scratch.force);
+        self.bodies
+            .correct(stepper, &self.scratch.force, self.scratch.pool.as_deref());
         wall::correct_walls(&mut self.walls, stepper, t_next);
         driven::correct_blocks(&mut self.blocks, &self.scratch.force, stepper);
         driven::apply_block_kinematics(&self.blocks, &mut self.bodies, t_next);

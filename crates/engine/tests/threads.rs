@@ -1,0 +1,98 @@
+//! The step on several threads gives the serial trajectory bit for bit, on scenes large enough
+//! that every stage runs on the pool (predictor, vertex transform, pairs, per-body force sums,
+//! corrector), across neighbour-list rebuilds, and across a checkpoint resumed on another thread
+//! count. The small scenes of `golden.rs`, below the pool's threshold for the body-wise stages,
+//! cover the pair stage alone.
+
+use polydem_engine::contact::TangentialModel;
+use polydem_engine::scene::{dense_disc_packing, slow_shear, SlowShearConfig};
+use polydem_engine::snapshot::{decode, encode, state_hash};
+use polydem_engine::World;
+
+/// A 32 × 32 polygon cell sheared 400× faster than the thesis (springs load, the list rebuilds).
+fn sheared_polygons(tangential: TangentialModel) -> World {
+    let mut cfg = SlowShearConfig {
+        nx: 32,
+        ny: 32,
+        tangential,
+        ..SlowShearConfig::default()
+    };
+    cfg.shear_rate *= 400.0;
+    slow_shear(&cfg).expect("sheared cell")
+}
+
+/// A periodic packing of 2048 discs (Velocity Verlet, Cundall springs).
+fn disc_packing() -> World {
+    dense_disc_packing(2048, 0.84, 0.05, 3).expect("disc packing")
+}
+
+/// `steps` steps of `make()` on `threads` threads: the state hash and the neighbour-list builds.
+fn run_on(make: fn() -> World, threads: usize, steps: u64) -> (u64, u64) {
+    let mut w = make();
+    w.set_threads(threads).expect("thread pool");
+    assert_eq!(w.threads(), threads);
+    let builds = w.neighbors().builds;
+    w.run(steps);
+    assert!(w.is_finite(), "blew up on {threads} threads");
+    (
+        state_hash(&w).expect("state encodes"),
+        w.neighbors().builds - builds,
+    )
+}
+
+type Scene = (&'static str, fn() -> World, u64);
+
+const SCENES: [Scene; 3] = [
+    (
+        "sheared polygons, Cundall",
+        || sheared_polygons(TangentialModel::Cundall),
+        2000,
+    ),
+    (
+        "sheared polygons, geometric",
+        || sheared_polygons(TangentialModel::Geometric),
+        2000,
+    ),
+    ("disc packing", disc_packing, 3000),
+];
+
+#[test]
+fn large_scenes_are_bitwise_the_same_on_one_to_four_threads() {
+    for (name, make, steps) in SCENES {
+        let (serial, builds) = run_on(make, 1, steps);
+        assert!(
+            builds > 1,
+            "{name}: the list was built {builds} times; the test must cross rebuilds"
+        );
+        for threads in [2, 3, 4] {
+            let (h, _) = run_on(make, threads, steps);
+            assert_eq!(
+                h, serial,
+                "{name}: state hash on {threads} threads {h:016x}, serial {serial:016x}"
+            );
+        }
+    }
+}
+
+#[test]
+fn a_checkpoint_resumed_on_another_thread_count_continues_bitwise() {
+    for (name, make, steps) in SCENES {
+        let mut straight = make();
+        straight.run(steps);
+        let expected = encode(&straight).expect("encodes");
+        for (before, after) in [(1, 2), (2, 1), (3, 4)] {
+            let mut w = make();
+            w.set_threads(before).expect("thread pool");
+            w.run(steps / 2);
+            let mut resumed = decode(&encode(&w).expect("encodes")).expect("decodes");
+            assert_eq!(resumed.threads(), 1, "the thread count is not state");
+            resumed.set_threads(after).expect("thread pool");
+            resumed.run(steps - steps / 2);
+            assert!(
+                encode(&resumed).expect("encodes") == expected,
+                "{name}: run on {before} threads, resumed on {after}, differs from the \
+                 uninterrupted serial run"
+            );
+        }
+    }
+}
