@@ -79,6 +79,11 @@ pub struct RunArgs {
     /// large.
     #[arg(long)]
     pub yes: bool,
+    /// Threads each run steps on, overriding the job's `[run] threads` (default: that key, else
+    /// the scheduler's share of the free cores). Never more than the free cores: a larger count
+    /// is cut down, with a warning. Results are bitwise the same on any count.
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
+    pub threads: Option<u64>,
 }
 
 /// `polydem resume`
@@ -93,6 +98,9 @@ pub struct ResumeArgs {
     /// Also retry runs that are `failed`.
     #[arg(long)]
     pub retry_failed: bool,
+    /// Threads each run steps on, overriding the recorded `[run] threads` (as for `polydem run`).
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
+    pub threads: Option<u64>,
 }
 
 /// `polydem status`

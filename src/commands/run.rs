@@ -153,9 +153,14 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
                 &job.text,
             )
             .await?;
-        store.ensure_runs(job_id, &new_runs(&job)?).await?;
+        let ids = store.ensure_runs(job_id, &new_runs(&job)?).await?;
+        let from_job = ids
+            .iter()
+            .zip(&job.runs)
+            .filter_map(|(&id, r)| Some((id, r.spec.run.threads?)));
+        let pinned = pinned_threads(args.threads, from_job)?;
         let runs = store.runs_of_job(job_id).await?;
-        schedule(&store, db, runs, args.workers, args.retry_failed).await
+        schedule(&store, db, runs, args.workers, args.retry_failed, pinned).await
     })
 }
 
@@ -172,8 +177,64 @@ pub fn resume(args: &ResumeArgs) -> anyhow::Result<()> {
     rt.block_on(async {
         let store = Store::open(&args.db).await?;
         let runs = store.all_runs().await?;
-        schedule(&store, &args.db, runs, args.workers, args.retry_failed).await
+        let recorded = runs
+            .iter()
+            .filter_map(|r| Some((r.id, r.spec().ok()?.run.threads?)));
+        let pinned = pinned_threads(args.threads, recorded)?;
+        schedule(
+            &store,
+            &args.db,
+            runs,
+            args.workers,
+            args.retry_failed,
+            pinned,
+        )
+        .await
     })
+}
+
+/// The thread count of each run that has one: `--threads` for every run when given, else each
+/// run's `[run] threads` (`from_job`: run id and key). A count above the machine's cores is
+/// kept (the scheduler gives a run no more than the free cores) but warned about once.
+fn pinned_threads(
+    cli: Option<u64>,
+    from_job: impl Iterator<Item = (i64, u64)>,
+) -> anyhow::Result<Pinned> {
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let (pinned, most) = match cli {
+        Some(t) => {
+            let t = usize::try_from(t)?;
+            (Pinned::All(t), t)
+        }
+        None => {
+            let mut map = BTreeMap::new();
+            for (id, t) in from_job {
+                map.insert(id, usize::try_from(t)?);
+            }
+            let most = map.values().copied().max().unwrap_or(0);
+            (Pinned::Runs(map), most)
+        }
+    };
+    if most > cores {
+        let what = if cli.is_some() {
+            "--threads"
+        } else {
+            "[run] threads"
+        };
+        eprintln!(
+            "warning: {what} = {most} is more than the {cores} cores of this machine; each run \
+             gets at most the free cores (the results do not depend on the count)"
+        );
+    }
+    Ok(pinned)
+}
+
+/// Which runs have a fixed thread count.
+enum Pinned {
+    /// Every run (`--threads`).
+    All(usize),
+    /// These runs, by id (`[run] threads`).
+    Runs(BTreeMap<i64, usize>),
 }
 
 async fn schedule(
@@ -182,6 +243,7 @@ async fn schedule(
     runs: Vec<RunRow>,
     workers: usize,
     retry_failed: bool,
+    pinned: Pinned,
 ) -> anyhow::Result<()> {
     let todo = scheduler::runnable(&runs, retry_failed);
     for r in todo
@@ -219,13 +281,12 @@ async fn schedule(
         );
     }
     let attempts = |r: &RunRow| r.spec().map_or(3, |s| s.job.max_attempts);
-    let summary = scheduler::run(
-        store.clone(),
-        todo,
-        attempts,
-        Config::new(db.to_owned(), workers)?,
-    )
-    .await?;
+    let mut cfg = Config::new(db.to_owned(), workers)?;
+    cfg.pinned_threads = match pinned {
+        Pinned::All(t) => todo.iter().map(|r| (r.id, t)).collect(),
+        Pinned::Runs(map) => map,
+    };
+    let summary = scheduler::run(store.clone(), todo, attempts, cfg).await?;
     let db_s = db.display();
     eprintln!(
         "finished: {} done, {} failed, {} interrupted this session; results in {db_s}",

@@ -160,6 +160,12 @@ pub struct RunSection {
     /// `["kinetic_energy_peak"]`; their columns join the samples.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub observers: Vec<String>,
+    /// Threads each run steps on. Absent: the scheduler's share of the free cores (a run alone
+    /// gets them all). More than the machine's cores runs on the free cores, with a warning.
+    /// The trajectory is bitwise the same on any count, so the key is not part of a run's
+    /// identity: changing it reuses the runs (and results) already recorded.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub threads: Option<u64>,
 }
 
 impl RunSpec {

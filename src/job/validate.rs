@@ -315,6 +315,14 @@ fn check_run(c: &Checker, r: &RunSection) -> Result<(), Failure> {
             "sample_every_tc > 0 (contact times)",
         )?;
     }
+    if r.threads == Some(0) {
+        return Err(c.fail(
+            "run.threads",
+            "0 is out of range; allowed: threads >= 1, or no key to let the scheduler share \
+             the cores"
+                .into(),
+        ));
+    }
     match (r.checkpoint_every, r.checkpoint_minutes) {
         (None, None) => {
             return Err((

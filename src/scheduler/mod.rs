@@ -65,6 +65,10 @@ pub struct Config {
     pub workers: usize,
     /// Cores to divide between the workers' threads (default: the machine's).
     pub cores: usize,
+    /// Runs whose thread count is pinned (`[run] threads`, `--threads`), by run id; the others
+    /// get [`threads_for`]'s share of the free cores. A pin never takes more than the free cores
+    /// ([`threads_for`]).
+    pub pinned_threads: BTreeMap<i64, usize>,
     /// The program the local launcher starts as `PROGRAM worker --db DB --run ID` (normally
     /// this binary).
     pub program: PathBuf,
@@ -88,6 +92,7 @@ impl Config {
             db,
             workers: workers.max(1),
             cores: std::thread::available_parallelism().map_or(1, |n| n.get()),
+            pinned_threads: BTreeMap::new(),
             program: std::env::current_exe()?,
             grace: Duration::from_secs(60),
             stall: Duration::from_secs(600),
@@ -116,11 +121,16 @@ struct Active {
 }
 
 /// Threads for a worker started now: the cores not busy with running workers, shared equally
-/// by the workers about to start (`starting`, this one included), at least one. So the
-/// workers' threads never exceed the cores (unless there are more workers than cores), and a
-/// run started alone, e.g. the last long run of a sweep, gets every free core.
-pub fn threads_for(cores: usize, busy: usize, starting: usize) -> usize {
-    (cores.saturating_sub(busy) / starting.max(1)).max(1)
+/// by the workers about to start (`starting`, this one included), at least one; or, for a run
+/// whose count is `pinned`, that count, but never more than the free cores less one for each
+/// other worker about to start. So the workers' threads never exceed the cores (unless there are more workers than cores), and a run
+/// started alone, e.g. the last long run of a sweep, gets every free core.
+pub fn threads_for(cores: usize, busy: usize, starting: usize, pinned: Option<usize>) -> usize {
+    let free = cores.saturating_sub(busy);
+    match pinned {
+        Some(p) => p.min(free.saturating_sub(starting.max(1) - 1)).max(1),
+        None => (free / starting.max(1)).max(1),
+    }
 }
 
 /// Runs that a new session should (re)start: queued, interrupted, running (stale, or contested:
@@ -285,7 +295,8 @@ impl<'a> Session<'a> {
             let busy: usize = self.active.values().map(|a| a.threads).sum();
             let free_slots = self.cfg.workers - self.active.len();
             let starting = free_slots.min(self.queue.len() + 1);
-            let threads = threads_for(self.cfg.cores, busy, starting);
+            let pinned = self.cfg.pinned_threads.get(&r.id).copied();
+            let threads = threads_for(self.cfg.cores, busy, starting, pinned);
             self.launcher.launch(r.id, threads, tx.clone())?;
             self.progress.started(r.id);
             self.active.insert(
@@ -477,18 +488,49 @@ mod thread_tests {
     #[test]
     fn cores_are_shared_and_never_oversubscribed() {
         // Two cores, a sweep on two workers: one thread each.
-        assert_eq!(threads_for(2, 0, 2), 1);
-        assert_eq!(threads_for(2, 1, 1), 1);
+        assert_eq!(threads_for(2, 0, 2, None), 1);
+        assert_eq!(threads_for(2, 1, 1, None), 1);
         // The last run alone gets both cores; on 8 cores three starting workers get 2 each.
-        assert_eq!(threads_for(2, 0, 1), 2);
-        assert_eq!(threads_for(8, 0, 3), 2);
-        assert_eq!(threads_for(8, 6, 1), 2);
+        assert_eq!(threads_for(2, 0, 1, None), 2);
+        assert_eq!(threads_for(8, 0, 3, None), 2);
+        assert_eq!(threads_for(8, 6, 1, None), 2);
         // More workers than cores: one thread each, never zero.
-        assert_eq!(threads_for(2, 2, 1), 1);
-        assert_eq!(threads_for(1, 0, 4), 1);
+        assert_eq!(threads_for(2, 2, 1, None), 1);
+        assert_eq!(threads_for(1, 0, 4, None), 1);
         for cores in 1..=16 {
             for starting in 1..=cores {
-                assert!(starting * threads_for(cores, 0, starting) <= cores);
+                assert!(starting * threads_for(cores, 0, starting, None) <= cores);
+            }
+        }
+    }
+
+    #[test]
+    fn pinned_counts_are_kept_within_the_free_cores() {
+        // A pin within the free cores is taken as it is, whatever the others' share would be.
+        assert_eq!(threads_for(8, 0, 4, Some(3)), 3);
+        assert_eq!(threads_for(2, 0, 1, Some(1)), 1);
+        // … but leaves a core to each other worker about to start.
+        assert_eq!(threads_for(2, 0, 2, Some(2)), 1);
+        assert_eq!(threads_for(8, 0, 3, Some(8)), 6);
+        // A pin beyond the free cores gets the free cores, at least one.
+        assert_eq!(threads_for(2, 0, 1, Some(16)), 2);
+        assert_eq!(threads_for(8, 6, 1, Some(4)), 2);
+        assert_eq!(threads_for(2, 2, 1, Some(2)), 1);
+        // Starting workers one after another, pinned or not, never oversubscribes the cores
+        // while there are fewer workers than cores.
+        for cores in 1..=12 {
+            for pin in 1..=cores + 2 {
+                for workers in 1..=cores {
+                    let mut busy = 0;
+                    for w in 0..workers {
+                        let pinned = (w % 2 == 0).then_some(pin);
+                        busy += threads_for(cores, busy, workers - w, pinned);
+                    }
+                    assert!(
+                        busy <= cores.max(workers),
+                        "{cores} cores, {workers} workers, pin {pin}: {busy} threads"
+                    );
+                }
             }
         }
     }

@@ -175,7 +175,7 @@ impl Store {
     }
 
     /// In one transaction: insert each run unless a run with the same parameters (`[job]`
-    /// bookkeeping aside) exists in any job, list it as a run of `job_id`, and make sure the
+    /// bookkeeping and `run.threads` aside) exists in any job, list it as a run of `job_id`, and make sure the
     /// generated columns of its swept keys exist and are indexed. Returns the run ids in the
     /// order given, whether new or existing, so expanding a sweep again (or an edited copy of
     /// the job file) adds only the runs that are really new.
@@ -808,14 +808,16 @@ async fn insert_event(
     q.execute(conn).await.map(|_| ())
 }
 
-/// The run whose parameters, without the `[job]` bookkeeping, are those of `params`: the same
-/// run whatever job file (or version of it) asks for it.
+/// The run whose parameters, without the `[job]` bookkeeping and `run.threads` (which changes
+/// the speed, never a bit of the results), are those of `params`: the same run whatever job file
+/// (or version of it) asks for it.
 async fn existing_run(
     conn: &mut SqliteConnection,
     params: &str,
 ) -> Result<Option<i64>, sqlx::Error> {
     sqlx::query_scalar(
-        "SELECT id FROM runs WHERE json_remove(params, '$.job') = json_remove(?, '$.job') \
+        "SELECT id FROM runs WHERE json_remove(params, '$.job', '$.run.threads') \
+         = json_remove(?, '$.job', '$.run.threads') \
          ORDER BY id LIMIT 1",
     )
     .bind(params)
