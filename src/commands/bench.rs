@@ -148,14 +148,14 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
             continue;
         }
         let before = resident_bytes();
-        let mut built = Some(build()?);
+        let built = build()?;
         let grown = resident_bytes()
             .zip(before)
             .map(|(a, b)| a.saturating_sub(b));
-        let mut first: Option<f64> = None;
+        let mut built = Some(built);
+        let mut worlds = Vec::with_capacity(args.threads.len());
         for (at, &threads) in args.threads.iter().enumerate() {
-            let last = at + 1 == args.threads.len();
-            let mut w = match (last, built.take()) {
+            let mut w = match (at + 1 == args.threads.len(), built.take()) {
                 (true, Some(w)) => w,
                 (_, Some(w)) => {
                     let copy = w.clone();
@@ -164,10 +164,11 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
                 }
                 (_, None) => unreachable!("the scene is taken only by the last count"),
             };
-            let threads = usize::try_from(threads)?;
-            w.set_threads(threads)?;
-            let (w, mut r) = measure(name, w, args.steps);
-            r.threads = threads;
+            w.set_threads(usize::try_from(threads)?)?;
+            worlds.push(w);
+        }
+        let mut first: Option<f64> = None;
+        for (at, (w, mut r)) in measure(name, worlds, args.steps).into_iter().enumerate() {
             let base = *first.get_or_insert(r.particle_steps_per_s);
             if args.threads.len() > 1 {
                 r.speedup = Some(r.particle_steps_per_s / base);
@@ -278,25 +279,45 @@ struct Report {
     scenes: Vec<Row>,
 }
 
-/// Time `steps` steps of `w` (after a warm-up), best of [`BLOCKS`] blocks, and break them down by
-/// stage.
-fn measure(name: &'static str, mut w: World, steps: u64) -> (World, Row) {
-    w.run(20);
+/// Time `steps` steps of each world of `worlds` (one scene on each thread count, after a
+/// warm-up), best of [`BLOCKS`] blocks, and break them down by stage. The worlds' blocks are
+/// interleaved, so that load from other processes disturbs every count alike; the worlds stay
+/// bitwise equal, so every count times the same steps.
+fn measure(name: &'static str, mut worlds: Vec<World>, steps: u64) -> Vec<(World, Row)> {
+    let block = (steps / BLOCKS).max(1);
+    for w in worlds.iter_mut() {
+        w.run(20);
+    }
     // Best of several blocks: the machines are shared, and the fastest block is the one least
     // disturbed by other load.
-    let block = (steps / BLOCKS).max(1);
-    let mut best = (f64::INFINITY, StageTimes::default());
+    let mut best = vec![(f64::INFINITY, StageTimes::default()); worlds.len()];
     for _ in 0..BLOCKS {
-        let mut t = StageTimes::default();
-        let start = Instant::now();
-        for _ in 0..block {
-            w.step_profiled(Some(&mut t));
-        }
-        let wall = start.elapsed().as_secs_f64();
-        if wall < best.0 {
-            best = (wall, t);
+        for (w, best) in worlds.iter_mut().zip(best.iter_mut()) {
+            let mut t = StageTimes::default();
+            let start = Instant::now();
+            for _ in 0..block {
+                w.step_profiled(Some(&mut t));
+            }
+            let wall = start.elapsed().as_secs_f64();
+            if wall < best.0 {
+                *best = (wall, t);
+            }
         }
     }
+    worlds
+        .into_iter()
+        .zip(best)
+        .map(|(w, best)| breakdown(name, w, block, best))
+        .collect()
+}
+
+/// The row of world `w` whose best block of `block` steps took `best` (wall seconds, stages).
+fn breakdown(
+    name: &'static str,
+    mut w: World,
+    block: u64,
+    best: (f64, StageTimes),
+) -> (World, Row) {
     let (wall, t) = best;
     let mut geom = f64::INFINITY;
     let mut contacts = 0;

@@ -96,3 +96,49 @@ fn a_checkpoint_resumed_on_another_thread_count_continues_bitwise() {
         }
     }
 }
+
+/// Not a test: what bounds the 256-particle cell's speedup (run with `--ignored --nocapture`;
+/// speed is measured, never asserted). Prints the step time on 1 and 2 threads and the cost of
+/// one synchronisation of a 2-thread pool (an `install` with a `join` of empty tasks), the
+/// fixed cost the contact stage pays once per step.
+#[test]
+#[ignore]
+fn what_bounds_the_small_cell() {
+    let steps = 2000;
+    let mut per_step = Vec::new();
+    for threads in [1, 2] {
+        let mut w = slow_shear(&SlowShearConfig::default()).expect("cell");
+        w.set_threads(threads).expect("pool");
+        w.run(20);
+        let mut best = f64::INFINITY;
+        for _ in 0..5 {
+            let t = std::time::Instant::now();
+            w.run(steps / 5);
+            best = best.min(t.elapsed().as_secs_f64() / (steps / 5) as f64);
+        }
+        println!(
+            "{threads} thread(s): {:.1} µs per step, {:.3e} particle-steps/s, {} pairs",
+            best * 1e6,
+            w.bodies().len() as f64 / best,
+            w.neighbors().pairs.len()
+        );
+        per_step.push(best);
+    }
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(2)
+        .build()
+        .expect("pool");
+    let mut sync = f64::INFINITY;
+    for _ in 0..5 {
+        let t = std::time::Instant::now();
+        for _ in 0..1000 {
+            pool.install(|| rayon::join(|| (), || ()));
+        }
+        sync = sync.min(t.elapsed().as_secs_f64() / 1000.0);
+    }
+    println!(
+        "one 2-thread synchronisation: {:.1} µs ({:.1} % of the serial step)",
+        sync * 1e6,
+        100.0 * sync / per_step[0]
+    );
+}
