@@ -33,3 +33,36 @@ fn bench_json_has_one_row_per_selected_scene() {
         );
     }
 }
+
+#[test]
+fn bench_threads_list_gives_a_row_per_count_with_the_speedup() {
+    let out = Command::new(env!("CARGO_BIN_EXE_polydem"))
+        .args([
+            "bench",
+            "--only",
+            "discs",
+            "--steps",
+            "20",
+            "--json",
+            "--threads",
+            "1,2",
+        ])
+        .env_remove("RUST_LOG")
+        .output()
+        .expect("cannot start the polydem binary");
+    assert!(
+        out.status.success(),
+        "bench failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let report: Value = serde_json::from_slice(&out.stdout).expect("stdout is not JSON");
+    let rows = report["scenes"].as_array().expect("scenes is an array");
+    assert_eq!(rows.len(), 2, "one row per thread count: {rows:?}");
+    assert_eq!(rows[0]["threads"], 1);
+    assert_eq!(rows[1]["threads"], 2);
+    assert_eq!(rows[0]["speedup"].as_f64(), Some(1.0));
+    assert!(rows[1]["speedup"]
+        .as_f64()
+        .is_some_and(|s| s > 0.0 && s.is_finite()));
+    assert_eq!(rows[0]["scene"], rows[1]["scene"]);
+}
