@@ -51,13 +51,13 @@ struct Scratch {
     clip: ClipBuffer,
     /// The contributions of each listed pair, when the contact stage runs on `pool`.
     pair_forces: Vec<Option<(Vec3, Vec3)>>,
-    /// Worker threads of the contact stage; `None`: the calling thread alone.
+    /// Worker threads of the step; `None`: the calling thread alone.
     pool: Option<std::sync::Arc<rayon::ThreadPool>>,
     /// The pairs touching each body, for the per-body force sums on `pool`.
     touching: contacts::TouchingPairs,
 }
 
-/// The thread pool of the contact stage could not be started.
+/// The thread pool of the step could not be started.
 #[derive(Debug, thiserror::Error)]
 #[error("cannot start {threads} threads: {reason}")]
 pub struct ThreadsError {
@@ -230,10 +230,11 @@ impl World {
         self.dt = dt;
     }
 
-    /// Run the contact stage on `threads` threads (1: the calling thread only). Every listed
-    /// pair is computed independently and the forces are summed in list order whatever the
-    /// partition, so the trajectory is bitwise the same for every thread count. The setting is
-    /// not part of the state: a clone or a restored checkpoint runs on one thread until set.
+    /// Step on `threads` threads (1: the calling thread only): the predictor, corrector and
+    /// vertex transform body-wise, the listed pairs independently, and each body's force summed
+    /// over its pairs in list order, the order of the serial loop. So the trajectory is bitwise
+    /// the same for every thread count. The setting is not part of the state: a restored
+    /// checkpoint runs on one thread until set.
     pub fn set_threads(&mut self, threads: usize) -> Result<(), ThreadsError> {
         self.scratch.pool = if threads <= 1 {
             None
@@ -250,7 +251,7 @@ impl World {
         Ok(())
     }
 
-    /// Threads of the contact stage.
+    /// Threads the step runs on.
     pub fn threads(&self) -> usize {
         self.scratch
             .pool
