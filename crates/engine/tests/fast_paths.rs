@@ -1,16 +1,17 @@
 //! The fast paths of the polygon contact kernel change nothing: the separating-axis reject never
-//! rejects a pair the clip finds overlapping, and the contact with the reject is bitwise the
-//! contact of the plain clip, on hand-built hard cases, on many seeded random pairs (in the
-//! plane and across a periodic seam), and on every listed pair of a dense packing in motion.
+//! rejects a pair the clip finds overlapping, the contact with the reject is bitwise the
+//! contact of the plain clip, whatever separating edge the pair remembers, on hand-built hard
+//! cases, on many seeded random pairs (in the plane and across a periodic seam), and on every
+//! listed pair of a dense packing in motion.
 
 mod common;
 use common::{poly, Poly};
 use polydem_engine::contact::TangentialModel;
 use polydem_engine::geometry::clip::{intersection_points, ClipBuffer};
 use polydem_engine::geometry::contact_polygon_polygon::{
-    polygon_polygon, polygon_polygon_clipped, PolygonPose,
+    polygon_polygon, polygon_polygon_clipped, polygon_polygon_hinted, PolygonPose,
 };
-use polydem_engine::geometry::separation::separated;
+use polydem_engine::geometry::separation::{separated, separated_hinted, SeparatingEdge};
 use polydem_engine::geometry::ContactGeometry;
 use polydem_engine::math::{Real, Vec2};
 use polydem_engine::neighbor::Pair;
@@ -50,7 +51,45 @@ fn agree(i: &Poly, j: &Poly, shift: Vec2, reference: Vec2) -> (bool, Option<Cont
         !rejected || plain.is_none(),
         "rejected an overlapping pair: i {i:?}\nj {j:?}\nshift {shift:?}"
     );
+    same_whatever_the_hint(i, j, shift, reference, &plain);
     (rejected, plain)
+}
+
+/// The hinted contact is the plain one for every remembered edge, the learnt one (twice, as at
+/// two steps), none, and every edge of either polygon, right or stale; and a hint never rejects
+/// an overlapping pair.
+fn same_whatever_the_hint(
+    i: &Poly,
+    j: &Poly,
+    shift: Vec2,
+    reference: Vec2,
+    plain: &Option<ContactGeometry>,
+) {
+    let mut buf = ClipBuffer::default();
+    let d = j.c + shift - i.c;
+    let mut learnt = SeparatingEdge::NONE;
+    let hints = (0..i.v.len())
+        .map(SeparatingEdge::of_i)
+        .chain((0..j.v.len()).map(SeparatingEdge::of_j))
+        .chain([SeparatingEdge::NONE]);
+    for h in [None, None].into_iter().chain(hints.map(Some)) {
+        let mut hint = h.unwrap_or(learnt);
+        let g = polygon_polygon_hinted(i.pose(), j.pose(), shift, reference, &mut hint, &mut buf);
+        assert_eq!(
+            bits(&g),
+            bits(plain),
+            "hint {h:?}: i {i:?}\nj {j:?}\nshift {shift:?}"
+        );
+        let mut hint = h.unwrap_or(learnt);
+        let rejected = separated_hinted(&i.v, &j.v, i.c, shift, d, &mut hint);
+        assert!(
+            !rejected || plain.is_none(),
+            "hint {h:?} rejected an overlapping pair: i {i:?}\nj {j:?}\nshift {shift:?}"
+        );
+        if h.is_none() {
+            learnt = hint;
+        }
+    }
 }
 
 fn rotate(p: Vec2, th: Real) -> Vec2 {

@@ -1,5 +1,6 @@
 //! Per-contact state that must survive between steps (and checkpoints).
 
+use crate::geometry::separation::SeparatingEdge;
 use crate::math::{Real, Vec2};
 use serde::{Deserialize, Serialize};
 
@@ -17,4 +18,18 @@ pub struct ContactHistory {
     /// Normal n̂ used at the last evaluation: the orientation reference of
     /// [`crate::geometry::ContactGeometry::oriented_like`].
     pub normal: Vec2,
+    /// The edge that proved the pair disjoint at its last near miss: a pure speed-up, kept when
+    /// the spring is reset, that never changes a contact.
+    pub separating: SeparatingEdge,
+}
+
+impl ContactHistory {
+    /// The history of a pair that does not touch: no spring, only the separating edge kept.
+    #[inline(always)]
+    pub fn apart(&self) -> Self {
+        Self {
+            separating: self.separating,
+            ..Self::default()
+        }
+    }
 }

@@ -2,7 +2,7 @@
 //! overlap's centroid, contact line S from the boundary intersection points.
 
 use super::clip::{area_centroid_line, clip, intersection_points, ClipBuffer};
-use super::separation::separated;
+use super::separation::{separated_hinted, SeparatingEdge};
 use super::ContactGeometry;
 use crate::math::{perp, Real, Vec2};
 
@@ -40,7 +40,7 @@ pub struct PolygonPose<'a> {
 /// and it is the fallback normal when the centroids coincide exactly (x̂ without a reference).
 ///
 /// A pair that did not touch at the previous step (`reference` zero) and that a separating axis
-/// proves disjoint ([`separated`]) returns `None` before the clip; a pair that touched almost
+/// proves disjoint ([`separated`](super::separation::separated)) returns `None` before the clip; a pair that touched almost
 /// surely still does and goes straight to the clip. Either way the result is bitwise that of
 /// [`polygon_polygon_clipped`], which always clips.
 #[inline]
@@ -51,8 +51,32 @@ pub fn polygon_polygon(
     reference: Vec2,
     buf: &mut ClipBuffer,
 ) -> Option<ContactGeometry> {
+    polygon_polygon_hinted(
+        i,
+        j,
+        shift_j,
+        reference,
+        &mut SeparatingEdge::default(),
+        buf,
+    )
+}
+
+/// [`polygon_polygon`] for a pair that remembers its separating edge between steps
+/// ([`SeparatingEdge`]): a near miss tries the edge that separated it last, and `hint` is
+/// updated. The result is that of [`polygon_polygon`], bit for bit, whatever the hint.
+#[inline]
+pub fn polygon_polygon_hinted(
+    i: PolygonPose,
+    j: PolygonPose,
+    shift_j: Vec2,
+    reference: Vec2,
+    hint: &mut SeparatingEdge,
+    buf: &mut ClipBuffer,
+) -> Option<ContactGeometry> {
     let (ri, rj) = (i.centroid, j.centroid + shift_j);
-    if reference == Vec2::zeros() && separated(i.vertices, j.vertices, ri, shift_j, rj - ri) {
+    if reference == Vec2::zeros()
+        && separated_hinted(i.vertices, j.vertices, ri, shift_j, rj - ri, hint)
+    {
         return None;
     }
     polygon_polygon_clipped(i, j, shift_j, reference, buf)

@@ -8,7 +8,7 @@ use crate::contact::tangential::geometric_increment;
 use crate::contact::{ContactHistory, Material};
 use crate::geometry::clip::ClipBuffer;
 use crate::geometry::contact_disc_disc::disc_disc;
-use crate::geometry::contact_polygon_polygon::polygon_polygon;
+use crate::geometry::contact_polygon_polygon::polygon_polygon_hinted;
 use crate::geometry::ContactGeometry;
 use crate::math::{cross, cross_scalar, Real, Vec2, Vec3};
 use crate::neighbor::Pair;
@@ -60,11 +60,13 @@ impl World {
                 } else {
                     Vec2::zeros()
                 };
-                let g = polygon_polygon(
+                let mut hint = p.hist.separating;
+                let g = polygon_polygon_hinted(
                     b.pose(i, vertices),
                     b.pose(j, vertices),
                     p.shift,
                     reference,
+                    &mut hint,
                     buf,
                 )?;
                 Some((g, g.overlap / (b.char_radius[i] + b.char_radius[j])))
@@ -174,8 +176,15 @@ impl World {
                     } else {
                         Vec2::zeros()
                     };
-                    polygon_polygon(b.pose(i, wv), b.pose(j, wv), shift, reference, clip)
-                        .map(|g| (g, kn * g.overlap / (b.char_radius[i] + b.char_radius[j])))
+                    polygon_polygon_hinted(
+                        b.pose(i, wv),
+                        b.pose(j, wv),
+                        shift,
+                        reference,
+                        &mut p.hist.separating,
+                        clip,
+                    )
+                    .map(|g| (g, kn * g.overlap / (b.char_radius[i] + b.char_radius[j])))
                 } else {
                     None
                 }
@@ -183,7 +192,7 @@ impl World {
                 disc_disc(ri, b.radius[i], rj, b.radius[j]).map(|g| (g, kn * g.overlap))
             };
             let Some((g, f_el)) = contact else {
-                p.hist = Default::default();
+                p.hist = p.hist.apart();
                 return None;
             };
             Some(pair_contribution::<ROT, FRICTION, GEOM>(
