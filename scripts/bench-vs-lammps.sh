@@ -9,10 +9,13 @@
 #                  Hookean discs, φ = 0.84, fully periodic) against LAMMPS gran/hooke/history on
 #                  the very same discs, positions and velocities (exported by polydem), 2D,
 #                  fix nve/sphere disc + fix enforce2d, same K_n, K_t, damping, μ, Δt and skin.
-#   discs sheared  the same LAMMPS scene under Lees–Edwards shear (triclinic box, fix deform xy
-#                  erate, remap v). polydem has no sheared disc scene: it is compared with
-#                  polydem's sheared cell (shear-32x32 gear+cundall: 1024 polygons between driven
-#                  rough layers, periodic in x only) and with polydem's static discs.
+#   discs sheared  polydem `bench` scene discs-shear-4096 verlet+cundall (the same discs cut open
+#                  along y, periodic in x, the bottom and top two large diameters made rigid rough
+#                  layers moving at ∓v, constant volume) against two LAMMPS scenes: (walls) its
+#                  twin, the same discs with the layers moved by fix move linear and their inner
+#                  pairs excluded; (Lees–Edwards) what a LAMMPS user would run instead: the static
+#                  discs, fully periodic, in a triclinic box under fix deform xy erate (remap v) at
+#                  the same nominal shear rate.
 #   polygons       polydem polygons-4096 gear+cundall (64×64 Voronoi cells, fully periodic, dense)
 #                  against LAMMPS's BODY package: 4096 rounded hexagons (atom_style body
 #                  rounded/polygon, pair_style body/rounded/polygon, fix nve/body + enforce2d),
@@ -46,7 +49,8 @@ export OMP_NUM_THREADS=1
 
 # polydem particle-steps/s of the one bench scene whose name contains $1.
 polydem_rate() {
-    "$polydem" bench --only "$1" --steps "$steps" | awk 'NR == 2 { print $(NF - 6) }'
+    "$polydem" bench --only "$1" --steps "$steps" --json |
+        awk -F': ' '/"particle_steps_per_s"/ { sub(/,$/, "", $2); print $2; exit }'
 }
 
 # N × steps over the fastest loop time of the timed blocks of $1 steps in LAMMPS log $2.
@@ -55,13 +59,14 @@ lammps_best() {
         END { printf "%.3e\n", best }' "$2"
 }
 
-# LAMMPS particle-steps/s of the disc twin at shear rate $1 (1/s; 0: static): N × steps over the
-# fastest timed block's loop time.
+# LAMMPS particle-steps/s of input $1 (scripts/lammps/$1.in) on the scene written to $2, at
+# shear rate $3 (1/s; 0: static; discs.in only): N × steps over the fastest timed block's loop
+# time.
 lammps_discs_rate() {
-    (cd "$scratch" && lmp -screen none -in "$root/scripts/lammps/discs.in" \
-        -var dir "$scratch" -var erate "$1" -var block "$block" -var blocks "$blocks" \
-        -log "$scratch/discs-$1.log")
-    lammps_best "$block" "$scratch/discs-$1.log"
+    (cd "$scratch" && lmp -screen none -in "$root/scripts/lammps/$1.in" \
+        -var dir "$2" -var erate "$3" -var block "$block" -var blocks "$blocks" \
+        -log "$scratch/$1-$3.log")
+    lammps_best "$block" "$scratch/$1-$3.log"
 }
 
 # LAMMPS particle-steps/s of the rounded hexagons.
@@ -74,15 +79,17 @@ lammps_polygons_rate() {
     lammps_best "$poly_block" "$scratch/hexagons.log"
 }
 
-"$polydem" bench --only discs-4096 --write-lammps "$scratch"
-# Shear rate of the LAMMPS sheared scene: the box's top and bottom images move at ±γ̇ L/2,
-# 0.04 m/s for L = 0.75 m, a few times the discs' initial random speeds (order 0.01 m/s).
-erate=0.1
+"$polydem" bench --only discs-4096 --write-lammps "$scratch/static"
+"$polydem" bench --only discs-shear-4096 --write-lammps "$scratch/shear"
+# Nominal shear rate of discs-shear-4096 (relative velocity of its layers over the gouge's
+# height), given to the Lees–Edwards scene.
+erate=$(awk '$2 == "shearrate" { print $4 }' "$scratch/shear/scene.vars")
 
 p_discs=$(polydem_rate "discs-4096 verlet+cundall")
-l_discs=$(lammps_discs_rate 0)
-p_shear=$(polydem_rate "shear-32x32 gear+cundall")
-l_shear=$(lammps_discs_rate "$erate")
+l_discs=$(lammps_discs_rate discs "$scratch/static" 0)
+p_shear=$(polydem_rate "discs-shear-4096 verlet+cundall")
+l_walls=$(lammps_discs_rate discs-walls "$scratch/shear" 0)
+l_lees=$(lammps_discs_rate discs "$scratch/static" "$erate")
 p_poly=$(polydem_rate "polygons-4096 gear+cundall")
 l_poly=$(lammps_polygons_rate)
 
@@ -95,9 +102,9 @@ row() {
         'BEGIN { printf "| %s | %s | %.2e | %s | %.2e | %.2f |\n", s, ps, p, ls, l, p / l }'
 }
 row "discs static" "discs-4096 verlet+cundall" "$p_discs" "4096 discs gran/hooke/history" "$l_discs"
-row "discs sheared" "shear-32x32 gear+cundall (polygons, driven layers)" "$p_shear" \
-    "4096 discs, Lees–Edwards γ̇ = $erate/s" "$l_shear"
-row "discs sheared vs static" "discs-4096 verlet+cundall (static)" "$p_discs" \
-    "4096 discs, Lees–Edwards γ̇ = $erate/s" "$l_shear"
+row "discs sheared (walls)" "discs-shear-4096 verlet+cundall" "$p_shear" \
+    "4096 discs between fix move layers" "$l_walls"
+row "discs sheared (Lees–Edwards)" "discs-shear-4096 verlet+cundall" "$p_shear" \
+    "4096 discs, Lees–Edwards γ̇ = $(printf '%g' "$erate")/s" "$l_lees"
 row "polygons" "polygons-4096 gear+cundall" "$p_poly" "4096 rounded hexagons, BODY package" \
     "$l_poly"

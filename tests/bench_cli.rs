@@ -7,7 +7,7 @@ use std::process::Command;
 #[test]
 fn bench_json_has_one_row_per_selected_scene() {
     let out = Command::new(env!("CARGO_BIN_EXE_polydem"))
-        .args(["bench", "--only", "discs", "--steps", "20", "--json"])
+        .args(["bench", "--only", "discs-4096", "--steps", "20", "--json"])
         .env_remove("RUST_LOG")
         .output()
         .expect("cannot start the polydem binary");

@@ -7,7 +7,7 @@ use crate::cli::BenchArgs;
 use polydem_engine::contact::TangentialModel;
 use polydem_engine::measure::{Limits, Monitor};
 use polydem_engine::scene::{
-    dense_disc_packing, dense_polygon_packing, slow_shear, SlowShearConfig,
+    dense_disc_packing, dense_polygon_packing, disc_shear, slow_shear, SlowShearConfig,
 };
 use polydem_engine::world::StageTimes;
 use polydem_engine::World;
@@ -50,6 +50,10 @@ fn scenes() -> Vec<(&'static str, Builder)> {
             "discs-4096 verlet+cundall",
             Box::new(|| Ok(dense_disc_packing(4096, 0.84, 0.01, 7)?)),
         ),
+        (
+            "discs-shear-4096 verlet+cundall",
+            Box::new(|| Ok(disc_shear(4096, 0.84, 0.01, DISC_SHEAR_RATE, 7)?)),
+        ),
         scale_polygons("scale-polygons-1000", 1_000),
         scale_polygons("scale-polygons-10000", 10_000),
         scale_polygons("scale-polygons-100000", 100_000),
@@ -60,6 +64,11 @@ fn scenes() -> Vec<(&'static str, Builder)> {
         scale_discs("scale-discs-1000000", 1_000_000),
     ]
 }
+
+/// Nominal shear rate γ̇ (1/s) of discs-shear-4096 over the gouge between its layers: inertial
+/// number I = γ̇ d / √(P/ρt) ≈ 1·10⁻³ at the pressure P ≈ 1.4·10³ N/m of the packing (d the mean
+/// diameter, ρt the areal density), slow dense flow.
+pub(super) const DISC_SHEAR_RATE: f64 = 1.0;
 
 /// Prefix of the scaling family: the scenes of 10³ to 10⁶ particles, run only when `--only`
 /// names them (the largest take minutes and gigabytes to build).

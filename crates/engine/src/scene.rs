@@ -791,32 +791,47 @@ pub fn dense_polygon_packing(
     sb.build()
 }
 
+/// Largest packing that [`dense_disc_packing`] relaxes as a whole; larger ones are tiled from a
+/// relaxed copy of at most this size.
+pub const DISC_TILE_MAX: usize = 1 << 15;
+
 /// A dense, fully periodic bidisperse disc packing (radii 1 : 1.4, equal numbers) of `n` discs at
 /// area fraction `phi`, from random positions relaxed with strong background damping, then with
 /// background damping switched off and velocities of order `speed`; Velocity Verlet + Cundall.
+///
+/// Up to [`DISC_TILE_MAX`] discs the whole packing is relaxed (3000 steps). A larger one is
+/// k × k copies of a relaxed packing of n/k² discs (the smallest k for which that divides and fits),
+/// in random index order so that memory is visited as in a relaxed random packing, with fresh
+/// velocities: relaxing 10⁶ discs from random positions takes tens of minutes, a tile of 10⁴
+/// seconds. Each copy has the same contacts, so only the structure beyond the tile size is
+/// periodic.
 pub fn dense_disc_packing(
     n: usize,
     phi: Real,
     speed: Real,
     seed: u64,
 ) -> Result<World, SceneError> {
+    if n > DISC_TILE_MAX {
+        let fits = |k: &usize| n % (k * k) == 0 && (n / (k * k)) % 2 == 0;
+        if let Some(k) = (2..=n).find(|k| fits(k) && n / (k * k) <= DISC_TILE_MAX) {
+            return tiled_disc_packing(n / (k * k), k, phi, speed, seed);
+        }
+    }
     use rand::Rng;
     if !(phi > 0.0 && phi < 1.0) {
         return Err(out_of_range("phi", phi, "0 < φ < 1"));
     }
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let (r1, r2) = (0.005, 0.007);
+    let (r1, r2) = DISC_RADII;
     let area: Real = (0..n)
         .map(|k| if k % 2 == 0 { r1 * r1 } else { r2 * r2 })
         .sum::<Real>()
         * std::f64::consts::PI;
     let side = (area / phi).sqrt();
-    let mut sb = SceneBuilder::new(bench_material(0.5), TimeStep::FractionOfContactTime(0.02));
-    sb.integrator = Integrator::VelocityVerlet;
-    sb.periodic = Periodic {
+    let mut sb = disc_builder(Periodic {
         lx: Some(side),
         ly: Some(side),
-    };
+    });
     sb.material.nu_b = 200.0;
     for k in 0..n {
         let r = if k % 2 == 0 { r1 } else { r2 };
@@ -842,6 +857,129 @@ pub fn dense_disc_packing(
         );
     }
     Ok(w)
+}
+
+/// Radii (m) of the small and large discs of the benchmark packings.
+const DISC_RADII: (Real, Real) = (0.005, 0.007);
+
+/// The builder of the benchmark disc scenes: benchmark material, Δt = t_c/50, Velocity Verlet +
+/// Cundall, no particles yet.
+fn disc_builder(periodic: Periodic) -> SceneBuilder {
+    let mut sb = SceneBuilder::new(bench_material(0.5), TimeStep::FractionOfContactTime(0.02));
+    sb.integrator = Integrator::VelocityVerlet;
+    sb.periodic = periodic;
+    sb
+}
+
+/// A disc of radius `r` at `position` with velocity `velocity`.
+fn disc_at(
+    index: usize,
+    r: Real,
+    position: Vec2,
+    velocity: Vec3,
+) -> Result<ParticleSpec, SceneError> {
+    let disc = Disc::new(r).map_err(|cause| SceneError::Shape { index, cause })?;
+    let mut p = ParticleSpec::new(ParticleShape::Disc(disc), position);
+    p.velocity = velocity;
+    Ok(p)
+}
+
+/// [`dense_disc_packing`] of `k² · tile` discs as `k × k` copies of a relaxed packing of `tile`.
+fn tiled_disc_packing(
+    tile: usize,
+    k: usize,
+    phi: Real,
+    speed: Real,
+    seed: u64,
+) -> Result<World, SceneError> {
+    use rand::Rng;
+    let t = dense_disc_packing(tile, phi, speed, seed)?;
+    let side = t.periodic().lx.unwrap_or_default();
+    let b = t.bodies();
+    let mut sites = Vec::with_capacity(k * k * tile);
+    for cy in 0..k {
+        for cx in 0..k {
+            let shift = Vec2::new(cx as Real, cy as Real) * side;
+            for q in 0..tile {
+                sites.push((b.radius(q), t.periodic().wrap(b.position(q)) + shift));
+            }
+        }
+    }
+    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x7469_6c65);
+    for q in (1..sites.len()).rev() {
+        let j = rng.random_range(0..=q);
+        sites.swap(q, j);
+    }
+    let mut sb = disc_builder(Periodic {
+        lx: Some(k as Real * side),
+        ly: Some(k as Real * side),
+    });
+    sb.particles.reserve(sites.len());
+    for (index, (r, pos)) in sites.into_iter().enumerate() {
+        let v = Vec3::new(
+            (rng.random::<Real>() - 0.5) * speed,
+            (rng.random::<Real>() - 0.5) * speed,
+            (rng.random::<Real>() - 0.5) * speed / DISC_RADII.0,
+        );
+        sb.particles.push(disc_at(index, r, pos, v)?);
+    }
+    sb.build()
+}
+
+/// Thickness of each driven layer of [`disc_shear`], in diameters of the large disc.
+pub const DISC_SHEAR_LAYER: Real = 2.0;
+
+/// A sheared disc cell: the packing of [`dense_disc_packing`] (`n` discs at `phi`, velocities of
+/// order `speed`, `seed`) cut open along y, periodic in x only, its discs within
+/// [`DISC_SHEAR_LAYER`] large diameters of the bottom and top edge made two rigid rough layers
+/// (driven blocks, fixed height: constant volume) moving at ∓v. The shear rate `shear_rate` is
+/// nominal over the free gouge between the layers: 2v = γ̇ H, H the cell height less both
+/// layers. The same discs, material, Δt and skin as the static packing, so that the two compare.
+pub fn disc_shear(
+    n: usize,
+    phi: Real,
+    speed: Real,
+    shear_rate: Real,
+    seed: u64,
+) -> Result<World, SceneError> {
+    if !shear_rate.is_finite() {
+        return Err(out_of_range("shear_rate", shear_rate, "finite"));
+    }
+    let p = dense_disc_packing(n, phi, speed, seed)?;
+    let side = p.periodic().lx.unwrap_or_default();
+    let layer = DISC_SHEAR_LAYER * 2.0 * DISC_RADII.1;
+    let gouge = side - 2.0 * layer;
+    if gouge <= 0.0 {
+        return Err(out_of_range(
+            "n",
+            n as Real,
+            "enough discs for a gouge between the two layers",
+        ));
+    }
+    let v = 0.5 * shear_rate * gouge;
+    let mut sb = disc_builder(Periodic {
+        lx: Some(side),
+        ly: None,
+    });
+    let (mut bottom, mut top) = (Vec::new(), Vec::new());
+    let b = p.bodies();
+    for k in 0..b.len() {
+        let pos = p.periodic().wrap(b.position(k));
+        let vel = if pos.y < layer {
+            bottom.push(k as u32);
+            Vec3::new(-v, 0.0, 0.0)
+        } else if pos.y >= side - layer {
+            top.push(k as u32);
+            Vec3::new(v, 0.0, 0.0)
+        } else {
+            let u = b.velocity(k);
+            Vec3::new(u.x, u.y, b.angular_velocity(k))
+        };
+        sb.particles.push(disc_at(k, b.radius(k), pos, vel)?);
+    }
+    sb.blocks.push((bottom, -v, BlockVertical::Fixed));
+    sb.blocks.push((top, v, BlockVertical::Fixed));
+    sb.build()
 }
 
 /// Material of the benchmark packings: k_n = 10⁵ N/m, k_t/k_n = 1/3, ε_n = ε_t = 0.8.

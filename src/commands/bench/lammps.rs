@@ -1,6 +1,9 @@
-//! The LAMMPS twin of a fully periodic disc scene, for `scripts/bench-vs-lammps.sh`: the same
-//! discs, positions and velocities as a `read_data` file for `atom_style sphere`, and the same
-//! material, Δt and skin as LAMMPS `variable` commands.
+//! The LAMMPS twin of a disc scene, for `scripts/bench-vs-lammps.sh`: the same discs, positions
+//! and velocities as a `read_data` file for `atom_style sphere`, and the same material, Δt and
+//! skin as LAMMPS `variable` commands. Two kinds of scene have one: fully periodic ones (all
+//! discs of type 1), and the sheared cell periodic in x between two driven layers (type 1 the
+//! free discs, types 2 and 3 the bottom and top layer, with their velocities `vbottom` and `vtop`
+//! and the nominal shear rate `shearrate` for the Lees–Edwards twin).
 //!
 //! The mapping: polydem's viscous force −m_r ν v (ν in 1/s, m_r the pair's reduced mass) is
 //! `pair_style gran/hooke/history`'s −m_eff γ v, so γ_n = ν_n and γ_t = ν_t; K_n = k_n and
@@ -9,6 +12,7 @@
 //! LAMMPS's `neigh_modify delay 0 every 1 check yes` with the same skin.
 
 use anyhow::Context;
+use polydem_engine::boundary::BlockVertical;
 use polydem_engine::shape::ShapeFamily;
 use polydem_engine::World;
 use std::fmt::Write as _;
@@ -19,32 +23,68 @@ pub fn write(w: &World, name: &str, dir: &Path) -> anyhow::Result<()> {
     if w.family() != ShapeFamily::Disc {
         anyhow::bail!("{name}: only disc scenes have a LAMMPS twin here");
     }
-    let (Some(lx), Some(ly)) = (w.periodic().lx, w.periodic().ly) else {
-        anyhow::bail!("{name}: only fully periodic scenes have a LAMMPS twin here");
-    };
-    if !w.walls().is_empty() || !w.blocks().is_empty() || !w.loads().is_empty() {
-        anyhow::bail!("{name}: walls, driven blocks and loads have no LAMMPS twin here");
+    if !w.walls().is_empty() || !w.loads().is_empty() {
+        anyhow::bail!("{name}: walls and loads have no LAMMPS twin here");
     }
     let b = w.bodies();
     let n = b.len();
+    let rmax = (0..n).map(|k| b.radius(k)).fold(0.0, f64::max);
+    // Fully periodic, or periodic in x between two driven layers of fixed height: the box in y
+    // is then the discs' extent with a margin (LAMMPS loses atoms that leave a fixed boundary).
+    let (lx, (ylo, yhi), layers) = match (w.periodic().lx, w.periodic().ly, w.blocks()) {
+        (Some(lx), Some(ly), []) => (lx, (0.0, ly), None),
+        (Some(lx), None, [bottom, top])
+            if bottom.vertical() == BlockVertical::Fixed
+                && top.vertical() == BlockVertical::Fixed =>
+        {
+            let ys = (0..n).map(|k| b.position(k).y);
+            let lo = ys.clone().fold(f64::INFINITY, f64::min) - 2.0 * rmax;
+            let hi = ys.fold(f64::NEG_INFINITY, f64::max) + 2.0 * rmax;
+            (lx, (lo, hi), Some((bottom, top)))
+        }
+        _ => anyhow::bail!(
+            "{name}: only fully periodic scenes and x-periodic cells between two fixed-height \
+             driven layers have a LAMMPS twin here"
+        ),
+    };
+    let ly = yhi - ylo;
+    let mut kind = vec![1u8; n];
+    if let Some((bottom, top)) = layers {
+        for (t, block) in [(2, bottom), (3, top)] {
+            for &m in block.members() {
+                kind[m as usize] = t;
+            }
+        }
+    }
     // The areal density ρ t, the same for every disc: m / (π a²).
     let rho_area = b.mass(0) / (std::f64::consts::PI * b.radius(0).powi(2));
     let z = 0.5 * lx.min(ly);
+    let types = if layers.is_some() { 3 } else { 1 };
+    let boundary = if layers.is_some() {
+        "periodic in x between driven layers (types 2, 3)"
+    } else {
+        "fully periodic"
+    };
     let mut data = String::new();
-    writeln!(data, "polydem {name}: {n} discs, fully periodic\n")?;
-    writeln!(data, "{n} atoms\n1 atom types\n")?;
-    writeln!(data, "0 {lx:.17e} xlo xhi\n0 {ly:.17e} ylo yhi")?;
+    writeln!(data, "polydem {name}: {n} discs, {boundary}\n")?;
+    writeln!(data, "{n} atoms\n{types} atom types\n")?;
+    writeln!(data, "0 {lx:.17e} xlo xhi\n{ylo:.17e} {yhi:.17e} ylo yhi")?;
     writeln!(data, "{:.17e} {z:.17e} zlo zhi\n", -z)?;
     // atom_style sphere: id type diameter density x y z. The density is replaced by
     // `set density/disc`, which uses the disc area instead of the sphere volume.
     writeln!(data, "Atoms # sphere\n")?;
-    for k in 0..n {
+    for (k, t) in kind.iter().enumerate() {
         let p = b.position(k);
-        let (x, y) = (p.x.rem_euclid(lx), p.y.rem_euclid(ly));
+        let x = p.x.rem_euclid(lx);
+        let y = if layers.is_some() {
+            p.y
+        } else {
+            p.y.rem_euclid(ly)
+        };
         let d = 2.0 * b.radius(k);
         writeln!(
             data,
-            "{} 1 {d:.17e} {rho_area:.17e} {x:.17e} {y:.17e} 0",
+            "{} {t} {d:.17e} {rho_area:.17e} {x:.17e} {y:.17e} 0",
             k + 1
         )?;
     }
@@ -61,7 +101,7 @@ pub fn write(w: &World, name: &str, dir: &Path) -> anyhow::Result<()> {
         vars,
         "# polydem {name}: material, Δt and skin for pair_style gran/hooke/history"
     )?;
-    for (key, value) in [
+    let mut values = vec![
         ("kn", m.kn),
         ("kt", m.kt),
         ("gamman", m.nu_n),
@@ -71,7 +111,15 @@ pub fn write(w: &World, name: &str, dir: &Path) -> anyhow::Result<()> {
         ("skin", w.neighbors().skin),
         ("rhoarea", rho_area),
         ("mass1", b.mass(0)),
-    ] {
+    ];
+    if let Some((bottom, top)) = layers {
+        values.extend([
+            ("vbottom", bottom.velocity_x()),
+            ("vtop", top.velocity_x()),
+            ("shearrate", super::DISC_SHEAR_RATE),
+        ]);
+    }
+    for (key, value) in values {
         writeln!(vars, "variable {key} equal {value:.17e}")?;
     }
     std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
