@@ -791,27 +791,30 @@ pub fn dense_polygon_packing(
     sb.build()
 }
 
-/// Largest packing that [`dense_disc_packing`] relaxes as a whole; larger ones are tiled from a
-/// relaxed copy of at most this size.
-pub const DISC_TILE_MAX: usize = 1 << 15;
+/// Largest packing that [`dense_disc_packing`] relaxes as a whole; larger ones are tiled.
+pub const DISC_RELAX_MAX: usize = 1 << 17;
+
+/// Largest tile of a tiled [`dense_disc_packing`].
+pub const DISC_TILE_MAX: usize = 1 << 14;
 
 /// A dense, fully periodic bidisperse disc packing (radii 1 : 1.4, equal numbers) of `n` discs at
 /// area fraction `phi`, from random positions relaxed with strong background damping, then with
 /// background damping switched off and velocities of order `speed`; Velocity Verlet + Cundall.
 ///
-/// Up to [`DISC_TILE_MAX`] discs the whole packing is relaxed (3000 steps). A larger one is
-/// k × k copies of a relaxed packing of n/k² discs (the smallest k for which that divides and fits),
-/// in random index order so that memory is visited as in a relaxed random packing, with fresh
-/// velocities: relaxing 10⁶ discs from random positions takes tens of minutes, a tile of 10⁴
-/// seconds. Each copy has the same contacts, so only the structure beyond the tile size is
-/// periodic.
+/// Up to [`DISC_RELAX_MAX`] discs the whole packing is relaxed (3000 steps). A larger one is
+/// k × k copies of a relaxed packing of n/k² discs (the smallest k for which that is a whole even
+/// number of at most [`DISC_TILE_MAX`]), in random index order so that memory is visited as in a
+/// relaxed random packing, with fresh velocities and its neighbour list built: relaxing 10⁶
+/// discs from random positions takes tens of minutes, a tile of 10⁴ seconds. Each copy has the
+/// same contacts, so the structure is periodic beyond the tile size. Without such a k the whole
+/// packing is relaxed.
 pub fn dense_disc_packing(
     n: usize,
     phi: Real,
     speed: Real,
     seed: u64,
 ) -> Result<World, SceneError> {
-    if n > DISC_TILE_MAX {
+    if n > DISC_RELAX_MAX {
         let fits = |k: &usize| n % (k * k) == 0 && (n / (k * k)) % 2 == 0;
         if let Some(k) = (2..=n).find(|k| fits(k) && n / (k * k) <= DISC_TILE_MAX) {
             return tiled_disc_packing(n / (k * k), k, phi, speed, seed);
@@ -923,7 +926,9 @@ fn tiled_disc_packing(
         );
         sb.particles.push(disc_at(index, r, pos, v)?);
     }
-    sb.build()
+    let mut w = sb.build()?;
+    w.refresh_neighbors();
+    Ok(w)
 }
 
 /// Thickness of each driven layer of [`disc_shear`], in diameters of the large disc.
