@@ -50,6 +50,9 @@ pub enum Command {
     /// Choose Δt: run one run of a job, shortened, at a ladder of Δt/t_c for each integrator ×
     /// tangential model, and report speed against error (thesis Chapter 6).
     Accuracy(Box<AccuracyArgs>),
+    /// Draw a run's state (a kept frame or checkpoint) as PNG or SVG: particles coloured by a
+    /// field, walls, periodic images, force chains, contact strain, principal axes.
+    Render(Box<RenderArgs>),
 }
 
 /// Default database of every command: `jobs/polydem.db` in the current folder, shared by every
@@ -314,6 +317,126 @@ pub struct ExportArgs {
     /// Write to this file (replaced only once the export is complete) instead of stdout.
     #[arg(long, value_name = "FILE")]
     pub out: Option<PathBuf>,
+}
+
+/// Image file format.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum ImageFormat {
+    /// Raster image (the SVG rasterised).
+    Png,
+    /// Vector drawing.
+    Svg,
+}
+
+/// What colours the particles in `polydem render`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum ColourBy {
+    /// Nothing: grey.
+    None,
+    /// Rotation accumulated since the run's first kept state (°).
+    Rotation,
+    /// Kinetic energy of each particle (J, logarithmic).
+    KineticEnergy,
+    /// Orientation θᵖ of the long axis (°, cyclic).
+    Orientation,
+    /// Stripe of the particle's height in the run's first kept state.
+    Layer,
+}
+
+/// Tensors whose principal axes `polydem render --axes` draws.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum AxesArg {
+    /// Mean fabric tensor ⟨F⟩.
+    Fabric,
+    /// Mean inertia tensor ⟨I⟩.
+    Inertia,
+    /// Stress tensor σ.
+    Stress,
+}
+
+/// `polydem render`
+#[derive(Debug, clap::Args)]
+pub struct RenderArgs {
+    /// The run id (`polydem status` lists them).
+    #[arg(required_unless_present = "checkpoint")]
+    pub run: Option<i64>,
+    /// Draw this checkpoint file instead of a run of the database.
+    #[arg(long, value_name = "FILE", conflicts_with_all = ["run", "all", "step", "strain"])]
+    pub checkpoint: Option<PathBuf>,
+    /// Database.
+    #[arg(long, env = "POLYDEM_DB", default_value = DEFAULT_DB)]
+    pub db: PathBuf,
+    /// The kept state at this step (default: the newest).
+    #[arg(long, conflicts_with_all = ["strain", "all"])]
+    pub step: Option<u64>,
+    /// The kept state whose strain is nearest to this.
+    #[arg(long, conflicts_with = "all")]
+    pub strain: Option<f64>,
+    /// Every kept state, oldest first, as numbered frames in the folder `--out`.
+    #[arg(long)]
+    pub all: bool,
+    /// Colour the particles by this field.
+    #[arg(long = "color", value_enum, default_value_t = ColourBy::Rotation)]
+    pub colour: ColourBy,
+    /// Stripes of `--color layer`.
+    #[arg(long, default_value_t = 8, value_parser = clap::value_parser!(u16).range(1..=64))]
+    pub layers: u16,
+    /// Draw the force network (centroid to centroid, width ∝ |f|).
+    #[arg(long)]
+    pub forces: bool,
+    /// Draw contact dots with diameter ∝ elastic deformation.
+    #[arg(long)]
+    pub strain_dots: bool,
+    /// Principal axes to draw, e.g. `--axes fabric,stress`.
+    #[arg(long, value_enum, value_delimiter = ',')]
+    pub axes: Vec<AxesArg>,
+    /// Image width in pixels.
+    #[arg(long, default_value_t = 1000, value_parser = clap::value_parser!(u32).range(100..=20000))]
+    pub width: u32,
+    /// Output file (or folder with `--all`); default `run-N-step-S.png`.
+    #[arg(long, value_name = "PATH")]
+    pub out: Option<PathBuf>,
+    /// Image format (default: from the file's extension, else PNG).
+    #[arg(long, value_enum)]
+    pub format: Option<ImageFormat>,
+}
+
+impl RenderArgs {
+    /// The drawing options these arguments ask for.
+    pub fn options(&self) -> crate::render::Options {
+        use crate::render::{Axes, Field};
+        crate::render::Options {
+            field: match self.colour {
+                ColourBy::None => Field::None,
+                ColourBy::Rotation => Field::Rotation,
+                ColourBy::KineticEnergy => Field::KineticEnergy,
+                ColourBy::Orientation => Field::Orientation,
+                ColourBy::Layer => Field::Layer,
+            },
+            layers: usize::from(self.layers),
+            forces: self.forces,
+            strain_dots: self.strain_dots,
+            axes: self
+                .axes
+                .iter()
+                .map(|a| match a {
+                    AxesArg::Fabric => Axes::Fabric,
+                    AxesArg::Inertia => Axes::Inertia,
+                    AxesArg::Stress => Axes::Stress,
+                })
+                .collect(),
+            width: self.width,
+        }
+    }
+
+    /// The format for the file `out`: `--format`, else its extension, else PNG.
+    pub fn format_for(&self, out: &std::path::Path) -> ImageFormat {
+        self.format
+            .unwrap_or_else(|| match out.extension().and_then(|e| e.to_str()) {
+                Some(e) if e.eq_ignore_ascii_case("svg") => ImageFormat::Svg,
+                _ => ImageFormat::Png,
+            })
+    }
 }
 
 /// `polydem analyze …`

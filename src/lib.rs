@@ -12,6 +12,7 @@ pub mod experiment;
 pub mod job;
 pub mod observer;
 pub mod quantity;
+pub mod render;
 pub mod run_state;
 pub mod scheduler;
 pub mod store;

@@ -104,6 +104,14 @@ struct Plan {
     sample_every: u64,
     checkpoint_every: Option<u64>,
     checkpoint_after: Option<Duration>,
+    frames_every: Option<u64>,
+}
+
+impl Plan {
+    /// Whether the state at `step` is a frame to keep.
+    fn frame(&self, step: u64) -> bool {
+        self.frames_every.is_some_and(|n| step % n == 0)
+    }
 }
 
 impl Plan {
@@ -118,6 +126,7 @@ impl Plan {
                 .run
                 .checkpoint_minutes
                 .map(|m| Duration::from_secs_f64(m * 60.0)),
+            frames_every: spec.run.frames_every,
         })
     }
 }
@@ -164,6 +173,17 @@ fn work(
     if state.world.step_count() == 0 {
         tracing::info!(run = run.id, "{}", timestep_info(&state.world));
         pending.push(state.sample());
+        if plan.frame(0) {
+            commit(
+                rt,
+                store,
+                run,
+                dir,
+                &state,
+                (&mut pending, &mut events, &mut tables),
+                (false, true),
+            )?;
+        }
     }
     tracing::info!(
         run = run.id,
@@ -185,7 +205,9 @@ fn work(
         }
         let sampling = step % plan.sample_every == 0 || end;
         let stopping = stop.load(Ordering::Relaxed);
-        let due = plan.checkpoint_every.is_some_and(|n| step % n == 0)
+        let frame = plan.frame(step);
+        let due = frame
+            || plan.checkpoint_every.is_some_and(|n| step % n == 0)
             || plan
                 .checkpoint_after
                 .is_some_and(|d| last_checkpoint.elapsed() >= d)
@@ -207,7 +229,7 @@ fn work(
                 dir,
                 &state,
                 (&mut pending, &mut events, &mut tables),
-                end,
+                (end, frame),
             )?;
             last_checkpoint = Instant::now();
             if end {
@@ -269,7 +291,7 @@ fn commit(
     dir: &Path,
     state: &RunState,
     (pending, events, tables): (&mut Vec<Sample>, &mut Vec<Avalanche>, &mut Tables),
-    done: bool,
+    (done, kept): (bool, bool),
 ) -> anyhow::Result<()> {
     let step = state.world.step_count();
     let payload = state
@@ -283,6 +305,7 @@ fn commit(
         path: checkpoint::file_name(step),
         bytes: written.bytes,
         checksum: written.checksum,
+        kept,
     };
     rt.block_on(store.commit_checkpoint_with_events(&row, pending, events, tables, done))?;
     pending.clear();

@@ -92,6 +92,7 @@ async fn commit(store: &Store, id: i64, samples: &[Sample]) {
         path: format!("{last:012}.ckpt"),
         bytes: 1,
         checksum: "0".into(),
+        kept: false,
     };
     store
         .commit_checkpoint(&ckpt, samples, true)

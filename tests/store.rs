@@ -66,6 +66,7 @@ fn ckpt(run_id: i64, step: u64) -> CheckpointRow {
         path: format!("checkpoints/run-{run_id}/{step:012}.ckpt"),
         bytes: 1000 + step,
         checksum: format!("{:08x}", step * 2654435761),
+        kept: false,
     }
 }
 

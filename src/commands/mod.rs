@@ -10,6 +10,7 @@ pub mod inspect;
 pub mod jobs;
 pub mod output;
 pub mod query;
+pub mod render;
 pub mod run;
 pub mod shear;
 pub mod status;
@@ -35,5 +36,6 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Forget(args) => forget::run(&args),
         Command::Export(args) => export::run(&args),
         Command::Accuracy(args) => accuracy::run(&args),
+        Command::Render(args) => render::run(&args),
     }
 }

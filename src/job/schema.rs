@@ -156,6 +156,10 @@ pub struct RunSection {
     pub checkpoint_every: Option<u64>,
     /// A checkpoint every this many wall-clock minutes.
     pub checkpoint_minutes: Option<f64>,
+    /// Keep the state every this many steps (and at step 0) as a frame that is never pruned,
+    /// for `polydem render`: a checkpoint like any other, ≈550 bytes per particle each.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub frames_every: Option<u64>,
     /// Per-step observers to run, by name (see `crate::observer`), e.g.
     /// `["kinetic_energy_peak"]`; their columns join the samples.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]

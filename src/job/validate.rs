@@ -337,6 +337,13 @@ fn check_run(c: &Checker, r: &RunSection) -> Result<(), Failure> {
         }
         _ => {}
     }
+    if r.frames_every == Some(0) {
+        return Err(c.fail(
+            "run.frames_every",
+            "0 is out of range; allowed: frames_every >= 1 step (leave it out to keep no frames)"
+                .into(),
+        ));
+    }
     if let Err(e) = crate::observer::build_all(&r.observers) {
         return Err(c.fail("run.observers", e));
     }

@@ -18,7 +18,8 @@ const RUN_COLUMNS: &str = "SELECT r.id, r.job_id, j.name AS job_name, r.run_key,
      r.cancelled_at FROM runs r JOIN jobs j ON j.id = r.job_id";
 
 /// The columns of a [`CheckpointRow`].
-const CHECKPOINT_COLUMNS: &str = "SELECT run_id, step, path, bytes, checksum FROM checkpoints";
+const CHECKPOINT_COLUMNS: &str =
+    "SELECT run_id, step, path, bytes, checksum, kept FROM checkpoints";
 
 /// A count or step for an INTEGER column; values beyond `i64::MAX` are refused, not wrapped.
 fn to_i64(what: &str, value: u64) -> Result<i64, StoreError> {
@@ -138,6 +139,7 @@ impl Store {
             path: self.get(row, "path", w)?,
             bytes: self.to_u64(&what("bytes"), self.get(row, "bytes", w)?)?,
             checksum: self.get(row, "checksum", w)?,
+            kept: self.get::<i64>(row, "kept", w)? != 0,
         })
     }
 
@@ -434,13 +436,15 @@ impl Store {
             self.sql_error(format!("{action} (profiles, distributions, envelope)"), e)
         })?;
         sqlx::query(
-            "INSERT INTO checkpoints (run_id, step, path, bytes, checksum) VALUES (?, ?, ?, ?, ?)",
+            "INSERT INTO checkpoints (run_id, step, path, bytes, checksum, kept) \
+             VALUES (?, ?, ?, ?, ?, ?)",
         )
         .bind(run_id)
         .bind(step)
         .bind(&ckpt.path)
         .bind(bytes)
         .bind(&ckpt.checksum)
+        .bind(i64::from(ckpt.kept))
         .execute(&mut *tx)
         .await
         .map_err(|e| self.sql_error(format!("{action} (checkpoint row)"), e))?;
@@ -576,9 +580,9 @@ impl Store {
         self.commit(tx, &action).await
     }
 
-    /// Delete all but the newest `keep` checkpoint rows of a run and return the removed rows,
-    /// newest first, so the caller can delete their files (after the rows are gone: a file
-    /// without a row is harmless, a row without its file is not).
+    /// Delete all but the newest `keep` checkpoint rows of a run, passing over the kept frames,
+    /// and return the removed rows, newest first, so the caller can delete their files (after
+    /// the rows are gone: a file without a row is harmless, a row without its file is not).
     #[tracing::instrument(level = "debug", skip(self), fields(db = %self.path().display()))]
     pub async fn prune_checkpoints(
         &self,
@@ -589,7 +593,7 @@ impl Store {
         let action = format!("pruning the checkpoints of run {run_id}");
         let mut tx = self.begin_write(&action).await?;
         let removed = sqlx::query(&format!(
-            "{CHECKPOINT_COLUMNS} WHERE run_id = ? ORDER BY step DESC LIMIT -1 OFFSET ?"
+            "{CHECKPOINT_COLUMNS} WHERE run_id = ? AND kept = 0 ORDER BY step DESC LIMIT -1 OFFSET ?"
         ))
         .bind(run_id)
         .bind(keep)
@@ -601,7 +605,7 @@ impl Store {
         .collect::<Result<Vec<_>, _>>()?;
         if let Some(newest_removed) = removed.first() {
             let step = to_i64("step", newest_removed.step)?;
-            sqlx::query("DELETE FROM checkpoints WHERE run_id = ? AND step <= ?")
+            sqlx::query("DELETE FROM checkpoints WHERE run_id = ? AND step <= ? AND kept = 0")
                 .bind(run_id)
                 .bind(step)
                 .execute(&mut *tx)

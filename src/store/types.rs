@@ -168,6 +168,8 @@ pub struct CheckpointRow {
     pub bytes: u64,
     /// Checksum of the file contents, as the checkpoint module writes it.
     pub checksum: String,
+    /// A frame the job asked to keep (`run.frames_every`): never pruned.
+    pub kept: bool,
 }
 
 /// The settings of a writable connection as SQLite reports them (see

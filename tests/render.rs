@@ -1,0 +1,260 @@
+//! Pictures: `polydem render` on kept frames of a run, and the drawing itself on hand-built
+//! scenes whose colours and force-line widths are known in advance.
+
+mod common;
+
+use common::{ok, output, polydem, query, Scratch};
+use polydem::render::picture::Outline;
+use polydem::render::svg::colour;
+use polydem::render::{self, Field, Options, Picture};
+use polydem_engine::boundary::Periodic;
+use polydem_engine::contact::DampingSpec;
+use polydem_engine::math::{Real, Vec2};
+use polydem_engine::scene::{MaterialSpec, ParticleShape, ParticleSpec, SceneBuilder, TimeStep};
+use polydem_engine::shape::Disc;
+use polydem_engine::World;
+
+const R: Real = 0.01;
+
+/// Three discs in a row along x, at rest, touching with overlaps 0.1 R and 0.3 R (so the
+/// elastic forces are in the ratio 1 : 3), turned by +0.2, 0 and −0.2 rad.
+fn row_of_discs() -> World {
+    let material = MaterialSpec {
+        kn: 1000.0,
+        kt_over_kn: 0.0,
+        mu: 0.0,
+        damping: DampingSpec::Viscosity {
+            nu_n: 0.0,
+            nu_t: 0.0,
+        },
+        nu_b: 0.0,
+        density: 1000.0,
+        thickness: 0.01,
+    };
+    let mut b = SceneBuilder::new(material, TimeStep::Seconds(1e-5));
+    for (x, angle) in [(0.0, 0.2), (1.9 * R, 0.0), (1.9 * R + 1.7 * R, -0.2)] {
+        let mut p = ParticleSpec::new(
+            ParticleShape::Disc(Disc::new(R).expect("disc")),
+            Vec2::new(x, 0.0),
+        );
+        p.angle = angle;
+        b.particles.push(p);
+    }
+    let mut w = b.build().expect("scene");
+    w.refresh_neighbors();
+    w
+}
+
+fn svg_of(w: &World, opt: &Options) -> String {
+    render::to_svg(&Picture::new(w, None, opt).expect("picture"), opt.width)
+}
+
+fn attr(n: &roxmltree::Node, name: &str) -> String {
+    n.attribute(name).unwrap_or_default().to_string()
+}
+
+#[test]
+fn particle_colours_follow_the_field() {
+    let w = row_of_discs();
+    let opt = Options {
+        field: Field::Rotation,
+        ..Options::default()
+    };
+    let text = svg_of(&w, &opt);
+    let doc = roxmltree::Document::parse(&text).expect("the SVG parses");
+    let fills: Vec<String> = doc
+        .descendants()
+        .filter(|n| n.has_tag_name("circle"))
+        .map(|n| attr(&n, "fill"))
+        .collect();
+    assert_eq!(fills.len(), 3, "one circle per disc: {fills:?}");
+    let range = (-0.2f64.to_degrees(), 0.2f64.to_degrees());
+    for (fill, deg) in fills.iter().zip([0.2f64, 0.0, -0.2].map(Real::to_degrees)) {
+        assert_eq!(*fill, format!("#{:x}", colour(Field::Rotation, deg, range)));
+    }
+    let rgb = |s: &str| {
+        let v = u32::from_str_radix(&s[1..], 16).expect("hex colour");
+        ((v >> 16) & 255, (v >> 8) & 255, v & 255)
+    };
+    let (ccw, none, cw) = (rgb(&fills[0]), rgb(&fills[1]), rgb(&fills[2]));
+    assert!(ccw.0 > ccw.2 + 60, "counter-clockwise is red: {ccw:?}");
+    assert!(cw.2 > cw.0 + 60, "clockwise is blue: {cw:?}");
+    assert!(
+        none.0.min(none.1).min(none.2) > 200,
+        "no rotation is near white: {none:?}"
+    );
+}
+
+#[test]
+fn force_line_widths_are_proportional_to_the_forces() {
+    let w = row_of_discs();
+    let opt = Options {
+        field: Field::None,
+        forces: true,
+        ..Options::default()
+    };
+    let pic = Picture::new(&w, None, &opt).expect("picture");
+    let f: Vec<Real> = pic.forces.iter().map(|l| l.magnitude).collect();
+    assert_eq!(f.len(), 2);
+    // k_n δ with δ = 0.1 R and 0.3 R.
+    assert!((f[0] - 1000.0 * 0.1 * R).abs() < 1e-9 * f[0], "{f:?}");
+    assert!((f[1] - 1000.0 * 0.3 * R).abs() < 1e-9 * f[1], "{f:?}");
+    let text = render::to_svg(&pic, opt.width);
+    let doc = roxmltree::Document::parse(&text).expect("the SVG parses");
+    let widths: Vec<Real> = doc
+        .descendants()
+        .filter(|n| n.has_tag_name("line") && n.attribute("stroke") == Some("black"))
+        .filter(|n| n.attribute("stroke-linecap") == Some("round"))
+        .map(|n| attr(&n, "stroke-width").parse().expect("width"))
+        .collect();
+    assert_eq!(widths.len(), 2, "{widths:?}");
+    assert!((widths[1] / widths[0] - 3.0).abs() < 1e-9, "{widths:?}");
+    // The line joins the two centroids.
+    let l = pic.forces[0];
+    assert!((l.to - l.from - Vec2::new(1.9 * R, 0.0)).norm() < 1e-12);
+}
+
+#[test]
+fn a_png_has_the_requested_size_and_shows_the_packing() {
+    let w = row_of_discs();
+    let opt = Options {
+        field: Field::Rotation,
+        forces: true,
+        width: 640,
+        ..Options::default()
+    };
+    let png = render::svg_to_png(&svg_of(&w, &opt)).expect("png");
+    let decoder = png::Decoder::new(std::io::Cursor::new(png));
+    let mut reader = decoder.read_info().expect("the PNG decodes");
+    let mut buf = vec![0; reader.output_buffer_size().expect("size")];
+    let info = reader.next_frame(&mut buf).expect("a frame");
+    assert_eq!(info.width, 640);
+    assert!(info.height > 100, "{}", info.height);
+    let px = info.color_type.samples();
+    let pixels: Vec<&[u8]> = buf[..info.buffer_size()].chunks(px).collect();
+    let non_white = pixels
+        .iter()
+        .filter(|p| p[..3].iter().any(|&c| c < 230))
+        .count();
+    let frac = non_white as f64 / pixels.len() as f64;
+    assert!(frac > 0.1, "only {frac} of the image is drawn");
+    let reds = pixels.iter().filter(|p| p[0] > 150 && p[2] < 120).count();
+    let blues = pixels.iter().filter(|p| p[2] > 150 && p[0] < 120).count();
+    assert!(reds > 100 && blues > 100, "reds {reds}, blues {blues}");
+}
+
+#[test]
+fn a_particle_across_the_periodic_seam_is_drawn_on_both_sides() {
+    let mut b = SceneBuilder::new(
+        MaterialSpec {
+            kn: 1000.0,
+            kt_over_kn: 0.0,
+            mu: 0.0,
+            damping: DampingSpec::Viscosity {
+                nu_n: 0.0,
+                nu_t: 0.0,
+            },
+            nu_b: 0.0,
+            density: 1000.0,
+            thickness: 0.01,
+        },
+        TimeStep::Seconds(1e-5),
+    );
+    let l = 10.0 * R;
+    b.periodic = Periodic {
+        lx: Some(l),
+        ly: None,
+    };
+    // One disc across the seam (its unwrapped centre even beyond it), one well inside.
+    for x in [l + 0.5 * R, 5.0 * R] {
+        b.particles.push(ParticleSpec::new(
+            ParticleShape::Disc(Disc::new(R).expect("disc")),
+            Vec2::new(x, 0.0),
+        ));
+    }
+    let w = b.build().expect("scene");
+    let pic = Picture::new(&w, None, &Options::default()).expect("picture");
+    let centres: Vec<(usize, Real)> = pic
+        .particles
+        .iter()
+        .map(|p| match p.outline {
+            Outline::Disc { centre, .. } => (p.body, centre.x),
+            Outline::Polygon(_) => unreachable!("discs"),
+        })
+        .collect();
+    assert_eq!(centres.len(), 3, "{centres:?}");
+    let near = |a: Real, b: Real| (a - b).abs() < 1e-12;
+    assert!(centres.iter().any(|&(k, x)| k == 0 && near(x, 0.5 * R)));
+    assert!(centres.iter().any(|&(k, x)| k == 0 && near(x, l + 0.5 * R)));
+    assert!(centres.iter().any(|&(k, x)| k == 1 && near(x, 5.0 * R)));
+    assert_eq!((pic.view.min.x, pic.view.max.x), (0.0, l));
+}
+
+#[test]
+fn render_draws_every_kept_frame_of_a_run() {
+    let s = Scratch::new(3000);
+    let job = s.job();
+    let text = std::fs::read_to_string(&job)
+        .expect("job")
+        .replace(
+            "checkpoint_every = 1000",
+            "checkpoint_every = 500\nframes_every = 1000",
+        )
+        .replace("material.mu = [0.5, 5.0]", "material.mu = [0.5]");
+    std::fs::write(&job, text).expect("job");
+    let db = s.db("frames");
+    ok(s.run(&db));
+    // Frames at 0, 1000, 2000, 3000 are kept; of the other checkpoints only the newest few.
+    assert_eq!(
+        query(
+            &db,
+            "SELECT step FROM checkpoints WHERE kept = 1 ORDER BY step"
+        ),
+        "step\n0\n1000\n2000\n3000\n"
+    );
+    let frames = s.dir.path().join("frames");
+    let mut c = polydem();
+    c.args([
+        "render", "1", "--all", "--color", "layer", "--width", "400", "--db",
+    ])
+    .arg(&db)
+    .arg("--out")
+    .arg(&frames);
+    ok(c);
+    let mut names: Vec<String> = std::fs::read_dir(&frames)
+        .expect("frames folder")
+        .map(|e| e.expect("entry").file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    let kept = query(&db, "SELECT count(*) AS n FROM checkpoints");
+    let n: usize = kept.lines().nth(1).expect("count").parse().expect("n");
+    assert_eq!(names.len(), n, "{names:?}");
+    assert!(
+        names.contains(&"frame-000000001000.png".to_string()),
+        "{names:?}"
+    );
+    assert!(names
+        .iter()
+        .all(|f| std::fs::metadata(frames.join(f)).expect("file").len() > 1000));
+
+    let one = s.dir.path().join("one.svg");
+    let mut c = polydem();
+    c.args(["render", "1", "--step", "2000", "--forces", "--db"])
+        .arg(&db)
+        .arg("--out")
+        .arg(&one);
+    ok(c);
+    let svg = std::fs::read_to_string(&one).expect("svg");
+    roxmltree::Document::parse(&svg).expect("the SVG parses");
+    assert!(svg.contains("step 2000"));
+
+    let mut c = polydem();
+    c.args(["render", "1", "--step", "1234", "--db"]).arg(&db);
+    let out = output(c);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("no kept state at step 1234") && err.contains("0, 1000"),
+        "{err}"
+    );
+}
