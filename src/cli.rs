@@ -305,9 +305,14 @@ pub enum ExportFormat {
 
 /// `polydem export`
 #[derive(Debug, clap::Args)]
+#[command(args_conflicts_with_subcommands = true, subcommand_negates_reqs = true)]
 pub struct ExportArgs {
+    /// Another kind of export than the time series.
+    #[command(subcommand)]
+    pub what: Option<ExportWhat>,
     /// The run id (`polydem status` lists them).
-    pub run: i64,
+    #[arg(required = true)]
+    pub run: Option<i64>,
     /// Database.
     #[arg(long, env = "POLYDEM_DB", default_value = DEFAULT_DB)]
     pub db: PathBuf,
@@ -316,6 +321,28 @@ pub struct ExportArgs {
     pub format: ExportFormat,
     /// Write to this file (replaced only once the export is complete) instead of stdout.
     #[arg(long, value_name = "FILE")]
+    pub out: Option<PathBuf>,
+}
+
+/// Exports other than the time series.
+#[derive(Debug, Subcommand)]
+pub enum ExportWhat {
+    /// ParaView files of a run's kept states: `particles-STEP.vtp` (polygons with per-particle
+    /// fields), `contacts-STEP.vtp` (lines with forces) and the time series `particles.pvd`,
+    /// `contacts.pvd`.
+    Vtk(VtkArgs),
+}
+
+/// `polydem export vtk`
+#[derive(Debug, clap::Args)]
+pub struct VtkArgs {
+    /// The run id (`polydem status` lists them).
+    pub run: i64,
+    /// Database.
+    #[arg(long, env = "POLYDEM_DB", default_value = DEFAULT_DB)]
+    pub db: PathBuf,
+    /// Folder to write to (default `run-N-vtk`).
+    #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
 }
 

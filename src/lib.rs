@@ -17,6 +17,7 @@ pub mod run_state;
 pub mod scheduler;
 pub mod store;
 pub mod table;
+pub mod vtk;
 pub mod worker;
 
 /// Log to stderr with `RUST_LOG` filtering (default: info). A worker logs compact lines (no time,

@@ -192,18 +192,7 @@ fn a_particle_across_the_periodic_seam_is_drawn_on_both_sides() {
 
 #[test]
 fn render_draws_every_kept_frame_of_a_run() {
-    let s = Scratch::new(3000);
-    let job = s.job();
-    let text = std::fs::read_to_string(&job)
-        .expect("job")
-        .replace(
-            "checkpoint_every = 1000",
-            "checkpoint_every = 500\nframes_every = 1000",
-        )
-        .replace("material.mu = [0.5, 5.0]", "material.mu = [0.5]");
-    std::fs::write(&job, text).expect("job");
-    let db = s.db("frames");
-    ok(s.run(&db));
+    let (s, db) = run_with_frames();
     // Frames at 0, 1000, 2000, 3000 are kept; of the other checkpoints only the newest few.
     assert_eq!(
         query(
@@ -257,4 +246,96 @@ fn render_draws_every_kept_frame_of_a_run() {
         err.contains("no kept state at step 1234") && err.contains("0, 1000"),
         "{err}"
     );
+}
+
+/// A one-run smoke job keeping frames every 1000 steps, run to 3000 steps.
+fn run_with_frames() -> (Scratch, std::path::PathBuf) {
+    let s = Scratch::new(3000);
+    let job = s.job();
+    let text = std::fs::read_to_string(&job)
+        .expect("job")
+        .replace(
+            "checkpoint_every = 1000",
+            "checkpoint_every = 500\nframes_every = 1000",
+        )
+        .replace("material.mu = [0.5, 5.0]", "material.mu = [0.5]");
+    std::fs::write(&job, text).expect("job");
+    let db = s.db("frames");
+    ok(s.run(&db));
+    (s, db)
+}
+
+#[test]
+fn vtk_export_writes_every_kept_state_with_its_cells_and_a_time_series() {
+    let (s, db) = run_with_frames();
+    let out = s.dir.path().join("vtk");
+    let mut c = polydem();
+    c.args(["export", "vtk", "1", "--db"])
+        .arg(&db)
+        .arg("--out")
+        .arg(&out);
+    ok(c);
+    let rows = query(&db, "SELECT step, path FROM checkpoints ORDER BY step");
+    let rows: Vec<(u64, String)> = rows
+        .lines()
+        .skip(1)
+        .map(|l| {
+            let (step, path) = l.split_once(',').expect("step,path");
+            (step.parse().expect("step"), path.to_string())
+        })
+        .collect();
+    assert!(rows.len() >= 4, "{rows:?}");
+    let run_dir = polydem::checkpoint::run_dir(&db, 1);
+    for (step, path) in &rows {
+        let w = polydem::checkpoint::read(&run_dir.join(path))
+            .expect("checkpoint")
+            .world;
+        let vertices: usize = (0..w.bodies().len())
+            .map(|k| w.bodies().vertices(k).len())
+            .sum();
+        let text = std::fs::read_to_string(out.join(format!("particles-{step:012}.vtp")))
+            .expect("particles file");
+        let doc = roxmltree::Document::parse(&text).expect("valid XML");
+        let piece = doc
+            .descendants()
+            .find(|n| n.has_tag_name("Piece"))
+            .expect("a piece");
+        assert_eq!(attr(&piece, "NumberOfPolys"), w.bodies().len().to_string());
+        assert_eq!(attr(&piece, "NumberOfPoints"), vertices.to_string());
+        let names: Vec<String> = doc
+            .descendants()
+            .filter(|n| n.has_tag_name("DataArray"))
+            .map(|n| attr(&n, "Name"))
+            .collect();
+        for field in ["velocity", "rotation", "kinetic_energy", "orientation"] {
+            assert!(
+                names.iter().any(|n| n == field),
+                "{field} missing: {names:?}"
+            );
+        }
+        let text = std::fs::read_to_string(out.join(format!("contacts-{step:012}.vtp")))
+            .expect("contacts file");
+        let doc = roxmltree::Document::parse(&text).expect("valid XML");
+        let piece = doc
+            .descendants()
+            .find(|n| n.has_tag_name("Piece"))
+            .expect("a piece");
+        let contacts = polydem_engine::measure::contact_points(&w).len();
+        assert_eq!(attr(&piece, "NumberOfLines"), contacts.to_string());
+        assert_eq!(attr(&piece, "NumberOfPoints"), (2 * contacts).to_string());
+    }
+    for series in ["particles", "contacts"] {
+        let text = std::fs::read_to_string(out.join(format!("{series}.pvd"))).expect("pvd");
+        let doc = roxmltree::Document::parse(&text).expect("valid XML");
+        let files: Vec<String> = doc
+            .descendants()
+            .filter(|n| n.has_tag_name("DataSet"))
+            .map(|n| attr(&n, "file"))
+            .collect();
+        let expected: Vec<String> = rows
+            .iter()
+            .map(|(step, _)| format!("{series}-{step:012}.vtp"))
+            .collect();
+        assert_eq!(files, expected);
+    }
 }

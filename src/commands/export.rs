@@ -14,7 +14,7 @@
 //! and successfully; `--out FILE` writes a temporary file beside FILE and renames it into place
 //! only when the export is complete.
 
-use crate::cli::{ExportArgs, ExportFormat};
+use crate::cli::{ExportArgs, ExportFormat, ExportWhat};
 use crate::quantity::{Quantity, Sample};
 use crate::store::{RunRow, Store, StoreError};
 use anyhow::Context;
@@ -28,6 +28,9 @@ const PAGE: u32 = 10_000;
 
 /// Export the run as the arguments say.
 pub fn run(args: &ExportArgs) -> anyhow::Result<()> {
+    if let Some(ExportWhat::Vtk(v)) = &args.what {
+        return super::export_vtk::run(v);
+    }
     let runtime = tokio::runtime::Builder::new_current_thread()
         .enable_all()
         .build()
@@ -59,11 +62,14 @@ fn is_broken_pipe(e: &anyhow::Error) -> bool {
 
 async fn export(store: &Store, args: &ExportArgs) -> anyhow::Result<()> {
     let db = &args.db;
-    let run = match store.run(args.run).await {
+    let run_id = args
+        .run
+        .context("say which run to export: polydem export RUN")?;
+    let run = match store.run(run_id).await {
         Ok(run) => run,
         Err(StoreError::NotFound { .. }) => anyhow::bail!(
             "no run {} in {}; `polydem status --db {}` lists the runs",
-            args.run,
+            run_id,
             db.display(),
             db.display()
         ),

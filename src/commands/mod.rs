@@ -5,6 +5,7 @@ pub mod analyze;
 pub mod bench;
 pub mod cancel;
 pub mod export;
+pub mod export_vtk;
 pub mod forget;
 pub mod inspect;
 pub mod jobs;
