@@ -61,7 +61,8 @@ fn export(vtk: Vtk, path: &Path) -> Result<(), VtkError> {
         reason,
     };
     let mut bytes = Vec::new();
-    vtk.write_xml(&mut bytes).map_err(|e| err(format!("{e:?}")))?;
+    vtk.write_xml(&mut bytes)
+        .map_err(|e| err(format!("{e:?}")))?;
     let mut text = String::from_utf8(bytes).map_err(|e| err(e.to_string()))?;
     // vtkio leaves out the counts of an empty piece, which VTK's reader requires.
     if text.contains("<Piece>") {

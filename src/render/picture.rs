@@ -193,7 +193,7 @@ impl Picture {
                 });
             }
         }
-        let margin = 0.02 * (hi - lo).max();
+        let margin = 0.01 * (hi - lo).max();
         let mut view = Rect {
             min: lo - Vec2::new(margin, margin),
             max: hi + Vec2::new(margin, margin),

@@ -126,7 +126,11 @@ pub fn document(pic: &Picture, width: u32) -> Document {
     let draw_w = (width as f64 - legend - 2.0 * PAD).max(50.0);
     let scale = draw_w / pic.view.width();
     let draw_h = pic.view.height() * scale;
-    let height = (TITLE + draw_h + FOOTER).ceil();
+    // The axes legend sits below the colour bar; the image grows to hold it.
+    let axes_top = TITLE + draw_h.min(320.0) + 30.0;
+    let height = (TITLE + draw_h + FOOTER)
+        .max(axes_top + 20.0 * pic.axes.len() as f64 + 10.0)
+        .ceil();
     let f = Frame {
         scale,
         x0: pic.view.min.x,
@@ -219,7 +223,7 @@ pub fn document(pic: &Picture, width: u32) -> Document {
     }
     let fmax = pic.forces.iter().map(|l| l.magnitude).fold(0.0, Real::max);
     if fmax > 0.0 {
-        let wmax = 0.5 * mean_radius * scale;
+        let wmax = 0.35 * mean_radius * scale;
         for l in &pic.forces {
             let (x1, y1) = f.px(l.from);
             let (x2, y2) = f.px(l.to);
@@ -361,7 +365,7 @@ pub fn document(pic: &Picture, width: u32) -> Document {
             draw_h,
         ));
     }
-    let mut y = TITLE + draw_h.min(320.0) + 40.0;
+    let mut y = axes_top + 10.0;
     for a in &pic.axes {
         doc = doc
             .add(
