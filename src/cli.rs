@@ -53,6 +53,9 @@ pub enum Command {
     /// Draw a run's state (a kept frame or checkpoint) as PNG or SVG: particles coloured by a
     /// field, walls, periodic images, force chains, contact strain, principal axes.
     Render(Box<RenderArgs>),
+    /// Plot sampled quantities of a selection of runs against strain, step or time, one line
+    /// per run with its swept values in the legend (PNG or SVG).
+    Plot(Box<PlotArgs>),
 }
 
 /// Default database of every command: `jobs/polydem.db` in the current folder, shared by every
@@ -346,6 +349,46 @@ pub struct VtkArgs {
     pub out: Option<PathBuf>,
 }
 
+/// The x axis of `polydem plot`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum PlotAxis {
+    /// The experiment's strain (γ of a shear cell; ε₁ of a biaxial test).
+    Strain,
+    /// Step number.
+    Step,
+    /// Simulated time (s).
+    Time,
+}
+
+/// `polydem plot`
+#[derive(Debug, clap::Args)]
+pub struct PlotArgs {
+    /// The sampled quantity on the y axis: a column of `samples`, e.g. `sin_phi`, `void_ratio`,
+    /// `coordination`, `kinetic_energy`, `sliding_fraction`.
+    pub quantity: String,
+    /// Database.
+    #[arg(long, env = "POLYDEM_DB", default_value = DEFAULT_DB)]
+    pub db: PathBuf,
+    /// The x axis.
+    #[arg(long, value_enum, default_value_t = PlotAxis::Strain)]
+    pub x: PlotAxis,
+    /// Runs of the job with this name.
+    #[arg(long, conflicts_with = "runs")]
+    pub job: Option<String>,
+    /// These runs, e.g. `--runs 1,2,5`.
+    #[arg(long, value_delimiter = ',')]
+    pub runs: Vec<i64>,
+    /// Logarithmic y axis (e.g. for kinetic_energy).
+    #[arg(long)]
+    pub log_y: bool,
+    /// Output file, PNG or SVG by its extension.
+    #[arg(long, value_name = "FILE")]
+    pub out: PathBuf,
+    /// Image size in pixels, WIDTHxHEIGHT.
+    #[arg(long, default_value = "900x560")]
+    pub size: String,
+}
+
 /// Image file format.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum ImageFormat {
@@ -538,6 +581,18 @@ impl Analysis {
         }
     }
 
+    /// The `--plot` file, if given.
+    pub fn plot(&self) -> Option<&PathBuf> {
+        match self {
+            Analysis::GutenbergRichter(a) => a.select.plot.as_ref(),
+            Analysis::Omori(a) => a.select.plot.as_ref(),
+            Analysis::FailureProbability(a) => a.select.plot.as_ref(),
+            Analysis::CriticalState(a) => a.select.plot.as_ref(),
+            Analysis::MohrCoulomb(a) => a.select.plot.as_ref(),
+            Analysis::Relaxation(a) => a.select.plot.as_ref(),
+        }
+    }
+
     /// The name recorded in `fits.analysis`.
     pub fn name(&self) -> &'static str {
         match self {
@@ -564,6 +619,10 @@ pub struct SelectArgs {
     /// Output format.
     #[arg(long, value_enum, default_value_t = QueryFormat::Table)]
     pub format: QueryFormat,
+    /// Also draw the analysis's chart to this PNG or SVG file (gutenberg-richter, omori,
+    /// relaxation).
+    #[arg(long, value_name = "FILE")]
+    pub plot: Option<PathBuf>,
 }
 
 /// `polydem analyze gutenberg-richter`
@@ -616,6 +675,9 @@ pub struct PackingSelectArgs {
     /// Output format.
     #[arg(long, value_enum, default_value_t = QueryFormat::Table)]
     pub format: QueryFormat,
+    /// Also draw the analysis's chart to this PNG or SVG file (critical-state, relaxation).
+    #[arg(long, value_name = "FILE")]
+    pub plot: Option<PathBuf>,
 }
 
 /// `polydem analyze critical-state`
@@ -673,6 +735,9 @@ pub struct RelaxationSelectArgs {
     /// Output format.
     #[arg(long, value_enum, default_value_t = QueryFormat::Table)]
     pub format: QueryFormat,
+    /// Also draw the analysis's chart to this PNG or SVG file (critical-state, relaxation).
+    #[arg(long, value_name = "FILE")]
+    pub plot: Option<PathBuf>,
 }
 
 /// Integrator names of job files, for `polydem accuracy`.

@@ -11,6 +11,7 @@ pub mod event;
 pub mod experiment;
 pub mod job;
 pub mod observer;
+pub mod plot;
 pub mod quantity;
 pub mod render;
 pub mod run_state;

@@ -339,3 +339,77 @@ fn vtk_export_writes_every_kept_state_with_its_cells_and_a_time_series() {
         assert_eq!(files, expected);
     }
 }
+
+#[test]
+fn a_plot_of_a_sweep_has_one_series_per_run() {
+    let s = Scratch::new(600);
+    let db = s.db("plot");
+    ok(s.run(&db));
+    let out = s.dir.path().join("coordination.svg");
+    let mut c = polydem();
+    c.args([
+        "plot",
+        "coordination",
+        "--x",
+        "step",
+        "--job",
+        "smoke",
+        "--db",
+    ])
+    .arg(&db)
+    .arg("--out")
+    .arg(&out);
+    ok(c);
+    let text = std::fs::read_to_string(&out).expect("svg");
+    let doc = roxmltree::Document::parse(&text).expect("the SVG parses");
+    let lines = doc
+        .descendants()
+        .filter(|n| n.has_tag_name("polyline"))
+        // Grid lines and legend swatches have two points; the data lines one per sample.
+        .filter(|n| attr(n, "points").split_whitespace().count() > 2)
+        .count();
+    assert_eq!(lines, 2, "one line per run");
+    let legend: Vec<String> = doc
+        .descendants()
+        .filter(|n| n.has_tag_name("text"))
+        .filter_map(|n| n.text().map(|t| t.trim().to_string()))
+        .filter(|t| t.starts_with("run "))
+        .collect();
+    assert_eq!(legend.len(), 2, "{legend:?}");
+    assert!(legend.iter().any(|t| t.contains("mu=0.5")), "{legend:?}");
+    assert!(legend.iter().any(|t| t.contains("mu=5")), "{legend:?}");
+
+    let png = s.dir.path().join("coordination.png");
+    let mut c = polydem();
+    c.args([
+        "plot",
+        "coordination",
+        "--runs",
+        "1,2",
+        "--size",
+        "640x400",
+        "--db",
+    ])
+    .arg(&db)
+    .arg("--out")
+    .arg(&png);
+    ok(c);
+    let decoder = png::Decoder::new(std::io::BufReader::new(
+        std::fs::File::open(&png).expect("png"),
+    ));
+    let reader = decoder.read_info().expect("the PNG decodes");
+    assert_eq!((reader.info().width, reader.info().height), (640, 400));
+
+    let mut c = polydem();
+    c.args(["plot", "no_such_column", "--runs", "1", "--db"])
+        .arg(&db)
+        .arg("--out")
+        .arg(&png);
+    let out = output(c);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("not a sampled quantity") && err.contains("void_ratio"),
+        "{err}"
+    );
+}

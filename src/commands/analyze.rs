@@ -88,13 +88,16 @@ pub fn run(args: &AnalyzeArgs) -> anyhow::Result<()> {
             .await
             .with_context(|| format!("opening the database {}", db.display()))?;
         let condition = analysis.condition();
+        let mut chart = None;
         let sections = match analysis {
             Analysis::GutenbergRichter(a) => {
                 let events = load(&store, condition).await?;
+                chart = Some(gutenberg_richter_chart(&events, a.bins_per_decade));
                 catalogue_section(gutenberg_richter(&events, a.bins_per_decade))
             }
             Analysis::Omori(a) => {
                 let events = load(&store, condition).await?;
+                chart = Some(omori_chart(&events, a.time_scale));
                 catalogue_section(omori_fits(&events, a.time_scale))
             }
             Analysis::FailureProbability(a) => {
@@ -115,9 +118,19 @@ pub fn run(args: &AnalyzeArgs) -> anyhow::Result<()> {
                     to: a.to,
                 };
                 let runs = relaxation::load(&store, condition).await?;
+                chart = Some(relaxation::chart(&runs, window));
                 relaxation::sections(&runs, window, a.tolerance)
             }
         };
+        if let Some(path) = analysis.plot() {
+            let chart = chart.with_context(|| {
+                format!(
+                    "--plot: analyze {} has no chart yet; gutenberg-richter, omori and relaxation have",
+                    analysis.name()
+                )
+            })?;
+            super::plot::write_chart(&chart, (900, 600), path)?;
+        }
         let name = analysis.name();
         let selection = condition.unwrap_or_default();
         for section in &sections {
@@ -200,6 +213,118 @@ fn gutenberg_richter(events: &Events, bins_per_decade: usize) -> Results {
             .collect::<Value>();
         v
     })
+}
+
+/// The log-binned density of released energies per run (and pooled), markers on log–log axes,
+/// with the maximum-likelihood power law p(E) ∝ E^−α above x_min as a dashed line (Fig. 5.7).
+fn gutenberg_richter_chart(events: &Events, bins_per_decade: usize) -> crate::plot::Chart {
+    let mut groups: Vec<(String, Vec<f64>)> = events
+        .by_run
+        .iter()
+        .map(|(run, e)| (format!("run {run}"), e.iter().map(|e| e.energy).collect()))
+        .collect();
+    if groups.len() > 1 {
+        let all = groups.iter().flat_map(|g| g.1.iter().copied()).collect();
+        groups.push(("pooled".into(), all));
+    }
+    let mut series = Vec::new();
+    for (label, energies) in groups {
+        let bins = power_law::log_binned(&energies, bins_per_decade);
+        let n = energies.len() as f64;
+        series.push(crate::plot::Series {
+            label: format!("{label} ({} events)", energies.len()),
+            points: bins
+                .iter()
+                .filter(|b| b.count > 0)
+                .map(|b| (b.centre, b.density))
+                .collect(),
+            markers: true,
+            dashed: false,
+        });
+        if let Ok(f) = power_law::fit(&energies) {
+            // Normalised on the tail: p(E) = (n_tail / n) (α − 1)/x_min (E/x_min)^−α.
+            let emax = energies.iter().copied().fold(f.xmin, f64::max);
+            let p = |e: f64| {
+                f.n_tail as f64 / n * (f.alpha - 1.0) / f.xmin * (e / f.xmin).powf(-f.alpha)
+            };
+            series.push(crate::plot::Series {
+                label: format!("{label}: α = {:.2} ± {:.2}", f.alpha, f.alpha_se),
+                points: vec![(f.xmin, p(f.xmin)), (emax, p(emax))],
+                markers: false,
+                dashed: true,
+            });
+        }
+    }
+    crate::plot::Chart {
+        title: "Gutenberg–Richter distribution of avalanche energies".into(),
+        x_label: "released energy E_r (J)".into(),
+        y_label: "probability density (1/J)".into(),
+        log_x: true,
+        log_y: true,
+        series,
+    }
+}
+
+/// The distribution n(t) of aftershock waiting times per run (and pooled) on log–log axes, with
+/// the fitted n(t) = c/(1+t)^p where it converges (Fig. 5.9).
+fn omori_chart(events: &Events, time_scale: f64) -> crate::plot::Chart {
+    let mut groups: Vec<(String, Vec<f64>)> = Vec::new();
+    for (run, e) in &events.by_run {
+        let pairs: Vec<(f64, f64)> = e.iter().map(|e| (e.time, e.energy)).collect();
+        groups.push((
+            format!("run {run}"),
+            omori::waiting_times(&pairs, time_scale).unwrap_or_default(),
+        ));
+    }
+    if groups.len() > 1 {
+        let all = groups.iter().flat_map(|g| g.1.iter().copied()).collect();
+        groups.push(("pooled".into(), all));
+    }
+    let mut series = Vec::new();
+    for (label, waits) in groups {
+        let bins = power_law::log_binned(&waits, 5);
+        series.push(crate::plot::Series {
+            label: format!("{label} ({} aftershocks)", waits.len()),
+            points: bins
+                .iter()
+                .filter(|b| b.count > 0)
+                .map(|b| (b.centre, b.density))
+                .collect(),
+            markers: true,
+            dashed: false,
+        });
+        if let Ok(f) = omori::fit_waiting_times(&waits, None) {
+            let (lo, hi) = bins
+                .iter()
+                .filter(|b| b.count > 0)
+                .fold((f64::INFINITY, 0.0f64), |(a, b), x| {
+                    (a.min(x.centre), b.max(x.centre))
+                });
+            if lo < hi {
+                let n = |t: f64| f.c / (1.0 + t).powf(f.p);
+                let pts = (0..=40)
+                    .map(|k| {
+                        let t = lo * (hi / lo).powf(k as f64 / 40.0);
+                        (t, n(t))
+                    })
+                    .collect();
+                series.push(crate::plot::Series {
+                    label: format!("{label}: p = {:.2} ± {:.2}", f.p, f.p_se),
+                    points: pts,
+                    markers: false,
+                    dashed: true,
+                });
+            }
+        }
+    }
+    crate::plot::Chart {
+        title: "Omori law: aftershock waiting times".into(),
+        x_label: format!("waiting time t / {time_scale} s"),
+        y_label: "n(t)".into(),
+        log_x: true,
+        log_y: true,
+        series,
+    }
 }
 
 fn omori_fits(events: &Events, time_scale: f64) -> Results {

@@ -10,6 +10,7 @@ pub mod forget;
 pub mod inspect;
 pub mod jobs;
 pub mod output;
+pub mod plot;
 pub mod query;
 pub mod render;
 pub mod run;
@@ -38,5 +39,6 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Export(args) => export::run(&args),
         Command::Accuracy(args) => accuracy::run(&args),
         Command::Render(args) => render::run(&args),
+        Command::Plot(args) => plot::run(&args),
     }
 }

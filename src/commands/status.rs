@@ -308,7 +308,7 @@ fn summary(views: &[View]) -> String {
 
 /// The swept values of a run key (`{"lambda":2.3,"seed":1}` → `lambda=2.3 seed=1`); `-` for a
 /// run without sweep; the key itself if it is not a JSON object.
-fn swept(run_key: &str) -> String {
+pub(crate) fn swept(run_key: &str) -> String {
     match serde_json::from_str::<serde_json::Value>(run_key) {
         Ok(serde_json::Value::Object(map)) if map.is_empty() => "-".into(),
         Ok(serde_json::Value::Object(map)) => map

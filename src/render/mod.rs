@@ -96,7 +96,17 @@ pub fn svg_to_png(svg_text: &str) -> Result<Vec<u8>, RenderError> {
     static OPTIONS: OnceLock<resvg::usvg::Options<'static>> = OnceLock::new();
     let opt = OPTIONS.get_or_init(|| {
         let mut o = resvg::usvg::Options::default();
-        o.fontdb_mut().load_system_fonts();
+        let db = o.fontdb_mut();
+        db.load_system_fonts();
+        // The generic family (which plotters writes) maps to DejaVu Sans where installed,
+        // else to whatever face the system has.
+        let family = db
+            .faces()
+            .flat_map(|f| f.families.iter().map(|(name, _)| name.clone()))
+            .min_by_key(|name| (name != "DejaVu Sans", name.clone()));
+        if let Some(family) = family {
+            db.set_sans_serif_family(family);
+        }
         o
     });
     let tree = resvg::usvg::Tree::from_str(svg_text, opt)

@@ -396,3 +396,55 @@ pub(super) fn sections(
         },
     ]
 }
+
+/// t_R/t_c against Δt/t_c, one line per model and spring (the thesis's Fig. 6.3), with the
+/// Δt → 0 limits as dashed lines where known.
+pub(super) fn chart(runs: &[RelaxationRun], window: relaxation::FitWindow) -> crate::plot::Chart {
+    let mut models: BTreeMap<(String, String), Vec<(f64, f64)>> = BTreeMap::new();
+    let mut limits: BTreeMap<String, (f64, f64, f64)> = BTreeMap::new();
+    for r in runs {
+        if let Some(fit) = relaxation::relaxation_time(&r.peaks, r.contact_time, window) {
+            models
+                .entry((r.group.clone(), r.tangential.clone()))
+                .or_default()
+                .push((r.dt_over_tc, fit.relaxation_time));
+        }
+        if let Some(l) = r.limit {
+            let e = limits.entry(r.group.clone()).or_insert((
+                l / r.contact_time,
+                r.dt_over_tc,
+                r.dt_over_tc,
+            ));
+            e.1 = e.1.min(r.dt_over_tc);
+            e.2 = e.2.max(r.dt_over_tc);
+        }
+    }
+    let mut series: Vec<crate::plot::Series> = models
+        .into_iter()
+        .map(|((group, tangential), mut points)| {
+            points.sort_by(|a, b| a.0.total_cmp(&b.0));
+            crate::plot::Series {
+                label: format!("{tangential}: {group}"),
+                points,
+                markers: false,
+                dashed: false,
+            }
+        })
+        .collect();
+    for (group, (limit, lo, hi)) in limits {
+        series.push(crate::plot::Series {
+            label: format!("limit Δt → 0: {group}"),
+            points: vec![(lo, limit), (hi, limit)],
+            markers: false,
+            dashed: true,
+        });
+    }
+    crate::plot::Chart {
+        title: "relaxation time against time step".into(),
+        x_label: "Δt / t_c".into(),
+        y_label: "t_R / t_c".into(),
+        log_x: true,
+        log_y: false,
+        series,
+    }
+}

@@ -1,0 +1,182 @@
+//! Charts of catalogue data drawn with `plotters` to SVG (PNG by rasterising it, as the
+//! pictures of [`crate::render`]): series of points or lines with a legend, linear or logarithmic
+//! axes, and fitted lines drawn over the data.
+
+use plotters::coord::ranged1d::{AsRangedCoord, ValueFormatter};
+use plotters::prelude::*;
+use std::ops::Range;
+
+/// One data set of a chart.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Series {
+    /// Legend entry.
+    pub label: String,
+    /// (x, y) points, in drawing order.
+    pub points: Vec<(f64, f64)>,
+    /// Draw as markers instead of a line.
+    pub markers: bool,
+    /// Dashed line, e.g. a fit over the data.
+    pub dashed: bool,
+}
+
+/// A chart: axes with labels (units included), series, and a title.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Chart {
+    /// Title above the plot.
+    pub title: String,
+    /// x axis label.
+    pub x_label: String,
+    /// y axis label.
+    pub y_label: String,
+    /// Logarithmic x axis.
+    pub log_x: bool,
+    /// Logarithmic y axis.
+    pub log_y: bool,
+    /// Data sets.
+    pub series: Vec<Series>,
+}
+
+/// A chart that cannot be drawn.
+#[derive(Debug, thiserror::Error)]
+pub enum PlotError {
+    /// Nothing to draw on the axes asked for.
+    #[error("nothing to plot: {0}")]
+    Empty(String),
+    /// The drawing backend failed.
+    #[error("drawing the chart: {0}")]
+    Draw(String),
+}
+
+fn draw_err<E: std::fmt::Debug>(e: E) -> PlotError {
+    PlotError::Draw(format!("{e:?}"))
+}
+
+/// Range of the finite values (positive ones only on a log axis), padded by 5 % (a factor on
+/// a log axis); `None` when there are none.
+fn range(values: impl Iterator<Item = f64>, log: bool) -> Option<Range<f64>> {
+    let (lo, hi) = values
+        .filter(|v| v.is_finite() && (!log || *v > 0.0))
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+            (a.min(v), b.max(v))
+        });
+    if lo > hi {
+        return None;
+    }
+    Some(if log {
+        let (lo, hi) = if hi > lo {
+            (lo, hi)
+        } else {
+            (lo / 2.0, hi * 2.0)
+        };
+        let pad = (hi / lo).powf(0.05);
+        lo / pad..hi * pad
+    } else {
+        let span = if hi > lo { hi - lo } else { lo.abs().max(1.0) };
+        lo - 0.05 * span..hi + 0.05 * span
+    })
+}
+
+impl Chart {
+    /// The chart as SVG text, `size` = (width, height) in pixels.
+    pub fn to_svg(&self, size: (u32, u32)) -> Result<String, PlotError> {
+        let points = || self.series.iter().flat_map(|s| s.points.iter());
+        let xr = range(points().map(|p| p.0), self.log_x)
+            .ok_or_else(|| PlotError::Empty(format!("no finite {} values", self.x_label)))?;
+        let yr = range(points().map(|p| p.1), self.log_y)
+            .ok_or_else(|| PlotError::Empty(format!("no finite {} values", self.y_label)))?;
+        let mut text = String::new();
+        match (self.log_x, self.log_y) {
+            (false, false) => self.draw(&mut text, size, xr, yr)?,
+            (true, false) => self.draw(&mut text, size, xr.log_scale(), yr)?,
+            (false, true) => self.draw(&mut text, size, xr, yr.log_scale())?,
+            (true, true) => self.draw(&mut text, size, xr.log_scale(), yr.log_scale())?,
+        }
+        Ok(text)
+    }
+
+    fn draw<X, Y>(&self, out: &mut String, size: (u32, u32), x: X, y: Y) -> Result<(), PlotError>
+    where
+        X: AsRangedCoord<Value = f64>,
+        Y: AsRangedCoord<Value = f64>,
+        X::CoordDescType: ValueFormatter<f64>,
+        Y::CoordDescType: ValueFormatter<f64>,
+    {
+        let root = SVGBackend::with_string(out, size).into_drawing_area();
+        root.fill(&WHITE).map_err(draw_err)?;
+        let mut chart = ChartBuilder::on(&root)
+            .caption(&self.title, ("sans-serif", 20))
+            .margin(12)
+            .x_label_area_size(46)
+            .y_label_area_size(72)
+            .build_cartesian_2d(x, y)
+            .map_err(draw_err)?;
+        chart
+            .configure_mesh()
+            .x_desc(&self.x_label)
+            .y_desc(&self.y_label)
+            .label_style(("sans-serif", 14))
+            .axis_desc_style(("sans-serif", 15))
+            .light_line_style(RGBColor(235, 235, 235))
+            .draw()
+            .map_err(draw_err)?;
+        let visible = |p: &(f64, f64)| {
+            p.0.is_finite()
+                && p.1.is_finite()
+                && (!self.log_x || p.0 > 0.0)
+                && (!self.log_y || p.1 > 0.0)
+        };
+        for (k, s) in self.series.iter().enumerate() {
+            let colour = Palette99::pick(k).to_rgba();
+            let pts: Vec<(f64, f64)> = s.points.iter().copied().filter(visible).collect();
+            let legend = move |(x, y): (i32, i32)| {
+                PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2))
+            };
+            if s.markers {
+                chart
+                    .draw_series(pts.iter().map(|&p| Circle::new(p, 3, colour.filled())))
+                    .map_err(draw_err)?
+                    .label(&s.label)
+                    .legend(legend);
+            } else if s.dashed {
+                chart
+                    .draw_series(DashedLineSeries::new(pts, 6, 4, colour.stroke_width(2)))
+                    .map_err(draw_err)?
+                    .label(&s.label)
+                    .legend(legend);
+            } else {
+                chart
+                    .draw_series(LineSeries::new(pts, colour.stroke_width(2)))
+                    .map_err(draw_err)?
+                    .label(&s.label)
+                    .legend(legend);
+            }
+        }
+        if self.series.iter().any(|s| !s.label.is_empty()) {
+            chart
+                .configure_series_labels()
+                .background_style(WHITE.mix(0.85))
+                .border_style(BLACK)
+                .label_font(("sans-serif", 13))
+                .position(SeriesLabelPosition::UpperRight)
+                .draw()
+                .map_err(draw_err)?;
+        }
+        root.present().map_err(draw_err)?;
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_log_range_keeps_only_positive_values_and_pads_by_a_factor() {
+        let r = range([0.0, -1.0, 10.0, 1000.0].into_iter(), true).expect("range");
+        assert!(r.start < 10.0 && r.start > 5.0, "{r:?}");
+        assert!(r.end > 1000.0 && r.end < 2000.0, "{r:?}");
+        assert!(range([0.0, -1.0].into_iter(), true).is_none());
+        let r = range([2.0, 2.0].into_iter(), false).expect("range");
+        assert!(r.start < 2.0 && r.end > 2.0);
+    }
+}
