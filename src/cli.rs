@@ -50,6 +50,12 @@ pub enum Command {
     /// Choose Δt: run one run of a job, shortened, at a ladder of Δt/t_c for each integrator ×
     /// tangential model, and report speed against error (thesis Chapter 6).
     Accuracy(Box<AccuracyArgs>),
+    /// Draw a run's state (a kept frame or checkpoint) as PNG or SVG: particles coloured by a
+    /// field, walls, periodic images, force chains, contact strain, principal axes.
+    Render(Box<RenderArgs>),
+    /// Plot sampled quantities of a selection of runs against strain, step or time, one line
+    /// per run with its swept values in the legend (PNG or SVG).
+    Plot(Box<PlotArgs>),
 }
 
 /// Default database of every command: `jobs/polydem.db` in the current folder, shared by every
@@ -314,9 +320,14 @@ pub enum ExportFormat {
 
 /// `polydem export`
 #[derive(Debug, clap::Args)]
+#[command(args_conflicts_with_subcommands = true, subcommand_negates_reqs = true)]
 pub struct ExportArgs {
+    /// Another kind of export than the time series.
+    #[command(subcommand)]
+    pub what: Option<ExportWhat>,
     /// The run id (`polydem status` lists them).
-    pub run: i64,
+    #[arg(required = true)]
+    pub run: Option<i64>,
     /// Database.
     #[arg(long, env = "POLYDEM_DB", default_value = DEFAULT_DB)]
     pub db: PathBuf,
@@ -326,6 +337,188 @@ pub struct ExportArgs {
     /// Write to this file (replaced only once the export is complete) instead of stdout.
     #[arg(long, value_name = "FILE")]
     pub out: Option<PathBuf>,
+}
+
+/// Exports other than the time series.
+#[derive(Debug, Subcommand)]
+pub enum ExportWhat {
+    /// ParaView files of a run's kept states: `particles-STEP.vtp` (polygons with per-particle
+    /// fields), `contacts-STEP.vtp` (lines with forces) and the time series `particles.pvd`,
+    /// `contacts.pvd`.
+    Vtk(VtkArgs),
+}
+
+/// `polydem export vtk`
+#[derive(Debug, clap::Args)]
+pub struct VtkArgs {
+    /// The run id (`polydem status` lists them).
+    pub run: i64,
+    /// Database.
+    #[arg(long, env = "POLYDEM_DB", default_value = DEFAULT_DB)]
+    pub db: PathBuf,
+    /// Folder to write to (default `run-N-vtk`).
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+}
+
+/// The x axis of `polydem plot`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum PlotAxis {
+    /// The experiment's strain (γ of a shear cell; ε₁ of a biaxial test).
+    Strain,
+    /// Step number.
+    Step,
+    /// Simulated time (s).
+    Time,
+}
+
+/// `polydem plot`
+#[derive(Debug, clap::Args)]
+pub struct PlotArgs {
+    /// The sampled quantity on the y axis: a column of `samples`, e.g. `sin_phi`, `void_ratio`,
+    /// `coordination`, `kinetic_energy`, `sliding_fraction`.
+    pub quantity: String,
+    /// Database.
+    #[arg(long, env = "POLYDEM_DB", default_value = DEFAULT_DB)]
+    pub db: PathBuf,
+    /// The x axis.
+    #[arg(long, value_enum, default_value_t = PlotAxis::Strain)]
+    pub x: PlotAxis,
+    /// Runs of the job with this name.
+    #[arg(long, conflicts_with = "runs")]
+    pub job: Option<String>,
+    /// These runs, e.g. `--runs 1,2,5`.
+    #[arg(long, value_delimiter = ',')]
+    pub runs: Vec<i64>,
+    /// Logarithmic y axis (e.g. for kinetic_energy).
+    #[arg(long)]
+    pub log_y: bool,
+    /// Output file, PNG or SVG by its extension.
+    #[arg(long, value_name = "FILE")]
+    pub out: PathBuf,
+    /// Image size in pixels, WIDTHxHEIGHT.
+    #[arg(long, default_value = "900x560")]
+    pub size: String,
+}
+
+/// Image file format.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum ImageFormat {
+    /// Raster image (the SVG rasterised).
+    Png,
+    /// Vector drawing.
+    Svg,
+}
+
+/// What colours the particles in `polydem render`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum ColourBy {
+    /// Nothing: grey.
+    None,
+    /// Rotation accumulated since the run's first kept state (°).
+    Rotation,
+    /// Kinetic energy of each particle (J, logarithmic).
+    KineticEnergy,
+    /// Orientation θᵖ of the long axis (°, cyclic).
+    Orientation,
+    /// Stripe of the particle's height in the run's first kept state.
+    Layer,
+}
+
+/// Tensors whose principal axes `polydem render --axes` draws.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum AxesArg {
+    /// Mean fabric tensor ⟨F⟩.
+    Fabric,
+    /// Mean inertia tensor ⟨I⟩.
+    Inertia,
+    /// Stress tensor σ.
+    Stress,
+}
+
+/// `polydem render`
+#[derive(Debug, clap::Args)]
+pub struct RenderArgs {
+    /// The run id (`polydem status` lists them).
+    #[arg(required_unless_present = "checkpoint")]
+    pub run: Option<i64>,
+    /// Draw this checkpoint file instead of a run of the database.
+    #[arg(long, value_name = "FILE", conflicts_with_all = ["run", "all", "step", "strain"])]
+    pub checkpoint: Option<PathBuf>,
+    /// Database.
+    #[arg(long, env = "POLYDEM_DB", default_value = DEFAULT_DB)]
+    pub db: PathBuf,
+    /// The kept state at this step (default: the newest).
+    #[arg(long, conflicts_with_all = ["strain", "all"])]
+    pub step: Option<u64>,
+    /// The kept state whose strain is nearest to this.
+    #[arg(long, conflicts_with = "all")]
+    pub strain: Option<f64>,
+    /// Every kept state, oldest first, as numbered frames in the folder `--out`.
+    #[arg(long)]
+    pub all: bool,
+    /// Colour the particles by this field.
+    #[arg(long = "color", value_enum, default_value_t = ColourBy::Rotation)]
+    pub colour: ColourBy,
+    /// Stripes of `--color layer`.
+    #[arg(long, default_value_t = 8, value_parser = clap::value_parser!(u16).range(1..=64))]
+    pub layers: u16,
+    /// Draw the force network (centroid to centroid, width ∝ |f|).
+    #[arg(long)]
+    pub forces: bool,
+    /// Draw contact dots with diameter ∝ elastic deformation.
+    #[arg(long)]
+    pub strain_dots: bool,
+    /// Principal axes to draw, e.g. `--axes fabric,stress`.
+    #[arg(long, value_enum, value_delimiter = ',')]
+    pub axes: Vec<AxesArg>,
+    /// Image width in pixels.
+    #[arg(long, default_value_t = 1000, value_parser = clap::value_parser!(u32).range(100..=20000))]
+    pub width: u32,
+    /// Output file (or folder with `--all`); default `run-N-step-S.png`.
+    #[arg(long, value_name = "PATH")]
+    pub out: Option<PathBuf>,
+    /// Image format (default: from the file's extension, else PNG).
+    #[arg(long, value_enum)]
+    pub format: Option<ImageFormat>,
+}
+
+impl RenderArgs {
+    /// The drawing options these arguments ask for.
+    pub fn options(&self) -> crate::render::Options {
+        use crate::render::{Axes, Field};
+        crate::render::Options {
+            field: match self.colour {
+                ColourBy::None => Field::None,
+                ColourBy::Rotation => Field::Rotation,
+                ColourBy::KineticEnergy => Field::KineticEnergy,
+                ColourBy::Orientation => Field::Orientation,
+                ColourBy::Layer => Field::Layer,
+            },
+            layers: usize::from(self.layers),
+            forces: self.forces,
+            strain_dots: self.strain_dots,
+            axes: self
+                .axes
+                .iter()
+                .map(|a| match a {
+                    AxesArg::Fabric => Axes::Fabric,
+                    AxesArg::Inertia => Axes::Inertia,
+                    AxesArg::Stress => Axes::Stress,
+                })
+                .collect(),
+            width: self.width,
+        }
+    }
+
+    /// The format for the file `out`: `--format`, else its extension, else PNG.
+    pub fn format_for(&self, out: &std::path::Path) -> ImageFormat {
+        self.format
+            .unwrap_or_else(|| match out.extension().and_then(|e| e.to_str()) {
+                Some(e) if e.eq_ignore_ascii_case("svg") => ImageFormat::Svg,
+                _ => ImageFormat::Png,
+            })
+    }
 }
 
 /// `polydem analyze …`
@@ -400,6 +593,18 @@ impl Analysis {
         }
     }
 
+    /// The `--plot` file, if given.
+    pub fn plot(&self) -> Option<&PathBuf> {
+        match self {
+            Analysis::GutenbergRichter(a) => a.select.plot.as_ref(),
+            Analysis::Omori(a) => a.select.plot.as_ref(),
+            Analysis::FailureProbability(a) => a.select.plot.as_ref(),
+            Analysis::CriticalState(a) => a.select.plot.as_ref(),
+            Analysis::MohrCoulomb(a) => a.select.plot.as_ref(),
+            Analysis::Relaxation(a) => a.select.plot.as_ref(),
+        }
+    }
+
     /// The name recorded in `fits.analysis`.
     pub fn name(&self) -> &'static str {
         match self {
@@ -426,6 +631,10 @@ pub struct SelectArgs {
     /// Output format.
     #[arg(long, value_enum, default_value_t = QueryFormat::Table)]
     pub format: QueryFormat,
+    /// Also draw the analysis's chart to this PNG or SVG file (gutenberg-richter, omori,
+    /// relaxation).
+    #[arg(long, value_name = "FILE")]
+    pub plot: Option<PathBuf>,
 }
 
 /// `polydem analyze gutenberg-richter`
@@ -478,6 +687,9 @@ pub struct PackingSelectArgs {
     /// Output format.
     #[arg(long, value_enum, default_value_t = QueryFormat::Table)]
     pub format: QueryFormat,
+    /// Also draw the analysis's chart to this PNG or SVG file (critical-state, relaxation).
+    #[arg(long, value_name = "FILE")]
+    pub plot: Option<PathBuf>,
 }
 
 /// `polydem analyze critical-state`
@@ -535,6 +747,9 @@ pub struct RelaxationSelectArgs {
     /// Output format.
     #[arg(long, value_enum, default_value_t = QueryFormat::Table)]
     pub format: QueryFormat,
+    /// Also draw the analysis's chart to this PNG or SVG file (critical-state, relaxation).
+    #[arg(long, value_name = "FILE")]
+    pub plot: Option<PathBuf>,
 }
 
 /// Integrator names of job files, for `polydem accuracy`.

@@ -11,11 +11,14 @@ pub mod event;
 pub mod experiment;
 pub mod job;
 pub mod observer;
+pub mod plot;
 pub mod quantity;
+pub mod render;
 pub mod run_state;
 pub mod scheduler;
 pub mod store;
 pub mod table;
+pub mod vtk;
 pub mod worker;
 
 /// Log to stderr with `RUST_LOG` filtering (default: info). A worker logs compact lines (no time,

@@ -5,11 +5,14 @@ pub mod analyze;
 pub mod bench;
 pub mod cancel;
 pub mod export;
+pub mod export_vtk;
 pub mod forget;
 pub mod inspect;
 pub mod jobs;
 pub mod output;
+pub mod plot;
 pub mod query;
+pub mod render;
 pub mod run;
 pub mod shear;
 pub mod status;
@@ -35,5 +38,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Forget(args) => forget::run(&args),
         Command::Export(args) => export::run(&args),
         Command::Accuracy(args) => accuracy::run(&args),
+        Command::Render(args) => render::run(&args),
+        Command::Plot(args) => plot::run(&args),
     }
 }
