@@ -40,7 +40,7 @@ fn bench_threads_list_gives_a_row_per_count_with_the_speedup() {
         .args([
             "bench",
             "--only",
-            "discs",
+            "discs-4096",
             "--steps",
             "20",
             "--json",
