@@ -375,30 +375,74 @@ pub enum PlotAxis {
 /// `polydem plot`
 #[derive(Debug, clap::Args)]
 pub struct PlotArgs {
-    /// The sampled quantity on the y axis: a column of `samples`, e.g. `sin_phi`, `void_ratio`,
-    /// `coordination`, `kinetic_energy`, `sliding_fraction`.
-    pub quantity: String,
+    /// What to plot.
+    #[command(subcommand)]
+    pub what: PlotWhat,
+}
+
+/// The plots of `polydem plot`.
+#[derive(Debug, Subcommand)]
+pub enum PlotWhat {
+    /// A sampled quantity against strain, step or time, one line per run with its swept values
+    /// in the legend.
+    Series(PlotSeriesArgs),
+    /// A layer profile recorded at the job's `snapshots` (`profiles`: rotation_mean,
+    /// rotation_abs_mean, velocity_x, …) against height, one line per run.
+    Profile(PlotSnapshotArgs),
+    /// A distribution recorded at the job's `snapshots` (`distributions`): the polar ones
+    /// (normal_polar, branch_polar, orientation_polar) as closed curves ρ(θ), the others
+    /// (rotation_pdf) as densities against their variable.
+    Distribution(PlotSnapshotArgs),
+}
+
+/// Which runs a plot shows and where it goes.
+#[derive(Debug, clap::Args)]
+pub struct PlotRuns {
     /// Database.
     #[arg(long, env = "POLYDEM_DB", default_value = DEFAULT_DB)]
     pub db: PathBuf,
-    /// The x axis.
-    #[arg(long, value_enum, default_value_t = PlotAxis::Strain)]
-    pub x: PlotAxis,
     /// Runs of the job with this name.
     #[arg(long, conflicts_with = "runs")]
     pub job: Option<String>,
     /// These runs, e.g. `--runs 1,2,5`.
     #[arg(long, value_delimiter = ',')]
     pub runs: Vec<i64>,
-    /// Logarithmic y axis (e.g. for kinetic_energy).
-    #[arg(long)]
-    pub log_y: bool,
     /// Output file, PNG or SVG by its extension.
     #[arg(long, value_name = "FILE")]
     pub out: PathBuf,
     /// Image size in pixels, WIDTHxHEIGHT.
     #[arg(long, default_value = "900x560")]
     pub size: String,
+}
+
+/// `polydem plot series`
+#[derive(Debug, clap::Args)]
+pub struct PlotSeriesArgs {
+    /// The sampled quantity on the y axis: a column of `samples`, e.g. `sin_phi`, `void_ratio`,
+    /// `coordination`, `kinetic_energy`, `sliding_fraction`.
+    pub quantity: String,
+    /// Runs and output.
+    #[command(flatten)]
+    pub select: PlotRuns,
+    /// The x axis.
+    #[arg(long, value_enum, default_value_t = PlotAxis::Strain)]
+    pub x: PlotAxis,
+    /// Logarithmic y axis (e.g. for kinetic_energy).
+    #[arg(long)]
+    pub log_y: bool,
+}
+
+/// `polydem plot profile|distribution`
+#[derive(Debug, clap::Args)]
+pub struct PlotSnapshotArgs {
+    /// The recorded name, e.g. `rotation_mean` or `normal_polar`.
+    pub name: String,
+    /// Runs and output.
+    #[command(flatten)]
+    pub select: PlotRuns,
+    /// The snapshot nearest this strain (default: each run's last).
+    #[arg(long)]
+    pub strain: Option<f64>,
 }
 
 /// Image file format.

@@ -32,6 +32,8 @@ pub struct Chart {
     pub log_x: bool,
     /// Logarithmic y axis.
     pub log_y: bool,
+    /// The same scale on both axes, centred on the origin (polar curves).
+    pub equal_axes: bool,
     /// Data sets.
     pub series: Vec<Series>,
 }
@@ -84,6 +86,14 @@ impl Chart {
             .ok_or_else(|| PlotError::Empty(format!("no finite {} values", self.x_label)))?;
         let yr = range(points().map(|p| p.1), self.log_y)
             .ok_or_else(|| PlotError::Empty(format!("no finite {} values", self.y_label)))?;
+        let (xr, yr) = if self.equal_axes {
+            let m = [xr.start, xr.end, yr.start, yr.end]
+                .iter()
+                .fold(0.0f64, |a, v| a.max(v.abs()));
+            (-m..m, -m..m)
+        } else {
+            (xr, yr)
+        };
         let mut text = String::new();
         match (self.log_x, self.log_y) {
             (false, false) => self.draw(&mut text, size, xr, yr)?,

@@ -349,6 +349,7 @@ fn a_plot_of_a_sweep_has_one_series_per_run() {
     let mut c = polydem();
     c.args([
         "plot",
+        "series",
         "coordination",
         "--x",
         "step",
@@ -383,6 +384,7 @@ fn a_plot_of_a_sweep_has_one_series_per_run() {
     let mut c = polydem();
     c.args([
         "plot",
+        "series",
         "coordination",
         "--runs",
         "1,2",
@@ -401,7 +403,7 @@ fn a_plot_of_a_sweep_has_one_series_per_run() {
     assert_eq!((reader.info().width, reader.info().height), (640, 400));
 
     let mut c = polydem();
-    c.args(["plot", "no_such_column", "--runs", "1", "--db"])
+    c.args(["plot", "series", "no_such_column", "--runs", "1", "--db"])
         .arg(&db)
         .arg("--out")
         .arg(&png);

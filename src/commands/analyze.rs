@@ -261,6 +261,7 @@ fn gutenberg_richter_chart(events: &Events, bins_per_decade: usize) -> crate::pl
         y_label: "probability density (1/J)".into(),
         log_x: true,
         log_y: true,
+        equal_axes: false,
         series,
     }
 }
@@ -323,6 +324,7 @@ fn omori_chart(events: &Events, time_scale: f64) -> crate::plot::Chart {
         y_label: "n(t)".into(),
         log_x: true,
         log_y: true,
+        equal_axes: false,
         series,
     }
 }

@@ -1,90 +1,249 @@
-//! `polydem plot QUANTITY --out FILE`: a sampled quantity of a selection of runs against strain,
-//! step or time, one line per run labelled by its swept values; and the file writing that the
+//! `polydem plot series|profile|distribution … --out FILE`: a sampled quantity against strain,
+//! step or time, a layer profile against height, or a (polar) distribution, for a selection of
+//! runs, one curve per run labelled by its swept values; and the file writing that the
 //! analyses' `--plot` shares.
 
-use crate::cli::PlotArgs;
+use crate::cli::{PlotArgs, PlotAxis, PlotRuns, PlotSeriesArgs, PlotSnapshotArgs, PlotWhat};
 use crate::plot::{Chart, Series};
 use crate::quantity::Quantity;
+use crate::store::{RunRow, Store};
 use anyhow::{bail, Context};
+use serde_json::Value;
 use std::path::Path;
 
 /// Plot as the arguments say.
 pub fn run(args: &PlotArgs) -> anyhow::Result<()> {
-    let quantity = parse_quantity(&args.quantity)?;
-    let size = parse_size(&args.size)?;
+    let select = match &args.what {
+        PlotWhat::Series(a) => &a.select,
+        PlotWhat::Profile(a) | PlotWhat::Distribution(a) => &a.select,
+    };
+    let size = parse_size(&select.size)?;
+    if let PlotWhat::Series(a) = &args.what {
+        parse_quantity(&a.quantity)?;
+    }
     let runtime = tokio::runtime::Builder::new_current_thread()
         .enable_all()
         .build()
         .context("starting the async runtime")?;
     let chart = runtime.block_on(async {
-        let store = super::status::open(&args.db).await?;
+        let store = super::status::open(&select.db).await?;
         let result = async {
-            let runs = if let Some(job) = &args.job {
-                let runs = store.runs_of_job_named(job).await?;
-                if runs.is_empty() {
-                    bail!("no runs of a job named {job:?} (polydem jobs lists the jobs)");
-                }
-                runs
-            } else if !args.runs.is_empty() {
-                store.runs_by_id(&args.runs).await?
-            } else {
-                bail!("say which runs to plot: --job NAME or --runs 1,2,…");
-            };
-            let mut series = Vec::new();
-            for r in &runs {
-                let samples = store.samples(r.id).await?;
-                let points: Vec<(f64, f64)> = samples
-                    .iter()
-                    .filter_map(|s| {
-                        let x = match args.x {
-                            crate::cli::PlotAxis::Step => Some(s.step as f64),
-                            crate::cli::PlotAxis::Strain => s.get(Quantity::Strain),
-                            crate::cli::PlotAxis::Time => s.get(Quantity::Time),
-                        }?;
-                        Some((x, s.get(quantity)?))
-                    })
-                    .collect();
-                if points.is_empty() {
-                    continue;
-                }
-                let swept = super::status::swept(&r.run_key);
-                series.push(Series {
-                    label: format!("run {} {}", r.id, if swept == "-" { "" } else { &swept }),
-                    points,
-                    markers: false,
-                    dashed: false,
-                });
+            let runs = selected_runs(&store, select).await?;
+            match &args.what {
+                PlotWhat::Series(a) => series_chart(&store, &runs, a).await,
+                PlotWhat::Profile(a) => snapshot_chart(&store, &runs, a, false).await,
+                PlotWhat::Distribution(a) => snapshot_chart(&store, &runs, a, true).await,
             }
-            if series.is_empty() {
-                bail!(
-                    "none of the selected runs has samples with both {} and {:?}",
-                    quantity.column(),
-                    args.x
-                );
-            }
-            Ok(Chart {
-                title: format!("{} against {}", quantity.column(), axis_label(args.x)),
-                x_label: axis_label(args.x).to_string(),
-                y_label: quantity.column().to_string(),
-                log_x: false,
-                log_y: args.log_y,
-                series,
-            })
         }
         .await;
         store.close().await;
         result
     })?;
-    write_chart(&chart, size, &args.out)?;
-    println!("{}", args.out.display());
+    write_chart(&chart, size, &select.out)?;
+    println!("{}", select.out.display());
     Ok(())
 }
 
-fn axis_label(x: crate::cli::PlotAxis) -> &'static str {
+async fn selected_runs(store: &Store, select: &PlotRuns) -> anyhow::Result<Vec<RunRow>> {
+    if let Some(job) = &select.job {
+        let runs = store.runs_of_job_named(job).await?;
+        if runs.is_empty() {
+            bail!("no runs of a job named {job:?} (polydem jobs lists the jobs)");
+        }
+        Ok(runs)
+    } else if !select.runs.is_empty() {
+        Ok(store.runs_by_id(&select.runs).await?)
+    } else {
+        bail!("say which runs to plot: --job NAME or --runs 1,2,…");
+    }
+}
+
+fn run_label(r: &RunRow) -> String {
+    let swept = super::status::swept(&r.run_key);
+    if swept == "-" {
+        format!("run {}", r.id)
+    } else {
+        format!("run {} {swept}", r.id)
+    }
+}
+
+async fn series_chart(store: &Store, runs: &[RunRow], a: &PlotSeriesArgs) -> anyhow::Result<Chart> {
+    let quantity = parse_quantity(&a.quantity)?;
+    let mut series = Vec::new();
+    for r in runs {
+        let samples = store.samples(r.id).await?;
+        let points: Vec<(f64, f64)> = samples
+            .iter()
+            .filter_map(|s| {
+                let x = match a.x {
+                    PlotAxis::Step => Some(s.step as f64),
+                    PlotAxis::Strain => s.get(Quantity::Strain),
+                    PlotAxis::Time => s.get(Quantity::Time),
+                }?;
+                Some((x, s.get(quantity)?))
+            })
+            .collect();
+        if !points.is_empty() {
+            series.push(Series {
+                label: run_label(r),
+                points,
+                markers: false,
+                dashed: false,
+            });
+        }
+    }
+    if series.is_empty() {
+        bail!(
+            "none of the selected runs has samples with both {} and {:?}",
+            quantity.column(),
+            a.x
+        );
+    }
+    Ok(Chart {
+        title: format!("{} against {}", quantity.column(), axis_label(a.x)),
+        x_label: axis_label(a.x).to_string(),
+        y_label: quantity.column().to_string(),
+        log_x: false,
+        log_y: a.log_y,
+        equal_axes: false,
+        series,
+    })
+}
+
+/// One snapshot table's rows of a run: (step, strain, bin rows as (a, b, value)).
+type Snapshot = (i64, Option<f64>, Vec<(f64, f64, f64)>);
+
+/// A run's snapshots of `name` in `table`, by step.
+async fn snapshots(
+    store: &Store,
+    run: i64,
+    table: &str,
+    name: &str,
+) -> anyhow::Result<Vec<Snapshot>> {
+    let (a, b) = if table == "profiles" {
+        ("position", "position")
+    } else {
+        ("lo", "hi")
+    };
+    let quoted = name.replace('\'', "''");
+    let sql = format!(
+        "SELECT step, strain, {a}, {b}, value FROM {table} \
+         WHERE run_id = {run} AND name = '{quoted}' AND value IS NOT NULL ORDER BY step, bin"
+    );
+    let (_, rows) = store.query(&sql).await?;
+    let mut out: Vec<Snapshot> = Vec::new();
+    for row in rows {
+        let f = |k: usize| row.get(k).and_then(Value::as_f64);
+        let step = row.first().and_then(Value::as_i64).unwrap_or_default();
+        let (Some(lo), Some(hi), Some(v)) = (f(2), f(3), f(4)) else {
+            continue;
+        };
+        match out.last_mut() {
+            Some(last) if last.0 == step => last.2.push((lo, hi, v)),
+            _ => out.push((step, f(1), vec![(lo, hi, v)])),
+        }
+    }
+    Ok(out)
+}
+
+async fn snapshot_chart(
+    store: &Store,
+    runs: &[RunRow],
+    a: &PlotSnapshotArgs,
+    distribution: bool,
+) -> anyhow::Result<Chart> {
+    let table = if distribution {
+        "distributions"
+    } else {
+        "profiles"
+    };
+    let polar = distribution && a.name.ends_with("_polar");
+    let mut series = Vec::new();
+    for r in runs {
+        let snaps = snapshots(store, r.id, table, &a.name).await?;
+        let chosen = match a.strain {
+            None => snaps.last(),
+            Some(g) => snaps.iter().filter(|s| s.1.is_some()).min_by(|x, y| {
+                let d = |s: &Snapshot| (s.1.unwrap_or(f64::NAN) - g).abs();
+                d(x).total_cmp(&d(y))
+            }),
+        };
+        let Some((step, strain, bins)) = chosen else {
+            continue;
+        };
+        let points: Vec<(f64, f64)> = if polar {
+            polar_curve(bins)
+        } else if distribution {
+            bins.iter()
+                .map(|&(lo, hi, v)| (0.5 * (lo + hi), v))
+                .collect()
+        } else {
+            bins.iter().map(|&(y, _, v)| (v, y)).collect()
+        };
+        let at = strain.map_or(format!("step {step}"), |g| format!("strain {g:.3}"));
+        series.push(Series {
+            label: format!("{} at {at}", run_label(r)),
+            points,
+            markers: false,
+            dashed: false,
+        });
+    }
+    if series.is_empty() {
+        bail!(
+            "none of the selected runs recorded {table} {:?}: they are taken at the job's \
+             scene.snapshots strains (shear_cell, biaxial)",
+            a.name
+        );
+    }
+    let (x_label, y_label) = if polar {
+        (
+            "ρ(θ) cos θ (1/°)".to_string(),
+            "ρ(θ) sin θ (1/°)".to_string(),
+        )
+    } else if distribution {
+        (
+            format!("{} variable (rad or °)", a.name),
+            "probability density".to_string(),
+        )
+    } else {
+        (a.name.clone(), "height y (m)".to_string())
+    };
+    Ok(Chart {
+        title: format!("{} ({table})", a.name),
+        x_label,
+        y_label,
+        log_x: false,
+        log_y: false,
+        equal_axes: polar,
+        series,
+    })
+}
+
+/// The closed curve (ρ cos θ, ρ sin θ) of a polar density over bins of direction `[lo, hi)` in
+/// degrees, taken at the bin centres and mirrored through the origin (a direction and its
+/// opposite are the same axis, so bins over [0°, 180°) give the whole curve).
+fn polar_curve(bins: &[(f64, f64, f64)]) -> Vec<(f64, f64)> {
+    let mirrored = bins.iter().map(|&(lo, hi, v)| (lo + 180.0, hi + 180.0, v));
+    let mut p: Vec<(f64, f64)> = bins
+        .iter()
+        .copied()
+        .chain(mirrored)
+        .map(|(lo, hi, v)| {
+            let t = (0.5 * (lo + hi)).to_radians();
+            (v * t.cos(), v * t.sin())
+        })
+        .collect();
+    if let Some(&first) = p.first() {
+        p.push(first);
+    }
+    p
+}
+
+fn axis_label(x: PlotAxis) -> &'static str {
     match x {
-        crate::cli::PlotAxis::Strain => "strain",
-        crate::cli::PlotAxis::Step => "step",
-        crate::cli::PlotAxis::Time => "time (s)",
+        PlotAxis::Strain => "strain",
+        PlotAxis::Step => "step",
+        PlotAxis::Time => "time (s)",
     }
 }
 
@@ -131,4 +290,44 @@ pub(crate) fn write_chart(chart: &Chart, size: (u32, u32), path: &Path) -> anyho
     std::fs::write(&tmp, &bytes).with_context(|| format!("writing {}", tmp.display()))?;
     std::fs::rename(&tmp, path).with_context(|| format!("writing {}", path.display()))?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::polar_curve;
+
+    #[test]
+    fn a_uniform_polar_density_is_a_closed_circle_of_its_value() {
+        let bins: Vec<(f64, f64, f64)> = (0..18)
+            .map(|k| (10.0 * k as f64, 10.0 * (k + 1) as f64, 1.0 / 180.0))
+            .collect();
+        let p = polar_curve(&bins);
+        assert_eq!(p.len(), 37);
+        assert_eq!(p.first(), p.last());
+        for (x, y) in &p {
+            assert!(((x * x + y * y).sqrt() - 1.0 / 180.0).abs() < 1e-15);
+        }
+        // The mirrored half points the other way.
+        assert!((p[0].0 + p[18].0).abs() < 1e-15 && (p[0].1 + p[18].1).abs() < 1e-15);
+    }
+
+    #[test]
+    fn an_anisotropic_density_is_longest_along_its_peak() {
+        let bins: Vec<(f64, f64, f64)> = (0..18)
+            .map(|k| {
+                let c = (10.0 * k as f64 + 5.0).to_radians();
+                (
+                    10.0 * k as f64,
+                    10.0 * (k + 1) as f64,
+                    1.0 + 0.5 * (2.0 * c).cos(),
+                )
+            })
+            .collect();
+        let p = polar_curve(&bins);
+        let far = p
+            .iter()
+            .max_by(|a, b| (a.0.hypot(a.1)).total_cmp(&b.0.hypot(b.1)))
+            .expect("points");
+        assert!(far.0.abs() > 5.0 * far.1.abs(), "peak along x: {far:?}");
+    }
 }

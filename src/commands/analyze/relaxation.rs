@@ -445,6 +445,7 @@ pub(super) fn chart(runs: &[RelaxationRun], window: relaxation::FitWindow) -> cr
         y_label: "t_R / t_c".into(),
         log_x: true,
         log_y: false,
+        equal_axes: false,
         series,
     }
 }
