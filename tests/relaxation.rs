@@ -100,6 +100,23 @@ fn the_time_step_study_runs_fits_and_survives_a_crash() {
     assert!((n[0] - n[1]).abs() <= 1, "{n:?}");
 
     let fits = analyze(&db, &[]);
+    // The chart of the same analysis: t_R against Δt per spring, one legend entry each.
+    let chart = dir.path().join("relaxation.svg");
+    analyze(&db, &["--plot", chart.to_str().expect("utf-8 path")]);
+    let svg = std::fs::read_to_string(&chart).expect("the chart is written");
+    let doc = roxmltree::Document::parse(&svg).expect("the chart is valid SVG");
+    let legend: Vec<String> = doc
+        .descendants()
+        .filter(|n| n.has_tag_name("text"))
+        .filter_map(|n| n.text().map(|t| t.trim().to_string()))
+        .collect();
+    for spring in ["cundall:", "geometric:"] {
+        assert_eq!(
+            legend.iter().filter(|t| t.starts_with(spring)).count(),
+            1,
+            "{spring} {legend:?}"
+        );
+    }
     // The geometric spring gives the Δt → 0 limit t_R = m/(m_r ν_t) at both steps; the Cundall
     // spring is ~100 Δt/t_c too fast (its increment adds a damping k_t Δt/2).
     for dt in [0.03, 0.003] {
