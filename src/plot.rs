@@ -19,6 +19,20 @@ pub struct Series {
     pub dashed: bool,
 }
 
+/// Which corner of the plot the legend takes: the one the data leave free.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Legend {
+    /// Upper right (decaying distributions).
+    #[default]
+    UpperRight,
+    /// Upper left.
+    UpperLeft,
+    /// Lower right (curves that rise and level off).
+    LowerRight,
+    /// Lower left.
+    LowerLeft,
+}
+
 /// A chart: axes with labels (units included), series, and a title.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Chart {
@@ -34,6 +48,8 @@ pub struct Chart {
     pub log_y: bool,
     /// The same scale on both axes, centred on the origin (polar curves).
     pub equal_axes: bool,
+    /// Where the legend goes.
+    pub legend: Legend,
     /// Data sets.
     pub series: Vec<Series>,
 }
@@ -167,7 +183,12 @@ impl Chart {
                 .background_style(WHITE.mix(0.85))
                 .border_style(BLACK)
                 .label_font(("sans-serif", 13))
-                .position(SeriesLabelPosition::UpperRight)
+                .position(match self.legend {
+                    Legend::UpperRight => SeriesLabelPosition::UpperRight,
+                    Legend::UpperLeft => SeriesLabelPosition::UpperLeft,
+                    Legend::LowerRight => SeriesLabelPosition::LowerRight,
+                    Legend::LowerLeft => SeriesLabelPosition::LowerLeft,
+                })
                 .draw()
                 .map_err(draw_err)?;
         }

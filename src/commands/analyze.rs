@@ -262,6 +262,7 @@ fn gutenberg_richter_chart(events: &Events, bins_per_decade: usize) -> crate::pl
         log_x: true,
         log_y: true,
         equal_axes: false,
+        legend: crate::plot::Legend::UpperRight,
         series,
     }
 }
@@ -325,6 +326,7 @@ fn omori_chart(events: &Events, time_scale: f64) -> crate::plot::Chart {
         log_x: true,
         log_y: true,
         equal_axes: false,
+        legend: crate::plot::Legend::UpperRight,
         series,
     }
 }

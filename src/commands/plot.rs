@@ -106,6 +106,7 @@ async fn series_chart(store: &Store, runs: &[RunRow], a: &PlotSeriesArgs) -> any
         log_x: false,
         log_y: a.log_y,
         equal_axes: false,
+        legend: crate::plot::Legend::LowerRight,
         series,
     })
 }
@@ -215,6 +216,7 @@ async fn snapshot_chart(
         log_x: false,
         log_y: false,
         equal_axes: polar,
+        legend: crate::plot::Legend::UpperRight,
         series,
     })
 }

@@ -431,9 +431,21 @@ pub(super) fn chart(runs: &[RelaxationRun], window: relaxation::FitWindow) -> cr
             }
         })
         .collect();
-    for (group, (limit, lo, hi)) in limits {
+    // Models that share a limit (e.g. differing only in k_n, which scales out) share its line.
+    let mut lines: Vec<(f64, f64, f64, usize)> = Vec::new();
+    for (limit, lo, hi) in limits.into_values() {
+        match lines.iter_mut().find(|l| (l.0 / limit - 1.0).abs() < 1e-9) {
+            Some(l) => {
+                l.1 = l.1.min(lo);
+                l.2 = l.2.max(hi);
+                l.3 += 1;
+            }
+            None => lines.push((limit, lo, hi, 1)),
+        }
+    }
+    for (limit, lo, hi, models) in lines {
         series.push(crate::plot::Series {
-            label: format!("limit Δt → 0: {group}"),
+            label: format!("limit Δt → 0: t_R = {limit:.2} t_c ({models} models)"),
             points: vec![(lo, limit), (hi, limit)],
             markers: false,
             dashed: true,
@@ -446,6 +458,7 @@ pub(super) fn chart(runs: &[RelaxationRun], window: relaxation::FitWindow) -> cr
         log_x: true,
         log_y: false,
         equal_axes: false,
+        legend: crate::plot::Legend::LowerLeft,
         series,
     }
 }
