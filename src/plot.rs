@@ -94,6 +94,20 @@ fn range(values: impl Iterator<Item = f64>, log: bool) -> Option<Range<f64>> {
     })
 }
 
+/// A tick label: plain digits for moderate values, `2e-5` style for the others, never the
+/// rounding noise of a log axis' tick positions (9.999999999999999e-6).
+fn tick(v: &f64) -> String {
+    let v = *v;
+    if v == 0.0 {
+        "0".into()
+    } else if (1e-2..1e5).contains(&v.abs()) {
+        let t = format!("{v:.3}");
+        t.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        format!("{v:.0e}")
+    }
+}
+
 impl Chart {
     /// The chart as SVG text, `size` = (width, height) in pixels.
     pub fn to_svg(&self, size: (u32, u32)) -> Result<String, PlotError> {
@@ -138,6 +152,8 @@ impl Chart {
             .map_err(draw_err)?;
         chart
             .configure_mesh()
+            .x_label_formatter(&tick)
+            .y_label_formatter(&tick)
             .x_desc(&self.x_label)
             .y_desc(&self.y_label)
             .label_style(("sans-serif", 14))
@@ -200,6 +216,14 @@ impl Chart {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn tick_labels_hide_the_rounding_of_log_positions() {
+        assert_eq!(tick(&9.999999999999999e-6), "1e-5");
+        assert_eq!(tick(&0.001), "1e-3");
+        assert_eq!(tick(&20.0), "20");
+        assert_eq!(tick(&0.25), "0.25");
+    }
 
     #[test]
     fn a_log_range_keeps_only_positive_values_and_pads_by_a_factor() {

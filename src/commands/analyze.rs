@@ -267,8 +267,8 @@ fn gutenberg_richter_chart(events: &Events, bins_per_decade: usize) -> crate::pl
     }
 }
 
-/// The distribution n(t) of aftershock waiting times per run (and pooled) on log–log axes, with
-/// the fitted n(t) = c/(1+t)^p where it converges (Fig. 5.9).
+/// The distribution n(t) of aftershock waiting times per run (and pooled) on log–log axes, the
+/// fitted exponent p of n(t) = c/(1+t)^p (Fig. 5.9) in each legend entry.
 fn omori_chart(events: &Events, time_scale: f64) -> crate::plot::Chart {
     let mut groups: Vec<(String, Vec<f64>)> = Vec::new();
     for (run, e) in &events.by_run {
@@ -295,28 +295,10 @@ fn omori_chart(events: &Events, time_scale: f64) -> crate::plot::Chart {
             markers: true,
             dashed: false,
         });
-        if let Ok(f) = omori::fit_waiting_times(&waits, None) {
-            let (lo, hi) = bins
-                .iter()
-                .filter(|b| b.count > 0)
-                .fold((f64::INFINITY, 0.0f64), |(a, b), x| {
-                    (a.min(x.centre), b.max(x.centre))
-                });
-            if lo < hi {
-                let n = |t: f64| f.c / (1.0 + t).powf(f.p);
-                let pts = (0..=40)
-                    .map(|k| {
-                        let t = lo * (hi / lo).powf(k as f64 / 40.0);
-                        (t, n(t))
-                    })
-                    .collect();
-                series.push(crate::plot::Series {
-                    label: format!("{label}: p = {:.2} ± {:.2}", f.p, f.p_se),
-                    points: pts,
-                    markers: false,
-                    dashed: true,
-                });
-            }
+        // The fit's p goes in the legend; its curve is not drawn, because c belongs to the
+        // fit's own normalisation, not to this density.
+        if let (Ok(f), Some(last)) = (omori::fit_waiting_times(&waits, None), series.last_mut()) {
+            last.label = format!("{} p = {:.2} ± {:.2}", last.label, f.p, f.p_se);
         }
     }
     crate::plot::Chart {
