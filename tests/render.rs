@@ -16,9 +16,8 @@ use polydem_engine::World;
 
 const R: Real = 0.01;
 
-/// Three discs in a row along x, at rest, touching with overlaps 0.1 R and 0.3 R (so the
-/// elastic forces are in the ratio 1 : 3), turned by +0.2, 0 and −0.2 rad.
-fn row_of_discs() -> World {
+/// A scene builder for frictionless, undamped discs (k_n = 1000 N/m, Δt = 10 µs).
+fn frictionless_builder() -> SceneBuilder {
     let material = MaterialSpec {
         kn: 1000.0,
         kt_over_kn: 0.0,
@@ -31,7 +30,13 @@ fn row_of_discs() -> World {
         density: 1000.0,
         thickness: 0.01,
     };
-    let mut b = SceneBuilder::new(material, TimeStep::Seconds(1e-5));
+    SceneBuilder::new(material, TimeStep::Seconds(1e-5))
+}
+
+/// Three discs in a row along x, at rest, touching with overlaps 0.1 R and 0.3 R (so the
+/// elastic forces are in the ratio 1 : 3), turned by +0.2, 0 and −0.2 rad.
+fn row_of_discs() -> World {
+    let mut b = frictionless_builder();
     for (x, angle) in [(0.0, 0.2), (1.9 * R, 0.0), (1.9 * R + 1.7 * R, -0.2)] {
         let mut p = ParticleSpec::new(
             ParticleShape::Disc(Disc::new(R).expect("disc")),
@@ -145,21 +150,7 @@ fn a_png_has_the_requested_size_and_shows_the_packing() {
 
 #[test]
 fn a_particle_across_the_periodic_seam_is_drawn_on_both_sides() {
-    let mut b = SceneBuilder::new(
-        MaterialSpec {
-            kn: 1000.0,
-            kt_over_kn: 0.0,
-            mu: 0.0,
-            damping: DampingSpec::Viscosity {
-                nu_n: 0.0,
-                nu_t: 0.0,
-            },
-            nu_b: 0.0,
-            density: 1000.0,
-            thickness: 0.01,
-        },
-        TimeStep::Seconds(1e-5),
-    );
+    let mut b = frictionless_builder();
     let l = 10.0 * R;
     b.periodic = Periodic {
         lx: Some(l),
