@@ -487,20 +487,27 @@ pub struct RenderArgs {
     #[arg(required_unless_present = "checkpoint")]
     pub run: Option<i64>,
     /// Draw this checkpoint file instead of a run of the database.
-    #[arg(long, value_name = "FILE", conflicts_with_all = ["run", "all", "step", "strain"])]
+    #[arg(long, value_name = "FILE", conflicts_with_all = ["run", "all", "step", "strain", "animate"])]
     pub checkpoint: Option<PathBuf>,
     /// Database.
     #[arg(long, env = "POLYDEM_DB", default_value = DEFAULT_DB)]
     pub db: PathBuf,
     /// The kept state at this step (default: the newest).
-    #[arg(long, conflicts_with_all = ["strain", "all"])]
+    #[arg(long, conflicts_with_all = ["strain", "all", "animate"])]
     pub step: Option<u64>,
     /// The kept state whose strain is nearest to this.
-    #[arg(long, conflicts_with = "all")]
+    #[arg(long, conflicts_with_all = ["all", "animate"])]
     pub strain: Option<f64>,
     /// Every kept state, oldest first, as numbered frames in the folder `--out`.
     #[arg(long)]
     pub all: bool,
+    /// Every kept state, oldest first, as one animated PNG (APNG, which browsers play) written
+    /// to FILE; the frames share one view and one colour scale.
+    #[arg(long, value_name = "FILE")]
+    pub animate: Option<PathBuf>,
+    /// Frames per second of `--animate`.
+    #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u16).range(1..=100))]
+    pub fps: u16,
     /// Colour the particles by this field.
     #[arg(long = "color", value_enum, default_value_t = ColourBy::Rotation)]
     pub colour: ColourBy,
@@ -675,8 +682,7 @@ pub struct SelectArgs {
     /// Output format.
     #[arg(long, value_enum, default_value_t = QueryFormat::Table)]
     pub format: QueryFormat,
-    /// Also draw the analysis's chart to this PNG or SVG file (gutenberg-richter, omori,
-    /// relaxation).
+    /// Also draw the analysis's chart to this PNG or SVG file (gutenberg-richter, omori).
     #[arg(long, value_name = "FILE")]
     pub plot: Option<PathBuf>,
 }
@@ -731,7 +737,8 @@ pub struct PackingSelectArgs {
     /// Output format.
     #[arg(long, value_enum, default_value_t = QueryFormat::Table)]
     pub format: QueryFormat,
-    /// Also draw the analysis's chart to this PNG or SVG file (critical-state, relaxation).
+    /// Also draw the analysis's chart to this PNG or SVG file (critical-state: e–p′ and q–p′
+    /// side by side).
     #[arg(long, value_name = "FILE")]
     pub plot: Option<PathBuf>,
 }
@@ -791,7 +798,7 @@ pub struct RelaxationSelectArgs {
     /// Output format.
     #[arg(long, value_enum, default_value_t = QueryFormat::Table)]
     pub format: QueryFormat,
-    /// Also draw the analysis's chart to this PNG or SVG file (critical-state, relaxation).
+    /// Also draw the analysis's chart, t_R/t_c against Δt/t_c, to this PNG or SVG file.
     #[arg(long, value_name = "FILE")]
     pub plot: Option<PathBuf>,
 }

@@ -17,6 +17,20 @@ pub struct Series {
     pub markers: bool,
     /// Dashed line, e.g. a fit over the data.
     pub dashed: bool,
+    /// The colour.
+    pub colour: Colour,
+}
+
+/// The colour of a series.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Colour {
+    /// The palette colour of the series' position in the chart.
+    #[default]
+    Auto,
+    /// This palette colour, e.g. a fit's in the colour of the data it was fitted to.
+    Palette(usize),
+    /// Black, for a line through all the data.
+    Black,
 }
 
 /// Which corner of the plot the legend takes: the one the data leave free.
@@ -111,6 +125,10 @@ fn tick(v: &f64) -> String {
 impl Chart {
     /// The chart as SVG text, `size` = (width, height) in pixels.
     pub fn to_svg(&self, size: (u32, u32)) -> Result<String, PlotError> {
+        figure_svg(std::slice::from_ref(self), size)
+    }
+
+    fn draw_on(&self, area: &Area<'_>) -> Result<(), PlotError> {
         let points = || self.series.iter().flat_map(|s| s.points.iter());
         let xr = range(points().map(|p| p.0), self.log_x)
             .ok_or_else(|| PlotError::Empty(format!("no finite {} values", self.x_label)))?;
@@ -124,26 +142,22 @@ impl Chart {
         } else {
             (xr, yr)
         };
-        let mut text = String::new();
         match (self.log_x, self.log_y) {
-            (false, false) => self.draw(&mut text, size, xr, yr)?,
-            (true, false) => self.draw(&mut text, size, xr.log_scale(), yr)?,
-            (false, true) => self.draw(&mut text, size, xr, yr.log_scale())?,
-            (true, true) => self.draw(&mut text, size, xr.log_scale(), yr.log_scale())?,
+            (false, false) => self.draw(area, xr, yr),
+            (true, false) => self.draw(area, xr.log_scale(), yr),
+            (false, true) => self.draw(area, xr, yr.log_scale()),
+            (true, true) => self.draw(area, xr.log_scale(), yr.log_scale()),
         }
-        Ok(text)
     }
 
-    fn draw<X, Y>(&self, out: &mut String, size: (u32, u32), x: X, y: Y) -> Result<(), PlotError>
+    fn draw<X, Y>(&self, root: &Area<'_>, x: X, y: Y) -> Result<(), PlotError>
     where
         X: AsRangedCoord<Value = f64>,
         Y: AsRangedCoord<Value = f64>,
         X::CoordDescType: ValueFormatter<f64>,
         Y::CoordDescType: ValueFormatter<f64>,
     {
-        let root = SVGBackend::with_string(out, size).into_drawing_area();
-        root.fill(&WHITE).map_err(draw_err)?;
-        let mut chart = ChartBuilder::on(&root)
+        let mut chart = ChartBuilder::on(root)
             .caption(&self.title, ("sans-serif", 20))
             .margin(12)
             .x_label_area_size(46)
@@ -168,7 +182,11 @@ impl Chart {
                 && (!self.log_y || p.1 > 0.0)
         };
         for (k, s) in self.series.iter().enumerate() {
-            let colour = Palette99::pick(k).to_rgba();
+            let colour = match s.colour {
+                Colour::Auto => palette(k),
+                Colour::Palette(c) => palette(c),
+                Colour::Black => BLACK.to_rgba(),
+            };
             let pts: Vec<(f64, f64)> = s.points.iter().copied().filter(visible).collect();
             let legend = move |(x, y): (i32, i32)| {
                 PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2))
@@ -178,7 +196,7 @@ impl Chart {
                     .draw_series(pts.iter().map(|&p| Circle::new(p, 3, colour.filled())))
                     .map_err(draw_err)?
                     .label(&s.label)
-                    .legend(legend);
+                    .legend(move |(x, y)| Circle::new((x + 10, y), 3, colour.filled()));
             } else if s.dashed {
                 chart
                     .draw_series(DashedLineSeries::new(pts, 6, 4, colour.stroke_width(2)))
@@ -208,9 +226,54 @@ impl Chart {
                 .draw()
                 .map_err(draw_err)?;
         }
-        root.present().map_err(draw_err)?;
         Ok(())
     }
+}
+
+/// The `k`th colour of a ten-colour palette readable on white (matplotlib's "tab10"), then the
+/// same hues lighter and darker for further series.
+fn palette(k: usize) -> RGBAColor {
+    const TAB10: [(u8, u8, u8); 10] = [
+        (31, 119, 180),
+        (255, 127, 14),
+        (44, 160, 44),
+        (214, 39, 40),
+        (148, 103, 189),
+        (140, 86, 75),
+        (227, 119, 194),
+        (127, 127, 127),
+        (188, 189, 34),
+        (23, 190, 207),
+    ];
+    let (r, g, b) = TAB10[k % 10];
+    let c = RGBColor(r, g, b);
+    match (k / 10) % 3 {
+        0 => c.to_rgba(),
+        1 => RGBColor(r / 2, g / 2, b / 2).to_rgba(),
+        _ => c.mix(0.55),
+    }
+}
+
+/// The drawing area of one panel.
+type Area<'a> = DrawingArea<SVGBackend<'a>, plotters::coord::Shift>;
+
+/// Charts side by side in one figure of `size` = (width, height) pixels, as SVG text: e.g. the
+/// two projections of the critical state line (e–p′ and q–p′).
+pub fn figure_svg(charts: &[Chart], size: (u32, u32)) -> Result<String, PlotError> {
+    if charts.is_empty() {
+        return Err(PlotError::Empty("a figure without charts".into()));
+    }
+    let mut text = String::new();
+    {
+        let root = SVGBackend::with_string(&mut text, size).into_drawing_area();
+        root.fill(&WHITE).map_err(draw_err)?;
+        let panels = root.split_evenly((1, charts.len()));
+        for (chart, panel) in charts.iter().zip(&panels) {
+            chart.draw_on(panel)?;
+        }
+        root.present().map_err(draw_err)?;
+    }
+    Ok(text)
 }
 
 #[cfg(test)]

@@ -133,6 +133,49 @@ impl Quantity {
         Quantity::Phase,
     ];
 
+    /// An axis label: what the quantity is, its symbol, and its unit (2D, so stresses are
+    /// forces per length and volumes are areas).
+    pub fn label(self) -> &'static str {
+        match self {
+            Quantity::Time => "time t (s)",
+            Quantity::Strain => "strain",
+            Quantity::KineticEnergy => "kinetic energy E_k (J)",
+            Quantity::RotationalEnergy => "rotational kinetic energy (J)",
+            Quantity::StoredEnergy => "elastic energy in the contacts (J)",
+            Quantity::Contacts => "contacts N_c",
+            Quantity::SlidingFraction => "sliding contacts n_s",
+            Quantity::ShearForce => "shear force F_s (N)",
+            Quantity::NormalForce => "normal force F_n (N)",
+            Quantity::StressXx => "stress σ_xx (N/m)",
+            Quantity::StressYy => "stress σ_yy (N/m)",
+            Quantity::StressXy => "stress σ_xy (N/m)",
+            Quantity::MeanStress => "mean stress p′ (N/m)",
+            Quantity::DeviatoricStress => "deviatoric stress q (N/m)",
+            Quantity::SinPhi => "sin φ",
+            Quantity::VoidRatio => "void ratio e",
+            Quantity::Coordination => "coordination number Z",
+            Quantity::KineticEnergyPeak => "peak kinetic energy (J)",
+            Quantity::FabricXx => "fabric F_xx",
+            Quantity::FabricYy => "fabric F_yy",
+            Quantity::FabricXy => "fabric F_xy",
+            Quantity::FabricAngle => "fabric direction θ_F (°)",
+            Quantity::InertiaXx => "inertia I_xx (kg m²)",
+            Quantity::InertiaYy => "inertia I_yy (kg m²)",
+            Quantity::InertiaXy => "inertia I_xy (kg m²)",
+            Quantity::InertiaAngle => "long-axis direction θ_I (°)",
+            Quantity::StressAngle => "stress direction θ_σ (°)",
+            Quantity::ViscousMeanStress => "viscous mean stress (N/m)",
+            Quantity::Strain1 => "axial strain ε₁",
+            Quantity::Strain2 => "lateral strain ε₂",
+            Quantity::Sigma1 => "axial stress σ₁ (N/m)",
+            Quantity::Sigma2 => "lateral stress σ₂ (N/m)",
+            Quantity::Volume => "volume V (m²)",
+            Quantity::RotationMean => "mean rotation ⟨Θ⟩ (rad)",
+            Quantity::RotationAbsMean => "mean absolute rotation ⟨|Θ|⟩ (rad)",
+            Quantity::Phase => "phase",
+        }
+    }
+
     /// The column name in `samples`.
     pub fn column(self) -> &'static str {
         match self {

@@ -60,6 +60,112 @@ fn output(db: &Path) -> String {
     .join("\n")
 }
 
+/// The data curves of a plot SVG: polylines with more points than a grid line or a legend
+/// swatch, as lists of points.
+fn curves(svg: &Path) -> Vec<Vec<(f64, f64)>> {
+    let text = std::fs::read_to_string(svg).expect("svg");
+    let doc = roxmltree::Document::parse(&text).expect("the SVG parses");
+    doc.descendants()
+        .filter(|n| n.has_tag_name("polyline"))
+        .map(|n| {
+            n.attribute("points")
+                .unwrap_or("")
+                .split_whitespace()
+                .filter_map(|p| {
+                    let (x, y) = p.split_once(',')?;
+                    Some((x.parse().ok()?, y.parse().ok()?))
+                })
+                .collect::<Vec<(f64, f64)>>()
+        })
+        .filter(|p| p.len() > 2)
+        .collect()
+}
+
+fn legend(svg: &Path) -> Vec<String> {
+    let text = std::fs::read_to_string(svg).expect("svg");
+    let doc = roxmltree::Document::parse(&text).expect("the SVG parses");
+    doc.descendants()
+        .filter(|n| n.has_tag_name("text"))
+        .filter_map(|n| n.text().map(|t| t.trim().to_string()))
+        .filter(|t| t.starts_with("run "))
+        .collect()
+}
+
+/// `polydem plot profile|distribution` on the two runs' snapshots: one curve per run, a layer
+/// profile with a point per layer, a polar distribution closed, `--strain` picking the
+/// snapshot.
+fn snapshot_plots(dir: &Path, db: &Path) {
+    let plot = |what: &str, name: &str, extra: &[&str], out: &Path| {
+        let mut c = polydem();
+        c.args(["plot", what, name, "--job", "biaxial"])
+            .args(extra)
+            .arg("--db")
+            .arg(db)
+            .arg("--out")
+            .arg(out);
+        ok(c);
+    };
+    let profile = dir.join("profile.svg");
+    plot("profile", "rotation_mean", &[], &profile);
+    let lines = curves(&profile);
+    assert_eq!(lines.len(), 2, "one profile per run");
+    assert!(lines.iter().all(|l| l.len() == 3), "3 layers: {lines:?}");
+    let names = legend(&profile);
+    assert_eq!(names.len(), 2, "{names:?}");
+    assert!(
+        names.iter().all(|n| n.contains("at strain 0.012")),
+        "{names:?}"
+    );
+    assert!(
+        names.iter().any(|n| n.contains("strain_rate=20")),
+        "{names:?}"
+    );
+
+    let polar = dir.join("polar.svg");
+    plot(
+        "distribution",
+        "normal_polar",
+        &["--strain", "0.004"],
+        &polar,
+    );
+    let lines = curves(&polar);
+    assert_eq!(lines.len(), 2, "one polar curve per run");
+    let bins = count(
+        db,
+        "SELECT count(DISTINCT bin) FROM distributions WHERE name = 'normal_polar'",
+    ) as usize;
+    for l in &lines {
+        assert_eq!(l.len(), 2 * bins + 1, "both halves and the closing point");
+        assert_eq!(l.first(), l.last(), "a closed curve");
+    }
+    let names = legend(&polar);
+    assert!(
+        names.iter().all(|n| n.contains("at strain 0.004")),
+        "{names:?}"
+    );
+
+    let mut c = polydem();
+    c.args([
+        "plot",
+        "profile",
+        "no_such_profile",
+        "--job",
+        "biaxial",
+        "--db",
+    ])
+    .arg(db)
+    .arg("--out")
+    .arg(dir.join("none.svg"));
+    let out = c.output().expect("polydem runs");
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("recorded profiles \"no_such_profile\""),
+        "{err}"
+    );
+    assert!(!dir.join("none.svg").exists(), "nothing written");
+}
+
 fn prepared(db: &Path) -> Vec<std::path::PathBuf> {
     let dir = polydem::experiment::prepare::store_dir(db);
     let mut v: Vec<_> = std::fs::read_dir(&dir)
@@ -106,6 +212,7 @@ fn a_sweep_shares_one_preparation_and_resumes_identically() {
         0,
         "every distribution integrates to 1"
     );
+    snapshot_plots(dir.path(), &reference);
     let want = output(&reference);
 
     // Killed (SIGKILL of the workers, then of the scheduler) and resumed: identical rows,

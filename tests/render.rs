@@ -239,6 +239,84 @@ fn render_draws_every_kept_frame_of_a_run() {
     );
 }
 
+#[test]
+fn an_animation_has_every_kept_state_as_a_frame_of_one_size() {
+    let (s, db) = run_with_frames();
+    let kept = query(&db, "SELECT count(*) AS n FROM checkpoints");
+    let n: u32 = kept.lines().nth(1).expect("count").parse().expect("n");
+    let file = s.dir.path().join("run.apng");
+    let mut c = polydem();
+    c.args([
+        "render",
+        "1",
+        "--color",
+        "kinetic-energy",
+        "--width",
+        "320",
+        "--fps",
+        "8",
+        "--db",
+    ])
+    .arg(&db)
+    .arg("--animate")
+    .arg(&file);
+    ok(c);
+    let decoder = png::Decoder::new(std::io::BufReader::new(
+        std::fs::File::open(&file).expect("apng"),
+    ));
+    let mut reader = decoder.read_info().expect("the APNG decodes");
+    let control = reader.info().animation_control().expect("an animation");
+    assert_eq!(control.num_frames, n);
+    assert_eq!(control.num_plays, 0, "loops forever");
+    let (w, h) = (reader.info().width, reader.info().height);
+    assert_eq!(w, 320);
+    let mut frames = Vec::new();
+    let mut buf = vec![0; reader.output_buffer_size().expect("size")];
+    for _ in 0..n {
+        let info = reader.next_frame(&mut buf).expect("a frame");
+        assert_eq!((info.width, info.height), (w, h));
+        let fc = reader.info().frame_control().expect("frame control");
+        assert_eq!(
+            (fc.width, fc.height),
+            (w, h),
+            "every frame covers the image"
+        );
+        assert_eq!((fc.delay_num, fc.delay_den), (1, 8));
+        frames.push(buf[..info.buffer_size()].to_vec());
+    }
+    for f in &frames {
+        let colours: std::collections::BTreeSet<&[u8]> = f.chunks(4).collect();
+        assert!(colours.len() > 20, "a frame shows a packing");
+    }
+    assert_ne!(frames.first(), frames.last(), "the packing moves");
+}
+
+#[test]
+fn frames_of_an_animation_share_one_view_and_one_colour_scale() {
+    let w = row_of_discs();
+    let opt = Options {
+        field: Field::KineticEnergy,
+        ..Options::default()
+    };
+    let a = Picture::new(&w, None, &opt).expect("picture");
+    let mut b = a.clone();
+    b.view.min.x -= 0.5;
+    b.view.max.y += 0.25;
+    let mut c = a.clone();
+    c.view.max.x += 0.125;
+    c.range = Some((1e-9, 1.0));
+    let (lo, hi) = a.range.expect("a range");
+    let mut frames = [a.clone(), b, c];
+    render::animation::share_frame(&mut frames);
+    for f in &frames {
+        assert_eq!(f.view.min.x, a.view.min.x - 0.5);
+        assert_eq!(f.view.min.y, a.view.min.y);
+        assert_eq!(f.view.max.x, a.view.max.x + 0.125);
+        assert_eq!(f.view.max.y, a.view.max.y + 0.25);
+        assert_eq!(f.range, Some((lo.min(1e-9), hi.max(1.0))));
+    }
+}
+
 /// A one-run smoke job keeping frames every 1000 steps, run to 3000 steps.
 fn run_with_frames() -> (Scratch, std::path::PathBuf) {
     let s = Scratch::new(3000);

@@ -92,12 +92,12 @@ pub fn run(args: &AnalyzeArgs) -> anyhow::Result<()> {
         let sections = match analysis {
             Analysis::GutenbergRichter(a) => {
                 let events = load(&store, condition).await?;
-                chart = Some(gutenberg_richter_chart(&events, a.bins_per_decade));
+                chart = Some(vec![gutenberg_richter_chart(&events, a.bins_per_decade)]);
                 catalogue_section(gutenberg_richter(&events, a.bins_per_decade))
             }
             Analysis::Omori(a) => {
                 let events = load(&store, condition).await?;
-                chart = Some(omori_chart(&events, a.time_scale));
+                chart = Some(vec![omori_chart(&events, a.time_scale)]);
                 catalogue_section(omori_fits(&events, a.time_scale))
             }
             Analysis::FailureProbability(a) => {
@@ -106,7 +106,11 @@ pub fn run(args: &AnalyzeArgs) -> anyhow::Result<()> {
             }
             Analysis::CriticalState(_) => {
                 let runs = load_packing(&store, condition).await?;
-                critical_state_fits(&runs, &rule)
+                let sections = critical_state_fits(&runs, &rule);
+                if analysis.plot().is_some() {
+                    chart = Some(critical_state_chart(&runs, &sections)?);
+                }
+                sections
             }
             Analysis::MohrCoulomb(_) => {
                 let runs = load_packing(&store, condition).await?;
@@ -118,18 +122,19 @@ pub fn run(args: &AnalyzeArgs) -> anyhow::Result<()> {
                     to: a.to,
                 };
                 let runs = relaxation::load(&store, condition).await?;
-                chart = Some(relaxation::chart(&runs, window));
+                chart = Some(vec![relaxation::chart(&runs, window)]);
                 relaxation::sections(&runs, window, a.tolerance)
             }
         };
         if let Some(path) = analysis.plot() {
             let chart = chart.with_context(|| {
                 format!(
-                    "--plot: analyze {} has no chart yet; gutenberg-richter, omori and relaxation have",
+                    "--plot: analyze {} has no chart yet; gutenberg-richter, omori, critical-state and relaxation have",
                     analysis.name()
                 )
             })?;
-            super::plot::write_chart(&chart, (900, 600), path)?;
+            let width = 900 * chart.len() as u32;
+            super::plot::write_chart(&chart, (width, 600), path)?;
         }
         let name = analysis.name();
         let selection = condition.unwrap_or_default();
@@ -228,7 +233,7 @@ fn gutenberg_richter_chart(events: &Events, bins_per_decade: usize) -> crate::pl
         groups.push(("pooled".into(), all));
     }
     let mut series = Vec::new();
-    for (label, energies) in groups {
+    for (group, (label, energies)) in groups.into_iter().enumerate() {
         let bins = power_law::log_binned(&energies, bins_per_decade);
         let n = energies.len() as f64;
         series.push(crate::plot::Series {
@@ -240,6 +245,7 @@ fn gutenberg_richter_chart(events: &Events, bins_per_decade: usize) -> crate::pl
                 .collect(),
             markers: true,
             dashed: false,
+            colour: crate::plot::Colour::Palette(group),
         });
         if let Ok(f) = power_law::fit(&energies) {
             // Normalised on the tail: p(E) = (n_tail / n) (α − 1)/x_min (E/x_min)^−α.
@@ -252,6 +258,7 @@ fn gutenberg_richter_chart(events: &Events, bins_per_decade: usize) -> crate::pl
                 points: vec![(f.xmin, p(f.xmin)), (emax, p(emax))],
                 markers: false,
                 dashed: true,
+                colour: crate::plot::Colour::Palette(group),
             });
         }
     }
@@ -294,6 +301,7 @@ fn omori_chart(events: &Events, time_scale: f64) -> crate::plot::Chart {
                 .collect(),
             markers: true,
             dashed: false,
+            colour: crate::plot::Colour::Auto,
         });
         // The fit's p goes in the legend; its curve is not drawn, because c belongs to the
         // fit's own normalisation, not to this density.
@@ -1063,7 +1071,7 @@ fn critical_state_fits(runs: &[PackingRun], rule: &SteadyRule) -> Vec<Section> {
     let e_cs: Vec<f64> = csl.iter().filter_map(|s| s.e).collect();
     v["points"] = csl
         .iter()
-        .map(|s| json!({ "run": s.run, "p0": s.p0, "p_cs": s.p, "e_cs": s.e }))
+        .map(|s| json!({ "run": s.run, "p0": s.p0, "p_cs": s.p, "q_cs": s.q, "e_cs": s.e }))
         .collect();
     match p_ref {
         Some(p_ref) => {
@@ -1118,6 +1126,131 @@ fn critical_state_fits(runs: &[PackingRun], rule: &SteadyRule) -> Vec<Section> {
             }],
         },
     ]
+}
+
+/// The critical state line in its two projections (Fig. 3.11–3.12): the steady void ratio e_cs
+/// against p′_cs with the fitted e = e_ref exp(−n p′/p′_ref) (Eq. 3.6), and q_cs against p′_cs
+/// with the line q = M p′ (Eq. 3.7); markers by preparation protocol and friction, stresses in
+/// kN/m.
+fn critical_state_chart(
+    runs: &[PackingRun],
+    sections: &[Section],
+) -> anyhow::Result<Vec<crate::plot::Chart>> {
+    use crate::plot::{Chart, Legend, Series};
+    let pooled = sections
+        .last()
+        .and_then(|s| s.fits.first())
+        .map(|f| &f.result)
+        .context("the critical-state analysis gave no pooled result")?;
+    let kilo = 1e-3;
+    type Points = Vec<(f64, f64)>;
+    let mut groups: BTreeMap<String, (Points, Points)> = BTreeMap::new();
+    for point in pooled["points"].as_array().into_iter().flatten() {
+        let run = point["run"].as_i64();
+        let Some(run) = runs.iter().find(|r| Some(r.id) == run) else {
+            continue;
+        };
+        let mut label = run.protocol.clone().unwrap_or_else(|| "steady runs".into());
+        if let Some(mu) = run.mu {
+            label = format!("{label}, μ = {mu}");
+        }
+        let (Some(p), Some(e)) = (point["p_cs"].as_f64(), point["e_cs"].as_f64()) else {
+            continue;
+        };
+        let group = groups.entry(label).or_default();
+        group.0.push((p * kilo, e));
+        if let Some(q) = point["q_cs"].as_f64() {
+            group.1.push((p * kilo, q * kilo));
+        }
+    }
+    if groups.is_empty() {
+        anyhow::bail!(
+            "--plot: no run reached a steady state with a void ratio and a mean stress, so there \
+             is no critical state line to draw (see the table's steady column)"
+        );
+    }
+    let p_max = groups
+        .values()
+        .flat_map(|g| g.0.iter().map(|p| p.0))
+        .fold(0.0, f64::max);
+    let p_min = groups
+        .values()
+        .flat_map(|g| g.0.iter().map(|p| p.0))
+        .fold(f64::INFINITY, f64::min);
+    let marker = |(k, (label, points)): (usize, (&String, &Points))| Series {
+        label: format!("{label} ({} runs)", points.len()),
+        points: points.clone(),
+        markers: true,
+        dashed: false,
+        colour: crate::plot::Colour::Palette(k),
+    };
+    let mut voids: Vec<Series> = groups
+        .iter()
+        .map(|(l, g)| (l, &g.0))
+        .enumerate()
+        .map(marker)
+        .collect();
+    let fit = |key: &str| pooled[key].as_f64();
+    if let (Some(e_ref), Some(n), Some(p_ref)) = (fit("e_ref"), fit("n"), fit("p_ref")) {
+        let line = (0..=40)
+            .map(|k| {
+                let p = p_min + (p_max - p_min) * k as f64 / 40.0;
+                (p, e_ref * (-n * p / (p_ref * kilo)).exp())
+            })
+            .collect();
+        voids.push(Series {
+            label: format!(
+                "e = {e_ref:.3} exp(−{n:.3} p′/p′_ref), p′_ref = {:.0} kN/m",
+                p_ref * kilo
+            ),
+            points: line,
+            markers: false,
+            dashed: true,
+            colour: crate::plot::Colour::Black,
+        });
+    }
+    let mut stresses: Vec<Series> = groups
+        .iter()
+        .map(|(l, g)| (l, &g.1))
+        .enumerate()
+        .map(marker)
+        .filter(|s| !s.points.is_empty())
+        .collect();
+    if let Some(m) = fit("m") {
+        stresses.push(Series {
+            label: format!(
+                "q = {m:.3} p′ (φ_cs = {:.1}°)",
+                fit("phi_cs").unwrap_or(f64::NAN)
+            ),
+            points: vec![(0.0, 0.0), (p_max, m * p_max)],
+            markers: false,
+            dashed: true,
+            colour: crate::plot::Colour::Black,
+        });
+    }
+    let mut charts = vec![Chart {
+        title: "critical state line: void ratio".into(),
+        x_label: "mean stress p′_cs (kN/m)".into(),
+        y_label: "void ratio e_cs".into(),
+        log_x: false,
+        log_y: false,
+        equal_axes: false,
+        legend: Legend::UpperRight,
+        series: voids,
+    }];
+    if !stresses.is_empty() {
+        charts.push(Chart {
+            title: "critical state line: stresses".into(),
+            x_label: "mean stress p′_cs (kN/m)".into(),
+            y_label: "deviatoric stress q_cs (kN/m)".into(),
+            log_x: false,
+            log_y: false,
+            equal_axes: false,
+            legend: Legend::UpperLeft,
+            series: stresses,
+        });
+    }
+    Ok(charts)
 }
 
 const PEAK_KEYS: [&str; 11] = [
@@ -1344,6 +1477,149 @@ fn mohr_coulomb_fits(runs: &[PackingRun]) -> Vec<Section> {
 mod tests {
     use super::*;
     use clap::Parser;
+
+    /// Two runs of power-law energies (α = 2.5 above 1e-5 J) at unit intervals.
+    fn power_law_events() -> Events {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        let mut events = Events::default();
+        for run in [3, 5] {
+            let list = (0..400)
+                .map(|k| Event {
+                    time: k as f64,
+                    energy: 1e-5 * (1.0 - rng.random::<f64>()).powf(-1.0 / 1.5),
+                    strain: 0.0,
+                })
+                .collect();
+            events.by_run.insert(run, list);
+        }
+        events
+    }
+
+    #[test]
+    fn the_gutenberg_richter_chart_has_each_run_and_the_pool_with_its_fit_in_its_colour() {
+        let chart = gutenberg_richter_chart(&power_law_events(), 5);
+        assert!(chart.log_x && chart.log_y);
+        let data: Vec<&crate::plot::Series> = chart.series.iter().filter(|s| s.markers).collect();
+        let fits: Vec<&crate::plot::Series> = chart.series.iter().filter(|s| s.dashed).collect();
+        assert_eq!(data.len(), 3, "run 3, run 5, pooled");
+        assert_eq!(fits.len(), 3);
+        assert!(data[0].label.starts_with("run 3 (400 events)"));
+        assert!(data[2].label.starts_with("pooled (800 events)"));
+        for (d, f) in data.iter().zip(&fits) {
+            assert_eq!(d.colour, f.colour, "{} and {}", d.label, f.label);
+            // The fitted line is p(E) ∝ E^−α with α near 2.5, and it passes through the data.
+            let (a, b) = (f.points[0], f.points[1]);
+            let slope = (b.1 / a.1).ln() / (b.0 / a.0).ln();
+            assert!((slope + 2.5).abs() < 0.25, "{}: slope {slope}", f.label);
+            let near = d
+                .points
+                .iter()
+                .min_by(|p, q| (p.0 / a.0).ln().abs().total_cmp(&(q.0 / a.0).ln().abs()))
+                .expect("bins");
+            let fit_there = a.1 * (near.0 / a.0).powf(slope);
+            assert!(
+                (near.1 / fit_there).ln().abs() < 0.5,
+                "{}: density {} against the fit's {fit_there}",
+                d.label,
+                near.1
+            );
+        }
+        let colours: std::collections::BTreeSet<_> =
+            data.iter().map(|d| format!("{:?}", d.colour)).collect();
+        assert_eq!(colours.len(), 3, "each run its own colour");
+    }
+
+    #[test]
+    fn the_omori_chart_has_one_density_per_run_and_the_pool() {
+        let chart = omori_chart(&power_law_events(), 1.0);
+        assert_eq!(chart.series.len(), 3);
+        assert!(chart
+            .series
+            .iter()
+            .all(|s| s.markers && !s.points.is_empty()));
+        assert!(chart.series[0].label.starts_with("run 3"));
+        assert!(chart.series[2].label.starts_with("pooled"));
+        // Every density is positive: drawable on the log axes.
+        assert!(chart
+            .series
+            .iter()
+            .flat_map(|s| &s.points)
+            .all(|p| p.0 > 0.0 && p.1 > 0.0));
+    }
+
+    #[test]
+    fn the_critical_state_chart_draws_the_fitted_line_through_the_steady_points_in_kn_per_m() {
+        let run = |id, protocol: &str| PackingRun {
+            id,
+            kind: Some("biaxial".into()),
+            p0: None,
+            p0_source: None,
+            mu: Some(0.5),
+            protocol: Some(protocol.into()),
+            status: None,
+            rows: Vec::new(),
+        };
+        let runs = [run(1, "dense"), run(2, "loose"), run(3, "loose")];
+        let (e_ref, n, p_ref, m) = (0.35, 0.02, 20e3, 0.86);
+        let e = |p: f64| e_ref * (-n * p / p_ref).exp();
+        let pooled = json!({
+            "points": [
+                { "run": 1, "p_cs": 20e3, "q_cs": 17.2e3, "e_cs": e(20e3) },
+                { "run": 2, "p_cs": 100e3, "q_cs": 86e3, "e_cs": e(100e3) },
+                { "run": 3, "p_cs": 400e3, "q_cs": 344e3, "e_cs": e(400e3) },
+            ],
+            "e_ref": e_ref, "n": n, "p_ref": p_ref, "m": m, "phi_cs": 25.5,
+        });
+        let sections = [Section {
+            title: None,
+            keys: &[],
+            fits: vec![Fit {
+                run: None,
+                label: "pooled".into(),
+                result: pooled,
+            }],
+        }];
+        let charts = critical_state_chart(&runs, &sections).expect("charts");
+        assert_eq!(charts.len(), 2, "e–p′ and q–p′");
+        let [voids, stresses] = [&charts[0], &charts[1]];
+        let markers: Vec<_> = voids.series.iter().filter(|s| s.markers).collect();
+        assert_eq!(markers.len(), 2, "dense and loose");
+        assert!(markers[0].label.starts_with("dense, μ = 0.5 (1 runs)"));
+        assert_eq!(markers[1].points.len(), 2);
+        let line = voids
+            .series
+            .iter()
+            .find(|s| s.dashed)
+            .expect("the fitted line");
+        assert_eq!(line.colour, crate::plot::Colour::Black);
+        for &(p, e_line) in &line.points {
+            assert!((e_line - e(p * 1e3)).abs() < 1e-12, "in kN/m: {p}");
+        }
+        for s in &markers {
+            for &(p, e_point) in &s.points {
+                assert!((e_point - e(p * 1e3)).abs() < 1e-12);
+            }
+        }
+        let line = stresses.series.iter().find(|s| s.dashed).expect("q = M p′");
+        assert_eq!(line.points, vec![(0.0, 0.0), (400.0, m * 400.0)]);
+        assert!(line.label.contains("25.5°"), "{}", line.label);
+
+        let empty = [Section {
+            title: None,
+            keys: &[],
+            fits: vec![Fit {
+                run: None,
+                label: "pooled".into(),
+                result: json!({ "points": [] }),
+            }],
+        }];
+        let err = critical_state_chart(&runs, &empty).expect_err("nothing to draw");
+        assert!(
+            err.to_string().contains("no run reached a steady state"),
+            "{err}"
+        );
+    }
 
     #[test]
     fn command_line_defaults_are_the_library_defaults() {

@@ -39,7 +39,7 @@ pub fn run(args: &PlotArgs) -> anyhow::Result<()> {
         store.close().await;
         result
     })?;
-    write_chart(&chart, size, &select.out)?;
+    write_chart(std::slice::from_ref(&chart), size, &select.out)?;
     println!("{}", select.out.display());
     Ok(())
 }
@@ -58,19 +58,66 @@ async fn selected_runs(store: &Store, select: &PlotRuns) -> anyhow::Result<Vec<R
     }
 }
 
-fn run_label(r: &RunRow) -> String {
-    let swept = super::status::swept(&r.run_key);
-    if swept == "-" {
-        format!("run {}", r.id)
-    } else {
-        format!("run {} {swept}", r.id)
-    }
+/// Legend entries of `runs`: "run N" and the swept values that differ between them, each key
+/// by its last segment (`scene.prepare.pressure` → `pressure`) where that stays unambiguous.
+fn run_labels(runs: &[RunRow]) -> Vec<String> {
+    let keys: Vec<(i64, &str)> = runs.iter().map(|r| (r.id, r.run_key.as_str())).collect();
+    labels(&keys)
+}
+
+/// [`run_labels`] of (run id, run key) pairs.
+fn labels(runs: &[(i64, &str)]) -> Vec<String> {
+    let keys: Vec<serde_json::Map<String, Value>> = runs
+        .iter()
+        .map(|r| match serde_json::from_str(r.1) {
+            Ok(Value::Object(map)) => map,
+            _ => serde_json::Map::new(),
+        })
+        .collect();
+    let mut names: Vec<&String> = keys.iter().flat_map(|m| m.keys()).collect();
+    names.sort();
+    names.dedup();
+    let varying: Vec<&String> = names
+        .iter()
+        .copied()
+        .filter(|k| keys.iter().any(|m| m.get(*k) != keys[0].get(*k)))
+        .collect();
+    let shown = if varying.is_empty() { names } else { varying };
+    let short = |k: &str| -> String {
+        let last = k.rsplit('.').next().unwrap_or(k);
+        let clash = shown
+            .iter()
+            .filter(|o| o.rsplit('.').next() == Some(last))
+            .count();
+        if clash > 1 { k } else { last }.to_string()
+    };
+    let value = |v: &Value| match v {
+        Value::String(s) => s.clone(),
+        Value::Number(n) => match n.as_f64() {
+            Some(x) if x.fract() == 0.0 && x.abs() < 1e15 => format!("{}", x as i64),
+            Some(x) => format!("{x}"),
+            None => n.to_string(),
+        },
+        other => other.to_string(),
+    };
+    runs.iter()
+        .zip(&keys)
+        .map(|(r, m)| {
+            let mut label = format!("run {}", r.0);
+            for k in &shown {
+                if let Some(v) = m.get(*k) {
+                    label.push_str(&format!(" {}={}", short(k), value(v)));
+                }
+            }
+            label
+        })
+        .collect()
 }
 
 async fn series_chart(store: &Store, runs: &[RunRow], a: &PlotSeriesArgs) -> anyhow::Result<Chart> {
     let quantity = parse_quantity(&a.quantity)?;
     let mut series = Vec::new();
-    for r in runs {
+    for (r, label) in runs.iter().zip(run_labels(runs)) {
         let samples = store.samples(r.id).await?;
         let points: Vec<(f64, f64)> = samples
             .iter()
@@ -85,10 +132,11 @@ async fn series_chart(store: &Store, runs: &[RunRow], a: &PlotSeriesArgs) -> any
             .collect();
         if !points.is_empty() {
             series.push(Series {
-                label: run_label(r),
+                label,
                 points,
                 markers: false,
                 dashed: false,
+                colour: crate::plot::Colour::Auto,
             });
         }
     }
@@ -100,9 +148,13 @@ async fn series_chart(store: &Store, runs: &[RunRow], a: &PlotSeriesArgs) -> any
         );
     }
     Ok(Chart {
-        title: format!("{} against {}", quantity.column(), axis_label(a.x)),
-        x_label: axis_label(a.x).to_string(),
-        y_label: quantity.column().to_string(),
+        title: format!(
+            "{} against {}",
+            quantity.label().split(" (").next().unwrap_or_default(),
+            axis_name(a.x)
+        ),
+        x_label: axis_label(a.x, runs),
+        y_label: quantity.label().to_string(),
         log_x: false,
         log_y: a.log_y,
         equal_axes: false,
@@ -160,7 +212,7 @@ async fn snapshot_chart(
     };
     let polar = distribution && a.name.ends_with("_polar");
     let mut series = Vec::new();
-    for r in runs {
+    for (r, label) in runs.iter().zip(run_labels(runs)) {
         let snaps = snapshots(store, r.id, table, &a.name).await?;
         let chosen = match a.strain {
             None => snaps.last(),
@@ -183,10 +235,11 @@ async fn snapshot_chart(
         };
         let at = strain.map_or(format!("step {step}"), |g| format!("strain {g:.3}"));
         series.push(Series {
-            label: format!("{} at {at}", run_label(r)),
+            label: format!("{label} at {at}"),
             points,
             markers: false,
             dashed: false,
+            colour: crate::plot::Colour::Auto,
         });
     }
     if series.is_empty() {
@@ -241,11 +294,35 @@ fn polar_curve(bins: &[(f64, f64, f64)]) -> Vec<(f64, f64)> {
     p
 }
 
-fn axis_label(x: PlotAxis) -> &'static str {
+fn axis_name(x: PlotAxis) -> &'static str {
     match x {
         PlotAxis::Strain => "strain",
         PlotAxis::Step => "step",
-        PlotAxis::Time => "time (s)",
+        PlotAxis::Time => "time",
+    }
+}
+
+/// The x axis label; the strain is named by the runs' experiment (γ = D_x/h of the shear
+/// experiments, ε₁ of a biaxial test, Eq. 3.1).
+fn axis_label(x: PlotAxis, runs: &[RunRow]) -> String {
+    let kind = |r: &RunRow| {
+        serde_json::from_str::<Value>(&r.params_json).ok()?["scene"]["kind"]
+            .as_str()
+            .map(str::to_string)
+    };
+    match x {
+        PlotAxis::Strain => {
+            let biaxial = runs
+                .iter()
+                .filter(|r| kind(r).as_deref() == Some("biaxial"));
+            match biaxial.count() {
+                0 => "shear strain γ".into(),
+                n if n == runs.len() => "axial strain ε₁".into(),
+                _ => "strain (γ of a shear, ε₁ of a biaxial test)".into(),
+            }
+        }
+        PlotAxis::Step => "step".into(),
+        PlotAxis::Time => Quantity::Time.label().into(),
     }
 }
 
@@ -275,10 +352,10 @@ fn parse_size(text: &str) -> anyhow::Result<(u32, u32)> {
     }
 }
 
-/// Write `chart` to `path`: SVG for a `.svg` file, else PNG; the file is replaced only once the
-/// image is complete.
-pub(crate) fn write_chart(chart: &Chart, size: (u32, u32), path: &Path) -> anyhow::Result<()> {
-    let svg = chart.to_svg(size)?;
+/// Write `charts`, side by side, to `path`: SVG for a `.svg` file, else PNG; the file is
+/// replaced only once the image is complete.
+pub(crate) fn write_chart(charts: &[Chart], size: (u32, u32), path: &Path) -> anyhow::Result<()> {
+    let svg = crate::plot::figure_svg(charts, size)?;
     let svg_file = path
         .extension()
         .and_then(|e| e.to_str())
@@ -296,7 +373,48 @@ pub(crate) fn write_chart(chart: &Chart, size: (u32, u32), path: &Path) -> anyho
 
 #[cfg(test)]
 mod tests {
-    use super::polar_curve;
+    use super::{labels, polar_curve};
+
+    #[test]
+    fn legend_labels_show_what_differs_by_its_short_name() {
+        let keys = [
+            (
+                1,
+                r#"{"scene.prepare.pressure":16000.0,"scene.prepare.seed":1,"material.mu":0.5}"#,
+            ),
+            (
+                2,
+                r#"{"scene.prepare.pressure":1.6e5,"scene.prepare.seed":1,"material.mu":0.5}"#,
+            ),
+            (
+                3,
+                r#"{"scene.prepare.pressure":16000.0,"scene.prepare.seed":2,"material.mu":0.25}"#,
+            ),
+        ];
+        assert_eq!(
+            labels(&keys),
+            [
+                "run 1 mu=0.5 pressure=16000 seed=1",
+                "run 2 mu=0.5 pressure=160000 seed=1",
+                "run 3 mu=0.25 pressure=16000 seed=2",
+            ]
+        );
+        // Only one run, or nothing differs: every swept value is shown.
+        assert_eq!(labels(&keys[..1]), ["run 1 mu=0.5 pressure=16000 seed=1"]);
+        // Two keys ending alike keep their full names.
+        let clash = [
+            (4, r#"{"scene.seed":1,"scene.prepare.seed":2}"#),
+            (5, r#"{"scene.seed":2,"scene.prepare.seed":3}"#),
+        ];
+        assert_eq!(
+            labels(&clash),
+            [
+                "run 4 scene.prepare.seed=2 scene.seed=1",
+                "run 5 scene.prepare.seed=3 scene.seed=2"
+            ]
+        );
+        assert_eq!(labels(&[(6, "{}")]), ["run 6"]);
+    }
 
     #[test]
     fn a_uniform_polar_density_is_a_closed_circle_of_its_value() {

@@ -4,7 +4,8 @@
 //!
 //! `--step` picks a kept state by step, `--strain` the kept state whose strain (from the run's
 //! samples) is nearest, neither the newest; `--all` draws every kept state, oldest first, as
-//! numbered files in a folder, the frames of an animation. The fields `rotation` and `layer`
+//! numbered files in a folder, the frames of an animation, and `--animate FILE` the same frames
+//! as one animated PNG. The fields `rotation` and `layer`
 //! are measured from the run's oldest kept state (step 0 when the job keeps frames).
 
 use crate::checkpoint;
@@ -57,6 +58,31 @@ pub fn run(args: &RenderArgs) -> anyhow::Result<()> {
             .world)
     };
     let reference = load(&rows[0])?;
+    if let Some(file) = &args.animate {
+        let mut pictures = Vec::with_capacity(rows.len());
+        for row in &rows {
+            let w = load(row)?;
+            pictures.push(Picture::new(&w, Some(&reference), &opt).with_context(|| {
+                format!("run {run_id}: drawing the state at step {}", row.step)
+            })?);
+        }
+        render::animation::share_frame(&mut pictures);
+        let tmp = file.with_extension("partial");
+        let out =
+            std::fs::File::create(&tmp).with_context(|| format!("creating {}", tmp.display()))?;
+        render::animation::write_apng(std::io::BufWriter::new(out), &pictures, opt.width, args.fps)
+            .with_context(|| format!("writing {}", tmp.display()))?;
+        std::fs::rename(&tmp, file).with_context(|| format!("writing {}", file.display()))?;
+        println!(
+            "{} ({} frames at {} per second)",
+            file.display(),
+            rows.len(),
+            args.fps
+        );
+        if !args.all {
+            return Ok(());
+        }
+    }
     if args.all {
         let folder = args
             .out

@@ -7,6 +7,7 @@
 //! it with a colour bar and a scale bar. Rendering stays out of the engine crate: it only reads
 //! the engine's state and measurements.
 
+pub mod animation;
 pub mod picture;
 pub mod svg;
 
@@ -93,6 +94,27 @@ pub fn to_svg(pic: &Picture, width: u32) -> String {
 /// DejaVu Sans, loaded once per process); without any, the labels are left out and the drawing
 /// is otherwise the same.
 pub fn svg_to_png(svg_text: &str) -> Result<Vec<u8>, RenderError> {
+    rasterise(svg_text)?
+        .encode_png()
+        .map_err(|e| RenderError::Raster(e.to_string()))
+}
+
+/// Rasterise SVG text to straight (not premultiplied) RGBA rows at its own pixel size:
+/// (width, height, pixels).
+pub fn svg_to_rgba(svg_text: &str) -> Result<(u32, u32, Vec<u8>), RenderError> {
+    let pixmap = rasterise(svg_text)?;
+    let rgba = pixmap
+        .pixels()
+        .iter()
+        .flat_map(|p| {
+            let c = p.demultiply();
+            [c.red(), c.green(), c.blue(), c.alpha()]
+        })
+        .collect();
+    Ok((pixmap.width(), pixmap.height(), rgba))
+}
+
+fn rasterise(svg_text: &str) -> Result<resvg::tiny_skia::Pixmap, RenderError> {
     static OPTIONS: OnceLock<resvg::usvg::Options<'static>> = OnceLock::new();
     let opt = OPTIONS.get_or_init(|| {
         let mut o = resvg::usvg::Options::default();
@@ -119,7 +141,5 @@ pub fn svg_to_png(svg_text: &str) -> Result<Vec<u8>, RenderError> {
         resvg::tiny_skia::Transform::default(),
         &mut pixmap.as_mut(),
     );
-    pixmap
-        .encode_png()
-        .map_err(|e| RenderError::Raster(e.to_string()))
+    Ok(pixmap)
 }

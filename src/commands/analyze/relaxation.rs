@@ -428,6 +428,7 @@ pub(super) fn chart(runs: &[RelaxationRun], window: relaxation::FitWindow) -> cr
                 points,
                 markers: false,
                 dashed: false,
+                colour: crate::plot::Colour::Auto,
             }
         })
         .collect();
@@ -449,6 +450,7 @@ pub(super) fn chart(runs: &[RelaxationRun], window: relaxation::FitWindow) -> cr
             points: vec![(lo, limit), (hi, limit)],
             markers: false,
             dashed: true,
+            colour: crate::plot::Colour::Auto,
         });
     }
     crate::plot::Chart {
