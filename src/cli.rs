@@ -419,7 +419,9 @@ pub struct PlotRuns {
 #[derive(Debug, clap::Args)]
 pub struct PlotSeriesArgs {
     /// The sampled quantity on the y axis: a column of `samples`, e.g. `sin_phi`, `void_ratio`,
-    /// `coordination`, `kinetic_energy`, `sliding_fraction`.
+    /// `coordination`, `kinetic_energy`, `sliding_fraction`; or the difference `A-B` or ratio
+    /// `A/B` of two, e.g. `fabric_yy-fabric_xx` (F₁₁ − F₂₂ of a biaxial test) or
+    /// `shear_force/normal_force`.
     pub quantity: String,
     /// Runs and output.
     #[command(flatten)]
@@ -467,6 +469,9 @@ pub enum ColourBy {
     Orientation,
     /// Stripe of the particle's height in the run's first kept state.
     Layer,
+    /// Stripe of the particle's x in the run's first kept state: sheared, the stripes tilt
+    /// with the displacement profile and kink at a shear band.
+    Column,
 }
 
 /// Tensors whose principal axes `polydem render --axes` draws.
@@ -511,7 +516,7 @@ pub struct RenderArgs {
     /// Colour the particles by this field.
     #[arg(long = "color", value_enum, default_value_t = ColourBy::Rotation)]
     pub colour: ColourBy,
-    /// Stripes of `--color layer`.
+    /// Stripes of `--color layer` and `--color column`.
     #[arg(long, default_value_t = 8, value_parser = clap::value_parser!(u16).range(1..=64))]
     pub layers: u16,
     /// Draw the force network (centroid to centroid, width ∝ |f|).
@@ -545,6 +550,7 @@ impl RenderArgs {
                 ColourBy::KineticEnergy => Field::KineticEnergy,
                 ColourBy::Orientation => Field::Orientation,
                 ColourBy::Layer => Field::Layer,
+                ColourBy::Column => Field::Column,
             },
             layers: usize::from(self.layers),
             forces: self.forces,

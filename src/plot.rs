@@ -108,6 +108,15 @@ fn range(values: impl Iterator<Item = f64>, log: bool) -> Option<Range<f64>> {
     })
 }
 
+/// `v`, or 0 where it is the rounding noise of a linear axis' zero (−3e-17 on an axis of 1).
+fn zeroed(v: f64, span: f64, log: bool) -> f64 {
+    if !log && v.abs() < 1e-9 * span.abs() {
+        0.0
+    } else {
+        v
+    }
+}
+
 /// A tick label: plain digits for moderate values, `2e-5` style for the others, never the
 /// rounding noise of a log axis' tick positions (9.999999999999999e-6).
 fn tick(v: &f64) -> String {
@@ -142,15 +151,18 @@ impl Chart {
         } else {
             (xr, yr)
         };
+        let spans = (xr.end - xr.start, yr.end - yr.start);
         match (self.log_x, self.log_y) {
-            (false, false) => self.draw(area, xr, yr),
-            (true, false) => self.draw(area, xr.log_scale(), yr),
-            (false, true) => self.draw(area, xr, yr.log_scale()),
-            (true, true) => self.draw(area, xr.log_scale(), yr.log_scale()),
+            (false, false) => self.draw(area, xr, yr, spans),
+            (true, false) => self.draw(area, xr.log_scale(), yr, spans),
+            (false, true) => self.draw(area, xr, yr.log_scale(), spans),
+            (true, true) => self.draw(area, xr.log_scale(), yr.log_scale(), spans),
         }
     }
 
-    fn draw<X, Y>(&self, root: &Area<'_>, x: X, y: Y) -> Result<(), PlotError>
+    /// Draw on `root` with axes `x` and `y`; `spans` are the axes' linear extents, below a
+    /// billionth of which a tick position is the rounding noise of zero.
+    fn draw<X, Y>(&self, root: &Area<'_>, x: X, y: Y, spans: (f64, f64)) -> Result<(), PlotError>
     where
         X: AsRangedCoord<Value = f64>,
         Y: AsRangedCoord<Value = f64>,
@@ -166,8 +178,8 @@ impl Chart {
             .map_err(draw_err)?;
         chart
             .configure_mesh()
-            .x_label_formatter(&tick)
-            .y_label_formatter(&tick)
+            .x_label_formatter(&|v| tick(&zeroed(*v, spans.0, self.log_x)))
+            .y_label_formatter(&|v| tick(&zeroed(*v, spans.1, self.log_y)))
             .x_desc(&self.x_label)
             .y_desc(&self.y_label)
             .label_style(("sans-serif", 14))
@@ -202,7 +214,12 @@ impl Chart {
                     .draw_series(DashedLineSeries::new(pts, 6, 4, colour.stroke_width(2)))
                     .map_err(draw_err)?
                     .label(&s.label)
-                    .legend(legend);
+                    .legend(move |(x, y)| {
+                        let style = colour.stroke_width(2);
+                        EmptyElement::at((x, y))
+                            + PathElement::new(vec![(0, 0), (7, 0)], style)
+                            + PathElement::new(vec![(13, 0), (20, 0)], style)
+                    });
             } else {
                 chart
                     .draw_series(LineSeries::new(pts, colour.stroke_width(2)))
@@ -286,6 +303,8 @@ mod tests {
         assert_eq!(tick(&0.001), "1e-3");
         assert_eq!(tick(&20.0), "20");
         assert_eq!(tick(&0.25), "0.25");
+        assert_eq!(tick(&zeroed(-3e-17, 1.0, false)), "0");
+        assert_eq!(tick(&zeroed(2e-15, 1e-14, false)), "2e-15");
     }
 
     #[test]

@@ -91,6 +91,44 @@ fn particle_colours_follow_the_field() {
 }
 
 #[test]
+fn columns_are_stripes_of_x_and_layers_of_y() {
+    // The discs sit at x = 0, 1.9 R and 3.6 R: of 2 stripes of x the first is alone, all
+    // three are in the one stripe of y.
+    let w = row_of_discs();
+    let values = |field| {
+        let opt = Options {
+            field,
+            layers: 2,
+            ..Options::default()
+        };
+        Picture::new(&w, None, &opt)
+            .expect("picture")
+            .particles
+            .iter()
+            .map(|p| p.value.expect("a value"))
+            .collect::<Vec<Real>>()
+    };
+    assert_eq!(values(Field::Column), [0.0, 1.0, 1.0]);
+    assert_eq!(values(Field::Layer), [0.0, 0.0, 0.0]);
+    // Measured in the reference: moved, a disc keeps its stripe.
+    let mut b = frictionless_builder();
+    for x in [10.0 * R, 1.9 * R, 3.6 * R] {
+        b.particles.push(ParticleSpec::new(
+            ParticleShape::Disc(Disc::new(R).expect("disc")),
+            Vec2::new(x, 0.0),
+        ));
+    }
+    let moved = b.build().expect("scene");
+    let opt = Options {
+        field: Field::Column,
+        layers: 2,
+        ..Options::default()
+    };
+    let pic = Picture::new(&moved, Some(&w), &opt).expect("picture");
+    assert_eq!(pic.particles[0].value, Some(0.0));
+}
+
+#[test]
 fn force_line_widths_are_proportional_to_the_forces() {
     let w = row_of_discs();
     let opt = Options {

@@ -19,7 +19,7 @@ pub fn run(args: &PlotArgs) -> anyhow::Result<()> {
     };
     let size = parse_size(&select.size)?;
     if let PlotWhat::Series(a) = &args.what {
-        parse_quantity(&a.quantity)?;
+        Ordinate::parse(&a.quantity)?;
     }
     let runtime = tokio::runtime::Builder::new_current_thread()
         .enable_all()
@@ -115,7 +115,7 @@ fn labels(runs: &[(i64, &str)]) -> Vec<String> {
 }
 
 async fn series_chart(store: &Store, runs: &[RunRow], a: &PlotSeriesArgs) -> anyhow::Result<Chart> {
-    let quantity = parse_quantity(&a.quantity)?;
+    let quantity = Ordinate::parse(&a.quantity)?;
     let mut series = Vec::new();
     for (r, label) in runs.iter().zip(run_labels(runs)) {
         let samples = store.samples(r.id).await?;
@@ -127,7 +127,7 @@ async fn series_chart(store: &Store, runs: &[RunRow], a: &PlotSeriesArgs) -> any
                     PlotAxis::Strain => s.get(Quantity::Strain),
                     PlotAxis::Time => s.get(Quantity::Time),
                 }?;
-                Some((x, s.get(quantity)?))
+                Some((x, quantity.of(s)?))
             })
             .collect();
         if !points.is_empty() {
@@ -143,7 +143,7 @@ async fn series_chart(store: &Store, runs: &[RunRow], a: &PlotSeriesArgs) -> any
     if series.is_empty() {
         bail!(
             "none of the selected runs has samples with both {} and {:?}",
-            quantity.column(),
+            a.quantity,
             a.x
         );
     }
@@ -154,7 +154,7 @@ async fn series_chart(store: &Store, runs: &[RunRow], a: &PlotSeriesArgs) -> any
             axis_name(a.x)
         ),
         x_label: axis_label(a.x, runs),
-        y_label: quantity.label().to_string(),
+        y_label: quantity.label(),
         log_x: false,
         log_y: a.log_y,
         equal_axes: false,
@@ -326,6 +326,69 @@ fn axis_label(x: PlotAxis, runs: &[RunRow]) -> String {
     }
 }
 
+/// The y of `plot series`: a sampled quantity, or the difference or ratio of two (the thesis's
+/// F₁₁ − F₂₂ is `fabric_yy-fabric_xx` of a biaxial test, F_s/F_n `shear_force/normal_force`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Ordinate {
+    One(Quantity),
+    Difference(Quantity, Quantity),
+    Ratio(Quantity, Quantity),
+}
+
+impl Ordinate {
+    fn parse(text: &str) -> anyhow::Result<Self> {
+        let two = |op: char| -> anyhow::Result<Option<(Quantity, Quantity)>> {
+            match text.split_once(op) {
+                Some((a, b)) => Ok(Some((parse_quantity(a.trim())?, parse_quantity(b.trim())?))),
+                None => Ok(None),
+            }
+        };
+        if let Some((a, b)) = two('/')? {
+            return Ok(Ordinate::Ratio(a, b));
+        }
+        if let Some((a, b)) = two('-')? {
+            return Ok(Ordinate::Difference(a, b));
+        }
+        Ok(Ordinate::One(parse_quantity(text.trim())?))
+    }
+
+    fn of(self, s: &crate::quantity::Sample) -> Option<f64> {
+        match self {
+            Ordinate::One(q) => s.get(q),
+            Ordinate::Difference(a, b) => Some(s.get(a)? - s.get(b)?),
+            Ordinate::Ratio(a, b) => {
+                let d = s.get(b)?;
+                (d != 0.0).then(|| s.get(a).map(|n| n / d)).flatten()
+            }
+        }
+    }
+
+    /// The axis label: a quantity's own; a difference in its first term's unit; a ratio of
+    /// terms of one unit without one.
+    fn label(self) -> String {
+        let unit = |q: Quantity| q.label().split_once(" (").map(|(_, u)| format!(" ({u}"));
+        match self {
+            Ordinate::One(q) => q.label().to_string(),
+            Ordinate::Difference(a, b) => format!(
+                "{} − {}{}",
+                a.column(),
+                b.column(),
+                unit(a).unwrap_or_default()
+            ),
+            Ordinate::Ratio(a, b) if unit(a) == unit(b) => {
+                format!("{} / {}", a.column(), b.column())
+            }
+            Ordinate::Ratio(a, b) => format!(
+                "{}{} / {}{}",
+                a.column(),
+                unit(a).unwrap_or_default(),
+                b.column(),
+                unit(b).unwrap_or_default()
+            ),
+        }
+    }
+}
+
 /// A `samples` column by name, or an error listing them.
 fn parse_quantity(name: &str) -> anyhow::Result<Quantity> {
     Quantity::ALL
@@ -373,7 +436,35 @@ pub(crate) fn write_chart(charts: &[Chart], size: (u32, u32), path: &Path) -> an
 
 #[cfg(test)]
 mod tests {
-    use super::{labels, polar_curve};
+    use super::{labels, polar_curve, Ordinate};
+    use crate::quantity::{Quantity, Sample};
+
+    #[test]
+    fn a_series_can_plot_a_difference_or_a_ratio_of_two_columns() {
+        let mut s = Sample::at(10);
+        s.set(Quantity::FabricYy, 2.5)
+            .set(Quantity::FabricXx, 1.5)
+            .set(Quantity::ShearForce, 3.0)
+            .set(Quantity::NormalForce, 6.0);
+        let d = Ordinate::parse("fabric_yy-fabric_xx").expect("difference");
+        assert_eq!(d.of(&s), Some(1.0));
+        assert_eq!(d.label(), "fabric_yy − fabric_xx");
+        let r = Ordinate::parse("shear_force / normal_force").expect("ratio");
+        assert_eq!(r.of(&s), Some(0.5));
+        assert_eq!(r.label(), "shear_force / normal_force");
+        let p = Ordinate::parse("deviatoric_stress-mean_stress").expect("difference");
+        assert_eq!(p.label(), "deviatoric_stress − mean_stress (N/m)");
+        // A missing column or a zero denominator leaves the sample out.
+        assert_eq!(Ordinate::parse("sin_phi").expect("one").of(&s), None);
+        s.set(Quantity::NormalForce, 0.0);
+        assert_eq!(r.of(&s), None);
+        let err = Ordinate::parse("shear_force/normal").expect_err("no such column");
+        assert!(
+            err.to_string()
+                .contains("\"normal\" is not a sampled quantity"),
+            "{err}"
+        );
+    }
 
     #[test]
     fn legend_labels_show_what_differs_by_its_short_name() {

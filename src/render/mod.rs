@@ -28,9 +28,12 @@ pub enum Field {
     KineticEnergy,
     /// Orientation θᵖ of the long axis (degrees in [0, 180), Sec. 2.8), on a cyclic map.
     Orientation,
-    /// Horizontal stripe of the particle in the reference state, so that a shear band shows as
-    /// the stripes' offset.
+    /// Horizontal stripe of the particle in the reference state: compaction, dilation and
+    /// mixing across the height show as the stripes' widths and their mingling.
     Layer,
+    /// Vertical stripe of the particle in the reference state: under shear along x the
+    /// stripes tilt with the displacement profile and kink where a shear band runs.
+    Column,
 }
 
 /// Which mean tensor's principal axes are drawn.
@@ -49,7 +52,7 @@ pub enum Axes {
 pub struct Options {
     /// Colouring field.
     pub field: Field,
-    /// Number of stripes of [`Field::Layer`].
+    /// Number of stripes of [`Field::Layer`] and [`Field::Column`].
     pub layers: usize,
     /// Draw the force network: centroid to centroid, width ∝ |f|.
     pub forces: bool,

@@ -303,28 +303,38 @@ fn field_values(w: &World, reference: Option<&World>, opt: &Options) -> Vec<Opti
             })
             .collect(),
         Field::Orientation => (0..n).map(|k| Some(particle_orientation(w, k))).collect(),
-        Field::Layer => {
-            let rb = reference.unwrap_or(w).bodies();
-            let free: Vec<usize> = (0..n).filter(|&k| !rb.is_driven(k)).collect();
-            let (lo, hi) = free
-                .iter()
-                .fold((Real::INFINITY, Real::NEG_INFINITY), |a, &k| {
-                    let y = rb.position(k).y;
-                    (a.0.min(y), a.1.max(y))
-                });
-            let layers = opt.layers.max(1) as Real;
-            (0..n)
-                .map(|k| {
-                    let t = if hi > lo {
-                        (rb.position(k).y - lo) / (hi - lo)
-                    } else {
-                        0.0
-                    };
-                    Some((t * layers).floor().clamp(0.0, layers - 1.0))
-                })
-                .collect()
-        }
+        Field::Layer => stripes(reference.unwrap_or(w), opt.layers, |p| p.y),
+        Field::Column => stripes(reference.unwrap_or(w), opt.layers, |p| p.x),
     }
+}
+
+/// The stripe, of `count` equal stripes across the free particles' span of `coordinate` in
+/// `reference`, that each particle's centroid lies in there.
+fn stripes(
+    reference: &World,
+    count: usize,
+    coordinate: impl Fn(Vec2) -> Real,
+) -> Vec<Option<Real>> {
+    let rb = reference.bodies();
+    let n = rb.len();
+    let (lo, hi) =
+        (0..n)
+            .filter(|&k| !rb.is_driven(k))
+            .fold((Real::INFINITY, Real::NEG_INFINITY), |a, k| {
+                let c = coordinate(rb.position(k));
+                (a.0.min(c), a.1.max(c))
+            });
+    let count = count.max(1) as Real;
+    (0..n)
+        .map(|k| {
+            let t = if hi > lo {
+                (coordinate(rb.position(k)) - lo) / (hi - lo)
+            } else {
+                0.0
+            };
+            Some((t * count).floor().clamp(0.0, count - 1.0))
+        })
+        .collect()
 }
 
 fn range(particles: &[Particle]) -> Option<(Real, Real)> {

@@ -61,7 +61,7 @@ pub fn colour(field: Field, value: Real, (lo, hi): (Real, Real)) -> colorous::Co
             )
         }
         Field::Orientation => colorous::SINEBOW.eval_continuous((value / 180.0).rem_euclid(1.0)),
-        Field::Layer => {
+        Field::Layer | Field::Column => {
             let k = value as usize;
             colorous::TABLEAU10[k % colorous::TABLEAU10.len()]
         }
@@ -80,6 +80,7 @@ fn field_label(field: Field) -> &'static str {
         Field::KineticEnergy => "E_k (J)",
         Field::Orientation => "θᵖ (°)",
         Field::Layer => "initial layer",
+        Field::Column => "initial column",
     }
 }
 
@@ -439,7 +440,7 @@ fn colour_bar(field: Field, (lo, hi): (Real, Real), x: f64, top: f64, height: f6
             lo + s * (hi - lo)
         }
     };
-    let categorical = field == Field::Layer;
+    let categorical = matches!(field, Field::Layer | Field::Column);
     let steps = if categorical {
         (hi - lo) as usize + 1
     } else {
