@@ -90,6 +90,19 @@ pub struct RunArgs {
     /// is cut down, with a warning. Results are bitwise the same on any count.
     #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
     pub threads: Option<u64>,
+    /// Where the workers run: `local` processes, or `slurm` batch jobs (with the job file's
+    /// `[launcher]` options; this process stays to ingest their results).
+    #[arg(long, value_enum, default_value_t = LauncherKind::Local)]
+    pub launcher: LauncherKind,
+}
+
+/// Where `polydem run` runs its workers.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum LauncherKind {
+    /// Worker processes on this machine.
+    Local,
+    /// Slurm batch jobs, one per run, on the cluster's nodes.
+    Slurm,
 }
 
 /// `polydem resume`
@@ -163,6 +176,11 @@ pub struct WorkerArgs {
     /// Threads of the contact stage (results are bitwise the same for every count).
     #[arg(long, default_value_t = 1)]
     pub threads: usize,
+    /// A worker on another host (a batch system's node): never open the database; take the run
+    /// from its folder (`run.json`, `restore.json`) and leave the checkpoints' rows there as
+    /// bundles for the scheduler to ingest.
+    #[arg(long)]
+    pub remote: bool,
 }
 
 /// `polydem inspect …`

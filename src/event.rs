@@ -5,7 +5,7 @@
 use serde::Serialize;
 
 /// One avalanche of a run.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, serde::Deserialize)]
 pub struct Avalanche {
     /// Step of the first reading above E_k⁰.
     pub start_step: u64,

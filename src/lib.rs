@@ -13,6 +13,7 @@ pub mod job;
 pub mod observer;
 pub mod plot;
 pub mod quantity;
+pub mod remote;
 pub mod render;
 pub mod run_state;
 pub mod scheduler;

@@ -5,11 +5,11 @@
 //! samples WHERE run_id = 3` works whatever kind of experiment run 3 is. The migration that
 //! creates the table and [`Quantity::ALL`] must agree; a test checks that they do.
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
 /// A sampled quantity (SI units; 2D, so stresses are forces per length).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Quantity {
     /// Simulated time t = step · Δt (s).
@@ -226,7 +226,7 @@ impl Quantity {
 
 /// One row of `samples`: the step and the quantities measured at it, by name. Quantities an
 /// experiment does not measure are absent (NULL in the table).
-#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct Sample {
     /// Step number.
     pub step: u64,

@@ -5,17 +5,18 @@
 //! Written by the worker in the same transaction as the checkpoint that follows them, like
 //! samples and avalanches, so a kill and a resume neither lose nor repeat one.
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
+use std::borrow::Cow;
 
 /// One layer of a profile along the sample height.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ProfileRow {
     /// Step of the snapshot.
     pub step: u64,
     /// The experiment's strain at the snapshot.
     pub strain: Option<f64>,
     /// What is profiled, e.g. `rotation_mean`.
-    pub name: &'static str,
+    pub name: Cow<'static, str>,
     /// Layer index from the bottom.
     pub bin: u32,
     /// Layer centre height y (m).
@@ -27,14 +28,14 @@ pub struct ProfileRow {
 }
 
 /// One bin of a distribution.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct DistributionRow {
     /// Step of the snapshot.
     pub step: u64,
     /// The experiment's strain at the snapshot.
     pub strain: Option<f64>,
     /// What is distributed, e.g. `rotation_pdf`.
-    pub name: &'static str,
+    pub name: Cow<'static, str>,
     /// Bin index.
     pub bin: u32,
     /// Lower bin edge.
@@ -48,7 +49,7 @@ pub struct DistributionRow {
 }
 
 /// A local maximum of the kinetic energy, refined between steps (the envelope of Eq. 6.2).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct EnvelopeRow {
     /// The step nearest the maximum.
     pub step: u64,
@@ -59,7 +60,7 @@ pub struct EnvelopeRow {
 }
 
 /// Snapshot rows waiting for the next checkpoint.
-#[derive(Debug, Clone, Default, PartialEq)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct Tables {
     /// `profiles` rows.
     pub profiles: Vec<ProfileRow>,
@@ -122,7 +123,7 @@ pub fn histogram(
         .map(|(b, &count)| DistributionRow {
             step,
             strain,
-            name,
+            name: Cow::Borrowed(name),
             bin: b as u32,
             lo: lo + b as f64 * width,
             hi: lo + (b + 1) as f64 * width,

@@ -11,6 +11,7 @@ use crate::cli::WorkerArgs;
 use crate::event::Avalanche;
 use crate::job::schema::RunSpec;
 use crate::quantity::Sample;
+use crate::remote;
 use crate::run_state::RunState;
 use crate::store::{CheckpointRow, RunRow, RunStatus, Store};
 use crate::table::Tables;
@@ -50,19 +51,36 @@ pub fn main(args: &WorkerArgs) -> anyhow::Result<()> {
         tracing::error!("worker panicked: {msg}{place}");
     }));
     let stop = Arc::new(AtomicBool::new(false));
-    for sig in [signal_hook::consts::SIGTERM, signal_hook::consts::SIGINT] {
+    // SIGUSR1 is what a batch system sends ahead of a time limit (`sbatch --signal`).
+    for sig in [
+        signal_hook::consts::SIGTERM,
+        signal_hook::consts::SIGINT,
+        signal_hook::consts::SIGUSR1,
+    ] {
         signal_hook::flag::register(sig, Arc::clone(&stop))
             .context("installing signal handlers")?;
     }
-    let rt = tokio::runtime::Builder::new_current_thread()
-        .enable_all()
-        .build()
-        .context("starting the worker's runtime")?;
-    let store = rt
-        .block_on(Store::open(&args.db))
-        .with_context(|| format!("opening {}", args.db.display()))?;
-    let run = rt.block_on(store.run(args.run))?;
-    let dir = checkpoint::run_dir(&args.db, run.id);
+    let dir = checkpoint::run_dir(&args.db, args.run);
+    let sink: Box<dyn Sink> = if args.remote {
+        Box::new(RemoteSink {
+            db: args.db.clone(),
+            dir: dir.clone(),
+        })
+    } else {
+        let rt = tokio::runtime::Builder::new_current_thread()
+            .enable_all()
+            .build()
+            .context("starting the worker's runtime")?;
+        let store = rt
+            .block_on(Store::open(&args.db))
+            .with_context(|| format!("opening {}", args.db.display()))?;
+        Box::new(DbSink {
+            rt,
+            store,
+            run_id: args.run,
+        })
+    };
+    let run = sink.run()?;
     let Some(_lock) = checkpoint::lock_run(&dir)? else {
         tracing::warn!(
             run = run.id,
@@ -70,24 +88,173 @@ pub fn main(args: &WorkerArgs) -> anyhow::Result<()> {
         );
         std::process::exit(EXIT_BUSY);
     };
-    rt.block_on(store.set_worker_pid(run.id, std::process::id()))?;
-    match work(&rt, &store, &run, &dir, &stop, args.threads) {
+    sink.started()?;
+    match work(sink.as_ref(), &run, &dir, &stop, args.threads) {
         Ok(Outcome::Done) => Ok(()),
         Ok(Outcome::Interrupted) => {
-            rt.block_on(store.set_status(run.id, RunStatus::Interrupted, None))?;
+            sink.set_status(RunStatus::Interrupted, None)?;
             tracing::info!(run = run.id, "interrupted after a checkpoint");
             std::process::exit(EXIT_INTERRUPTED);
         }
         Ok(Outcome::BlownUp(text)) => {
-            rt.block_on(store.set_status(run.id, RunStatus::Failed, Some(&text)))?;
+            sink.set_status(RunStatus::Failed, Some(&text))?;
             tracing::error!(run = run.id, "{text}");
             std::process::exit(EXIT_BLOWN_UP);
         }
         Err(e) => {
             let text = format!("{e:#}");
-            let _ = rt.block_on(store.set_status(run.id, RunStatus::Failed, Some(&text)));
+            let _ = sink.set_status(RunStatus::Failed, Some(&text));
             Err(e)
         }
+    }
+}
+
+/// Where a worker's results go: the catalogue itself ([`DbSink`]), or, for a worker on another
+/// host, files in the run's folder that the scheduler ingests ([`RemoteSink`], see
+/// [`crate::remote`]). The worker's loop is the same for both.
+trait Sink {
+    /// The run to work on.
+    fn run(&self) -> anyhow::Result<RunRow>;
+    /// This process now runs the run (it holds the run's lock).
+    fn started(&self) -> anyhow::Result<()>;
+    /// The checkpoints to restore from, newest first.
+    fn checkpoints(&self) -> anyhow::Result<Vec<CheckpointRow>>;
+    /// Drop the rows after `step` (all rows for `None`): the run restarts from there.
+    fn discard_after(&self, step: Option<u64>) -> anyhow::Result<()>;
+    /// Commit a checkpoint (its file written) with what was taken since the previous one.
+    fn commit(
+        &self,
+        row: &CheckpointRow,
+        samples: &[Sample],
+        events: &[Avalanche],
+        tables: &Tables,
+        done: bool,
+    ) -> anyhow::Result<()>;
+    /// Forget all but the newest `keep` checkpoints (and kept frames); their files may go.
+    fn prune(&self, keep: usize) -> anyhow::Result<Vec<CheckpointRow>>;
+    /// The worker is alive at `step`.
+    fn heartbeat(&self, step: u64) -> anyhow::Result<()>;
+    /// The run ended, or stopped, this way.
+    fn set_status(&self, status: RunStatus, error: Option<&str>) -> anyhow::Result<()>;
+    /// The database the run belongs to (its preparation store is beside it).
+    fn db(&self) -> &Path;
+}
+
+/// A worker on the database's host: it commits to the catalogue itself.
+struct DbSink {
+    rt: tokio::runtime::Runtime,
+    store: Store,
+    run_id: i64,
+}
+
+impl Sink for DbSink {
+    fn run(&self) -> anyhow::Result<RunRow> {
+        Ok(self.rt.block_on(self.store.run(self.run_id))?)
+    }
+    fn started(&self) -> anyhow::Result<()> {
+        Ok(self
+            .rt
+            .block_on(self.store.set_worker_pid(self.run_id, std::process::id()))?)
+    }
+    fn checkpoints(&self) -> anyhow::Result<Vec<CheckpointRow>> {
+        Ok(self.rt.block_on(self.store.checkpoints(self.run_id))?)
+    }
+    fn discard_after(&self, step: Option<u64>) -> anyhow::Result<()> {
+        Ok(self
+            .rt
+            .block_on(self.store.discard_after(self.run_id, step))?)
+    }
+    fn commit(
+        &self,
+        row: &CheckpointRow,
+        samples: &[Sample],
+        events: &[Avalanche],
+        tables: &Tables,
+        done: bool,
+    ) -> anyhow::Result<()> {
+        Ok(self.rt.block_on(
+            self.store
+                .commit_checkpoint_with_events(row, samples, events, tables, done),
+        )?)
+    }
+    fn prune(&self, keep: usize) -> anyhow::Result<Vec<CheckpointRow>> {
+        Ok(self
+            .rt
+            .block_on(self.store.prune_checkpoints(self.run_id, keep))?)
+    }
+    fn heartbeat(&self, step: u64) -> anyhow::Result<()> {
+        Ok(self.rt.block_on(self.store.heartbeat(self.run_id, step))?)
+    }
+    fn set_status(&self, status: RunStatus, error: Option<&str>) -> anyhow::Result<()> {
+        Ok(self
+            .rt
+            .block_on(self.store.set_status(self.run_id, status, error))?)
+    }
+    fn db(&self) -> &Path {
+        self.store.path()
+    }
+}
+
+/// A worker on another host: it never opens the database; the scheduler hands the run over
+/// in the run's folder and ingests the bundles it writes there.
+struct RemoteSink {
+    db: std::path::PathBuf,
+    dir: std::path::PathBuf,
+}
+
+impl Sink for RemoteSink {
+    fn run(&self) -> anyhow::Result<RunRow> {
+        Ok(remote::read_run(&self.dir)?)
+    }
+    fn started(&self) -> anyhow::Result<()> {
+        Ok(())
+    }
+    fn checkpoints(&self) -> anyhow::Result<Vec<CheckpointRow>> {
+        Ok(remote::restore_points(&self.dir)?)
+    }
+    fn discard_after(&self, _step: Option<u64>) -> anyhow::Result<()> {
+        // The ingestion drops rows the catalogue already holds: a restart from an earlier
+        // checkpoint recomputes them bitwise identically.
+        Ok(())
+    }
+    fn commit(
+        &self,
+        row: &CheckpointRow,
+        samples: &[Sample],
+        events: &[Avalanche],
+        tables: &Tables,
+        done: bool,
+    ) -> anyhow::Result<()> {
+        let bundle = remote::Bundle {
+            row: row.clone(),
+            samples: samples.to_vec(),
+            events: events.to_vec(),
+            tables: tables.clone(),
+            done,
+        };
+        remote::write_bundle(&self.dir, &bundle)?;
+        remote::write_progress(&self.dir, row.step)?;
+        Ok(())
+    }
+    fn prune(&self, _keep: usize) -> anyhow::Result<Vec<CheckpointRow>> {
+        // The scheduler prunes when it ingests: only it knows what is committed.
+        Ok(Vec::new())
+    }
+    fn heartbeat(&self, step: u64) -> anyhow::Result<()> {
+        Ok(remote::write_progress(&self.dir, step)?)
+    }
+    fn set_status(&self, status: RunStatus, error: Option<&str>) -> anyhow::Result<()> {
+        if status == RunStatus::Done {
+            return Ok(());
+        }
+        let outcome = remote::Outcome {
+            status,
+            error: error.map(str::to_string),
+        };
+        Ok(remote::write_outcome(&self.dir, &outcome)?)
+    }
+    fn db(&self) -> &Path {
+        &self.db
     }
 }
 
@@ -147,8 +314,7 @@ fn fault_step(run: &RunRow) -> Option<u64> {
 }
 
 fn work(
-    rt: &tokio::runtime::Runtime,
-    store: &Store,
+    sink: &dyn Sink,
     run: &RunRow,
     dir: &Path,
     stop: &AtomicBool,
@@ -156,14 +322,14 @@ fn work(
 ) -> anyhow::Result<Outcome> {
     let spec = run.spec()?;
     let plan = Plan::new(&spec, run)?;
-    let mut state = restore(rt, store, run, &spec, dir)?;
+    let mut state = restore(sink, run, &spec, dir)?;
     state
         .world
         .set_threads(threads)
         .with_context(|| format!("run {}: --threads {threads}", run.id))?;
     if state.world.step_count() >= plan.total || state.finished() {
         // The final checkpoint is committed: the run is done whatever its status says.
-        rt.block_on(store.set_status(run.id, RunStatus::Done, None))?;
+        sink.set_status(RunStatus::Done, None)?;
         return Ok(Outcome::Done);
     }
     let fault = fault_step(run);
@@ -175,8 +341,7 @@ fn work(
         pending.push(state.sample());
         if plan.frame(0) {
             commit(
-                rt,
-                store,
+                sink,
                 run,
                 dir,
                 &state,
@@ -215,7 +380,7 @@ fn work(
             || stopping;
         if sampling || due {
             if let Err(e) = health.check(&state.world) {
-                return Ok(Outcome::BlownUp(blown_up(run, &spec, &e, rt, store)?));
+                return Ok(Outcome::BlownUp(blown_up(run, &spec, &e, sink)?));
             }
         }
         if sampling {
@@ -223,8 +388,7 @@ fn work(
         }
         if due {
             commit(
-                rt,
-                store,
+                sink,
                 run,
                 dir,
                 &state,
@@ -237,7 +401,7 @@ fn work(
                     tracing::info!(run = run.id, step, "the experiment reached its end");
                     spec.scene
                         .experiment()
-                        .finish(&state.world, &spec.common(), &build_context(store))
+                        .finish(&state.world, &spec.common(), &build_context(sink))
                         .with_context(|| format!("run {}: after its end", run.id))?;
                 }
                 return Ok(Outcome::Done);
@@ -246,7 +410,7 @@ fn work(
                 return Ok(Outcome::Interrupted);
             }
         } else if last_beat.elapsed() >= HEARTBEAT {
-            rt.block_on(store.heartbeat(run.id, step))?;
+            sink.heartbeat(step)?;
             last_beat = Instant::now();
         }
     }
@@ -259,8 +423,7 @@ fn blown_up(
     run: &RunRow,
     spec: &RunSpec,
     e: &HealthError,
-    rt: &tokio::runtime::Runtime,
-    store: &Store,
+    sink: &dyn Sink,
 ) -> anyhow::Result<String> {
     let dt_key = if spec.numerics.dt.is_some() {
         "numerics.dt"
@@ -274,7 +437,7 @@ fn blown_up(
             " (the limit is numerics.max_energy_growth)".to_string()
         }
     };
-    let kept = match rt.block_on(store.checkpoints(run.id))?.first() {
+    let kept = match sink.checkpoints()?.first() {
         Some(c) => format!("the last good checkpoint, step {}, is kept", c.step),
         None => "no checkpoint had been written".to_string(),
     };
@@ -285,8 +448,7 @@ fn blown_up(
 }
 
 fn commit(
-    rt: &tokio::runtime::Runtime,
-    store: &Store,
+    sink: &dyn Sink,
     run: &RunRow,
     dir: &Path,
     state: &RunState,
@@ -307,11 +469,11 @@ fn commit(
         checksum: written.checksum,
         kept,
     };
-    rt.block_on(store.commit_checkpoint_with_events(&row, pending, events, tables, done))?;
+    sink.commit(&row, pending, events, tables, done)?;
     pending.clear();
     events.clear();
     tables.clear();
-    for old in rt.block_on(store.prune_checkpoints(run.id, KEEP_CHECKPOINTS))? {
+    for old in sink.prune(KEEP_CHECKPOINTS)? {
         let _ = std::fs::remove_file(dir.join(&old.path));
     }
     Ok(())
@@ -320,19 +482,13 @@ fn commit(
 /// The newest checkpoint that reads back valid, else a fresh run state; rows after the restored
 /// step are discarded so that nothing is counted twice. Only a damaged or missing file is passed
 /// over; any other failure to read one stops the attempt with nothing changed.
-fn restore(
-    rt: &tokio::runtime::Runtime,
-    store: &Store,
-    run: &RunRow,
-    spec: &RunSpec,
-    dir: &Path,
-) -> anyhow::Result<RunState> {
+fn restore(sink: &dyn Sink, run: &RunRow, spec: &RunSpec, dir: &Path) -> anyhow::Result<RunState> {
     let experiment = spec.scene.experiment();
     let observers = || {
         spec.observers()
             .map_err(|e| anyhow::anyhow!("run {}: {e}", run.id))
     };
-    let rows = rt.block_on(store.checkpoints(run.id))?;
+    let rows = sink.checkpoints()?;
     remove_strays(dir, &rows);
     for (k, row) in rows.iter().enumerate() {
         let path = dir.join(&row.path);
@@ -351,7 +507,7 @@ fn restore(
                         step = row.step,
                         "resuming from the previous checkpoint; rows after it are discarded"
                     );
-                    rt.block_on(store.discard_after(run.id, Some(row.step)))?;
+                    sink.discard_after(Some(row.step))?;
                 }
                 tracing::info!(run = run.id, step = row.step, "resumed from {}", path.display());
                 return Ok(state);
@@ -380,20 +536,20 @@ fn restore(
             "no usable checkpoint: restarting the run from step 0"
         );
     }
-    rt.block_on(store.discard_after(run.id, None))?;
+    sink.discard_after(None)?;
     RunState::start(
         experiment,
         &spec.common(),
-        &build_context(store),
+        &build_context(sink),
         observers()?,
     )
     .map_err(|e| anyhow::anyhow!("run {}: building the scene: {e}", run.id))
 }
 
 /// Where this database's runs build their worlds: its preparation store.
-fn build_context(store: &Store) -> crate::experiment::BuildContext {
+fn build_context(sink: &dyn Sink) -> crate::experiment::BuildContext {
     crate::experiment::BuildContext {
-        prepared_dir: Some(crate::experiment::prepare::store_dir(store.path())),
+        prepared_dir: Some(crate::experiment::prepare::store_dir(sink.db())),
     }
 }
 

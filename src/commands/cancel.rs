@@ -5,7 +5,9 @@
 //! exactly where it stopped. A run that is `running` is asked to stop: its worker (the pid in
 //! `runs.worker_pid`) gets SIGTERM, checkpoints and exits as `interrupted` — but only after
 //! `/proc/PID/cmdline` shows that the pid really is `polydem worker --db <this database> --run
-//! <this run>`, since a pid left by a dead worker may belong to any process by now.
+//! <this run>`, since a pid left by a dead worker may belong to any process by now. A run on
+//! Slurm gets SIGTERM through its batch job (`scancel --batch --signal=TERM`), or, still waiting
+//! in the queue, is taken out of it.
 
 use crate::cli::{CancelArgs, RunSelection};
 use crate::store::{RunRow, RunStatus, Store, StoreError};
@@ -54,7 +56,20 @@ async fn cancel(
                 r.id, r.status, r.step, r.total_steps
             );
             if r.status == RunStatus::Running {
-                line.push_str(&stop_worker(r, db));
+                match r
+                    .launcher_job
+                    .as_deref()
+                    .and_then(|j| j.strip_prefix("slurm:"))
+                {
+                    Some(job) => {
+                        crate::scheduler::slurm::stop_job(job).await;
+                        line.push_str(&format!(
+                            "; asked its Slurm job {job} to checkpoint and stop (the polydem run \
+                             that submitted it records it interrupted)"
+                        ));
+                    }
+                    None => line.push_str(&stop_worker(r, db)),
+                }
             }
             line
         } else if let Some(at) = &r.cancelled_at {

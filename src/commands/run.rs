@@ -1,7 +1,8 @@
 //! `polydem run JOB.toml` and `polydem resume`: check and expand the job, record its runs,
 //! schedule what is unfinished.
 
-use crate::cli::{ResumeArgs, RunArgs};
+use crate::cli::{LauncherKind, ResumeArgs, RunArgs};
+use crate::job::schema::LauncherSection;
 use crate::job::{self, Job};
 use crate::scheduler::{self, Config};
 use crate::store::{NewRun, RunRow, Store, SweptKey};
@@ -142,6 +143,17 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     confirm(&job, args)?;
     let rt = runtime()?;
     rt.block_on(async {
+        if args.launcher == LauncherKind::Slurm {
+            scheduler::slurm::check_options(&job.launcher)
+                .await
+                .with_context(|| {
+                    format!(
+                        "{}: Slurm refuses the job's [launcher] options (partition, account, \
+                         time_limit, cpus_per_run, grace, sbatch_options); nothing was recorded",
+                        job.path.display()
+                    )
+                })?;
+        }
         let store = Store::open(db)
             .await
             .with_context(|| format!("opening the database {}", db.display()))?;
@@ -160,7 +172,20 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
             .filter_map(|(&id, r)| Some((id, r.spec.run.threads?)));
         let pinned = pinned_threads(args.threads, from_job)?;
         let runs = store.runs_of_job(job_id).await?;
-        schedule(&store, db, runs, args.workers, args.retry_failed, pinned).await
+        let launcher = match args.launcher {
+            LauncherKind::Local => None,
+            LauncherKind::Slurm => Some(job.launcher.clone()),
+        };
+        schedule(
+            &store,
+            db,
+            runs,
+            args.workers,
+            args.retry_failed,
+            pinned,
+            launcher,
+        )
+        .await
     })
 }
 
@@ -188,6 +213,7 @@ pub fn resume(args: &ResumeArgs) -> anyhow::Result<()> {
             args.workers,
             args.retry_failed,
             pinned,
+            None,
         )
         .await
     })
@@ -244,6 +270,7 @@ async fn schedule(
     workers: usize,
     retry_failed: bool,
     pinned: Pinned,
+    slurm: Option<LauncherSection>,
 ) -> anyhow::Result<()> {
     let todo = scheduler::runnable(&runs, retry_failed);
     for r in todo
@@ -286,7 +313,22 @@ async fn schedule(
         Pinned::All(t) => todo.iter().map(|r| (r.id, t)).collect(),
         Pinned::Runs(map) => map,
     };
-    let summary = scheduler::run(store.clone(), todo, attempts, cfg).await?;
+    let summary = match slurm {
+        None => scheduler::run(store.clone(), todo, attempts, cfg).await?,
+        Some(section) => {
+            // Slurm queues the runs: submit them all, and a job waiting in the queue is not a
+            // stalled worker.
+            cfg.workers = todo.len().max(1);
+            cfg.stall = std::time::Duration::MAX;
+            let mut launcher = scheduler::slurm::SlurmLauncher::new(
+                store.clone(),
+                cfg.program.clone(),
+                section,
+                std::time::Duration::from_millis(500),
+            );
+            scheduler::run_with(store.clone(), todo, attempts, &cfg, &mut launcher).await?
+        }
+    };
     let db_s = db.display();
     eprintln!(
         "finished: {} done, {} failed, {} interrupted this session; results in {db_s}",

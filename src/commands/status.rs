@@ -10,6 +10,7 @@ use crate::cli::StatusArgs;
 use crate::store::{RunRow, RunStatus, Store, StoreError};
 use anyhow::Context;
 use serde::Serialize;
+use std::collections::BTreeMap;
 use std::fmt::Write as _;
 
 /// Longest error excerpt printed per run (characters).
@@ -36,9 +37,10 @@ pub fn run(args: &StatusArgs) -> anyhow::Result<()> {
         anyhow::Ok((runs?, now?))
     })?;
     let now = seconds(&now).unwrap_or(0.0);
+    let batch = runtime.block_on(batch_states(&runs));
     let views: Vec<View> = runs
         .iter()
-        .map(|r| View::of(r, now))
+        .map(|r| View::of(r, now, &batch))
         .filter(|v| args.job.as_ref().is_none_or(|j| &v.run.job_name == j))
         .filter(|v| args.statuses.is_empty() || args.statuses.iter().any(|s| s == v.state))
         .collect();
@@ -83,6 +85,8 @@ struct View<'a> {
     #[serde(skip)]
     run: &'a RunRow,
     state: &'static str,
+    /// The batch job running it (`slurm 1234 RUNNING`), if a batch system runs it.
+    batch: Option<String>,
     /// Steps per second of the latest attempt.
     rate: Option<f64>,
     /// Seconds to the end at that rate (running runs only).
@@ -93,12 +97,43 @@ struct View<'a> {
     updated_ago: Option<f64>,
 }
 
+/// The Slurm state (`PENDING`, `RUNNING`, …) of each running run's batch job that Slurm still
+/// lists, by job id; empty without Slurm runs (or without `squeue`).
+async fn batch_states(runs: &[RunRow]) -> BTreeMap<String, String> {
+    let mut out = BTreeMap::new();
+    for r in runs.iter().filter(|r| r.status == RunStatus::Running) {
+        if let Some(job) = r
+            .launcher_job
+            .as_deref()
+            .and_then(|j| j.strip_prefix("slurm:"))
+        {
+            if let Some(state) = crate::scheduler::slurm::job_state(job).await {
+                out.insert(job.to_string(), state);
+            }
+        }
+    }
+    out
+}
+
 impl<'a> View<'a> {
-    fn of(run: &'a RunRow, now: f64) -> Self {
+    fn of(run: &'a RunRow, now: f64, batch: &BTreeMap<String, String>) -> Self {
         let updated = run.updated_at.as_deref().and_then(seconds);
+        let slurm = run
+            .launcher_job
+            .as_deref()
+            .and_then(|j| j.strip_prefix("slurm:"));
+        let batch_state = slurm.and_then(|j| batch.get(j)).cloned();
         let state = match run.status {
             RunStatus::Done => "done",
             _ if run.cancelled_at.is_some() => "cancelled",
+            // A worker on a node: alive while Slurm lists its job.
+            RunStatus::Running if slurm.is_some() => {
+                if batch_state.is_some() {
+                    "running"
+                } else {
+                    "stale"
+                }
+            }
             RunStatus::Running if !run.worker_pid.is_some_and(|p| is_worker(p, run.id)) => "stale",
             s => s.as_str(),
         };
@@ -120,6 +155,10 @@ impl<'a> View<'a> {
         Self {
             run,
             state,
+            batch: slurm.map(|job| match batch_state {
+                Some(st) => format!("slurm {job} {st}"),
+                None => format!("slurm {job}"),
+            }),
             rate,
             eta,
             elapsed,
@@ -264,7 +303,10 @@ fn cells(v: &View) -> [String; 11] {
         r.id.to_string(),
         r.job_name.clone(),
         swept(&r.run_key),
-        v.state.to_string(),
+        match &v.batch {
+            Some(b) => format!("{} ({b})", v.state),
+            None => v.state.to_string(),
+        },
         format!(
             "{}/{} ({:.1}%)",
             r.step,
@@ -361,6 +403,7 @@ mod tests {
             attempt_started_at: Some("2026-12-14T10:00:00.000Z".into()),
             attempt_start_step: Some(0),
             cancelled_at: None,
+            launcher_job: None,
         }
     }
 
@@ -386,7 +429,7 @@ mod tests {
         assert_eq!(b - a, 86_401.5);
         assert_eq!(seconds("1970-01-01T00:00:00.000Z"), Some(0.0));
         let r = row(1, "{}", RunStatus::Done, 250, None);
-        let v = View::of(&r, a + 100.0);
+        let v = View::of(&r, a + 100.0, &BTreeMap::new());
         assert_eq!(v.rate, Some(25.0));
         assert_eq!(
             v.elapsed,
@@ -400,9 +443,9 @@ mod tests {
     fn a_running_run_without_a_live_worker_is_stale() {
         let mut r = row(3, "{}", RunStatus::Running, 250, None);
         r.worker_pid = Some(std::process::id()); // alive, but not a polydem worker of run 3
-        assert_eq!(View::of(&r, 0.0).state, "stale");
+        assert_eq!(View::of(&r, 0.0, &BTreeMap::new()).state, "stale");
         r.worker_pid = None;
-        assert_eq!(View::of(&r, 0.0).state, "stale");
+        assert_eq!(View::of(&r, 0.0, &BTreeMap::new()).state, "stale");
     }
 
     #[test]
@@ -417,7 +460,10 @@ mod tests {
                 Some("blew up\nhere"),
             ),
         ];
-        let views: Vec<View> = runs.iter().map(|r| View::of(r, 0.0)).collect();
+        let views: Vec<View> = runs
+            .iter()
+            .map(|r| View::of(r, 0.0, &BTreeMap::new()))
+            .collect();
         let t = table(&views, "db");
         let lines: Vec<&str> = t.lines().collect();
         assert_eq!(lines.len(), 4);

@@ -166,7 +166,7 @@ pub fn snapshot(w: &World, reference: &[f64], strain: Option<f64>, layers: u32, 
             out.profiles.push(ProfileRow {
                 step,
                 strain,
-                name,
+                name: name.into(),
                 bin: bin as u32,
                 position: lo + (bin as f64 + 0.5) * width,
                 value: (s.3 > 0).then(|| total / s.3 as f64),

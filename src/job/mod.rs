@@ -62,6 +62,7 @@ struct JobFile {
     numerics: schema::NumericsSection,
     run: schema::RunSection,
     avalanches: Option<crate::observer::avalanches::AvalancheConfig>,
+    launcher: Option<schema::LauncherSection>,
     sweep: Option<toml::Table>,
 }
 
@@ -95,6 +96,8 @@ pub struct Job {
     pub runs: Vec<ExpandedRun>,
     /// Swept parameter paths, e.g. `scene.lambda`, in expansion order.
     pub swept: Vec<String>,
+    /// `[launcher]`: how a batch system runs the runs (`polydem run --launcher slurm`).
+    pub launcher: schema::LauncherSection,
 }
 
 impl crate::store::RunRow {
@@ -129,6 +132,7 @@ pub fn parse(path: &Path, text: &str) -> Result<Job, JobError> {
         let (line, message) = locate::refine(text, line, e.message().trim());
         at(line, message)
     })?;
+    let launcher = file.launcher.clone().unwrap_or_default();
     let (written, sweep) = file.split();
     let base = match toml::Value::try_from(&written) {
         Ok(toml::Value::Table(t)) => t,
@@ -191,5 +195,6 @@ pub fn parse(path: &Path, text: &str) -> Result<Job, JobError> {
         content_hash: format!("{:016x}", polydem_engine::snapshot::fnv1a(text.as_bytes())),
         runs,
         swept,
+        launcher,
     })
 }

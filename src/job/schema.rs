@@ -272,3 +272,31 @@ impl RunSpec {
         }
     }
 }
+
+/// `[launcher]`: how `polydem run --launcher slurm` submits the runs. Not part of a run's
+/// identity: the trajectory does not depend on where it is computed.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LauncherSection {
+    /// Slurm partition (`sbatch --partition`); absent: the cluster's default.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub partition: Option<String>,
+    /// Account charged (`sbatch --account`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub account: Option<String>,
+    /// Time limit of one allocation, in Slurm's notation (`sbatch --time`: minutes, `MM:SS`,
+    /// `HH:MM:SS`, `D-HH`, …). A run longer than one allocation checkpoints before the limit
+    /// and continues in the next.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub time_limit: Option<String>,
+    /// CPUs per run (`sbatch --cpus-per-task`), which the worker steps on as threads; default 1.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cpus_per_run: Option<u64>,
+    /// Seconds before the time limit at which Slurm signals the worker to checkpoint and exit
+    /// (`sbatch --signal=B:USR1@grace`); default 120. Slurm may signal up to a minute early.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub grace: Option<u64>,
+    /// Further `sbatch` options, one per element, e.g. `["--qos=long", "--mem=4G"]`.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub sbatch_options: Vec<String>,
+}

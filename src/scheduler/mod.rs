@@ -30,6 +30,7 @@
 pub mod launcher;
 pub mod local;
 pub mod progress;
+pub mod slurm;
 
 pub use launcher::Launcher;
 

@@ -222,6 +222,7 @@ mod tests {
             attempt_started_at: None,
             attempt_start_step: None,
             cancelled_at: None,
+            launcher_job: None,
         };
         let m = Measure::of(&row).expect("a progress measure");
         let gamma = 5.0e-4 * run.dt * 1000.0;

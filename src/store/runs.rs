@@ -15,7 +15,7 @@ const NOW: &str = "strftime('%Y-%m-%dT%H:%M:%fZ', 'now')";
 const RUN_COLUMNS: &str = "SELECT r.id, r.job_id, j.name AS job_name, r.run_key, r.params, \
      r.status, r.attempts, r.total_steps, r.step, r.last_checkpoint_step, r.error, r.worker_pid, \
      r.updated_at, r.dt, r.started_at, r.attempt_started_at, r.attempt_start_step, \
-     r.cancelled_at FROM runs r JOIN jobs j ON j.id = r.job_id";
+     r.cancelled_at, r.launcher_job FROM runs r JOIN jobs j ON j.id = r.job_id";
 
 /// The columns of a [`CheckpointRow`].
 const CHECKPOINT_COLUMNS: &str =
@@ -115,6 +115,7 @@ impl Store {
                 .map(|s| self.to_u64(&what("attempt_start_step"), s))
                 .transpose()?,
             cancelled_at: self.get(row, "cancelled_at", "a run")?,
+            launcher_job: self.get(row, "launcher_job", "a run")?,
         })
     }
 
@@ -326,6 +327,21 @@ impl Store {
             .execute(&self.inner.pool)
             .await
             .map_err(|e| self.sql_error(format!("recording the worker of run {run_id}"), e))?;
+        if done.rows_affected() == 0 {
+            return Err(self.not_found(format!("run {run_id}")));
+        }
+        Ok(())
+    }
+
+    /// Record (or clear, `None`) the batch job running a run on another host, e.g.
+    /// `slurm:1234`.
+    pub async fn set_launcher_job(&self, run_id: i64, job: Option<&str>) -> Result<(), StoreError> {
+        let done = sqlx::query("UPDATE runs SET launcher_job = ? WHERE id = ?")
+            .bind(job)
+            .bind(run_id)
+            .execute(&self.inner.pool)
+            .await
+            .map_err(|e| self.sql_error(format!("recording the batch job of run {run_id}"), e))?;
         if done.rows_affected() == 0 {
             return Err(self.not_found(format!("run {run_id}")));
         }
@@ -715,12 +731,12 @@ fn check_tables(run_id: i64, ckpt_step: u64, tables: &Tables) -> Result<(), Stor
         .profiles
         .iter()
         .find(|r| r.value.is_some_and(bad) || bad(r.position))
-        .map(|r| (r.name, r.step));
+        .map(|r| (r.name.as_ref(), r.step));
     let distribution = tables
         .distributions
         .iter()
         .find(|r| bad(r.value) || bad(r.lo) || bad(r.hi))
-        .map(|r| (r.name, r.step));
+        .map(|r| (r.name.as_ref(), r.step));
     let envelope = tables
         .envelope
         .iter()
@@ -750,7 +766,7 @@ async fn insert_tables(
         .bind(run_id)
         .bind(encode(r.step)?)
         .bind(r.strain)
-        .bind(r.name)
+        .bind(r.name.as_ref())
         .bind(r.bin)
         .bind(r.position)
         .bind(r.value)
@@ -766,7 +782,7 @@ async fn insert_tables(
         .bind(run_id)
         .bind(encode(r.step)?)
         .bind(r.strain)
-        .bind(r.name)
+        .bind(r.name.as_ref())
         .bind(r.bin)
         .bind(r.lo)
         .bind(r.hi)

@@ -34,7 +34,7 @@ pub struct SweptKey {
 }
 
 /// Lifecycle of a run.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum RunStatus {
     /// Waiting for a worker.
@@ -98,7 +98,7 @@ impl FromStr for RunStatus {
 }
 
 /// A run as stored, with the name of its job.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, serde::Deserialize)]
 pub struct RunRow {
     /// Run id (`runs.id`).
     pub id: i64,
@@ -137,6 +137,9 @@ pub struct RunRow {
     /// When `polydem cancel` cancelled the run (ISO 8601, UTC); `None` unless cancelled. A
     /// cancelled run is never started again until `polydem cancel --undo` clears it.
     pub cancelled_at: Option<String>,
+    /// The batch job running the run on another host, as `launcher:id` (e.g. `slurm:1234`);
+    /// `None` for local workers.
+    pub launcher_job: Option<String>,
 }
 
 impl RunRow {
@@ -156,7 +159,7 @@ impl RunRow {
 }
 
 /// A checkpoint file of a run, as recorded in `checkpoints`.
-#[derive(Debug, Clone, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, serde::Deserialize)]
 pub struct CheckpointRow {
     /// The run.
     pub run_id: i64,

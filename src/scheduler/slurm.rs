@@ -1,0 +1,538 @@
+//! The Slurm launcher: each run's worker is a Slurm batch job (`sbatch`) running
+//! `polydem worker --remote` on a node. The worker never opens the catalogue; this process
+//! hands the run over in its folder, ingests the bundles the worker leaves there
+//! ([`crate::remote`]) and is the catalogue's only writer.
+//!
+//! - The job gets `--signal=B:USR1@grace`: ahead of its time limit the batch script passes
+//!   SIGUSR1 on to the worker, which checkpoints and exits; the launcher then submits the run
+//!   again, from that checkpoint, until it is done. So a run longer than one allocation goes on
+//!   in the next one.
+//! - A stop (`polydem cancel`, Ctrl-C of `polydem run`, or `scancel` by hand) sends SIGTERM:
+//!   the worker checkpoints and the run is left `interrupted`.
+//! - A job Slurm requeues (a node failure, `scontrol requeue`) keeps its id; its start time is
+//!   reset so that it does not wait out Slurm's requeue hold.
+//! - A worker that died (SIGKILL on the node, a panic) is a failed attempt, retried by the
+//!   scheduler from the last committed checkpoint like a local one.
+
+use super::launcher::Launcher;
+use super::Message;
+use crate::job::schema::LauncherSection;
+use crate::remote;
+use crate::store::{RunStatus, Store};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex};
+use std::time::Duration;
+use tokio::sync::mpsc::UnboundedSender;
+
+/// Checkpoints kept per run, as a local worker keeps them.
+const KEEP_CHECKPOINTS: usize = 2;
+/// Lines of the job's output shown as its error.
+const TAIL_LINES: usize = 8;
+
+/// A Slurm command failed, or Slurm refused the job's options.
+#[derive(Debug, thiserror::Error)]
+pub enum SlurmError {
+    /// The command could not be started (Slurm's clients not installed, or not on `PATH`).
+    #[error(
+        "cannot run {command}: {cause} (are Slurm's client commands installed and SLURM_CONF set?)"
+    )]
+    Missing {
+        /// The command.
+        command: String,
+        /// Why.
+        cause: std::io::Error,
+    },
+    /// The command ran and failed.
+    #[error("{command} failed: {stderr}")]
+    Failed {
+        /// The command line.
+        command: String,
+        /// Its error output.
+        stderr: String,
+    },
+}
+
+/// Run a Slurm client command, its standard output on success.
+async fn slurm(program: &str, args: &[String]) -> Result<String, SlurmError> {
+    let out = tokio::process::Command::new(program)
+        .args(args)
+        .stdin(std::process::Stdio::null())
+        .output()
+        .await
+        .map_err(|cause| SlurmError::Missing {
+            command: program.to_string(),
+            cause,
+        })?;
+    if out.status.success() {
+        Ok(String::from_utf8_lossy(&out.stdout).into_owned())
+    } else {
+        Err(SlurmError::Failed {
+            command: format!("{program} {}", args.join(" ")),
+            stderr: String::from_utf8_lossy(&out.stderr).trim().to_string(),
+        })
+    }
+}
+
+/// The `sbatch` options of `section`, in the order given, without the per-run ones.
+pub fn sbatch_options(section: &LauncherSection) -> Vec<String> {
+    let mut o = Vec::new();
+    if let Some(p) = &section.partition {
+        o.push(format!("--partition={p}"));
+    }
+    if let Some(a) = &section.account {
+        o.push(format!("--account={a}"));
+    }
+    if let Some(t) = &section.time_limit {
+        o.push(format!("--time={t}"));
+    }
+    o.push(format!(
+        "--cpus-per-task={}",
+        section.cpus_per_run.unwrap_or(1)
+    ));
+    o.push(format!("--signal=B:USR1@{}", section.grace.unwrap_or(120)));
+    o.extend(section.sbatch_options.iter().cloned());
+    o
+}
+
+/// Ask Slurm whether it would accept jobs with the options of `section` (`sbatch
+/// --test-only`), before anything is recorded: the error names Slurm's reason.
+pub async fn check_options(section: &LauncherSection) -> Result<(), SlurmError> {
+    let mut args = sbatch_options(section);
+    args.extend(["--test-only".to_string(), "--wrap=true".to_string()]);
+    slurm("sbatch", &args).await.map(|_| ())
+}
+
+/// What one run's watcher shares with the launcher's calls.
+#[derive(Debug, Default)]
+struct Watch {
+    /// The Slurm job id of the current submission.
+    job: Option<String>,
+    /// A stop or kill was asked for: an exit after SIGUSR1 is not resubmitted.
+    stopping: bool,
+}
+
+/// Workers as Slurm batch jobs.
+pub struct SlurmLauncher {
+    store: Store,
+    db: PathBuf,
+    program: PathBuf,
+    section: LauncherSection,
+    poll: Duration,
+    watches: BTreeMap<i64, Arc<Mutex<Watch>>>,
+}
+
+impl SlurmLauncher {
+    /// Submit workers of `db`'s runs as `program worker --remote`, with the options of
+    /// `section`, watching them every `poll`.
+    pub fn new(store: Store, program: PathBuf, section: LauncherSection, poll: Duration) -> Self {
+        // The batch jobs start in other folders, on other hosts: every path they get is
+        // absolute.
+        let db = std::path::absolute(store.path()).unwrap_or_else(|_| store.path().to_owned());
+        Self {
+            db,
+            store,
+            program,
+            section,
+            poll,
+            watches: BTreeMap::new(),
+        }
+    }
+
+    /// Threads each worker steps on: its CPUs.
+    pub fn cpus(&self) -> usize {
+        self.section
+            .cpus_per_run
+            .and_then(|c| usize::try_from(c).ok())
+            .unwrap_or(1)
+    }
+}
+
+impl Launcher for SlurmLauncher {
+    fn launch(
+        &mut self,
+        run_id: i64,
+        _threads: usize,
+        events: UnboundedSender<Message>,
+    ) -> anyhow::Result<()> {
+        let watch = Arc::new(Mutex::new(Watch::default()));
+        self.watches.insert(run_id, Arc::clone(&watch));
+        let job = Submission {
+            store: self.store.clone(),
+            db: self.db.clone(),
+            program: self.program.clone(),
+            options: sbatch_options(&self.section),
+            cpus: self.cpus(),
+            run_id,
+            dir: remote::run_dir(&self.db, run_id),
+        };
+        let poll = self.poll;
+        tokio::spawn(async move {
+            let (code, signal, tail) = match job.watch(&watch, poll).await {
+                Ok(end) => end,
+                Err(e) => (None, None, format!("{e:#}")),
+            };
+            let _ = events.send(Message::Exited {
+                run_id,
+                code,
+                signal,
+                stderr_tail: tail,
+            });
+        });
+        Ok(())
+    }
+
+    fn stop(&mut self, run_id: i64) {
+        if let Some(w) = self.watches.get(&run_id) {
+            let job = {
+                let mut w = w.lock().unwrap_or_else(|p| p.into_inner());
+                w.stopping = true;
+                w.job.clone()
+            };
+            if let Some(job) = job {
+                tokio::spawn(async move { stop_job(&job).await });
+            }
+        }
+    }
+
+    fn kill(&mut self, run_id: i64) {
+        if let Some(w) = self.watches.get(&run_id) {
+            let job = {
+                let mut w = w.lock().unwrap_or_else(|p| p.into_inner());
+                w.stopping = true;
+                w.job.clone()
+            };
+            if let Some(job) = job {
+                tokio::spawn(async move {
+                    let args = ["--signal=KILL".to_string(), "--full".to_string(), job];
+                    if let Err(e) = slurm("scancel", &args).await {
+                        tracing::warn!("{e}");
+                    }
+                });
+            }
+        }
+    }
+
+    fn forget(&mut self, run_id: i64) {
+        self.watches.remove(&run_id);
+    }
+}
+
+/// Ask the worker of Slurm job `job` to checkpoint and exit: SIGTERM through the batch script,
+/// or, for a job still waiting, cancel it.
+pub async fn stop_job(job: &str) {
+    let pending = job_state(job).await.is_some_and(|s| s == "PENDING");
+    let args: Vec<String> = if pending {
+        vec![job.to_string()]
+    } else {
+        vec!["--batch".into(), "--signal=TERM".into(), job.to_string()]
+    };
+    if let Err(e) = slurm("scancel", &args).await {
+        tracing::warn!("{e}");
+    }
+}
+
+/// The job's state as `squeue` shows it (`PENDING`, `RUNNING`, …); `None` once Slurm has
+/// forgotten it, or if `squeue` cannot say.
+pub async fn job_state(job: &str) -> Option<String> {
+    let args = [
+        "--noheader".to_string(),
+        format!("--jobs={job}"),
+        "--format=%T".to_string(),
+    ];
+    let out = slurm("squeue", &args).await.ok()?;
+    out.lines()
+        .next()
+        .map(|l| l.trim().to_string())
+        .filter(|l| !l.is_empty())
+}
+
+/// Whether a job in `state` will not run again.
+fn ended(state: &str) -> bool {
+    matches!(
+        state,
+        "COMPLETED"
+            | "FAILED"
+            | "CANCELLED"
+            | "TIMEOUT"
+            | "NODE_FAIL"
+            | "OUT_OF_MEMORY"
+            | "BOOT_FAIL"
+            | "DEADLINE"
+            | "PREEMPTED"
+            | "SPECIAL_EXIT"
+    )
+}
+
+/// One run's submissions.
+struct Submission {
+    store: Store,
+    db: PathBuf,
+    program: PathBuf,
+    options: Vec<String>,
+    cpus: usize,
+    run_id: i64,
+    dir: PathBuf,
+}
+
+impl Submission {
+    /// Submit the run (or attach to its live job), ingest what its workers leave, resubmit it
+    /// after each time limit, and return how its last worker ended: (exit code, signal, error
+    /// text).
+    async fn watch(
+        &self,
+        watch: &Mutex<Watch>,
+        poll: Duration,
+    ) -> anyhow::Result<(Option<i32>, Option<i32>, String)> {
+        let run = self.store.run(self.run_id).await?;
+        let live = match run
+            .launcher_job
+            .as_deref()
+            .and_then(|j| j.strip_prefix("slurm:"))
+        {
+            Some(job) => match job_state(job).await {
+                Some(state) if !ended(&state) => Some(job.to_string()),
+                _ => None,
+            },
+            None => None,
+        };
+        let mut job = match live {
+            Some(job) => {
+                tracing::info!(run = self.run_id, "attached to its Slurm job {job}");
+                job
+            }
+            None => self.submit().await?,
+        };
+        lock(watch).job = Some(job.clone());
+        let mut allocations = 1u32;
+        loop {
+            tokio::time::sleep(poll).await;
+            self.ingest().await?;
+            let state = job_state(&job).await;
+            match state.as_deref() {
+                Some("REQUEUE_HOLD") | Some("REQUEUED") => {
+                    // A requeued job waits about two minutes unless its start time is reset.
+                    let args = [
+                        "update".to_string(),
+                        format!("jobid={job}"),
+                        "starttime=now".to_string(),
+                    ];
+                    let _ = slurm("scontrol", &args).await;
+                    let _ = slurm("scontrol", &["release".to_string(), job.clone()]).await;
+                    continue;
+                }
+                Some(s) if !ended(s) => continue,
+                _ => {}
+            }
+            // The job has ended: what its worker left is final.
+            self.ingest().await?;
+            let exit = read_exit(&self.dir, &job);
+            let outcome = remote::read_outcome(&self.dir)?;
+            let stopping = lock(watch).stopping;
+            let cancelled = self.store.run(self.run_id).await?.cancelled_at.is_some();
+            let done = self.store.run(self.run_id).await?.status == RunStatus::Done;
+            match exit {
+                Some((code, cause))
+                    if code == crate::worker::EXIT_INTERRUPTED
+                        && cause == "usr1"
+                        && !stopping
+                        && !cancelled
+                        && !done =>
+                {
+                    allocations += 1;
+                    job = self.submit().await?;
+                    tracing::info!(
+                        run = self.run_id,
+                        "time limit: continuing in allocation {allocations}, Slurm job {job}"
+                    );
+                    lock(watch).job = Some(job.clone());
+                    continue;
+                }
+                _ => {}
+            }
+            if let Some(o) = &outcome {
+                if !done {
+                    self.store
+                        .set_status(self.run_id, o.status, o.error.as_deref())
+                        .await?;
+                }
+            }
+            let tail = output_tail(&self.dir, &job);
+            return Ok(match exit {
+                Some((code, _)) if code > 128 => (None, Some(code - 128), tail),
+                Some((code, _)) => (Some(code), None, tail),
+                None if stopping || cancelled => {
+                    // Cancelled while it waited: nothing ran.
+                    self.store
+                        .set_status(self.run_id, RunStatus::Interrupted, None)
+                        .await?;
+                    (Some(crate::worker::EXIT_INTERRUPTED), None, String::new())
+                }
+                None => (
+                    None,
+                    None,
+                    format!(
+                        "Slurm job {job} ended ({}) without its worker's exit status{}",
+                        state.as_deref().unwrap_or("no longer listed by squeue"),
+                        if tail.is_empty() {
+                            String::new()
+                        } else {
+                            format!(": {tail}")
+                        }
+                    ),
+                ),
+            });
+        }
+    }
+
+    /// Commit what the worker left in the run's folder.
+    async fn ingest(&self) -> anyhow::Result<()> {
+        let report = remote::ingest(&self.store, self.run_id, &self.dir, KEEP_CHECKPOINTS).await?;
+        if report.duplicates > 0 {
+            tracing::debug!(
+                run = self.run_id,
+                "{} bundle(s) already committed",
+                report.duplicates
+            );
+        }
+        Ok(())
+    }
+
+    /// Hand the run over and submit its worker; the Slurm job id.
+    async fn submit(&self) -> anyhow::Result<String> {
+        let run = self.store.run(self.run_id).await?;
+        let newest = self.store.checkpoints(self.run_id).await?;
+        remote::hand_over(&self.dir, &run, newest.first())?;
+        let script = self.dir.join("slurm-job.sh");
+        std::fs::write(
+            &script,
+            batch_script(&self.program, &self.db, self.run_id, self.cpus, &self.dir),
+        )?;
+        let mut args = vec![
+            "--parsable".to_string(),
+            format!("--job-name=polydem-run-{}", self.run_id),
+            format!("--output={}", self.dir.join("slurm-%j.out").display()),
+            format!("--chdir={}", self.dir.display()),
+            "--requeue".to_string(),
+        ];
+        args.extend(self.options.iter().cloned());
+        args.push(script.display().to_string());
+        let out = slurm("sbatch", &args).await?;
+        // `--parsable` prints `id` or `id;cluster`.
+        let job = out.trim().split(';').next().unwrap_or_default().to_string();
+        if job.is_empty() {
+            anyhow::bail!("sbatch printed no job id for run {}", self.run_id);
+        }
+        self.store
+            .set_launcher_job(self.run_id, Some(&format!("slurm:{job}")))
+            .await?;
+        tracing::info!(run = self.run_id, "submitted as Slurm job {job}");
+        Ok(job)
+    }
+}
+
+fn lock(w: &Mutex<Watch>) -> std::sync::MutexGuard<'_, Watch> {
+    w.lock().unwrap_or_else(|p| p.into_inner())
+}
+
+/// The batch script of a run's worker: it passes SIGUSR1 (the time limit's warning) and
+/// SIGTERM (a stop) on to the worker, and records the worker's exit status and which signal
+/// came in `exit-JOBID`.
+fn batch_script(program: &Path, db: &Path, run_id: i64, cpus: usize, dir: &Path) -> String {
+    let q = |p: &Path| format!("'{}'", p.display().to_string().replace('\'', r"'\''"));
+    let (program, db, dir) = (q(program), q(db), q(dir));
+    format!(
+        r#"#!/bin/bash
+# The worker of polydem run {run_id}, written by `polydem run --launcher slurm`.
+rm -f {dir}/exit-"$SLURM_JOB_ID"
+cause=none
+{program} worker --remote --db {db} --run {run_id} --threads {cpus} &
+pid=$!
+trap 'cause=usr1; kill -USR1 "$pid" 2>/dev/null' USR1
+trap 'cause=term; kill -TERM "$pid" 2>/dev/null' TERM
+while :; do
+    wait "$pid"; code=$?
+    kill -0 "$pid" 2>/dev/null || break
+done
+wait "$pid" 2>/dev/null; last=$?
+[ "$last" -ne 127 ] && code=$last
+printf '%s %s\n' "$code" "$cause" > {dir}/.exit-"$SLURM_JOB_ID".tmp
+mv {dir}/.exit-"$SLURM_JOB_ID".tmp {dir}/exit-"$SLURM_JOB_ID"
+exit "$code"
+"#
+    )
+}
+
+/// The worker's exit status and the signal the batch script passed on, if it recorded them.
+fn read_exit(dir: &Path, job: &str) -> Option<(i32, String)> {
+    let text = std::fs::read_to_string(dir.join(format!("exit-{job}"))).ok()?;
+    let mut words = text.split_whitespace();
+    let code = words.next()?.parse().ok()?;
+    Some((code, words.next().unwrap_or("none").to_string()))
+}
+
+/// The last lines of the job's output (the worker's log), or its error lines if it logged any.
+fn output_tail(dir: &Path, job: &str) -> String {
+    let Ok(text) = std::fs::read_to_string(dir.join(format!("slurm-{job}.out"))) else {
+        return String::new();
+    };
+    let errors: Vec<&str> = text
+        .lines()
+        .filter(|l| {
+            let l = l.trim_start();
+            l.starts_with("ERROR") || l.starts_with("error:") || l.contains("panicked")
+        })
+        .collect();
+    if let Some(last) = errors.last() {
+        return last.to_string();
+    }
+    let lines: Vec<&str> = text.lines().collect();
+    lines[lines.len().saturating_sub(TAIL_LINES)..].join("\n")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn options_follow_the_launcher_table() {
+        let section = LauncherSection {
+            partition: Some("long".into()),
+            account: None,
+            time_limit: Some("2-00:00:00".into()),
+            cpus_per_run: Some(4),
+            grace: Some(300),
+            sbatch_options: vec!["--qos=big".into()],
+        };
+        assert_eq!(
+            sbatch_options(&section),
+            [
+                "--partition=long",
+                "--time=2-00:00:00",
+                "--cpus-per-task=4",
+                "--signal=B:USR1@300",
+                "--qos=big"
+            ]
+        );
+        let defaults = sbatch_options(&LauncherSection::default());
+        assert_eq!(defaults, ["--cpus-per-task=1", "--signal=B:USR1@120"]);
+    }
+
+    #[test]
+    fn the_exit_record_names_the_status_and_the_signal() {
+        let dir = tempfile::tempdir().expect("tempdir");
+        std::fs::write(dir.path().join("exit-17"), "3 usr1\n").expect("write");
+        assert_eq!(read_exit(dir.path(), "17"), Some((3, "usr1".into())));
+        assert_eq!(read_exit(dir.path(), "18"), None);
+        let script = batch_script(
+            Path::new("/opt/polydem"),
+            Path::new("/data/it's.db"),
+            5,
+            2,
+            Path::new("/data/it's.runs/run-5"),
+        );
+        assert!(script.contains(
+            "'/opt/polydem' worker --remote --db '/data/it'\\''s.db' --run 5 --threads 2"
+        ));
+    }
+}
