@@ -184,6 +184,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
             args.retry_failed,
             pinned,
             launcher,
+            Some(&job.path),
         )
         .await
     })
@@ -213,6 +214,7 @@ pub fn resume(args: &ResumeArgs) -> anyhow::Result<()> {
             args.workers,
             args.retry_failed,
             pinned,
+            None,
             None,
         )
         .await
@@ -271,6 +273,7 @@ async fn schedule(
     retry_failed: bool,
     pinned: Pinned,
     slurm: Option<LauncherSection>,
+    job_path: Option<&Path>,
 ) -> anyhow::Result<()> {
     let todo = scheduler::runnable(&runs, retry_failed);
     for r in todo
@@ -313,6 +316,14 @@ async fn schedule(
         Pinned::All(t) => todo.iter().map(|r| (r.id, t)).collect(),
         Pinned::Runs(map) => map,
     };
+    let again = match (&slurm, job_path) {
+        (Some(_), Some(path)) => format!(
+            "polydem run {} --launcher slurm --db {}",
+            path.display(),
+            db.display()
+        ),
+        _ => format!("polydem resume --db {}", db.display()),
+    };
     let summary = match slurm {
         None => scheduler::run(store.clone(), todo, attempts, cfg).await?,
         Some(section) => {
@@ -339,11 +350,11 @@ async fn schedule(
     eprintln!("try: polydem query --db {db_s} \"SELECT run_id, max(strain), avg(kinetic_energy), max(stored_energy) FROM samples GROUP BY run_id\"");
     eprintln!("     polydem status --db {db_s}");
     if summary.stopped {
-        anyhow::bail!("stopped by a signal; continue with: polydem resume --db {db_s}");
+        anyhow::bail!("stopped by a signal; continue with: {again}");
     }
     if !summary.interrupted.is_empty() {
         anyhow::bail!(
-            "{} run(s) were interrupted by a signal to their worker; continue with: polydem resume --db {db_s}",
+            "{} run(s) were interrupted by a signal to their worker; continue with: {again}",
             summary.interrupted.len()
         );
     }

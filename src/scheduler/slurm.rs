@@ -232,19 +232,23 @@ pub async fn stop_job(job: &str) {
     }
 }
 
-/// The job's state as `squeue` shows it (`PENDING`, `RUNNING`, …); `None` once Slurm has
-/// forgotten it, or if `squeue` cannot say.
+/// The job's state as `squeue` shows it (`PENDING`, `RUNNING`, …); `None` once it has ended
+/// (`squeue` lists only jobs that have not), or if `squeue` cannot say.
 pub async fn job_state(job: &str) -> Option<String> {
+    job_listing(job).await.map(|l| l.0)
+}
+
+/// The job's state and the reason it waits (`BeginTime`, `Priority`, `None`, …).
+async fn job_listing(job: &str) -> Option<(String, String)> {
     let args = [
         "--noheader".to_string(),
         format!("--jobs={job}"),
-        "--format=%T".to_string(),
+        "--format=%T %r".to_string(),
     ];
     let out = slurm("squeue", &args).await.ok()?;
-    out.lines()
-        .next()
-        .map(|l| l.trim().to_string())
-        .filter(|l| !l.is_empty())
+    let line = out.lines().next()?.trim().to_string();
+    let (state, reason) = line.split_once(' ').unwrap_or((line.as_str(), ""));
+    (!state.is_empty()).then(|| (state.to_string(), reason.trim().to_string()))
 }
 
 /// Whether a job in `state` will not run again.
@@ -308,20 +312,27 @@ impl Submission {
         loop {
             tokio::time::sleep(poll).await;
             self.ingest().await?;
-            let state = job_state(&job).await;
-            match state.as_deref() {
-                Some("REQUEUE_HOLD") | Some("REQUEUED") => {
-                    // A requeued job waits about two minutes unless its start time is reset.
+            let listed = job_listing(&job).await;
+            let state = listed.as_ref().map(|l| l.0.clone());
+            match listed {
+                Some((s, reason)) if s == "PENDING" && reason == "BeginTime" => {
+                    // Requeued (preempted, a node failure, `scontrol requeue`): Slurm holds it
+                    // about two minutes unless its start time is reset, which works once the
+                    // job is pending again.
                     let args = [
                         "update".to_string(),
                         format!("jobid={job}"),
                         "starttime=now".to_string(),
                     ];
-                    let _ = slurm("scontrol", &args).await;
-                    let _ = slurm("scontrol", &["release".to_string(), job.clone()]).await;
+                    if slurm("scontrol", &args).await.is_ok() {
+                        tracing::info!(
+                            run = self.run_id,
+                            "Slurm job {job} requeued: starting it again now"
+                        );
+                    }
                     continue;
                 }
-                Some(s) if !ended(s) => continue,
+                Some((s, _)) if !ended(&s) => continue,
                 _ => {}
             }
             // The job has ended: what its worker left is final.
