@@ -138,6 +138,10 @@ trait Sink {
     fn set_status(&self, status: RunStatus, error: Option<&str>) -> anyhow::Result<()>;
     /// The database the run belongs to (its preparation store is beside it).
     fn db(&self) -> &Path;
+    /// Whether the worker knows every committed checkpoint, so that a checkpoint file none of
+    /// them names is a stray to delete. A remote worker knows only its restore points; the
+    /// older checkpoints and the kept frames are the catalogue's.
+    fn owns_files(&self) -> bool;
 }
 
 /// A worker on the database's host: it commits to the catalogue itself.
@@ -192,6 +196,9 @@ impl Sink for DbSink {
     }
     fn db(&self) -> &Path {
         self.store.path()
+    }
+    fn owns_files(&self) -> bool {
+        true
     }
 }
 
@@ -255,6 +262,9 @@ impl Sink for RemoteSink {
     }
     fn db(&self) -> &Path {
         &self.db
+    }
+    fn owns_files(&self) -> bool {
+        false
     }
 }
 
@@ -489,7 +499,9 @@ fn restore(sink: &dyn Sink, run: &RunRow, spec: &RunSpec, dir: &Path) -> anyhow:
             .map_err(|e| anyhow::anyhow!("run {}: {e}", run.id))
     };
     let rows = sink.checkpoints()?;
-    remove_strays(dir, &rows);
+    if sink.owns_files() {
+        remove_strays(dir, &rows);
+    }
     for (k, row) in rows.iter().enumerate() {
         let path = dir.join(&row.path);
         match checkpoint::read_recorded(&path, &row.checksum) {

@@ -174,7 +174,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
         let runs = store.runs_of_job(job_id).await?;
         let launcher = match args.launcher {
             LauncherKind::Local => None,
-            LauncherKind::Slurm => Some(job.launcher.clone()),
+            LauncherKind::Slurm => Some((job.launcher.clone(), job.path.as_path())),
         };
         schedule(
             &store,
@@ -184,7 +184,6 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
             args.retry_failed,
             pinned,
             launcher,
-            Some(&job.path),
         )
         .await
     })
@@ -214,7 +213,6 @@ pub fn resume(args: &ResumeArgs) -> anyhow::Result<()> {
             args.workers,
             args.retry_failed,
             pinned,
-            None,
             None,
         )
         .await
@@ -272,8 +270,7 @@ async fn schedule(
     workers: usize,
     retry_failed: bool,
     pinned: Pinned,
-    slurm: Option<LauncherSection>,
-    job_path: Option<&Path>,
+    slurm: Option<(LauncherSection, &Path)>,
 ) -> anyhow::Result<()> {
     let todo = scheduler::runnable(&runs, retry_failed);
     for r in todo
@@ -316,17 +313,17 @@ async fn schedule(
         Pinned::All(t) => todo.iter().map(|r| (r.id, t)).collect(),
         Pinned::Runs(map) => map,
     };
-    let again = match (&slurm, job_path) {
-        (Some(_), Some(path)) => format!(
+    let again = match &slurm {
+        Some((_, path)) => format!(
             "polydem run {} --launcher slurm --db {}",
             path.display(),
             db.display()
         ),
-        _ => format!("polydem resume --db {}", db.display()),
+        None => format!("polydem resume --db {}", db.display()),
     };
     let summary = match slurm {
         None => scheduler::run(store.clone(), todo, attempts, cfg).await?,
-        Some(section) => {
+        Some((section, _)) => {
             // Slurm queues the runs: submit them all, and a job waiting in the queue is not a
             // stalled worker.
             cfg.workers = todo.len().max(1);
