@@ -314,3 +314,33 @@ fn a_time_limit_splits_a_run_over_allocations_without_changing_a_bit() {
     assert!(outputs >= 2, "{outputs} allocation(s)");
     assert_no_bundles_left(&db);
 }
+
+#[test]
+fn jobs_outlive_a_killed_submitter_and_the_same_command_attaches_to_them() {
+    let _turn = turn();
+    let s = job(40000, 1, "");
+    let want = reference(&s);
+    let db = s.db("attached");
+    let mut child = spawn_logged(slurm_run(&s.job(), &db));
+    let slurm_job = running_job(&db, &mut child);
+    // The login session ends: the submitting polydem dies without a word to its jobs.
+    signal(child.id(), nix::sys::signal::Signal::SIGKILL);
+    let _ = child.wait();
+    std::thread::sleep(Duration::from_secs(1));
+    let mut squeue = with_slurm(Command::new("squeue"));
+    squeue.args(["--noheader", "--format=%i %T", "--jobs", &slurm_job]);
+    let listed = String::from_utf8_lossy(&ok(squeue).stdout).into_owned();
+    assert!(listed.contains(&format!("{slurm_job} RUNNING")), "{listed}");
+    // Running the same command again attaches to the job instead of submitting another, and
+    // collects what it committed meanwhile.
+    let out = finish(slurm_run(&s.job(), &db), Duration::from_secs(240));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    assert!(
+        err.contains(&format!("attached to its Slurm job {slurm_job}")),
+        "{err}"
+    );
+    assert!(!err.contains("submitted as Slurm job"), "{err}");
+    assert_same_as_reference(&db, &want);
+    assert_no_bundles_left(&db);
+}
