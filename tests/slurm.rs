@@ -110,6 +110,9 @@ fn job(steps: u64, runs: usize, launcher: &str) -> Scratch {
 fn assert_no_bundles_left(db: &Path) {
     let runs = db.with_extension("runs");
     for entry in std::fs::read_dir(&runs).expect("run folders").flatten() {
+        if !entry.path().is_dir() {
+            continue; // the job arrays' scripts
+        }
         for f in std::fs::read_dir(entry.path())
             .expect("run folder")
             .flatten()
@@ -146,9 +149,20 @@ fn a_sweep_through_slurm_gives_the_rows_of_a_local_run() {
     );
     assert_same_as_reference(&db, &want);
     assert_no_bundles_left(&db);
+    // Launched together, the two runs went as one job array.
     let jobs = launcher_jobs(&db);
     assert_eq!(jobs.len(), 2);
-    assert!(jobs.iter().all(|j| j.starts_with("slurm:")), "{jobs:?}");
+    let array = jobs[0]
+        .trim_matches('"')
+        .strip_prefix("slurm:")
+        .and_then(|j| j.strip_suffix("_0"))
+        .unwrap_or_else(|| panic!("{jobs:?}"))
+        .to_string();
+    assert_eq!(
+        jobs[1].trim_matches('"'),
+        format!("slurm:{array}_1"),
+        "{jobs:?}"
+    );
     // The ingested checkpoints are pruned as a local run prunes them.
     assert_eq!(
         query(&db, "SELECT count(*) AS n FROM checkpoints"),

@@ -1,5 +1,6 @@
 //! The Slurm launcher: each run's worker is a Slurm batch job (`sbatch`) running
-//! `polydem worker --remote` on a node. The worker never opens the catalogue; this process
+//! `polydem worker --remote` on a node; runs launched together go as the tasks of one job
+//! array. The worker never opens the catalogue; this process
 //! hands the run over in its folder, ingests the bundles the worker leaves there
 //! ([`crate::remote`]) and is the catalogue's only writer.
 //!
@@ -120,7 +121,26 @@ pub struct SlurmLauncher {
     section: LauncherSection,
     poll: Duration,
     watches: BTreeMap<i64, Arc<Mutex<Watch>>>,
+    /// Runs launched but not yet submitted: launched together, they go as one job array.
+    batch: Arc<Mutex<Vec<Pending>>>,
 }
+
+/// A run waiting for its first submission, and where its Slurm job goes.
+struct Pending {
+    job: Submission,
+    started: tokio::sync::oneshot::Sender<anyhow::Result<Start>>,
+}
+
+/// How a run's watch begins.
+enum Start {
+    /// Submitted now, as this job (`1234`, or `1234_5` of an array).
+    Submitted(String),
+    /// Its job from an earlier `polydem run` is still queued or running.
+    Attached(String),
+}
+
+/// How long the launcher waits for further runs to join a job array.
+const BATCH_WINDOW: Duration = Duration::from_millis(200);
 
 impl SlurmLauncher {
     /// Submit workers of `db`'s runs as `program worker --remote`, with the options of
@@ -136,6 +156,7 @@ impl SlurmLauncher {
             section,
             poll,
             watches: BTreeMap::new(),
+            batch: Arc::new(Mutex::new(Vec::new())),
         }
     }
 
@@ -166,9 +187,33 @@ impl Launcher for SlurmLauncher {
             run_id,
             dir: remote::run_dir(&self.db, run_id),
         };
+        let (started, first) = tokio::sync::oneshot::channel();
+        let flush = {
+            let mut batch = self.batch.lock().unwrap_or_else(|p| p.into_inner());
+            batch.push(Pending {
+                job: job.clone(),
+                started,
+            });
+            batch.len() == 1
+        };
+        if flush {
+            let batch = Arc::clone(&self.batch);
+            tokio::spawn(async move {
+                tokio::time::sleep(BATCH_WINDOW).await;
+                let pending = std::mem::take(&mut *batch.lock().unwrap_or_else(|p| p.into_inner()));
+                submit_together(pending).await;
+            });
+        }
         let poll = self.poll;
         tokio::spawn(async move {
-            let (code, signal, tail) = match job.watch(&watch, poll).await {
+            let begun = match first.await {
+                Ok(Ok(start)) => job.watch(&watch, start, poll).await,
+                Ok(Err(e)) => Err(e),
+                Err(_) => Err(anyhow::anyhow!(
+                    "the submission of run {run_id} was dropped"
+                )),
+            };
+            let (code, signal, tail) = match begun {
                 Ok(end) => end,
                 Err(e) => (None, None, format!("{e:#}")),
             };
@@ -242,6 +287,7 @@ pub async fn job_state(job: &str) -> Option<String> {
 async fn job_listing(job: &str) -> Option<(String, String)> {
     let args = [
         "--noheader".to_string(),
+        "--array".to_string(),
         format!("--jobs={job}"),
         "--format=%T %r".to_string(),
     ];
@@ -269,6 +315,7 @@ fn ended(state: &str) -> bool {
 }
 
 /// One run's submissions.
+#[derive(Clone)]
 struct Submission {
     store: Store,
     db: PathBuf,
@@ -286,28 +333,25 @@ impl Submission {
     async fn watch(
         &self,
         watch: &Mutex<Watch>,
+        start: Start,
         poll: Duration,
     ) -> anyhow::Result<(Option<i32>, Option<i32>, String)> {
-        let run = self.store.run(self.run_id).await?;
-        let live = match run
-            .launcher_job
-            .as_deref()
-            .and_then(|j| j.strip_prefix("slurm:"))
-        {
-            Some(job) => match job_state(job).await {
-                Some(state) if !ended(&state) => Some(job.to_string()),
-                _ => None,
-            },
-            None => None,
-        };
-        let mut job = match live {
-            Some(job) => {
+        let mut job = match start {
+            Start::Attached(job) => {
                 tracing::info!(run = self.run_id, "attached to its Slurm job {job}");
                 job
             }
-            None => self.submit().await?,
+            Start::Submitted(job) => job,
         };
-        lock(watch).job = Some(job.clone());
+        let stopping = {
+            let mut w = lock(watch);
+            w.job = Some(job.clone());
+            w.stopping
+        };
+        if stopping {
+            // Stopped while it was being submitted.
+            stop_job(&job).await;
+        }
         let mut allocations = 1u32;
         loop {
             tokio::time::sleep(poll).await;
@@ -409,8 +453,8 @@ impl Submission {
         Ok(())
     }
 
-    /// Hand the run over and submit its worker; the Slurm job id.
-    async fn submit(&self) -> anyhow::Result<String> {
+    /// Hand the run over and write its batch script; the script's path.
+    async fn prepare(&self) -> anyhow::Result<PathBuf> {
         let run = self.store.run(self.run_id).await?;
         let newest = self.store.checkpoints(self.run_id).await?;
         remote::hand_over(&self.dir, &run, newest.first())?;
@@ -419,10 +463,33 @@ impl Submission {
             &script,
             batch_script(&self.program, &self.db, self.run_id, self.cpus, &self.dir),
         )?;
+        Ok(script)
+    }
+
+    /// The run's Slurm job from an earlier session, if it is still queued or running.
+    async fn live_job(&self) -> anyhow::Result<Option<String>> {
+        let run = self.store.run(self.run_id).await?;
+        let Some(job) = run
+            .launcher_job
+            .as_deref()
+            .and_then(|j| j.strip_prefix("slurm:"))
+        else {
+            return Ok(None);
+        };
+        Ok(match job_state(job).await {
+            Some(state) if !ended(&state) => Some(job.to_string()),
+            _ => None,
+        })
+    }
+
+    /// Hand the run over and submit its worker as a job of its own; the Slurm job id.
+    async fn submit(&self) -> anyhow::Result<String> {
+        let script = self.prepare().await?;
         let mut args = vec![
             "--parsable".to_string(),
             format!("--job-name=polydem-run-{}", self.run_id),
-            format!("--output={}", self.dir.join("slurm-%j.out").display()),
+            // The script sends its output to the run's folder itself.
+            "--output=/dev/null".to_string(),
             format!("--chdir={}", self.dir.display()),
             "--requeue".to_string(),
         ];
@@ -442,6 +509,102 @@ impl Submission {
     }
 }
 
+/// Start the runs launched together: attach those whose job from an earlier session is still
+/// queued or running, submit the others as one job array (or, alone, as one job).
+async fn submit_together(pending: Vec<Pending>) {
+    let mut fresh = Vec::new();
+    for p in pending {
+        match p.job.live_job().await {
+            Ok(Some(job)) => {
+                let _ = p.started.send(Ok(Start::Attached(job)));
+            }
+            Ok(None) => fresh.push(p),
+            Err(e) => {
+                let _ = p.started.send(Err(e));
+            }
+        }
+    }
+    match fresh.len() {
+        0 => {}
+        1 => {
+            let p = fresh.remove(0);
+            let job = p.job.submit().await.map(Start::Submitted);
+            let _ = p.started.send(job);
+        }
+        _ => match submit_array(&fresh).await {
+            Ok(ids) => {
+                for (p, id) in fresh.into_iter().zip(ids) {
+                    let _ = p.started.send(Ok(Start::Submitted(id)));
+                }
+            }
+            Err(e) => {
+                let text = format!("{e:#}");
+                for p in fresh {
+                    let _ = p.started.send(Err(anyhow::anyhow!("{text}")));
+                }
+            }
+        },
+    }
+}
+
+/// Submit `runs` (of one database, with the same options) as one job array whose task k runs
+/// the worker of `runs[k]`; the task ids (`1234_0`, `1234_1`, …).
+async fn submit_array(runs: &[Pending]) -> anyhow::Result<Vec<String>> {
+    let first = &runs[0].job;
+    let mut cases = String::new();
+    for (k, p) in runs.iter().enumerate() {
+        let script = p.job.prepare().await?;
+        let quoted = format!("'{}'", script.display().to_string().replace('\'', r"'\''"));
+        cases.push_str(&format!("    {k}) exec /bin/bash {quoted} ;;\n"));
+    }
+    let folder = first.dir.parent().unwrap_or(&first.dir).to_path_buf();
+    let ids: Vec<String> = runs.iter().map(|p| p.job.run_id.to_string()).collect();
+    let script = folder.join(format!(
+        "slurm-array-{}.sh",
+        ids.join("-").chars().take(80).collect::<String>()
+    ));
+    std::fs::write(
+        &script,
+        format!(
+            "#!/bin/bash\n# Runs {} of this database as one job array, written by `polydem run \
+             --launcher slurm`.\ncase \"$SLURM_ARRAY_TASK_ID\" in\n{cases}esac\necho \"no run for array task $SLURM_ARRAY_TASK_ID\" >&2\nexit 1\n",
+            ids.join(", ")
+        ),
+    )?;
+    let mut args = vec![
+        "--parsable".to_string(),
+        format!("--array=0-{}", runs.len() - 1),
+        "--job-name=polydem-runs".to_string(),
+        "--output=/dev/null".to_string(),
+        format!("--chdir={}", folder.display()),
+        "--requeue".to_string(),
+    ];
+    args.extend(first.options.iter().cloned());
+    args.push(script.display().to_string());
+    let out = slurm("sbatch", &args).await?;
+    let array = out.trim().split(';').next().unwrap_or_default().to_string();
+    if array.is_empty() {
+        anyhow::bail!(
+            "sbatch printed no job id for the array of runs {}",
+            ids.join(", ")
+        );
+    }
+    let mut tasks = Vec::new();
+    for (k, p) in runs.iter().enumerate() {
+        let task = format!("{array}_{k}");
+        p.job
+            .store
+            .set_launcher_job(p.job.run_id, Some(&format!("slurm:{task}")))
+            .await?;
+        tracing::info!(
+            run = p.job.run_id,
+            "submitted as task {k} of the Slurm job array {array}"
+        );
+        tasks.push(task);
+    }
+    Ok(tasks)
+}
+
 fn lock(w: &Mutex<Watch>) -> std::sync::MutexGuard<'_, Watch> {
     w.lock().unwrap_or_else(|p| p.into_inner())
 }
@@ -455,7 +618,13 @@ fn batch_script(program: &Path, db: &Path, run_id: i64, cpus: usize, dir: &Path)
     format!(
         r#"#!/bin/bash
 # The worker of polydem run {run_id}, written by `polydem run --launcher slurm`.
-rm -f {dir}/exit-"$SLURM_JOB_ID"
+if [ -n "$SLURM_ARRAY_JOB_ID" ]; then
+    key="${{SLURM_ARRAY_JOB_ID}}_${{SLURM_ARRAY_TASK_ID}}"
+else
+    key="$SLURM_JOB_ID"
+fi
+exec >>{dir}/slurm-"$key".out 2>&1
+rm -f {dir}/exit-"$key"
 cause=none
 {program} worker --remote --db {db} --run {run_id} --threads {cpus} &
 pid=$!
@@ -467,8 +636,8 @@ while :; do
 done
 wait "$pid" 2>/dev/null; last=$?
 [ "$last" -ne 127 ] && code=$last
-printf '%s %s\n' "$code" "$cause" > {dir}/.exit-"$SLURM_JOB_ID".tmp
-mv {dir}/.exit-"$SLURM_JOB_ID".tmp {dir}/exit-"$SLURM_JOB_ID"
+printf '%s %s\n' "$code" "$cause" > {dir}/.exit-"$key".tmp
+mv {dir}/.exit-"$key".tmp {dir}/exit-"$key"
 exit "$code"
 "#
     )
