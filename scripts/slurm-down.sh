@@ -22,12 +22,8 @@ esac
 
 say() { printf 'slurm-down: %s\n' "$*" >&2; }
 
-alive() {
-    local pidfile=$1 name=$2 pid
-    [[ -s $pidfile ]] || return 1
-    pid=$(<"$pidfile")
-    [[ -r /proc/$pid/comm && $(<"/proc/$pid/comm") == "$name" ]]
-}
+# shellcheck source=scripts/slurm-common.sh
+source "$(dirname "${BASH_SOURCE[0]}")/slurm-common.sh"
 
 # TERM, then KILL after 10 s: slurmctld saves its state on TERM, which takes a moment.
 stop() {

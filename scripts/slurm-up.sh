@@ -154,13 +154,8 @@ PartitionName=debug Nodes=ALL Default=YES MaxTime=INFINITE State=UP
 EOF
 )
 
-# A pid file's process is alive and is the named program (not a reused pid).
-alive() {
-    local pidfile=$1 name=$2 pid
-    [[ -s $pidfile ]] || return 1
-    pid=$(<"$pidfile")
-    [[ -r /proc/$pid/comm && $(<"/proc/$pid/comm") == "$name" ]]
-}
+# shellcheck source=scripts/slurm-common.sh
+source "$(dirname "${BASH_SOURCE[0]}")/slurm-common.sh"
 
 stop() {
     local pidfile=$1 name=$2

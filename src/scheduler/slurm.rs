@@ -160,6 +160,13 @@ impl SlurmLauncher {
         }
     }
 
+    /// Mark the run as stopping (its next exit is not resubmitted); its current Slurm job.
+    fn stopping(&self, run_id: i64) -> Option<String> {
+        let mut w = lock(self.watches.get(&run_id)?);
+        w.stopping = true;
+        w.job.clone()
+    }
+
     /// Threads each worker steps on: its CPUs.
     pub fn cpus(&self) -> usize {
         self.section
@@ -228,33 +235,19 @@ impl Launcher for SlurmLauncher {
     }
 
     fn stop(&mut self, run_id: i64) {
-        if let Some(w) = self.watches.get(&run_id) {
-            let job = {
-                let mut w = w.lock().unwrap_or_else(|p| p.into_inner());
-                w.stopping = true;
-                w.job.clone()
-            };
-            if let Some(job) = job {
-                tokio::spawn(async move { stop_job(&job).await });
-            }
+        if let Some(job) = self.stopping(run_id) {
+            tokio::spawn(async move { stop_job(&job).await });
         }
     }
 
     fn kill(&mut self, run_id: i64) {
-        if let Some(w) = self.watches.get(&run_id) {
-            let job = {
-                let mut w = w.lock().unwrap_or_else(|p| p.into_inner());
-                w.stopping = true;
-                w.job.clone()
-            };
-            if let Some(job) = job {
-                tokio::spawn(async move {
-                    let args = ["--signal=KILL".to_string(), "--full".to_string(), job];
-                    if let Err(e) = slurm("scancel", &args).await {
-                        tracing::warn!("{e}");
-                    }
-                });
-            }
+        if let Some(job) = self.stopping(run_id) {
+            tokio::spawn(async move {
+                let args = ["--signal=KILL".to_string(), "--full".to_string(), job];
+                if let Err(e) = slurm("scancel", &args).await {
+                    tracing::warn!("{e}");
+                }
+            });
         }
     }
 
