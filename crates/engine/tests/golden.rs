@@ -325,3 +325,103 @@ fn thread_speedup_of_a_polygon_packing() {
         );
     }
 }
+
+/// Not a test: wall time of the read-only geometry pass (every listed pair's overlap, no
+/// writes but a count) on 1 and 2 threads, against the whole step: whether the pair geometry
+/// itself scales (run with `--ignored --nocapture`).
+#[test]
+#[ignore]
+fn thread_speedup_of_the_geometry_pass() {
+    for threads in [1, 2, 1, 2] {
+        let mut w = dense_polygon_packing(64, 1.0, 0.1, 0.05, TangentialModel::Cundall, 3)
+            .expect("packing");
+        w.set_threads(threads).expect("pool");
+        w.run(20);
+        let t = std::time::Instant::now();
+        let mut n = 0;
+        for _ in 0..300 {
+            n += w.geometry_pass();
+        }
+        let geometry = t.elapsed().as_secs_f64();
+        let t = std::time::Instant::now();
+        w.run(300);
+        let step = t.elapsed().as_secs_f64();
+        println!(
+            "{threads} thread(s): geometry pass {:.1} µs, step {:.1} µs ({n} overlaps)",
+            geometry / 300.0 * 1e6,
+            step / 300.0 * 1e6
+        );
+    }
+}
+
+/// Not a test: whether a plain rayon loop of pure arithmetic scales on this machine.
+#[test]
+#[ignore]
+fn thread_speedup_of_plain_arithmetic() {
+    use rayon::prelude::*;
+    let xs: Vec<f64> = (0..18_000).map(|k| k as f64 * 1e-3).collect();
+    for threads in [1, 2, 1, 2] {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .expect("pool");
+        let t = std::time::Instant::now();
+        let mut total = 0.0;
+        for _ in 0..300 {
+            total += pool.install(|| {
+                xs.par_iter()
+                    .with_min_len(64)
+                    .map(|x| (0..40).fold(*x, |a, _| (a.sin() + 1.1).sqrt()))
+                    .sum::<f64>()
+            });
+        }
+        println!(
+            "{threads} thread(s): {:.1} µs per pass ({total:.3})",
+            t.elapsed().as_secs_f64() / 300.0 * 1e6
+        );
+    }
+}
+
+/// Not a test: two threads each running the serial geometry pass on their own copy of one
+/// packing (nothing shared), the copies made by each thread itself or both by the main thread,
+/// against one thread alone: the most two threads can give this kernel on this machine, and
+/// whether where the memory was first written matters.
+#[test]
+#[ignore]
+fn two_threads_on_independent_copies() {
+    let mut w =
+        dense_polygon_packing(64, 1.0, 0.1, 0.05, TangentialModel::Cundall, 3).expect("packing");
+    w.set_threads(1).expect("pool");
+    w.run(20);
+    let time = |mut w: World| {
+        w.geometry_pass();
+        let t = std::time::Instant::now();
+        for _ in 0..300 {
+            w.geometry_pass();
+        }
+        t.elapsed().as_secs_f64() / 300.0 * 1e6
+    };
+    for round in 0..5 {
+        let alone = time(w.clone());
+        let own: Vec<f64> = std::thread::scope(|s| {
+            let hs: Vec<_> = (0..2)
+                .map(|_| {
+                    let w = &w;
+                    s.spawn(move || time(w.clone()))
+                })
+                .collect();
+            hs.into_iter().map(|h| h.join().expect("thread")).collect()
+        });
+        let copies = [w.clone(), w.clone()];
+        let main: Vec<f64> = std::thread::scope(|s| {
+            let hs: Vec<_> = copies
+                .into_iter()
+                .map(|c| s.spawn(move || time(c)))
+                .collect();
+            hs.into_iter().map(|h| h.join().expect("thread")).collect()
+        });
+        println!(
+            "round {round}: alone {alone:.0} µs; two threads, own copies {own:.0?} µs; copies made by main {main:.0?} µs"
+        );
+    }
+}
