@@ -120,6 +120,10 @@ pub struct ResumeArgs {
     /// Threads each run steps on, overriding the recorded `[run] threads` (as for `polydem run`).
     #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
     pub threads: Option<u64>,
+    /// Where the workers run, as for `polydem run`; `slurm` uses the `[launcher]` table of the
+    /// newest recorded version of each unfinished run's job (they must agree).
+    #[arg(long, value_enum, default_value_t = LauncherKind::Local)]
+    pub launcher: LauncherKind,
 }
 
 /// `polydem status`

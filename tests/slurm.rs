@@ -252,12 +252,26 @@ fn scancel_interrupts_a_run_and_a_resume_finishes_it_identically() {
     let st = statuses(&db);
     assert_eq!(st[0].1, "interrupted", "{st:?}");
     assert!(st[0].2 > 0 && st[0].2 < 40000, "stopped part way: {st:?}");
-    // What it committed before the cancel is kept; the resume continues from it.
-    let out = finish(slurm_run(&s.job(), &db), Duration::from_secs(240));
+    assert!(
+        err.contains("continue with: polydem run") && err.contains("--launcher slurm"),
+        "{err}"
+    );
+    // What it committed before the cancel is kept; `resume` on Slurm continues from it, with
+    // the recorded job's [launcher] options.
+    let mut resume = polydem();
+    resume
+        .args(["resume", "--launcher", "slurm", "--db"])
+        .arg(&db);
+    let out = finish(with_slurm(resume), Duration::from_secs(240));
     assert!(
         out.status.success(),
         "{}",
         String::from_utf8_lossy(&out.stderr)
+    );
+    let jobs = launcher_jobs(&db);
+    assert!(
+        jobs[0].starts_with("slurm:") && jobs[0] != format!("slurm:{slurm_job}"),
+        "resumed as a new Slurm job: {jobs:?}"
     );
     assert_same_as_reference(&db, &want);
     assert_no_bundles_left(&db);

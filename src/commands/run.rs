@@ -174,7 +174,14 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
         let runs = store.runs_of_job(job_id).await?;
         let launcher = match args.launcher {
             LauncherKind::Local => None,
-            LauncherKind::Slurm => Some((job.launcher.clone(), job.path.as_path())),
+            LauncherKind::Slurm => Some((
+                job.launcher.clone(),
+                format!(
+                    "polydem run {} --launcher slurm --db {}",
+                    job.path.display(),
+                    db.display()
+                ),
+            )),
         };
         schedule(
             &store,
@@ -206,6 +213,21 @@ pub fn resume(args: &ResumeArgs) -> anyhow::Result<()> {
             .iter()
             .filter_map(|r| Some((r.id, r.spec().ok()?.run.threads?)));
         let pinned = pinned_threads(args.threads, recorded)?;
+        let slurm = match args.launcher {
+            LauncherKind::Local => None,
+            LauncherKind::Slurm => {
+                let todo = scheduler::runnable(&runs, args.retry_failed);
+                let section = recorded_launcher(&store, &todo).await?;
+                scheduler::slurm::check_options(&section).await.context(
+                    "Slurm refuses the recorded jobs' [launcher] options (partition, account, \
+                         time_limit, cpus_per_run, grace, sbatch_options); nothing was started",
+                )?;
+                Some((
+                    section,
+                    format!("polydem resume --launcher slurm --db {}", args.db.display()),
+                ))
+            }
+        };
         schedule(
             &store,
             &args.db,
@@ -213,10 +235,56 @@ pub fn resume(args: &ResumeArgs) -> anyhow::Result<()> {
             args.workers,
             args.retry_failed,
             pinned,
-            None,
+            slurm,
         )
         .await
     })
+}
+
+/// The `[launcher]` table of the newest recorded version of each job among `runs`; an error
+/// naming the jobs when they differ (resume them one by one with `polydem run JOB --launcher
+/// slurm`).
+async fn recorded_launcher(store: &Store, runs: &[RunRow]) -> anyhow::Result<LauncherSection> {
+    let mut names: Vec<&str> = runs.iter().map(|r| r.job_name.as_str()).collect();
+    names.sort_unstable();
+    names.dedup();
+    let mut found: Vec<(String, LauncherSection)> = Vec::new();
+    for name in names {
+        let quoted = name.replace('\'', "''");
+        let (_, rows) = store
+            .query(&format!(
+                "SELECT spec FROM jobs WHERE name = '{quoted}' ORDER BY id DESC LIMIT 1"
+            ))
+            .await?;
+        let text = rows
+            .first()
+            .and_then(|r| r.first())
+            .and_then(|v| v.as_str())
+            .unwrap_or_default()
+            .to_string();
+        let table: toml::Table = toml::from_str(&text)
+            .with_context(|| format!("the recorded text of job {name:?} does not parse"))?;
+        let section = match table.get("launcher") {
+            Some(v) => v.clone().try_into::<LauncherSection>().with_context(|| {
+                format!("the recorded [launcher] of job {name:?} does not parse")
+            })?,
+            None => LauncherSection::default(),
+        };
+        found.push((name.to_string(), section));
+    }
+    match found.split_first() {
+        None => Ok(LauncherSection::default()),
+        Some(((_, first), rest)) => {
+            if let Some((other, _)) = rest.iter().find(|(_, s)| s != first) {
+                anyhow::bail!(
+                    "--launcher slurm: jobs {:?} and {other:?} have different [launcher] tables; \
+                     continue each with polydem run JOB --launcher slurm",
+                    found[0].0
+                );
+            }
+            Ok(first.clone())
+        }
+    }
 }
 
 /// The thread count of each run that has one: `--threads` for every run when given, else each
@@ -270,7 +338,7 @@ async fn schedule(
     workers: usize,
     retry_failed: bool,
     pinned: Pinned,
-    slurm: Option<(LauncherSection, &Path)>,
+    slurm: Option<(LauncherSection, String)>,
 ) -> anyhow::Result<()> {
     let todo = scheduler::runnable(&runs, retry_failed);
     for r in todo
@@ -314,11 +382,7 @@ async fn schedule(
         Pinned::Runs(map) => map,
     };
     let again = match &slurm {
-        Some((_, path)) => format!(
-            "polydem run {} --launcher slurm --db {}",
-            path.display(),
-            db.display()
-        ),
+        Some((_, again)) => again.clone(),
         None => format!("polydem resume --db {}", db.display()),
     };
     let summary = match slurm {
