@@ -33,6 +33,40 @@ pub enum Colour {
     Black,
 }
 
+impl Series {
+    /// A solid line through `points`.
+    pub fn line(label: impl Into<String>, points: Vec<(f64, f64)>) -> Self {
+        Self {
+            label: label.into(),
+            points,
+            markers: false,
+            dashed: false,
+            colour: Colour::Auto,
+        }
+    }
+
+    /// A marker at each of `points`.
+    pub fn markers(label: impl Into<String>, points: Vec<(f64, f64)>) -> Self {
+        Self {
+            markers: true,
+            ..Self::line(label, points)
+        }
+    }
+
+    /// A dashed line through `points`, e.g. a fit over the data.
+    pub fn dashed(label: impl Into<String>, points: Vec<(f64, f64)>) -> Self {
+        Self {
+            dashed: true,
+            ..Self::line(label, points)
+        }
+    }
+
+    /// The same series in `colour`.
+    pub fn coloured(self, colour: Colour) -> Self {
+        Self { colour, ..self }
+    }
+}
+
 /// Which corner of the plot the legend takes: the one the data leave free.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Legend {

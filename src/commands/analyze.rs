@@ -220,6 +220,14 @@ fn gutenberg_richter(events: &Events, bins_per_decade: usize) -> Results {
     })
 }
 
+/// The (bin centre, density) points of the non-empty logarithmic bins.
+fn densities(bins: &[power_law::Bin]) -> Vec<(f64, f64)> {
+    bins.iter()
+        .filter(|b| b.count > 0)
+        .map(|b| (b.centre, b.density))
+        .collect()
+}
+
 /// The log-binned density of released energies per run (and pooled), markers on log–log axes,
 /// with the maximum-likelihood power law p(E) ∝ E^−α above x_min as a dashed line (Fig. 5.7).
 fn gutenberg_richter_chart(events: &Events, bins_per_decade: usize) -> crate::plot::Chart {
@@ -236,30 +244,26 @@ fn gutenberg_richter_chart(events: &Events, bins_per_decade: usize) -> crate::pl
     for (group, (label, energies)) in groups.into_iter().enumerate() {
         let bins = power_law::log_binned(&energies, bins_per_decade);
         let n = energies.len() as f64;
-        series.push(crate::plot::Series {
-            label: format!("{label} ({} events)", energies.len()),
-            points: bins
-                .iter()
-                .filter(|b| b.count > 0)
-                .map(|b| (b.centre, b.density))
-                .collect(),
-            markers: true,
-            dashed: false,
-            colour: crate::plot::Colour::Palette(group),
-        });
+        series.push(
+            crate::plot::Series::markers(
+                format!("{label} ({} events)", energies.len()),
+                densities(&bins),
+            )
+            .coloured(crate::plot::Colour::Palette(group)),
+        );
         if let Ok(f) = power_law::fit(&energies) {
             // Normalised on the tail: p(E) = (n_tail / n) (α − 1)/x_min (E/x_min)^−α.
             let emax = energies.iter().copied().fold(f.xmin, f64::max);
             let p = |e: f64| {
                 f.n_tail as f64 / n * (f.alpha - 1.0) / f.xmin * (e / f.xmin).powf(-f.alpha)
             };
-            series.push(crate::plot::Series {
-                label: format!("{label}: α = {:.2} ± {:.2}", f.alpha, f.alpha_se),
-                points: vec![(f.xmin, p(f.xmin)), (emax, p(emax))],
-                markers: false,
-                dashed: true,
-                colour: crate::plot::Colour::Palette(group),
-            });
+            series.push(
+                crate::plot::Series::dashed(
+                    format!("{label}: α = {:.2} ± {:.2}", f.alpha, f.alpha_se),
+                    vec![(f.xmin, p(f.xmin)), (emax, p(emax))],
+                )
+                .coloured(crate::plot::Colour::Palette(group)),
+            );
         }
     }
     crate::plot::Chart {
@@ -292,17 +296,10 @@ fn omori_chart(events: &Events, time_scale: f64) -> crate::plot::Chart {
     let mut series = Vec::new();
     for (label, waits) in groups {
         let bins = power_law::log_binned(&waits, 5);
-        series.push(crate::plot::Series {
-            label: format!("{label} ({} aftershocks)", waits.len()),
-            points: bins
-                .iter()
-                .filter(|b| b.count > 0)
-                .map(|b| (b.centre, b.density))
-                .collect(),
-            markers: true,
-            dashed: false,
-            colour: crate::plot::Colour::Auto,
-        });
+        series.push(crate::plot::Series::markers(
+            format!("{label} ({} aftershocks)", waits.len()),
+            densities(&bins),
+        ));
         // The fit's p goes in the legend; its curve is not drawn, because c belongs to the
         // fit's own normalisation, not to this density.
         if let (Ok(f), Some(last)) = (omori::fit_waiting_times(&waits, None), series.last_mut()) {
@@ -1136,7 +1133,7 @@ fn critical_state_chart(
     runs: &[PackingRun],
     sections: &[Section],
 ) -> anyhow::Result<Vec<crate::plot::Chart>> {
-    use crate::plot::{Chart, Legend, Series};
+    use crate::plot::{Chart, Colour, Legend, Series};
     let pooled = sections
         .last()
         .and_then(|s| s.fits.first())
@@ -1177,12 +1174,9 @@ fn critical_state_chart(
         .values()
         .flat_map(|g| g.0.iter().map(|p| p.0))
         .fold(f64::INFINITY, f64::min);
-    let marker = |(k, (label, points)): (usize, (&String, &Points))| Series {
-        label: format!("{label} ({} runs)", points.len()),
-        points: points.clone(),
-        markers: true,
-        dashed: false,
-        colour: crate::plot::Colour::Palette(k),
+    let marker = |(k, (label, points)): (usize, (&String, &Points))| {
+        Series::markers(format!("{label} ({} runs)", points.len()), points.clone())
+            .coloured(Colour::Palette(k))
     };
     let mut voids: Vec<Series> = groups
         .iter()
@@ -1198,16 +1192,16 @@ fn critical_state_chart(
                 (p, e_ref * (-n * p / (p_ref * kilo)).exp())
             })
             .collect();
-        voids.push(Series {
-            label: format!(
-                "e = {e_ref:.3} exp(−{n:.3} p′/p′_ref), p′_ref = {:.0} kN/m",
-                p_ref * kilo
-            ),
-            points: line,
-            markers: false,
-            dashed: true,
-            colour: crate::plot::Colour::Black,
-        });
+        voids.push(
+            Series::dashed(
+                format!(
+                    "e = {e_ref:.3} exp(−{n:.3} p′/p′_ref), p′_ref = {:.0} kN/m",
+                    p_ref * kilo
+                ),
+                line,
+            )
+            .coloured(Colour::Black),
+        );
     }
     let mut stresses: Vec<Series> = groups
         .iter()
@@ -1217,16 +1211,16 @@ fn critical_state_chart(
         .filter(|s| !s.points.is_empty())
         .collect();
     if let Some(m) = fit("m") {
-        stresses.push(Series {
-            label: format!(
-                "q = {m:.3} p′ (φ_cs = {:.1}°)",
-                fit("phi_cs").unwrap_or(f64::NAN)
-            ),
-            points: vec![(0.0, 0.0), (p_max, m * p_max)],
-            markers: false,
-            dashed: true,
-            colour: crate::plot::Colour::Black,
-        });
+        stresses.push(
+            Series::dashed(
+                format!(
+                    "q = {m:.3} p′ (φ_cs = {:.1}°)",
+                    fit("phi_cs").unwrap_or(f64::NAN)
+                ),
+                vec![(0.0, 0.0), (p_max, m * p_max)],
+            )
+            .coloured(Colour::Black),
+        );
     }
     let mut charts = vec![Chart {
         title: "critical state line: void ratio".into(),

@@ -131,13 +131,7 @@ async fn series_chart(store: &Store, runs: &[RunRow], a: &PlotSeriesArgs) -> any
             })
             .collect();
         if !points.is_empty() {
-            series.push(Series {
-                label,
-                points,
-                markers: false,
-                dashed: false,
-                colour: crate::plot::Colour::Auto,
-            });
+            series.push(Series::line(label, points));
         }
     }
     if series.is_empty() {
@@ -234,13 +228,7 @@ async fn snapshot_chart(
             bins.iter().map(|&(y, _, v)| (v, y)).collect()
         };
         let at = strain.map_or(format!("step {step}"), |g| format!("strain {g:.3}"));
-        series.push(Series {
-            label: format!("{label} at {at}"),
-            points,
-            markers: false,
-            dashed: false,
-            colour: crate::plot::Colour::Auto,
-        });
+        series.push(Series::line(format!("{label} at {at}"), points));
     }
     if series.is_empty() {
         bail!(

@@ -423,13 +423,7 @@ pub(super) fn chart(runs: &[RelaxationRun], window: relaxation::FitWindow) -> cr
         .into_iter()
         .map(|((group, tangential), mut points)| {
             points.sort_by(|a, b| a.0.total_cmp(&b.0));
-            crate::plot::Series {
-                label: format!("{tangential}: {group}"),
-                points,
-                markers: false,
-                dashed: false,
-                colour: crate::plot::Colour::Auto,
-            }
+            crate::plot::Series::line(format!("{tangential}: {group}"), points)
         })
         .collect();
     // Models that share a limit (e.g. differing only in k_n, which scales out) share its line.
@@ -445,13 +439,10 @@ pub(super) fn chart(runs: &[RelaxationRun], window: relaxation::FitWindow) -> cr
         }
     }
     for (limit, lo, hi, models) in lines {
-        series.push(crate::plot::Series {
-            label: format!("limit Δt → 0: t_R = {limit:.2} t_c ({models} models)"),
-            points: vec![(lo, limit), (hi, limit)],
-            markers: false,
-            dashed: true,
-            colour: crate::plot::Colour::Auto,
-        });
+        series.push(crate::plot::Series::dashed(
+            format!("limit Δt → 0: t_R = {limit:.2} t_c ({models} models)"),
+            vec![(lo, limit), (hi, limit)],
+        ));
     }
     crate::plot::Chart {
         title: "relaxation time against time step".into(),
