@@ -97,6 +97,13 @@ pub fn bundle_name(step: u64) -> String {
 /// Write `bytes` to `path` atomically: a temporary beside it, fsynced, renamed, the folder
 /// fsynced.
 fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), RemoteError> {
+    write_replacing(path, bytes, true)
+}
+
+/// Write `bytes` to a temporary beside `path` and rename it over `path`, so that a reader sees
+/// the old or the new contents, never a part; `durable` also fsyncs the file and the folder
+/// (not needed for what a crash may lose, like the worker's progress).
+fn write_replacing(path: &Path, bytes: &[u8], durable: bool) -> Result<(), RemoteError> {
     let dir = path.parent().unwrap_or(Path::new("."));
     std::fs::create_dir_all(dir).map_err(io(dir))?;
     let name = path.file_name().map(|n| n.to_string_lossy().into_owned());
@@ -104,11 +111,15 @@ fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), RemoteError> {
     {
         let mut f = std::fs::File::create(&tmp).map_err(io(&tmp))?;
         f.write_all(bytes).map_err(io(&tmp))?;
-        f.sync_all().map_err(io(&tmp))?;
+        if durable {
+            f.sync_all().map_err(io(&tmp))?;
+        }
     }
     std::fs::rename(&tmp, path).map_err(io(path))?;
-    if let Ok(d) = std::fs::File::open(dir) {
-        let _ = d.sync_all();
+    if durable {
+        if let Ok(d) = std::fs::File::open(dir) {
+            let _ = d.sync_all();
+        }
     }
     Ok(())
 }
@@ -235,7 +246,7 @@ pub fn read_bundle(path: &Path) -> Result<Bundle, RemoteError> {
 
 /// Record the worker's step.
 pub fn write_progress(dir: &Path, step: u64) -> Result<(), RemoteError> {
-    write_atomic(&dir.join(PROGRESS), step.to_string().as_bytes())
+    write_replacing(&dir.join(PROGRESS), step.to_string().as_bytes(), false)
 }
 
 /// The worker's last recorded step.

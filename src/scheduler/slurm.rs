@@ -377,8 +377,8 @@ impl Submission {
             let exit = read_exit(&self.dir, &job);
             let outcome = remote::read_outcome(&self.dir)?;
             let stopping = lock(watch).stopping;
-            let cancelled = self.store.run(self.run_id).await?.cancelled_at.is_some();
-            let done = self.store.run(self.run_id).await?.status == RunStatus::Done;
+            let row = self.store.run(self.run_id).await?;
+            let (cancelled, done) = (row.cancelled_at.is_some(), row.status == RunStatus::Done);
             match exit {
                 Some((code, cause))
                     if code == crate::worker::EXIT_INTERRUPTED
