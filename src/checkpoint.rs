@@ -3,7 +3,9 @@
 //! Layout: magic `PDMCKPT\0` (8 bytes), format version (u32 LE), payload length (u64 LE),
 //! CRC-32 of the payload (u32 LE), payload (the run state of [`crate::run_state`], bincode).
 //! Format 1 held only the engine world; format 2 holds world, protocol and observers; format 3
-//! adds to every pair's contact history the edge that last separated it. A file is written to a
+//! adds to every pair's contact history the edge that last separated it; format 4 has format 3's
+//! payload, written by the polygon kernel that clips within the slab where two grains can meet,
+//! which would not continue a format-3 run bit for bit. A file is written to a
 //! temporary name in the same folder, fsynced, renamed into place and the folder fsynced, so a
 //! crash leaves either the old set of files or the new one, never a half file under a final name.
 
@@ -13,7 +15,7 @@ use std::path::{Path, PathBuf};
 
 const MAGIC: &[u8; 8] = b"PDMCKPT\0";
 /// Format version of the header and payload.
-pub const FORMAT_VERSION: u32 = 3;
+pub const FORMAT_VERSION: u32 = 4;
 const HEADER: usize = 8 + 4 + 8 + 4;
 
 /// Why a checkpoint could not be written or read.

@@ -1,6 +1,8 @@
-//! The quickstart job's samples are bitwise those recorded before the runner was redesigned
-//! around the experiment registry (one run state, samples by name): the same physics, the same
-//! measurements, the same rows.
+//! The quickstart job's samples are bitwise the recorded ones: the same physics, the same
+//! measurements, the same rows, whatever is refactored around them. The record was taken before
+//! the runner was redesigned around the experiment registry (one run state, samples by name),
+//! which left it unchanged, and taken again when the polygon kernel began to clip within the
+//! slab where two grains can meet, which changes the contacts by rounding only.
 
 use polydem::quantity::Quantity;
 use polydem::store::Store;
@@ -38,10 +40,10 @@ fn old_columns_hash(rows: &[(i64, polydem::store::Sample)]) -> u64 {
     polydem_engine::snapshot::fnv1a(&bytes)
 }
 
-/// Recorded with the runner of commit 492b248 (before the redesign):
-/// `polydem run jobs/quickstart.toml`, 2 runs × 321 rows.
+/// `polydem run jobs/quickstart.toml`, 2 runs × 321 rows, recorded with the slab clip (with the
+/// plain clip, from commit 492b248 on: 0x45a9_3551_71dc_9016).
 const RECORDED_ROWS: usize = 642;
-const RECORDED_HASH: u64 = 0x45a9_3551_71dc_9016;
+const RECORDED_HASH: u64 = 0x3793_c952_8cee_e770;
 
 #[tokio::test(flavor = "current_thread")]
 async fn quickstart_samples_are_identical_to_the_recorded_ones() {

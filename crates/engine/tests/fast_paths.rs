@@ -1,15 +1,19 @@
-//! The fast paths of the polygon contact kernel change nothing: the separating-axis reject never
-//! rejects a pair the clip finds overlapping, the contact with the reject is bitwise the
-//! contact of the plain clip, whatever separating edge the pair remembers, on hand-built hard
-//! cases, on many seeded random pairs (in the plane and across a periodic seam), and on every
-//! listed pair of a dense packing in motion.
+//! The fast paths of the polygon contact kernel agree with the plain clip of i by every edge of
+//! j: the separating-axis reject never rejects a pair the clip finds overlapping; the clip in
+//! the slab along the previous normal (or the centre line), whatever that axis, gives the plain
+//! clip's contact up to rounding; and the remembered separating edge changes nothing, bit for
+//! bit. On hand-built hard cases (touching, deep, contained, λ = 4 needles with 4 and 6
+//! intersection points, parallel edges 10⁻¹² apart, across a periodic seam), on many seeded
+//! random pairs (in the plane and across a seam), and on every listed pair of a dense packing
+//! in motion.
 
 mod common;
 use common::{poly, Poly};
 use polydem_engine::contact::TangentialModel;
 use polydem_engine::geometry::clip::{intersection_points, ClipBuffer};
 use polydem_engine::geometry::contact_polygon_polygon::{
-    polygon_polygon, polygon_polygon_clipped, polygon_polygon_hinted, PolygonPose,
+    polygon_polygon, polygon_polygon_clipped, polygon_polygon_hinted, polygon_polygon_slab,
+    PolygonPose,
 };
 use polydem_engine::geometry::separation::{separated, separated_hinted, SeparatingEdge};
 use polydem_engine::geometry::ContactGeometry;
@@ -35,24 +39,71 @@ fn bits(g: &Option<ContactGeometry>) -> Option<[u64; 7]> {
     })
 }
 
-/// What the pair gives with and without the reject, asserted bitwise equal; whether it was
-/// rejected, and the plain clip's contact.
+/// What the kernel gives for the pair, asserted close to the plain clip's for `reference` and for
+/// slabs along other axes (the reference is the slab's axis for a touching pair); whether the
+/// reject test proved the pair disjoint, and the plain clip's contact.
 fn agree(i: &Poly, j: &Poly, shift: Vec2, reference: Vec2) -> (bool, Option<ContactGeometry>) {
     let mut buf = ClipBuffer::default();
     let plain = polygon_polygon_clipped(i.pose(), j.pose(), shift, reference, &mut buf);
     let fast = polygon_polygon(i.pose(), j.pose(), shift, reference, &mut buf);
-    assert_eq!(
-        bits(&fast),
-        bits(&plain),
-        "i {i:?}\nj {j:?}\nshift {shift:?}"
-    );
+    close(&fast, &plain, i, j, shift);
+    let d = j.c + shift - i.c;
+    let back = if d == Vec2::zeros() {
+        Vec2::y()
+    } else {
+        -d.normalize()
+    };
+    for axis in [Vec2::x(), -Vec2::y(), back, Vec2::new(0.6, 0.8)] {
+        let plain = polygon_polygon_clipped(i.pose(), j.pose(), shift, axis, &mut buf);
+        let slab = polygon_polygon_slab(i.pose(), j.pose(), shift, axis, &mut buf);
+        close(&slab, &plain, i, j, shift);
+    }
     let rejected = separated(&i.v, &j.v, i.c, shift, j.c + shift - i.c);
     assert!(
         !rejected || plain.is_none(),
         "rejected an overlapping pair: i {i:?}\nj {j:?}\nshift {shift:?}"
     );
-    same_whatever_the_hint(i, j, shift, reference, &plain);
+    same_whatever_the_hint(i, j, shift, reference, &fast);
     (rejected, plain)
+}
+
+/// The kernel's contact agrees with the plain clip's up to rounding: both or neither touch
+/// (unless the overlap is within rounding of the touching threshold), and the area, contact
+/// point and normal differ by no more than rounding amplified by the overlap's thinness: a
+/// contact point is fixed to about ε L³/A and a normal to about ε L/sqrt(A) for an overlap of
+/// area A between grains of size L.
+fn close(
+    fast: &Option<ContactGeometry>,
+    plain: &Option<ContactGeometry>,
+    i: &Poly,
+    j: &Poly,
+    shift: Vec2,
+) {
+    let here = || format!("fast {fast:?}\nplain {plain:?}\ni {i:?}\nj {j:?}\nshift {shift:?}");
+    match (fast, plain) {
+        (None, None) => {}
+        (Some(f), Some(p)) => {
+            let l = reach(i).max(reach(j));
+            let eps = 64.0 * Real::EPSILON;
+            let a = p.overlap;
+            assert!((f.overlap - a).abs() <= eps * l * l, "area: {}", here());
+            assert!(
+                (f.branch_i - p.branch_i).norm() <= eps * l * (1.0 + l * l / a),
+                "contact point: {}",
+                here()
+            );
+            assert!(
+                (f.normal - p.normal).norm() <= eps * (1.0 + l / a.sqrt()),
+                "normal: {}",
+                here()
+            );
+        }
+        (Some(g), None) | (None, Some(g)) => assert!(
+            g.overlap < 1e-12 * i.a.min(j.a),
+            "one touches, the other not: {}",
+            here()
+        ),
+    }
 }
 
 /// The hinted contact is the plain one for every remembered edge, the learnt one (twice, as at
@@ -239,7 +290,7 @@ fn points(i: &Poly, j: &Poly) -> usize {
 /// never drops an overlap and the contacts are bitwise equal. The loop must exercise rejects,
 /// overlaps with 2, 4 and 6 intersection points, and near-touching pairs.
 #[test]
-fn random_pairs_agree_bitwise() {
+fn random_pairs_agree() {
     let mut rng = ChaCha8Rng::seed_from_u64(0x5eb_a2a7e);
     let (mut rejected, mut clipped_empty, mut overlapping) = (0, 0, 0);
     let mut by_points = [0usize; 8];
@@ -317,7 +368,7 @@ fn nudge_to_touch(i: &Poly, j: &Poly, rng: &mut ChaCha8Rng) -> Poly {
 /// Every listed pair of the dense benchmark packing in motion, across its periodic seams: with
 /// and without the reject, bitwise equal, and a good share of the near misses rejected.
 #[test]
-fn dense_packing_pairs_agree_bitwise_while_it_moves() {
+fn dense_packing_pairs_agree_while_it_moves() {
     let mut w =
         dense_polygon_packing(16, 0.9995, 0.02, 0.01, TangentialModel::Cundall, 3).expect("scene");
     let (mut rejected, mut misses) = (0, 0);
@@ -428,6 +479,15 @@ fn profile_the_contact_stage() {
                         };
                         polygon_polygon(pose(i), pose(j), p.shift, reference, &mut buf).is_some()
                     }
+                    3 => {
+                        let reference = if p.hist.touching {
+                            p.hist.normal
+                        } else {
+                            Vec2::zeros()
+                        };
+                        polygon_polygon_slab(pose(i), pose(j), p.shift, reference, &mut buf)
+                            .is_some()
+                    }
                     _ => separated(
                         &verts[i],
                         &verts[j],
@@ -467,4 +527,9 @@ fn profile_the_contact_stage() {
         time(&touch, 2),
         time(&miss, 2)
     );
+    for _ in 0..3 {
+        let c = time(&touch, 0);
+        let s = time(&touch, 3);
+        println!("  contacts: plain clip {c:.0}, slab clip {s:.0}");
+    }
 }

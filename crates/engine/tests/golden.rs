@@ -219,25 +219,25 @@ fn slow_shear_trajectories_are_unchanged() {
         "shear Cundall",
         shear(Cundall, 1.0),
         3000,
-        0xda12f543bdec88e9,
+        0xe4effda424c226ce,
     );
     check(
         "shear ×400 Cundall",
         shear(Cundall, 400.0),
         3000,
-        0x7548205953d1e6c4,
+        0x81bf94fdc14c4db2,
     );
     check(
         "shear Geometric",
         shear(Geometric, 1.0),
         3000,
-        0x14e6864155c54e20,
+        0x2a34227a7bc5a8f7,
     );
     check(
         "shear ×400 Geometric",
         shear(Geometric, 400.0),
         3000,
-        0xd54a952a25cb57d7,
+        0xa841a03294a397d1,
     );
 }
 
@@ -248,7 +248,7 @@ fn periodic_packing_trajectories_are_unchanged() {
         "polygon packing",
         polygons.unwrap(),
         2000,
-        0xbc147095420b65d6,
+        0xf5e613a85277a564,
     );
     let discs = dense_disc_packing(256, 0.84, 0.05, 3).unwrap();
     check("disc packing", discs, 3000, 0xb63409c62cc97898);
@@ -256,7 +256,7 @@ fn periodic_packing_trajectories_are_unchanged() {
 
 #[test]
 fn wall_and_block_trajectories_are_unchanged() {
-    check("polygon box", polygon_box(), 5000, 0x61f09e7604e27e0d);
+    check("polygon box", polygon_box(), 5000, 0x12ec695c0ca4e327);
     check("disc box", disc_box(), 5000, 0xfe02453919c9afa2);
 }
 
@@ -273,19 +273,19 @@ fn every_thread_count_gives_the_same_trajectories() {
             "shear ×400 Cundall",
             || shear(Cundall, 400.0),
             3000,
-            0x7548205953d1e6c4,
+            0x81bf94fdc14c4db2,
         ),
         (
             "shear ×400 Geometric",
             || shear(Geometric, 400.0),
             3000,
-            0xd54a952a25cb57d7,
+            0xa841a03294a397d1,
         ),
         (
             "polygon packing",
             || dense_polygon_packing(16, 1.0, 0.1, 0.05, Geometric, 3).expect("polygon packing"),
             2000,
-            0xbc147095420b65d6,
+            0xf5e613a85277a564,
         ),
         (
             "disc packing",
@@ -293,7 +293,7 @@ fn every_thread_count_gives_the_same_trajectories() {
             3000,
             0xb63409c62cc97898,
         ),
-        ("polygon box", polygon_box, 5000, 0x61f09e7604e27e0d),
+        ("polygon box", polygon_box, 5000, 0x12ec695c0ca4e327),
         ("disc box", disc_box, 5000, 0xfe02453919c9afa2),
     ];
     for threads in [2, 3, 4] {

@@ -1207,7 +1207,19 @@ fn report_matches_polygon_polygon_and_points_lie_on_both_boundaries() {
         let l = radius(&i).max(radius(&j));
         assert!((v2(r.branch_j) - (v2(r.centroid) - j.c)).norm() < 1e-14 * l);
         let poly_pts: Vec<Vec2> = r.overlap_polygon.iter().map(|p| v2(*p)).collect();
-        assert!((shoelace(&poly_pts) - r.area).abs() <= 1e-12 * r.area);
+        // World coordinates carry a rounding of ε|x| each, which moves a small polygon's
+        // shoelace area by up to ~ε |x| × its perimeter.
+        let reach_x = poly_pts.iter().map(|p| p.amax()).fold(0.0, Real::max);
+        let perimeter: Real = (0..poly_pts.len())
+            .map(|k| (poly_pts[(k + 1) % poly_pts.len()] - poly_pts[k]).norm())
+            .sum();
+        assert!(
+            (shoelace(&poly_pts) - r.area).abs()
+                <= 1e-12 * r.area + 8.0 * Real::EPSILON * reach_x * perimeter,
+            "shoelace {} against A = {}",
+            shoelace(&poly_pts),
+            r.area
+        );
         let pts: Vec<Vec2> = r.intersections.iter().map(|p| v2(*p)).collect();
         assert!(
             pts.len() % 2 == 0,

@@ -87,32 +87,148 @@ pub fn clip(pi: &[Vec2], pj: &[Vec2], origin: Vec2, shift_j: Vec2, buf: &mut Cli
             buf.in_a = in_a;
             return 0;
         }
-        let (cur, nxt) = if in_a {
-            (&buf.a, &mut buf.b)
+        if !buf.cut(&mut n, &mut in_a, qa, e, J_TAG + m as u8) {
+            return 0;
+        }
+    }
+    buf.n = n;
+    buf.in_a = in_a;
+    n
+}
+
+/// The overlap polygon of [`clip`], computed inside the slab along `axis` where the two
+/// polygons can meet.
+///
+/// For a unit vector `axis`, i ∩ j lies in the slab lo ≤ axis·x ≤ hi between j's nearest and
+/// i's farthest extent along it, which is thin when `axis` is near the contact normal (from i
+/// towards j). So i is first cut down to its cap beyond
+/// lo (less a margin far above rounding), and only the edges of j that reach below hi clip it:
+/// the part of j below hi is the intersection of those edges' half-planes with one that holds
+/// all of i. The overlap is exactly that of [`clip`] in exact arithmetic; in floating point its
+/// vertices differ by rounding, because the cap's chord and the skipped edges change the order
+/// of the cuts. A pair of touching grains overlaps by a small fraction of either, so the cap has
+/// 3–4 vertices where i has 6–7, and two or three edges of j clip it where [`clip`] tries most
+/// of j's edges. A pair disjoint along `axis` gives 0 at once. The chord's pieces, if rounding leaves any, are tagged as i's edges
+/// ([`CHORD_TAG`]), so the contact line S is that of the true overlap.
+#[inline]
+pub fn clip_slab(
+    pi: &[Vec2],
+    pj: &[Vec2],
+    origin: Vec2,
+    shift_j: Vec2,
+    axis: Vec2,
+    buf: &mut ClipBuffer,
+) -> usize {
+    let ni = pi.len();
+    let nj = pj.len();
+    let off = shift_j - origin;
+    let mut si = [0.0; MAX_VERTICES];
+    let mut sj = [0.0; MAX_VERTICES];
+    let (mut lo_i, mut hi) = (Real::INFINITY, Real::NEG_INFINITY);
+    for (k, p) in pi.iter().enumerate() {
+        let s = axis.dot(&(p - origin));
+        si[k] = s;
+        lo_i = lo_i.min(s);
+        hi = hi.max(s);
+    }
+    let mut lo = Real::INFINITY;
+    for (m, p) in pj.iter().enumerate() {
+        let s = axis.dot(&(p + off));
+        sj[m] = s;
+        lo = lo.min(s);
+    }
+    buf.n = 0;
+    buf.in_a = true;
+    if lo > hi {
+        return 0;
+    }
+    let margin = SLAB_MARGIN * (hi - lo_i);
+    let level = lo - margin;
+    let mut n = 0;
+    for k in 0..ni {
+        let k1 = if k + 1 == ni { 0 } else { k + 1 };
+        let (ta, tb) = (si[k] - level, si[k1] - level);
+        let (va, vb) = (pi[k] - origin, pi[k1] - origin);
+        if ta >= 0.0 {
+            buf.a[n] = ClipVertex {
+                p: va,
+                tag: k as u8,
+            };
+            n += 1;
+            if tb < 0.0 {
+                buf.a[n] = ClipVertex {
+                    p: va + (vb - va) * (ta / (ta - tb)),
+                    tag: CHORD_TAG,
+                };
+                n += 1;
+            }
+        } else if tb >= 0.0 {
+            buf.a[n] = ClipVertex {
+                p: va + (vb - va) * (ta / (ta - tb)),
+                tag: k as u8,
+            };
+            n += 1;
+        }
+    }
+    if n < 3 {
+        return 0;
+    }
+    let mut in_a = true;
+    let reach = hi + margin;
+    for m in 0..nj {
+        let m1 = if m + 1 == nj { 0 } else { m + 1 };
+        if sj[m].min(sj[m1]) > reach {
+            continue;
+        }
+        let qa = pj[m] + off;
+        let e = pj[m1] + off - qa;
+        if !buf.cut(&mut n, &mut in_a, qa, e, J_TAG + m as u8) {
+            return 0;
+        }
+    }
+    buf.n = n;
+    buf.in_a = in_a;
+    n
+}
+
+/// Tag of the chord that closes i's cap in [`clip_slab`]: an edge of i's class, so that it never
+/// counts towards S.
+pub const CHORD_TAG: u8 = J_TAG - 1;
+/// Margin of [`clip_slab`]'s cap below j's nearest extent, relative to i's width along the axis:
+/// far above the rounding of the projections, so the chord lies outside j.
+pub const SLAB_MARGIN: Real = 1e-9;
+
+impl ClipBuffer {
+    /// Clip the current polygon (`n` vertices, in `a` or `b` as `in_a` says) by the line through
+    /// `qa` along `e`, keeping its left side; new vertices on the line get `jtag`. Returns false,
+    /// with the buffer emptied, when nothing is left.
+    #[inline(always)]
+    fn cut(&mut self, n: &mut usize, in_a: &mut bool, qa: Vec2, e: Vec2, jtag: u8) -> bool {
+        let (cur, nxt) = if *in_a {
+            (&self.a, &mut self.b)
         } else {
-            (&buf.b, &mut buf.a)
+            (&self.b, &mut self.a)
         };
         let mut all_in = true;
         let mut all_out = true;
-        for (v, dk) in cur[..n].iter().zip(buf.d.iter_mut()) {
+        for (v, dk) in cur[..*n].iter().zip(self.d.iter_mut()) {
             *dk = cross(e, v.p - qa);
             all_in &= *dk >= 0.0;
             all_out &= *dk < 0.0;
         }
         if all_out {
-            buf.n = 0;
-            buf.in_a = in_a;
-            return 0;
+            self.n = 0;
+            self.in_a = *in_a;
+            return false;
         }
         if all_in {
-            continue;
+            return true;
         }
-        let jtag = J_TAG + m as u8;
         let mut o = 0;
-        for k in 0..n {
-            let k1 = if k + 1 == n { 0 } else { k + 1 };
-            let (va, da) = (cur[k], buf.d[k]);
-            let (vb, db) = (cur[k1], buf.d[k1]);
+        for k in 0..*n {
+            let k1 = if k + 1 == *n { 0 } else { k + 1 };
+            let (va, da) = (cur[k], self.d[k]);
+            let (vb, db) = (cur[k1], self.d[k1]);
             if da >= 0.0 {
                 nxt[o] = va;
                 o += 1;
@@ -133,17 +249,15 @@ pub fn clip(pi: &[Vec2], pj: &[Vec2], origin: Vec2, shift_j: Vec2, buf: &mut Cli
                 o += 1;
             }
         }
-        n = o;
-        in_a = !in_a;
-        if n < 3 {
-            buf.n = 0;
-            buf.in_a = in_a;
-            return 0;
+        *n = o;
+        *in_a = !*in_a;
+        if o < 3 {
+            self.n = 0;
+            self.in_a = *in_a;
+            return false;
         }
+        true
     }
-    buf.n = n;
-    buf.in_a = in_a;
-    n
 }
 
 /// Area, centroid and contact-line vector S of an overlap polygon.

@@ -1,7 +1,7 @@
 //! Polygon–polygon contact (Sec. 2.2, Fig. 2.1–2.2): overlap area, contact point at the
 //! overlap's centroid, contact line S from the boundary intersection points.
 
-use super::clip::{area_centroid_line, clip, intersection_points, ClipBuffer};
+use super::clip::{area_centroid_line, clip, clip_slab, intersection_points, ClipBuffer};
 use super::separation::{separated_hinted, SeparatingEdge};
 use super::ContactGeometry;
 use crate::math::{perp, Real, Vec2};
@@ -40,9 +40,11 @@ pub struct PolygonPose<'a> {
 /// and it is the fallback normal when the centroids coincide exactly (x̂ without a reference).
 ///
 /// A pair that did not touch at the previous step (`reference` zero) and that a separating axis
-/// proves disjoint ([`separated`](super::separation::separated)) returns `None` before the clip; a pair that touched almost
-/// surely still does and goes straight to the clip. Either way the result is bitwise that of
-/// [`polygon_polygon_clipped`], which always clips.
+/// proves disjoint ([`separated`](super::separation::separated)) returns `None` before the
+/// clip; a pair that touched almost surely still does and goes straight to the clip. The clip is
+/// [`clip_slab`], within the slab along the previous normal (or the centre line) where the two
+/// polygons can meet: the contact of [`polygon_polygon_clipped`], which clips i by every edge of
+/// j, up to rounding.
 #[inline]
 pub fn polygon_polygon(
     i: PolygonPose,
@@ -79,11 +81,11 @@ pub fn polygon_polygon_hinted(
     {
         return None;
     }
-    polygon_polygon_clipped(i, j, shift_j, reference, buf)
+    polygon_polygon_slab(i, j, shift_j, reference, buf)
 }
 
-/// [`polygon_polygon`] without the separating-axis reject: the overlap polygon by clipping
-/// alone, for every pair. The reference the reject is tested against.
+/// The contact by the plain clip of i by every edge of j, without the separating-axis reject
+/// or the slab: the reference the kernel's fast paths are tested against.
 #[inline]
 pub fn polygon_polygon_clipped(
     i: PolygonPose,
@@ -93,11 +95,65 @@ pub fn polygon_polygon_clipped(
     buf: &mut ClipBuffer,
 ) -> Option<ContactGeometry> {
     let (ri, rj) = (i.centroid, j.centroid + shift_j);
-    let n = clip(i.vertices, j.vertices, ri, shift_j, buf);
-    if n < 3 {
+    if clip(i.vertices, j.vertices, ri, shift_j, buf) < 3 {
         return None;
     }
+    overlap_contact(i, j, rj - ri, reference, buf)
+}
+
+/// [`polygon_polygon_clipped`] with the overlap from [`clip_slab`] along the previous normal
+/// `reference`, or the centre line for a new contact (the plain clip when the centroids
+/// coincide): the same contact up to rounding, without the separating-axis reject.
+#[inline]
+pub fn polygon_polygon_slab(
+    i: PolygonPose,
+    j: PolygonPose,
+    shift_j: Vec2,
+    reference: Vec2,
+    buf: &mut ClipBuffer,
+) -> Option<ContactGeometry> {
+    let (ri, rj) = (i.centroid, j.centroid + shift_j);
+    let d = rj - ri;
+    let axis = if reference != Vec2::zeros() {
+        reference
+    } else {
+        let len = d.norm();
+        if len == 0.0 {
+            return polygon_polygon_clipped(i, j, shift_j, reference, buf);
+        }
+        d / len
+    };
+    if clip_slab(i.vertices, j.vertices, ri, shift_j, axis, buf) < 3 {
+        return None;
+    }
+    overlap_contact(i, j, d, reference, buf)
+}
+
+/// The contact of the overlap polygon in `buf` (relative to i's centroid), `d` = r_j − r_i.
+#[inline(always)]
+fn overlap_contact(
+    i: PolygonPose,
+    j: PolygonPose,
+    d: Vec2,
+    reference: Vec2,
+    buf: &ClipBuffer,
+) -> Option<ContactGeometry> {
     let (area, centroid, s) = area_centroid_line(buf.vertices());
+    contact_of(i, j, d, reference, area, centroid, s)
+}
+
+/// The contact of an overlap of `area` with `centroid` (relative to i's centroid) and contact
+/// line `s`, `d` = r_j − r_i.
+#[inline(always)]
+fn contact_of(
+    i: PolygonPose,
+    j: PolygonPose,
+    d: Vec2,
+    reference: Vec2,
+    area: Real,
+    centroid: Vec2,
+    s: Vec2,
+) -> Option<ContactGeometry> {
     if area <= MIN_RELATIVE_AREA * i.area.min(j.area) {
         return None;
     }
@@ -106,7 +162,7 @@ pub fn polygon_polygon_clipped(
     let line = if s_len >= s0 {
         s
     } else {
-        s + fallback_tangent(rj - ri, reference) * (s0 - s_len)
+        s + fallback_tangent(d, reference) * (s0 - s_len)
     };
     let tangent = line / line.norm();
     Some(
