@@ -3,7 +3,8 @@
 //! preparation (dense against loose, e against λ, the walls' p₀), biaxial tests (the peak and
 //! dilatancy of a dense sample, the contraction of a loose one, their common large-strain void
 //! ratio, σ₂ held, the strength of a frictionless packing) and the shear cell (the normal stress
-//! held, F_s/F_n saturating, a larger steady-state e for elongated grains).
+//! held, F_s/F_n saturating, a higher F_s/F_n and Z for elongated grains; their larger
+//! steady-state e needs a larger, stiffer cell and longer strains: `tests/shape_study.rs`).
 //!
 //! Sizes are 10 × 10 and 16 × 8 grains and strain rates are high (quasi-static still: inertial
 //! numbers near 10⁻³), so that each test takes seconds to a minute in release builds; the
@@ -294,7 +295,9 @@ fn shear_cell_holds_the_normal_stress_and_elongated_grains_are_stronger() {
     }
     // Fig. 4.11–4.12: elongated grains saturate at a higher F_s/F_n and a higher Z (measured
     // 0.57 against 0.40, and 3.42 against 3.08). The thesis's higher steady-state e for
-    // λ = 2.3 is not seen at this size (measured 0.14 against 0.155): see the issue notes.
+    // λ = 2.3 is not seen with grains this soft (measured 0.14 against 0.155: the overlaps
+    // are most of the voids, and elongated grains have more contacts); it shows with
+    // k_n/p₀ = 1000 from γ ≈ 2 on, in the ignored test of `tests/shape_study.rs`.
     let ((f1, z1, _), (f23, z23, _)) = (steady[0], steady[1]);
     assert!(f23 > f1 + 0.05, "F_s/F_n: λ = 1 {f1}, λ = 2.3 {f23}");
     assert!(z23 > z1, "Z: λ = 1 {z1}, λ = 2.3 {z23}");
