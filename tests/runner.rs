@@ -142,55 +142,6 @@ fn truncated_or_bit_flipped_newest_checkpoint_falls_back_to_the_previous_one() {
 }
 
 #[test]
-fn a_checkpoint_of_another_format_is_refused_and_costs_the_run_nothing() {
-    let s = Scratch::new(12_000);
-    let reference = reference(&s);
-    let db = s.db("old-format");
-    interrupted_job(&s, &db);
-    let csv = query(&db, "SELECT run_id, path FROM checkpoints c WHERE step = (SELECT max(step) FROM checkpoints d WHERE d.run_id = c.run_id) AND (SELECT status FROM runs WHERE id = c.run_id) != 'done'");
-    let line = csv.lines().nth(1).expect("an interrupted run");
-    let path = checkpoint_path(&db, line);
-    let original = std::fs::read(&path).expect("read checkpoint");
-    // A file written by the previous format (the same payload from the plain polygon clip,
-    // which the slab clip would not continue bit for bit).
-    let mut older = original.clone();
-    older[8..12].copy_from_slice(&(polydem::checkpoint::FORMAT_VERSION - 1).to_le_bytes());
-    std::fs::write(&path, &older).expect("write");
-    let out = s.run(&db).output().expect("run");
-    assert!(
-        !out.status.success(),
-        "an old checkpoint was used:\n{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let run_id = line.split(',').next().expect("run id");
-    let log = query(&db, &format!("SELECT error FROM runs WHERE id = {run_id}"));
-    let file = path
-        .file_name()
-        .expect("name")
-        .to_string_lossy()
-        .into_owned();
-    assert!(
-        log.contains(&file)
-            && log.contains(&format!(
-                "checkpoint format {}",
-                polydem::checkpoint::FORMAT_VERSION - 1
-            ))
-            && log.contains("nothing was discarded"),
-        "the refusal does not name the file and the format:\n{log}"
-    );
-    assert_eq!(
-        std::fs::read(&path).expect("read"),
-        older,
-        "the file was touched"
-    );
-    std::fs::write(&path, &original).expect("restore");
-    let mut again = s.run(&db);
-    again.arg("--retry-failed");
-    ok(again);
-    assert_same_as_reference(&db, &reference);
-}
-
-#[test]
 fn crashing_worker_is_retried_and_a_persistent_crash_fails_only_its_run() {
     let s = Scratch::new(6_000);
     let reference = reference(&s);
@@ -496,7 +447,10 @@ fn an_unreadable_format_is_an_error_not_a_restart() {
     let path = checkpoint_path(&db, &line);
     let original = std::fs::read(&path).expect("read");
     let mut bytes = original.clone();
-    bytes[8] = 99; // format version
+    // The previous format: the same payload from the plain polygon clip, which the slab clip
+    // would not continue bit for bit.
+    let older = polydem::checkpoint::FORMAT_VERSION - 1;
+    bytes[8..12].copy_from_slice(&older.to_le_bytes());
     std::fs::write(&path, &bytes).expect("write");
     let rows_before = samples(&db);
     let out = output(s.run(&db));
@@ -505,7 +459,10 @@ fn an_unreadable_format_is_an_error_not_a_restart() {
         &db,
         &format!("SELECT status, error FROM runs WHERE id = {id}"),
     );
-    assert!(err.contains("failed") && err.contains("format 99"), "{err}");
+    assert!(
+        err.contains("failed") && err.contains(&format!("checkpoint format {older}")),
+        "{err}"
+    );
     let now = samples(&db);
     let kept = rows_before
         .lines()

@@ -139,21 +139,6 @@ fn overlap_contact(
     buf: &ClipBuffer,
 ) -> Option<ContactGeometry> {
     let (area, centroid, s) = area_centroid_line(buf.vertices());
-    contact_of(i, j, d, reference, area, centroid, s)
-}
-
-/// The contact of an overlap of `area` with `centroid` (relative to i's centroid) and contact
-/// line `s`, `d` = r_j − r_i.
-#[inline(always)]
-fn contact_of(
-    i: PolygonPose,
-    j: PolygonPose,
-    d: Vec2,
-    reference: Vec2,
-    area: Real,
-    centroid: Vec2,
-    s: Vec2,
-) -> Option<ContactGeometry> {
     if area <= MIN_RELATIVE_AREA * i.area.min(j.area) {
         return None;
     }
