@@ -142,3 +142,39 @@ fn what_bounds_the_small_cell() {
         100.0 * sync / per_step[0]
     );
 }
+
+/// What one parallel stage costs on a 2-thread rayon pool when its work is tiny (4096
+/// multiplications, about 2 µs), right after the previous stage and after a stretch of serial
+/// work: the time to wake the pool's other thread, which a step pays at each of its parallel
+/// stages. Timing only, run by hand:
+/// `cargo test --release -p polydem-engine --test threads waking -- --ignored --nocapture`.
+#[test]
+#[ignore]
+fn what_waking_the_pool_costs() {
+    use rayon::prelude::*;
+    use std::time::Instant;
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(2)
+        .build()
+        .expect("pool");
+    let mut v = vec![1.0f64; 4096];
+    for gap_us in [0u128, 50, 200, 1000] {
+        let (mut best, mut sum) = (f64::MAX, 0.0);
+        for _ in 0..200 {
+            let t = Instant::now();
+            while t.elapsed().as_micros() < gap_us {}
+            let t = Instant::now();
+            pool.install(|| {
+                v.par_chunks_mut(512)
+                    .for_each(|c| c.iter_mut().for_each(|x| *x *= 1.000_000_1))
+            });
+            let e = t.elapsed().as_secs_f64() * 1e6;
+            best = best.min(e);
+            sum += e;
+        }
+        println!(
+            "after {gap_us} µs of serial work: a parallel stage takes {best:.1} µs at best, {:.1} µs on average",
+            sum / 200.0
+        );
+    }
+}
