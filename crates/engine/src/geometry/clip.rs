@@ -101,15 +101,15 @@ pub fn clip(pi: &[Vec2], pj: &[Vec2], origin: Vec2, shift_j: Vec2, buf: &mut Cli
 ///
 /// For a unit vector `axis`, i ∩ j lies in the slab lo ≤ axis·x ≤ hi between j's nearest and
 /// i's farthest extent along it, which is thin when `axis` is near the contact normal (from i
-/// towards j). So i is first cut down to its cap beyond
-/// lo (less a margin far above rounding), and only the edges of j that reach below hi clip it:
-/// the part of j below hi is the intersection of those edges' half-planes with one that holds
-/// all of i. The overlap is exactly that of [`clip`] in exact arithmetic; in floating point its
-/// vertices differ by rounding, because the cap's chord and the skipped edges change the order
-/// of the cuts. A pair of touching grains overlaps by a small fraction of either, so the cap has
-/// 3–4 vertices where i has 6–7, and two or three edges of j clip it where [`clip`] tries most
-/// of j's edges. A pair disjoint along `axis` gives 0 at once. The chord's pieces, if rounding leaves any, are tagged as i's edges
-/// ([`CHORD_TAG`]), so the contact line S is that of the true overlap.
+/// towards j). So i is first cut down to its cap beyond lo (less a margin far above rounding),
+/// and only the edges of j that reach below hi clip it: the part of j below hi is the
+/// intersection of those edges' half-planes with one that holds all of i. The overlap is
+/// exactly that of [`clip`] in exact arithmetic; in floating point its vertices differ by
+/// rounding, because the cap's chord and the skipped edges change the order of the cuts. A pair
+/// of touching grains overlaps by a small fraction of either, so the cap has 3–4 vertices where
+/// i has 6–7, and two or three edges of j clip it where [`clip`] tries most of j's edges. A pair
+/// disjoint along `axis` gives 0 at once. The chord's pieces, if rounding leaves any, are tagged
+/// as i's edges ([`CHORD_TAG`]), so the contact line S is that of the true overlap.
 #[inline]
 pub fn clip_slab(
     pi: &[Vec2],
