@@ -25,6 +25,7 @@ pub mod neighbor;
 pub mod scene;
 pub mod shape;
 pub mod snapshot;
+pub mod team;
 pub mod tessellation;
 pub mod world;
 

@@ -143,10 +143,10 @@ fn what_bounds_the_small_cell() {
     );
 }
 
-/// What one parallel stage costs on a 2-thread rayon pool when its work is tiny (4096
-/// multiplications, about 2 µs), right after the previous stage and after a stretch of serial
-/// work: the time to wake the pool's other thread, which a step pays at each of its parallel
-/// stages. Timing only, run by hand:
+/// What one parallel stage costs on a 2-thread rayon pool and on the step's 2-thread team when
+/// its work is tiny (4096 multiplications, about 2 µs), right after the previous stage and after
+/// a stretch of serial work: the time to wake the other thread, which a step pays at each of its
+/// parallel stages. Timing only, run by hand:
 /// `cargo test --release -p polydem-engine --test threads waking -- --ignored --nocapture`.
 #[test]
 #[ignore]
@@ -173,8 +173,30 @@ fn what_waking_the_pool_costs() {
             sum += e;
         }
         println!(
-            "after {gap_us} µs of serial work: a parallel stage takes {best:.1} µs at best, {:.1} µs on average",
+            "rayon: after {gap_us} µs of serial work: a parallel stage takes {best:.1} µs at best, {:.1} µs on average",
             sum / 200.0
+        );
+    }
+    let team = polydem_engine::team::Team::new(2).expect("team");
+    for gap_us in [0u128, 50, 200, 1000, 10_000] {
+        let (mut best, mut sum) = (f64::MAX, 0.0);
+        let rounds = if gap_us > 1000 { 50 } else { 200 };
+        for _ in 0..rounds {
+            let t = Instant::now();
+            while t.elapsed().as_micros() < gap_us {}
+            let t = Instant::now();
+            team.for_each(
+                v.chunks_mut(512).collect(),
+                || (),
+                |_, c| c.iter_mut().for_each(|x| *x *= 1.000_000_1),
+            );
+            let e = t.elapsed().as_secs_f64() * 1e6;
+            best = best.min(e);
+            sum += e;
+        }
+        println!(
+            "team: after {gap_us} µs of serial work: a parallel stage takes {best:.1} µs at best, {:.1} µs on average",
+            sum / rounds as f64
         );
     }
 }

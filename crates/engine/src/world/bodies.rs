@@ -4,8 +4,7 @@
 use crate::geometry::contact_polygon_polygon::PolygonPose;
 use crate::integrate::Stepper;
 use crate::math::{Real, Vec2, Vec3};
-use rayon::prelude::*;
-use rayon::ThreadPool;
+use crate::team::Team;
 use serde::{Deserialize, Serialize};
 
 /// Bodies in structure-of-arrays layout.
@@ -121,18 +120,20 @@ impl Bodies {
         }
     }
 
-    /// Predictor stage (Eq. 2.10) for every body, on `pool` when it is given and the scene is
+    /// Predictor stage (Eq. 2.10) for every body, on `team` when it is given and the scene is
     /// large enough to pay for it ([`par_chunk`]); each body is independent, so the result is
     /// the same bits either way.
-    pub(crate) fn predict(&mut self, stepper: &Stepper, pool: Option<&ThreadPool>) {
-        match par_chunk(pool, self.len()) {
-            Some((pool, chunk)) => pool.install(|| {
-                self.kin.par_chunks_mut(chunk).for_each(|ds| {
+    pub(crate) fn predict(&mut self, stepper: &Stepper, team: Option<&Team>) {
+        match par_chunk(team, self.len()) {
+            Some((team, chunk)) => team.for_each(
+                self.kin.chunks_mut(chunk).collect(),
+                || (),
+                |_, ds| {
                     for d in ds {
                         stepper.predict(d);
                     }
-                })
-            }),
+                },
+            ),
             None => {
                 for d in self.kin.iter_mut() {
                     stepper.predict(d);
@@ -144,27 +145,29 @@ impl Bodies {
     /// Corrector stage (Eqs. 2.11–2.12) for every body with the total force and torque `force`
     /// evaluated at the prediction; first records the prediction as the next step's geometric
     /// spring reference (Sec. 6.3). A body with translation or rotation disabled has 1/m or 1/I
-    /// zero, so its acceleration is 0 there. Body-wise on `pool` like [`Self::predict`].
-    pub(crate) fn correct(&mut self, stepper: &Stepper, force: &[Vec3], pool: Option<&ThreadPool>) {
+    /// zero, so its acceleration is 0 there. Body-wise on `team` like [`Self::predict`].
+    pub(crate) fn correct(&mut self, stepper: &Stepper, force: &[Vec3], team: Option<&Team>) {
         let n = self.len();
         let body = |kin: &mut [Vec3; 6], prev: &mut Vec3, f: Vec3, im: Real, ii: Real| {
             *prev = kin[0];
             stepper.correct(kin, Vec3::new(f.x * im, f.y * im, f.z * ii));
         };
-        match par_chunk(pool, n) {
-            Some((pool, chunk)) => pool.install(|| {
+        match par_chunk(team, n) {
+            Some((team, chunk)) => team.for_each(
                 self.kin
-                    .par_chunks_mut(chunk)
-                    .zip(self.prev_predicted.par_chunks_mut(chunk))
-                    .zip(force[..n].par_chunks(chunk))
-                    .zip(self.inv_mass.par_chunks(chunk))
-                    .zip(self.inv_inertia.par_chunks(chunk))
-                    .for_each(|((((kin, prev), f), im), ii)| {
-                        for k in 0..kin.len() {
-                            body(&mut kin[k], &mut prev[k], f[k], im[k], ii[k]);
-                        }
-                    })
-            }),
+                    .chunks_mut(chunk)
+                    .zip(self.prev_predicted.chunks_mut(chunk))
+                    .zip(force[..n].chunks(chunk))
+                    .zip(self.inv_mass.chunks(chunk))
+                    .zip(self.inv_inertia.chunks(chunk))
+                    .collect(),
+                || (),
+                |_, ((((kin, prev), f), im), ii)| {
+                    for k in 0..kin.len() {
+                        body(&mut kin[k], &mut prev[k], f[k], im[k], ii[k]);
+                    }
+                },
+            ),
             None => {
                 for (k, &f) in force.iter().enumerate().take(n) {
                     body(
@@ -180,16 +183,16 @@ impl Bodies {
     }
 }
 
-/// Fewest bodies for which a body-wise stage runs on the pool: below it, waking the pool costs
-/// more than the stage (a Gear predictor or corrector takes some 20 ns per body).
+/// Fewest bodies for which a body-wise stage runs on the team: below it, handing the stage to
+/// the team costs more than the stage (a Gear predictor or corrector takes some 20 ns per body).
 pub(crate) const PAR_MIN_BODIES: usize = 1024;
 
-/// The pool and the chunk length for a body-wise stage over `n` items, or `None` to run it on
-/// the calling thread: without a pool, or with fewer than [`PAR_MIN_BODIES`] items. A few chunks
-/// per thread balance the load without many tasks.
-pub(crate) fn par_chunk(pool: Option<&ThreadPool>, n: usize) -> Option<(&ThreadPool, usize)> {
-    let pool = pool.filter(|_| n >= PAR_MIN_BODIES)?;
-    Some((pool, n.div_ceil(4 * pool.current_num_threads()).max(1)))
+/// The team and the chunk length for a body-wise stage over `n` items, or `None` to run it on
+/// the calling thread: without a team, or with fewer than [`PAR_MIN_BODIES`] items. A few
+/// chunks per thread balance the load without many items.
+pub(crate) fn par_chunk(team: Option<&Team>, n: usize) -> Option<(&Team, usize)> {
+    let team = team.filter(|_| n >= PAR_MIN_BODIES)?;
+    Some((team, n.div_ceil(4 * team.threads()).max(1)))
 }
 
 /// World-frame vertices of every polygon, in body order (the layout of `vertex_start`).
@@ -208,10 +211,10 @@ pub(crate) fn transform_vertices(b: &Bodies, out: &mut Vec<Vec2>) {
     }
 }
 
-/// [`transform_vertices`] on `pool` (when given and the scene is large enough): chunks of bodies
+/// [`transform_vertices`] on `team` (when given and the scene is large enough): chunks of bodies
 /// each write their own vertex range, with the same arithmetic, so the output is the same bits.
-pub(crate) fn transform_vertices_on(b: &Bodies, out: &mut Vec<Vec2>, pool: Option<&ThreadPool>) {
-    let Some((pool, chunk)) = par_chunk(pool, b.len()) else {
+pub(crate) fn transform_vertices_on(b: &Bodies, out: &mut Vec<Vec2>, team: Option<&Team>) {
+    let Some((team, chunk)) = par_chunk(team, b.len()) else {
         return transform_vertices(b, out);
     };
     out.clear();
@@ -225,8 +228,10 @@ pub(crate) fn transform_vertices_on(b: &Bodies, out: &mut Vec<Vec2>, pool: Optio
         parts.push((k0..k1, part));
         rest = tail;
     }
-    pool.install(|| {
-        parts.into_par_iter().for_each(|(bodies, part)| {
+    team.for_each(
+        parts,
+        || (),
+        |_, (bodies, part)| {
             let mut at = 0;
             for k in bodies {
                 let d = b.kin[k][0];
@@ -237,6 +242,6 @@ pub(crate) fn transform_vertices_on(b: &Bodies, out: &mut Vec<Vec2>, pool: Optio
                     at += 1;
                 }
             }
-        })
-    });
+        },
+    );
 }

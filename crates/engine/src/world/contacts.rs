@@ -13,10 +13,9 @@ use crate::geometry::ContactGeometry;
 use crate::math::{cross, cross_scalar, Real, Vec2, Vec3};
 use crate::neighbor::Pair;
 use crate::shape::ShapeFamily;
-use rayon::prelude::*;
 
 use super::bodies::{par_chunk, transform_vertices_on};
-use rayon::ThreadPool;
+use crate::team::Team;
 
 impl World {
     /// Run only the contact-geometry stage at the current positions and count overlapping pairs
@@ -25,23 +24,29 @@ impl World {
     pub fn geometry_pass(&mut self) -> usize {
         let mut verts = std::mem::take(&mut self.scratch.world_vertices);
         let mut clip = std::mem::take(&mut self.scratch.clip);
-        let pool = self.scratch.pool.clone();
-        transform_vertices_on(&self.bodies, &mut verts, pool.as_deref());
+        let team = self.scratch.team.clone();
+        transform_vertices_on(&self.bodies, &mut verts, team.as_deref());
         let pairs = &self.neighbors.pairs;
-        let count = match pool {
+        let count = match team {
             None => pairs
                 .iter()
                 .filter(|p| self.pair_geometry(p, &verts, &mut clip).is_some())
                 .count(),
-            Some(pool) => pool.install(|| {
-                pairs
-                    .par_iter()
-                    .with_min_len(64)
-                    .map_init(ClipBuffer::default, |clip, p| {
-                        usize::from(self.pair_geometry(p, &verts, clip).is_some())
-                    })
-                    .sum()
-            }),
+            Some(team) => {
+                let chunk = pair_chunk(pairs.len(), &team);
+                let mut counts = vec![0; pairs.len().div_ceil(chunk)];
+                team.for_each(
+                    pairs.chunks(chunk).zip(counts.iter_mut()).collect(),
+                    ClipBuffer::default,
+                    |clip, (ps, count)| {
+                        *count = ps
+                            .iter()
+                            .filter(|p| self.pair_geometry(p, &verts, clip).is_some())
+                            .count();
+                    },
+                );
+                counts.iter().sum()
+            }
         };
         self.scratch.world_vertices = verts;
         self.scratch.clip = clip;
@@ -149,7 +154,7 @@ impl World {
                 transform_vertices_on(
                     &self.bodies,
                     &mut self.scratch.world_vertices,
-                    self.scratch.pool.as_deref(),
+                    self.scratch.team.as_deref(),
                 );
                 dispatch!(true)
             }
@@ -224,7 +229,7 @@ impl World {
         };
         let force = &mut self.scratch.force;
         let pairs = &mut self.neighbors.pairs;
-        match &self.scratch.pool {
+        match &self.scratch.team {
             None => {
                 let clip = &mut self.scratch.clip;
                 for p in pairs.iter_mut() {
@@ -234,28 +239,27 @@ impl World {
                     }
                 }
             }
-            Some(pool) => {
+            Some(team) => {
                 // Pairs are independent (each owns its history), so they are computed on the
-                // pool in any partition; the sums are then taken in list order, the order of
+                // team in any partition; the sums are then taken in list order, the order of
                 // the serial loop, so the result is bitwise the same for every thread count.
                 let out = &mut self.scratch.pair_forces;
                 out.clear();
                 out.resize(pairs.len(), None);
-                let chunk = (pairs.len() / (8 * pool.current_num_threads())).clamp(16, 1024);
-                pool.install(|| {
-                    pairs
-                        .par_chunks_mut(chunk)
-                        .zip(out.par_chunks_mut(chunk))
-                        .for_each_init(ClipBuffer::default, |clip, (ps, os)| {
-                            for (p, o) in ps.iter_mut().zip(os.iter_mut()) {
-                                *o = pair(p, clip);
-                            }
-                        });
-                });
-                if let Some((pool, chunk)) = par_chunk(Some(pool), force.len()) {
+                let chunk = pair_chunk(pairs.len(), team);
+                team.for_each(
+                    pairs.chunks_mut(chunk).zip(out.chunks_mut(chunk)).collect(),
+                    ClipBuffer::default,
+                    |clip, (ps, os)| {
+                        for (p, o) in ps.iter_mut().zip(os.iter_mut()) {
+                            *o = pair(p, clip);
+                        }
+                    },
+                );
+                if let Some((team, chunk)) = par_chunk(Some(team), force.len()) {
                     let touching = &mut self.scratch.touching;
                     touching.refresh(pairs, force.len(), self.neighbors.builds);
-                    touching.reduce(out, force, pool, chunk);
+                    touching.reduce(out, force, team, chunk);
                 } else {
                     for (p, o) in pairs.iter().zip(out.iter()) {
                         if let Some((on_i, on_j)) = o {
@@ -314,14 +318,8 @@ impl TouchingPairs {
     }
 
     /// Each body's total contact force and torque from the per-pair contributions `out`, chunks
-    /// of `chunk` bodies on `pool`.
-    fn reduce(
-        &self,
-        out: &[Option<(Vec3, Vec3)>],
-        force: &mut [Vec3],
-        pool: &ThreadPool,
-        chunk: usize,
-    ) {
+    /// of `chunk` bodies on `team`.
+    fn reduce(&self, out: &[Option<(Vec3, Vec3)>], force: &mut [Vec3], team: &Team, chunk: usize) {
         let sum = |k: usize| {
             let mut f = Vec3::zeros();
             for &e in &self.entries[self.start[k] as usize..self.start[k + 1] as usize] {
@@ -335,14 +333,22 @@ impl TouchingPairs {
             }
             f
         };
-        pool.install(|| {
-            force.par_chunks_mut(chunk).enumerate().for_each(|(c, fs)| {
+        team.for_each(
+            force.chunks_mut(chunk).enumerate().collect(),
+            || (),
+            |_, (c, fs)| {
                 for (d, f) in fs.iter_mut().enumerate() {
                     *f = sum(c * chunk + d);
                 }
-            })
-        });
+            },
+        );
     }
+}
+
+/// Pairs per item of the pair stage on `team`: some eight items per thread, so that a thread
+/// slowed by the machine leaves its share to the others.
+fn pair_chunk(pairs: usize, team: &Team) -> usize {
+    (pairs / (8 * team.threads())).clamp(16, 1024)
 }
 
 /// What the pair kernels read besides the pair itself.

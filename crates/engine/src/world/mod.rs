@@ -26,6 +26,7 @@ use crate::integrate::{Integrator, Stepper};
 use crate::math::{Real, Vec2};
 use crate::neighbor::NeighborList;
 use crate::shape::ShapeFamily;
+use crate::team::Team;
 use serde::{Deserialize, Serialize};
 
 /// Seconds spent in each stage of the step (see [`World::step_profiled`]).
@@ -49,11 +50,11 @@ struct Scratch {
     positions: Vec<Vec2>,
     turn: Vec<(Real, Real)>,
     clip: ClipBuffer,
-    /// The contributions of each listed pair, when the contact stage runs on `pool`.
+    /// The contributions of each listed pair, when the contact stage runs on `team`.
     pair_forces: Vec<Option<(Vec3, Vec3)>>,
-    /// Worker threads of the step; `None`: the calling thread alone.
-    pool: Option<std::sync::Arc<rayon::ThreadPool>>,
-    /// The pairs touching each body, for the per-body force sums on `pool`.
+    /// Threads of the step; `None`: the calling thread alone.
+    team: Option<std::sync::Arc<Team>>,
+    /// The pairs touching each body, for the per-body force sums on `team`.
     touching: contacts::TouchingPairs,
 }
 
@@ -236,27 +237,21 @@ impl World {
     /// the same for every thread count. The setting is not part of the state: a restored
     /// checkpoint runs on one thread until set.
     pub fn set_threads(&mut self, threads: usize) -> Result<(), ThreadsError> {
-        self.scratch.pool = if threads <= 1 {
+        self.scratch.team = if threads <= 1 {
             None
         } else {
-            let pool = rayon::ThreadPoolBuilder::new()
-                .num_threads(threads)
-                .build()
-                .map_err(|e| ThreadsError {
-                    threads,
-                    reason: e.to_string(),
-                })?;
-            Some(std::sync::Arc::new(pool))
+            let team = Team::new(threads).map_err(|e| ThreadsError {
+                threads,
+                reason: e.to_string(),
+            })?;
+            Some(std::sync::Arc::new(team))
         };
         Ok(())
     }
 
     /// Threads the step runs on.
     pub fn threads(&self) -> usize {
-        self.scratch
-            .pool
-            .as_ref()
-            .map_or(1, |p| p.current_num_threads())
+        self.scratch.team.as_ref().map_or(1, |t| t.threads())
     }
 
     /// The contact material, for changes between steps: e.g. switching background damping off
@@ -426,7 +421,7 @@ impl World {
     /// Stage 1: predict bodies, walls and blocks to the end of the step, then set the block
     /// members to their blocks' rigid motion at `t_next`.
     fn predict(&mut self, stepper: &Stepper, t_next: Real) {
-        self.bodies.predict(stepper, self.scratch.pool.as_deref());
+        self.bodies.predict(stepper, self.scratch.team.as_deref());
         for w in self.walls.iter_mut() {
             w.predict(stepper, t_next);
         }
@@ -470,7 +465,7 @@ impl World {
     /// the block kinematics at `t_next` and count the step.
     fn correct(&mut self, stepper: &Stepper, t_next: Real) {
         self.bodies
-            .correct(stepper, &self.scratch.force, self.scratch.pool.as_deref());
+            .correct(stepper, &self.scratch.force, self.scratch.team.as_deref());
         wall::correct_walls(&mut self.walls, stepper, t_next);
         driven::correct_blocks(&mut self.blocks, &self.scratch.force, stepper);
         driven::apply_block_kinematics(&self.blocks, &mut self.bodies, t_next);
