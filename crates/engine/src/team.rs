@@ -2,8 +2,8 @@
 //! to threads that spin between stages instead of sleeping, so a stage costs a cache-line
 //! handshake (≈1 µs) instead of a cross-core wake-up (tens of µs on a virtual machine), which a
 //! general work-stealing pool pays whenever its threads have gone idle for longer than a few
-//! microseconds. Idle threads spin for [`SPIN`], then sleep on a condition variable until the
-//! next stage.
+//! microseconds. Idle threads spin, then yield their core for up to [`SPIN`], then sleep on a
+//! condition variable until the next stage.
 //!
 //! Which thread runs which piece of work is never part of the result: a stage is a list of
 //! independent items, each claimed exactly once, that write disjoint outputs. A team thread
@@ -241,8 +241,8 @@ fn join(s: &Shared, mut word: u64) -> bool {
     }
 }
 
-/// The stage word once a stage after `seen` has been announced: spin for [`SPIN`], then sleep
-/// until woken. `None` when the team is being dropped.
+/// The stage word once a stage after `seen` has been announced: spin, then yield for up to
+/// [`SPIN`], then sleep until woken. `None` when the team is being dropped.
 fn wait_for_stage(s: &Shared, seen: u64) -> Option<u64> {
     let start = Instant::now();
     let mut spins = 0u32;
@@ -252,10 +252,15 @@ fn wait_for_stage(s: &Shared, seen: u64) -> Option<u64> {
             return Some(word);
         }
         spins = spins.wrapping_add(1);
-        if spins % 256 == 0 && start.elapsed() > SPIN {
+        if spins < 1 << 12 {
+            std::hint::spin_loop();
+        } else if start.elapsed() < SPIN {
+            // Past the first microseconds, give the core to any other runnable thread (an
+            // oversubscribed machine) while still answering within a system call.
+            std::thread::yield_now();
+        } else {
             break;
         }
-        std::hint::spin_loop();
     }
     let mut stop = s.lock.lock().unwrap_or_else(|e| e.into_inner());
     s.sleepers.fetch_add(1, Ordering::SeqCst);

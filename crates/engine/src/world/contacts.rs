@@ -244,15 +244,24 @@ impl World {
                 // team in any partition; the sums are then taken in list order, the order of
                 // the serial loop, so the result is bitwise the same for every thread count.
                 let out = &mut self.scratch.pair_forces;
-                out.clear();
-                out.resize(pairs.len(), None);
+                out.resize(pairs.len());
                 let chunk = pair_chunk(pairs.len(), team);
                 team.for_each(
-                    pairs.chunks_mut(chunk).zip(out.chunks_mut(chunk)).collect(),
+                    pairs
+                        .chunks_mut(chunk)
+                        .zip(out.value.chunks_mut(chunk))
+                        .zip(out.touching.chunks_mut(chunk))
+                        .collect(),
                     ClipBuffer::default,
-                    |clip, (ps, os)| {
-                        for (p, o) in ps.iter_mut().zip(os.iter_mut()) {
-                            *o = pair(p, clip);
+                    |clip, ((ps, vs), ts)| {
+                        for ((p, v), t) in ps.iter_mut().zip(vs.iter_mut()).zip(ts.iter_mut()) {
+                            *t = match pair(p, clip) {
+                                Some((on_i, on_j)) => {
+                                    *v = [on_i.x, on_i.y, on_i.z, on_j.z];
+                                    true
+                                }
+                                None => false,
+                            };
                         }
                     },
                 );
@@ -261,11 +270,9 @@ impl World {
                     touching.refresh(pairs, force.len(), self.neighbors.builds);
                     touching.reduce(out, force, team, chunk);
                 } else {
-                    for (p, o) in pairs.iter().zip(out.iter()) {
-                        if let Some((on_i, on_j)) = o {
-                            force[p.i as usize] += *on_i;
-                            force[p.j as usize] -= *on_j;
-                        }
+                    for (at, p) in pairs.iter().enumerate() {
+                        out.add_to(&mut force[p.i as usize], at, false);
+                        out.add_to(&mut force[p.j as usize], at, true);
                     }
                 }
             }
@@ -319,17 +326,11 @@ impl TouchingPairs {
 
     /// Each body's total contact force and torque from the per-pair contributions `out`, chunks
     /// of `chunk` bodies on `team`.
-    fn reduce(&self, out: &[Option<(Vec3, Vec3)>], force: &mut [Vec3], team: &Team, chunk: usize) {
+    fn reduce(&self, out: &PairForces, force: &mut [Vec3], team: &Team, chunk: usize) {
         let sum = |k: usize| {
             let mut f = Vec3::zeros();
             for &e in &self.entries[self.start[k] as usize..self.start[k + 1] as usize] {
-                if let Some((on_i, on_j)) = &out[(e >> 1) as usize] {
-                    if e & 1 == 0 {
-                        f += *on_i;
-                    } else {
-                        f -= *on_j;
-                    }
-                }
+                out.add_to(&mut f, (e >> 1) as usize, e & 1 == 1);
             }
             f
         };
@@ -349,6 +350,41 @@ impl TouchingPairs {
 /// slowed by the machine leaves its share to the others.
 fn pair_chunk(pairs: usize, team: &Team) -> usize {
     (pairs / (8 * team.threads())).clamp(16, 1024)
+}
+
+/// Each listed pair's contribution when the pairs run on the team, in list order: whether it
+/// touches and, if so, the force on i (subtracted from j) and the torques on i and j. The force
+/// is one value for both bodies, so storing it once halves what the per-body sums read.
+#[derive(Debug, Clone, Default)]
+pub(super) struct PairForces {
+    touching: Vec<bool>,
+    /// (F_x, F_y, τ_i, τ_j); stale where `touching` is false.
+    value: Vec<[Real; 4]>,
+}
+
+impl PairForces {
+    /// Room for `pairs` pairs; every entry is written by the pair stage before it is read.
+    fn resize(&mut self, pairs: usize) {
+        self.touching.resize(pairs, false);
+        self.value.resize(pairs, [0.0; 4]);
+    }
+
+    /// Add the contribution of the pair at list position `at` to `f`, the force and torque on
+    /// its i, or subtract it if `on_j`: the same bits as `f += on_i` or `f -= on_j` when the pair
+    /// touches, `f` unchanged when it does not. Written without branches (x − y is x + (−y)
+    /// exactly, and the result is selected bitwise): whether a listed pair touches, and which
+    /// side a body is on, are close to coin flips, which a branch predictor cannot learn.
+    #[inline(always)]
+    fn add_to(&self, f: &mut Vec3, at: usize, on_j: bool) {
+        let v = self.value[at];
+        let sign = u64::from(on_j) << 63;
+        let neg = |x: Real| Real::from_bits(x.to_bits() ^ sign);
+        let sum = *f + Vec3::new(neg(v[0]), neg(v[1]), neg(v[2 + usize::from(on_j)]));
+        let keep = u64::from(self.touching[at]).wrapping_neg();
+        let pick =
+            |new: Real, old: Real| Real::from_bits(new.to_bits() & keep | old.to_bits() & !keep);
+        *f = Vec3::new(pick(sum.x, f.x), pick(sum.y, f.y), pick(sum.z, f.z));
+    }
 }
 
 /// What the pair kernels read besides the pair itself.

@@ -51,7 +51,7 @@ struct Scratch {
     turn: Vec<(Real, Real)>,
     clip: ClipBuffer,
     /// The contributions of each listed pair, when the contact stage runs on `team`.
-    pair_forces: Vec<Option<(Vec3, Vec3)>>,
+    pair_forces: contacts::PairForces,
     /// Threads of the step; `None`: the calling thread alone.
     team: Option<std::sync::Arc<Team>>,
     /// The pairs touching each body, for the per-body force sums on `team`.
