@@ -39,7 +39,7 @@ fn opened_after(word: u64) -> u64 {
 /// The work of one stage as the team threads see it: a type-erased pointer to the caller's
 /// closure, valid while the stage's word counts the thread in.
 struct Job<'a> {
-    task: &'a (dyn Fn() + Sync),
+    task: &'a (dyn Fn(usize) + Sync),
 }
 
 struct Shared {
@@ -91,7 +91,7 @@ impl Team {
             let shared = Arc::clone(&team.shared);
             let handle = std::thread::Builder::new()
                 .name(format!("polydem-step-{k}"))
-                .spawn(move || member(&shared))?;
+                .spawn(move || member(&shared, k))?;
             team.threads.push(handle);
         }
         Ok(team)
@@ -106,6 +106,11 @@ impl Team {
     /// thread and whichever team threads join before the items run out. `init` makes each
     /// participating thread's scratch state. Returns when every item is done; a panic in any of
     /// them is raised here.
+    ///
+    /// Thread t of T first takes the items of its own share, the t-th of T equal runs, in
+    /// order, so that stage after stage the same thread works on the same bodies and pairs and
+    /// finds them in its core's cache; then it takes what is left of the others' shares from
+    /// the back, so that a thread the machine has slowed down costs its share only once.
     pub fn for_each<I, S>(
         &self,
         items: Vec<I>,
@@ -122,13 +127,13 @@ impl Team {
             return;
         }
         let slots: Vec<Mutex<Option<I>>> = items.into_iter().map(|i| Mutex::new(Some(i))).collect();
-        let next = AtomicUsize::new(0);
-        let task = || {
+        let (n, threads) = (slots.len(), self.threads());
+        let task = |t: usize| {
+            let (own, own_end) = (t * n / threads, (t + 1) * n / threads);
             let mut state = None;
-            loop {
-                let k = next.fetch_add(1, Ordering::Relaxed);
-                let Some(slot) = slots.get(k) else { break };
-                let item = slot.lock().unwrap_or_else(|e| e.into_inner()).take();
+            let others = (own_end..n).rev().chain((0..own).rev());
+            for k in (own..own_end).chain(others) {
+                let item = slots[k].lock().unwrap_or_else(|e| e.into_inner()).take();
                 if let Some(item) = item {
                     work(state.get_or_insert_with(&init), item);
                 }
@@ -137,9 +142,9 @@ impl Team {
         self.run(&task);
     }
 
-    /// Open a stage running `task` on every team thread that joins it and on the caller, then
-    /// close it and wait for the threads that joined.
-    fn run(&self, task: &(dyn Fn() + Sync)) {
+    /// Open a stage running `task(t)` on every team thread t that joins it and on the caller
+    /// (t = 0), then close it and wait for the threads that joined.
+    fn run(&self, task: &(dyn Fn(usize) + Sync)) {
         let _turn = self.caller.lock().unwrap_or_else(|e| e.into_inner());
         let s = &self.shared;
         let job = Job { task };
@@ -158,7 +163,7 @@ impl Team {
             s.wake.notify_all();
         }
         let close = CloseOnDrop(s);
-        task();
+        task(0);
         drop(close);
         if s.panicked.swap(0, Ordering::AcqRel) > 0 {
             panic!("a thread of the step's team panicked");
@@ -203,7 +208,7 @@ impl Drop for Team {
 }
 
 /// A team thread: wait for each new stage, join it while it is open, run its task, leave it.
-fn member(s: &Shared) {
+fn member(s: &Shared, index: usize) {
     let mut seen = 0;
     loop {
         let Some(word) = wait_for_stage(s, seen) else {
@@ -216,7 +221,7 @@ fn member(s: &Shared) {
         let job = s.job.load(Ordering::Acquire);
         // SAFETY: joined, so the caller of `run` keeps the job alive until this thread leaves.
         let task = unsafe { (*job).task };
-        if panic::catch_unwind(AssertUnwindSafe(task)).is_err() {
+        if panic::catch_unwind(AssertUnwindSafe(|| task(index))).is_err() {
             s.panicked.fetch_add(1, Ordering::AcqRel);
         }
         s.stage.fetch_sub(1, Ordering::AcqRel);
