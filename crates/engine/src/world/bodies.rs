@@ -185,7 +185,7 @@ impl Bodies {
 
 /// Fewest bodies for which a body-wise stage runs on the team: below it, handing the stage to
 /// the team costs more than the stage (a Gear predictor or corrector takes some 20 ns per body).
-pub(crate) const PAR_MIN_BODIES: usize = 1024;
+pub(crate) const PAR_MIN_BODIES: usize = 256;
 
 /// The team and the chunk length for a body-wise stage over `n` items, or `None` to run it on
 /// the calling thread: without a team, or with fewer than [`PAR_MIN_BODIES`] items. A few
@@ -217,7 +217,7 @@ pub(crate) fn transform_vertices_on(b: &Bodies, out: &mut Vec<Vec2>, team: Optio
     let Some((team, chunk)) = par_chunk(team, b.len()) else {
         return transform_vertices(b, out);
     };
-    out.clear();
+    // Every vertex is written below, so the previous step's values need not be cleared.
     out.resize(b.body_vertices.len(), Vec2::zeros());
     let mut parts = Vec::with_capacity(b.len().div_ceil(chunk));
     let mut rest = out.as_mut_slice();

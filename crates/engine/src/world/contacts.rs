@@ -16,6 +16,7 @@ use crate::shape::ShapeFamily;
 
 use super::bodies::{par_chunk, transform_vertices_on};
 use crate::team::Team;
+use std::sync::atomic::{AtomicU64, Ordering};
 
 impl World {
     /// Run only the contact-geometry stage at the current positions and count overlapping pairs
@@ -243,59 +244,56 @@ impl World {
                 // Pairs are independent (each owns its history), so they are computed on the
                 // team in any partition; the sums are then taken in list order, the order of
                 // the serial loop, so the result is bitwise the same for every thread count.
-                let out = &mut self.scratch.pair_forces;
-                out.resize(pairs.len());
+                let sums = &mut self.scratch.pair_sums;
+                sums.refresh(pairs, force.len(), self.neighbors.builds);
+                let sums = &*sums;
                 let chunk = pair_chunk(pairs.len(), team);
                 team.for_each(
-                    pairs
-                        .chunks_mut(chunk)
-                        .zip(out.value.chunks_mut(chunk))
-                        .zip(out.touching.chunks_mut(chunk))
-                        .collect(),
+                    pairs.chunks_mut(chunk).enumerate().collect(),
                     ClipBuffer::default,
-                    |clip, ((ps, vs), ts)| {
-                        for ((p, v), t) in ps.iter_mut().zip(vs.iter_mut()).zip(ts.iter_mut()) {
-                            *t = match pair(p, clip) {
-                                Some((on_i, on_j)) => {
-                                    *v = [on_i.x, on_i.y, on_i.z, on_j.z];
-                                    true
-                                }
-                                None => false,
-                            };
+                    |clip, (c, ps)| {
+                        for (d, p) in ps.iter_mut().enumerate() {
+                            sums.store(c * chunk + d, pair(p, clip));
                         }
                     },
                 );
-                if let Some((team, chunk)) = par_chunk(Some(team), force.len()) {
-                    let touching = &mut self.scratch.touching;
-                    touching.refresh(pairs, force.len(), self.neighbors.builds);
-                    touching.reduce(out, force, team, chunk);
-                } else {
-                    for (at, p) in pairs.iter().enumerate() {
-                        out.add_to(&mut force[p.i as usize], at, false);
-                        out.add_to(&mut force[p.j as usize], at, true);
-                    }
-                }
+                let bodies = par_chunk(Some(team), force.len());
+                sums.reduce(force, bodies);
             }
         }
     }
 }
 
-/// For each body, the list positions of the pairs touching it, in list order (compressed rows),
-/// tagged with the body's side: the per-body form of the serial sum over the list, rebuilt
-/// whenever the list is. Summing a body's row from zero does exactly the additions and
+/// The per-body form of the serial sum over the list, for the pairs computed on the team: each
+/// body's row holds one term per listed pair it belongs to, in list order (compressed rows,
+/// rebuilt whenever the list is). The pair stage writes each pair's contribution into the two
+/// slots of its bodies, and each body then sums its row from zero: exactly the additions and
 /// subtractions the serial loop does for that body, in the same order, so the forces are the
-/// same bits, while different bodies are summed on different threads.
-#[derive(Debug, Clone, Default)]
-pub(super) struct TouchingPairs {
-    /// Body k's entries are `entries[start[k]..start[k + 1]]`.
+/// same bits, while different bodies are summed on different threads. The row is contiguous,
+/// so the sums read memory in order; the scattered accesses are the pair stage's stores.
+#[derive(Debug, Default)]
+pub(super) struct PairSums {
+    /// Body k's slots are `start[k]..start[k + 1]`.
     start: Vec<u32>,
-    /// List position × 2, plus 1 when the body is the pair's j (its contribution is subtracted).
-    entries: Vec<u32>,
+    /// The slots of pair `at`'s contribution to its i and to its j.
+    slots: Vec<[u32; 2]>,
     /// The list these rows were built from: its build count, pair count and body count.
     built_for: Option<(u64, usize, usize)>,
+    /// One term per slot: the bits of (F_x, F_y, τ) as added to the body (negated for the
+    /// pair's j: x − y is x + (−y) exactly), and all ones if the pair touches, else zero.
+    /// Atomics so that the threads of the pair stage can store into any slot; relaxed atomic
+    /// stores and loads are plain moves.
+    terms: Vec<[AtomicU64; 4]>,
 }
 
-impl TouchingPairs {
+impl Clone for PairSums {
+    /// The rows are rebuilt and the terms rewritten at the next step, so a clone starts empty.
+    fn clone(&self) -> Self {
+        Self::default()
+    }
+}
+
+impl PairSums {
     /// Rebuild the rows if the list changed since they were built (`builds` counts its builds).
     fn refresh(&mut self, pairs: &[Pair], bodies: usize, builds: u64) {
         let key = (builds, pairs.len(), bodies);
@@ -311,38 +309,83 @@ impl TouchingPairs {
         for k in 0..bodies {
             self.start[k + 1] += self.start[k];
         }
-        self.entries.clear();
-        self.entries.resize(2 * pairs.len(), 0);
         let mut next = self.start.clone();
-        for (at, p) in pairs.iter().enumerate() {
-            for (body, side) in [(p.i, 0), (p.j, 1)] {
+        self.slots.clear();
+        self.slots.extend(pairs.iter().map(|p| {
+            [p.i, p.j].map(|body| {
                 let slot = &mut next[body as usize];
-                self.entries[*slot as usize] = 2 * at as u32 + side;
                 *slot += 1;
-            }
+                *slot - 1
+            })
+        }));
+        let n = 2 * pairs.len();
+        if self.terms.len() != n {
+            self.terms = (0..n).map(|_| Default::default()).collect();
         }
         self.built_for = Some(key);
     }
 
-    /// Each body's total contact force and torque from the per-pair contributions `out`, chunks
-    /// of `chunk` bodies on `team`.
-    fn reduce(&self, out: &PairForces, force: &mut [Vec3], team: &Team, chunk: usize) {
-        let sum = |k: usize| {
-            let mut f = Vec3::zeros();
-            for &e in &self.entries[self.start[k] as usize..self.start[k + 1] as usize] {
-                out.add_to(&mut f, (e >> 1) as usize, e & 1 == 1);
-            }
-            f
-        };
-        team.for_each(
-            force.chunks_mut(chunk).enumerate().collect(),
-            || (),
-            |_, (c, fs)| {
-                for (d, f) in fs.iter_mut().enumerate() {
-                    *f = sum(c * chunk + d);
+    /// Record the contributions of pair `at` (on i, to subtract from j), or that it does not
+    /// touch.
+    #[inline(always)]
+    fn store(&self, at: usize, contribution: Option<(Vec3, Vec3)>) {
+        let [si, sj] = self.slots[at];
+        let (ti, tj) = (&self.terms[si as usize], &self.terms[sj as usize]);
+        match contribution {
+            Some((on_i, on_j)) => {
+                for (t, v) in ti.iter().zip([on_i.x, on_i.y, on_i.z]) {
+                    t.store(v.to_bits(), Ordering::Relaxed);
                 }
-            },
-        );
+                for (t, v) in tj.iter().zip([-on_j.x, -on_j.y, -on_j.z]) {
+                    t.store(v.to_bits(), Ordering::Relaxed);
+                }
+                ti[3].store(u64::MAX, Ordering::Relaxed);
+                tj[3].store(u64::MAX, Ordering::Relaxed);
+            }
+            None => {
+                ti[3].store(0, Ordering::Relaxed);
+                tj[3].store(0, Ordering::Relaxed);
+            }
+        }
+    }
+
+    /// Body k's total contact force and torque: its row summed in order, a term that does not
+    /// touch leaving the sum unchanged. Written without branches (the sum is selected bitwise):
+    /// whether a listed pair touches is close to a coin flip, which a branch predictor cannot
+    /// learn.
+    #[inline(always)]
+    fn sum(&self, k: usize) -> Vec3 {
+        let mut f = Vec3::zeros();
+        for t in &self.terms[self.start[k] as usize..self.start[k + 1] as usize] {
+            let [x, y, z, keep] = t.each_ref().map(|b| b.load(Ordering::Relaxed));
+            let sum = f + Vec3::new(Real::from_bits(x), Real::from_bits(y), Real::from_bits(z));
+            let pick = |new: Real, old: Real| {
+                Real::from_bits(new.to_bits() & keep | old.to_bits() & !keep)
+            };
+            f = Vec3::new(pick(sum.x, f.x), pick(sum.y, f.y), pick(sum.z, f.z));
+        }
+        f
+    }
+
+    /// Every body's total contact force and torque, chunks of `chunk` bodies on `team`, or on
+    /// the calling thread without one.
+    fn reduce(&self, force: &mut [Vec3], team: Option<(&Team, usize)>) {
+        match team {
+            Some((team, chunk)) => team.for_each(
+                force.chunks_mut(chunk).enumerate().collect(),
+                || (),
+                |_, (c, fs)| {
+                    for (d, f) in fs.iter_mut().enumerate() {
+                        *f = self.sum(c * chunk + d);
+                    }
+                },
+            ),
+            None => {
+                for (k, f) in force.iter_mut().enumerate() {
+                    *f = self.sum(k);
+                }
+            }
+        }
     }
 }
 
@@ -350,41 +393,6 @@ impl TouchingPairs {
 /// slowed by the machine leaves its share to the others.
 fn pair_chunk(pairs: usize, team: &Team) -> usize {
     (pairs / (8 * team.threads())).clamp(16, 1024)
-}
-
-/// Each listed pair's contribution when the pairs run on the team, in list order: whether it
-/// touches and, if so, the force on i (subtracted from j) and the torques on i and j. The force
-/// is one value for both bodies, so storing it once halves what the per-body sums read.
-#[derive(Debug, Clone, Default)]
-pub(super) struct PairForces {
-    touching: Vec<bool>,
-    /// (F_x, F_y, τ_i, τ_j); stale where `touching` is false.
-    value: Vec<[Real; 4]>,
-}
-
-impl PairForces {
-    /// Room for `pairs` pairs; every entry is written by the pair stage before it is read.
-    fn resize(&mut self, pairs: usize) {
-        self.touching.resize(pairs, false);
-        self.value.resize(pairs, [0.0; 4]);
-    }
-
-    /// Add the contribution of the pair at list position `at` to `f`, the force and torque on
-    /// its i, or subtract it if `on_j`: the same bits as `f += on_i` or `f -= on_j` when the pair
-    /// touches, `f` unchanged when it does not. Written without branches (x − y is x + (−y)
-    /// exactly, and the result is selected bitwise): whether a listed pair touches, and which
-    /// side a body is on, are close to coin flips, which a branch predictor cannot learn.
-    #[inline(always)]
-    fn add_to(&self, f: &mut Vec3, at: usize, on_j: bool) {
-        let v = self.value[at];
-        let sign = u64::from(on_j) << 63;
-        let neg = |x: Real| Real::from_bits(x.to_bits() ^ sign);
-        let sum = *f + Vec3::new(neg(v[0]), neg(v[1]), neg(v[2 + usize::from(on_j)]));
-        let keep = u64::from(self.touching[at]).wrapping_neg();
-        let pick =
-            |new: Real, old: Real| Real::from_bits(new.to_bits() & keep | old.to_bits() & !keep);
-        *f = Vec3::new(pick(sum.x, f.x), pick(sum.y, f.y), pick(sum.z, f.z));
-    }
 }
 
 /// What the pair kernels read besides the pair itself.

@@ -50,12 +50,11 @@ struct Scratch {
     positions: Vec<Vec2>,
     turn: Vec<(Real, Real)>,
     clip: ClipBuffer,
-    /// The contributions of each listed pair, when the contact stage runs on `team`.
-    pair_forces: contacts::PairForces,
     /// Threads of the step; `None`: the calling thread alone.
     team: Option<std::sync::Arc<Team>>,
-    /// The pairs touching each body, for the per-body force sums on `team`.
-    touching: contacts::TouchingPairs,
+    /// The listed pairs' contributions in each body's order, for the per-body force sums when
+    /// the contact stage runs on `team`.
+    pair_sums: contacts::PairSums,
 }
 
 /// The thread pool of the step could not be started.
