@@ -318,10 +318,7 @@ impl PairSums {
                 *slot - 1
             })
         }));
-        let n = 2 * pairs.len();
-        if self.terms.len() != n {
-            self.terms = (0..n).map(|_| Default::default()).collect();
-        }
+        self.terms.resize_with(2 * pairs.len(), Default::default);
         self.built_for = Some(key);
     }
 
