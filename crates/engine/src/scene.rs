@@ -798,13 +798,15 @@ pub const DISC_RELAX_MAX: usize = 1 << 17;
 pub const DISC_TILE_MAX: usize = 1 << 14;
 
 /// A dense, fully periodic bidisperse disc packing (radii 1 : 1.4, equal numbers) of `n` discs at
-/// area fraction `phi`, from random positions relaxed with strong background damping, then with
-/// background damping switched off and velocities of order `speed`; Velocity Verlet + Cundall.
+/// area fraction `phi`, from random positions relaxed with strong background damping, then
+/// renumbered in space ([`spatial_order`]: rows of cells), started afresh (no contact history,
+/// as a packing read from a file) with background damping off and velocities of order `speed`;
+/// Velocity Verlet + Cundall.
 ///
 /// Up to [`DISC_RELAX_MAX`] discs the whole packing is relaxed (3000 steps). A larger one is
 /// k × k copies of a relaxed packing of n/k² discs (the smallest k for which that is a whole even
-/// number of at most [`DISC_TILE_MAX`]), in random index order so that memory is visited as in a
-/// relaxed random packing, with fresh velocities and its neighbour list built: relaxing 10⁶
+/// number of at most [`DISC_TILE_MAX`]), renumbered in space over the whole cell, with fresh
+/// velocities and its neighbour list built: relaxing 10⁶
 /// discs from random positions takes tens of minutes, a tile of 10⁴ seconds. Each copy has the
 /// same contacts, so the structure is periodic beyond the tile size. Without such a k the whole
 /// packing is relaxed.
@@ -848,7 +850,18 @@ pub fn dense_disc_packing(
     }
     let mut w = sb.build()?;
     w.run(3000);
-    w.material_mut().nu_b = 0.0;
+    let periodic = Periodic {
+        lx: Some(side),
+        ly: Some(side),
+    };
+    let b = w.bodies();
+    let wrapped: Vec<Vec2> = (0..n).map(|k| periodic.wrap(b.position(k))).collect();
+    let mut sb = disc_builder(periodic);
+    for (index, k) in spatial_order(&wrapped, side).into_iter().enumerate() {
+        sb.particles
+            .push(disc_at(index, b.radius(k), b.position(k), Vec3::zeros())?);
+    }
+    let mut w = sb.build()?;
     for k in 0..n {
         w.set_velocity(
             k,
@@ -860,6 +873,24 @@ pub fn dense_disc_packing(
         );
     }
     Ok(w)
+}
+
+/// Indices of discs at `positions` (inside the periodic square of side `side`) in the order
+/// of square cells two large diameters wide, row by row and each row in the opposite sense of
+/// the previous one: discs near in space come near in memory and in the pair list (sorted by
+/// index), so a step reads the bodies of nearby pairs from the same cache lines, and the threads
+/// of a step, which take contiguous shares of the bodies and of the list, share few of them.
+fn spatial_order(positions: &[Vec2], side: Real) -> Vec<usize> {
+    let cell = 4.0 * DISC_RADII.1;
+    let cells = (side / cell).floor().max(1.0) as u64;
+    let of = |x: Real| ((x / cell).floor().max(0.0) as u64).min(cells - 1);
+    let key = |p: Vec2| {
+        let (cx, cy) = (of(p.x), of(p.y));
+        cy * cells + if cy % 2 == 0 { cx } else { cells - 1 - cx }
+    };
+    let mut order: Vec<usize> = (0..positions.len()).collect();
+    order.sort_by_key(|&q| (key(positions[q]), q));
+    order
 }
 
 /// Radii (m) of the small and large discs of the benchmark packings.
@@ -909,16 +940,14 @@ fn tiled_disc_packing(
         }
     }
     let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x7469_6c65);
-    for q in (1..sites.len()).rev() {
-        let j = rng.random_range(0..=q);
-        sites.swap(q, j);
-    }
+    let positions: Vec<Vec2> = sites.iter().map(|s| s.1).collect();
+    let order = spatial_order(&positions, k as Real * side);
     let mut sb = disc_builder(Periodic {
         lx: Some(k as Real * side),
         ly: Some(k as Real * side),
     });
     sb.particles.reserve(sites.len());
-    for (index, (r, pos)) in sites.into_iter().enumerate() {
+    for (index, (r, pos)) in order.into_iter().map(|q| sites[q]).enumerate() {
         let v = Vec3::new(
             (rng.random::<Real>() - 0.5) * speed,
             (rng.random::<Real>() - 0.5) * speed,

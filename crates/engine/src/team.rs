@@ -316,6 +316,36 @@ mod tests {
     }
 
     #[test]
+    fn callers_on_two_threads_take_turns_on_one_team() {
+        let team = Team::new(2).expect("team");
+        let totals: Vec<usize> = std::thread::scope(|scope| {
+            let calls: Vec<_> = (0..2)
+                .map(|c| {
+                    let team = &team;
+                    scope.spawn(move || {
+                        let sum = AtomicUsize::new(0);
+                        for _ in 0..200 {
+                            team.for_each(
+                                (0..50).collect(),
+                                || (),
+                                |_, k: usize| {
+                                    sum.fetch_add(k + c, Ordering::Relaxed);
+                                },
+                            );
+                        }
+                        sum.into_inner()
+                    })
+                })
+                .collect();
+            calls
+                .into_iter()
+                .map(|h| h.join().expect("caller"))
+                .collect()
+        });
+        assert_eq!(totals, [200 * 1225, 200 * (1225 + 50)]);
+    }
+
+    #[test]
     fn a_panic_in_a_stage_reaches_the_caller_and_the_team_goes_on() {
         let team = Team::new(3).expect("team");
         let r = panic::catch_unwind(AssertUnwindSafe(|| {

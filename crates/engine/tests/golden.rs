@@ -250,8 +250,10 @@ fn periodic_packing_trajectories_are_unchanged() {
         2000,
         0xf5e613a85277a564,
     );
+    // The disc packing's hash changed (from 0xb63409c62cc97898) when the builder began to
+    // renumber the relaxed discs in space and restart them without contact history.
     let discs = dense_disc_packing(256, 0.84, 0.05, 3).unwrap();
-    check("disc packing", discs, 3000, 0xb63409c62cc97898);
+    check("disc packing", discs, 3000, 0xcb2f5eece4dfd8d3);
 }
 
 #[test]
@@ -291,7 +293,7 @@ fn every_thread_count_gives_the_same_trajectories() {
             "disc packing",
             || dense_disc_packing(256, 0.84, 0.05, 3).expect("disc packing"),
             3000,
-            0xb63409c62cc97898,
+            0xcb2f5eece4dfd8d3,
         ),
         ("polygon box", polygon_box, 5000, 0x12ec695c0ca4e327),
         ("disc box", disc_box, 5000, 0xfe02453919c9afa2),

@@ -1,6 +1,6 @@
 //! Not tests: what ordering the particles along a space-filling curve would buy (run with
 //! `--ignored --nocapture`; speed is measured, never asserted). The same jittered lattice of
-//! discs, built once in random order (as `dense_disc_packing` places them) and once sorted by
+//! discs, built once in random order (as discs dropped at random positions come) and once sorted by
 //! the Morton code of the lattice site, is stepped on one thread.
 
 use polydem_engine::boundary::Periodic;

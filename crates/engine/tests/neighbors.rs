@@ -108,5 +108,5 @@ fn polygon_verlet_list_matches_brute_force() {
 #[test]
 fn disc_verlet_list_matches_brute_force() {
     let w = dense_disc_packing(150, 0.6, 2.0, 5).unwrap();
-    run_and_check(w, 1500);
+    run_and_check(w, 3000);
 }
