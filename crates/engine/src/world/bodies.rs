@@ -122,23 +122,81 @@ impl Bodies {
 
     /// Predictor stage (Eq. 2.10) for every body, on `team` when it is given and the scene is
     /// large enough to pay for it ([`par_chunk`]); each body is independent, so the result is
-    /// the same bits either way.
-    pub(crate) fn predict(&mut self, stepper: &Stepper, team: Option<&Team>) {
-        match par_chunk(team, self.len()) {
-            Some((team, chunk)) => team.for_each(
-                self.kin.chunks_mut(chunk).collect(),
-                || (),
-                |_, ds| {
-                    for d in ds {
+    /// the same bits either way. With `vertices` (polygons), each body's world-frame vertices
+    /// are computed right after its prediction ([`transform_vertices`]), while its position is
+    /// still in cache, instead of in a pass of their own.
+    pub(crate) fn predict(
+        &mut self,
+        stepper: &Stepper,
+        team: Option<&Team>,
+        vertices: Option<&mut Vec<Vec2>>,
+    ) {
+        let Some(out) = vertices else {
+            match par_chunk(team, self.len()) {
+                Some((team, chunk)) => team.for_each(
+                    self.kin.chunks_mut(chunk).collect(),
+                    || (),
+                    |_, ds| {
+                        for d in ds {
+                            stepper.predict(d);
+                        }
+                    },
+                ),
+                None => {
+                    for d in self.kin.iter_mut() {
                         stepper.predict(d);
                     }
-                },
-            ),
-            None => {
-                for d in self.kin.iter_mut() {
-                    stepper.predict(d);
                 }
             }
+            return;
+        };
+        // Every vertex is written below, so the previous step's values need not be cleared.
+        out.resize(self.body_vertices.len(), Vec2::zeros());
+        let (start, local) = (&self.vertex_start, &self.body_vertices);
+        let body = |d: &mut [Vec3; 6], k: usize, part: &mut [Vec2]| {
+            stepper.predict(d);
+            let range = start[k] as usize..start[k + 1] as usize;
+            world_vertices(d[0], &local[range], part);
+        };
+        let Some((team, chunk)) = par_chunk(team, self.len()) else {
+            for (k, d) in self.kin.iter_mut().enumerate() {
+                let part = &mut out[start[k] as usize..start[k + 1] as usize];
+                body(d, k, part);
+            }
+            return;
+        };
+        let mut items = Vec::with_capacity(self.len().div_ceil(chunk));
+        let mut rest = out.as_mut_slice();
+        for (c, ds) in self.kin.chunks_mut(chunk).enumerate() {
+            let (k0, k1) = (c * chunk, c * chunk + ds.len());
+            let (part, tail) =
+                std::mem::take(&mut rest).split_at_mut((start[k1] - start[k0]) as usize);
+            items.push((k0, ds, part));
+            rest = tail;
+        }
+        team.for_each(
+            items,
+            || (),
+            |_, (k0, ds, part)| {
+                let base = start[k0] as usize;
+                for (d, k) in ds.iter_mut().zip(k0..) {
+                    let range = start[k] as usize - base..start[k + 1] as usize - base;
+                    body(d, k, &mut part[range]);
+                }
+            },
+        );
+    }
+
+    /// Recompute the world-frame vertices of the bodies `ks` in `out` (laid out like
+    /// `body_vertices`), after their positions were set outside the predictor.
+    pub(crate) fn retransform(&self, ks: impl IntoIterator<Item = usize>, out: &mut [Vec2]) {
+        for k in ks {
+            let range = self.vertex_start[k] as usize..self.vertex_start[k + 1] as usize;
+            world_vertices(
+                self.kin[k][0],
+                &self.body_vertices[range.clone()],
+                &mut out[range],
+            );
         }
     }
 
@@ -195,20 +253,22 @@ pub(crate) fn par_chunk(team: Option<&Team>, n: usize) -> Option<(&Team, usize)>
     Some((team, n.div_ceil(4 * team.threads()).max(1)))
 }
 
+/// The world-frame vertices `out` of a polygon at pose `q` = (x, y, θ) with body-frame
+/// vertices `local`: the one formula every transform of the step uses, so they agree bitwise.
+#[inline(always)]
+fn world_vertices(q: Vec3, local: &[Vec2], out: &mut [Vec2]) {
+    let (s, c) = q.z.sin_cos();
+    let r = Vec2::new(q.x, q.y);
+    for (o, v) in out.iter_mut().zip(local) {
+        *o = r + crate::math::rotate(*v, c, s);
+    }
+}
+
 /// World-frame vertices of every polygon, in body order (the layout of `vertex_start`).
 pub(crate) fn transform_vertices(b: &Bodies, out: &mut Vec<Vec2>) {
     out.clear();
-    out.reserve(b.body_vertices.len());
-    for k in 0..b.len() {
-        let d = b.kin[k][0];
-        let (s, c) = d.z.sin_cos();
-        let r = Vec2::new(d.x, d.y);
-        out.extend(
-            b.vertices(k)
-                .iter()
-                .map(|v| r + crate::math::rotate(*v, c, s)),
-        );
-    }
+    out.resize(b.body_vertices.len(), Vec2::zeros());
+    b.retransform(0..b.len(), out);
 }
 
 /// [`transform_vertices`] on `team` (when given and the scene is large enough): chunks of bodies
@@ -232,15 +292,15 @@ pub(crate) fn transform_vertices_on(b: &Bodies, out: &mut Vec<Vec2>, team: Optio
         parts,
         || (),
         |_, (bodies, part)| {
-            let mut at = 0;
+            let base = b.vertex_start[bodies.start] as usize;
             for k in bodies {
-                let d = b.kin[k][0];
-                let (s, c) = d.z.sin_cos();
-                let r = Vec2::new(d.x, d.y);
-                for v in b.vertices(k) {
-                    part[at] = r + crate::math::rotate(*v, c, s);
-                    at += 1;
-                }
+                let range = b.vertex_start[k] as usize..b.vertex_start[k + 1] as usize;
+                let local = &b.body_vertices[range.clone()];
+                world_vertices(
+                    b.kin[k][0],
+                    local,
+                    &mut part[range.start - base..range.end - base],
+                );
             }
         },
     );

@@ -151,14 +151,8 @@ impl World {
             };
         }
         match self.family {
-            ShapeFamily::Polygon => {
-                transform_vertices_on(
-                    &self.bodies,
-                    &mut self.scratch.world_vertices,
-                    self.scratch.team.as_deref(),
-                );
-                dispatch!(true)
-            }
+            // The world-frame vertices were computed with the prediction.
+            ShapeFamily::Polygon => dispatch!(true),
             ShapeFamily::Disc => dispatch!(false),
         }
     }

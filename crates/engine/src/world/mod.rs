@@ -418,9 +418,13 @@ impl World {
     }
 
     /// Stage 1: predict bodies, walls and blocks to the end of the step, then set the block
-    /// members to their blocks' rigid motion at `t_next`.
+    /// members to their blocks' rigid motion at `t_next`; polygons get their world-frame
+    /// vertices at the predicted poses, which the contact stages read.
     fn predict(&mut self, stepper: &Stepper, t_next: Real) {
-        self.bodies.predict(stepper, self.scratch.team.as_deref());
+        let polygons = self.family == ShapeFamily::Polygon;
+        let vertices = polygons.then_some(&mut self.scratch.world_vertices);
+        self.bodies
+            .predict(stepper, self.scratch.team.as_deref(), vertices);
         for w in self.walls.iter_mut() {
             w.predict(stepper, t_next);
         }
@@ -428,6 +432,13 @@ impl World {
             b.predict(stepper);
         }
         driven::apply_block_kinematics(&self.blocks, &mut self.bodies, t_next);
+        if polygons {
+            let members = self.blocks.iter().flat_map(|b| b.members.iter());
+            self.bodies.retransform(
+                members.map(|&m| m as usize),
+                &mut self.scratch.world_vertices,
+            );
+        }
     }
 
     /// Stage 2: rebuild the Verlet list if some body moved more than half the skin.
