@@ -799,9 +799,9 @@ pub const DISC_TILE_MAX: usize = 1 << 14;
 
 /// A dense, fully periodic bidisperse disc packing (radii 1 : 1.4, equal numbers) of `n` discs at
 /// area fraction `phi`, from random positions relaxed with strong background damping, then
-/// renumbered in space ([`spatial_order`]: rows of cells), started afresh (no contact history,
-/// as a packing read from a file) with background damping off and velocities of order `speed`;
-/// Velocity Verlet + Cundall.
+/// renumbered in space (rows of cells two large diameters wide, each row in the opposite sense
+/// of the previous one), started afresh (no contact history, as a packing read from a file) with
+/// background damping off and velocities of order `speed`; Velocity Verlet + Cundall.
 ///
 /// Up to [`DISC_RELAX_MAX`] discs the whole packing is relaxed (3000 steps). A larger one is
 /// k × k copies of a relaxed packing of n/k² discs (the smallest k for which that is a whole even
