@@ -57,7 +57,7 @@ struct Scratch {
     pair_sums: contacts::PairSums,
 }
 
-/// The thread pool of the step could not be started.
+/// The threads of the step could not be started.
 #[derive(Debug, thiserror::Error)]
 #[error("cannot start {threads} threads: {reason}")]
 pub struct ThreadsError {
