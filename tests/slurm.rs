@@ -320,9 +320,12 @@ fn a_worker_killed_on_the_node_is_retried_with_identical_results() {
 fn a_time_limit_splits_a_run_over_allocations_without_changing_a_bit() {
     let _turn = turn();
     // Slurm checks time limits about every 30 s: with a one-minute limit and a 59 s warning
-    // the worker is told to stop within 30 s of its start, so a run of some 45 s of stepping
-    // (on this machine class; longer on a slower one) needs at least two allocations.
-    let s = job(300_000, 1, "[launcher]\ntime_limit = \"1\"\ngrace = 59");
+    // the worker is told to stop within 30 s of its start, so a run of some 50 s of stepping
+    // on one thread (on this machine class; longer on a slower one) needs at least two
+    // allocations. Pinned to one thread: on both cores it took 27 s and fit in one.
+    let s = job(400_000, 1, "[launcher]\ntime_limit = \"1\"\ngrace = 59");
+    let text = std::fs::read_to_string(s.job()).expect("job");
+    std::fs::write(s.job(), text.replace("[run]\n", "[run]\nthreads = 1\n")).expect("job");
     let want = reference(&s);
     let db = s.db("limited");
     let out = finish(slurm_run(&s.job(), &db), Duration::from_secs(600));

@@ -11,7 +11,7 @@
 //! items itself, then closes the stage and waits only for the threads that joined it.
 
 use std::panic::{self, AssertUnwindSafe};
-use std::sync::atomic::{AtomicPtr, AtomicU64, AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicPtr, AtomicU64, AtomicUsize, Ordering};
 use std::sync::{Arc, Condvar, Mutex};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
@@ -51,6 +51,8 @@ struct Shared {
     wake: Condvar,
     /// A team thread's task panicked during the current stage.
     panicked: AtomicUsize,
+    /// The team is being dropped: spinning threads stop at once instead of after [`SPIN`].
+    stopping: AtomicBool,
 }
 
 /// T − 1 threads that, with the calling thread, run the stages handed to
@@ -81,6 +83,7 @@ impl Team {
             lock: Mutex::new(false),
             wake: Condvar::new(),
             panicked: AtomicUsize::new(0),
+            stopping: AtomicBool::new(false),
         });
         let mut team = Team {
             shared,
@@ -196,6 +199,7 @@ impl Drop for CloseOnDrop<'_> {
 impl Drop for Team {
     fn drop(&mut self) {
         let s = &self.shared;
+        s.stopping.store(true, Ordering::Release);
         {
             let mut stop = s.lock.lock().unwrap_or_else(|e| e.into_inner());
             *stop = true;
@@ -255,6 +259,9 @@ fn wait_for_stage(s: &Shared, seen: u64) -> Option<u64> {
         let word = s.stage.load(Ordering::Acquire);
         if epoch(word) != seen {
             return Some(word);
+        }
+        if s.stopping.load(Ordering::Acquire) {
+            return None;
         }
         spins = spins.wrapping_add(1);
         if spins < 1 << 12 {
