@@ -110,6 +110,9 @@ impl Team {
     /// participating thread's scratch state. Returns when every item is done; a panic in any of
     /// them is raised here.
     ///
+    /// Not reentrant: an item must not call `for_each` on the same team (the second call would
+    /// wait for the first to finish).
+    ///
     /// Thread t of T first takes the items of its own share, the t-th of T equal runs, in
     /// order, so that stage after stage the same thread works on the same bodies and pairs and
     /// finds them in its core's cache; then it takes what is left of the others' shares from

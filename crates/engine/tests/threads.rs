@@ -99,8 +99,8 @@ fn a_checkpoint_resumed_on_another_thread_count_continues_bitwise() {
 
 /// Not a test: what bounds the 256-particle cell's speedup (run with `--ignored --nocapture`;
 /// speed is measured, never asserted). Prints the step time on 1 and 2 threads and the cost of
-/// one synchronisation of a 2-thread pool (an `install` with a `join` of empty tasks), the
-/// fixed cost the contact stage pays once per step.
+/// one stage of two empty items on the step's 2-thread team, the fixed cost each parallel stage
+/// of a step pays.
 #[test]
 #[ignore]
 fn what_bounds_the_small_cell() {
@@ -124,15 +124,12 @@ fn what_bounds_the_small_cell() {
         );
         per_step.push(best);
     }
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(2)
-        .build()
-        .expect("pool");
+    let team = polydem_engine::team::Team::new(2).expect("team");
     let mut sync = f64::INFINITY;
     for _ in 0..5 {
         let t = std::time::Instant::now();
         for _ in 0..1000 {
-            pool.install(|| rayon::join(|| (), || ()));
+            team.for_each(vec![(), ()], || (), |_, ()| ());
         }
         sync = sync.min(t.elapsed().as_secs_f64() / 1000.0);
     }
