@@ -98,8 +98,11 @@ impl World {
     /// Contact stage: zero the force accumulators, then geometry and law for every listed pair,
     /// through the pair kernel specialised for this scene's features.
     pub(super) fn contact_forces(&mut self) {
+        // The serial loop accumulates into zeroed sums; the team's per-body sums overwrite them.
         let n = self.bodies.len();
-        self.scratch.force.clear();
+        if self.scratch.team.is_none() {
+            self.scratch.force.clear();
+        }
         self.scratch.force.resize(n, Vec3::zeros());
         let f = self.features();
         if f.geometric && f.rotation {
