@@ -5,7 +5,9 @@
 //! Format 1 held only the engine world; format 2 holds world, protocol and observers; format 3
 //! adds to every pair's contact history the edge that last separated it; format 4 has format 3's
 //! payload, written by the polygon kernel that clips within the slab where two grains can meet,
-//! which would not continue a format-3 run bit for bit. A file is written to a
+//! which would not continue a format-3 run bit for bit; format 5 likewise, written by the kernel
+//! that builds a touching pair's overlap from the two boundary chains that face each other. A
+//! file is written to a
 //! temporary name in the same folder, fsynced, renamed into place and the folder fsynced, so a
 //! crash leaves either the old set of files or the new one, never a half file under a final name.
 
@@ -15,7 +17,7 @@ use std::path::{Path, PathBuf};
 
 const MAGIC: &[u8; 8] = b"PDMCKPT\0";
 /// Format version of the header and payload.
-pub const FORMAT_VERSION: u32 = 4;
+pub const FORMAT_VERSION: u32 = 5;
 const HEADER: usize = 8 + 4 + 8 + 4;
 
 /// Why a checkpoint could not be written or read.

@@ -40,10 +40,11 @@ fn old_columns_hash(rows: &[(i64, polydem::store::Sample)]) -> u64 {
     polydem_engine::snapshot::fnv1a(&bytes)
 }
 
-/// `polydem run jobs/quickstart.toml`, 2 runs × 321 rows, recorded with the slab clip (with the
-/// plain clip, from commit 492b248 on: 0x45a9_3551_71dc_9016).
+/// `polydem run jobs/quickstart.toml`, 2 runs × 321 rows, recorded with the overlap built from
+/// the facing boundary chains (with the slab clip: 0x3793_c952_8cee_e770; with the plain clip,
+/// from commit 492b248 on: 0x45a9_3551_71dc_9016).
 const RECORDED_ROWS: usize = 642;
-const RECORDED_HASH: u64 = 0x3793_c952_8cee_e770;
+const RECORDED_HASH: u64 = 0x4298_0142_db80_5e92;
 
 #[tokio::test(flavor = "current_thread")]
 async fn quickstart_samples_are_identical_to_the_recorded_ones() {

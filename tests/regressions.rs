@@ -421,7 +421,10 @@ fn analysis_selections_cannot_write() {
 }
 
 /// A dense 10×10 preparation of λ = 4 needles at Δt = t_c/5 (the largest Δt validation accepts)
-/// overlaps its grains beyond the contact model within a few hundred steps.
+/// under 64 kPa overlaps its grains beyond the contact model within about a thousand steps
+/// (step 750 when last measured). At 16 kPa it needed 7900 steps with one kernel and 21 600 with
+/// the next, whose overlaps differ from it only by rounding: when it blows up is chaotic, so
+/// the pressure leaves a wide margin.
 const BLOWING_UP_JOB: &str = r#"
 [job]
 description = "a preparation whose time step is too large for its stiffness"
@@ -430,7 +433,7 @@ description = "a preparation whose time step is too large for its stiffness"
 kind = "prepare"
 nx = 10
 ny = 10
-pressure = 16.0e3
+pressure = 64.0e3
 protocol = "dense"
 lambda = 4.0
 axis = "V"

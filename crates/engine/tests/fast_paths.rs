@@ -10,7 +10,7 @@
 mod common;
 use common::{poly, Poly};
 use polydem_engine::contact::TangentialModel;
-use polydem_engine::geometry::clip::{intersection_points, ClipBuffer};
+use polydem_engine::geometry::clip::{clip_chains, intersection_points, ClipBuffer};
 use polydem_engine::geometry::contact_polygon_polygon::{
     polygon_polygon, polygon_polygon_clipped, polygon_polygon_hinted, polygon_polygon_slab,
     PolygonPose,
@@ -285,6 +285,24 @@ fn points(i: &Poly, j: &Poly) -> usize {
     intersection_points(buf.vertices()).len()
 }
 
+/// Whether [`clip_chains`] built the overlap of the pair along `axis` itself (a polygon of two
+/// intersection points) rather than leaving it to the clip. `polygon_polygon_slab`, which
+/// [`agree`] holds to the plain clip, takes the chains' polygon whenever there is one.
+fn chains_built(i: &Poly, j: &Poly, shift: Vec2, axis: Vec2) -> bool {
+    let mut buf = ClipBuffer::default();
+    match clip_chains(&i.v, &j.v, i.c, shift, axis, &mut buf) {
+        Some(n) if n >= 3 => {
+            assert_eq!(
+                intersection_points(buf.vertices()).len(),
+                2,
+                "chains: i {i:?}\nj {j:?}\nshift {shift:?}\naxis {axis:?}"
+            );
+            true
+        }
+        _ => false,
+    }
+}
+
 /// Many seeded random pairs, centres within reach of each other (so both near misses and
 /// overlaps are common), round and λ = 4 grains, in the plane and across a seam: the reject
 /// never drops an overlap and the contacts are bitwise equal. The loop must exercise rejects,
@@ -294,6 +312,7 @@ fn random_pairs_agree() {
     let mut rng = ChaCha8Rng::seed_from_u64(0x5eb_a2a7e);
     let (mut rejected, mut clipped_empty, mut overlapping) = (0, 0, 0);
     let mut by_points = [0usize; 8];
+    let mut by_chains = [0usize; 8];
     for case in 0..200_000 {
         let max_lambda = if case % 2 == 0 { 1.5 } else { 4.0 };
         let ci = Vec2::new(rng.random::<f64>() * 4.0, rng.random::<f64>() * 4.0);
@@ -330,8 +349,16 @@ fn random_pairs_agree() {
             clipped_empty += 1;
         } else {
             overlapping += 1;
+            let axis = if reference == Vec2::zeros() {
+                (j.c + shift - i.c).normalize()
+            } else {
+                reference
+            };
+            let built = chains_built(&i, &j, shift, axis);
             if shift == Vec2::zeros() {
-                by_points[points(&i, &j).min(7)] += 1;
+                let k = points(&i, &j).min(7);
+                by_points[k] += 1;
+                by_chains[k] += built as usize;
             }
         }
     }
@@ -341,6 +368,11 @@ fn random_pairs_agree() {
     assert!(
         by_points[2] > 1000 && by_points[4] > 10 && by_points[6] > 0,
         "{by_points:?}"
+    );
+    // The chains build most two-point overlaps, and never one of four or six points.
+    assert!(
+        by_chains[2] * 2 > by_points[2] && by_chains[4] + by_chains[6] == 0,
+        "chains built {by_chains:?} of {by_points:?}"
     );
 }
 
@@ -371,7 +403,7 @@ fn nudge_to_touch(i: &Poly, j: &Poly, rng: &mut ChaCha8Rng) -> Poly {
 fn dense_packing_pairs_agree_while_it_moves() {
     let mut w =
         dense_polygon_packing(16, 0.9995, 0.02, 0.01, TangentialModel::Cundall, 3).expect("scene");
-    let (mut rejected, mut misses) = (0, 0);
+    let (mut rejected, mut misses, mut touching, mut built) = (0, 0, 0, 0);
     for step in 0..400 {
         w.step();
         if step % 20 != 0 {
@@ -389,9 +421,18 @@ fn dense_packing_pairs_agree_while_it_moves() {
             let (r, g) = agree(&i, &j, p.shift, p.hist.normal);
             misses += g.is_none() as usize;
             rejected += r as usize;
+            if p.hist.touching && g.is_some() {
+                touching += 1;
+                built += chains_built(&i, &j, p.shift, p.hist.normal) as usize;
+            }
         }
     }
     assert!(rejected > 0 && rejected <= misses, "{rejected} of {misses}");
+    // Grains touching at a vertex or across an edge: the chains build nearly every contact.
+    assert!(
+        touching > 1000 && built * 100 >= touching * 99,
+        "chains built {built} of {touching} contacts"
+    );
 }
 
 /// Where the contact stage's time goes on the dense benchmark packing (64×64 grains): per

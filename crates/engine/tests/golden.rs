@@ -6,6 +6,12 @@
 //! The values are those of this platform's floating-point library (sin/cos): a change in the
 //! physics, the order of a floating-point sum or the platform changes them. Update them only
 //! for a deliberate change of the physics, and say so in the commit.
+//!
+//! The polygon hashes were last taken when the touching pairs' overlap began to be built from
+//! the two facing boundary chains (`clip::clip_chains`) instead of clipped: the same overlap up
+//! to rounding. Before that they were 0xe4effda424c226ce, 0x81bf94fdc14c4db2,
+//! 0x2a34227a7bc5a8f7, 0xa841a03294a397d1 (the four shear cells), 0xf5e613a85277a564 (the
+//! polygon packing) and 0x12ec695c0ca4e327 (the polygon box).
 
 use polydem_engine::boundary::{BlockVertical, Wall, WallControl, WallLength};
 use polydem_engine::contact::{DampingSpec, TangentialModel};
@@ -219,25 +225,25 @@ fn slow_shear_trajectories_are_unchanged() {
         "shear Cundall",
         shear(Cundall, 1.0),
         3000,
-        0xe4effda424c226ce,
+        0xd01147ea5dc9bc62,
     );
     check(
         "shear ×400 Cundall",
         shear(Cundall, 400.0),
         3000,
-        0x81bf94fdc14c4db2,
+        0xf531d9d57541e56f,
     );
     check(
         "shear Geometric",
         shear(Geometric, 1.0),
         3000,
-        0x2a34227a7bc5a8f7,
+        0x6c740a7728d3d0db,
     );
     check(
         "shear ×400 Geometric",
         shear(Geometric, 400.0),
         3000,
-        0xa841a03294a397d1,
+        0x52dea817b4b1e0a7,
     );
 }
 
@@ -248,7 +254,7 @@ fn periodic_packing_trajectories_are_unchanged() {
         "polygon packing",
         polygons.unwrap(),
         2000,
-        0xf5e613a85277a564,
+        0x60f2bd41721a3034,
     );
     // The disc packing's hash changed (from 0xb63409c62cc97898) when the builder began to
     // renumber the relaxed discs in space and restart them without contact history.
@@ -258,7 +264,7 @@ fn periodic_packing_trajectories_are_unchanged() {
 
 #[test]
 fn wall_and_block_trajectories_are_unchanged() {
-    check("polygon box", polygon_box(), 5000, 0x12ec695c0ca4e327);
+    check("polygon box", polygon_box(), 5000, 0xea2c3b67e53947e2);
     check("disc box", disc_box(), 5000, 0xfe02453919c9afa2);
 }
 
@@ -275,19 +281,19 @@ fn every_thread_count_gives_the_same_trajectories() {
             "shear ×400 Cundall",
             || shear(Cundall, 400.0),
             3000,
-            0x81bf94fdc14c4db2,
+            0xf531d9d57541e56f,
         ),
         (
             "shear ×400 Geometric",
             || shear(Geometric, 400.0),
             3000,
-            0xa841a03294a397d1,
+            0x52dea817b4b1e0a7,
         ),
         (
             "polygon packing",
             || dense_polygon_packing(16, 1.0, 0.1, 0.05, Geometric, 3).expect("polygon packing"),
             2000,
-            0xf5e613a85277a564,
+            0x60f2bd41721a3034,
         ),
         (
             "disc packing",
@@ -295,7 +301,7 @@ fn every_thread_count_gives_the_same_trajectories() {
             3000,
             0xcb2f5eece4dfd8d3,
         ),
-        ("polygon box", polygon_box, 5000, 0x12ec695c0ca4e327),
+        ("polygon box", polygon_box, 5000, 0xea2c3b67e53947e2),
         ("disc box", disc_box, 5000, 0xfe02453919c9afa2),
     ];
     for threads in [2, 3, 4] {

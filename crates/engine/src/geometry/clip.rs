@@ -1,4 +1,6 @@
-//! Overlap polygon of two convex polygons by Sutherland–Hodgman clipping with edge provenance.
+//! Overlap polygon of two convex polygons with edge provenance: by Sutherland–Hodgman clipping
+//! ([`clip`], [`clip_slab`]) or, for the usual contact of two boundary intersection points,
+//! built from the two boundary chains that face each other ([`clip_chains`]).
 //!
 //! Every output vertex carries the tag of the boundary piece that leaves it: an edge of polygon i
 //! (`tag < J_TAG`) or a clipping edge of polygon j (`tag >= J_TAG`). The overlap boundary is thus
@@ -10,7 +12,7 @@ use crate::math::{cross, Real, Vec2};
 use crate::shape::MAX_VERTICES;
 
 /// Tags at or above this value mark edges that lie on polygon j's boundary.
-pub const J_TAG: u8 = 128;
+pub const J_TAG: u64 = 128;
 /// Buffer capacity: each clip adds at most two vertices even under rounding.
 pub(crate) const CLIP_CAPACITY: usize = 3 * MAX_VERTICES + 2;
 
@@ -19,8 +21,10 @@ pub(crate) const CLIP_CAPACITY: usize = 3 * MAX_VERTICES + 2;
 pub struct ClipVertex {
     /// Position, relative to the origin passed to [`clip`].
     pub p: Vec2,
-    /// Edge tag: `< J_TAG` for an edge of i, `>= J_TAG` for an edge of j.
-    pub tag: u8,
+    /// Edge tag: `< J_TAG` for an edge of i, `>= J_TAG` for an edge of j. A full word, so that
+    /// a vertex has no padding and copies as three words: copying a byte tag's padding cost
+    /// a stalled store-to-load forwarding per kept vertex.
+    pub tag: u64,
 }
 
 /// Scratch space for [`clip`]; reuse one per thread.
@@ -66,7 +70,10 @@ pub fn clip(pi: &[Vec2], pj: &[Vec2], origin: Vec2, shift_j: Vec2, buf: &mut Cli
     for (k, p) in pi.iter().enumerate() {
         let q = p - origin;
         r2 = q.norm_squared().max(r2);
-        buf.a[k] = ClipVertex { p: q, tag: k as u8 };
+        buf.a[k] = ClipVertex {
+            p: q,
+            tag: k as u64,
+        };
     }
     let mut n = ni;
     let mut in_a = true;
@@ -87,7 +94,7 @@ pub fn clip(pi: &[Vec2], pj: &[Vec2], origin: Vec2, shift_j: Vec2, buf: &mut Cli
             buf.in_a = in_a;
             return 0;
         }
-        if !buf.cut(&mut n, &mut in_a, qa, e, J_TAG + m as u8) {
+        if !buf.cut(&mut n, &mut in_a, qa, e, J_TAG + m as u64) {
             return 0;
         }
     }
@@ -152,7 +159,7 @@ pub fn clip_slab(
         if ta >= 0.0 {
             buf.a[n] = ClipVertex {
                 p: va,
-                tag: k as u8,
+                tag: k as u64,
             };
             n += 1;
             if tb < 0.0 {
@@ -165,7 +172,7 @@ pub fn clip_slab(
         } else if tb >= 0.0 {
             buf.a[n] = ClipVertex {
                 p: va + (vb - va) * (ta / (ta - tb)),
-                tag: k as u8,
+                tag: k as u64,
             };
             n += 1;
         }
@@ -182,7 +189,7 @@ pub fn clip_slab(
         }
         let qa = pj[m] + off;
         let e = pj[m1] + off - qa;
-        if !buf.cut(&mut n, &mut in_a, qa, e, J_TAG + m as u8) {
+        if !buf.cut(&mut n, &mut in_a, qa, e, J_TAG + m as u64) {
             return 0;
         }
     }
@@ -193,7 +200,7 @@ pub fn clip_slab(
 
 /// Tag of the chord that closes i's cap in [`clip_slab`]: an edge of i's class, so that it never
 /// counts towards S.
-pub const CHORD_TAG: u8 = J_TAG - 1;
+pub const CHORD_TAG: u64 = J_TAG - 1;
 /// Margin of [`clip_slab`]'s cap below j's nearest extent, relative to i's width along the axis:
 /// far above the rounding of the projections, so the chord lies outside j.
 pub const SLAB_MARGIN: Real = 1e-9;
@@ -203,7 +210,7 @@ impl ClipBuffer {
     /// `qa` along `e`, keeping its left side; new vertices on the line get `jtag`. Returns false,
     /// with the buffer emptied, when nothing is left.
     #[inline(always)]
-    fn cut(&mut self, n: &mut usize, in_a: &mut bool, qa: Vec2, e: Vec2, jtag: u8) -> bool {
+    fn cut(&mut self, n: &mut usize, in_a: &mut bool, qa: Vec2, e: Vec2, jtag: u64) -> bool {
         let (cur, nxt) = if *in_a {
             (&self.a, &mut self.b)
         } else {
@@ -302,4 +309,225 @@ pub fn intersection_points(v: &[ClipVertex]) -> Vec<Vec2> {
     (0..crossings.len())
         .map(|m| v[crossings[(start + m) % crossings.len()]].p)
         .collect()
+}
+
+/// The overlap polygon of [`clip_slab`] for the usual contact, built from the two boundary
+/// chains that face each other across the slab along `axis` instead of by clipping; `None`
+/// where the contact is not of that kind, and the caller clips.
+///
+/// The chain I is i's boundary from its last vertex below j's nearest extent lo along `axis`,
+/// over its farthest vertex, to the next vertex below lo; the chain J is j's boundary from its
+/// last vertex beyond i's farthest extent hi, over its nearest, to the next beyond hi. The
+/// overlap lies in the slab between lo and hi, where i is bounded by I's edges and j by J's, so
+/// a vertex of I is inside j when it is inside every edge of J, and the other way round. When
+/// the vertices of I inside j form one run, those of J inside i one run, and the edge leaving
+/// each run meets the edge entering the other within both, the two boundaries cross exactly
+/// twice (Sec. 2.2, Fig. 2.2), at P_a and P_b, and the overlap is P_a, I's run, P_b, J's run.
+/// That is the contact of two grains touching at a vertex or across an edge. Each crossing is
+/// one intersection of two segments, and no vertex outside the overlap is interpolated. Anything
+/// else returns `None`: a polygon wholly in the slab, a needle across the other (four
+/// crossings), an overlap without a vertex of either polygon, parallel crossing edges, or
+/// rounding that breaks the checks. The vertices and their tags (the edge leaving each vertex,
+/// on i or on j) are those of [`clip`] up to rounding.
+#[inline]
+pub fn clip_chains(
+    pi: &[Vec2],
+    pj: &[Vec2],
+    origin: Vec2,
+    shift_j: Vec2,
+    axis: Vec2,
+    buf: &mut ClipBuffer,
+) -> Option<usize> {
+    let off = shift_j - origin;
+    let mut si = [0.0; MAX_VERTICES];
+    let mut sj = [0.0; MAX_VERTICES];
+    let (mut lo_i, mut hi, mut top) = (Real::INFINITY, Real::NEG_INFINITY, 0);
+    for (k, p) in pi.iter().enumerate() {
+        let s = axis.dot(&(p - origin));
+        si[k] = s;
+        lo_i = lo_i.min(s);
+        let up = s > hi;
+        hi = if up { s } else { hi };
+        top = if up { k } else { top };
+    }
+    let (mut lo, mut bottom) = (Real::INFINITY, 0);
+    for (m, p) in pj.iter().enumerate() {
+        let s = axis.dot(&(p + off));
+        sj[m] = s;
+        let down = s < lo;
+        lo = if down { s } else { lo };
+        bottom = if down { m } else { bottom };
+    }
+    buf.n = 0;
+    buf.in_a = true;
+    if lo > hi {
+        return Some(0);
+    }
+    let margin = SLAB_MARGIN * (hi - lo_i);
+    let level = lo - margin;
+    let reach = hi + margin;
+    let mut ii = [0u8; MAX_VERTICES];
+    let mut vi = [Vec2::zeros(); MAX_VERTICES];
+    let li = chain(pi, &si, top, |s| s >= level, -origin, &mut ii, &mut vi)?;
+    let mut jj = [0u8; MAX_VERTICES];
+    let mut vj = [Vec2::zeros(); MAX_VERTICES];
+    let lj = chain(pj, &sj, bottom, |s| s <= reach, off, &mut jj, &mut vj)?;
+
+    let (i_from, i_to) = run_inside(&vi[..li], &vj[..lj])?;
+    let (j_from, j_to) = run_inside(&vj[..lj], &vi[..li])?;
+    if i_from == 0 && j_from == 0 {
+        return None;
+    }
+    // The edges (chain positions of their first vertex) that meet at P_a, where I enters j,
+    // and at P_b, where it leaves.
+    let (ia, ib) = match (i_from, i_to) {
+        (0, 0) => {
+            let e = entry_edge(vj[j_from - 1], vj[j_from], &vi[..li])?;
+            (e, e)
+        }
+        _ => (i_from - 1, i_to),
+    };
+    let (ja, jb) = match (j_from, j_to) {
+        (0, 0) => {
+            let e = entry_edge(vi[i_from - 1], vi[i_from], &vj[..lj])?;
+            (e, e)
+        }
+        _ => (j_to, j_from - 1),
+    };
+    let pa = crossing(vi[ia], vi[ia + 1], vj[ja], vj[ja + 1])?;
+    let pb = crossing(vi[ib], vi[ib + 1], vj[jb], vj[jb + 1])?;
+
+    let mut n = 0;
+    buf.a[n] = ClipVertex {
+        p: pa,
+        tag: ii[ia] as u64,
+    };
+    n += 1;
+    for c in i_from..i_to + (i_from > 0) as usize {
+        buf.a[n] = ClipVertex {
+            p: vi[c],
+            tag: ii[c] as u64,
+        };
+        n += 1;
+    }
+    buf.a[n] = ClipVertex {
+        p: pb,
+        tag: J_TAG + jj[jb] as u64,
+    };
+    n += 1;
+    for c in j_from..j_to + (j_from > 0) as usize {
+        buf.a[n] = ClipVertex {
+            p: vj[c],
+            tag: J_TAG + jj[c] as u64,
+        };
+        n += 1;
+    }
+    buf.n = n;
+    Some(n)
+}
+
+/// The chain of [`clip_chains`] around vertex `peak` of polygon `p` (projections `s`): the run
+/// of vertices where `keep` holds, with the vertex before and the vertex after it, counter-
+/// clockwise, as indices into `p` and positions `p + offset`. Returns its length, `None` when
+/// the run leaves fewer than two vertices out.
+#[inline(always)]
+fn chain(
+    p: &[Vec2],
+    s: &[Real; MAX_VERTICES],
+    peak: usize,
+    keep: impl Fn(Real) -> bool,
+    offset: Vec2,
+    index: &mut [u8; MAX_VERTICES],
+    at: &mut [Vec2; MAX_VERTICES],
+) -> Option<usize> {
+    let n = p.len();
+    let prev = |k: usize| if k == 0 { n - 1 } else { k - 1 };
+    let next = |k: usize| if k + 1 == n { 0 } else { k + 1 };
+    let mut first = peak;
+    let mut len = 3;
+    while keep(s[prev(first)]) {
+        first = prev(first);
+        len += 1;
+        if len > n {
+            return None;
+        }
+    }
+    let mut k = next(peak);
+    while keep(s[k]) {
+        k = next(k);
+        len += 1;
+        if len > n {
+            return None;
+        }
+    }
+    let mut k = prev(first);
+    for c in 0..len {
+        index[c] = k as u8;
+        at[c] = p[k] + offset;
+        k = next(k);
+    }
+    Some(len)
+}
+
+/// The inner vertices of chain `a` inside every edge of chain `b` (both counter-clockwise):
+/// their first and last positions, (0, 0) for none, `None` when they do not form one run.
+#[inline(always)]
+fn run_inside(a: &[Vec2], b: &[Vec2]) -> Option<(usize, usize)> {
+    let (mut from, mut to) = (0, 0);
+    for (c, &p) in a.iter().enumerate().take(a.len() - 1).skip(1) {
+        let mut inside = true;
+        for e in 0..b.len() - 1 {
+            inside &= cross(b[e + 1] - b[e], p - b[e]) >= 0.0;
+        }
+        if inside {
+            if from == 0 {
+                from = c;
+            } else if to + 1 != c {
+                return None;
+            }
+            to = c;
+        }
+    }
+    Some((from, to))
+}
+
+/// The edge of chain `b` (the position of its first vertex) through which the segment from `c`
+/// to `d`, a point inside every edge of `b`, enters: of the edges `c` lies outside of, the one
+/// crossed last (Cyrus–Beck), compared without division. `None` when `c` is inside them all.
+#[inline(always)]
+fn entry_edge(c: Vec2, d: Vec2, b: &[Vec2]) -> Option<usize> {
+    let mut found = None;
+    let (mut num, mut den) = (0.0, -1.0);
+    for e in 0..b.len() - 1 {
+        let f = b[e + 1] - b[e];
+        let (fc, fd) = (cross(f, c - b[e]), cross(f, d - b[e]));
+        // The crossing is at fc / (fc − fd), with fc − fd < 0.
+        if fc < 0.0 && fc * den > num * (fc - fd) {
+            found = Some(e);
+            (num, den) = (fc, fc - fd);
+        }
+    }
+    found
+}
+
+/// The intersection of segments a→b and c→d, `None` when they are parallel or meet outside
+/// either (beyond a relative 10⁻⁹, far above rounding): then the contact is not what
+/// [`clip_chains`] takes it for.
+#[inline(always)]
+fn crossing(a: Vec2, b: Vec2, c: Vec2, d: Vec2) -> Option<Vec2> {
+    let (e, f) = (b - a, d - c);
+    let den = cross(e, f);
+    let (tn, sn) = (cross(c - a, f), cross(c - a, e));
+    let slack = 1e-9 * den.abs();
+    let within = |x: Real| {
+        if den > 0.0 {
+            x >= -slack && x <= den + slack
+        } else {
+            x <= slack && x >= den - slack
+        }
+    };
+    if den == 0.0 || !within(tn) || !within(sn) {
+        return None;
+    }
+    Some(a + e * (tn / den))
 }

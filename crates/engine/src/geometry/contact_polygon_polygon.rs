@@ -1,7 +1,9 @@
 //! Polygon–polygon contact (Sec. 2.2, Fig. 2.1–2.2): overlap area, contact point at the
 //! overlap's centroid, contact line S from the boundary intersection points.
 
-use super::clip::{area_centroid_line, clip, clip_slab, intersection_points, ClipBuffer};
+use super::clip::{
+    area_centroid_line, clip, clip_chains, clip_slab, intersection_points, ClipBuffer,
+};
 use super::separation::{separated_hinted, SeparatingEdge};
 use super::ContactGeometry;
 use crate::math::{perp, Real, Vec2};
@@ -41,10 +43,10 @@ pub struct PolygonPose<'a> {
 ///
 /// A pair that did not touch at the previous step (`reference` zero) and that a separating axis
 /// proves disjoint ([`separated`](super::separation::separated)) returns `None` before the
-/// clip; a pair that touched almost surely still does and goes straight to the clip. The clip is
-/// [`clip_slab`], within the slab along the previous normal (or the centre line) where the two
-/// polygons can meet: the contact of [`polygon_polygon_clipped`], which clips i by every edge of
-/// j, up to rounding.
+/// clip; a pair that touched almost surely still does and goes straight to the clip. The
+/// overlap is that of [`polygon_polygon_slab`], within the slab along the previous normal (or
+/// the centre line) where the two polygons can meet: the contact of [`polygon_polygon_clipped`],
+/// which clips i by every edge of j, up to rounding.
 #[inline]
 pub fn polygon_polygon(
     i: PolygonPose,
@@ -101,9 +103,12 @@ pub fn polygon_polygon_clipped(
     overlap_contact(i, j, rj - ri, reference, buf)
 }
 
-/// [`polygon_polygon_clipped`] with the overlap from [`clip_slab`] along the previous normal
-/// `reference`, or the centre line for a new contact (the plain clip when the centroids
-/// coincide): the same contact up to rounding, without the separating-axis reject.
+/// [`polygon_polygon_clipped`] with the overlap found within the slab along the previous
+/// normal `reference`, or the centre line for a new contact (the plain clip when the centroids
+/// coincide): the same contact up to rounding, without the separating-axis reject. The overlap
+/// of grains touching at a vertex or across an edge, two boundary intersection points, is
+/// built from the boundary chains that face each other ([`clip_chains`]); any other is
+/// clipped within the slab ([`clip_slab`]).
 #[inline]
 pub fn polygon_polygon_slab(
     i: PolygonPose,
@@ -123,7 +128,9 @@ pub fn polygon_polygon_slab(
         }
         d / len
     };
-    if clip_slab(i.vertices, j.vertices, ri, shift_j, axis, buf) < 3 {
+    let n = clip_chains(i.vertices, j.vertices, ri, shift_j, axis, buf)
+        .unwrap_or_else(|| clip_slab(i.vertices, j.vertices, ri, shift_j, axis, buf));
+    if n < 3 {
         return None;
     }
     overlap_contact(i, j, d, reference, buf)
