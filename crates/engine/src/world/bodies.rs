@@ -124,67 +124,106 @@ impl Bodies {
     /// large enough to pay for it ([`par_chunk`]); each body is independent, so the result is
     /// the same bits either way. With `vertices` (polygons), each body's world-frame vertices
     /// are computed right after its prediction ([`transform_vertices`]), while its position is
-    /// still in cache, instead of in a pass of their own.
+    /// still in cache, instead of in a pass of their own; with `turn`, likewise the (cos, sin)
+    /// of its predicted turn since the previous step, which the geometric spring reads
+    /// ([`Self::turn`]).
     pub(crate) fn predict(
         &mut self,
         stepper: &Stepper,
         team: Option<&Team>,
         vertices: Option<&mut Vec<Vec2>>,
+        turn: Option<&mut Vec<(Real, Real)>>,
     ) {
-        let Some(out) = vertices else {
-            match par_chunk(team, self.len()) {
-                Some((team, chunk)) => team.for_each(
-                    self.kin.chunks_mut(chunk).collect(),
-                    || (),
-                    |_, ds| {
-                        for d in ds {
-                            stepper.predict(d);
-                        }
-                    },
-                ),
-                None => {
-                    for d in self.kin.iter_mut() {
-                        stepper.predict(d);
-                    }
-                }
+        let n = self.len();
+        // Every vertex and turn is written below, so the previous step's values need not be
+        // cleared.
+        let mut no_vertices = Vec::new();
+        let (out, with_vertices) = match vertices {
+            Some(out) => {
+                out.resize(self.body_vertices.len(), Vec2::zeros());
+                (out, true)
             }
-            return;
+            None => (&mut no_vertices, false),
         };
-        // Every vertex is written below, so the previous step's values need not be cleared.
-        out.resize(self.body_vertices.len(), Vec2::zeros());
-        let (start, local) = (&self.vertex_start, &self.body_vertices);
-        let body = |d: &mut [Vec3; 6], k: usize, part: &mut [Vec2]| {
+        let mut no_turn = Vec::new();
+        let (turns, with_turn) = match turn {
+            Some(t) => {
+                t.resize(n, (1.0, 0.0));
+                (t, true)
+            }
+            None => (&mut no_turn, false),
+        };
+        let (start, local, prev) = (
+            &self.vertex_start,
+            &self.body_vertices,
+            &self.prev_predicted,
+        );
+        let body = |d: &mut [Vec3; 6], k: usize, part: &mut [Vec2], turn: &mut [(Real, Real)]| {
             stepper.predict(d);
-            let range = start[k] as usize..start[k + 1] as usize;
-            world_vertices(d[0], &local[range], part);
+            if with_vertices {
+                let range = start[k] as usize..start[k + 1] as usize;
+                world_vertices(d[0], &local[range], part);
+            }
+            if let Some(t) = turn.first_mut() {
+                *t = Self::turn(d[0], prev[k]);
+            }
         };
-        let Some((team, chunk)) = par_chunk(team, self.len()) else {
+        let Some((team, chunk)) = par_chunk(team, n) else {
             for (k, d) in self.kin.iter_mut().enumerate() {
-                let part = &mut out[start[k] as usize..start[k + 1] as usize];
-                body(d, k, part);
+                let part = if with_vertices {
+                    &mut out[start[k] as usize..start[k + 1] as usize]
+                } else {
+                    &mut []
+                };
+                let t = if with_turn {
+                    &mut turns[k..k + 1]
+                } else {
+                    &mut []
+                };
+                body(d, k, part, t);
             }
             return;
         };
-        let mut items = Vec::with_capacity(self.len().div_ceil(chunk));
+        let mut items = Vec::with_capacity(n.div_ceil(chunk));
         let mut rest = out.as_mut_slice();
+        let mut rest_turn = turns.as_mut_slice();
         for (c, ds) in self.kin.chunks_mut(chunk).enumerate() {
             let (k0, k1) = (c * chunk, c * chunk + ds.len());
-            let (part, tail) =
-                std::mem::take(&mut rest).split_at_mut((start[k1] - start[k0]) as usize);
-            items.push((k0, ds, part));
+            let along = if with_vertices {
+                (start[k1] - start[k0]) as usize
+            } else {
+                0
+            };
+            let (part, tail) = std::mem::take(&mut rest).split_at_mut(along);
             rest = tail;
+            let (t, tail) =
+                std::mem::take(&mut rest_turn).split_at_mut(if with_turn { ds.len() } else { 0 });
+            rest_turn = tail;
+            items.push((k0, ds, part, t));
         }
         team.for_each(
             items,
             || (),
-            |_, (k0, ds, part)| {
+            |_, (k0, ds, part, t)| {
                 let base = start[k0] as usize;
-                for (d, k) in ds.iter_mut().zip(k0..) {
-                    let range = start[k] as usize - base..start[k + 1] as usize - base;
-                    body(d, k, &mut part[range]);
+                for (c, (d, k)) in ds.iter_mut().zip(k0..).enumerate() {
+                    let range = if with_vertices {
+                        start[k] as usize - base..start[k + 1] as usize - base
+                    } else {
+                        0..0
+                    };
+                    let turn = if with_turn { &mut t[c..c + 1] } else { &mut [] };
+                    body(d, k, &mut part[range], turn);
                 }
             },
         );
+    }
+
+    /// (cos, sin) of the turn from the previous step's prediction `prev` to the pose `pose`.
+    #[inline(always)]
+    pub(crate) fn turn(pose: Vec3, prev: Vec3) -> (Real, Real) {
+        let (s, c) = (pose.z - prev.z).sin_cos();
+        (c, s)
     }
 
     /// Recompute the world-frame vertices of the bodies `ks` in `out` (laid out like

@@ -104,17 +104,8 @@ impl World {
             self.scratch.force.clear();
         }
         self.scratch.force.resize(n, Vec3::zeros());
+        // The geometric spring's turns were computed with the prediction.
         let f = self.features();
-        if f.geometric && f.rotation {
-            let b = &self.bodies;
-            self.scratch.turn.clear();
-            self.scratch
-                .turn
-                .extend(b.kin.iter().zip(&b.prev_predicted).map(|(q, p)| {
-                    let (s, c) = (q[0].z - p.z).sin_cos();
-                    (c, s)
-                }));
-        }
         macro_rules! dispatch {
             ($poly:literal) => {
                 match (f.periodic, f.rotation, f.friction, f.geometric) {

@@ -422,9 +422,12 @@ impl World {
     /// vertices at the predicted poses, which the contact stages read.
     fn predict(&mut self, stepper: &Stepper, t_next: Real) {
         let polygons = self.family == ShapeFamily::Polygon;
+        let f = self.features();
+        let geometric_turn = f.geometric && f.rotation;
         let vertices = polygons.then_some(&mut self.scratch.world_vertices);
+        let turn = geometric_turn.then_some(&mut self.scratch.turn);
         self.bodies
-            .predict(stepper, self.scratch.team.as_deref(), vertices);
+            .predict(stepper, self.scratch.team.as_deref(), vertices, turn);
         for w in self.walls.iter_mut() {
             w.predict(stepper, t_next);
         }
@@ -432,6 +435,13 @@ impl World {
             b.predict(stepper);
         }
         driven::apply_block_kinematics(&self.blocks, &mut self.bodies, t_next);
+        if geometric_turn {
+            for &m in self.blocks.iter().flat_map(|b| b.members.iter()) {
+                let k = m as usize;
+                self.scratch.turn[k] =
+                    Bodies::turn(self.bodies.kin[k][0], self.bodies.prev_predicted[k]);
+            }
+        }
         if polygons {
             let members = self.blocks.iter().flat_map(|b| b.members.iter());
             self.bodies.retransform(
