@@ -287,9 +287,9 @@ pub fn area_centroid_line(v: &[ClipVertex]) -> (Real, Vec2, Vec2) {
         let w = cross(p, q);
         a2 += w;
         c += (p + q) * w;
-        if v[k].tag >= J_TAG {
-            s += q - p;
-        }
+        // Masked rather than branched on (which edges are j's differs from pair to pair):
+        // adding +0 leaves every bit of the sum as it is.
+        s += (q - p) * ((v[k].tag >= J_TAG) as u8 as Real);
     }
     if a2 <= 0.0 {
         return (0.0, o, s);

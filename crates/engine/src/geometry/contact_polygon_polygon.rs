@@ -149,12 +149,12 @@ fn overlap_contact(
     if area <= MIN_RELATIVE_AREA * i.area.min(j.area) {
         return None;
     }
-    let s0 = LINE_FALLBACK_FRACTION * area.sqrt();
-    let s_len = s.norm();
-    let line = if s_len >= s0 {
+    // |S| ≥ s₀ compared squared: only the blended line needs the square roots.
+    let line = if s.norm_squared() >= LINE_FALLBACK_FRACTION.powi(2) * area {
         s
     } else {
-        s + fallback_tangent(d, reference) * (s0 - s_len)
+        let s0 = LINE_FALLBACK_FRACTION * area.sqrt();
+        s + fallback_tangent(d, reference) * (s0 - s.norm())
     };
     let tangent = line / line.norm();
     Some(
