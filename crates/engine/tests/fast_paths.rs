@@ -10,7 +10,7 @@
 mod common;
 use common::{poly, Poly};
 use polydem_engine::contact::TangentialModel;
-use polydem_engine::geometry::clip::{clip_chains, intersection_points, ClipBuffer};
+use polydem_engine::geometry::clip::{clip_chains, clip_slab, intersection_points, ClipBuffer};
 use polydem_engine::geometry::contact_polygon_polygon::{
     polygon_polygon, polygon_polygon_clipped, polygon_polygon_hinted, polygon_polygon_slab,
     PolygonPose,
@@ -572,5 +572,27 @@ fn profile_the_contact_stage() {
         let c = time(&touch, 0);
         let s = time(&touch, 3);
         println!("  contacts: plain clip {c:.0}, slab clip {s:.0}");
+    }
+    // The overlap construction alone, per touching pair along its previous normal.
+    let touching: Vec<&Pair> = pairs.iter().filter(|p| p.hist.touching).collect();
+    let mut overlap = |chains: bool| {
+        let t = Instant::now();
+        for _ in 0..reps {
+            for p in &touching {
+                let (i, j) = (p.i as usize, p.j as usize);
+                let (pi, pj, o) = (&verts[i][..], &verts[j][..], b.position(i));
+                let n = if chains {
+                    clip_chains(pi, pj, o, p.shift, p.hist.normal, &mut buf).unwrap_or(0)
+                } else {
+                    clip_slab(pi, pj, o, p.shift, p.hist.normal, &mut buf)
+                };
+                black_box(n);
+            }
+        }
+        t.elapsed().as_secs_f64() / reps as f64 / touching.len() as f64 * 1e9
+    };
+    for _ in 0..3 {
+        let (s, c) = (overlap(false), overlap(true));
+        println!("  overlap per touching pair: slab clip {s:.1}, chains {c:.1} ns");
     }
 }
