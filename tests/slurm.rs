@@ -212,11 +212,16 @@ fn running_job(db: &Path, child: &mut Child) -> String {
             "polydem ended before the run got going"
         );
         assert!(t0.elapsed() < Duration::from_secs(120), "no progress");
-        if db.exists() {
-            let rows = query(
+        // The runner may still be creating the database and migrating it (a query then fails
+        // on a missing table or column): only a successful query counts.
+        let out = db.exists().then(|| {
+            output(query_command(
                 db,
                 "SELECT launcher_job, step FROM runs WHERE id = 1 AND status = 'running'",
-            );
+            ))
+        });
+        if let Some(out) = out.filter(|o| o.status.success()) {
+            let rows = String::from_utf8_lossy(&out.stdout);
             if let Some(line) = rows.lines().nth(1) {
                 let (job, step) = line.split_once(',').expect("two columns");
                 if step.parse::<u64>().unwrap_or(0) > 0 {

@@ -126,29 +126,24 @@ pub fn clip_slab(
     axis: Vec2,
     buf: &mut ClipBuffer,
 ) -> usize {
-    let ni = pi.len();
-    let nj = pj.len();
-    let off = shift_j - origin;
-    let mut si = [0.0; MAX_VERTICES];
-    let mut sj = [0.0; MAX_VERTICES];
-    let (mut lo_i, mut hi) = (Real::INFINITY, Real::NEG_INFINITY);
-    for (k, p) in pi.iter().enumerate() {
-        let s = axis.dot(&(p - origin));
-        si[k] = s;
-        lo_i = lo_i.min(s);
-        hi = hi.max(s);
-    }
-    let mut lo = Real::INFINITY;
-    for (m, p) in pj.iter().enumerate() {
-        let s = axis.dot(&(p + off));
-        sj[m] = s;
-        lo = lo.min(s);
-    }
-    buf.n = 0;
-    buf.in_a = true;
-    if lo > hi {
-        return 0;
-    }
+    in_slab(pi, pj, origin, shift_j, axis, buf, 0, |slab, buf| {
+        clip_within(slab, pi, pj, origin, buf)
+    })
+}
+
+/// The overlap of [`clip_slab`] once the two polygons are known to meet along the axis.
+#[inline(always)]
+fn clip_within(slab: &Slab, pi: &[Vec2], pj: &[Vec2], origin: Vec2, buf: &mut ClipBuffer) -> usize {
+    let (ni, nj) = (pi.len(), pj.len());
+    let Slab {
+        ref si,
+        ref sj,
+        lo_i,
+        hi,
+        lo,
+        off,
+        ..
+    } = *slab;
     let margin = SLAB_MARGIN * (hi - lo_i);
     let level = lo - margin;
     let mut n = 0;
@@ -338,40 +333,136 @@ pub fn clip_chains(
     axis: Vec2,
     buf: &mut ClipBuffer,
 ) -> Option<usize> {
-    let off = shift_j - origin;
-    let mut si = [0.0; MAX_VERTICES];
-    let mut sj = [0.0; MAX_VERTICES];
-    let (mut lo_i, mut hi, mut top) = (Real::INFINITY, Real::NEG_INFINITY, 0);
-    for (k, p) in pi.iter().enumerate() {
-        let s = axis.dot(&(p - origin));
-        si[k] = s;
-        lo_i = lo_i.min(s);
-        let up = s > hi;
-        hi = if up { s } else { hi };
-        top = if up { k } else { top };
-    }
-    let (mut lo, mut bottom) = (Real::INFINITY, 0);
-    for (m, p) in pj.iter().enumerate() {
-        let s = axis.dot(&(p + off));
-        sj[m] = s;
-        let down = s < lo;
-        lo = if down { s } else { lo };
-        bottom = if down { m } else { bottom };
-    }
+    in_slab(pi, pj, origin, shift_j, axis, buf, Some(0), |slab, buf| {
+        chains_within(slab, pi, pj, origin, buf)
+    })
+}
+
+/// [`clip_chains`], falling back to [`clip_slab`] where the chains do not apply, with the
+/// projections onto the axis computed once for both: the overlap the contact kernel uses.
+#[inline]
+pub fn clip_in_slab(
+    pi: &[Vec2],
+    pj: &[Vec2],
+    origin: Vec2,
+    shift_j: Vec2,
+    axis: Vec2,
+    buf: &mut ClipBuffer,
+) -> usize {
+    in_slab(pi, pj, origin, shift_j, axis, buf, 0, |slab, buf| {
+        chains_within(slab, pi, pj, origin, buf)
+            .unwrap_or_else(|| clip_within(slab, pi, pj, origin, buf))
+    })
+}
+
+/// The projections onto `axis`, the buffer emptied, and `apart` where the polygons are disjoint
+/// along it, else what `within` makes of them.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn in_slab<R>(
+    pi: &[Vec2],
+    pj: &[Vec2],
+    origin: Vec2,
+    shift_j: Vec2,
+    axis: Vec2,
+    buf: &mut ClipBuffer,
+    apart: R,
+    within: impl FnOnce(&Slab, &mut ClipBuffer) -> R,
+) -> R {
+    let slab = Slab::new(pi, pj, origin, shift_j, axis);
     buf.n = 0;
     buf.in_a = true;
-    if lo > hi {
-        return Some(0);
+    if slab.apart() {
+        return apart;
     }
+    within(&slab, buf)
+}
+
+/// The vertices' projections onto a slab's axis and the extents of [`clip_slab`] and
+/// [`clip_chains`]: i's nearest (`lo_i`) and farthest (`hi`, at vertex `top`) along it, j's
+/// nearest (`lo`, at vertex `bottom`), with `off` = j's shift less the origin.
+#[derive(Clone, Copy)]
+struct Slab {
+    si: [Real; MAX_VERTICES],
+    sj: [Real; MAX_VERTICES],
+    lo_i: Real,
+    hi: Real,
+    lo: Real,
+    top: usize,
+    bottom: usize,
+    off: Vec2,
+}
+
+impl Slab {
+    #[inline(always)]
+    fn new(pi: &[Vec2], pj: &[Vec2], origin: Vec2, shift_j: Vec2, axis: Vec2) -> Self {
+        let off = shift_j - origin;
+        let mut si = [0.0; MAX_VERTICES];
+        let mut sj = [0.0; MAX_VERTICES];
+        let (mut lo_i, mut hi, mut top) = (Real::INFINITY, Real::NEG_INFINITY, 0);
+        for (k, p) in pi.iter().enumerate() {
+            let s = axis.dot(&(p - origin));
+            si[k] = s;
+            lo_i = lo_i.min(s);
+            let up = s > hi;
+            hi = if up { s } else { hi };
+            top = if up { k } else { top };
+        }
+        let (mut lo, mut bottom) = (Real::INFINITY, 0);
+        for (m, p) in pj.iter().enumerate() {
+            let s = axis.dot(&(p + off));
+            sj[m] = s;
+            let down = s < lo;
+            lo = if down { s } else { lo };
+            bottom = if down { m } else { bottom };
+        }
+        Self {
+            si,
+            sj,
+            lo_i,
+            hi,
+            lo,
+            top,
+            bottom,
+            off,
+        }
+    }
+
+    /// Whether the polygons are disjoint along the axis.
+    #[inline(always)]
+    fn apart(&self) -> bool {
+        self.lo > self.hi
+    }
+}
+
+/// The overlap of [`clip_chains`] once the two polygons are known to meet along the axis.
+#[inline(always)]
+fn chains_within(
+    slab: &Slab,
+    pi: &[Vec2],
+    pj: &[Vec2],
+    origin: Vec2,
+    buf: &mut ClipBuffer,
+) -> Option<usize> {
+    let Slab {
+        ref si,
+        ref sj,
+        lo_i,
+        hi,
+        lo,
+        top,
+        bottom,
+        off,
+    } = *slab;
     let margin = SLAB_MARGIN * (hi - lo_i);
     let level = lo - margin;
     let reach = hi + margin;
     let mut ii = [0u8; MAX_VERTICES];
     let mut vi = [Vec2::zeros(); MAX_VERTICES];
-    let li = chain(pi, &si, top, |s| s >= level, -origin, &mut ii, &mut vi)?;
+    let li = chain(pi, si, top, |s| s >= level, -origin, &mut ii, &mut vi)?;
     let mut jj = [0u8; MAX_VERTICES];
     let mut vj = [Vec2::zeros(); MAX_VERTICES];
-    let lj = chain(pj, &sj, bottom, |s| s <= reach, off, &mut jj, &mut vj)?;
+    let lj = chain(pj, sj, bottom, |s| s <= reach, off, &mut jj, &mut vj)?;
 
     let (i_from, i_to) = run_inside(&vi[..li], &vj[..lj])?;
     let (j_from, j_to) = run_inside(&vj[..lj], &vi[..li])?;

@@ -1,9 +1,7 @@
 //! Polygon–polygon contact (Sec. 2.2, Fig. 2.1–2.2): overlap area, contact point at the
 //! overlap's centroid, contact line S from the boundary intersection points.
 
-use super::clip::{
-    area_centroid_line, clip, clip_chains, clip_slab, intersection_points, ClipBuffer,
-};
+use super::clip::{area_centroid_line, clip, clip_in_slab, intersection_points, ClipBuffer};
 use super::separation::{separated_hinted, SeparatingEdge};
 use super::ContactGeometry;
 use crate::math::{perp, Real, Vec2};
@@ -107,8 +105,8 @@ pub fn polygon_polygon_clipped(
 /// normal `reference`, or the centre line for a new contact (the plain clip when the centroids
 /// coincide): the same contact up to rounding, without the separating-axis reject. The overlap
 /// of grains touching at a vertex or across an edge, two boundary intersection points, is
-/// built from the boundary chains that face each other ([`clip_chains`]); any other is
-/// clipped within the slab ([`clip_slab`]).
+/// built from the boundary chains that face each other; any other is clipped within the slab
+/// ([`clip_in_slab`]).
 #[inline]
 pub fn polygon_polygon_slab(
     i: PolygonPose,
@@ -128,9 +126,7 @@ pub fn polygon_polygon_slab(
         }
         d / len
     };
-    let n = clip_chains(i.vertices, j.vertices, ri, shift_j, axis, buf)
-        .unwrap_or_else(|| clip_slab(i.vertices, j.vertices, ri, shift_j, axis, buf));
-    if n < 3 {
+    if clip_in_slab(i.vertices, j.vertices, ri, shift_j, axis, buf) < 3 {
         return None;
     }
     overlap_contact(i, j, d, reference, buf)
