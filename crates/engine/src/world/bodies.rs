@@ -205,7 +205,7 @@ impl Bodies {
             items,
             || (),
             |_, (k0, ds, part, t)| {
-                let base = start[k0] as usize;
+                let base = if with_vertices { start[k0] as usize } else { 0 };
                 for (c, (d, k)) in ds.iter_mut().zip(k0..).enumerate() {
                     let range = if with_vertices {
                         start[k] as usize - base..start[k + 1] as usize - base
