@@ -10,7 +10,10 @@
 mod common;
 use common::{poly, Poly};
 use polydem_engine::contact::TangentialModel;
-use polydem_engine::geometry::clip::{clip_chains, clip_slab, intersection_points, ClipBuffer};
+use polydem_engine::geometry::clip::{
+    area_centroid_line, clip_chains, clip_crossings, clip_in_slab, clip_slab, intersection_points,
+    ClipBuffer, Crossings,
+};
 use polydem_engine::geometry::contact_polygon_polygon::{
     polygon_polygon, polygon_polygon_clipped, polygon_polygon_hinted, polygon_polygon_slab,
     PolygonPose,
@@ -108,7 +111,7 @@ fn close(
 
 /// The hinted contact is the plain one for every remembered edge, the learnt one (twice, as at
 /// two steps), none, and every edge of either polygon, right or stale; and a hint never rejects
-/// an overlapping pair.
+/// an overlapping pair. The crossings learnt at one evaluation give the same bits at the next.
 fn same_whatever_the_hint(
     i: &Poly,
     j: &Poly,
@@ -125,11 +128,35 @@ fn same_whatever_the_hint(
         .chain([SeparatingEdge::NONE]);
     for h in [None, None].into_iter().chain(hints.map(Some)) {
         let mut hint = h.unwrap_or(learnt);
-        let g = polygon_polygon_hinted(i.pose(), j.pose(), shift, reference, &mut hint, &mut buf);
+        let mut crossings = Crossings::NONE;
+        let g = polygon_polygon_hinted(
+            i.pose(),
+            j.pose(),
+            shift,
+            reference,
+            &mut hint,
+            &mut crossings,
+            &mut buf,
+        );
         assert_eq!(
             bits(&g),
             bits(plain),
             "hint {h:?}: i {i:?}\nj {j:?}\nshift {shift:?}"
+        );
+        let mut again = crossings;
+        let g = polygon_polygon_hinted(
+            i.pose(),
+            j.pose(),
+            shift,
+            reference,
+            &mut hint,
+            &mut again,
+            &mut buf,
+        );
+        assert_eq!(
+            (bits(&g), again),
+            (bits(plain), crossings),
+            "crossings {crossings:?} at the next evaluation: i {i:?}\nj {j:?}\nshift {shift:?}"
         );
         let mut hint = h.unwrap_or(learnt);
         let rejected = separated_hinted(&i.v, &j.v, i.c, shift, d, &mut hint);
@@ -376,6 +403,132 @@ fn random_pairs_agree() {
     );
 }
 
+/// Every form of [`Crossings`] tried on a pair: the overlap of each form that holds has the
+/// plain clip's area and centroid up to rounding, and the number of forms that hold.
+fn forms_that_hold(i: &Poly, j: &Poly, shift: Vec2) -> usize {
+    let mut buf = ClipBuffer::default();
+    let plain = polygon_polygon_clipped(i.pose(), j.pose(), shift, Vec2::zeros(), &mut buf);
+    let (ni, nj) = (i.v.len(), j.v.len());
+    let l = reach(i).max(reach(j));
+    let eps = 64.0 * Real::EPSILON;
+    let mut held = 0;
+    for form in 0..ni * nj * ni * nj {
+        let (ia, ja) = (form % ni, form / ni % nj);
+        let (ib, jb) = (form / (ni * nj) % ni, form / (ni * nj * ni));
+        let known = Crossings::new(ia, ja, ib, jb);
+        if clip_crossings(&i.v, &j.v, i.c, shift, known, &mut buf) == 0 {
+            continue;
+        }
+        held += 1;
+        let (area, centroid, _) = area_centroid_line(buf.vertices());
+        let here = || format!("form {known:?}, plain {plain:?}\ni {i:?}\nj {j:?}\nshift {shift:?}");
+        let p = plain.unwrap_or_else(|| panic!("a form holds for a pair apart: {}", here()));
+        assert!((area - p.overlap).abs() <= eps * l * l, "area: {}", here());
+        assert!(
+            (centroid - p.branch_i).norm() <= eps * l * (1.0 + l * l / p.overlap),
+            "centroid: {}",
+            here()
+        );
+    }
+    held
+}
+
+/// The check of remembered crossings, against every form a pair's crossings could take, right
+/// or stale, on seeded random pairs of 3–8 vertices (round and λ = 4, in the plane and across
+/// a seam) and on the hand-built hard cases: a form holds only for the true overlap, exactly
+/// one form holds for an overlap with two intersection points (the one the chains learn, where
+/// they build it), and none for four or six points, containment or a pair apart.
+#[test]
+fn every_form_of_remembered_crossings_is_checked() {
+    let mut rng = ChaCha8Rng::seed_from_u64(0xc2_0551);
+    let mut by_points = [0usize; 8];
+    for case in 0..3000 {
+        let max_lambda = if case % 2 == 0 { 1.5 } else { 4.0 };
+        let ci = Vec2::new(rng.random::<f64>() * 4.0, rng.random::<f64>() * 4.0);
+        let (i, j) = loop {
+            let si = 0.5 + rng.random::<f64>();
+            let i = random_polygon(&mut rng, ci, si, max_lambda);
+            let sj = 0.5 + rng.random::<f64>();
+            let t = rng.random::<f64>() * 2.0 * PI;
+            let d = rng.random::<f64>() * (reach(&i) + sj);
+            let j = random_polygon(
+                &mut rng,
+                ci + Vec2::new(d * t.cos(), d * t.sin()),
+                sj,
+                max_lambda,
+            );
+            if i.v.len() <= 8 && j.v.len() <= 8 {
+                break (i, j);
+            }
+        };
+        let shift = if case % 3 == 0 {
+            Vec2::new(-13.0, 13.0)
+        } else {
+            Vec2::zeros()
+        };
+        let j = j.moved(-shift);
+        let held = forms_that_hold(&i, &j, shift);
+        let mut buf = ClipBuffer::default();
+        let (mut hint, mut learnt) = (SeparatingEdge::NONE, Crossings::NONE);
+        let touching = polygon_polygon_hinted(
+            i.pose(),
+            j.pose(),
+            shift,
+            Vec2::zeros(),
+            &mut hint,
+            &mut learnt,
+            &mut buf,
+        )
+        .is_some();
+        let k = if touching {
+            intersection_points(buf.vertices()).len().min(7)
+        } else {
+            0
+        };
+        by_points[k] += 1;
+        let here = format!("i {i:?}\nj {j:?}\nshift {shift:?}");
+        assert_eq!(held, (k == 2) as usize, "{k} points: {here}");
+        if learnt != Crossings::NONE {
+            assert!(
+                clip_crossings(&i.v, &j.v, i.c, shift, learnt, &mut buf) > 0,
+                "the learnt form does not hold: {here}"
+            );
+        }
+    }
+    assert!(
+        by_points[0] > 300 && by_points[2] > 1000 && by_points[4] > 10,
+        "{by_points:?}"
+    );
+    // Hand-built: a vertex into an edge, a sliver and a pair across a seam (one form each);
+    // containment, needles crossed at right angles (four points) and two triangles (six): none.
+    let square = rect(0.0, 0.0, 1.0, 1.0);
+    let diamond = poly(vec![
+        Vec2::new(0.9, 0.5),
+        Vec2::new(1.5, 0.0),
+        Vec2::new(2.0, 0.5),
+        Vec2::new(1.5, 1.0),
+    ]);
+    assert_eq!(forms_that_hold(&square, &diamond, Vec2::zeros()), 1);
+    let sliver = rect(1.0 - 1e-9, 0.2, 2.0, 1.2);
+    assert_eq!(forms_that_hold(&square, &sliver, Vec2::zeros()), 1);
+    let inner = rect(0.2, 0.2, 0.8, 0.8);
+    assert_eq!(forms_that_hold(&square, &inner, Vec2::zeros()), 0);
+    assert_eq!(forms_that_hold(&inner, &square, Vec2::zeros()), 0);
+    let a = ellipse(6, 4.0, 0.25, 0.0, Vec2::zeros());
+    let b = ellipse(6, 4.0, 0.25, PI / 2.0, Vec2::new(0.1, 0.05));
+    assert_eq!(forms_that_hold(&a, &b, Vec2::zeros()), 0);
+    let t1 = ellipse(3, 1.0, 1.0, 0.0, Vec2::zeros());
+    let t2 = ellipse(3, 1.0, 1.0, PI / 3.0, Vec2::new(0.01, 0.0));
+    assert_eq!(forms_that_hold(&t1, &t2, Vec2::zeros()), 0);
+    // Collinear edges (every crossing at a corner): whatever form holds gives the overlap.
+    forms_that_hold(&square, &rect(0.95, 0.0, 2.0, 1.0), Vec2::zeros());
+    let l = 7.0;
+    let j = rect(0.95, 0.1, 2.0, 1.1).moved(Vec2::new(0.0, l));
+    assert_eq!(forms_that_hold(&square, &j, Vec2::new(0.0, -l)), 1);
+    let j = diamond.moved(Vec2::new(l, 0.0));
+    assert_eq!(forms_that_hold(&square, &j, Vec2::new(-l, 0.0)), 1);
+}
+
 /// j moved along the centre line until its gap to i is within ~1e-10 of zero (either sign).
 fn nudge_to_touch(i: &Poly, j: &Poly, rng: &mut ChaCha8Rng) -> Poly {
     let u = (j.c - i.c).normalize();
@@ -403,7 +556,7 @@ fn nudge_to_touch(i: &Poly, j: &Poly, rng: &mut ChaCha8Rng) -> Poly {
 fn dense_packing_pairs_agree_while_it_moves() {
     let mut w =
         dense_polygon_packing(16, 0.9995, 0.02, 0.01, TangentialModel::Cundall, 3).expect("scene");
-    let (mut rejected, mut misses, mut touching, mut built) = (0, 0, 0, 0);
+    let (mut rejected, mut misses, mut touching, mut built, mut kept) = (0, 0, 0, 0, 0);
     for step in 0..400 {
         w.step();
         if step % 20 != 0 {
@@ -424,6 +577,9 @@ fn dense_packing_pairs_agree_while_it_moves() {
             if p.hist.touching && g.is_some() {
                 touching += 1;
                 built += chains_built(&i, &j, p.shift, p.hist.normal) as usize;
+                let mut buf = ClipBuffer::default();
+                kept += (clip_crossings(&i.v, &j.v, i.c, p.shift, p.hist.crossings, &mut buf) > 0)
+                    as usize;
             }
         }
     }
@@ -432,6 +588,11 @@ fn dense_packing_pairs_agree_while_it_moves() {
     assert!(
         touching > 1000 && built * 100 >= touching * 99,
         "chains built {built} of {touching} contacts"
+    );
+    // Most contacts keep the form of their overlap from one step to the next.
+    assert!(
+        kept * 100 >= touching * 99,
+        "{kept} of {touching} contacts kept their crossings"
     );
 }
 
@@ -575,16 +736,19 @@ fn profile_the_contact_stage() {
     }
     // The overlap construction alone, per touching pair along its previous normal.
     let touching: Vec<&Pair> = pairs.iter().filter(|p| p.hist.touching).collect();
-    let mut overlap = |chains: bool| {
+    let mut overlap = |how: u8| {
         let t = Instant::now();
         for _ in 0..reps {
             for p in &touching {
                 let (i, j) = (p.i as usize, p.j as usize);
                 let (pi, pj, o) = (&verts[i][..], &verts[j][..], b.position(i));
-                let n = if chains {
-                    clip_chains(pi, pj, o, p.shift, p.hist.normal, &mut buf).unwrap_or(0)
-                } else {
-                    clip_slab(pi, pj, o, p.shift, p.hist.normal, &mut buf)
+                let n = match how {
+                    0 => clip_slab(pi, pj, o, p.shift, p.hist.normal, &mut buf),
+                    1 => clip_chains(pi, pj, o, p.shift, p.hist.normal, &mut buf).unwrap_or(0),
+                    _ => {
+                        let mut crossings = p.hist.crossings;
+                        clip_in_slab(pi, pj, o, p.shift, p.hist.normal, &mut crossings, &mut buf)
+                    }
                 };
                 black_box(n);
             }
@@ -592,7 +756,9 @@ fn profile_the_contact_stage() {
         t.elapsed().as_secs_f64() / reps as f64 / touching.len() as f64 * 1e9
     };
     for _ in 0..3 {
-        let (s, c) = (overlap(false), overlap(true));
-        println!("  overlap per touching pair: slab clip {s:.1}, chains {c:.1} ns");
+        let (s, c, k) = (overlap(0), overlap(1), overlap(2));
+        println!(
+            "  overlap per touching pair: slab clip {s:.1}, chains {c:.1}, kept crossings {k:.1} ns"
+        );
     }
 }

@@ -7,11 +7,17 @@
 //! physics, the order of a floating-point sum or the platform changes them. Update them only
 //! for a deliberate change of the physics, and say so in the commit.
 //!
-//! The polygon hashes were last taken when the touching pairs' overlap began to be built from
+//! The polygon hashes were taken again when the touching pairs' overlap began to be built from
 //! the two facing boundary chains (`clip::clip_chains`) instead of clipped: the same overlap up
 //! to rounding. Before that they were 0xe4effda424c226ce, 0x81bf94fdc14c4db2,
 //! 0x2a34227a7bc5a8f7, 0xa841a03294a397d1 (the four shear cells), 0xf5e613a85277a564 (the
 //! polygon packing) and 0x12ec695c0ca4e327 (the polygon box).
+//!
+//! The shear cells' were taken again when contacts began to keep their crossings
+//! (`clip::clip_crossings`): the same bits wherever the chains build the overlap, rounding
+//! where they had left it to the clip. Before that they were 0xd01147ea5dc9bc62,
+//! 0xf531d9d57541e56f, 0x6c740a7728d3d0db and 0x52dea817b4b1e0a7; the packing's and the box's
+//! did not change.
 
 use polydem_engine::boundary::{BlockVertical, Wall, WallControl, WallLength};
 use polydem_engine::contact::{DampingSpec, TangentialModel};
@@ -225,25 +231,25 @@ fn slow_shear_trajectories_are_unchanged() {
         "shear Cundall",
         shear(Cundall, 1.0),
         3000,
-        0xd01147ea5dc9bc62,
+        0x7e516446e2ab8c85,
     );
     check(
         "shear ×400 Cundall",
         shear(Cundall, 400.0),
         3000,
-        0xf531d9d57541e56f,
+        0x0510df70feade854,
     );
     check(
         "shear Geometric",
         shear(Geometric, 1.0),
         3000,
-        0x6c740a7728d3d0db,
+        0x1b55f7b80902a58f,
     );
     check(
         "shear ×400 Geometric",
         shear(Geometric, 400.0),
         3000,
-        0x52dea817b4b1e0a7,
+        0x97ca7e7d6af51f08,
     );
 }
 
@@ -281,13 +287,13 @@ fn every_thread_count_gives_the_same_trajectories() {
             "shear ×400 Cundall",
             || shear(Cundall, 400.0),
             3000,
-            0xf531d9d57541e56f,
+            0x0510df70feade854,
         ),
         (
             "shear ×400 Geometric",
             || shear(Geometric, 400.0),
             3000,
-            0x52dea817b4b1e0a7,
+            0x97ca7e7d6af51f08,
         ),
         (
             "polygon packing",

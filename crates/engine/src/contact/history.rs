@@ -1,5 +1,6 @@
 //! Per-contact state that must survive between steps (and checkpoints).
 
+use crate::geometry::clip::Crossings;
 use crate::geometry::separation::SeparatingEdge;
 use crate::math::{Real, Vec2};
 use serde::{Deserialize, Serialize};
@@ -21,6 +22,9 @@ pub struct ContactHistory {
     /// The edge that proved the pair disjoint at its last near miss: a pure speed-up, kept when
     /// the spring is reset, that never changes a contact.
     pub separating: SeparatingEdge,
+    /// The edges that crossed at the pair's overlap at its last evaluation, if the chains built
+    /// it: a contact whose overlap keeps that form is built from them.
+    pub crossings: Crossings,
 }
 
 impl ContactHistory {

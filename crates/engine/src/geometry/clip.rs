@@ -10,6 +10,7 @@
 
 use crate::math::{cross, Real, Vec2};
 use crate::shape::MAX_VERTICES;
+use serde::{Deserialize, Serialize};
 
 /// Tags at or above this value mark edges that lie on polygon j's boundary.
 pub const J_TAG: u64 = 128;
@@ -334,12 +335,14 @@ pub fn clip_chains(
     buf: &mut ClipBuffer,
 ) -> Option<usize> {
     in_slab(pi, pj, origin, shift_j, axis, buf, Some(0), |slab, buf| {
-        chains_within(slab, pi, pj, origin, buf)
+        chains_within(slab, pi, pj, origin, buf).map(|(n, _)| n)
     })
 }
 
-/// [`clip_chains`], falling back to [`clip_slab`] where the chains do not apply, with the
-/// projections onto the axis computed once for both: the overlap the contact kernel uses.
+/// The overlap the contact kernel uses: that of the contact's last [`Crossings`] where they
+/// still hold ([`clip_crossings`]), else [`clip_chains`], else [`clip_slab`], with the
+/// projections onto the axis computed once for the last two. `crossings` is updated to those
+/// of the overlap built, [`Crossings::NONE`] when it was clipped.
 #[inline]
 pub fn clip_in_slab(
     pi: &[Vec2],
@@ -347,12 +350,174 @@ pub fn clip_in_slab(
     origin: Vec2,
     shift_j: Vec2,
     axis: Vec2,
+    crossings: &mut Crossings,
     buf: &mut ClipBuffer,
 ) -> usize {
-    in_slab(pi, pj, origin, shift_j, axis, buf, 0, |slab, buf| {
-        chains_within(slab, pi, pj, origin, buf)
-            .unwrap_or_else(|| clip_within(slab, pi, pj, origin, buf))
-    })
+    let n = clip_crossings(pi, pj, origin, shift_j, *crossings, buf);
+    if n > 0 {
+        return n;
+    }
+    in_slab(
+        pi,
+        pj,
+        origin,
+        shift_j,
+        axis,
+        buf,
+        0,
+        |slab, buf| match chains_within(slab, pi, pj, origin, buf) {
+            Some((n, found)) => {
+                *crossings = found;
+                n
+            }
+            None => {
+                *crossings = Crossings::NONE;
+                clip_within(slab, pi, pj, origin, buf)
+            }
+        },
+    )
+}
+
+/// The edges that meet at the two boundary intersection points of an overlap built from the
+/// facing chains ([`clip_chains`]): edge `ia` of i and `ja` of j at P_a, where i's boundary
+/// enters j, and `ib` of i and `jb` of j at P_b, where it leaves (edge k runs from vertex k to
+/// k + 1). The overlap is P_a, i's vertices after `ia` up to `ib`, P_b, j's vertices after `jb`
+/// up to `ja`.
+///
+/// A contact changes this combinatorial form only when a vertex of one grain slides past a
+/// vertex of the other, so the pair keeps it from step to step in its contact history, and
+/// [`clip_crossings`] checks it instead of finding the chains again.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Crossings {
+    ia: u8,
+    ja: u8,
+    ib: u8,
+    jb: u8,
+}
+
+impl Crossings {
+    /// No known crossings: the overlap is found from the slab.
+    pub const NONE: Self = Self {
+        ia: u8::MAX,
+        ja: u8::MAX,
+        ib: u8::MAX,
+        jb: u8::MAX,
+    };
+
+    /// The form with edges `ia` (of i) and `ja` (of j) crossing at P_a, `ib` and `jb` at P_b;
+    /// [`Crossings::NONE`] where an index does not fit a polygon.
+    pub fn new(ia: usize, ja: usize, ib: usize, jb: usize) -> Self {
+        match [ia, ja, ib, jb].map(|k| {
+            u8::try_from(k)
+                .ok()
+                .filter(|&k| (k as usize) < MAX_VERTICES)
+        }) {
+            [Some(ia), Some(ja), Some(ib), Some(jb)] => Self { ia, ja, ib, jb },
+            _ => Self::NONE,
+        }
+    }
+}
+
+impl Default for Crossings {
+    fn default() -> Self {
+        Self::NONE
+    }
+}
+
+/// The overlap of convex polygons i and j (counter-clockwise, world frame; j at its periodic
+/// image `shift_j`, coordinates relative to `origin`) if it still has the form `known`, else 0.
+///
+/// The form holds when edge `ia` of i meets edge `ja` of j within both segments, `ib` meets
+/// `jb` likewise, and i's vertices after `ia` up to `ib` are inside j, j's after `jb` up to
+/// `ja` inside i. The boundary of i between the two crossings then lies in j (j is convex and
+/// holds its ends and vertices) and that of j between them in i, so both lie on the boundary of
+/// i ∩ j, and together they close a curve: the whole boundary of the convex i ∩ j. At least one
+/// of the runs is not empty and is followed counter-clockwise, so the overlap is
+/// counter-clockwise. Its vertices are computed as [`clip_chains`] computes them, in the same
+/// order from P_a, so where the chains build this overlap it is the same bits.
+#[inline]
+pub fn clip_crossings(
+    pi: &[Vec2],
+    pj: &[Vec2],
+    origin: Vec2,
+    shift_j: Vec2,
+    known: Crossings,
+    buf: &mut ClipBuffer,
+) -> usize {
+    let (ni, nj) = (pi.len(), pj.len());
+    let Crossings { ia, ja, ib, jb } = known;
+    let [ia, ja, ib, jb] = [ia, ja, ib, jb].map(usize::from);
+    if ia >= ni || ib >= ni || ja >= nj || jb >= nj || (ia == ib && ja == jb) {
+        return 0;
+    }
+    // Each polygon closed by its first vertex repeated, so that edge k is (k, k + 1).
+    let neg = -origin;
+    let off = shift_j - origin;
+    let mut vi = [Vec2::zeros(); MAX_VERTICES + 1];
+    for (v, p) in vi.iter_mut().zip(pi) {
+        *v = p + neg;
+    }
+    vi[ni] = vi[0];
+    let mut vj = [Vec2::zeros(); MAX_VERTICES + 1];
+    for (v, p) in vj.iter_mut().zip(pj) {
+        *v = p + off;
+    }
+    vj[nj] = vj[0];
+    let Some(pa) = crossing(vi[ia], vi[ia + 1], vj[ja], vj[ja + 1]) else {
+        return 0;
+    };
+    let Some(pb) = crossing(vi[ib], vi[ib + 1], vj[jb], vj[jb + 1]) else {
+        return 0;
+    };
+    let mut inside = true;
+    let mut n = 0;
+    buf.a[n] = ClipVertex {
+        p: pa,
+        tag: ia as u64,
+    };
+    n += 1;
+    let mut k = ia;
+    while k != ib {
+        k = if k + 1 == ni { 0 } else { k + 1 };
+        inside &= inside_polygon(vi[k], &vj[..=nj]);
+        buf.a[n] = ClipVertex {
+            p: vi[k],
+            tag: k as u64,
+        };
+        n += 1;
+    }
+    buf.a[n] = ClipVertex {
+        p: pb,
+        tag: J_TAG + jb as u64,
+    };
+    n += 1;
+    let mut k = jb;
+    while k != ja {
+        k = if k + 1 == nj { 0 } else { k + 1 };
+        inside &= inside_polygon(vj[k], &vi[..=ni]);
+        buf.a[n] = ClipVertex {
+            p: vj[k],
+            tag: J_TAG + k as u64,
+        };
+        n += 1;
+    }
+    if !inside {
+        return 0;
+    }
+    buf.n = n;
+    buf.in_a = true;
+    n
+}
+
+/// Whether `p` is inside or on every edge of the convex counter-clockwise polygon `b`, given
+/// closed (its first vertex repeated at the end).
+#[inline(always)]
+fn inside_polygon(p: Vec2, b: &[Vec2]) -> bool {
+    let mut inside = true;
+    for e in b.windows(2) {
+        inside &= cross(e[1] - e[0], p - e[0]) >= 0.0;
+    }
+    inside
 }
 
 /// The projections onto `axis`, the buffer emptied, and `apart` where the polygons are disjoint
@@ -435,7 +600,8 @@ impl Slab {
     }
 }
 
-/// The overlap of [`clip_chains`] once the two polygons are known to meet along the axis.
+/// The overlap of [`clip_chains`] once the two polygons are known to meet along the axis, and
+/// its crossings.
 #[inline(always)]
 fn chains_within(
     slab: &Slab,
@@ -443,7 +609,7 @@ fn chains_within(
     pj: &[Vec2],
     origin: Vec2,
     buf: &mut ClipBuffer,
-) -> Option<usize> {
+) -> Option<(usize, Crossings)> {
     let Slab {
         ref si,
         ref sj,
@@ -514,7 +680,15 @@ fn chains_within(
         n += 1;
     }
     buf.n = n;
-    Some(n)
+    Some((
+        n,
+        Crossings {
+            ia: ii[ia],
+            ja: jj[ja],
+            ib: ii[ib],
+            jb: jj[jb],
+        },
+    ))
 }
 
 /// The chain of [`clip_chains`] around vertex `peak` of polygon `p` (projections `s`): the run

@@ -1,7 +1,9 @@
 //! Polygon–polygon contact (Sec. 2.2, Fig. 2.1–2.2): overlap area, contact point at the
 //! overlap's centroid, contact line S from the boundary intersection points.
 
-use super::clip::{area_centroid_line, clip, clip_in_slab, intersection_points, ClipBuffer};
+use super::clip::{
+    area_centroid_line, clip, clip_in_slab, intersection_points, ClipBuffer, Crossings,
+};
 use super::separation::{separated_hinted, SeparatingEdge};
 use super::ContactGeometry;
 use crate::math::{perp, Real, Vec2};
@@ -59,13 +61,18 @@ pub fn polygon_polygon(
         shift_j,
         reference,
         &mut SeparatingEdge::default(),
+        &mut Crossings::default(),
         buf,
     )
 }
 
-/// [`polygon_polygon`] for a pair that remembers its separating edge between steps
-/// ([`SeparatingEdge`]): a near miss tries the edge that separated it last, and `hint` is
-/// updated. The result is that of [`polygon_polygon`], bit for bit, whatever the hint.
+/// [`polygon_polygon`] for a pair that remembers between steps the edge that last separated it
+/// ([`SeparatingEdge`]) and the edges that cross at its overlap ([`Crossings`]): a near miss
+/// tries that edge first, a contact checks whether its overlap still has that form before it
+/// looks for the chains, and both hints are updated. The separating edge never changes the
+/// result. The crossings give the bits of the chains wherever the chains build the overlap;
+/// where they do not (rounding in a slab that holds a whole polygon, say) the overlap from the
+/// crossings differs from [`polygon_polygon`]'s clip by rounding.
 #[inline]
 pub fn polygon_polygon_hinted(
     i: PolygonPose,
@@ -73,6 +80,7 @@ pub fn polygon_polygon_hinted(
     shift_j: Vec2,
     reference: Vec2,
     hint: &mut SeparatingEdge,
+    crossings: &mut Crossings,
     buf: &mut ClipBuffer,
 ) -> Option<ContactGeometry> {
     let (ri, rj) = (i.centroid, j.centroid + shift_j);
@@ -81,7 +89,7 @@ pub fn polygon_polygon_hinted(
     {
         return None;
     }
-    polygon_polygon_slab(i, j, shift_j, reference, buf)
+    slab_contact(i, j, shift_j, reference, crossings, buf)
 }
 
 /// The contact by the plain clip of i by every edge of j, without the separating-axis reject
@@ -115,6 +123,20 @@ pub fn polygon_polygon_slab(
     reference: Vec2,
     buf: &mut ClipBuffer,
 ) -> Option<ContactGeometry> {
+    slab_contact(i, j, shift_j, reference, &mut Crossings::default(), buf)
+}
+
+/// [`polygon_polygon_slab`] trying the `crossings` of the previous overlap first
+/// ([`clip_in_slab`]).
+#[inline(always)]
+fn slab_contact(
+    i: PolygonPose,
+    j: PolygonPose,
+    shift_j: Vec2,
+    reference: Vec2,
+    crossings: &mut Crossings,
+    buf: &mut ClipBuffer,
+) -> Option<ContactGeometry> {
     let (ri, rj) = (i.centroid, j.centroid + shift_j);
     let d = rj - ri;
     let axis = if reference != Vec2::zeros() {
@@ -126,7 +148,7 @@ pub fn polygon_polygon_slab(
         }
         d / len
     };
-    if clip_in_slab(i.vertices, j.vertices, ri, shift_j, axis, buf) < 3 {
+    if clip_in_slab(i.vertices, j.vertices, ri, shift_j, axis, crossings, buf) < 3 {
         return None;
     }
     overlap_contact(i, j, d, reference, buf)

@@ -79,12 +79,14 @@ impl World {
                     Vec2::zeros()
                 };
                 let mut hint = p.hist.separating;
+                let mut crossings = p.hist.crossings;
                 let g = polygon_polygon_hinted(
                     b.pose(i, vertices),
                     b.pose(j, vertices),
                     p.shift,
                     reference,
                     &mut hint,
+                    &mut crossings,
                     buf,
                 )?;
                 Some((g, g.overlap / (b.char_radius[i] + b.char_radius[j])))
@@ -192,6 +194,7 @@ impl World {
                         shift,
                         reference,
                         &mut p.hist.separating,
+                        &mut p.hist.crossings,
                         clip,
                     )
                     .map(|g| (g, kn * g.overlap / (b.char_radius[i] + b.char_radius[j])))
