@@ -450,23 +450,16 @@ pub fn clip_crossings(
     if ia >= ni || ib >= ni || ja >= nj || jb >= nj || (ia == ib && ja == jb) {
         return 0;
     }
-    // Each polygon closed by its first vertex repeated, so that edge k is (k, k + 1).
     let neg = -origin;
     let off = shift_j - origin;
-    let mut vi = [Vec2::zeros(); MAX_VERTICES + 1];
-    for (v, p) in vi.iter_mut().zip(pi) {
-        *v = p + neg;
-    }
-    vi[ni] = vi[0];
-    let mut vj = [Vec2::zeros(); MAX_VERTICES + 1];
-    for (v, p) in vj.iter_mut().zip(pj) {
-        *v = p + off;
-    }
-    vj[nj] = vj[0];
-    let Some(pa) = crossing(vi[ia], vi[ia + 1], vj[ja], vj[ja + 1]) else {
+    let next_i = |k: usize| if k + 1 == ni { 0 } else { k + 1 };
+    let next_j = |k: usize| if k + 1 == nj { 0 } else { k + 1 };
+    let at_i = |k: usize| pi[k] + neg;
+    let at_j = |k: usize| pj[k] + off;
+    let Some(pa) = crossing(at_i(ia), at_i(next_i(ia)), at_j(ja), at_j(next_j(ja))) else {
         return 0;
     };
-    let Some(pb) = crossing(vi[ib], vi[ib + 1], vj[jb], vj[jb + 1]) else {
+    let Some(pb) = crossing(at_i(ib), at_i(next_i(ib)), at_j(jb), at_j(next_j(jb))) else {
         return 0;
     };
     let mut inside = true;
@@ -478,10 +471,11 @@ pub fn clip_crossings(
     n += 1;
     let mut k = ia;
     while k != ib {
-        k = if k + 1 == ni { 0 } else { k + 1 };
-        inside &= inside_polygon(vi[k], &vj[..=nj]);
+        k = next_i(k);
+        let v = at_i(k);
+        inside &= inside_polygon(v, pj, off);
         buf.a[n] = ClipVertex {
-            p: vi[k],
+            p: v,
             tag: k as u64,
         };
         n += 1;
@@ -493,10 +487,11 @@ pub fn clip_crossings(
     n += 1;
     let mut k = jb;
     while k != ja {
-        k = if k + 1 == nj { 0 } else { k + 1 };
-        inside &= inside_polygon(vj[k], &vi[..=ni]);
+        k = next_j(k);
+        let v = at_j(k);
+        inside &= inside_polygon(v, pi, neg);
         buf.a[n] = ClipVertex {
-            p: vj[k],
+            p: v,
             tag: J_TAG + k as u64,
         };
         n += 1;
@@ -509,13 +504,16 @@ pub fn clip_crossings(
     n
 }
 
-/// Whether `p` is inside or on every edge of the convex counter-clockwise polygon `b`, given
-/// closed (its first vertex repeated at the end).
+/// Whether `p` is inside or on every edge of the convex counter-clockwise polygon `b` taken at
+/// `b + offset`.
 #[inline(always)]
-fn inside_polygon(p: Vec2, b: &[Vec2]) -> bool {
+fn inside_polygon(p: Vec2, b: &[Vec2], offset: Vec2) -> bool {
     let mut inside = true;
-    for e in b.windows(2) {
-        inside &= cross(e[1] - e[0], p - e[0]) >= 0.0;
+    let mut a = b[b.len() - 1] + offset;
+    for q in b {
+        let c = q + offset;
+        inside &= cross(c - a, p - a) >= 0.0;
+        a = c;
     }
     inside
 }
