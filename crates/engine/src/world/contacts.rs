@@ -271,10 +271,10 @@ pub(super) struct PairSums {
     /// The list these rows were built from: its build count, pair count and body count.
     built_for: Option<(u64, usize, usize)>,
     /// One term per slot: the bits of (F_x, F_y, τ) as added to the body (negated for the
-    /// pair's j: x − y is x + (−y) exactly), and all ones if the pair touches, else zero.
-    /// Atomics so that the threads of the pair stage can store into any slot; relaxed atomic
-    /// stores and loads are plain moves.
-    terms: Vec<[AtomicU64; 4]>,
+    /// pair's j: x − y is x + (−y) exactly), +0 for a pair that does not touch. Atomics so that
+    /// the threads of the pair stage can store into any slot; relaxed atomic stores and loads
+    /// are plain moves.
+    terms: Vec<[AtomicU64; 3]>,
 }
 
 impl Clone for PairSums {
@@ -319,38 +319,26 @@ impl PairSums {
     fn store(&self, at: usize, contribution: Option<(Vec3, Vec3)>) {
         let [si, sj] = self.slots[at];
         let (ti, tj) = (&self.terms[si as usize], &self.terms[sj as usize]);
-        match contribution {
-            Some((on_i, on_j)) => {
-                for (t, v) in ti.iter().zip([on_i.x, on_i.y, on_i.z]) {
-                    t.store(v.to_bits(), Ordering::Relaxed);
-                }
-                for (t, v) in tj.iter().zip([-on_j.x, -on_j.y, -on_j.z]) {
-                    t.store(v.to_bits(), Ordering::Relaxed);
-                }
-                ti[3].store(u64::MAX, Ordering::Relaxed);
-                tj[3].store(u64::MAX, Ordering::Relaxed);
-            }
-            None => {
-                ti[3].store(0, Ordering::Relaxed);
-                tj[3].store(0, Ordering::Relaxed);
-            }
+        let (on_i, on_j) = contribution.unwrap_or((Vec3::zeros(), Vec3::zeros()));
+        for (t, v) in ti.iter().zip([on_i.x, on_i.y, on_i.z]) {
+            t.store(v.to_bits(), Ordering::Relaxed);
+        }
+        for (t, v) in tj.iter().zip([-on_j.x, -on_j.y, -on_j.z]) {
+            t.store(v.to_bits(), Ordering::Relaxed);
         }
     }
 
-    /// Body k's total contact force and torque: its row summed in order, a term that does not
-    /// touch leaving the sum unchanged. Written without branches (the sum is selected bitwise):
-    /// whether a listed pair touches is close to a coin flip, which a branch predictor cannot
-    /// learn.
+    /// Body k's total contact force and torque: its row summed in order from +0. A pair that
+    /// does not touch adds +0, which leaves every bit of the sum as the serial loop, which skips
+    /// it, has it: x + 0 = x for every x but −0, and a sum started at +0 is never −0 (a sum is
+    /// −0 only when both terms are). So the sum needs no branch on whether a listed pair
+    /// touches, which is close to a coin flip that a branch predictor cannot learn.
     #[inline(always)]
     fn sum(&self, k: usize) -> Vec3 {
         let mut f = Vec3::zeros();
         for t in &self.terms[self.start[k] as usize..self.start[k + 1] as usize] {
-            let [x, y, z, keep] = t.each_ref().map(|b| b.load(Ordering::Relaxed));
-            let sum = f + Vec3::new(Real::from_bits(x), Real::from_bits(y), Real::from_bits(z));
-            let pick = |new: Real, old: Real| {
-                Real::from_bits(new.to_bits() & keep | old.to_bits() & !keep)
-            };
-            f = Vec3::new(pick(sum.x, f.x), pick(sum.y, f.y), pick(sum.z, f.z));
+            let [x, y, z] = t.each_ref().map(|b| Real::from_bits(b.load(Ordering::Relaxed)));
+            f += Vec3::new(x, y, z);
         }
         f
     }
