@@ -337,7 +337,9 @@ impl PairSums {
     fn sum(&self, k: usize) -> Vec3 {
         let mut f = Vec3::zeros();
         for t in &self.terms[self.start[k] as usize..self.start[k + 1] as usize] {
-            let [x, y, z] = t.each_ref().map(|b| Real::from_bits(b.load(Ordering::Relaxed)));
+            let [x, y, z] = t
+                .each_ref()
+                .map(|b| Real::from_bits(b.load(Ordering::Relaxed)));
             f += Vec3::new(x, y, z);
         }
         f
