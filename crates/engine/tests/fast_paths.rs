@@ -126,33 +126,28 @@ fn same_whatever_the_hint(
         .map(SeparatingEdge::of_i)
         .chain((0..j.v.len()).map(SeparatingEdge::of_j))
         .chain([SeparatingEdge::NONE]);
-    for h in [None, None].into_iter().chain(hints.map(Some)) {
-        let mut hint = h.unwrap_or(learnt);
-        let mut crossings = Crossings::NONE;
-        let g = polygon_polygon_hinted(
+    let mut hinted = |hint: &mut SeparatingEdge, crossings: &mut Crossings| {
+        polygon_polygon_hinted(
             i.pose(),
             j.pose(),
             shift,
             reference,
-            &mut hint,
-            &mut crossings,
+            hint,
+            crossings,
             &mut buf,
-        );
+        )
+    };
+    for h in [None, None].into_iter().chain(hints.map(Some)) {
+        let mut hint = h.unwrap_or(learnt);
+        let mut crossings = Crossings::NONE;
+        let g = hinted(&mut hint, &mut crossings);
         assert_eq!(
             bits(&g),
             bits(plain),
             "hint {h:?}: i {i:?}\nj {j:?}\nshift {shift:?}"
         );
         let mut again = crossings;
-        let g = polygon_polygon_hinted(
-            i.pose(),
-            j.pose(),
-            shift,
-            reference,
-            &mut hint,
-            &mut again,
-            &mut buf,
-        );
+        let g = hinted(&mut hint, &mut again);
         assert_eq!(
             (bits(&g), again),
             (bits(plain), crossings),
