@@ -6,10 +6,12 @@
 //! adds to every pair's contact history the edge that last separated it; format 4 has format 3's
 //! payload, written by the polygon kernel that clips within the slab where two grains can meet,
 //! which would not continue a format-3 run bit for bit; format 5 likewise, written by the kernel
-//! that builds a touching pair's overlap from the two boundary chains that face each other. A
-//! file is written to a
-//! temporary name in the same folder, fsynced, renamed into place and the folder fsynced, so a
-//! crash leaves either the old set of files or the new one, never a half file under a final name.
+//! that builds a touching pair's overlap from the two boundary chains that face each other;
+//! format 6 adds the crossings of each touching pair's overlap to its history; format 7 has
+//! format 6's payload, written by the step that sums contact forces by blocks of bodies. A
+//! file is written to a temporary name in the same folder, fsynced, renamed into place and the
+//! folder fsynced, so a crash leaves either the old set of files or the new one, never a half
+//! file under a final name.
 
 use crate::run_state::{Saved, StateError};
 use std::io::Write;
@@ -17,7 +19,7 @@ use std::path::{Path, PathBuf};
 
 const MAGIC: &[u8; 8] = b"PDMCKPT\0";
 /// Format version of the header and payload.
-pub const FORMAT_VERSION: u32 = 6;
+pub const FORMAT_VERSION: u32 = 7;
 const HEADER: usize = 8 + 4 + 8 + 4;
 
 /// Why a checkpoint could not be written or read.

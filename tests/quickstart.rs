@@ -40,12 +40,14 @@ fn old_columns_hash(rows: &[(i64, polydem::store::Sample)]) -> u64 {
     polydem_engine::snapshot::fnv1a(&bytes)
 }
 
-/// `polydem run jobs/quickstart.toml`, 2 runs × 321 rows, recorded with contacts that keep their
-/// crossings from step to step (with the overlap from the facing chains at every step:
+/// `polydem run jobs/quickstart.toml`, 2 runs × 321 rows, recorded with the contact forces
+/// summed by blocks of bodies (in one pass over the list: 0x9f71_73ae_a7dc_9bdd), with contacts
+/// that keep their crossings from step to step (with the overlap from the facing chains at every
+/// step:
 /// 0x4298_0142_db80_5e92; with the slab clip: 0x3793_c952_8cee_e770; with the plain clip, from
 /// commit 492b248 on: 0x45a9_3551_71dc_9016).
 const RECORDED_ROWS: usize = 642;
-const RECORDED_HASH: u64 = 0x9f71_73ae_a7dc_9bdd;
+const RECORDED_HASH: u64 = 0x2769_7c0d_721c_cef0;
 
 #[tokio::test(flavor = "current_thread")]
 async fn quickstart_samples_are_identical_to_the_recorded_ones() {

@@ -482,7 +482,9 @@ fn a_run_that_blows_up_fails_with_the_place_and_the_time_step_to_try() {
         .unwrap_or_else(|| panic!("no step in {error}"));
     for part in [
         "blew up",
-        "overlap of particles ",
+        // The deepest overlap: of two particles or of a particle and a wall, whichever the
+        // blow-up reaches first.
+        "the overlap of particle",
         "of the smaller particle's area, above the limit max_overlap_fraction = 0.25",
         "Δt = 0.200 t_c",
         "try Δt ≤ 0.05 t_c",

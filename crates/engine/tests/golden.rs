@@ -18,6 +18,14 @@
 //! where they had left it to the clip. Before that they were 0xd01147ea5dc9bc62,
 //! 0xf531d9d57541e56f, 0x6c740a7728d3d0db and 0x52dea817b4b1e0a7; the packing's and the box's
 //! did not change.
+//!
+//! All but the polygon box's were taken again when the contact forces began to be summed by
+//! blocks of bodies (each body's sum over its own block's pairs, plus its sum over the pairs
+//! from earlier blocks) instead of in one pass over the list: the same terms, added in another
+//! order. The polygon box is one block, so its sums did not change. Before that they were
+//! 0x7e516446e2ab8c85, 0x0510df70feade854, 0x1b55f7b80902a58f, 0x97ca7e7d6af51f08 (the four
+//! shear cells), 0x60f2bd41721a3034 (the polygon packing), 0xcb2f5eece4dfd8d3 (the disc
+//! packing) and 0xfe02453919c9afa2 (the disc box).
 
 use polydem_engine::boundary::{BlockVertical, Wall, WallControl, WallLength};
 use polydem_engine::contact::{DampingSpec, TangentialModel};
@@ -231,25 +239,25 @@ fn slow_shear_trajectories_are_unchanged() {
         "shear Cundall",
         shear(Cundall, 1.0),
         3000,
-        0x7e516446e2ab8c85,
+        0x86f9090328531069,
     );
     check(
         "shear ×400 Cundall",
         shear(Cundall, 400.0),
         3000,
-        0x0510df70feade854,
+        0x15eef60480192fcb,
     );
     check(
         "shear Geometric",
         shear(Geometric, 1.0),
         3000,
-        0x1b55f7b80902a58f,
+        0x977cb0472e8cf1db,
     );
     check(
         "shear ×400 Geometric",
         shear(Geometric, 400.0),
         3000,
-        0x97ca7e7d6af51f08,
+        0x15ae1058989ec662,
     );
 }
 
@@ -260,18 +268,18 @@ fn periodic_packing_trajectories_are_unchanged() {
         "polygon packing",
         polygons.unwrap(),
         2000,
-        0x60f2bd41721a3034,
+        0x3c5283b400f7cc10,
     );
     // The disc packing's hash changed (from 0xb63409c62cc97898) when the builder began to
     // renumber the relaxed discs in space and restart them without contact history.
     let discs = dense_disc_packing(256, 0.84, 0.05, 3).unwrap();
-    check("disc packing", discs, 3000, 0xcb2f5eece4dfd8d3);
+    check("disc packing", discs, 3000, 0x2ff0a3ecb5a2864e);
 }
 
 #[test]
 fn wall_and_block_trajectories_are_unchanged() {
     check("polygon box", polygon_box(), 5000, 0xea2c3b67e53947e2);
-    check("disc box", disc_box(), 5000, 0xfe02453919c9afa2);
+    check("disc box", disc_box(), 5000, 0x7bc363daac08b1ad);
 }
 
 /// A scene for the thread test: name, builder, steps, expected hash.
@@ -287,28 +295,28 @@ fn every_thread_count_gives_the_same_trajectories() {
             "shear ×400 Cundall",
             || shear(Cundall, 400.0),
             3000,
-            0x0510df70feade854,
+            0x15eef60480192fcb,
         ),
         (
             "shear ×400 Geometric",
             || shear(Geometric, 400.0),
             3000,
-            0x97ca7e7d6af51f08,
+            0x15ae1058989ec662,
         ),
         (
             "polygon packing",
             || dense_polygon_packing(16, 1.0, 0.1, 0.05, Geometric, 3).expect("polygon packing"),
             2000,
-            0x60f2bd41721a3034,
+            0x3c5283b400f7cc10,
         ),
         (
             "disc packing",
             || dense_disc_packing(256, 0.84, 0.05, 3).expect("disc packing"),
             3000,
-            0xcb2f5eece4dfd8d3,
+            0x2ff0a3ecb5a2864e,
         ),
         ("polygon box", polygon_box, 5000, 0xea2c3b67e53947e2),
-        ("disc box", disc_box, 5000, 0xfe02453919c9afa2),
+        ("disc box", disc_box, 5000, 0x7bc363daac08b1ad),
     ];
     for threads in [2, 3, 4] {
         for (name, build, steps, expected) in scenes {

@@ -1,6 +1,6 @@
 //! The step on several threads gives the serial trajectory bit for bit, on scenes large enough
-//! that every stage runs on the pool (predictor, vertex transform, pairs, per-body force sums,
-//! corrector), across neighbour-list rebuilds, and across a checkpoint resumed on another thread
+//! that every stage runs on the pool (predictor, vertex transform, the blocks of pairs, the
+//! pass over their cross terms, corrector), across neighbour-list rebuilds, and across a checkpoint resumed on another thread
 //! count. The small scenes of `golden.rs`, below the pool's threshold for the body-wise stages,
 //! cover the pair stage alone.
 
@@ -26,6 +26,50 @@ fn disc_packing() -> World {
     dense_disc_packing(2048, 0.84, 0.05, 3).expect("disc packing")
 }
 
+/// 4096 bidisperse discs dropped at random into a periodic square at φ = 0.84 and pushed apart
+/// under strong background damping, as a packing starts before it is relaxed and renumbered.
+/// In random index order nearly every listed pair joins two blocks of the force sums, so the
+/// cross terms (some 9000) are many enough for their pass to run on the team.
+fn random_order_discs() -> World {
+    use polydem_engine::boundary::Periodic;
+    use polydem_engine::contact::DampingSpec;
+    use polydem_engine::math::Vec2;
+    use polydem_engine::scene::{
+        MaterialSpec, ParticleShape, ParticleSpec, SceneBuilder, TimeStep,
+    };
+    use polydem_engine::shape::Disc;
+    use rand::{Rng, SeedableRng};
+    let material = MaterialSpec {
+        kn: 1.0e5,
+        kt_over_kn: 1.0 / 3.0,
+        mu: 0.5,
+        damping: DampingSpec::Restitution {
+            eps_n: 0.8,
+            eps_t: 0.8,
+        },
+        nu_b: 200.0,
+        density: 1000.0,
+        thickness: 0.01,
+    };
+    let mut sb = SceneBuilder::new(material, TimeStep::FractionOfContactTime(0.02));
+    sb.integrator = polydem_engine::Integrator::VelocityVerlet;
+    let (n, r1, r2) = (4096, 0.005, 0.007);
+    let side = (n as f64 / 2.0 * std::f64::consts::PI * (r1 * r1 + r2 * r2) / 0.84).sqrt();
+    sb.periodic = Periodic {
+        lx: Some(side),
+        ly: Some(side),
+    };
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+    for k in 0..n {
+        let r = if k % 2 == 0 { r1 } else { r2 };
+        let pos = Vec2::new(rng.random::<f64>() * side, rng.random::<f64>() * side);
+        let disc = Disc::new(r).expect("disc");
+        sb.particles
+            .push(ParticleSpec::new(ParticleShape::Disc(disc), pos));
+    }
+    sb.build().expect("random discs")
+}
+
 /// `steps` steps of `make()` on `threads` threads: the state hash and the neighbour-list builds.
 fn run_on(make: fn() -> World, threads: usize, steps: u64) -> (u64, u64) {
     let mut w = make();
@@ -42,7 +86,7 @@ fn run_on(make: fn() -> World, threads: usize, steps: u64) -> (u64, u64) {
 
 type Scene = (&'static str, fn() -> World, u64);
 
-const SCENES: [Scene; 3] = [
+const SCENES: [Scene; 4] = [
     (
         "sheared polygons, Cundall",
         || sheared_polygons(TangentialModel::Cundall),
@@ -54,6 +98,7 @@ const SCENES: [Scene; 3] = [
         2000,
     ),
     ("disc packing", disc_packing, 3000),
+    ("discs in random order", random_order_discs, 400),
 ];
 
 #[test]

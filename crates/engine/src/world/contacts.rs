@@ -14,9 +14,8 @@ use crate::math::{cross, cross_scalar, Real, Vec2, Vec3};
 use crate::neighbor::Pair;
 use crate::shape::ShapeFamily;
 
-use super::bodies::{par_chunk, transform_vertices_on};
+use super::bodies::transform_vertices_on;
 use crate::team::Team;
-use std::sync::atomic::{AtomicU64, Ordering};
 
 impl World {
     /// Run only the contact-geometry stage at the current positions and count overlapping pairs
@@ -100,11 +99,8 @@ impl World {
     /// Contact stage: zero the force accumulators, then geometry and law for every listed pair,
     /// through the pair kernel specialised for this scene's features.
     pub(super) fn contact_forces(&mut self) {
-        // The serial loop accumulates into zeroed sums; the team's per-body sums overwrite them.
+        // Every body's slot is overwritten by its block's sum.
         let n = self.bodies.len();
-        if self.scratch.team.is_none() {
-            self.scratch.force.clear();
-        }
         self.scratch.force.resize(n, Vec3::zeros());
         // The geometric spring's turns were computed with the prediction.
         let f = self.features();
@@ -221,154 +217,235 @@ impl World {
         };
         let force = &mut self.scratch.force;
         let pairs = &mut self.neighbors.pairs;
-        match &self.scratch.team {
+        let sums = &mut self.scratch.block_sums;
+        let team = self.scratch.team.as_deref();
+        sums.refresh(pairs, force.len(), self.neighbors.builds, team.is_some());
+        let len = sums.len;
+        match team {
             None => {
-                let clip = &mut self.scratch.clip;
-                for p in pairs.iter_mut() {
-                    if let Some((on_i, on_j)) = pair(p, clip) {
-                        force[p.i as usize] += on_i;
-                        force[p.j as usize] -= on_j;
+                // Blocks in order: when block b starts, the earlier blocks have added all of
+                // its bodies' cross terms, in list order, into their zeroed force slots.
+                force.fill(Vec3::zeros());
+                let (acc, clip) = (&mut self.scratch.block_acc, &mut self.scratch.clip);
+                for (b, w) in sums.pair_start.windows(2).enumerate() {
+                    let k0 = b * len;
+                    let end = (k0 + len).min(force.len());
+                    acc.clear();
+                    acc.resize(end - k0, Vec3::zeros());
+                    for p in &mut pairs[w[0]..w[1]] {
+                        let (i, j) = (p.i as usize, p.j as usize);
+                        if let Some((on_i, on_j)) = pair(p, clip) {
+                            acc[i - k0] += on_i;
+                            if j < end {
+                                acc[j - k0] -= on_j;
+                            } else {
+                                force[j] -= on_j;
+                            }
+                        }
+                    }
+                    for (f, a) in force[k0..end].iter_mut().zip(acc.iter()) {
+                        *f += *a;
                     }
                 }
             }
             Some(team) => {
-                // Pairs are independent (each owns its history), so they are computed on the
-                // team in any partition; the sums are then taken in list order, the order of
-                // the serial loop, so the result is bitwise the same for every thread count.
-                let sums = &mut self.scratch.pair_sums;
-                sums.refresh(pairs, force.len(), self.neighbors.builds);
-                let sums = &*sums;
-                let chunk = pair_chunk(pairs.len(), team);
-                team.for_each(
-                    pairs.chunks_mut(chunk).enumerate().collect(),
-                    ClipBuffer::default,
-                    |clip, (c, ps)| {
-                        for (d, p) in ps.iter_mut().enumerate() {
-                            sums.store(c * chunk + d, pair(p, clip));
+                // Each block owns its pairs, its bodies' force slots and its cross terms, so
+                // the blocks run in any order on any thread.
+                let block = |clip: &mut ClipBuffer, (k0, ps, fs, xs): BlockItem<'_>| {
+                    fs.fill(Vec3::zeros());
+                    let end = k0 + fs.len();
+                    let mut x = xs.iter_mut();
+                    for p in ps.iter_mut() {
+                        let (i, j) = (p.i as usize, p.j as usize);
+                        let (on_i, on_j) = pair(p, clip).unwrap_or_default();
+                        fs[i - k0] += on_i;
+                        if j < end {
+                            fs[j - k0] -= on_j;
+                        } else if let Some(t) = x.next() {
+                            *t = -on_j;
                         }
-                    },
-                );
-                let bodies = par_chunk(Some(team), force.len());
-                sums.reduce(force, bodies);
+                    }
+                };
+                team.for_each(sums.items(pairs, force), ClipBuffer::default, block);
+                sums.add_cross(force, team);
             }
         }
     }
 }
 
-/// The per-body form of the serial sum over the list, for the pairs computed on the team: each
-/// body's row holds one term per listed pair it belongs to, in list order (compressed rows,
-/// rebuilt whenever the list is). The pair stage writes each pair's contribution into the two
-/// slots of its bodies, and each body then sums its row from zero: exactly the additions and
-/// subtractions the serial loop does for that body, in the same order, so the forces are the
-/// same bits, while different bodies are summed on different threads. The row is contiguous,
-/// so the sums read memory in order; the scattered accesses are the pair stage's stores.
-#[derive(Debug, Default)]
-pub(super) struct PairSums {
-    /// Body k's slots are `start[k]..start[k + 1]`.
-    start: Vec<u32>,
-    /// The slots of pair `at`'s contribution to its i and to its j.
-    slots: Vec<[u32; 2]>,
-    /// The list these rows were built from: its build count, pair count and body count.
-    built_for: Option<(u64, usize, usize)>,
-    /// One term per slot: the bits of (F_x, F_y, τ) as added to the body (negated for the
-    /// pair's j: x − y is x + (−y) exactly), +0 for a pair that does not touch. Atomics so that
-    /// the threads of the pair stage can store into any slot; relaxed atomic stores and loads
-    /// are plain moves.
-    terms: Vec<[AtomicU64; 3]>,
+/// Bodies per block of the force sums in a world of `n` bodies: some sixteen blocks, so that
+/// a team has several per thread to balance, and few pairs cross from one block to the next.
+/// A function of the world alone, never of the thread count, since it fixes the order of the
+/// additions.
+fn block_len(n: usize) -> usize {
+    (n / 16).next_power_of_two().clamp(16, 512)
 }
 
-impl Clone for PairSums {
-    /// The rows are rebuilt and the terms rewritten at the next step, so a clone starts empty.
+/// One block's work: its first body, its pairs, its bodies' force slots and its cross terms.
+type BlockItem<'a> = (usize, &'a mut [Pair], &'a mut [Vec3], &'a mut [Vec3]);
+
+/// The order in which the listed pairs' forces are summed, which every partition of the
+/// contact stage over threads reproduces. Bodies are cut into blocks of [`block_len`]
+/// consecutive indices. The list is sorted by (i, j) with i < j, so the pairs with i in block b
+/// are a contiguous run of it, and their j lie in b or in a later block. Body k's contact force
+/// is L_k + X_k: L_k sums, from +0 in list order, the contributions of the pairs of k's own
+/// block (+F on i, −F on j), and X_k sums, from +0 in list order, the −F on k of the pairs of
+/// earlier blocks, the cross terms.
+///
+/// On one thread the blocks run in order, L in a block-sized buffer and X straight into the
+/// force slots, which hold the complete X of a block's bodies when the block starts. On a team
+/// each block computes L for its bodies alone, in a few kilobytes of cache, and writes its
+/// cross terms contiguously; a pass over the bodies that have cross terms then adds their X.
+/// The team adds the contributions of a pair that does not touch too, as zeros, which leaves
+/// every bit as the loop that skips them has it: +0 to L, which started at +0 and so is never
+/// −0, and −0 to X, which x + (−0) = x for every x. That saves a branch on whether a listed
+/// pair touches, which is close to a coin flip.
+#[derive(Debug, Default)]
+pub(super) struct BlockSums {
+    /// Bodies per block.
+    len: usize,
+    /// Block b's pairs are `pairs[pair_start[b]..pair_start[b + 1]]`.
+    pair_start: Vec<usize>,
+    /// Block b's cross terms are `cross[cross_start[b]..cross_start[b + 1]]`, in list order.
+    cross_start: Vec<usize>,
+    /// The bodies that have cross terms, ascending; body `row_body[r]` sums the terms
+    /// `row_terms[row_start[r]..row_start[r + 1]]`, in list order.
+    row_body: Vec<u32>,
+    row_start: Vec<u32>,
+    row_terms: Vec<u32>,
+    /// The cross terms (F_x, F_y, τ) as added to their body.
+    cross: Vec<Vec3>,
+    /// The body of each cross term, and a counting sort's cursors: buffers of the rebuild.
+    cross_body: Vec<u32>,
+    row_fill: Vec<u32>,
+    /// The list these blocks were cut for: its build count, pair count and body count, and
+    /// whether the cross terms' rows were built (only the team needs them).
+    built_for: Option<(u64, usize, usize, bool)>,
+}
+
+impl Clone for BlockSums {
+    /// The blocks are cut again and the terms rewritten at the next step, so a clone starts
+    /// empty.
     fn clone(&self) -> Self {
         Self::default()
     }
 }
 
-impl PairSums {
-    /// Rebuild the rows if the list changed since they were built (`builds` counts its builds).
-    fn refresh(&mut self, pairs: &[Pair], bodies: usize, builds: u64) {
-        let key = (builds, pairs.len(), bodies);
+impl BlockSums {
+    /// Cut the blocks again if the list changed since they were cut (`builds` counts its
+    /// builds).
+    fn refresh(&mut self, pairs: &[Pair], bodies: usize, builds: u64, rows: bool) {
+        let key = (builds, pairs.len(), bodies, rows);
         if self.built_for == Some(key) {
             return;
         }
-        self.start.clear();
-        self.start.resize(bodies + 1, 0);
-        for p in pairs {
-            self.start[p.i as usize + 1] += 1;
-            self.start[p.j as usize + 1] += 1;
-        }
-        for k in 0..bodies {
-            self.start[k + 1] += self.start[k];
-        }
-        let mut next = self.start.clone();
-        self.slots.clear();
-        self.slots.extend(pairs.iter().map(|p| {
-            [p.i, p.j].map(|body| {
-                let slot = &mut next[body as usize];
-                *slot += 1;
-                *slot - 1
-            })
-        }));
-        self.terms.resize_with(2 * pairs.len(), Default::default);
+        let len = block_len(bodies);
+        let blocks = bodies.div_ceil(len);
+        self.len = len;
+        self.pair_start.clear();
+        self.pair_start
+            .extend((0..=blocks).map(|b| pairs.partition_point(|p| (p.i as usize) < b * len)));
         self.built_for = Some(key);
-    }
-
-    /// Record the contributions of pair `at` (on i, to subtract from j), or that it does not
-    /// touch.
-    #[inline(always)]
-    fn store(&self, at: usize, contribution: Option<(Vec3, Vec3)>) {
-        let [si, sj] = self.slots[at];
-        let (ti, tj) = (&self.terms[si as usize], &self.terms[sj as usize]);
-        let (on_i, on_j) = contribution.unwrap_or((Vec3::zeros(), Vec3::zeros()));
-        for (t, v) in ti.iter().zip([on_i.x, on_i.y, on_i.z]) {
-            t.store(v.to_bits(), Ordering::Relaxed);
+        if !rows {
+            return;
         }
-        for (t, v) in tj.iter().zip([-on_j.x, -on_j.y, -on_j.z]) {
-            t.store(v.to_bits(), Ordering::Relaxed);
-        }
-    }
-
-    /// Body k's total contact force and torque: its row summed in order from +0. A pair that
-    /// does not touch adds +0, which leaves every bit of the sum as the serial loop, which skips
-    /// it, has it: x + 0 = x for every x but −0, and a sum started at +0 is never −0 (a sum is
-    /// −0 only when both terms are). So the sum needs no branch on whether a listed pair
-    /// touches, which is close to a coin flip that a branch predictor cannot learn.
-    #[inline(always)]
-    fn sum(&self, k: usize) -> Vec3 {
-        let mut f = Vec3::zeros();
-        for t in &self.terms[self.start[k] as usize..self.start[k + 1] as usize] {
-            let [x, y, z] = t
-                .each_ref()
-                .map(|b| Real::from_bits(b.load(Ordering::Relaxed)));
-            f += Vec3::new(x, y, z);
-        }
-        f
-    }
-
-    /// Every body's total contact force and torque, chunks of `chunk` bodies on `team`, or on
-    /// the calling thread without one.
-    fn reduce(&self, force: &mut [Vec3], team: Option<(&Team, usize)>) {
-        match team {
-            Some((team, chunk)) => team.for_each(
-                force.chunks_mut(chunk).enumerate().collect(),
-                || (),
-                |_, (c, fs)| {
-                    for (d, f) in fs.iter_mut().enumerate() {
-                        *f = self.sum(c * chunk + d);
-                    }
-                },
-            ),
-            None => {
-                for (k, f) in force.iter_mut().enumerate() {
-                    *f = self.sum(k);
+        self.cross_start.clear();
+        self.cross_start.push(0);
+        let owner = &mut self.cross_body;
+        owner.clear();
+        for w in self.pair_start.windows(2) {
+            for p in &pairs[w[0]..w[1]] {
+                if p.j as usize / len != p.i as usize / len {
+                    owner.push(p.j);
                 }
             }
+            self.cross_start.push(owner.len());
         }
+        // A stable counting sort of the terms by body keeps each row in list order.
+        let count = &mut self.row_fill;
+        count.clear();
+        count.resize(bodies + 1, 0);
+        for &k in owner.iter() {
+            count[k as usize + 1] += 1;
+        }
+        self.row_body.clear();
+        self.row_start.clear();
+        self.row_start.push(0);
+        for k in 0..bodies {
+            if count[k + 1] > 0 {
+                self.row_body.push(k as u32);
+                self.row_start
+                    .push(self.row_start.last().copied().unwrap_or(0) + count[k + 1]);
+            }
+            count[k + 1] += count[k];
+        }
+        self.row_terms.clear();
+        self.row_terms.resize(owner.len(), 0);
+        for (t, &k) in owner.iter().enumerate() {
+            let at = &mut count[k as usize];
+            self.row_terms[*at as usize] = t as u32;
+            *at += 1;
+        }
+        self.cross.resize(owner.len(), Vec3::zeros());
+    }
+
+    /// The blocks' work items over `pairs` and `force` (one slot per body).
+    fn items<'a>(&'a mut self, pairs: &'a mut [Pair], force: &'a mut [Vec3]) -> Vec<BlockItem<'a>> {
+        let mut items = Vec::with_capacity(self.pair_start.len().saturating_sub(1));
+        let (mut ps, mut xs) = (pairs, self.cross.as_mut_slice());
+        let ranges = self.pair_start.windows(2).zip(self.cross_start.windows(2));
+        for (b, (fs, (p, x))) in force.chunks_mut(self.len.max(1)).zip(ranges).enumerate() {
+            let (mine, rest) = std::mem::take(&mut ps).split_at_mut(p[1] - p[0]);
+            ps = rest;
+            let (mine_x, rest_x) = std::mem::take(&mut xs).split_at_mut(x[1] - x[0]);
+            xs = rest_x;
+            items.push((b * self.len, mine, fs, mine_x));
+        }
+        items
+    }
+
+    /// Add each body's cross terms, summed in list order from +0, to its block sum in `force`;
+    /// on `team` when there are many.
+    fn add_cross(&self, force: &mut [Vec3], team: &Team) {
+        let sum = |r: usize| -> Vec3 {
+            let terms = &self.row_terms[self.row_start[r] as usize..self.row_start[r + 1] as usize];
+            terms
+                .iter()
+                .fold(Vec3::zeros(), |x, &t| x + self.cross[t as usize])
+        };
+        if self.cross.len() < PAR_MIN_CROSS {
+            for (r, &k) in self.row_body.iter().enumerate() {
+                force[k as usize] += sum(r);
+            }
+            return;
+        }
+        let chunk = self.row_body.len().div_ceil(4 * team.threads());
+        let mut items = Vec::with_capacity(4 * team.threads());
+        let (mut rest, mut taken) = (force, 0);
+        for (c, bodies) in self.row_body.chunks(chunk).enumerate() {
+            let last = bodies.last().map_or(taken, |&k| k as usize + 1);
+            let (mine, tail) = std::mem::take(&mut rest).split_at_mut(last - taken);
+            items.push((c * chunk, taken, bodies, mine));
+            (rest, taken) = (tail, last);
+        }
+        team.for_each(
+            items,
+            || (),
+            |_, (r0, k0, bodies, fs)| {
+                for (r, &k) in (r0..).zip(bodies) {
+                    fs[k as usize - k0] += sum(r);
+                }
+            },
+        );
     }
 }
 
-/// Pairs per item of the pair stage on `team`: some eight items per thread, so that a thread
-/// slowed by the machine leaves its share to the others.
+/// Fewest cross terms for which their pass runs on the team: below it the pass takes a few
+/// microseconds, less than handing it over.
+const PAR_MIN_CROSS: usize = 4096;
+
+/// Pairs per item of the geometry pass on `team`: some eight items per thread, so that a
+/// thread slowed by the machine leaves its share to the others.
 fn pair_chunk(pairs: usize, team: &Team) -> usize {
     (pairs / (8 * team.threads())).clamp(16, 1024)
 }

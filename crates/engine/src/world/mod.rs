@@ -52,9 +52,10 @@ struct Scratch {
     clip: ClipBuffer,
     /// Threads of the step; `None`: the calling thread alone.
     team: Option<std::sync::Arc<Team>>,
-    /// The listed pairs' contributions in each body's order, for the per-body force sums when
-    /// the contact stage runs on `team`.
-    pair_sums: contacts::PairSums,
+    /// The blocks of bodies and pairs that fix the order of the contact force sums.
+    block_sums: contacts::BlockSums,
+    /// One block's own sums L, on the calling thread alone.
+    block_acc: Vec<Vec3>,
 }
 
 /// The threads of the step could not be started.
