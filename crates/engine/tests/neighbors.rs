@@ -34,9 +34,19 @@ fn overlapping(
     }
 }
 
-/// Check one state: list-found overlapping pairs == brute-force overlapping pairs, and every
+/// Check one state: the list is strictly sorted by (i, j) with i < j (the order the force sums
+/// follow), list-found overlapping pairs == brute-force overlapping pairs, and every
 /// halo-overlapping pair is in the list. Returns the number of overlapping pairs.
 fn check(w: &World, buf: &mut ClipBuffer) -> usize {
+    let pairs = &w.neighbors().pairs;
+    assert!(pairs.iter().all(|p| p.i < p.j), "a pair with i ≥ j");
+    assert!(
+        pairs
+            .windows(2)
+            .all(|q| (q[0].i, q[0].j) < (q[1].i, q[1].j)),
+        "the list is not strictly sorted by (i, j) at step {}",
+        w.step_count()
+    );
     let b = &w.bodies();
     let verts: Vec<Vec<Vec2>> = match w.family() {
         ShapeFamily::Polygon => (0..b.len()).map(|k| w.world_vertices(k)).collect(),

@@ -34,6 +34,12 @@ pub struct NeighborList {
     grid: CellGrid,
     #[serde(skip)]
     old: Vec<Pair>,
+    /// The candidates in the order the cells give them, and a counting sort's cursors: buffers
+    /// of the rebuild.
+    #[serde(skip)]
+    found: Vec<Pair>,
+    #[serde(skip)]
+    fill: Vec<u32>,
 }
 
 impl NeighborList {
@@ -46,6 +52,41 @@ impl NeighborList {
             builds: 0,
             grid: CellGrid::default(),
             old: Vec::new(),
+            found: Vec::new(),
+            fill: Vec::new(),
+        }
+    }
+
+    /// The candidates into `pairs`, sorted by (i, j): a counting sort by i, which moves each
+    /// pair once, then each i's few pairs by j.
+    fn sort_found(&mut self, bodies: usize) {
+        let fill = &mut self.fill;
+        fill.clear();
+        fill.resize(bodies + 1, 0);
+        for p in &self.found {
+            fill[p.i as usize + 1] += 1;
+        }
+        for k in 0..bodies {
+            fill[k + 1] += fill[k];
+        }
+        self.pairs.clear();
+        let Some(&first) = self.found.first() else {
+            return;
+        };
+        self.pairs.resize(self.found.len(), first);
+        for p in &self.found {
+            let at = &mut fill[p.i as usize];
+            self.pairs[*at as usize] = *p;
+            *at += 1;
+        }
+        // Each cursor now stands at the start of the next i's run.
+        let mut start = 0;
+        for &end in &fill[..bodies] {
+            let run = &mut self.pairs[start..end as usize];
+            if run.len() > 1 {
+                run.sort_unstable_by_key(|p| p.j);
+            }
+            start = end as usize;
         }
     }
 
@@ -67,11 +108,11 @@ impl NeighborList {
             return;
         }
         std::mem::swap(&mut self.pairs, &mut self.old);
-        self.pairs.clear();
+        self.found.clear();
         let rmax = radius.iter().copied().fold(0.0, Real::max);
         let range = 2.0 * rmax + self.skin;
         let skin = self.skin;
-        let pairs = &mut self.pairs;
+        let pairs = &mut self.found;
         let mut consider = |a: u32, b: u32| {
             let (i, j) = if a < b { (a, b) } else { (b, a) };
             let (gi, gj) = (group[i as usize], group[j as usize]);
@@ -101,7 +142,7 @@ impl NeighborList {
                 }
             }
         }
-        self.pairs.sort_unstable_by_key(|p| (p.i, p.j));
+        self.sort_found(pos.len());
         let mut k = 0;
         for p in self.pairs.iter_mut() {
             while k < self.old.len() && (self.old[k].i, self.old[k].j) < (p.i, p.j) {
