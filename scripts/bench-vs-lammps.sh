@@ -3,6 +3,7 @@
 # each, run back to back so that both see the same machine load. Not run by CI; no test uses it.
 #
 #   scripts/bench-vs-lammps.sh [STEPS]      (default 2500 timed steps per scene, in 5 blocks)
+#   POLYDEM=path/to/polydem scripts/bench-vs-lammps.sh   (time that build instead)
 #
 # Scenes (README, Performance, says how the twins match and differ):
 #   discs static   polydem `bench` scene discs-4096 verlet+cundall (4096 bidisperse frictional
@@ -43,8 +44,14 @@ if ! command -v lmp >/dev/null; then
     DEBIAN_FRONTEND=noninteractive apt-get install -y -qq lammps >/dev/null
 fi
 
-cargo build --release --locked --manifest-path "$root/Cargo.toml" -q
-polydem="$root/target/release/polydem"
+# POLYDEM=/path/to/polydem times that binary instead of building this checkout's (to compare
+# two builds against the same LAMMPS runs).
+if [[ -n "${POLYDEM:-}" ]]; then
+    polydem="$POLYDEM"
+else
+    cargo build --release --locked --manifest-path "$root/Cargo.toml" -q
+    polydem="$root/target/release/polydem"
+fi
 export OMP_NUM_THREADS=1
 
 # polydem particle-steps/s of the one bench scene whose name contains $1.

@@ -232,9 +232,9 @@ impl World {
     }
 
     /// Step on `threads` threads (1: the calling thread only): the predictor, corrector and
-    /// vertex transform body-wise, the listed pairs independently, and each body's force summed
-    /// over its pairs in list order, the order of the serial loop. So the trajectory is bitwise
-    /// the same for every thread count. The setting is not part of the state: a restored
+    /// vertex transform body-wise, and the listed pairs by blocks of bodies, whose force sums
+    /// have an order fixed by the list and the body count alone (`contacts::BlockSums`). So the
+    /// trajectory is bitwise the same for every thread count. The setting is not part of the state: a restored
     /// checkpoint runs on one thread until set.
     pub fn set_threads(&mut self, threads: usize) -> Result<(), ThreadsError> {
         self.scratch.team = if threads <= 1 {
