@@ -1016,8 +1016,10 @@ pub fn disc_shear(
     sb.build()
 }
 
-/// Material of the benchmark packings: k_n = 10⁵ N/m, k_t/k_n = 1/3, ε_n = ε_t = 0.8.
-fn bench_material(mu: Real) -> MaterialSpec {
+/// Material of the benchmark packings with friction coefficient `mu`: k_n = 10⁵ N/m,
+/// k_t/k_n = 1/3, ε_n = ε_t = 0.8, ρ = 1000 kg/m³, rods 1 cm thick, no background damping. Public
+/// so that tests and benchmarks build their own scenes of the same grains.
+pub fn bench_material(mu: Real) -> MaterialSpec {
     MaterialSpec {
         kn: 1.0e5,
         kt_over_kn: 1.0 / 3.0,

@@ -4,10 +4,9 @@
 //! the Morton code of the lattice site, is stepped on one thread.
 
 use polydem_engine::boundary::Periodic;
-use polydem_engine::contact::DampingSpec;
 use polydem_engine::integrate::Integrator;
 use polydem_engine::math::Vec2;
-use polydem_engine::scene::{MaterialSpec, ParticleShape, ParticleSpec, SceneBuilder, TimeStep};
+use polydem_engine::scene::{bench_material, ParticleShape, ParticleSpec, SceneBuilder, TimeStep};
 use polydem_engine::shape::Disc;
 use polydem_engine::world::Vec3;
 use polydem_engine::World;
@@ -51,19 +50,7 @@ fn lattice(m: usize, sorted: bool) -> World {
     } else {
         sites.shuffle(&mut rng);
     }
-    let material = MaterialSpec {
-        kn: 1.0e5,
-        kt_over_kn: 1.0 / 3.0,
-        mu: 0.5,
-        damping: DampingSpec::Restitution {
-            eps_n: 0.8,
-            eps_t: 0.8,
-        },
-        nu_b: 0.0,
-        density: 1000.0,
-        thickness: 0.01,
-    };
-    let mut sb = SceneBuilder::new(material, TimeStep::FractionOfContactTime(0.02));
+    let mut sb = SceneBuilder::new(bench_material(0.5), TimeStep::FractionOfContactTime(0.02));
     sb.integrator = Integrator::VelocityVerlet;
     let side = m as f64 * spacing;
     sb.periodic = Periodic {

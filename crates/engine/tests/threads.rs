@@ -32,25 +32,14 @@ fn disc_packing() -> World {
 /// cross terms (some 9000) are many enough for their pass to run on the team.
 fn random_order_discs() -> World {
     use polydem_engine::boundary::Periodic;
-    use polydem_engine::contact::DampingSpec;
     use polydem_engine::math::Vec2;
     use polydem_engine::scene::{
-        MaterialSpec, ParticleShape, ParticleSpec, SceneBuilder, TimeStep,
+        bench_material, ParticleShape, ParticleSpec, SceneBuilder, TimeStep,
     };
     use polydem_engine::shape::Disc;
     use rand::{Rng, SeedableRng};
-    let material = MaterialSpec {
-        kn: 1.0e5,
-        kt_over_kn: 1.0 / 3.0,
-        mu: 0.5,
-        damping: DampingSpec::Restitution {
-            eps_n: 0.8,
-            eps_t: 0.8,
-        },
-        nu_b: 200.0,
-        density: 1000.0,
-        thickness: 0.01,
-    };
+    let mut material = bench_material(0.5);
+    material.nu_b = 200.0;
     let mut sb = SceneBuilder::new(material, TimeStep::FractionOfContactTime(0.02));
     sb.integrator = polydem_engine::Integrator::VelocityVerlet;
     let (n, r1, r2) = (4096, 0.005, 0.007);
