@@ -1,6 +1,8 @@
 #!/usr/bin/env bash
 # Start a private single-node Slurm cluster (Debian 12, Slurm 22.05) for trying the batch job
-# runner against a real scheduler. Not run by CI; no test uses it. Needs root and apt-get.
+# runner against a real scheduler, and for the Slurm tests (tests/slurm.rs), which run it once
+# per test binary and leave the cluster running for the next run (starting it is idempotent and
+# the first start installs the packages). Needs root and apt-get.
 #
 #   scripts/slurm-up.sh                         then, to point the clients at it:
 #   eval "$(scripts/slurm-up.sh | tail -1)"     (the last line is `export SLURM_CONF=...`)

@@ -339,6 +339,11 @@ impl BlockSums {
         if self.built_for == Some(key) {
             return;
         }
+        // The blocks are runs of the list only if it is sorted by i, which the list keeps.
+        assert!(
+            pairs.windows(2).all(|w| w[0].i <= w[1].i),
+            "the Verlet list is not sorted by i"
+        );
         let len = block_len(bodies);
         let blocks = bodies.div_ceil(len);
         self.len = len;
