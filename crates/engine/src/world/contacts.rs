@@ -223,30 +223,8 @@ impl World {
         let len = sums.len;
         match team {
             None => {
-                // Blocks in order: when block b starts, the earlier blocks have added all of
-                // its bodies' cross terms, in list order, into their zeroed force slots.
-                force.fill(Vec3::zeros());
                 let (acc, clip) = (&mut self.scratch.block_acc, &mut self.scratch.clip);
-                for (b, w) in sums.pair_start.windows(2).enumerate() {
-                    let k0 = b * len;
-                    let end = (k0 + len).min(force.len());
-                    acc.clear();
-                    acc.resize(end - k0, Vec3::zeros());
-                    for p in &mut pairs[w[0]..w[1]] {
-                        let (i, j) = (p.i as usize, p.j as usize);
-                        if let Some((on_i, on_j)) = pair(p, clip) {
-                            acc[i - k0] += on_i;
-                            if j < end {
-                                acc[j - k0] -= on_j;
-                            } else {
-                                force[j] -= on_j;
-                            }
-                        }
-                    }
-                    for (f, a) in force[k0..end].iter_mut().zip(acc.iter()) {
-                        *f += *a;
-                    }
-                }
+                serial_blocks(pairs, &sums.pair_start, len, force, acc, |p| pair(p, clip));
             }
             Some(team) => {
                 // Each block owns its pairs, its bodies' force slots and its cross terms, so
@@ -269,6 +247,41 @@ impl World {
                 team.for_each(sums.items(pairs, force), ClipBuffer::default, block);
                 sums.add_cross(force, team);
             }
+        }
+    }
+}
+
+/// The blocks in order on the calling thread: when block b starts, the earlier blocks have
+/// added all of its bodies' cross terms, in list order, into their zeroed slots of `force`;
+/// its own sums go to `acc`, then onto them. `pair` gives a listed pair's contributions.
+fn serial_blocks(
+    pairs: &mut [Pair],
+    pair_start: &[usize],
+    len: usize,
+    force: &mut [Vec3],
+    acc: &mut Vec<Vec3>,
+    mut pair: impl FnMut(&mut Pair) -> Option<(Vec3, Vec3)>,
+) {
+    force.fill(Vec3::zeros());
+    for (b, w) in pair_start.windows(2).enumerate() {
+        let k0 = b * len;
+        let end = (k0 + len).min(force.len());
+        acc.clear();
+        acc.resize(end - k0, Vec3::zeros());
+        let a = acc.as_mut_slice();
+        for p in &mut pairs[w[0]..w[1]] {
+            let (i, j) = (p.i as usize, p.j as usize);
+            if let Some((on_i, on_j)) = pair(p) {
+                a[i - k0] += on_i;
+                if j < end {
+                    a[j - k0] -= on_j;
+                } else {
+                    force[j] -= on_j;
+                }
+            }
+        }
+        for (f, x) in force[k0..end].iter_mut().zip(a.iter()) {
+            *f += *x;
         }
     }
 }
