@@ -8,7 +8,9 @@
 //! which would not continue a format-3 run bit for bit; format 5 likewise, written by the kernel
 //! that builds a touching pair's overlap from the two boundary chains that face each other;
 //! format 6 adds the crossings of each touching pair's overlap to its history; format 7 has
-//! format 6's payload, written by the step that sums contact forces by blocks of bodies. A
+//! format 6's payload, written by the step that sums contact forces by blocks of bodies; format 8 keeps each
+//! body's position, velocity and acceleration apart from its higher derivatives, which only
+//! Gear's integrator carries. A
 //! file is written to a temporary name in the same folder, fsynced, renamed into place and the
 //! folder fsynced, so a crash leaves either the old set of files or the new one, never a half
 //! file under a final name.
@@ -19,7 +21,7 @@ use std::path::{Path, PathBuf};
 
 const MAGIC: &[u8; 8] = b"PDMCKPT\0";
 /// Format version of the header and payload.
-pub const FORMAT_VERSION: u32 = 7;
+pub const FORMAT_VERSION: u32 = 8;
 const HEADER: usize = 8 + 4 + 8 + 4;
 
 /// Why a checkpoint could not be written or read.

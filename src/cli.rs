@@ -278,6 +278,11 @@ pub struct BenchArgs {
     /// on each count and adds the speedup over the first count.
     #[arg(long, value_delimiter = ',', default_value = "1", value_parser = clap::value_parser!(u64).range(1..))]
     pub threads: Vec<u64>,
+    /// Instruction sets of the step's hot loops to measure, `baseline` and/or `avx2`, e.g.
+    /// `baseline,avx2` for what the AVX2 copy buys (each thread count on each set; the speedup
+    /// is over the first). Default: the best this CPU runs. The results are bitwise the same.
+    #[arg(long, value_delimiter = ',')]
+    pub isa: Vec<polydem_engine::isa::InstructionSet>,
 }
 
 /// `polydem jobs`

@@ -66,3 +66,39 @@ fn bench_threads_list_gives_a_row_per_count_with_the_speedup() {
         .is_some_and(|s| s > 0.0 && s.is_finite()));
     assert_eq!(rows[0]["scene"], rows[1]["scene"]);
 }
+
+/// `--isa` names the instruction sets of the rows, one row per set; an unknown name is refused
+/// with the names that exist, and a set the CPU lacks with the one to use instead.
+#[test]
+fn bench_isa_list_gives_a_row_per_set_and_refuses_unknown_names() {
+    let run = |isa: &str| {
+        Command::new(env!("CARGO_BIN_EXE_polydem"))
+            .args(["bench", "--only", "discs-4096", "--steps", "10", "--json"])
+            .args(["--isa", isa])
+            .env_remove("RUST_LOG")
+            .output()
+            .expect("cannot start the polydem binary")
+    };
+    let avx2 = polydem_engine::isa::InstructionSet::Avx2.is_available();
+    let out = run("baseline,avx2");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    if avx2 {
+        assert!(out.status.success(), "bench failed: {stderr}");
+        let report: Value = serde_json::from_slice(&out.stdout).expect("stdout is not JSON");
+        let rows = report["scenes"].as_array().expect("scenes is an array");
+        assert_eq!(rows.len(), 2, "one row per set: {rows:?}");
+        assert_eq!(rows[0]["isa"], "baseline");
+        assert_eq!(rows[1]["isa"], "avx2");
+        assert_eq!(rows[0]["speedup"].as_f64(), Some(1.0));
+    } else {
+        assert!(!out.status.success());
+        assert!(stderr.contains("does not run avx2"), "{stderr}");
+    }
+    let out = run("sse9");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success());
+    assert!(
+        stderr.contains("sse9") && stderr.contains("baseline or avx2"),
+        "{stderr}"
+    );
+}

@@ -1,11 +1,13 @@
 //! `polydem bench`: particle-steps per second of the standard scenes, on one thread or on each
-//! count of `--threads` with the speedup over the first, with a
+//! count of `--threads` (and each instruction set of `--isa`) with the speedup over the first,
+//! with a
 //! breakdown by stage and the cost of the blow-up check in steps (a worker runs it at each sample
 //! and checkpoint, so it adds `check / sample_every` to a run's time). Speed is measured here,
 //! never by timed assertions in tests.
 
 use crate::cli::BenchArgs;
 use polydem_engine::contact::TangentialModel;
+use polydem_engine::isa::InstructionSet;
 use polydem_engine::measure::{Limits, Monitor};
 use polydem_engine::scene::{
     dense_disc_packing, dense_polygon_packing, disc_shear, slow_shear, SlowShearConfig,
@@ -132,10 +134,11 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
     // one document at the end.
     if !args.json {
         println!(
-            "{:<30} {:>7} {:>3} {:>9} {:>9} {:>12} {:>7}  {:>6} {:>6} {:>6} {:>6} {:>6} {:>7} {:>7} {:>9} {:>7}",
+            "{:<30} {:>7} {:>3} {:>8} {:>9} {:>9} {:>12} {:>7}  {:>6} {:>6} {:>6} {:>6} {:>6} {:>7} {:>7} {:>9} {:>7}",
             "scene",
             "N",
             "T",
+            "isa",
             "pairs/N",
             "cont/N",
             "psteps/s",
@@ -161,10 +164,20 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
         let grown = resident_bytes()
             .zip(before)
             .map(|(a, b)| a.saturating_sub(b));
+        let isas = if args.isa.is_empty() {
+            vec![InstructionSet::best()]
+        } else {
+            args.isa.clone()
+        };
+        let variants: Vec<_> = args
+            .threads
+            .iter()
+            .flat_map(|&t| isas.iter().map(move |&isa| (t, isa)))
+            .collect();
         let mut built = Some(built);
-        let mut worlds = Vec::with_capacity(args.threads.len());
-        for (at, &threads) in args.threads.iter().enumerate() {
-            let mut w = match (at + 1 == args.threads.len(), built.take()) {
+        let mut worlds = Vec::with_capacity(variants.len());
+        for (at, &(threads, isa)) in variants.iter().enumerate() {
+            let mut w = match (at + 1 == variants.len(), built.take()) {
                 (true, Some(w)) => w,
                 (_, Some(w)) => {
                     let copy = w.clone();
@@ -174,12 +187,13 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
                 (_, None) => unreachable!("the scene is taken only by the last count"),
             };
             w.set_threads(usize::try_from(threads)?)?;
+            w.set_instruction_set(isa)?;
             worlds.push(w);
         }
         let mut first: Option<f64> = None;
         for (at, (w, mut r)) in measure(name, worlds, args.steps).into_iter().enumerate() {
             let base = *first.get_or_insert(r.particle_steps_per_s);
-            if args.threads.len() > 1 {
+            if variants.len() > 1 {
                 r.speedup = Some(r.particle_steps_per_s / base);
             }
             if name.starts_with(SCALE) && at == 0 {
@@ -210,10 +224,11 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
 /// One row of the table, as soon as it is measured.
 fn print_row(r: &Row) {
     println!(
-        "{:<30} {:>7} {:>3} {:>9.2} {:>9.2} {:>12.3e} {:>7}  {:>6.1} {:>6.1} {:>6.1} {:>6.1} {:>6.1} {:>7.2} {:>7} {:>9} {:>7}",
+        "{:<30} {:>7} {:>3} {:>8} {:>9.2} {:>9.2} {:>12.3e} {:>7}  {:>6.1} {:>6.1} {:>6.1} {:>6.1} {:>6.1} {:>7.2} {:>7} {:>9} {:>7}",
         r.scene,
         r.n,
         r.threads,
+        r.isa,
         r.pairs_per_particle,
         r.contacts_per_particle,
         r.particle_steps_per_s,
@@ -242,8 +257,10 @@ struct Row {
     n: usize,
     /// Threads the scene was stepped on.
     threads: usize,
-    /// With several `--threads` counts: particle-steps per second over those of the first count
-    /// for the same scene.
+    /// Instruction set of the step's hot loops (`baseline`, `avx2`).
+    isa: &'static str,
+    /// With several `--threads` counts or `--isa` sets: particle-steps per second over those of
+    /// the first variant of the same scene.
     speedup: Option<f64>,
     /// Neighbour-list pairs per particle.
     pairs_per_particle: f64,
@@ -352,6 +369,7 @@ fn breakdown(
         scene: name,
         n: w.bodies().len(),
         threads: w.threads(),
+        isa: w.instruction_set().name(),
         speedup: None,
         pairs_per_particle: w.neighbors().pairs.len() as f64 / n,
         contacts_per_particle: contacts as f64 / n,

@@ -19,6 +19,7 @@ pub mod boundary;
 pub mod contact;
 pub mod geometry;
 pub mod integrate;
+pub mod isa;
 pub mod math;
 pub mod measure;
 pub mod neighbor;

@@ -313,10 +313,11 @@ impl SceneBuilder {
                 return Err(SceneError::MixedFamilies(index, fam, family));
             }
             b.vertex_start.push(b.body_vertices.len() as u32);
-            let mut kin = [Vec3::zeros(); 6];
-            kin[0] = Vec3::new(p.position.x, p.position.y, p.angle);
-            kin[1] = p.velocity;
-            b.kin.push(kin);
+            b.kin.push([
+                Vec3::new(p.position.x, p.position.y, p.angle),
+                p.velocity,
+                Vec3::zeros(),
+            ]);
             b.mass.push(rho_t * area);
             b.inertia.push(rho_t * j);
             b.inv_mass.push(if p.translation {

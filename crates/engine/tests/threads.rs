@@ -131,6 +131,43 @@ fn a_checkpoint_resumed_on_another_thread_count_continues_bitwise() {
     }
 }
 
+/// The copies of the hot loops compiled for each instruction set the CPU runs give the baseline
+/// copy's trajectory bit for bit, on one thread and on a team (where the pairs run in the
+/// blocks' own loop).
+#[test]
+fn every_instruction_set_gives_the_baseline_bits() {
+    use polydem_engine::isa::InstructionSet;
+    let others: Vec<_> = [InstructionSet::Avx2]
+        .into_iter()
+        .filter(|isa| isa.is_available())
+        .collect();
+    if others.is_empty() {
+        eprintln!("this CPU runs only the baseline copy: nothing to compare");
+        return;
+    }
+    for (name, make, steps) in SCENES {
+        for threads in [1, 2] {
+            let run = |isa: InstructionSet| {
+                let mut w = make();
+                w.set_instruction_set(isa).expect("available");
+                w.set_threads(threads).expect("thread pool");
+                w.run(steps);
+                state_hash(&w).expect("state encodes")
+            };
+            let baseline = run(InstructionSet::Baseline);
+            for &isa in &others {
+                let h = run(isa);
+                assert_eq!(
+                    h,
+                    baseline,
+                    "{name} on {threads} thread(s): {} copy {h:016x}, baseline {baseline:016x}",
+                    isa.name()
+                );
+            }
+        }
+    }
+}
+
 /// Not a test: what bounds the 256-particle cell's speedup (run with `--ignored --nocapture`;
 /// speed is measured, never asserted). Prints the step time on 1 and 2 threads and the cost of
 /// one stage of two empty items on the step's 2-thread team, the fixed cost each parallel stage

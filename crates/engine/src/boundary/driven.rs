@@ -119,10 +119,15 @@ pub(crate) fn apply_block_kinematics(blocks: &[DrivenBlock], bodies: &mut Bodies
     for b in blocks {
         let dx = b.displacement(t);
         for (m, &(r0, th0)) in b.members.iter().zip(&b.reference) {
-            let d = &mut bodies.kin[*m as usize];
-            *d = [Vec3::zeros(); 6];
-            d[0] = Vec3::new(r0.x + dx, r0.y + b.state[0], th0);
-            d[1] = Vec3::new(b.vx, b.state[1], 0.0);
+            let k = *m as usize;
+            bodies.kin[k] = [
+                Vec3::new(r0.x + dx, r0.y + b.state[0], th0),
+                Vec3::new(b.vx, b.state[1], 0.0),
+                Vec3::zeros(),
+            ];
+            if let Some(h) = bodies.higher.get_mut(k) {
+                *h = [Vec3::zeros(); 3];
+            }
         }
     }
 }

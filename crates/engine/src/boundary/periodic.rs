@@ -6,7 +6,7 @@
 //! minimum image, which is unique because a periodic length must exceed twice the interaction
 //! range.
 
-use crate::math::{Real, Vec2};
+use crate::math::{round, Real, Vec2};
 use serde::{Deserialize, Serialize};
 
 /// Periodic lengths of the domain: `None` for an open axis.
@@ -27,8 +27,8 @@ impl Periodic {
     /// The image shift to add to `d = r_j − r_i` to get the minimum-image separation.
     #[inline(always)]
     pub fn image_shift(&self, d: Vec2) -> Vec2 {
-        let sx = self.lx.map_or(0.0, |l| -l * (d.x / l).round());
-        let sy = self.ly.map_or(0.0, |l| -l * (d.y / l).round());
+        let sx = self.lx.map_or(0.0, |l| -l * round(d.x / l));
+        let sy = self.ly.map_or(0.0, |l| -l * round(d.y / l));
         Vec2::new(sx, sy)
     }
 

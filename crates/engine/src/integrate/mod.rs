@@ -61,31 +61,51 @@ impl Stepper {
     /// Predictor: Taylor expansion of every derivative (Eq. 2.10).
     #[inline(always)]
     pub fn predict<T: Coord>(&self, d: &mut [T; 6]) {
-        let t = &self.taylor;
-        if self.order == 6 {
-            d[0] = d[0] + d[1] * t[1] + d[2] * t[2] + d[3] * t[3] + d[4] * t[4] + d[5] * t[5];
-            d[1] = d[1] + d[2] * t[1] + d[3] * t[2] + d[4] * t[3] + d[5] * t[4];
-            d[2] = d[2] + d[3] * t[1] + d[4] * t[2] + d[5] * t[3];
-            d[3] = d[3] + d[4] * t[1] + d[5] * t[2];
-            d[4] = d[4] + d[5] * t[1];
-        } else {
-            d[0] = d[0] + d[1] * t[1] + d[2] * t[2];
-            d[1] = d[1] + d[2] * t[1];
-        }
+        let (low, high) = d.split_at_mut(3);
+        self.predict_parts(low, high);
     }
 
     /// Corrector with the acceleration `a` evaluated at the prediction (Eqs. 2.11–2.12).
     #[inline(always)]
     pub fn correct<T: Coord>(&self, d: &mut [T; 6], a: T) {
-        let da = a - d[2];
+        let (low, high) = d.split_at_mut(3);
+        self.correct_parts(low, high, a);
+    }
+
+    /// [`Self::predict`] on a state kept in two parts: `low` = (q, q̇, q̈) and `high` =
+    /// (q⁽³⁾, q⁽⁴⁾, q⁽⁵⁾), which Velocity Verlet does not carry (it may be empty then). Bodies
+    /// keep their state so, to leave Verlet's working set at the three derivatives it uses.
+    #[inline(always)]
+    pub fn predict_parts<T: Coord>(&self, low: &mut [T], high: &mut [T]) {
+        let t = &self.taylor;
+        if self.order == 6 {
+            let (d, h) = (low, high);
+            d[0] = d[0] + d[1] * t[1] + d[2] * t[2] + h[0] * t[3] + h[1] * t[4] + h[2] * t[5];
+            d[1] = d[1] + d[2] * t[1] + h[0] * t[2] + h[1] * t[3] + h[2] * t[4];
+            d[2] = d[2] + h[0] * t[1] + h[1] * t[2] + h[2] * t[3];
+            h[0] = h[0] + h[1] * t[1] + h[2] * t[2];
+            h[1] = h[1] + h[2] * t[1];
+        } else {
+            let d = low;
+            d[0] = d[0] + d[1] * t[1] + d[2] * t[2];
+            d[1] = d[1] + d[2] * t[1];
+        }
+    }
+
+    /// [`Self::correct`] on a state kept in two parts, as [`Self::predict_parts`].
+    #[inline(always)]
+    pub fn correct_parts<T: Coord>(&self, low: &mut [T], high: &mut [T], a: T) {
         let c = &self.corr;
         if self.order == 6 {
-            for k in 0..6 {
-                d[k] = d[k] + da * c[k];
+            let da = a - low[2];
+            for k in 0..3 {
+                low[k] = low[k] + da * c[k];
+                high[k] = high[k] + da * c[k + 3];
             }
         } else {
-            d[1] = d[1] + da * c[1];
-            d[2] = a;
+            let da = a - low[2];
+            low[1] = low[1] + da * c[1];
+            low[2] = a;
         }
     }
 }

@@ -178,8 +178,8 @@ impl fmt::Display for StateItem {
 
 /// The first non-finite number of the state, if any, and its value.
 pub fn non_finite(w: &World) -> Option<(StateItem, Real)> {
-    for (body, d) in w.bodies.kin.iter().enumerate() {
-        for (order, v) in d.iter().enumerate() {
+    for body in 0..w.bodies.len() {
+        for (order, v) in w.bodies.derivatives(body).iter().enumerate() {
             if let Some(x) = v.iter().find(|x| !x.is_finite()) {
                 return Some((StateItem::Body { body, order }, *x));
             }

@@ -42,8 +42,9 @@ impl Axis {
 
     #[inline]
     fn index(&self, x: Real) -> usize {
-        let k = ((x - self.origin) / self.size).floor();
-        (k.max(0.0) as usize).min(self.count - 1)
+        // Truncation is floor from 0 up, and below 0 both clamp to the first cell.
+        let k = ((x - self.origin) / self.size).max(0.0);
+        (k as usize).min(self.count - 1)
     }
 
     /// Neighbour cell `k + dk`, wrapped or `None` outside an open axis.

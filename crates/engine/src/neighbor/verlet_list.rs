@@ -92,21 +92,30 @@ impl NeighborList {
 
     /// Whether some particle moved more than skin/2 since the last build.
     pub fn needs_rebuild(&self, pos: &[Vec2]) -> bool {
+        self.moved_out(pos.iter().copied())
+    }
+
+    /// [`Self::needs_rebuild`] on positions read where they are kept, so that the steps without a
+    /// rebuild (most of them) copy nothing.
+    pub fn moved_out(&self, pos: impl ExactSizeIterator<Item = Vec2>) -> bool {
         if self.reference.len() != pos.len() {
             return true;
         }
         let lim = 0.25 * self.skin * self.skin;
-        pos.iter()
-            .zip(&self.reference)
+        pos.zip(&self.reference)
             .any(|(p, r)| (p - r).norm_squared() > lim)
     }
 
     /// Rebuild if needed. `radius` are halo radii; pairs with equal non-zero `group` (members of
     /// one rigid block) are skipped. Histories of pairs that stay in the list are kept.
     pub fn update(&mut self, pos: &[Vec2], radius: &[Real], group: &[u32], periodic: &Periodic) {
-        if !self.needs_rebuild(pos) {
-            return;
+        if self.needs_rebuild(pos) {
+            self.rebuild(pos, radius, group, periodic);
         }
+    }
+
+    /// Rebuild now, as [`Self::update`] does when some particle moved more than skin/2.
+    pub fn rebuild(&mut self, pos: &[Vec2], radius: &[Real], group: &[u32], periodic: &Periodic) {
         std::mem::swap(&mut self.pairs, &mut self.old);
         self.found.clear();
         let rmax = radius.iter().copied().fold(0.0, Real::max);

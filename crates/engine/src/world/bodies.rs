@@ -3,6 +3,7 @@
 
 use crate::geometry::contact_polygon_polygon::PolygonPose;
 use crate::integrate::Stepper;
+use crate::isa::InstructionSet;
 use crate::math::{Real, Vec2, Vec3};
 use crate::team::Team;
 use serde::{Deserialize, Serialize};
@@ -10,8 +11,13 @@ use serde::{Deserialize, Serialize};
 /// Bodies in structure-of-arrays layout.
 #[derive(Debug, Clone, Default, Serialize, Deserialize)]
 pub struct Bodies {
-    /// Integrator state per body: derivatives 0..5 of (x, y, θ); positions are never wrapped.
-    pub(crate) kin: Vec<[Vec3; 6]>,
+    /// Integrator state per body, derivatives 0..2 of (x, y, θ): position and angle, velocity,
+    /// acceleration. Positions are never wrapped. The contact stage reads the first two, so
+    /// they are kept apart from the higher derivatives.
+    pub(crate) kin: Vec<[Vec3; 3]>,
+    /// Derivatives 3..5 of (x, y, θ) per body for Gear's predictor–corrector (Sec. 2.3); empty
+    /// under Velocity Verlet, which does not carry them.
+    pub(crate) higher: Vec<[Vec3; 3]>,
     /// Mass m = ρ A t (kg).
     pub(crate) mass: Vec<Real>,
     /// Polar moment of inertia I (kg m²).
@@ -72,9 +78,22 @@ impl Bodies {
     }
 
     /// The integrator state of body k: derivatives 0..5 of (x, y, θ), unscaled (Sec. 2.3);
-    /// Velocity Verlet carries only the first three, the rest stay zero.
-    pub fn derivatives(&self, k: usize) -> &[Vec3; 6] {
-        &self.kin[k]
+    /// Velocity Verlet carries only the first three, the rest are zero.
+    pub fn derivatives(&self, k: usize) -> [Vec3; 6] {
+        let [q, v, a] = self.kin[k];
+        let [d3, d4, d5] = self.higher.get(k).copied().unwrap_or([Vec3::zeros(); 3]);
+        [q, v, a, d3, d4, d5]
+    }
+
+    /// Keep the higher derivatives that `integrator` carries: zeros for a Gear state that has
+    /// none, nothing for Velocity Verlet.
+    pub(crate) fn carry_higher(&mut self, integrator: crate::integrate::Integrator) {
+        match integrator {
+            crate::integrate::Integrator::Gear5 => {
+                self.higher.resize(self.kin.len(), [Vec3::zeros(); 3])
+            }
+            crate::integrate::Integrator::VelocityVerlet => self.higher = Vec::new(),
+        }
     }
 
     /// Mass m = ρ A t of body k (kg).
@@ -131,6 +150,7 @@ impl Bodies {
         &mut self,
         stepper: &Stepper,
         team: Option<&Team>,
+        isa: InstructionSet,
         vertices: Option<&mut Vec<Vec2>>,
         turn: Option<&mut Vec<(Real, Real)>>,
     ) {
@@ -153,40 +173,29 @@ impl Bodies {
             }
             None => (&mut no_turn, false),
         };
-        let (start, local, prev) = (
-            &self.vertex_start,
-            &self.body_vertices,
-            &self.prev_predicted,
-        );
-        let body = |d: &mut [Vec3; 6], k: usize, part: &mut [Vec2], turn: &mut [(Real, Real)]| {
-            stepper.predict(d);
-            if with_vertices {
-                let range = start[k] as usize..start[k + 1] as usize;
-                world_vertices(d[0], &local[range], part);
-            }
-            if let Some(t) = turn.first_mut() {
-                *t = Self::turn(d[0], prev[k]);
-            }
+        let ctx = PredictContext {
+            stepper,
+            start: &self.vertex_start,
+            local: &self.body_vertices,
+            prev: &self.prev_predicted,
+            with_vertices,
         };
+        let gear = !self.higher.is_empty();
         let Some((team, chunk)) = par_chunk(team, n) else {
-            for (k, d) in self.kin.iter_mut().enumerate() {
-                let part = if with_vertices {
-                    &mut out[start[k] as usize..start[k + 1] as usize]
-                } else {
-                    &mut []
-                };
-                let t = if with_turn {
-                    &mut turns[k..k + 1]
-                } else {
-                    &mut []
-                };
-                body(d, k, part, t);
-            }
-            return;
+            let run = BodyRun {
+                k0: 0,
+                kin: &mut self.kin,
+                higher: &mut self.higher,
+                vertices: out,
+                turn: turns,
+            };
+            return predict_run(isa, &ctx, run);
         };
         let mut items = Vec::with_capacity(n.div_ceil(chunk));
         let mut rest = out.as_mut_slice();
         let mut rest_turn = turns.as_mut_slice();
+        let mut rest_high = self.higher.as_mut_slice();
+        let start = &self.vertex_start;
         for (c, ds) in self.kin.chunks_mut(chunk).enumerate() {
             let (k0, k1) = (c * chunk, c * chunk + ds.len());
             let along = if with_vertices {
@@ -199,24 +208,18 @@ impl Bodies {
             let (t, tail) =
                 std::mem::take(&mut rest_turn).split_at_mut(if with_turn { ds.len() } else { 0 });
             rest_turn = tail;
-            items.push((k0, ds, part, t));
+            let (hs, tail) =
+                std::mem::take(&mut rest_high).split_at_mut(if gear { ds.len() } else { 0 });
+            rest_high = tail;
+            items.push(BodyRun {
+                k0,
+                kin: ds,
+                higher: hs,
+                vertices: part,
+                turn: t,
+            });
         }
-        team.for_each(
-            items,
-            || (),
-            |_, (k0, ds, part, t)| {
-                let base = if with_vertices { start[k0] as usize } else { 0 };
-                for (c, (d, k)) in ds.iter_mut().zip(k0..).enumerate() {
-                    let range = if with_vertices {
-                        start[k] as usize - base..start[k + 1] as usize - base
-                    } else {
-                        0..0
-                    };
-                    let turn = if with_turn { &mut t[c..c + 1] } else { &mut [] };
-                    body(d, k, &mut part[range], turn);
-                }
-            },
-        );
+        team.for_each(items, || (), |_, run| predict_run(isa, &ctx, run));
     }
 
     /// (cos, sin) of the turn from the previous step's prediction `prev` to the pose `pose`.
@@ -240,43 +243,164 @@ impl Bodies {
     }
 
     /// Corrector stage (Eqs. 2.11–2.12) for every body with the total force and torque `force`
-    /// evaluated at the prediction; first records the prediction as the next step's geometric
-    /// spring reference (Sec. 6.3). A body with translation or rotation disabled has 1/m or 1/I
-    /// zero, so its acceleration is 0 there. Body-wise on `team` like [`Self::predict`].
-    pub(crate) fn correct(&mut self, stepper: &Stepper, force: &[Vec3], team: Option<&Team>) {
+    /// evaluated at the prediction; with `record`, first records the prediction as the next
+    /// step's geometric spring reference (Sec. 6.3), which nothing else reads. A body with
+    /// translation or rotation disabled has 1/m or 1/I zero, so its acceleration is 0 there.
+    /// Body-wise on `team` like [`Self::predict`].
+    pub(crate) fn correct(
+        &mut self,
+        stepper: &Stepper,
+        force: &[Vec3],
+        team: Option<&Team>,
+        isa: InstructionSet,
+        record: bool,
+    ) {
         let n = self.len();
-        let body = |kin: &mut [Vec3; 6], prev: &mut Vec3, f: Vec3, im: Real, ii: Real| {
-            *prev = kin[0];
-            stepper.correct(kin, Vec3::new(f.x * im, f.y * im, f.z * ii));
+        let gear = !self.higher.is_empty();
+        let ctx = CorrectContext {
+            stepper,
+            force: &force[..n],
+            inv_mass: &self.inv_mass,
+            inv_inertia: &self.inv_inertia,
         };
-        match par_chunk(team, n) {
-            Some((team, chunk)) => team.for_each(
-                self.kin
-                    .chunks_mut(chunk)
-                    .zip(self.prev_predicted.chunks_mut(chunk))
-                    .zip(force[..n].chunks(chunk))
-                    .zip(self.inv_mass.chunks(chunk))
-                    .zip(self.inv_inertia.chunks(chunk))
-                    .collect(),
-                || (),
-                |_, ((((kin, prev), f), im), ii)| {
-                    for k in 0..kin.len() {
-                        body(&mut kin[k], &mut prev[k], f[k], im[k], ii[k]);
-                    }
-                },
-            ),
-            None => {
-                for (k, &f) in force.iter().enumerate().take(n) {
-                    body(
-                        &mut self.kin[k],
-                        &mut self.prev_predicted[k],
-                        f,
-                        self.inv_mass[k],
-                        self.inv_inertia[k],
-                    );
-                }
-            }
+        let Some((team, chunk)) = par_chunk(team, n) else {
+            let prev: &mut [Vec3] = if record {
+                &mut self.prev_predicted
+            } else {
+                &mut []
+            };
+            let run = (0, &mut self.kin[..], &mut self.higher[..], prev);
+            return correct_run(isa, &ctx, run);
+        };
+        let mut items = Vec::with_capacity(n.div_ceil(chunk));
+        let (mut rest_high, mut rest_prev) = (
+            self.higher.as_mut_slice(),
+            self.prev_predicted.as_mut_slice(),
+        );
+        for (c, ds) in self.kin.chunks_mut(chunk).enumerate() {
+            let (hs, tail) =
+                std::mem::take(&mut rest_high).split_at_mut(if gear { ds.len() } else { 0 });
+            rest_high = tail;
+            let (ps, tail) =
+                std::mem::take(&mut rest_prev).split_at_mut(if record { ds.len() } else { 0 });
+            rest_prev = tail;
+            items.push((c * chunk, ds, hs, ps));
         }
+        team.for_each(items, || (), |_, run| correct_run(isa, &ctx, run));
+    }
+}
+
+/// A run of consecutive bodies from `k0` for the predictor: their states, their higher
+/// derivatives (empty under Velocity Verlet), their world-frame vertices (empty unless they
+/// are wanted) and their turns (empty unless wanted).
+struct BodyRun<'a> {
+    k0: usize,
+    kin: &'a mut [[Vec3; 3]],
+    higher: &'a mut [[Vec3; 3]],
+    vertices: &'a mut [Vec2],
+    turn: &'a mut [(Real, Real)],
+}
+
+/// What the predictor reads besides a run's own slices.
+struct PredictContext<'a> {
+    stepper: &'a Stepper,
+    start: &'a [u32],
+    local: &'a [Vec2],
+    prev: &'a [Vec3],
+    with_vertices: bool,
+}
+
+/// The predictor over one run of bodies, in the instruction set `isa`.
+fn predict_run(isa: InstructionSet, ctx: &PredictContext, run: BodyRun<'_>) {
+    #[cfg(target_arch = "x86_64")]
+    if isa == InstructionSet::Avx2 {
+        // SAFETY: a world selects Avx2 only where `InstructionSet::is_available` found it.
+        return unsafe { predict_run_avx2(ctx, run) };
+    }
+    let _ = isa;
+    predict_run_body(ctx, run);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn predict_run_avx2(ctx: &PredictContext, run: BodyRun<'_>) {
+    predict_run_body(ctx, run);
+}
+
+#[inline(always)]
+fn predict_run_body(ctx: &PredictContext, run: BodyRun<'_>) {
+    let (start, local) = (ctx.start, ctx.local);
+    let base = if ctx.with_vertices {
+        start[run.k0] as usize
+    } else {
+        0
+    };
+    for (c, d) in run.kin.iter_mut().enumerate() {
+        let k = run.k0 + c;
+        let h = run.higher.get_mut(c).map_or(&mut [][..], |h| &mut h[..]);
+        ctx.stepper.predict_parts(d, h);
+        if ctx.with_vertices {
+            let range = start[k] as usize..start[k + 1] as usize;
+            let part = &mut run.vertices[range.start - base..range.end - base];
+            world_vertices(d[0], &local[range], part);
+        }
+        if let Some(t) = run.turn.get_mut(c) {
+            *t = Bodies::turn(d[0], ctx.prev[k]);
+        }
+    }
+}
+
+/// What the corrector reads besides a run's own slices.
+struct CorrectContext<'a> {
+    stepper: &'a Stepper,
+    force: &'a [Vec3],
+    inv_mass: &'a [Real],
+    inv_inertia: &'a [Real],
+}
+
+/// A run of consecutive bodies from its first index for the corrector: states, higher
+/// derivatives (empty under Velocity Verlet), and the geometric spring's references (empty
+/// unless recorded).
+type CorrectRun<'a> = (
+    usize,
+    &'a mut [[Vec3; 3]],
+    &'a mut [[Vec3; 3]],
+    &'a mut [Vec3],
+);
+
+/// The corrector over one run of bodies, in the instruction set `isa`.
+fn correct_run(isa: InstructionSet, ctx: &CorrectContext, run: CorrectRun<'_>) {
+    #[cfg(target_arch = "x86_64")]
+    if isa == InstructionSet::Avx2 {
+        // SAFETY: a world selects Avx2 only where `InstructionSet::is_available` found it.
+        return unsafe { correct_run_avx2(ctx, run) };
+    }
+    let _ = isa;
+    correct_run_body(ctx, run);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn correct_run_avx2(ctx: &CorrectContext, run: CorrectRun<'_>) {
+    correct_run_body(ctx, run);
+}
+
+#[inline(always)]
+fn correct_run_body(ctx: &CorrectContext, (k0, kin, higher, prev): CorrectRun<'_>) {
+    let n = kin.len();
+    let (force, im, ii) = (
+        &ctx.force[k0..k0 + n],
+        &ctx.inv_mass[k0..k0 + n],
+        &ctx.inv_inertia[k0..k0 + n],
+    );
+    for (c, d) in kin.iter_mut().enumerate() {
+        if let Some(p) = prev.get_mut(c) {
+            *p = d[0];
+        }
+        let h = higher.get_mut(c).map_or(&mut [][..], |h| &mut h[..]);
+        let f = force[c];
+        let a = Vec3::new(f.x * im[c], f.y * im[c], f.z * ii[c]);
+        ctx.stepper.correct_parts(d, h, a);
     }
 }
 

@@ -10,6 +10,7 @@ use crate::geometry::clip::ClipBuffer;
 use crate::geometry::contact_disc_disc::disc_disc;
 use crate::geometry::contact_polygon_polygon::polygon_polygon_hinted;
 use crate::geometry::ContactGeometry;
+use crate::isa::InstructionSet;
 use crate::math::{cross, cross_scalar, Real, Vec2, Vec3};
 use crate::neighbor::Pair;
 use crate::shape::ShapeFamily;
@@ -161,88 +162,31 @@ impl World {
         &mut self,
     ) {
         let b = &self.bodies;
-        let wv = &self.scratch.world_vertices;
         let ctx = PairContext {
-            bodies: b,
+            all: b,
+            bodies: BodyView::new(b),
+            world_vertices: &self.scratch.world_vertices,
             material: self.material,
             dt: self.dt,
             turn: &self.scratch.turn,
         };
-        let kn = self.material.kn;
-        // The contributions (on i, and subtracted from j) of one listed pair; a pair that does
-        // not touch loses its history.
-        let pair = |p: &mut Pair, clip: &mut ClipBuffer| -> Option<(Vec3, Vec3)> {
-            let (i, j) = (p.i as usize, p.j as usize);
-            let shift = if PERIODIC { p.shift } else { Vec2::zeros() };
-            let ri = b.position(i);
-            let rj = b.position(j) + shift;
-            let contact = if POLY {
-                let rsum = b.radius[i] + b.radius[j];
-                if (rj - ri).norm_squared() < rsum * rsum {
-                    let reference = if p.hist.touching {
-                        p.hist.normal
-                    } else {
-                        Vec2::zeros()
-                    };
-                    polygon_polygon_hinted(
-                        b.pose(i, wv),
-                        b.pose(j, wv),
-                        shift,
-                        reference,
-                        &mut p.hist.separating,
-                        &mut p.hist.crossings,
-                        clip,
-                    )
-                    .map(|g| (g, kn * g.overlap / (b.char_radius[i] + b.char_radius[j])))
-                } else {
-                    None
-                }
-            } else {
-                disc_disc(ri, b.radius[i], rj, b.radius[j]).map(|g| (g, kn * g.overlap))
-            };
-            let Some((g, f_el)) = contact else {
-                p.hist = p.hist.apart();
-                return None;
-            };
-            Some(pair_contribution::<ROT, FRICTION, GEOM>(
-                &ctx,
-                i,
-                j,
-                ri,
-                rj,
-                &g,
-                f_el,
-                &mut p.hist,
-            ))
-        };
+        let kernel = Kernel::<PERIODIC, ROT, FRICTION, GEOM, POLY>(ctx);
         let force = &mut self.scratch.force;
         let pairs = &mut self.neighbors.pairs;
         let sums = &mut self.scratch.block_sums;
         let team = self.scratch.team.as_deref();
         sums.refresh(pairs, force.len(), self.neighbors.builds, team.is_some());
-        let len = sums.len;
+        let isa = self.scratch.isa;
         match team {
             None => {
                 let (acc, clip) = (&mut self.scratch.block_acc, &mut self.scratch.clip);
-                serial_blocks(pairs, &sums.pair_start, len, force, acc, |p| pair(p, clip));
+                serial_blocks(isa, pairs, sums, force, acc, &kernel, clip);
             }
             Some(team) => {
                 // Each block owns its pairs, its bodies' force slots and its cross terms, so
                 // the blocks run in any order on any thread.
-                let block = |clip: &mut ClipBuffer, (k0, ps, fs, xs): BlockItem<'_>| {
-                    fs.fill(Vec3::zeros());
-                    let end = k0 + fs.len();
-                    let mut x = xs.iter_mut();
-                    for p in ps.iter_mut() {
-                        let (i, j) = (p.i as usize, p.j as usize);
-                        let (on_i, on_j) = pair(p, clip).unwrap_or_default();
-                        fs[i - k0] += on_i;
-                        if j < end {
-                            fs[j - k0] -= on_j;
-                        } else if let Some(t) = x.next() {
-                            *t = -on_j;
-                        }
-                    }
+                let block = |clip: &mut ClipBuffer, item: BlockItem<'_>| {
+                    team_block(isa, item, &kernel, clip);
                 };
                 team.for_each(sums.items(pairs, force), ClipBuffer::default, block);
                 sums.add_cross(force, team);
@@ -251,19 +195,94 @@ impl World {
     }
 }
 
-/// The blocks in order on the calling thread: when block b starts, the earlier blocks have
-/// added all of its bodies' cross terms, in list order, into their zeroed slots of `force`;
-/// its own sums go to `acc`, then onto them. `pair` gives a listed pair's contributions.
-fn serial_blocks(
+/// One block on a team thread, in the instruction set `isa`: its own sums L into its bodies'
+/// slots, its cross terms in list order into its share of the cross buffer, zeros included
+/// ([`BlockSums`]), with `kernel` giving each listed pair's contributions.
+fn team_block<K: PairLaw>(
+    isa: InstructionSet,
+    item: BlockItem<'_>,
+    kernel: &K,
+    clip: &mut ClipBuffer,
+) {
+    #[cfg(target_arch = "x86_64")]
+    if isa == InstructionSet::Avx2 {
+        // SAFETY: a world selects Avx2 only where `InstructionSet::is_available` found it.
+        return unsafe { team_block_avx2(item, kernel, clip) };
+    }
+    let _ = isa;
+    team_block_body(item, kernel, clip);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn team_block_avx2<K: PairLaw>(item: BlockItem<'_>, kernel: &K, clip: &mut ClipBuffer) {
+    team_block_body(item, kernel, clip);
+}
+
+#[inline(always)]
+fn team_block_body<K: PairLaw>((k0, ps, fs, xs): BlockItem<'_>, kernel: &K, clip: &mut ClipBuffer) {
+    fs.fill(Vec3::zeros());
+    let end = k0 + fs.len();
+    let mut x = xs.iter_mut();
+    for p in ps.iter_mut() {
+        let (i, j) = (p.i as usize, p.j as usize);
+        let (on_i, on_j) = kernel.pair(p, clip).unwrap_or_default();
+        fs[i - k0] += on_i;
+        if j < end {
+            fs[j - k0] -= on_j;
+        } else if let Some(t) = x.next() {
+            *t = -on_j;
+        }
+    }
+}
+
+/// The blocks in order on the calling thread, in the instruction set `isa`: when block b
+/// starts, the earlier blocks have added all of its bodies' cross terms, in list order, into
+/// their zeroed slots of `force`; its own sums go to `acc`, then onto them. `kernel` gives
+/// each listed pair's contributions.
+fn serial_blocks<K: PairLaw>(
+    isa: InstructionSet,
     pairs: &mut [Pair],
-    pair_start: &[usize],
-    len: usize,
+    blocks: &BlockSums,
     force: &mut [Vec3],
     acc: &mut Vec<Vec3>,
-    mut pair: impl FnMut(&mut Pair) -> Option<(Vec3, Vec3)>,
+    kernel: &K,
+    clip: &mut ClipBuffer,
+) {
+    #[cfg(target_arch = "x86_64")]
+    if isa == InstructionSet::Avx2 {
+        // SAFETY: a world selects Avx2 only where `InstructionSet::is_available` found it.
+        return unsafe { serial_blocks_avx2(pairs, blocks, force, acc, kernel, clip) };
+    }
+    let _ = isa;
+    serial_blocks_body(pairs, blocks, force, acc, kernel, clip);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn serial_blocks_avx2<K: PairLaw>(
+    pairs: &mut [Pair],
+    blocks: &BlockSums,
+    force: &mut [Vec3],
+    acc: &mut Vec<Vec3>,
+    kernel: &K,
+    clip: &mut ClipBuffer,
+) {
+    serial_blocks_body(pairs, blocks, force, acc, kernel, clip);
+}
+
+#[inline(always)]
+fn serial_blocks_body<K: PairLaw>(
+    pairs: &mut [Pair],
+    blocks: &BlockSums,
+    force: &mut [Vec3],
+    acc: &mut Vec<Vec3>,
+    kernel: &K,
+    clip: &mut ClipBuffer,
 ) {
     force.fill(Vec3::zeros());
-    for (b, w) in pair_start.windows(2).enumerate() {
+    let len = blocks.len;
+    for (b, w) in blocks.pair_start.windows(2).enumerate() {
         let k0 = b * len;
         let end = (k0 + len).min(force.len());
         acc.clear();
@@ -271,7 +290,7 @@ fn serial_blocks(
         let a = acc.as_mut_slice();
         for p in &mut pairs[w[0]..w[1]] {
             let (i, j) = (p.i as usize, p.j as usize);
-            if let Some((on_i, on_j)) = pair(p) {
+            if let Some((on_i, on_j)) = kernel.pair(p, clip) {
                 a[i - k0] += on_i;
                 if j < end {
                     a[j - k0] -= on_j;
@@ -468,9 +487,122 @@ fn pair_chunk(pairs: usize, team: &Team) -> usize {
     (pairs / (8 * team.threads())).clamp(16, 1024)
 }
 
+/// The contact of one listed pair at the current positions.
+trait PairLaw: Sync {
+    /// Geometry, then the law: (force and torque on i, those to subtract from j), or `None`,
+    /// with the history reset, when the pair does not touch. Always inlined, so that every
+    /// compiled copy of the loops ([`InstructionSet`]) has it in its own instruction set.
+    fn pair(&self, p: &mut Pair, clip: &mut ClipBuffer) -> Option<(Vec3, Vec3)>;
+}
+
+/// The pair kernel monomorphised over the scene's features and shape family (`POLY`).
+struct Kernel<
+    'a,
+    const PERIODIC: bool,
+    const ROT: bool,
+    const FRICTION: bool,
+    const GEOM: bool,
+    const POLY: bool,
+>(PairContext<'a>);
+
+impl<
+        const PERIODIC: bool,
+        const ROT: bool,
+        const FRICTION: bool,
+        const GEOM: bool,
+        const POLY: bool,
+    > PairLaw for Kernel<'_, PERIODIC, ROT, FRICTION, GEOM, POLY>
+{
+    #[inline(always)]
+    fn pair(&self, p: &mut Pair, clip: &mut ClipBuffer) -> Option<(Vec3, Vec3)> {
+        let ctx = &self.0;
+        let (i, j) = (p.i as usize, p.j as usize);
+        let shift = if PERIODIC { p.shift } else { Vec2::zeros() };
+        let v = &ctx.bodies;
+        let ri = v.position(i);
+        let rj = v.position(j) + shift;
+        let contact = if POLY {
+            let rsum = v.radius[i] + v.radius[j];
+            if (rj - ri).norm_squared() < rsum * rsum {
+                let reference = if p.hist.touching {
+                    p.hist.normal
+                } else {
+                    Vec2::zeros()
+                };
+                polygon_polygon_hinted(
+                    ctx.all.pose(i, ctx.world_vertices),
+                    ctx.all.pose(j, ctx.world_vertices),
+                    shift,
+                    reference,
+                    &mut p.hist.separating,
+                    &mut p.hist.crossings,
+                    clip,
+                )
+                .map(|g| {
+                    (
+                        g,
+                        ctx.material.kn * g.overlap / (v.char_radius[i] + v.char_radius[j]),
+                    )
+                })
+            } else {
+                None
+            }
+        } else {
+            disc_disc(ri, v.radius[i], rj, v.radius[j]).map(|g| (g, ctx.material.kn * g.overlap))
+        };
+        let Some((g, f_el)) = contact else {
+            p.hist = p.hist.apart();
+            return None;
+        };
+        Some(pair_contribution::<ROT, FRICTION, GEOM>(
+            ctx,
+            i,
+            j,
+            ri,
+            rj,
+            &g,
+            f_el,
+            &mut p.hist,
+        ))
+    }
+}
+
+/// The per-body arrays the pair kernel reads, each cut to the body count, so that one bounds
+/// check of an index serves them all.
+struct BodyView<'a> {
+    kin: &'a [[Vec3; 3]],
+    radius: &'a [Real],
+    char_radius: &'a [Real],
+    inv_mass: &'a [Real],
+    mass: &'a [Real],
+    prev_predicted: &'a [Vec3],
+}
+
+impl<'a> BodyView<'a> {
+    fn new(b: &'a Bodies) -> Self {
+        let n = b.len();
+        Self {
+            kin: &b.kin[..n],
+            radius: &b.radius[..n],
+            char_radius: &b.char_radius[..n],
+            inv_mass: &b.inv_mass[..n],
+            mass: &b.mass[..n],
+            prev_predicted: &b.prev_predicted[..n],
+        }
+    }
+
+    #[inline(always)]
+    fn position(&self, k: usize) -> Vec2 {
+        Vec2::new(self.kin[k][0].x, self.kin[k][0].y)
+    }
+}
+
 /// What the pair kernels read besides the pair itself.
 struct PairContext<'a> {
-    bodies: &'a Bodies,
+    all: &'a Bodies,
+    bodies: BodyView<'a>,
+    /// World-frame vertices of all polygons (empty for discs).
+    world_vertices: &'a [Vec2],
     material: Material,
     dt: Real,
     /// (cos, sin) of each body's predicted turn since the previous step (geometric spring only).
@@ -491,7 +623,7 @@ fn pair_contribution<const ROT: bool, const FRICTION: bool, const GEOM: bool>(
     f_el: Real,
     hist: &mut ContactHistory,
 ) -> (Vec3, Vec3) {
-    let (b, mat) = (ctx.bodies, &ctx.material);
+    let (b, mat) = (&ctx.bodies, &ctx.material);
     let li = g.branch_i;
     let lj = li + ri - rj;
     let (di, dj) = (b.kin[i][1], b.kin[j][1]);

@@ -23,6 +23,7 @@ use crate::boundary::{driven, loads, wall, DrivenBlock, Periodic, Wall, WallCont
 use crate::contact::{Material, TangentialModel};
 use crate::geometry::clip::ClipBuffer;
 use crate::integrate::{Integrator, Stepper};
+use crate::isa::InstructionSet;
 use crate::math::{Real, Vec2};
 use crate::neighbor::NeighborList;
 use crate::shape::ShapeFamily;
@@ -56,6 +57,8 @@ struct Scratch {
     block_sums: contacts::BlockSums,
     /// One block's own sums L, on the calling thread alone.
     block_acc: Vec<Vec3>,
+    /// The compiled copy of the hot loops that the step runs.
+    isa: InstructionSet,
 }
 
 /// The threads of the step could not be started.
@@ -67,6 +70,11 @@ pub struct ThreadsError {
     /// The operating system's reason.
     pub reason: String,
 }
+
+/// This CPU does not run the instruction set asked for.
+#[derive(Debug, thiserror::Error)]
+#[error("this CPU does not run {}: use {} (or leave the choice to the engine)", .0.name(), InstructionSet::best().name())]
+pub struct IsaError(pub InstructionSet);
 
 /// The complete simulation state.
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -146,6 +154,7 @@ impl World {
             scratch: Scratch::default(),
         };
         w.bodies.prev_predicted = w.bodies.kin.iter().map(|d| d[0]).collect();
+        w.bodies.carry_higher(integrator);
         driven::apply_block_kinematics(&w.blocks, &mut w.bodies, 0.0);
         w
     }
@@ -254,6 +263,23 @@ impl World {
         self.scratch.team.as_ref().map_or(1, |t| t.threads())
     }
 
+    /// Run the step's hot loops in the copy compiled for `isa` (by default the best this CPU
+    /// runs, [`InstructionSet::best`]). Every copy gives bitwise the same trajectory, so this
+    /// is for measuring what a copy buys and for testing that claim; like the thread count it
+    /// is not part of the state.
+    pub fn set_instruction_set(&mut self, isa: InstructionSet) -> Result<(), IsaError> {
+        if !isa.is_available() {
+            return Err(IsaError(isa));
+        }
+        self.scratch.isa = isa;
+        Ok(())
+    }
+
+    /// The instruction set the step's hot loops run in.
+    pub fn instruction_set(&self) -> InstructionSet {
+        self.scratch.isa
+    }
+
     /// The contact material, for changes between steps: e.g. switching background damping off
     /// after a damped relaxation (the forces of the next step use the new values).
     pub fn material_mut(&mut self) -> &mut Material {
@@ -268,10 +294,17 @@ impl World {
 
     /// Set derivative `order` (0 position and angle, 1 velocity, 2 acceleration, … up to 5) of
     /// body k's integrator state, for set-up between steps: e.g. starting Gear's predictor from
-    /// derivatives consistent with a known force law. Only the first three are used by Velocity
-    /// Verlet.
+    /// derivatives consistent with a known force law. Velocity Verlet carries only the first
+    /// three and leaves the higher ones at zero.
     pub fn set_derivative(&mut self, k: usize, order: usize, value: Vec3) {
-        self.bodies.kin[k][order] = value;
+        match order {
+            0..=2 => self.bodies.kin[k][order] = value,
+            _ => {
+                if let Some(h) = self.bodies.higher.get_mut(k) {
+                    h[order - 3] = value;
+                }
+            }
+        }
     }
 
     /// Replace the external loads (e.g. switch the centripetal gravity of a sample preparation
@@ -427,8 +460,8 @@ impl World {
         let geometric_turn = f.geometric && f.rotation;
         let vertices = polygons.then_some(&mut self.scratch.world_vertices);
         let turn = geometric_turn.then_some(&mut self.scratch.turn);
-        self.bodies
-            .predict(stepper, self.scratch.team.as_deref(), vertices, turn);
+        let (team, isa) = (self.scratch.team.as_deref(), self.scratch.isa);
+        self.bodies.predict(stepper, team, isa, vertices, turn);
         for w in self.walls.iter_mut() {
             w.predict(stepper, t_next);
         }
@@ -454,11 +487,18 @@ impl World {
 
     /// Stage 2: rebuild the Verlet list if some body moved more than half the skin.
     fn update_neighbors(&mut self) {
+        let kin = &self.bodies.kin;
+        if !self
+            .neighbors
+            .moved_out(kin.iter().map(|d| Vec2::new(d[0].x, d[0].y)))
+        {
+            return;
+        }
         self.scratch.positions.clear();
         self.scratch
             .positions
             .extend(self.bodies.kin.iter().map(|d| Vec2::new(d[0].x, d[0].y)));
-        self.neighbors.update(
+        self.neighbors.rebuild(
             &self.scratch.positions,
             &self.bodies.radius,
             &self.bodies.group,
@@ -485,8 +525,11 @@ impl World {
     /// Stage 6: correct bodies, walls and blocks with the forces at the prediction, re-impose
     /// the block kinematics at `t_next` and count the step.
     fn correct(&mut self, stepper: &Stepper, t_next: Real) {
+        let geometric = self.tangential == TangentialModel::Geometric;
+        let team = self.scratch.team.as_deref();
+        let isa = self.scratch.isa;
         self.bodies
-            .correct(stepper, &self.scratch.force, self.scratch.team.as_deref());
+            .correct(stepper, &self.scratch.force, team, isa, geometric);
         wall::correct_walls(&mut self.walls, stepper, t_next);
         driven::correct_blocks(&mut self.blocks, &self.scratch.force, stepper);
         driven::apply_block_kinematics(&self.blocks, &mut self.bodies, t_next);
