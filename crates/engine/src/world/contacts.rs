@@ -224,16 +224,15 @@ fn team_block_body<K: PairLaw>((k0, ps, fs, xs): BlockItem<'_>, kernel: &K, clip
     fs.fill(Vec3::zeros());
     let end = k0 + fs.len();
     let mut x = xs.iter_mut();
-    for p in ps.iter_mut() {
-        let (i, j) = (p.i as usize, p.j as usize);
-        let (on_i, on_j) = kernel.pair(p, clip).unwrap_or_default();
+    each_pair(kernel, ps, clip, |i, j, c| {
+        let (on_i, on_j) = c.unwrap_or_default();
         fs[i - k0] += on_i;
         if j < end {
             fs[j - k0] -= on_j;
         } else if let Some(t) = x.next() {
             *t = -on_j;
         }
-    }
+    });
 }
 
 /// The blocks in order on the calling thread, in the instruction set `isa`: when block b
@@ -288,9 +287,8 @@ fn serial_blocks_body<K: PairLaw>(
         acc.clear();
         acc.resize(end - k0, Vec3::zeros());
         let a = acc.as_mut_slice();
-        for p in &mut pairs[w[0]..w[1]] {
-            let (i, j) = (p.i as usize, p.j as usize);
-            if let Some((on_i, on_j)) = kernel.pair(p, clip) {
+        each_pair(kernel, &mut pairs[w[0]..w[1]], clip, |i, j, c| {
+            if let Some((on_i, on_j)) = c {
                 a[i - k0] += on_i;
                 if j < end {
                     a[j - k0] -= on_j;
@@ -298,7 +296,7 @@ fn serial_blocks_body<K: PairLaw>(
                     force[j] -= on_j;
                 }
             }
-        }
+        });
         for (f, x) in force[k0..end].iter_mut().zip(a.iter()) {
             *f += *x;
         }
@@ -487,12 +485,64 @@ fn pair_chunk(pairs: usize, team: &Team) -> usize {
     (pairs / (8 * team.threads())).clamp(16, 1024)
 }
 
-/// The contact of one listed pair at the current positions.
+/// The contact of one listed pair at the current positions, in two parts: its geometry, then
+/// its law. Both are always inlined, so that every compiled copy of the loops
+/// ([`InstructionSet`]) has them in its own instruction set.
 trait PairLaw: Sync {
-    /// Geometry, then the law: (force and torque on i, those to subtract from j), or `None`,
-    /// with the history reset, when the pair does not touch. Always inlined, so that every
-    /// compiled copy of the loops ([`InstructionSet`]) has it in its own instruction set.
-    fn pair(&self, p: &mut Pair, clip: &mut ClipBuffer) -> Option<(Vec3, Vec3)>;
+    /// Whether the loops run the geometries of a short run of pairs ([`STAGE`]) before their
+    /// laws, instead of each pair's law right after its geometry. Each pair's arithmetic is the
+    /// same either way; staged, the square root and division of one pair's geometry no longer
+    /// stand in line before its law, and consecutive pairs overlap in the CPU.
+    const STAGED: bool;
+
+    /// Whether the pair touches, and how.
+    fn geometry(&self, p: &mut Pair, clip: &mut ClipBuffer) -> Option<Touch>;
+
+    /// The law for the pair's geometry `touch`: (force and torque on i, those to subtract
+    /// from j), or `None`, with the history reset, when the pair does not touch.
+    fn law(&self, p: &mut Pair, touch: Option<Touch>) -> Option<(Vec3, Vec3)>;
+}
+
+/// Pairs per run of a staged kernel ([`PairLaw::STAGED`]): their geometries (some 3 kB) stay in
+/// the first-level cache until their laws read them.
+const STAGE: usize = 32;
+
+/// A touching pair's geometry as the law reads it: the contact, the elastic normal force and
+/// the branch vector from j's centre to the contact point.
+#[derive(Debug, Clone, Copy)]
+struct Touch {
+    g: ContactGeometry,
+    f_el: Real,
+    lj: Vec2,
+}
+
+/// Each listed pair of `pairs` in list order: `emit(i, j, contributions)` (`None` for a pair
+/// that does not touch), staged or not as the kernel says.
+#[inline(always)]
+fn each_pair<K: PairLaw>(
+    kernel: &K,
+    pairs: &mut [Pair],
+    clip: &mut ClipBuffer,
+    mut emit: impl FnMut(usize, usize, Option<(Vec3, Vec3)>),
+) {
+    if K::STAGED {
+        let mut touch = [None; STAGE];
+        for run in pairs.chunks_mut(STAGE) {
+            for (p, t) in run.iter_mut().zip(touch.iter_mut()) {
+                *t = kernel.geometry(p, clip);
+            }
+            for (p, t) in run.iter_mut().zip(touch.iter()) {
+                let (i, j) = (p.i as usize, p.j as usize);
+                emit(i, j, kernel.law(p, *t));
+            }
+        }
+    } else {
+        for p in pairs.iter_mut() {
+            let (i, j) = (p.i as usize, p.j as usize);
+            let touch = kernel.geometry(p, clip);
+            emit(i, j, kernel.law(p, touch));
+        }
+    }
 }
 
 /// The pair kernel monomorphised over the scene's features and shape family (`POLY`).
@@ -513,8 +563,11 @@ impl<
         const POLY: bool,
     > PairLaw for Kernel<'_, PERIODIC, ROT, FRICTION, GEOM, POLY>
 {
+    // A polygon's clip is long and branchy enough that staging gains nothing for it.
+    const STAGED: bool = !POLY;
+
     #[inline(always)]
-    fn pair(&self, p: &mut Pair, clip: &mut ClipBuffer) -> Option<(Vec3, Vec3)> {
+    fn geometry(&self, p: &mut Pair, clip: &mut ClipBuffer) -> Option<Touch> {
         let ctx = &self.0;
         let (i, j) = (p.i as usize, p.j as usize);
         let shift = if PERIODIC { p.shift } else { Vec2::zeros() };
@@ -550,18 +603,25 @@ impl<
         } else {
             disc_disc(ri, v.radius[i], rj, v.radius[j]).map(|g| (g, ctx.material.kn * g.overlap))
         };
-        let Some((g, f_el)) = contact else {
+        contact.map(|(g, f_el)| Touch {
+            g,
+            f_el,
+            lj: g.branch_i + ri - rj,
+        })
+    }
+
+    #[inline(always)]
+    fn law(&self, p: &mut Pair, touch: Option<Touch>) -> Option<(Vec3, Vec3)> {
+        let Some(t) = touch else {
             p.hist = p.hist.apart();
             return None;
         };
+        let (i, j) = (p.i as usize, p.j as usize);
         Some(pair_contribution::<ROT, FRICTION, GEOM>(
-            ctx,
+            &self.0,
             i,
             j,
-            ri,
-            rj,
-            &g,
-            f_el,
+            &t,
             &mut p.hist,
         ))
     }
@@ -609,23 +669,19 @@ struct PairContext<'a> {
     turn: &'a [(Real, Real)],
 }
 
-/// Relative velocity, spring increment and law for one touching pair: the force and torque on
-/// i, and those to subtract from j; `rj` includes the periodic image shift.
-#[allow(clippy::too_many_arguments)]
+/// Relative velocity, spring increment and law for one touching pair of geometry `touch`: the
+/// force and torque on i, and those to subtract from j.
 #[inline(always)]
 fn pair_contribution<const ROT: bool, const FRICTION: bool, const GEOM: bool>(
     ctx: &PairContext,
     i: usize,
     j: usize,
-    ri: Vec2,
-    rj: Vec2,
-    g: &ContactGeometry,
-    f_el: Real,
+    touch: &Touch,
     hist: &mut ContactHistory,
 ) -> (Vec3, Vec3) {
     let (b, mat) = (&ctx.bodies, &ctx.material);
-    let li = g.branch_i;
-    let lj = li + ri - rj;
+    let (g, f_el) = (&touch.g, touch.f_el);
+    let (li, lj) = (g.branch_i, touch.lj);
     let (di, dj) = (b.kin[i][1], b.kin[j][1]);
     let mut vc = Vec2::new(di.x - dj.x, di.y - dj.y);
     if ROT {
