@@ -68,3 +68,35 @@ impl std::str::FromStr for InstructionSet {
         }
     }
 }
+
+/// Define `fn $name(isa, args…)`, which runs the function body given in the copy compiled for
+/// `isa`: the body as the crate is compiled, or inlined into a function compiled with AVX2
+/// enabled. One generic parameter with one trait bound may be given.
+macro_rules! multiversion {
+    (
+        $(#[$meta:meta])*
+        fn $name:ident $(<$g:ident: $bound:ident>)? ($($arg:ident: $ty:ty),* $(,)?) $body:block
+    ) => {
+        $(#[$meta])*
+        fn $name $(<$g: $bound>)? (isa: $crate::isa::InstructionSet, $($arg: $ty),*) {
+            #[inline(always)]
+            fn body $(<$g: $bound>)? ($($arg: $ty),*) $body
+
+            #[cfg(target_arch = "x86_64")]
+            #[target_feature(enable = "avx2")]
+            fn avx2 $(<$g: $bound>)? ($($arg: $ty),*) {
+                body($($arg),*)
+            }
+
+            #[cfg(target_arch = "x86_64")]
+            if isa == $crate::isa::InstructionSet::Avx2 {
+                // SAFETY: a world selects Avx2 only where `InstructionSet::is_available` found
+                // it on this CPU.
+                return unsafe { avx2($($arg),*) };
+            }
+            let _ = isa;
+            body($($arg),*)
+        }
+    };
+}
+pub(crate) use multiversion;

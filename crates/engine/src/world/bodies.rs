@@ -3,7 +3,7 @@
 
 use crate::geometry::contact_polygon_polygon::PolygonPose;
 use crate::integrate::Stepper;
-use crate::isa::InstructionSet;
+use crate::isa::{multiversion, InstructionSet};
 use crate::math::{Real, Vec2, Vec3};
 use crate::team::Team;
 use serde::{Deserialize, Serialize};
@@ -310,42 +310,27 @@ struct PredictContext<'a> {
     with_vertices: bool,
 }
 
-/// The predictor over one run of bodies, in the instruction set `isa`.
-fn predict_run(isa: InstructionSet, ctx: &PredictContext, run: BodyRun<'_>) {
-    #[cfg(target_arch = "x86_64")]
-    if isa == InstructionSet::Avx2 {
-        // SAFETY: a world selects Avx2 only where `InstructionSet::is_available` found it.
-        return unsafe { predict_run_avx2(ctx, run) };
-    }
-    let _ = isa;
-    predict_run_body(ctx, run);
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn predict_run_avx2(ctx: &PredictContext, run: BodyRun<'_>) {
-    predict_run_body(ctx, run);
-}
-
-#[inline(always)]
-fn predict_run_body(ctx: &PredictContext, run: BodyRun<'_>) {
-    let (start, local) = (ctx.start, ctx.local);
-    let base = if ctx.with_vertices {
-        start[run.k0] as usize
-    } else {
-        0
-    };
-    for (c, d) in run.kin.iter_mut().enumerate() {
-        let k = run.k0 + c;
-        let h = run.higher.get_mut(c).map_or(&mut [][..], |h| &mut h[..]);
-        ctx.stepper.predict_parts(d, h);
-        if ctx.with_vertices {
-            let range = start[k] as usize..start[k + 1] as usize;
-            let part = &mut run.vertices[range.start - base..range.end - base];
-            world_vertices(d[0], &local[range], part);
-        }
-        if let Some(t) = run.turn.get_mut(c) {
-            *t = Bodies::turn(d[0], ctx.prev[k]);
+multiversion! {
+    /// The predictor over one run of bodies, in the instruction set `isa`.
+    fn predict_run(ctx: &PredictContext, run: BodyRun<'_>) {
+        let (start, local) = (ctx.start, ctx.local);
+        let base = if ctx.with_vertices {
+            start[run.k0] as usize
+        } else {
+            0
+        };
+        for (c, d) in run.kin.iter_mut().enumerate() {
+            let k = run.k0 + c;
+            let h = run.higher.get_mut(c).map_or(&mut [][..], |h| &mut h[..]);
+            ctx.stepper.predict_parts(d, h);
+            if ctx.with_vertices {
+                let range = start[k] as usize..start[k + 1] as usize;
+                let part = &mut run.vertices[range.start - base..range.end - base];
+                world_vertices(d[0], &local[range], part);
+            }
+            if let Some(t) = run.turn.get_mut(c) {
+                *t = Bodies::turn(d[0], ctx.prev[k]);
+            }
         }
     }
 }
@@ -368,39 +353,25 @@ type CorrectRun<'a> = (
     &'a mut [Vec3],
 );
 
-/// The corrector over one run of bodies, in the instruction set `isa`.
-fn correct_run(isa: InstructionSet, ctx: &CorrectContext, run: CorrectRun<'_>) {
-    #[cfg(target_arch = "x86_64")]
-    if isa == InstructionSet::Avx2 {
-        // SAFETY: a world selects Avx2 only where `InstructionSet::is_available` found it.
-        return unsafe { correct_run_avx2(ctx, run) };
-    }
-    let _ = isa;
-    correct_run_body(ctx, run);
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn correct_run_avx2(ctx: &CorrectContext, run: CorrectRun<'_>) {
-    correct_run_body(ctx, run);
-}
-
-#[inline(always)]
-fn correct_run_body(ctx: &CorrectContext, (k0, kin, higher, prev): CorrectRun<'_>) {
-    let n = kin.len();
-    let (force, im, ii) = (
-        &ctx.force[k0..k0 + n],
-        &ctx.inv_mass[k0..k0 + n],
-        &ctx.inv_inertia[k0..k0 + n],
-    );
-    for (c, d) in kin.iter_mut().enumerate() {
-        if let Some(p) = prev.get_mut(c) {
-            *p = d[0];
+multiversion! {
+    /// The corrector over one run of bodies, in the instruction set `isa`.
+    fn correct_run(ctx: &CorrectContext, run: CorrectRun<'_>) {
+        let (k0, kin, higher, prev) = run;
+        let n = kin.len();
+        let (force, im, ii) = (
+            &ctx.force[k0..k0 + n],
+            &ctx.inv_mass[k0..k0 + n],
+            &ctx.inv_inertia[k0..k0 + n],
+        );
+        for (c, d) in kin.iter_mut().enumerate() {
+            if let Some(p) = prev.get_mut(c) {
+                *p = d[0];
+            }
+            let h = higher.get_mut(c).map_or(&mut [][..], |h| &mut h[..]);
+            let f = force[c];
+            let a = Vec3::new(f.x * im[c], f.y * im[c], f.z * ii[c]);
+            ctx.stepper.correct_parts(d, h, a);
         }
-        let h = higher.get_mut(c).map_or(&mut [][..], |h| &mut h[..]);
-        let f = force[c];
-        let a = Vec3::new(f.x * im[c], f.y * im[c], f.z * ii[c]);
-        ctx.stepper.correct_parts(d, h, a);
     }
 }
 

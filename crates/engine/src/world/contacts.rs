@@ -10,7 +10,7 @@ use crate::geometry::clip::ClipBuffer;
 use crate::geometry::contact_disc_disc::disc_disc;
 use crate::geometry::contact_polygon_polygon::polygon_polygon_hinted;
 use crate::geometry::ContactGeometry;
-use crate::isa::InstructionSet;
+use crate::isa::multiversion;
 use crate::math::{cross, cross_scalar, Real, Vec2, Vec3};
 use crate::neighbor::Pair;
 use crate::shape::ShapeFamily;
@@ -195,110 +195,61 @@ impl World {
     }
 }
 
-/// One block on a team thread, in the instruction set `isa`: its own sums L into its bodies'
-/// slots, its cross terms in list order into its share of the cross buffer, zeros included
-/// ([`BlockSums`]), with `kernel` giving each listed pair's contributions.
-fn team_block<K: PairLaw>(
-    isa: InstructionSet,
-    item: BlockItem<'_>,
-    kernel: &K,
-    clip: &mut ClipBuffer,
-) {
-    #[cfg(target_arch = "x86_64")]
-    if isa == InstructionSet::Avx2 {
-        // SAFETY: a world selects Avx2 only where `InstructionSet::is_available` found it.
-        return unsafe { team_block_avx2(item, kernel, clip) };
-    }
-    let _ = isa;
-    team_block_body(item, kernel, clip);
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn team_block_avx2<K: PairLaw>(item: BlockItem<'_>, kernel: &K, clip: &mut ClipBuffer) {
-    team_block_body(item, kernel, clip);
-}
-
-#[inline(always)]
-fn team_block_body<K: PairLaw>((k0, ps, fs, xs): BlockItem<'_>, kernel: &K, clip: &mut ClipBuffer) {
-    fs.fill(Vec3::zeros());
-    let end = k0 + fs.len();
-    let mut x = xs.iter_mut();
-    each_pair(kernel, ps, clip, |i, j, c| {
-        let (on_i, on_j) = c.unwrap_or_default();
-        fs[i - k0] += on_i;
-        if j < end {
-            fs[j - k0] -= on_j;
-        } else if let Some(t) = x.next() {
-            *t = -on_j;
-        }
-    });
-}
-
-/// The blocks in order on the calling thread, in the instruction set `isa`: when block b
-/// starts, the earlier blocks have added all of its bodies' cross terms, in list order, into
-/// their zeroed slots of `force`; its own sums go to `acc`, then onto them. `kernel` gives
-/// each listed pair's contributions.
-fn serial_blocks<K: PairLaw>(
-    isa: InstructionSet,
-    pairs: &mut [Pair],
-    blocks: &BlockSums,
-    force: &mut [Vec3],
-    acc: &mut Vec<Vec3>,
-    kernel: &K,
-    clip: &mut ClipBuffer,
-) {
-    #[cfg(target_arch = "x86_64")]
-    if isa == InstructionSet::Avx2 {
-        // SAFETY: a world selects Avx2 only where `InstructionSet::is_available` found it.
-        return unsafe { serial_blocks_avx2(pairs, blocks, force, acc, kernel, clip) };
-    }
-    let _ = isa;
-    serial_blocks_body(pairs, blocks, force, acc, kernel, clip);
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn serial_blocks_avx2<K: PairLaw>(
-    pairs: &mut [Pair],
-    blocks: &BlockSums,
-    force: &mut [Vec3],
-    acc: &mut Vec<Vec3>,
-    kernel: &K,
-    clip: &mut ClipBuffer,
-) {
-    serial_blocks_body(pairs, blocks, force, acc, kernel, clip);
-}
-
-#[inline(always)]
-fn serial_blocks_body<K: PairLaw>(
-    pairs: &mut [Pair],
-    blocks: &BlockSums,
-    force: &mut [Vec3],
-    acc: &mut Vec<Vec3>,
-    kernel: &K,
-    clip: &mut ClipBuffer,
-) {
-    force.fill(Vec3::zeros());
-    let len = blocks.len;
-    for (b, w) in blocks.pair_start.windows(2).enumerate() {
-        let k0 = b * len;
-        let end = (k0 + len).min(force.len());
-        acc.clear();
-        acc.resize(end - k0, Vec3::zeros());
-        let a = acc.as_mut_slice();
-        each_pair(kernel, &mut pairs[w[0]..w[1]], clip, |i, j, c| {
-            if let Some((on_i, on_j)) = c {
-                a[i - k0] += on_i;
-                if j < end {
-                    a[j - k0] -= on_j;
-                } else {
-                    force[j] -= on_j;
-                }
+multiversion! {
+    /// One block on a team thread, in the instruction set `isa`: its own sums L into its bodies'
+    /// slots, its cross terms in list order into its share of the cross buffer, zeros included
+    /// ([`BlockSums`]), with `kernel` giving each listed pair's contributions.
+    fn team_block<K: PairLaw>(item: BlockItem<'_>, kernel: &K, clip: &mut ClipBuffer) {
+        let (k0, ps, fs, xs) = item;
+        fs.fill(Vec3::zeros());
+        let end = k0 + fs.len();
+        let mut x = xs.iter_mut();
+        each_pair(kernel, ps, clip, |i, j, c| {
+            let (on_i, on_j) = c.unwrap_or_default();
+            fs[i - k0] += on_i;
+            if j < end {
+                fs[j - k0] -= on_j;
+            } else if let Some(t) = x.next() {
+                *t = -on_j;
             }
         });
-        for (f, x) in force[k0..end].iter_mut().zip(a.iter()) {
-            *f += *x;
+    }
+}
+
+multiversion! {
+    /// The blocks in order on the calling thread, in the instruction set `isa`: when block b
+    /// starts, the earlier blocks have added all of its bodies' cross terms, in list order, into
+    /// their zeroed slots of `force`; its own sums go to `acc`, then onto them. `kernel` gives
+    /// each listed pair's contributions.
+    fn serial_blocks<K: PairLaw>(
+        pairs: &mut [Pair],
+        blocks: &BlockSums,
+        force: &mut [Vec3],
+        acc: &mut Vec<Vec3>,
+        kernel: &K,
+        clip: &mut ClipBuffer,
+    ) {
+        force.fill(Vec3::zeros());
+        let len = blocks.len;
+        for (b, w) in blocks.pair_start.windows(2).enumerate() {
+            let k0 = b * len;
+            let end = (k0 + len).min(force.len());
+            acc.clear();
+            acc.resize(end - k0, Vec3::zeros());
+            let a = acc.as_mut_slice();
+            each_pair(kernel, &mut pairs[w[0]..w[1]], clip, |i, j, c| {
+                if let Some((on_i, on_j)) = c {
+                    a[i - k0] += on_i;
+                    if j < end {
+                        a[j - k0] -= on_j;
+                    } else {
+                        force[j] -= on_j;
+                    }
+                }
+            });
+            for (f, x) in force[k0..end].iter_mut().zip(a.iter()) {
+                *f += *x;
+            }
         }
     }
 }
@@ -487,7 +438,7 @@ fn pair_chunk(pairs: usize, team: &Team) -> usize {
 
 /// The contact of one listed pair at the current positions, in two parts: its geometry, then
 /// its law. Both are always inlined, so that every compiled copy of the loops
-/// ([`InstructionSet`]) has them in its own instruction set.
+/// ([`InstructionSet`](crate::isa::InstructionSet)) has them in its own instruction set.
 trait PairLaw: Sync {
     /// Whether the loops run the geometries of a short run of pairs ([`STAGE`]) before their
     /// laws, instead of each pair's law right after its geometry. Each pair's arithmetic is the
