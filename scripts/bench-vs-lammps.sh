@@ -4,6 +4,7 @@
 #
 #   scripts/bench-vs-lammps.sh [STEPS]      (default 2500 timed steps per scene, in 5 blocks)
 #   POLYDEM=path/to/polydem scripts/bench-vs-lammps.sh   (time that build instead)
+#   ROUNDS=3 scripts/bench-vs-lammps.sh   (three rounds alternating the programs, best of each)
 #
 # Scenes (README, Performance, says how the twins match and differ):
 #   discs static   polydem `bench` scene discs-4096 verlet+cundall (4096 bidisperse frictional
@@ -23,10 +24,11 @@
 #                  laid touch-free and compressed with fix deform until neighbouring flats overlap.
 #                  A different contact law (rounded-edge springs), so only the cost per step is
 #                  compared; LAMMPS times blocks of a fifth of the disc blocks' length (it is slow).
-# Both programs report the fastest of 5 timed blocks after a 20-step warm-up.
+# Both programs report the fastest of 5 timed blocks after a 20-step warm-up (and of ROUNDS runs).
 set -euo pipefail
 
 steps=${1:-2500}
+rounds=${ROUNDS:-1}
 started=$(date -u '+%Y-%m-%d %H:%M UTC')
 blocks=5
 block=$((steps / blocks))
@@ -92,15 +94,25 @@ lammps_polygons_rate() {
 # height), given to the Lees–Edwards scene.
 erate=$(awk '$2 == "shearrate" { print $4 }' "$scratch/shear/scene.vars")
 
-p_discs=$(polydem_rate "discs-4096 verlet+cundall")
-l_discs=$(lammps_discs_rate discs "$scratch/static" 0)
-p_shear=$(polydem_rate "discs-shear-4096 verlet+cundall")
-l_walls=$(lammps_discs_rate discs-walls "$scratch/shear" 0)
-l_lees=$(lammps_discs_rate discs "$scratch/static" "$erate")
-p_poly=$(polydem_rate "polygons-4096 gear+cundall")
-l_poly=$(lammps_polygons_rate)
+# The larger of two rates.
+best() {
+    awk -v a="$1" -v b="$2" 'BEGIN { print (a + 0 > b + 0) ? a : b }'
+}
 
-echo "started: $started; machine: $(nproc) cores available, $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | sed 's/^ //'); LAMMPS: $(lmp -h | awk -F' - ' '/^Large-scale/ { print $2, $3; exit }'); timed steps: $steps"
+# ROUNDS rounds, the two programs alternating within each, keep each program's fastest: load
+# from other processes only ever slows a program down, and comes and goes within minutes.
+p_discs=0 l_discs=0 p_shear=0 l_walls=0 l_lees=0 p_poly=0 l_poly=0
+for _ in $(seq "$rounds"); do
+    p_discs=$(best "$p_discs" "$(polydem_rate "discs-4096 verlet+cundall")")
+    l_discs=$(best "$l_discs" "$(lammps_discs_rate discs "$scratch/static" 0)")
+    p_shear=$(best "$p_shear" "$(polydem_rate "discs-shear-4096 verlet+cundall")")
+    l_walls=$(best "$l_walls" "$(lammps_discs_rate discs-walls "$scratch/shear" 0)")
+    l_lees=$(best "$l_lees" "$(lammps_discs_rate discs "$scratch/static" "$erate")")
+    p_poly=$(best "$p_poly" "$(polydem_rate "polygons-4096 gear+cundall")")
+    l_poly=$(best "$l_poly" "$(lammps_polygons_rate)")
+done
+
+echo "started: $started; machine: $(nproc) cores available, $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | sed 's/^ //'); LAMMPS: $(lmp -h | awk -F' - ' '/^Large-scale/ { print $2, $3; exit }'); timed steps: $steps; rounds: $rounds (best of each program)"
 echo
 echo "| scene | polydem scene | polydem psteps/s | LAMMPS scene | LAMMPS psteps/s | polydem / LAMMPS |"
 echo "| --- | --- | ---: | --- | ---: | ---: |"
