@@ -56,6 +56,9 @@ pub enum Command {
     /// Plot sampled quantities of a selection of runs against strain, step or time, one line
     /// per run with its swept values in the legend (PNG or SVG).
     Plot(Box<PlotArgs>),
+    /// Write a chapter of the thesis computed from the database as a markdown page with its
+    /// figures, next to the thesis's numbers.
+    Report(ReportArgs),
 }
 
 /// Default database of every command: `jobs/polydem.db` in the current folder, shared by every
@@ -397,6 +400,57 @@ pub enum PlotAxis {
     Step,
     /// Simulated time (s).
     Time,
+}
+
+/// `polydem report`
+#[derive(Debug, clap::Args)]
+pub struct ReportArgs {
+    /// Which chapter.
+    #[command(subcommand)]
+    pub chapter: ReportChapter,
+}
+
+/// The chapters `polydem report` can write.
+#[derive(Debug, Subcommand)]
+pub enum ReportChapter {
+    /// Chapter 5 (Secs. 5.3–5.6): the avalanche catalogue of every slow-shear run under each
+    /// definition of E_k⁰, Gutenberg–Richter both ways, Omori, the failure probabilities, the
+    /// reading interval and the strain window, with the figures (docs/chapter5.md).
+    Chapter5(Chapter5Args),
+}
+
+/// The definition of E_k⁰ a report's main tables use.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum LevelArg {
+    /// The kinetic energy of the measured mean velocity profile (thesis Sec. 5.3).
+    Profile,
+    /// The kinetic energy of the affine profile γ̇ (y − y_c).
+    Affine,
+    /// 3 × the median E_k over the calibration strain (the online default).
+    Median,
+}
+
+/// `polydem report chapter5`
+#[derive(Debug, clap::Args)]
+pub struct Chapter5Args {
+    /// Database.
+    #[arg(long, env = "POLYDEM_DB", default_value = DEFAULT_DB)]
+    pub db: PathBuf,
+    /// Only the runs of this job (default: every slow-shear run with `[avalanches]`).
+    #[arg(long)]
+    pub job: Option<String>,
+    /// Only these runs (comma-separated ids).
+    #[arg(long, value_delimiter = ',')]
+    pub runs: Vec<i64>,
+    /// The definition of E_k⁰ of the main tables (all three are shown side by side).
+    #[arg(long, value_enum, default_value = "profile")]
+    pub level: LevelArg,
+    /// Layers of the velocity profile (default: the tiling's free rows, ny − 2).
+    #[arg(long)]
+    pub layers: Option<usize>,
+    /// Folder of the page (chapter5.md) and its figures.
+    #[arg(long, default_value = "chapter5-report")]
+    pub out: PathBuf,
 }
 
 /// `polydem plot`

@@ -15,6 +15,7 @@ pub mod plot;
 pub mod quantity;
 pub mod remote;
 pub mod render;
+pub mod report;
 pub mod run_state;
 pub mod scheduler;
 pub mod store;

@@ -433,6 +433,217 @@ pub fn thesis_exponent(bins: &[Bin]) -> Option<LineFit> {
     })
 }
 
+/// The straight line through the log-binned counts over the tail only, the binned exponent made
+/// consistent with [`fit`]: the bins whose lower edge is at or above `xmin` and that hold at
+/// least `min_count` values, fitted by least squares weighted by their counts (the variance of
+/// `log10` of a Poisson count `N` is `1/(N ln²10)`), so that a sparse bin counts for what it is
+/// worth. On a power law of density exponent `α` its `c` estimates `α − 1` (tested below for
+/// α = 1.5, 1.87, 2.2). `c_se` is the weighted least-squares error from the Poisson weights.
+/// Returns `None` with fewer than three such bins.
+pub fn tail_exponent(bins: &[Bin], xmin: f64, min_count: usize) -> Option<LineFit> {
+    let used: Vec<&Bin> = bins
+        .iter()
+        .filter(|b| b.lo >= xmin * (1.0 - 1e-12) && b.count >= min_count.max(1))
+        .collect();
+    if used.len() < 3 {
+        return None;
+    }
+    let ln10 = std::f64::consts::LN_10;
+    let (mut sw, mut swx, mut swy) = (0.0, 0.0, 0.0);
+    for b in &used {
+        let w = b.count as f64 * ln10 * ln10;
+        sw += w;
+        swx += w * b.centre.log10();
+        swy += w * (b.count as f64).log10();
+    }
+    let (mx, my) = (swx / sw, swy / sw);
+    let (mut sxx, mut sxy) = (0.0, 0.0);
+    for b in &used {
+        let w = b.count as f64 * ln10 * ln10;
+        let dx = b.centre.log10() - mx;
+        sxx += w * dx * dx;
+        sxy += w * dx * ((b.count as f64).log10() - my);
+    }
+    if sxx <= 0.0 {
+        return None;
+    }
+    let slope = sxy / sxx;
+    Some(LineFit {
+        c: -slope,
+        c_se: (1.0 / sxx).sqrt(),
+        intercept: my - slope * mx,
+        n_bins: used.len(),
+    })
+}
+
+/// The semi-parametric bootstrap p-value of a power-law fit (Clauset, Shalizi & Newman 2009,
+/// Sec. 4.1): `samples` synthetic data sets of the input's size, each value drawn with
+/// probability `n_tail/n` from the fitted power law above `x_min` and otherwise from the
+/// observed values below it, are fitted by [`fit`] (with its own `x_min`); the p-value is the
+/// fraction whose KS distance is at least the observed one. `p < 0.1` rules the power law out;
+/// a large p says only that the data do not contradict it. Seeded, so repeatable.
+///
+/// # Errors
+/// As [`fit`] on the input, and [`FitError::InvalidParameter`] for `samples = 0`.
+pub fn goodness_of_fit(values: &[f64], samples: usize, seed: u64) -> Result<f64, FitError> {
+    use rand::{Rng, SeedableRng};
+    if samples == 0 {
+        return Err(FitError::InvalidParameter {
+            name: "samples",
+            value: 0.0,
+            expected: "at least one bootstrap sample",
+        });
+    }
+    let observed = fit(values)?;
+    let (xs, _) = usable(values);
+    let below: Vec<f64> = xs.iter().copied().filter(|&x| x < observed.xmin).collect();
+    let n = xs.len();
+    let p_tail = observed.n_tail as f64 / n as f64;
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let mut at_least = 0usize;
+    let mut synthetic = Vec::with_capacity(n);
+    for _ in 0..samples {
+        synthetic.clear();
+        for _ in 0..n {
+            let u: f64 = rng.random();
+            if below.is_empty() || u < p_tail {
+                let v: f64 = rng.random();
+                synthetic.push(observed.xmin * (1.0 - v).powf(-1.0 / (observed.alpha - 1.0)));
+            } else {
+                synthetic.push(below[rng.random_range(0..below.len())]);
+            }
+        }
+        // A replicate that admits no fit is as far from a power law as can be.
+        if fit(&synthetic).map_or(true, |f| f.ks >= observed.ks) {
+            at_least += 1;
+        }
+    }
+    Ok(at_least as f64 / samples as f64)
+}
+
+/// A power law against a lognormal on the same tail (Clauset et al. 2009, Sec. 5; Vuong's test).
+#[derive(Debug, Clone, PartialEq)]
+pub struct LognormalComparison {
+    /// Location μ of the maximum-likelihood lognormal truncated at `x_min` (of ln x).
+    pub mu: f64,
+    /// Scale σ of that lognormal (of ln x).
+    pub sigma: f64,
+    /// Log-likelihood ratio R = Σ ln p_PL(xᵢ) − ln p_LN(xᵢ) over the tail: positive favours the
+    /// power law.
+    pub ratio: f64,
+    /// R / (s √n), s the standard deviation of the pointwise differences.
+    pub normalized: f64,
+    /// Two-sided p-value of Vuong's test that the sign of R is due to chance,
+    /// `erfc(|R| / (s √(2n)))`: below 0.1 the sign of R is significant.
+    pub p: f64,
+}
+
+/// Log-density of the lognormal (μ, σ) truncated to `x ≥ xmin`, at `ln x`.
+fn ln_lognormal(ln_x: f64, mu: f64, sigma: f64, ln_xmin: f64) -> f64 {
+    use statrs::function::erf::erfc;
+    let z = (ln_x - mu) / sigma;
+    let tail = 0.5 * erfc((ln_xmin - mu) / (sigma * std::f64::consts::SQRT_2));
+    -ln_x - sigma.ln() - 0.5 * (std::f64::consts::TAU).ln() - 0.5 * z * z - tail.max(1e-300).ln()
+}
+
+/// Maximum of a unimodal `f` on `[lo, hi]` by golden-section search (`iterations` steps).
+fn golden_max(mut lo: f64, mut hi: f64, iterations: usize, f: impl Fn(f64) -> f64) -> f64 {
+    let r = 0.5 * (5f64.sqrt() - 1.0);
+    let (mut a, mut b) = (hi - r * (hi - lo), lo + r * (hi - lo));
+    let (mut fa, mut fb) = (f(a), f(b));
+    for _ in 0..iterations {
+        if fa < fb {
+            lo = a;
+            a = b;
+            fa = fb;
+            b = lo + r * (hi - lo);
+            fb = f(b);
+        } else {
+            hi = b;
+            b = a;
+            fb = fa;
+            a = hi - r * (hi - lo);
+            fa = f(a);
+        }
+    }
+    0.5 * (lo + hi)
+}
+
+/// Compare the power law of exponent `alpha` above `xmin` with the maximum-likelihood lognormal
+/// truncated at `xmin`, on the values `≥ xmin` (Vuong's likelihood-ratio test). The lognormal is
+/// fitted by nested golden-section searches over σ ∈ [0.05, 50] and, for each σ, μ within 40σ
+/// of the tail's logarithms.
+///
+/// # Errors
+/// [`FitError::TooFewEvents`] with fewer than [`MIN_TAIL`] values in the tail,
+/// [`FitError::Degenerate`] when all tail values are equal.
+pub fn compare_lognormal(
+    values: &[f64],
+    xmin: f64,
+    alpha: f64,
+) -> Result<LognormalComparison, FitError> {
+    let (xs, _) = usable(values);
+    let ln_x: Vec<f64> = xs.iter().filter(|&&x| x >= xmin).map(|x| x.ln()).collect();
+    let n = ln_x.len();
+    if n < MIN_TAIL {
+        return Err(FitError::TooFewEvents {
+            got: n,
+            need: MIN_TAIL,
+        });
+    }
+    let ln_xmin = xmin.ln();
+    let (lo, hi) = ln_x
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
+            (a.min(v), b.max(v))
+        });
+    if hi <= lo {
+        return Err(FitError::Degenerate("all tail values are equal"));
+    }
+    let loglik = |mu: f64, sigma: f64| -> f64 {
+        ln_x.iter()
+            .map(|&l| ln_lognormal(l, mu, sigma, ln_xmin))
+            .sum()
+    };
+    let best_mu = |sigma: f64| {
+        golden_max(lo - 40.0 * sigma, hi + 2.0 * sigma, 80, |m| {
+            loglik(m, sigma)
+        })
+    };
+    let ln_sigma = golden_max(0.05f64.ln(), 50f64.ln(), 60, |s| {
+        let sigma = s.exp();
+        loglik(best_mu(sigma), sigma)
+    });
+    let sigma = ln_sigma.exp();
+    let mu = best_mu(sigma);
+    let diffs: Vec<f64> = ln_x
+        .iter()
+        .map(|&l| {
+            let pl = (alpha - 1.0).ln() - ln_xmin - alpha * (l - ln_xmin);
+            pl - ln_lognormal(l, mu, sigma, ln_xmin)
+        })
+        .collect();
+    let ratio: f64 = diffs.iter().sum();
+    let mean = ratio / n as f64;
+    let var = diffs.iter().map(|d| (d - mean) * (d - mean)).sum::<f64>() / n as f64;
+    let s = var.sqrt();
+    let (normalized, p) = if s > 0.0 {
+        (
+            ratio / (s * (n as f64).sqrt()),
+            statrs::function::erf::erfc(ratio.abs() / (s * (2.0 * n as f64).sqrt())),
+        )
+    } else {
+        (0.0, 1.0)
+    };
+    Ok(LognormalComparison {
+        mu,
+        sigma,
+        ratio,
+        normalized,
+        p,
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -651,5 +862,70 @@ mod tests {
             let (slope, _, _, _) = least_squares(&x, &y).unwrap();
             assert!((slope + alpha).abs() < 0.03, "density slope {slope}");
         }
+    }
+
+    /// Lognormal samples exp(μ + σ z).
+    fn lognormal(rng: &mut ChaCha8Rng, n: usize, mu: f64, sigma: f64) -> Vec<f64> {
+        (0..n)
+            .map(|_| {
+                let (u, v): (f64, f64) = (rng.random(), rng.random());
+                let z = (-2.0 * (1.0 - u).ln()).sqrt() * (std::f64::consts::TAU * v).cos();
+                (mu + sigma * z).exp()
+            })
+            .collect()
+    }
+
+    #[test]
+    fn the_binned_tail_line_and_the_likelihood_give_the_same_exponent() {
+        // A catalogue's size (3000 events) over the thesis's range of exponents: the weighted
+        // line through the tail's log bins and the maximum-likelihood α agree, c = α − 1.
+        for (seed, &alpha) in [1.5, 1.87, 2.2].iter().enumerate() {
+            let mut rng = ChaCha8Rng::seed_from_u64(900 + seed as u64);
+            let xs = sample(&mut rng, 3000, alpha, 1e-8);
+            let ml = fit(&xs).unwrap();
+            let bins = log_binned(&xs, 5);
+            let line = tail_exponent(&bins, ml.xmin, 5).unwrap();
+            let se = (line.c_se.powi(2) + ml.alpha_se.powi(2)).sqrt();
+            eprintln!("alpha {alpha}: c {line:?}, ml {ml:?}");
+            assert!(
+                (line.c - (ml.alpha - 1.0)).abs() < 3.0 * se,
+                "alpha {alpha}: c {} ± {}, α̂ − 1 = {} ± {}",
+                line.c,
+                line.c_se,
+                ml.alpha - 1.0,
+                ml.alpha_se
+            );
+            assert!((line.c - (alpha - 1.0)).abs() < 3.0 * line.c_se.max(0.01));
+        }
+    }
+
+    #[test]
+    fn the_bootstrap_keeps_a_power_law_and_rejects_a_lognormal() {
+        let mut rng = ChaCha8Rng::seed_from_u64(31);
+        let pl = sample(&mut rng, 1500, 1.8, 1e-6);
+        let p = goodness_of_fit(&pl, 100, 5).unwrap();
+        assert!(p > 0.1, "a power law is ruled out: p = {p}");
+        assert_eq!(goodness_of_fit(&pl, 100, 5).unwrap(), p, "seeded");
+        let ln = lognormal(&mut rng, 5000, 0.0, 1.0);
+        let p = goodness_of_fit(&ln, 100, 5).unwrap();
+        assert!(p < 0.1, "a lognormal passes as a power law: p = {p}");
+        assert!(goodness_of_fit(&pl, 0, 5).is_err());
+    }
+
+    #[test]
+    fn the_likelihood_ratio_prefers_the_true_distribution() {
+        let mut rng = ChaCha8Rng::seed_from_u64(41);
+        // A lognormal tail above its median, fitted as a power law there.
+        let ln = lognormal(&mut rng, 5000, 0.0, 1.0);
+        let f = fit_with_xmin(&ln, 1.0).unwrap();
+        let c = compare_lognormal(&ln, 1.0, f.alpha).unwrap();
+        assert!(c.ratio < 0.0 && c.p < 0.01, "{c:?}");
+        assert!((c.sigma - 1.0).abs() < 0.15 && c.mu.abs() < 0.3, "{c:?}");
+        // A power law: the lognormal is not significantly better.
+        let pl = sample(&mut rng, 3000, 1.87, 1.0);
+        let f = fit_with_xmin(&pl, 1.0).unwrap();
+        let c = compare_lognormal(&pl, 1.0, f.alpha).unwrap();
+        assert!(!(c.ratio < 0.0 && c.p < 0.1), "{c:?}");
+        assert!(compare_lognormal(&pl, 1e9, 1.87).is_err());
     }
 }

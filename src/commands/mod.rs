@@ -13,6 +13,7 @@ pub mod output;
 pub mod plot;
 pub mod query;
 pub mod render;
+pub mod report;
 pub mod run;
 pub mod shear;
 pub mod status;
@@ -40,5 +41,6 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Accuracy(args) => accuracy::run(&args),
         Command::Render(args) => render::run(&args),
         Command::Plot(args) => plot::run(&args),
+        Command::Report(args) => report::run(&args),
     }
 }

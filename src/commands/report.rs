@@ -1,0 +1,58 @@
+//! `polydem report …`: a chapter of the thesis computed from a database.
+
+use crate::cli::{Chapter5Args, LevelArg, ReportArgs, ReportChapter};
+use crate::report::chapter5::{self, stats::LevelRule};
+use anyhow::Context;
+
+/// `polydem report`.
+pub fn run(args: &ReportArgs) -> anyhow::Result<()> {
+    match &args.chapter {
+        ReportChapter::Chapter5(a) => chapter5_report(a),
+    }
+}
+
+fn chapter5_report(args: &Chapter5Args) -> anyhow::Result<()> {
+    let main = match args.level {
+        LevelArg::Profile => LevelRule::Profile,
+        LevelArg::Affine => LevelRule::Affine,
+        LevelArg::Median => LevelRule::Median,
+    };
+    let runtime = tokio::runtime::Builder::new_current_thread()
+        .enable_all()
+        .build()
+        .context("starting the async runtime")?;
+    let runs = runtime.block_on(async {
+        let store = super::status::open(&args.db).await?;
+        let result = async {
+            let ids = chapter5::data::run_ids(&store, args.job.as_deref(), &args.runs).await?;
+            let mut runs = Vec::with_capacity(ids.len());
+            for id in ids {
+                runs.push(chapter5::data::load(&store, &args.db, id).await?);
+            }
+            anyhow::Ok(runs)
+        }
+        .await;
+        store.close().await;
+        result
+    })?;
+    if runs.is_empty() {
+        anyhow::bail!(
+            "{}: no slow-shear run with [avalanches]{} (run jobs/chapter5.toml or jobs/chapter5-small.toml first)",
+            args.db.display(),
+            args.job
+                .as_ref()
+                .map_or(String::new(), |j| format!(" in job {j:?}"))
+        );
+    }
+    let reports: Vec<_> = runs
+        .into_iter()
+        .map(|run| {
+            let layers = args.layers.unwrap_or(run.ny.saturating_sub(2).max(1));
+            chapter5::analyse(run, main, layers)
+        })
+        .collect();
+    let command: Vec<String> = std::env::args().collect();
+    let path = chapter5::write(&reports, main, &args.out, &command.join(" "))?;
+    println!("{}", path.display());
+    Ok(())
+}

@@ -1,0 +1,276 @@
+//! What the Chapter 5 report reads of a run: its parameters, its recorded signal (the `samples`
+//! rows at the detector's readings), its online catalogue and its kept states (for the velocity
+//! profile of E_k⁰).
+
+use crate::analysis::catalogue::SignalPoint;
+use crate::analysis::stationary_level::ParticleState;
+use crate::checkpoint;
+use crate::observer::avalanches::{ContactState, Reading};
+use crate::store::{QuerySink, Store};
+use anyhow::Context;
+use serde_json::Value;
+use std::path::Path;
+
+/// One event of the online catalogue.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OnlineEvent {
+    /// Start time (s).
+    pub time: f64,
+    /// Start strain.
+    pub strain: f64,
+    /// E_r (J).
+    pub energy: f64,
+    /// The level it rose above (J).
+    pub threshold: f64,
+}
+
+/// A run as the report reads it.
+#[derive(Debug, Clone)]
+pub struct RunData {
+    /// `runs.id`.
+    pub id: i64,
+    /// λ.
+    pub lambda: f64,
+    /// Stretch axis, "H" or "V".
+    pub axis: String,
+    /// μ.
+    pub mu: f64,
+    /// Lattice seed.
+    pub seed: u64,
+    /// Rows of the tiling, the two driven ones included.
+    pub ny: usize,
+    /// γ̇ (1/s).
+    pub shear_rate: f64,
+    /// Δt (s).
+    pub dt: f64,
+    /// The tangential spring model.
+    pub tangential: String,
+    /// `runs.status`.
+    pub status: String,
+    /// Wall time of the run so far (s), from its first start to its latest update.
+    pub wall_seconds: Option<f64>,
+    /// The detector's transient γ (events are counted after it).
+    pub discard_strain: f64,
+    /// The median rule's calibration strain after the transient.
+    pub calibrate_strain: f64,
+    /// Periodic width L (m), τ = F_s/L.
+    pub length: f64,
+    /// Every sample at or after the transient, as detector readings.
+    pub signal: Vec<SignalPoint>,
+    /// Seconds between consecutive readings of `signal`.
+    pub interval: f64,
+    /// The online catalogue.
+    pub online: Vec<OnlineEvent>,
+    /// The free particles of the kept states at or after the transient.
+    pub states: Vec<ParticleState>,
+    /// Height range of the free particles (m) in the first kept state.
+    pub height_range: (f64, f64),
+    /// The strain reached.
+    pub strain_reached: f64,
+}
+
+impl RunData {
+    /// "λ = 2.3 H, μ = 0.5, seed 1".
+    pub fn label(&self) -> String {
+        let shape = if self.lambda == 1.0 {
+            "λ = 1".to_string()
+        } else {
+            format!("λ = {} {}", self.lambda, self.axis)
+        };
+        format!("{shape}, μ = {}, seed {}", self.mu, self.seed)
+    }
+
+    /// "λ = 2.3 H" or "λ = 1".
+    pub fn shape(&self) -> String {
+        if self.lambda == 1.0 {
+            "λ = 1".to_string()
+        } else {
+            format!("λ = {} {}", self.lambda, self.axis)
+        }
+    }
+}
+
+#[derive(Default)]
+struct Rows(Vec<Vec<Value>>);
+
+impl QuerySink for Rows {
+    fn columns(&mut self, _columns: &[String]) -> bool {
+        true
+    }
+    fn row(&mut self, row: Vec<Value>) -> bool {
+        self.0.push(row);
+        true
+    }
+}
+
+async fn rows(store: &Store, sql: &str) -> anyhow::Result<Vec<Vec<Value>>> {
+    let mut r = Rows::default();
+    store
+        .query_each(sql, &mut r)
+        .await
+        .with_context(|| format!("query {sql:?}"))?;
+    Ok(r.0)
+}
+
+fn f(v: &Value) -> f64 {
+    v.as_f64().unwrap_or(f64::NAN)
+}
+
+/// The slow-shear runs with an avalanche detector, oldest first, of job `job` (any job for
+/// `None`), restricted to `only` when given.
+pub async fn run_ids(store: &Store, job: Option<&str>, only: &[i64]) -> anyhow::Result<Vec<i64>> {
+    let mut sql = "SELECT r.id FROM runs r JOIN jobs j ON j.id = r.job_id \
+                   WHERE json_extract(r.params, '$.scene.kind') = 'slow_shear' \
+                   AND json_extract(r.params, '$.avalanches') IS NOT NULL"
+        .to_string();
+    if let Some(name) = job {
+        sql += &format!(
+            " AND r.id IN (SELECT run_id FROM job_runs jr JOIN jobs jj ON jj.id = jr.job_id WHERE jj.name = '{}')",
+            name.replace('\'', "''")
+        );
+    }
+    sql += " ORDER BY r.id";
+    let ids: Vec<i64> = rows(store, &sql)
+        .await?
+        .iter()
+        .filter_map(|r| r[0].as_i64())
+        .filter(|id| only.is_empty() || only.contains(id))
+        .collect();
+    Ok(ids)
+}
+
+/// Read run `id` of the database at `db`.
+pub async fn load(store: &Store, db: &Path, id: i64) -> anyhow::Result<RunData> {
+    let run = store.run(id).await?;
+    let spec = run.spec()?;
+    let params: Value = serde_json::from_str(&run.params_json)?;
+    let scene = &params["scene"];
+    let avalanches = spec
+        .avalanches
+        .clone()
+        .with_context(|| format!("run {id} has no [avalanches]"))?;
+    let experiment = spec.scene.experiment();
+    let length = experiment
+        .boundary_length()
+        .with_context(|| format!("run {id}: its experiment has no driving boundary"))?;
+    let discard = avalanches.discard_strain;
+    let timing = rows(
+        store,
+        &format!(
+            "SELECT (julianday(updated_at) - julianday(started_at)) * 86400.0 FROM runs WHERE id = {id}"
+        ),
+    )
+    .await?;
+    let samples = rows(
+        store,
+        &format!(
+            "SELECT step, time, strain, kinetic_energy, stored_energy, sliding_fraction, \
+             shear_force, normal_force FROM samples WHERE run_id = {id} ORDER BY step"
+        ),
+    )
+    .await?;
+    let strain_reached = samples.last().map_or(0.0, |r| f(&r[2]));
+    let signal: Vec<SignalPoint> = samples
+        .iter()
+        .filter(|r| f(&r[2]) >= discard)
+        .map(|r| {
+            let (fs, fn_) = (f(&r[6]), f(&r[7]));
+            SignalPoint {
+                reading: Reading {
+                    step: r[0].as_u64().unwrap_or(0),
+                    time: f(&r[1]),
+                    strain: f(&r[2]),
+                    kinetic_energy: f(&r[3]),
+                    force_ratio: if fn_ != 0.0 { fs / fn_ } else { 0.0 },
+                    shear_stress: fs / length,
+                },
+                contacts: ContactState {
+                    stored_energy: f(&r[4]),
+                    sliding: f(&r[5]),
+                },
+            }
+        })
+        .collect();
+    let mut gaps: Vec<f64> = signal
+        .windows(2)
+        .map(|w| w[1].reading.time - w[0].reading.time)
+        .collect();
+    gaps.sort_by(f64::total_cmp);
+    let interval = gaps.get(gaps.len() / 2).copied().unwrap_or(0.0);
+    let online = rows(
+        store,
+        &format!(
+            "SELECT start_time, start_strain, released_energy, threshold FROM avalanches \
+             WHERE run_id = {id} ORDER BY start_step"
+        ),
+    )
+    .await?
+    .iter()
+    .map(|r| OnlineEvent {
+        time: f(&r[0]),
+        strain: f(&r[1]),
+        energy: f(&r[2]),
+        threshold: f(&r[3]),
+    })
+    .collect();
+
+    let dir = checkpoint::run_dir(db, id);
+    let mut kept: Vec<_> = store
+        .checkpoints(id)
+        .await?
+        .into_iter()
+        .filter(|c| c.kept)
+        .collect();
+    kept.sort_by_key(|c| c.step);
+    let strain_at = |step: u64| {
+        let k = samples.partition_point(|r| r[0].as_u64().unwrap_or(0) <= step);
+        k.checked_sub(1).map_or(0.0, |k| f(&samples[k][2]))
+    };
+    let mut states = Vec::new();
+    let mut height_range = (0.0, 0.0);
+    for c in kept.iter().filter(|c| strain_at(c.step) >= discard) {
+        let w = checkpoint::read_recorded(&dir.join(&c.path), &c.checksum)
+            .with_context(|| format!("run {id}: reading the kept state at step {}", c.step))?
+            .world;
+        let b = w.bodies();
+        let free: Vec<usize> = (0..b.len()).filter(|&k| !b.is_driven(k)).collect();
+        let state = ParticleState {
+            time: w.time(),
+            x: free.iter().map(|&k| b.position(k).x).collect(),
+            y: free.iter().map(|&k| b.position(k).y).collect(),
+            mass: free.iter().map(|&k| b.mass(k)).collect(),
+        };
+        if states.is_empty() {
+            let lo = state.y.iter().copied().fold(f64::INFINITY, f64::min);
+            let hi = state.y.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+            let pad = 1e-9 * (hi - lo).abs().max(1e-12);
+            height_range = (lo - pad, hi + pad);
+        }
+        states.push(state);
+    }
+    Ok(RunData {
+        id,
+        lambda: scene["lambda"].as_f64().unwrap_or(1.0),
+        axis: scene["axis"].as_str().unwrap_or("H").to_string(),
+        mu: params["material"]["mu"].as_f64().unwrap_or(f64::NAN),
+        seed: scene["seed"].as_u64().unwrap_or(1),
+        ny: scene["ny"].as_u64().unwrap_or(3) as usize,
+        shear_rate: scene["shear_rate"].as_f64().unwrap_or(f64::NAN),
+        dt: run.dt.unwrap_or(f64::NAN),
+        tangential: params["numerics"]["tangential"]
+            .as_str()
+            .unwrap_or("cundall")
+            .to_string(),
+        status: run.status.to_string(),
+        wall_seconds: timing.first().and_then(|r| r[0].as_f64()),
+        discard_strain: discard,
+        calibrate_strain: avalanches.calibrate_strain,
+        length,
+        signal,
+        interval,
+        online,
+        states,
+        height_range,
+        strain_reached,
+    })
+}
