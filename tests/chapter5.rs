@@ -6,9 +6,7 @@
 mod common;
 
 use common::*;
-use rand::{Rng, SeedableRng};
 use std::path::Path;
-use std::time::Duration;
 
 fn energies(db: &Path, run: i64) -> Vec<f64> {
     query(
@@ -136,21 +134,7 @@ fn a_thesis_rate_run_survives_kills_with_its_catalogue() {
     let events = reference.lines().count() - 1;
     assert!(events >= 10, "only {events} events: {reference}");
     let db = dir.path().join("killed.db");
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
-    for _ in 0..2 {
-        let mut child = background(run_job(&job, &db));
-        if !wait_for_progress(&db, &mut child, Duration::from_secs(60)) {
-            let _ = child.wait();
-            break;
-        }
-        std::thread::sleep(Duration::from_millis(rng.random_range(1000..4000)));
-        let workers = children(child.id());
-        signal(child.id(), nix::sys::signal::Signal::SIGKILL);
-        for w in workers {
-            signal(w, nix::sys::signal::Signal::SIGKILL);
-        }
-        let _ = child.wait();
-    }
+    kill_repeatedly(|| run_job(&job, &db), &db, 2, 1000..4000, 5);
     ok(run_job(&job, &db));
     assert_eq!(catalogue(&db), reference, "the catalogue differs");
     assert_eq!(samples(&db), samples(&reference_db), "the samples differ");

@@ -613,21 +613,7 @@ fn avalanches_survive_kills_identically() {
     let events = reference.lines().count() - 1;
     assert!(events >= 5, "only {events} avalanches: {reference}");
     let db = s.db("killed");
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
-    for _ in 0..2 {
-        let mut child = background(s.run(&db));
-        if !wait_for_progress(&db, &mut child, Duration::from_secs(60)) {
-            let _ = child.wait();
-            break;
-        }
-        std::thread::sleep(Duration::from_millis(rng.random_range(500..2500)));
-        let workers = children(child.id());
-        signal(child.id(), nix::sys::signal::Signal::SIGKILL);
-        for w in workers {
-            signal(w, nix::sys::signal::Signal::SIGKILL);
-        }
-        let _ = child.wait();
-    }
+    kill_repeatedly(|| s.run(&db), &db, 2, 500..2500, 7);
     ok(s.run(&db));
     assert_eq!(catalogue(&db), reference, "the avalanche catalogue differs");
     assert_eq!(samples(&db), samples(&reference_db));
@@ -674,21 +660,7 @@ fn avalanches_small_survives_kills_identically() {
     let reference = catalogue(&reference_db);
     assert!(reference.lines().count() > 300, "fewer than 300 events");
     let db = dir.path().join("killed.db");
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
-    for _ in 0..3 {
-        let mut child = background(run(&db));
-        if !wait_for_progress(&db, &mut child, Duration::from_secs(60)) {
-            let _ = child.wait();
-            break;
-        }
-        std::thread::sleep(Duration::from_millis(rng.random_range(5_000..25_000)));
-        let workers = children(child.id());
-        signal(child.id(), nix::sys::signal::Signal::SIGKILL);
-        for w in workers {
-            signal(w, nix::sys::signal::Signal::SIGKILL);
-        }
-        let _ = child.wait();
-    }
+    kill_repeatedly(|| run(&db), &db, 3, 5_000..25_000, 11);
     assert!(
         count(
             &db,

@@ -225,14 +225,7 @@ pub fn median_level(
     if window.is_empty() {
         return Err(FitError::TooFewEvents { got: 0, need: 1 });
     }
-    window.sort_by(f64::total_cmp);
-    let n = window.len();
-    let median = if n % 2 == 1 {
-        window[n / 2]
-    } else {
-        0.5 * (window[n / 2 - 1] + window[n / 2])
-    };
-    Ok(factor * median)
+    Ok(factor * crate::observer::avalanches::median(&mut window))
 }
 
 #[cfg(test)]

@@ -276,7 +276,7 @@ impl AvalancheObserver {
 }
 
 /// The median (mean of the middle two for an even count); 0 for none.
-fn median(values: &mut [f64]) -> f64 {
+pub(crate) fn median(values: &mut [f64]) -> f64 {
     values.sort_by(f64::total_cmp);
     match values.len() {
         0 => 0.0,

@@ -293,3 +293,30 @@ pub fn run_job(job: &Path, db: &Path) -> Command {
         .arg("--yes");
     c
 }
+
+/// Run `run()` in the background `times` times, each killed (SIGKILL, the scheduler and its
+/// workers) at a random moment `delay_ms` after it has made progress.
+pub fn kill_repeatedly(
+    run: impl Fn() -> Command,
+    db: &Path,
+    times: usize,
+    delay_ms: std::ops::Range<u64>,
+    seed: u64,
+) {
+    use rand::{Rng, SeedableRng};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    for _ in 0..times {
+        let mut child = background(run());
+        if !wait_for_progress(db, &mut child, Duration::from_secs(60)) {
+            let _ = child.wait();
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(rng.random_range(delay_ms.clone())));
+        let workers = children(child.id());
+        signal(child.id(), nix::sys::signal::Signal::SIGKILL);
+        for w in workers {
+            signal(w, nix::sys::signal::Signal::SIGKILL);
+        }
+        let _ = child.wait();
+    }
+}

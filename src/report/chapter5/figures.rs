@@ -48,6 +48,33 @@ fn envelope(points: &[(f64, f64)], bins: usize) -> Vec<(f64, f64)> {
     out
 }
 
+/// P(A_E | x) and P(x | A_E) of one run as markers in palette colour `k`; the latter as a
+/// density per unit x when `density`, else per bin.
+fn conditional_series(
+    label: &str,
+    cp: &crate::analysis::failure::ConditionalProbability,
+    k: usize,
+    density: bool,
+) -> (Series, Series) {
+    let given = cp
+        .bins
+        .iter()
+        .filter_map(|b| b.p_event_given.map(|p| (b.centre, p)))
+        .collect();
+    let of = cp
+        .bins
+        .iter()
+        .map(|b| {
+            let per = if density { b.hi - b.lo } else { 1.0 };
+            (b.centre, b.p_given / per)
+        })
+        .collect();
+    (
+        Series::markers(label, given).coloured(Colour::Palette(k)),
+        Series::markers(label, of).coloured(Colour::Palette(k)),
+    )
+}
+
 /// Write every figure into `out`; returns (file name, caption) in page order.
 pub fn write_all(
     reports: &[RunReport],
@@ -269,23 +296,9 @@ pub fn write_all(
             let Some(w) = &r.weakening else { continue };
             let label = r.run.label();
             if let Some(cp) = &w.by_stiffness {
-                given_k.push(
-                    Series::markers(
-                        &label,
-                        cp.bins
-                            .iter()
-                            .filter_map(|b| b.p_event_given.map(|p| (b.centre, p)))
-                            .collect(),
-                    )
-                    .coloured(Colour::Palette(k)),
-                );
-                of_k.push(
-                    Series::markers(
-                        &label,
-                        cp.bins.iter().map(|b| (b.centre, b.p_given)).collect(),
-                    )
-                    .coloured(Colour::Palette(k)),
-                );
+                let (given, of) = conditional_series(&label, cp, k, false);
+                given_k.push(given);
+                of_k.push(of);
                 if let Some(q) = &w.q {
                     let xs: Vec<f64> = cp.bins.iter().map(|b| b.centre).collect();
                     given_k.push(
@@ -298,26 +311,9 @@ pub fn write_all(
                 }
             }
             if let Some(cp) = &w.by_ratio {
-                given_r.push(
-                    Series::markers(
-                        &label,
-                        cp.bins
-                            .iter()
-                            .filter_map(|b| b.p_event_given.map(|p| (b.centre, p)))
-                            .collect(),
-                    )
-                    .coloured(Colour::Palette(k)),
-                );
-                of_r.push(
-                    Series::markers(
-                        &label,
-                        cp.bins
-                            .iter()
-                            .map(|b| (b.centre, b.p_given / (b.hi - b.lo)))
-                            .collect(),
-                    )
-                    .coloured(Colour::Palette(k)),
-                );
+                let (given, of) = conditional_series(&label, cp, k, true);
+                given_r.push(given);
+                of_r.push(of);
                 if let Some((m, s)) = w.ratio_at_failure {
                     let line = (0..=60)
                         .map(|i| {
