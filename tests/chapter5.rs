@@ -40,6 +40,10 @@ fn the_small_study_gives_the_whole_chapter_5_report() {
             .find(|l| l.starts_with(&format!("| {label} | online catalogue")))
             .unwrap_or_else(|| panic!("no online check for {label}:\n{page}"));
         assert!(line.contains("identical E_r and times"), "{line}");
+        assert!(
+            line.contains("the median rule gives the online E_k⁰"),
+            "{line}"
+        );
         let online: usize = line
             .split('|')
             .nth(5)

@@ -62,8 +62,8 @@ pub struct RunReport {
     /// α and p against the end of the strain window.
     pub convergence: Vec<stats::WindowFit>,
     /// The online catalogue rebuilt under its own level: (online events, rebuilt events, equal
-    /// energies).
-    pub online_check: Option<(usize, usize, bool)>,
+    /// energies and times, the offline median rule gives the online level bit for bit).
+    pub online_check: Option<(usize, usize, bool, bool)>,
 }
 
 impl RunReport {
@@ -122,7 +122,8 @@ pub fn analyse(run: RunData, main: LevelRule, layers: usize) -> RunReport {
                 .iter()
                 .zip(&run.online)
                 .all(|(a, b)| a.released_energy == b.energy && a.start_time == b.time);
-        (run.online.len(), rebuilt.len(), same)
+        let level = levels.median == Some(first.threshold);
+        (run.online.len(), rebuilt.len(), same, level)
     });
     RunReport {
         run,
@@ -289,12 +290,14 @@ pub fn write(
                 pm(m.omori.ml.as_ref().map(|f| (f.p, f.p_se)), 2),
             );
         }
-        if let Some((online, rebuilt, same)) = r.online_check {
+        if let Some((online, rebuilt, same, level)) = r.online_check {
             let _ = writeln!(
                 md,
-                "| {} | online catalogue | | | {online} | rebuilt from the samples: {rebuilt} events, {} | | | | |",
+                "| {} | online catalogue | {} | | {online} | rebuilt from the samples: {rebuilt} events, {}; {} | | | | |",
                 r.run.label(),
-                if same { "identical E_r and times" } else { "different" }
+                sci(r.run.online.first().map(|e| e.threshold)),
+                if same { "identical E_r and times" } else { "different" },
+                if level { "the median rule gives the online E_k⁰" } else { "the median rule's E_k⁰ differs from the online one" }
             );
         }
     }

@@ -76,13 +76,16 @@ pub fn levels(run: &RunData, layers: usize) -> Levels {
             .map(|(y, m)| 0.5 * m * (run.shear_rate * (y - yc)).powi(2))
             .sum()
     });
-    let g: Vec<f64> = run.signal.iter().map(|p| p.reading.strain).collect();
-    let e: Vec<f64> = run
-        .signal
+    // The readings the online rule calibrates on: from the transient up to and including the
+    // first at or past its end.
+    let calibration = &run.signal[..run.signal.len() - detection_window(run).len()];
+    let g: Vec<f64> = calibration.iter().map(|p| p.reading.strain).collect();
+    let e: Vec<f64> = calibration
         .iter()
         .map(|p| p.reading.kinetic_energy)
         .collect();
-    let median = median_level(&g, &e, run.discard_strain, run.calibrate_strain, 3.0).ok();
+    let span = g.last().map_or(0.0, |last| last - run.discard_strain);
+    let median = median_level(&g, &e, run.discard_strain, span, 3.0).ok();
     Levels {
         profile,
         affine,
