@@ -428,6 +428,8 @@ pub enum LevelArg {
     Affine,
     /// 3 × the median E_k over the calibration strain (the online default).
     Median,
+    /// The value of `--threshold`.
+    Given,
 }
 
 /// `polydem report chapter5`
@@ -445,6 +447,10 @@ pub struct Chapter5Args {
     /// The definition of E_k⁰ of the main tables (all three are shown side by side).
     #[arg(long, value_enum, default_value = "profile")]
     pub level: LevelArg,
+    /// A stationary level E_k⁰ of your own (J), shown beside the measured ones (`--level given`
+    /// makes it the main one).
+    #[arg(long)]
+    pub threshold: Option<f64>,
     /// Layers of the velocity profile (default: the tiling's free rows, ny − 2).
     #[arg(long)]
     pub layers: Option<usize>,

@@ -16,7 +16,17 @@ fn chapter5_report(args: &Chapter5Args) -> anyhow::Result<()> {
         LevelArg::Profile => LevelRule::Profile,
         LevelArg::Affine => LevelRule::Affine,
         LevelArg::Median => LevelRule::Median,
+        LevelArg::Given => LevelRule::Given,
     };
+    if let Some(t) = args.threshold {
+        if !(t.is_finite() && t > 0.0) {
+            anyhow::bail!(
+                "--threshold {t}: give E_k⁰ as a positive number of joules, e.g. --threshold 1e-9"
+            );
+        }
+    } else if main == LevelRule::Given {
+        anyhow::bail!("--level given needs --threshold J (E_k⁰ in joules), e.g. --threshold 1e-9");
+    }
     let runtime = tokio::runtime::Builder::new_current_thread()
         .enable_all()
         .build()
@@ -48,7 +58,7 @@ fn chapter5_report(args: &Chapter5Args) -> anyhow::Result<()> {
         .into_iter()
         .map(|run| {
             let layers = args.layers.unwrap_or(run.ny.saturating_sub(2).max(1));
-            chapter5::analyse(run, main, layers)
+            chapter5::analyse(run, main, layers, args.threshold)
         })
         .collect();
     let command: Vec<String> = std::env::args().collect();

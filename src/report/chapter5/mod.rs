@@ -73,9 +73,9 @@ impl RunReport {
     }
 }
 
-/// Compute the report of one run, the main rule `main`.
-pub fn analyse(run: RunData, main: LevelRule, layers: usize) -> RunReport {
-    let levels = stats::levels(&run, layers);
+/// Compute the report of one run, the main rule `main`; `given` an E_k⁰ of the user's (J).
+pub fn analyse(run: RunData, main: LevelRule, layers: usize, given: Option<f64>) -> RunReport {
+    let levels = stats::levels(&run, layers, given);
     let window = stats::detection_window(&run).to_vec();
     let seed = run.id as u64;
     let rules: Vec<RuleResult> = LevelRule::ALL
@@ -254,7 +254,7 @@ pub fn write(
         "`profile`: the kinetic energy of the mean velocity profile measured from the kept \
          states' displacements over the steady window (the thesis's definition); `affine`: the \
          same for the linear profile γ̇ (y − y_c); `median`: 3 × the median E_k over the \
-         calibration strain (the online default). 'above' is the fraction of readings above the \
+         calibration strain (the online default); `given`: `--threshold`. 'above' is the fraction of readings above the \
          level: near 1 the level lies under the floor of E_k between events and events merge.\n"
     );
     let _ = writeln!(

@@ -25,11 +25,18 @@ pub enum LevelRule {
     Affine,
     /// 3 × the median E_k over the calibration strain (the online default).
     Median,
+    /// A value given by the user (`--threshold`).
+    Given,
 }
 
 impl LevelRule {
     /// All rules, the thesis's first.
-    pub const ALL: [LevelRule; 3] = [LevelRule::Profile, LevelRule::Affine, LevelRule::Median];
+    pub const ALL: [LevelRule; 4] = [
+        LevelRule::Profile,
+        LevelRule::Affine,
+        LevelRule::Median,
+        LevelRule::Given,
+    ];
 
     /// Short name.
     pub fn name(self) -> &'static str {
@@ -37,6 +44,7 @@ impl LevelRule {
             LevelRule::Profile => "profile",
             LevelRule::Affine => "affine",
             LevelRule::Median => "median",
+            LevelRule::Given => "given",
         }
     }
 }
@@ -50,6 +58,8 @@ pub struct Levels {
     pub affine: Option<f64>,
     /// 3 × median (J).
     pub median: Option<f64>,
+    /// The given value (J).
+    pub given: Option<f64>,
 }
 
 impl Levels {
@@ -59,13 +69,14 @@ impl Levels {
             LevelRule::Profile => self.profile.as_ref().map(|p| p.0),
             LevelRule::Affine => self.affine,
             LevelRule::Median => self.median,
+            LevelRule::Given => self.given,
         }
     }
 }
 
-/// The levels of `run`: the profile over its kept states after the transient, in `ny − 2`
-/// layers (one per row of the tiling).
-pub fn levels(run: &RunData, layers: usize) -> Levels {
+/// The levels of `run`: the profile over its kept states after the transient, in `layers`
+/// layers; `given` a value of the user's.
+pub fn levels(run: &RunData, layers: usize, given: Option<f64>) -> Levels {
     let (lo, hi) = run.height_range;
     let period = Some(run.length);
     let profile = profile_level(&run.states, period, layers.max(1), lo, hi, 1.0).ok();
@@ -90,6 +101,7 @@ pub fn levels(run: &RunData, layers: usize) -> Levels {
         profile,
         affine,
         median,
+        given,
     }
 }
 
