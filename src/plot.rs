@@ -161,7 +161,15 @@ fn tick(v: &f64) -> String {
         let t = format!("{v:.3}");
         t.trim_end_matches('0').trim_end_matches('.').to_string()
     } else {
-        format!("{v:.0e}")
+        // The fewest digits that give the tick's value back (to 10⁻⁹), so that neighbouring
+        // ticks of a linear axis (8.5e-3, 9e-3) stay apart.
+        (0..4)
+            .map(|d| format!("{v:.d$e}"))
+            .find(|t| {
+                t.parse::<f64>()
+                    .is_ok_and(|x| (x - v).abs() <= 1e-9 * v.abs())
+            })
+            .unwrap_or_else(|| format!("{v:.3e}"))
     }
 }
 
@@ -339,6 +347,8 @@ mod tests {
         assert_eq!(tick(&0.25), "0.25");
         assert_eq!(tick(&zeroed(-3e-17, 1.0, false)), "0");
         assert_eq!(tick(&zeroed(2e-15, 1e-14, false)), "2e-15");
+        assert_eq!(tick(&0.0085), "8.5e-3");
+        assert_eq!(tick(&0.009), "9e-3");
     }
 
     #[test]

@@ -42,4 +42,5 @@ fn every_shipped_job_file_expands() {
     assert_eq!(runs("chapter5"), Some(11));
     assert_eq!(runs("chapter5-small"), Some(2));
     assert_eq!(runs("chapter5-rates"), Some(3));
+    assert_eq!(runs("chapter5-variants"), Some(3));
 }

@@ -413,6 +413,29 @@ pub fn log_decay(
     })
 }
 
+/// [`log_decay`] over the tail only: the bins from the most populated one (the mode of
+/// `P(x)`) upwards, where the thesis fits its q (Sec. 5.6: "the coefficients of the tail of the
+/// distributions").
+///
+/// # Errors
+/// As [`log_decay`].
+pub fn tail_log_decay(
+    cp: &ConditionalProbability,
+    min_increments: usize,
+) -> Result<LogDecayFit, FitError> {
+    let mode = cp
+        .bins
+        .iter()
+        .enumerate()
+        .max_by_key(|(_, b)| b.n_increments)
+        .map_or(0, |(k, _)| k);
+    let tail = ConditionalProbability {
+        bins: cp.bins[mode..].to_vec(),
+        ..cp.clone()
+    };
+    log_decay(&tail, min_increments)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

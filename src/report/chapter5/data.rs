@@ -11,6 +11,9 @@ use anyhow::Context;
 use serde_json::Value;
 use std::path::Path;
 
+/// The thesis's shear rate γ̇ of Chapter 5 (1/s, Sec. 5.2).
+pub const THESIS_SHEAR_RATE: f64 = 1.25e-5;
+
 /// One event of the online catalogue.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct OnlineEvent {
@@ -70,14 +73,18 @@ pub struct RunData {
 }
 
 impl RunData {
-    /// "λ = 2.3 H, μ = 0.5, seed 1".
+    /// "λ = 2.3 H, μ = 0.5, seed 1", with the shear rate as a multiple of the thesis's when it
+    /// is another and the spring when it is not Cundall's.
     pub fn label(&self) -> String {
-        let shape = if self.lambda == 1.0 {
-            "λ = 1".to_string()
-        } else {
-            format!("λ = {} {}", self.lambda, self.axis)
-        };
-        format!("{shape}, μ = {}, seed {}", self.mu, self.seed)
+        let mut label = format!("{}, μ = {}, seed {}", self.shape(), self.mu, self.seed);
+        let times = self.shear_rate / THESIS_SHEAR_RATE;
+        if (times - 1.0).abs() > 1e-9 {
+            label += &format!(", {}× γ̇", (times * 100.0).round() / 100.0);
+        }
+        if self.tangential != "cundall" {
+            label += &format!(", {}", self.tangential);
+        }
+        label
     }
 
     /// "λ = 2.3 H" or "λ = 1".

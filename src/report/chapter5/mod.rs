@@ -207,14 +207,14 @@ pub fn write(
         "Main definition `{}`, every reading. c: the thesis's least-squares line through all \
          log bins (5 per decade); c_tail: the Poisson-weighted line through the bins above the \
          maximum-likelihood x_min; α: maximum likelihood above x_min (c ≈ α − 1). p: Omori by \
-         maximum likelihood with t in s, and by least squares through the log-binned n(t). q: \
-         the slope of P(A_E | Δτ/Δγ) per decade of stiffness (P as a fraction; the thesis's q \
-         is presumably per cent).\n",
+         maximum likelihood with t in s, and by least squares through the log-binned n(t). q tail: \
+         the slope of P(A_E | Δτ/Δγ) per decade of stiffness over the bins from the most \
+         populated one up (P as a fraction; the thesis's q is presumably per cent).\n",
         main.name()
     );
     let _ = writeln!(
         md,
-        "| sample | events | decades | c (thesis) | c | c_tail | α − 1 | p (thesis) | p ML | p binned | q (thesis) | q | F_s/F_n at failure (thesis) | F_s/F_n at failure |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
+        "| sample | events | decades | c (thesis) | c | c_tail | α − 1 | p (thesis) | p ML | p binned | q (thesis) | q tail | F_s/F_n at failure (thesis) | F_s/F_n at failure |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
     );
     for r in reports {
         let t = thesis(&r.run);
@@ -241,7 +241,7 @@ pub fn write(
             pm(m.omori.ml.as_ref().map(|f| (f.p, f.p_se)), 2),
             pm(m.omori.binned, 2),
             t.q,
-            pm(w.and_then(|w| w.q.as_ref()).map(|q| (q.q, q.q_se)), 3),
+            pm(w.and_then(|w| w.q_tail.as_ref()).map(|q| (q.q, q.q_se)), 3),
             t.ratio,
             w.and_then(|w| w.ratio_at_failure)
                 .map_or("–".into(), |(m, s)| format!("{m:.3} ± {s:.3}")),
@@ -329,6 +329,45 @@ pub fn write(
         }
     }
 
+    let _ = writeln!(md, "\n## Omori: the unit of t (Eq. 5.3)\n");
+    let _ = writeln!(
+        md,
+        "n(t) = c/(1+t)^p is not scale-free: the 1 fixes a time unit, which the thesis does not \
+         state. p by maximum likelihood (untruncated, and truncated at the longest waiting time) \
+         with t in s, in readings and in the thesis's increments dt = dγ/γ̇ (128 s at its rate), \
+         main rule:\n\n| sample | unit (s) | aftershocks | p ML | p ML truncated |\n|---|---|---|---|---|"
+    );
+    for r in reports {
+        let Some(m) = r.main(main) else { continue };
+        let timed: Vec<(f64, f64)> = m
+            .events
+            .iter()
+            .map(|e| (e.start_time, e.released_energy))
+            .collect();
+        let t_max = crate::analysis::omori::waiting_times(&timed, 1.0)
+            .unwrap_or_default()
+            .into_iter()
+            .fold(0.0, f64::max);
+        for unit in [1.0, r.run.interval, stats::DGAMMA / r.run.shear_rate] {
+            if !(unit > 0.0 && unit.is_finite()) {
+                continue;
+            }
+            let fit = crate::analysis::omori::fit(&timed, unit, None).ok();
+            let truncated = (t_max > 0.0)
+                .then(|| crate::analysis::omori::fit(&timed, unit, Some(t_max)).ok())
+                .flatten();
+            let _ = writeln!(
+                md,
+                "| {} | {:.3} | {} | {} | {} |",
+                r.run.label(),
+                unit,
+                m.omori.aftershocks,
+                pm(fit.as_ref().map(|f| (f.p, f.p_se)), 2),
+                pm(truncated.as_ref().map(|f| (f.p, f.p_se)), 2),
+            );
+        }
+    }
+
     let _ = writeln!(md, "\n## Convergence with the strain window\n");
     let _ = writeln!(
         md,
@@ -351,19 +390,20 @@ pub fn write(
     let _ = writeln!(md, "\n## Weakening and stability (Sec. 5.6)\n");
     let _ = writeln!(
         md,
-        "Increments dγ = {}; P(A_E) = events / increments as the thesis defines it.\n\n| sample | increments | events | P(A_E) | q ± se (per decade) | slope of P(A_E given F_s/F_n) | F_s/F_n at failure | r(n_s, stiffness) | r(log E_r, stiffness) |\n|---|---|---|---|---|---|---|---|---|",
+        "Increments dγ = {}; P(A_E) = events / increments as the thesis defines it.\n\n| sample | increments | events | P(A_E) | q ± se (per decade, all bins) | q tail | slope of P(A_E given F_s/F_n) | F_s/F_n at failure | r(n_s, stiffness) | r(log E_r, stiffness) |\n|---|---|---|---|---|---|---|---|---|---|",
         stats::DGAMMA
     );
     for r in reports {
         if let Some(w) = &r.weakening {
             let _ = writeln!(
                 md,
-                "| {} | {} | {} | {:.3} | {} | {} | {} | {} | {} |",
+                "| {} | {} | {} | {:.3} | {} | {} | {} | {} | {} | {} |",
                 r.run.label(),
                 w.increments,
                 w.events,
                 w.p_event,
                 pm(w.q.as_ref().map(|q| (q.q, q.q_se)), 3),
+                pm(w.q_tail.as_ref().map(|q| (q.q, q.q_se)), 3),
                 pm(w.ratio_slope, 2),
                 w.ratio_at_failure
                     .map_or("–".into(), |(m, s)| format!("{m:.3} ± {s:.3}")),

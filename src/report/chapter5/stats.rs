@@ -240,8 +240,10 @@ pub struct Weakening {
     pub p_event: f64,
     /// P(A_E | Δτ/Δγ) on log bins of the positive stiffnesses.
     pub by_stiffness: Option<failure::ConditionalProbability>,
-    /// Its fitted decay a + q log10(Δτ/Δγ).
+    /// Its fitted decay a + q log10(Δτ/Δγ) over all bins with at least 5 increments.
     pub q: Option<failure::LogDecayFit>,
+    /// The same over the tail, from the most populated bin up (the thesis's q).
+    pub q_tail: Option<failure::LogDecayFit>,
     /// P(A_E | F_s/F_n) on linear bins.
     pub by_ratio: Option<failure::ConditionalProbability>,
     /// Slope (se) of P(A_E | F_s/F_n) against F_s/F_n.
@@ -297,6 +299,9 @@ pub fn weakening(window: &[SignalPoint], events: &[Avalanche], bins: usize) -> O
     let q = by_stiffness
         .as_ref()
         .and_then(|cp| failure::log_decay(cp, 5).ok());
+    let q_tail = by_stiffness
+        .as_ref()
+        .and_then(|cp| failure::tail_log_decay(cp, 5).ok());
     let by_ratio =
         failure::conditional(&r_end, &a.per_increment, &failure::Binning::Linear(bins)).ok();
     let ratio_slope = by_ratio.as_ref().and_then(|cp| {
@@ -331,6 +336,7 @@ pub fn weakening(window: &[SignalPoint], events: &[Avalanche], bins: usize) -> O
         p_event: n as f64 / k.len().max(1) as f64,
         by_stiffness,
         q,
+        q_tail,
         by_ratio,
         ratio_slope,
         ratio_at_failure,
@@ -477,6 +483,12 @@ mod tests {
         let w = weakening(&window, &events, 12).expect("weakening");
         let q = w.q.expect("q");
         assert!((q.q + 0.25).abs() < 3.0 * q.q_se.max(0.01), "{q:?}");
+        let tail = w.q_tail.expect("q of the tail");
+        assert!(tail.n_bins >= 3 && tail.n_bins <= q.n_bins, "{tail:?}");
+        assert!(
+            (tail.q + 0.25).abs() < 3.0 * tail.q_se.max(0.01),
+            "{tail:?}"
+        );
         assert!((w.p_event - 0.525).abs() < 0.05, "{}", w.p_event);
         let (m, s) = w.ratio_at_failure.expect("ratio");
         assert!((m - 0.4).abs() < 1e-9 && s < 1e-9);
