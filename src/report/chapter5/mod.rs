@@ -259,7 +259,7 @@ pub fn write(
     );
     let _ = writeln!(
         md,
-        "| sample | rule | E_k⁰ (J) | above | events | E_r min … max (J) | α ± se (x_min) | GoF p | R vs lognormal (p) | p ML |\n|---|---|---|---|---|---|---|---|---|---|"
+        "| sample | rule | E_k⁰ (J) | above | events | E_r min … max (J) | α ± se (x_min) | GoF p | R vs lognormal (p; the lognormal's σ) | p ML |\n|---|---|---|---|---|---|---|---|---|---|"
     );
     for r in reports {
         for m in &r.rules {
@@ -286,7 +286,7 @@ pub fn write(
                 num(e.gof_p, 2),
                 e.lognormal
                     .as_ref()
-                    .map_or("–".into(), |l| format!("{:.2} ({:.2})", l.ratio, l.p)),
+                    .map_or("–".into(), |l| format!("{:.2} ({:.2}; σ = {:.2})", l.ratio, l.p, l.sigma)),
                 pm(m.omori.ml.as_ref().map(|f| (f.p, f.p_se)), 2),
             );
         }
