@@ -34,7 +34,10 @@ fn the_small_study_gives_the_whole_chapter_5_report() {
     ok(c);
     let page = std::fs::read_to_string(out.join("chapter5.md")).expect("chapter5.md");
     // Both runs: the online catalogue is rebuilt exactly from the samples at the readings.
-    for label in ["λ = 1, μ = 0.5, seed 1", "λ = 2.3 H, μ = 0.5, seed 1"] {
+    for label in [
+        "λ = 1, μ = 0.5, seed 1, 40× γ̇",
+        "λ = 2.3 H, μ = 0.5, seed 1, 40× γ̇",
+    ] {
         let line = page
             .lines()
             .find(|l| l.starts_with(&format!("| {label} | online catalogue")))

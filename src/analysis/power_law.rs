@@ -644,6 +644,59 @@ pub fn compare_lognormal(
     })
 }
 
+/// Gutenberg–Richter statistics of a list of released energies.
+#[derive(Debug, Clone)]
+pub struct GutenbergRichter {
+    /// Events.
+    pub n: usize,
+    /// log10(max E_r / min E_r).
+    pub decades: f64,
+    /// Maximum-likelihood power law with the KS x_min.
+    pub fit: Option<PowerLawFit>,
+    /// Bootstrap goodness-of-fit p of that power law.
+    pub gof_p: Option<f64>,
+    /// The power law against a lognormal on the same tail.
+    pub lognormal: Option<LognormalComparison>,
+    /// The thesis's line through all non-empty log bins.
+    pub c_all: Option<LineFit>,
+    /// The weighted line through the bins of the tail (≥ x_min, ≥ 5 counts).
+    pub c_tail: Option<LineFit>,
+    /// The log bins.
+    pub bins: Vec<Bin>,
+}
+
+/// Gutenberg–Richter both ways (Sec. 5.4): the maximum-likelihood power law with its bootstrap
+/// p-value (`bootstrap` samples, seeded by `seed`; none for 0) and its ratio against a
+/// lognormal, and the thesis's and the tail's lines through `bins_per_decade` log bins.
+pub fn gutenberg_richter(
+    energies: &[f64],
+    bins_per_decade: usize,
+    bootstrap: usize,
+    seed: u64,
+) -> GutenbergRichter {
+    let fit = fit(energies).ok();
+    let bins = log_binned(energies, bins_per_decade);
+    let (lo, hi) = energies
+        .iter()
+        .filter(|e| **e > 0.0)
+        .fold((f64::INFINITY, 0.0f64), |(a, b), &e| (a.min(e), b.max(e)));
+    GutenbergRichter {
+        n: energies.len(),
+        decades: if hi > lo { (hi / lo).log10() } else { 0.0 },
+        gof_p: fit
+            .as_ref()
+            .filter(|_| bootstrap > 0)
+            .and_then(|_| goodness_of_fit(energies, bootstrap, seed).ok()),
+        lognormal: fit
+            .as_ref()
+            .and_then(|f| compare_lognormal(energies, f.xmin, f.alpha).ok()),
+        c_all: thesis_exponent(&bins),
+        c_tail: fit.as_ref().and_then(|f| tail_exponent(&bins, f.xmin, 5)),
+        fit,
+        bins,
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

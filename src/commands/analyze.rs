@@ -196,29 +196,49 @@ fn gutenberg_richter(events: &Events, bins_per_decade: usize) -> Results {
             .iter()
             .flat_map(|r| r.iter().map(|e| e.energy))
             .collect();
-        let mut v = json!({ "events": energies.len() });
-        match power_law::fit(&energies) {
-            Ok(f) => {
+        let gr = power_law::gutenberg_richter(&energies, bins_per_decade, GOF_SAMPLES, 1);
+        let mut v = json!({ "events": gr.n, "decades": gr.decades });
+        match &gr.fit {
+            Some(f) => {
                 v["alpha"] = json!(f.alpha);
                 v["alpha_se"] = json!(f.alpha_se);
                 v["xmin"] = json!(f.xmin);
                 v["n_tail"] = json!(f.n_tail);
                 v["ks"] = json!(f.ks);
             }
-            Err(e) => v["error"] = json!(e.to_string()),
+            None => {
+                if let Err(e) = power_law::fit(&energies) {
+                    v["error"] = json!(e.to_string());
+                }
+            }
         }
-        let bins = power_law::log_binned(&energies, bins_per_decade);
-        if let Some(line) = power_law::thesis_exponent(&bins) {
+        if let Some(p) = gr.gof_p {
+            v["gof_p"] = json!(p);
+        }
+        if let Some(l) = &gr.lognormal {
+            v["lognormal_ratio"] = json!(l.ratio);
+            v["lognormal_p"] = json!(l.p);
+        }
+        if let Some(line) = &gr.c_all {
             v["c"] = json!(line.c);
             v["c_se"] = json!(line.c_se);
         }
-        v["bins"] = bins
+        if let Some(line) = &gr.c_tail {
+            v["c_tail"] = json!(line.c);
+            v["c_tail_se"] = json!(line.c_se);
+        }
+        v["bins"] = gr
+            .bins
             .iter()
             .map(|b| json!([b.centre, b.count]))
             .collect::<Value>();
         v
     })
 }
+
+/// Bootstrap samples of the power law's goodness of fit (Clauset et al. 2009: 200 give its
+/// p-value to about ±0.03).
+const GOF_SAMPLES: usize = 200;
 
 /// The (bin centre, density) points of the non-empty logarithmic bins.
 fn densities(bins: &[power_law::Bin]) -> Vec<(f64, f64)> {
@@ -468,15 +488,21 @@ fn conditional_result(stiffness: &[f64], ratio: &[f64], counts: &[usize], bins: 
 }
 
 /// The printed fields, in order (those a result has).
-const KEY_ORDER: [&str; 21] = [
+const KEY_ORDER: [&str; 27] = [
     "events",
+    "decades",
     "n_tail",
     "xmin",
     "alpha",
     "alpha_se",
     "ks",
+    "gof_p",
+    "lognormal_ratio",
+    "lognormal_p",
     "c",
     "c_se",
+    "c_tail",
+    "c_tail_se",
     "sequences",
     "aftershocks",
     "p",

@@ -284,9 +284,10 @@ pub fn write(
                     f.alpha, f.alpha_se, f.xmin, f.n_tail
                 )),
                 num(e.gof_p, 2),
-                e.lognormal
-                    .as_ref()
-                    .map_or("–".into(), |l| format!("{:.2} ({:.2}; σ = {:.2})", l.ratio, l.p, l.sigma)),
+                e.lognormal.as_ref().map_or("–".into(), |l| format!(
+                    "{:.2} ({:.2}; σ = {:.2})",
+                    l.ratio, l.p, l.sigma
+                )),
                 pm(m.omori.ml.as_ref().map(|f| (f.p, f.p_se)), 2),
             );
         }

@@ -4,7 +4,7 @@
 
 use super::data::RunData;
 use crate::analysis::catalogue::{detect, fraction_above, SignalPoint};
-use crate::analysis::power_law::{self, least_squares, LineFit, LognormalComparison, PowerLawFit};
+use crate::analysis::power_law::{self, least_squares, GutenbergRichter, PowerLawFit};
 use crate::analysis::stationary_level::{median_level, profile_level, VelocityProfile};
 use crate::analysis::{failure, omori};
 use crate::event::Avalanche;
@@ -117,51 +117,9 @@ pub fn detection_window(run: &RunData) -> &[SignalPoint] {
     &run.signal[k.min(run.signal.len())..]
 }
 
-/// Gutenberg–Richter statistics of a list of released energies.
-#[derive(Debug, Clone)]
-pub struct GutenbergRichter {
-    /// Events.
-    pub n: usize,
-    /// log10(max E_r / min E_r).
-    pub decades: f64,
-    /// Maximum-likelihood power law with the KS x_min.
-    pub fit: Option<PowerLawFit>,
-    /// Bootstrap goodness-of-fit p of that power law.
-    pub gof_p: Option<f64>,
-    /// The power law against a lognormal on the same tail.
-    pub lognormal: Option<LognormalComparison>,
-    /// The thesis's line through all non-empty log bins.
-    pub c_all: Option<LineFit>,
-    /// The weighted line through the bins of the tail (≥ x_min, ≥ 5 counts).
-    pub c_tail: Option<LineFit>,
-    /// The log bins.
-    pub bins: Vec<power_law::Bin>,
-}
-
-/// Gutenberg–Richter both ways (Sec. 5.4).
+/// Gutenberg–Richter both ways (Sec. 5.4), on the report's bins and bootstrap.
 pub fn gutenberg_richter(energies: &[f64], seed: u64) -> GutenbergRichter {
-    let fit = power_law::fit(energies).ok();
-    let bins = power_law::log_binned(energies, BINS_PER_DECADE);
-    let (lo, hi) = energies
-        .iter()
-        .filter(|e| **e > 0.0)
-        .fold((f64::INFINITY, 0.0f64), |(a, b), &e| (a.min(e), b.max(e)));
-    GutenbergRichter {
-        n: energies.len(),
-        decades: if hi > lo { (hi / lo).log10() } else { 0.0 },
-        gof_p: fit
-            .as_ref()
-            .and_then(|_| power_law::goodness_of_fit(energies, GOF_SAMPLES, seed).ok()),
-        lognormal: fit
-            .as_ref()
-            .and_then(|f| power_law::compare_lognormal(energies, f.xmin, f.alpha).ok()),
-        c_all: power_law::thesis_exponent(&bins),
-        c_tail: fit
-            .as_ref()
-            .and_then(|f| power_law::tail_exponent(&bins, f.xmin, 5)),
-        fit,
-        bins,
-    }
+    power_law::gutenberg_richter(energies, BINS_PER_DECADE, GOF_SAMPLES, seed)
 }
 
 /// Omori statistics of a catalogue (Sec. 5.5), time in seconds.
