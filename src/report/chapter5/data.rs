@@ -14,6 +14,9 @@ use std::path::Path;
 /// The thesis's shear rate γ̇ of Chapter 5 (1/s, Sec. 5.2).
 pub const THESIS_SHEAR_RATE: f64 = 1.25e-5;
 
+/// The thesis's normal restitution of Chapter 5 (Sec. 5.2).
+pub const THESIS_EPS_N: f64 = 0.9875;
+
 /// One event of the online catalogue.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct OnlineEvent {
@@ -48,6 +51,10 @@ pub struct RunData {
     pub dt: f64,
     /// The tangential spring model.
     pub tangential: String,
+    /// Normal restitution ε_n, when the job gives it.
+    pub eps_n: Option<f64>,
+    /// Background damping ν_b (1/s).
+    pub background_damping: f64,
     /// `runs.status`.
     pub status: String,
     /// Wall time of the run so far (s), from its first start to its latest update.
@@ -73,8 +80,8 @@ pub struct RunData {
 }
 
 impl RunData {
-    /// "λ = 2.3 H, μ = 0.5, seed 1", with the shear rate as a multiple of the thesis's when it
-    /// is another and the spring when it is not Cundall's.
+    /// "λ = 2.3 H, μ = 0.5, seed 1", with the shear rate as a multiple of the thesis's, the
+    /// spring and the damping where they are not the thesis's.
     pub fn label(&self) -> String {
         let mut label = format!("{}, μ = {}, seed {}", self.shape(), self.mu, self.seed);
         let times = self.shear_rate / THESIS_SHEAR_RATE;
@@ -83,6 +90,12 @@ impl RunData {
         }
         if self.tangential != "cundall" {
             label += &format!(", {}", self.tangential);
+        }
+        if let Some(e) = self.eps_n.filter(|e| (e - THESIS_EPS_N).abs() > 1e-12) {
+            label += &format!(", ε_n = {e}");
+        }
+        if self.background_damping > 0.0 {
+            label += &format!(", ν_b = {} 1/s", self.background_damping);
         }
         label
     }
@@ -268,6 +281,10 @@ pub async fn load(store: &Store, db: &Path, id: i64) -> anyhow::Result<RunData> 
             .as_str()
             .unwrap_or("cundall")
             .to_string(),
+        eps_n: params["material"]["eps_n"].as_f64(),
+        background_damping: params["material"]["background_damping"]
+            .as_f64()
+            .unwrap_or(0.0),
         status: run.status.to_string(),
         wall_seconds: timing.first().and_then(|r| r[0].as_f64()),
         discard_strain: discard,
