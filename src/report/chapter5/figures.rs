@@ -156,7 +156,18 @@ pub fn write_all(
     ];
     for (name, caption, pick) in &groups {
         let chosen: Vec<&RunReport> = reports.iter().filter(|r| pick(r)).collect();
-        if chosen.len() < 2 && *name != "fig5-7-gutenberg-richter" {
+        // Figs. 5.8a and b compare frictions and shapes: drawn only when those differ.
+        let mut varied: Vec<String> = chosen
+            .iter()
+            .map(|r| match *name {
+                "fig5-8a-friction" => r.run.mu.to_string(),
+                "fig5-8b-frictionless" => r.run.shape(),
+                _ => r.run.id.to_string(),
+            })
+            .collect();
+        varied.sort();
+        varied.dedup();
+        if chosen.is_empty() || (varied.len() < 2 && *name != "fig5-7-gutenberg-richter") {
             continue;
         }
         let mut series = Vec::new();
