@@ -237,10 +237,34 @@ pub fn write_all(
                         .coloured(Colour::Palette(k)),
                 );
             }
+            if let Some(f) = &m.omori.tail {
+                // The tail's share of the waiting times times its normalised density.
+                let share = f.n_tail as f64 / m.omori.aftershocks.max(1) as f64;
+                let line = pts
+                    .iter()
+                    .filter(|(t, _)| *t >= f.xmin)
+                    .map(|&(t, _)| {
+                        (
+                            t,
+                            share * (f.alpha - 1.0) / f.xmin * (t / f.xmin).powf(-f.alpha),
+                        )
+                    })
+                    .collect();
+                series.push(
+                    Series::line(
+                        format!(
+                            "tail t ≥ {:.0} s: p = {:.2} ± {:.2}",
+                            f.xmin, f.alpha, f.alpha_se
+                        ),
+                        line,
+                    )
+                    .coloured(Colour::Palette(k)),
+                );
+            }
         }
         save(
             "fig5-9-omori",
-            "Fig. 5.9 analogue: distribution n(t) of the aftershocks' waiting times since their mainshock (Sec. 5.5 rule), t in s; dashed: maximum-likelihood c/(1+t)^p".into(),
+            "Fig. 5.9 analogue: distribution n(t) of the aftershocks' waiting times since their mainshock (Sec. 5.5 rule), t in s; dashed: maximum-likelihood c/(1+t)^p over all t; solid: the power law of the decay past the peak".into(),
             vec![chart("n(t)", "waiting time t (s)", "n(t) (1/s)", true, true, series)],
             (900, 600),
         )?;

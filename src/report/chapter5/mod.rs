@@ -207,14 +207,15 @@ pub fn write(
         "Main definition `{}`, every reading. c: the thesis's least-squares line through all \
          log bins (5 per decade); c_tail: the Poisson-weighted line through the bins above the \
          maximum-likelihood x_min; α: maximum likelihood above x_min (c ≈ α − 1). p: Omori by \
-         maximum likelihood with t in s, and by least squares through the log-binned n(t). q tail: \
+         maximum likelihood with t in s, by least squares through the log-binned n(t), and (p tail) by \
+         maximum likelihood over the decay past the peak of n(t), t ≥ t_min chosen by the KS distance. q tail: \
          the slope of P(A_E | Δτ/Δγ) per decade of stiffness over the bins from the most \
          populated one up (P as a fraction; the thesis's q is presumably per cent).\n",
         main.name()
     );
     let _ = writeln!(
         md,
-        "| sample | events | decades | c (thesis) | c | c_tail | α − 1 | p (thesis) | p ML | p binned | q (thesis) | q tail | F_s/F_n at failure (thesis) | F_s/F_n at failure |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
+        "| sample | events | decades | c (thesis) | c | c_tail | α − 1 | p (thesis) | p ML | p binned | p tail (t_min s) | q (thesis) | q tail | F_s/F_n at failure (thesis) | F_s/F_n at failure |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
     );
     for r in reports {
         let t = thesis(&r.run);
@@ -229,7 +230,7 @@ pub fn write(
         let w = r.weakening.as_ref();
         let _ = writeln!(
             md,
-            "| {} | {} | {:.1} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+            "| {} | {} | {:.1} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
             r.run.label(),
             m.gr.n,
             m.gr.decades,
@@ -240,6 +241,10 @@ pub fn write(
             t.p,
             pm(m.omori.ml.as_ref().map(|f| (f.p, f.p_se)), 2),
             pm(m.omori.binned, 2),
+            m.omori.tail.as_ref().map_or("–".into(), |f| format!(
+                "{:.2} ± {:.2} ({:.0})",
+                f.alpha, f.alpha_se, f.xmin
+            )),
             t.q,
             pm(w.and_then(|w| w.q_tail.as_ref()).map(|q| (q.q, q.q_se)), 3),
             t.ratio,

@@ -136,6 +136,10 @@ pub struct Omori {
     /// The thesis's way: least squares of log10 n(t) against log10(1 + t) over the log bins:
     /// (p, se).
     pub binned: Option<(f64, f64)>,
+    /// The decay past the peak of n(t): the maximum-likelihood power law t^−p of the waiting
+    /// times above the t_min that minimises the KS distance (the estimator of the energies'
+    /// α applied to the times; for t ≫ 1 it is Eq. 5.3's p, whatever the unit of t).
+    pub tail: Option<PowerLawFit>,
     /// The log-binned n(t).
     pub bins: Vec<power_law::Bin>,
 }
@@ -159,6 +163,7 @@ pub fn omori_stats(events: &[(f64, f64)]) -> Omori {
             .then(|| omori::fit(events, 1.0, Some(t_max)).ok())
             .flatten(),
         binned: least_squares(&x, &y).map(|(s, se, _, _)| (-s, se)),
+        tail: power_law::fit(&waits).ok(),
         bins,
     }
 }
