@@ -82,10 +82,11 @@ pub struct ConditionalProbability {
 /// Least-squares fit `P(A_E | x) ≈ a + q · log10(x)` (thesis Sec. 5.6: "P ~ q log(Δτ/Δγ)").
 #[derive(Debug, Clone, PartialEq)]
 pub struct LogDecayFit {
-    /// Slope per decade of `x` (base-10 logarithm), in probability units. The thesis's
-    /// `q = −42.1` for λ = 1 cannot be a probability per decade (that would span more than 1 over
-    /// a fraction of a decade), so its `P` must be scaled, presumably in per cent; the thesis does
-    /// not say, nor which logarithm it uses. Compare with `100 · q` on the per-cent reading.
+    /// Slope per decade of `x` (base-10 logarithm), in the units of `P(A_E | x)`: events per
+    /// increment, since the thesis defines `P(A_E)` as avalanches over increments (Sec. 5.6),
+    /// which exceeds 1 where increments hold several events (about 10 per increment at the
+    /// thesis's rate on the 16×16 cell). In those units the thesis's `q = −42.1` for λ = 1 needs
+    /// no per-cent reading; the thesis does not say which logarithm it uses.
     pub q: f64,
     /// Ordinary least-squares standard error of `q`.
     pub q_se: f64,

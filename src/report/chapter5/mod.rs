@@ -210,7 +210,8 @@ pub fn write(
          maximum likelihood with t in s, by least squares through the log-binned n(t), and (p tail) by \
          maximum likelihood over the decay past the peak of n(t), t ≥ t_min chosen by the KS distance. q tail: \
          the slope of P(A_E | Δτ/Δγ) per decade of stiffness over the bins from the most \
-         populated one up (P as a fraction; the thesis's q is presumably per cent).\n",
+         populated one up, in the units of P(A_E | x): events per increment, as the thesis defines \
+         P(A_E).\n",
         main.name()
     );
     let _ = writeln!(
