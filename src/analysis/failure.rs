@@ -414,6 +414,38 @@ pub fn log_decay(
     })
 }
 
+/// Resample the series `values` (each parallel to the increasing `strain`) on the grid
+/// `γ_0, γ_0 + dγ, …` up to the last strain, by linear interpolation: the equal increments the
+/// thesis discretises its stress–strain record into (Sec. 5.6). Returns the grid and each
+/// series on it; empty for no points.
+pub fn resample(strain: &[f64], values: &[&[f64]], dgamma: f64) -> (Vec<f64>, Vec<Vec<f64>>) {
+    let mut grid = Vec::new();
+    let mut out: Vec<Vec<f64>> = vec![Vec::new(); values.len()];
+    let (Some(&first), Some(&last)) = (strain.first(), strain.last()) else {
+        return (grid, out);
+    };
+    let n = strain.len();
+    let mut k = 0;
+    let mut x = first;
+    while x <= last {
+        while k + 1 < n && strain[k + 1] < x {
+            k += 1;
+        }
+        let j = (k + 1).min(n - 1);
+        let w = if strain[j] > strain[k] {
+            (x - strain[k]) / (strain[j] - strain[k])
+        } else {
+            0.0
+        };
+        grid.push(x);
+        for (o, v) in out.iter_mut().zip(values) {
+            o.push(v[k] + w * (v[j] - v[k]));
+        }
+        x = first + grid.len() as f64 * dgamma;
+    }
+    (grid, out)
+}
+
 /// [`log_decay`] over the tail only: the bins from the most populated one (the mode of
 /// `P(x)`) upwards, where the thesis fits its q (Sec. 5.6: "the coefficients of the tail of the
 /// distributions").
@@ -453,6 +485,23 @@ mod tests {
             stress.push(stress[k] + s * DG);
         }
         (strain, stress)
+    }
+
+    #[test]
+    fn resampling_interpolates_on_equal_increments() {
+        // Uneven samples of τ = 2 + 3γ and F_n = 1: the grid is γ_0 + k dγ up to the last
+        // strain, and the line comes back exactly.
+        let strain = [0.2, 0.2004, 0.2011, 0.2031, 0.2055];
+        let tau: Vec<f64> = strain.iter().map(|g| 2.0 + 3.0 * g).collect();
+        let ones = vec![1.0; strain.len()];
+        let (grid, v) = resample(&strain, &[&tau, &ones], 0.001);
+        assert_eq!(grid.len(), 6);
+        for (k, g) in grid.iter().enumerate() {
+            assert!((g - (0.2 + 0.001 * k as f64)).abs() < 1e-15);
+            assert!((v[0][k] - (2.0 + 3.0 * g)).abs() < 1e-12);
+            assert_eq!(v[1][k], 1.0);
+        }
+        assert!(resample(&[], &[&[]], 0.001).0.is_empty());
     }
 
     #[test]

@@ -401,34 +401,20 @@ async fn series(store: &Store, run_id: i64, dgamma: f64) -> anyhow::Result<Serie
         })
         .filter(|p| p.0 >= from)
         .collect();
-    let mut out = Series {
-        strain: Vec::new(),
-        stress: Vec::new(),
-        ratio: Vec::new(),
-    };
-    let (Some(first), Some(last)) = (points.first(), points.last()) else {
-        return Ok(out);
-    };
-    let mut k = 0;
-    let mut g = first.0;
-    while g <= last.0 {
-        while k + 1 < points.len() && points[k + 1].0 < g {
-            k += 1;
-        }
-        let (a, b) = (points[k], points[(k + 1).min(points.len() - 1)]);
-        let w = if b.0 > a.0 {
-            (g - a.0) / (b.0 - a.0)
-        } else {
-            0.0
-        };
-        let fs = a.1 + w * (b.1 - a.1);
-        let fn_ = a.2 + w * (b.2 - a.2);
-        out.strain.push(g);
-        out.stress.push(fs / length);
-        out.ratio.push(if fn_ != 0.0 { fs / fn_ } else { 0.0 });
-        g = first.0 + out.strain.len() as f64 * dgamma;
-    }
-    Ok(out)
+    let strain: Vec<f64> = points.iter().map(|p| p.0).collect();
+    let fs: Vec<f64> = points.iter().map(|p| p.1).collect();
+    let fn_: Vec<f64> = points.iter().map(|p| p.2).collect();
+    let (strain, on_grid) = failure::resample(&strain, &[&fs, &fn_], dgamma);
+    let (fs, fn_) = (&on_grid[0], &on_grid[1]);
+    Ok(Series {
+        stress: fs.iter().map(|f| f / length).collect(),
+        ratio: fs
+            .iter()
+            .zip(fn_)
+            .map(|(s, n)| if *n != 0.0 { s / n } else { 0.0 })
+            .collect(),
+        strain,
+    })
 }
 
 /// P(A_E | Δτ/Δγ) and P(A_E | F_s/F_n) by Bayes (Eq. 5.4) on increments `dgamma`, per run and

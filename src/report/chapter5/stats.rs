@@ -220,39 +220,14 @@ pub struct Weakening {
     pub r_energy_stiffness: Option<f64>,
 }
 
-/// Resample the window's τ and F_s/F_n on increments `dgamma` by linear interpolation.
-fn resample(window: &[SignalPoint], dgamma: f64) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
-    let (mut g, mut t, mut r) = (Vec::new(), Vec::new(), Vec::new());
-    let (Some(first), Some(last)) = (window.first(), window.last()) else {
-        return (g, t, r);
-    };
-    let mut k = 0;
-    let mut x = first.reading.strain;
-    while x <= last.reading.strain {
-        while k + 1 < window.len() && window[k + 1].reading.strain < x {
-            k += 1;
-        }
-        let (a, b) = (
-            &window[k].reading,
-            &window[(k + 1).min(window.len() - 1)].reading,
-        );
-        let w = if b.strain > a.strain {
-            (x - a.strain) / (b.strain - a.strain)
-        } else {
-            0.0
-        };
-        g.push(x);
-        t.push(a.shear_stress + w * (b.shear_stress - a.shear_stress));
-        r.push(a.force_ratio + w * (b.force_ratio - a.force_ratio));
-        x = first.reading.strain + g.len() as f64 * dgamma;
-    }
-    (g, t, r)
-}
-
 /// Sec. 5.6 for the events `events` of the window.
 pub fn weakening(window: &[SignalPoint], events: &[Avalanche], bins: usize) -> Option<Weakening> {
-    let (g, tau, ratio) = resample(window, DGAMMA);
-    let k = failure::stiffness(&g, &tau).ok()?;
+    let strain: Vec<f64> = window.iter().map(|p| p.reading.strain).collect();
+    let tau: Vec<f64> = window.iter().map(|p| p.reading.shear_stress).collect();
+    let ratio: Vec<f64> = window.iter().map(|p| p.reading.force_ratio).collect();
+    let (g, on_grid) = failure::resample(&strain, &[&tau, &ratio], DGAMMA);
+    let (tau, ratio) = (&on_grid[0], &on_grid[1]);
+    let k = failure::stiffness(&g, tau).ok()?;
     let starts: Vec<f64> = events.iter().map(|e| e.start_strain).collect();
     let a = failure::attribute_events(&g, &starts).ok()?;
     let r_end = ratio[1..].to_vec();
