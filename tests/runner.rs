@@ -220,6 +220,21 @@ fn bad_job_files_are_rejected_with_the_place_and_nothing_is_written() {
         "dt = 0.5",
         &["dt-too-large.toml:31:", "numerics.dt", "t_c/5"],
     );
+    // ε_n = 0.5 at the thesis's Δt = t_c/39: ν_n Δt = 0.035, eight times that above Gear's
+    // limit 0.1636 (this cell ran 4000 times too hot and blew up).
+    rejected(
+        &s,
+        "gear-damping",
+        "eps_n = 0.9875",
+        "eps_n = 0.5",
+        &[
+            "gear-damping.toml:31:",
+            "numerics.dt",
+            "pumps energy in",
+            "dt <= 2.9",
+            "velocity_verlet",
+        ],
+    );
     rejected(
         &s,
         "overlap-limit",

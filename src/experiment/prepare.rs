@@ -92,7 +92,7 @@ pub struct PrepareConfig {
     pub protocol: Density,
     /// Factor of the contact damping while a loose sample is built (with friction on). The
     /// thesis uses 100; an explicit integrator does not hold that in a compressed packing at
-    /// any practical Δt (see `MAX_NU_DT`), so the default is 3, which with friction during the
+    /// any practical Δt (see `Integrator::dense_damping_limit`; measured on a 10 × 10 sample at p₀ = 64 kN/m, k_n = 1.6·10⁸ N/m, ε_n = 0.8, Gear: stable at ν Δt = 0.013, E_k unbounded at 0.045, blown up at 0.067), so the default is 3, which with friction during the
     /// construction already gives e ≈ 0.33 against 0.18 for the dense protocol (10 × 10, p₀ =
     /// 64 kN/m).
     #[serde(default = "default_loose_damping")]
@@ -159,10 +159,6 @@ const DEFAULT_AGITATION: f64 = 0.0;
 const DEFAULT_EXPANSION: f64 = 2.0;
 /// Default construction damping, in units of 1/t_c.
 const CONSTRUCTION_DAMPING: f64 = 0.01;
-/// Largest ν Δt of the construction damping of a loose sample: measured on a 10 × 10 sample at
-/// p₀ = 64 kN/m (k_n = 1.6·10⁸ N/m, ε_n = 0.8, Gear): stable at 0.013, E_k grows without
-/// bound at 0.045, blows up at 0.067.
-const MAX_NU_DT: f64 = 0.02;
 /// Steps between relaxation checks.
 const CHECK_EVERY: u64 = 50;
 /// Gravity-phase wall pressure as a fraction of p₀.
@@ -292,14 +288,15 @@ impl PrepareConfig {
             let m = w.material();
             let nu = m.nu_n.max(m.nu_t) * self.loose_damping;
             let nu_dt = nu * w.dt();
-            if nu_dt > MAX_NU_DT {
+            let max_nu_dt = w.integrator().dense_damping_limit();
+            if nu_dt > max_nu_dt {
                 let tc = contact_time(&w);
                 return Err(BuildError::Unstable(format!(
-                    "the loose preparation multiplies the contact damping by loose_damping = {}: ν Δt = {:.3} exceeds {MAX_NU_DT}, above which the explicit integrator was measured to gain energy or blow up in a compressed packing; use numerics.dt_over_tc <= {:.2e} (Δt = {:.3e} s) or a smaller scene.prepare.loose_damping",
+                    "the loose preparation multiplies the contact damping by loose_damping = {}: ν Δt = {:.3} exceeds {max_nu_dt:.4}, above which the explicit integrator was measured to gain energy or blow up in a compressed packing; use numerics.dt_over_tc <= {:.2e} (Δt = {:.3e} s) or a smaller scene.prepare.loose_damping",
                     self.loose_damping,
                     nu_dt,
-                    MAX_NU_DT / (nu * tc),
-                    MAX_NU_DT / nu,
+                    max_nu_dt / (nu * tc),
+                    max_nu_dt / nu,
                 )));
             }
         }

@@ -223,12 +223,19 @@ impl RunSpec {
     /// The contact time t_c of two mean particles (Eq. 2.15), from the experiment's mean
     /// particle area and the material, as the job expansion computes it.
     pub fn contact_time(&self) -> Result<f64, MaterialError> {
+        let (material, mean_mass) = self.material()?;
+        Ok(contact_time(material.kn, 0.5 * mean_mass, material.nu_n))
+    }
+
+    /// The resolved material (stiffnesses, friction, viscosities in 1/s) and the mean particle
+    /// mass it was resolved with, as the engine builds them.
+    pub fn material(&self) -> Result<(Material, f64), MaterialError> {
         let mean_mass = self.material.density
             * self.material.thickness
             * self.scene.experiment().mean_particle_area();
         let m = self.material_spec();
         let material = Material::new(m.kn, m.kt_over_kn, m.mu, m.damping, m.nu_b, mean_mass)?;
-        Ok(contact_time(material.kn, 0.5 * mean_mass, material.nu_n))
+        Ok((material, mean_mass))
     }
 
     /// Steps between two `samples` rows: `run.sample_every`, or `run.sample_every_tc` contact

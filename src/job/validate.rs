@@ -6,6 +6,7 @@
 use super::locate;
 use super::schema::{MaterialSection, NumericsSection, RunSection, RunSpec};
 use polydem_engine::contact::MaterialError;
+use polydem_engine::integrate::{Integrator, DENSE_DAMPING_FACTOR};
 use polydem_engine::scene::TimeStep;
 use std::collections::BTreeMap;
 
@@ -175,6 +176,7 @@ pub fn expand(
             ),
         ));
     }
+    check_damping(&c, &spec, dt)?;
     let total_steps = total_steps(&c, &spec.run, dt, tc, experiment.strain_rate())?;
     Ok(ExpandedRun {
         key,
@@ -183,6 +185,52 @@ pub fn expand(
         dt,
         contact_time: tc,
     })
+}
+
+/// Refuse a damping the integrator cannot hold at this Δt: in a dense packing the contact
+/// damping's fastest mode relaxes at about `DENSE_DAMPING_FACTOR` times ν, and above
+/// `Integrator::damping_limit` in ν Δt the explicit stepper pumps energy in (Gear at ν_n Δt =
+/// 0.035 ran the Chapter 5 cell 4000 times too hot and blew it up).
+fn check_damping(c: &Checker, spec: &RunSpec, dt: f64) -> Result<(), Failure> {
+    let (m, _) = spec.material().map_err(|e| material_failure(c, e))?;
+    let integrator = spec.numerics.integrator;
+    let name = match integrator {
+        Integrator::Gear5 => "gear5",
+        Integrator::VelocityVerlet => "velocity_verlet",
+    };
+    let contact = m.nu_n.max(m.nu_t);
+    let rate = DENSE_DAMPING_FACTOR * contact + m.nu_b;
+    let limit = integrator.damping_limit();
+    if rate * dt <= limit {
+        return Ok(());
+    }
+    let key = if spec.numerics.dt.is_some() {
+        "numerics.dt"
+    } else {
+        "numerics.dt_over_tc"
+    };
+    let source = if spec.material.eps_n.is_some() {
+        "material.eps_n/eps_t"
+    } else {
+        "material.nu_n/nu_t"
+    };
+    let other = match integrator {
+        Integrator::Gear5 => format!(
+            ", or integrator = \"velocity_verlet\" (its limit is {:.1} times Gear's)",
+            Integrator::VelocityVerlet.damping_limit() / limit
+        ),
+        Integrator::VelocityVerlet => String::new(),
+    };
+    Err(c.fail_derived(
+        key,
+        format!(
+            "Δt = {dt:.4e} s is too long for the damping with integrator = \"{name}\": a dense packing's fastest damped mode relaxes at about {DENSE_DAMPING_FACTOR} ν{} (ν = {contact:.4e} 1/s, the contact damping from {source}), and that rate times Δt, {:.4}, is above {:.4}, where {name}'s damping pumps energy in instead of taking it out; use dt <= {:.4e} s{other}, or less damping",
+            if m.nu_b > 0.0 { " + ν_b" } else { "" },
+            rate * dt,
+            limit,
+            limit / rate,
+        ),
+    ))
 }
 
 /// The material error of the engine at its job-file key.

@@ -113,3 +113,49 @@ fn engine_convergence_orders_on_a_contact_oscillator() {
     assert!((pv - 2.0).abs() < 0.2, "Verlet order {pv}");
     assert!(pg > 3.5, "Gear order {pg}");
 }
+
+/// Growth of |q̇| over `steps` of the damped oscillator q̈ = −ω² q − ν q̇ at Δt = 1 from q̇ = 1:
+/// below 1 when the stepper damps it, unbounded when the damping drives it.
+fn damped_growth(integrator: Integrator, nu_dt: Real, omega_dt: Real, steps: usize) -> Real {
+    let s = Stepper::new(integrator, 1.0);
+    let mut d = [0.0; 6];
+    d[1] = 1.0;
+    d[2] = -nu_dt;
+    for _ in 0..steps {
+        s.predict(&mut d);
+        let a = -omega_dt * omega_dt * d[0] - nu_dt * d[1];
+        s.correct(&mut d, a);
+    }
+    d[1].abs().max(omega_dt * d[0].abs())
+}
+
+/// The viscous damping is stable only up to `Integrator::damping_limit` in ν Δt: Gear's
+/// predictor–corrector, correcting the velocity-dependent force once, pumps energy into a mode
+/// damped at ν Δt just above 0.1636 (the exact decay is e^{−ν t}), velocity Verlet above 1. On
+/// a stiff contact (ω Δt = 0.08, the thesis's Δt = t_c/39) the limit is at most as high. The
+/// dense-packing limit used by the job checks is this divided by `DENSE_DAMPING_FACTOR`.
+#[test]
+fn viscous_damping_is_stable_up_to_the_integrators_limit() {
+    use polydem_engine::integrate::DENSE_DAMPING_FACTOR;
+    for integrator in [Integrator::Gear5, Integrator::VelocityVerlet] {
+        let limit = integrator.damping_limit();
+        for omega_dt in [0.0, 0.08] {
+            let below = damped_growth(integrator, 0.98 * limit, omega_dt, 4000);
+            println!("{integrator:?} ω Δt = {omega_dt}: growth {below:.3e} at 0.98 × limit");
+            assert!(
+                below < 1e-3,
+                "{integrator:?} must damp at 0.98 × limit: {below}"
+            );
+        }
+        let above = damped_growth(integrator, 1.02 * limit, 0.0, 4000);
+        println!("{integrator:?}: growth {above:.3e} at 1.02 × limit");
+        assert!(
+            above > 1e3,
+            "{integrator:?} must be unstable at 1.02 × limit: {above}"
+        );
+        let dense = integrator.dense_damping_limit();
+        assert!((dense * DENSE_DAMPING_FACTOR - limit).abs() < 1e-15);
+    }
+    // Gear's limit is the narrower one by a factor of six.
+    assert!(Integrator::Gear5.damping_limit() * 6.0 < Integrator::VelocityVerlet.damping_limit());
+}

@@ -22,6 +22,35 @@ pub enum Integrator {
     VelocityVerlet,
 }
 
+/// How many times faster than ν the fastest damping mode of a dense packing relaxes: every
+/// particle is damped by its Z ≈ 4–6 contacts at once, and the off-centre contact forces damp
+/// its rotation as well. Measured with Gear on the 16 × 16 λ = 1 shear cell of Chapter 5 (ε_n =
+/// 0.5, ν_t = ν_n/3): converged at ν_n Δt = 0.0225, E_k 20 times too hot at 0.028, 4000 times at
+/// 0.035 (where the run blew up at γ = 0.68), a factor 5.8–7.3 on [`Integrator::damping_limit`];
+/// and on a 10 × 10 loose preparation at ν Δt = 0.013 (stable) and 0.045 (unbounded). 8 keeps a
+/// margin.
+pub const DENSE_DAMPING_FACTOR: Real = 8.0;
+
+impl Integrator {
+    /// The largest ν Δt at which the stepper still damps the decay mode q̈ = −ν q̇ (and, a little
+    /// lower, a stiff contact oscillator): about 0.1636 for Gear's predictor–corrector, whose
+    /// velocity-dependent force is evaluated at the predicted velocity and corrected only once,
+    /// and 1.0 for velocity Verlet. Measured on the stepper in `tests/integrators.rs`. Above it
+    /// viscous damping pumps energy in instead of taking it out.
+    pub fn damping_limit(self) -> Real {
+        match self {
+            Integrator::Gear5 => 0.1636,
+            Integrator::VelocityVerlet => 1.0,
+        }
+    }
+
+    /// The largest ν Δt of a contact damping ν in a dense packing:
+    /// [`Self::damping_limit`] / [`DENSE_DAMPING_FACTOR`] (0.020 for Gear, 0.125 for Verlet).
+    pub fn dense_damping_limit(self) -> Real {
+        self.damping_limit() / DENSE_DAMPING_FACTOR
+    }
+}
+
 /// A state coordinate the integrators work on: `f64` or a vector of them.
 pub trait Coord: Copy + Add<Output = Self> + Sub<Output = Self> + Mul<Real, Output = Self> {}
 impl<T: Copy + Add<Output = T> + Sub<Output = T> + Mul<Real, Output = T>> Coord for T {}
