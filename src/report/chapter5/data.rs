@@ -83,7 +83,20 @@ impl RunData {
     /// "λ = 2.3 H, μ = 0.5, seed 1", with the shear rate as a multiple of the thesis's, the
     /// spring and the damping where they are not the thesis's.
     pub fn label(&self) -> String {
-        let mut label = format!("{}, μ = {}, seed {}", self.shape(), self.mu, self.seed);
+        self.label_with(Some(self.seed))
+    }
+
+    /// [`Self::label`] without the lattice seed: the sample's parameters, shared by the runs
+    /// that differ only in their seed.
+    pub fn sample_label(&self) -> String {
+        self.label_with(None)
+    }
+
+    fn label_with(&self, seed: Option<u64>) -> String {
+        let mut label = format!("{}, μ = {}", self.shape(), self.mu);
+        if let Some(seed) = seed {
+            label += &format!(", seed {seed}");
+        }
         let times = self.shear_rate / THESIS_SHEAR_RATE;
         if (times - 1.0).abs() > 1e-9 {
             label += &format!(", {}× γ̇", (times * 100.0).round() / 100.0);

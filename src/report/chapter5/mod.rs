@@ -136,6 +136,78 @@ pub fn analyse(run: RunData, main: LevelRule, layers: usize, given: Option<f64>)
     }
 }
 
+/// The runs of one sample that differ only in their lattice seed, their main-rule catalogues
+/// pooled (Fig. 5.7a pools seeds): each run keeps its own E_k⁰ and its own Omori sequences, the
+/// energies and the waiting times are put together.
+pub struct Pooled {
+    /// The sample, without the seed.
+    pub label: String,
+    /// The pooled runs' ids.
+    pub runs: Vec<i64>,
+    /// Gutenberg–Richter of the pooled energies.
+    pub gr: crate::analysis::power_law::GutenbergRichter,
+    /// Maximum-likelihood α of each run alone.
+    pub alphas: Vec<f64>,
+    /// Maximum-likelihood Omori p of the pooled waiting times (t in s).
+    pub omori: Option<crate::analysis::omori::OmoriFit>,
+}
+
+/// Pool the main-rule catalogues of the runs that share every parameter but the seed, for the
+/// samples with at least two such runs, in the order of their first run.
+pub fn pool_seeds(reports: &[RunReport], main: LevelRule) -> Vec<Pooled> {
+    let mut groups: Vec<(String, Vec<&RunReport>)> = Vec::new();
+    for r in reports {
+        let label = r.run.sample_label();
+        match groups.iter_mut().find(|(l, _)| *l == label) {
+            Some((_, g)) => g.push(r),
+            None => groups.push((label, vec![r])),
+        }
+    }
+    groups
+        .into_iter()
+        .filter(|(_, g)| g.len() > 1)
+        .map(|(label, g)| {
+            let mains: Vec<&RuleResult> = g.iter().filter_map(|r| r.main(main)).collect();
+            let energies: Vec<f64> = mains
+                .iter()
+                .flat_map(|m| m.events.iter().map(|e| e.released_energy))
+                .collect();
+            let waits: Vec<f64> = mains
+                .iter()
+                .flat_map(|m| {
+                    let timed: Vec<(f64, f64)> = m
+                        .events
+                        .iter()
+                        .map(|e| (e.start_time, e.released_energy))
+                        .collect();
+                    crate::analysis::omori::waiting_times(&timed, 1.0).unwrap_or_default()
+                })
+                .collect();
+            Pooled {
+                label,
+                runs: g.iter().map(|r| r.run.id).collect(),
+                gr: stats::gutenberg_richter(&energies, g[0].run.id as u64),
+                alphas: mains
+                    .iter()
+                    .filter_map(|m| m.gr.fit.as_ref().map(|f| f.alpha))
+                    .collect(),
+                omori: crate::analysis::omori::fit_waiting_times(&waits, None).ok(),
+            }
+        })
+        .collect()
+}
+
+/// Mean and sample standard deviation.
+fn mean_sd(x: &[f64]) -> Option<(f64, f64)> {
+    if x.len() < 2 {
+        return None;
+    }
+    let n = x.len() as f64;
+    let mean = x.iter().sum::<f64>() / n;
+    let var = x.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0);
+    Some((mean, var.sqrt()))
+}
+
 fn num(v: Option<f64>, digits: usize) -> String {
     match v {
         Some(x) if x.is_finite() => format!("{x:.digits$}"),
@@ -252,6 +324,46 @@ pub fn write(
             w.and_then(|w| w.ratio_at_failure)
                 .map_or("–".into(), |(m, s)| format!("{m:.3} ± {s:.3}")),
         );
+    }
+
+    let pooled = pool_seeds(reports, main);
+    if !pooled.is_empty() {
+        let _ = writeln!(md, "\n## Seeds pooled (Fig. 5.7a)\n");
+        let _ = writeln!(
+            md,
+            "The runs of a sample that differ only in the lattice seed, main rule: the events of \
+             all seeds in one Gutenberg–Richter fit, the waiting times of each run's own Omori \
+             sequences in one fit, and the spread of the seeds' own α (mean ± standard \
+             deviation), which is the uncertainty a single run's ± se does not show.\n"
+        );
+        let _ = writeln!(
+            md,
+            "| sample | runs | events | decades | c | c_tail | α ± se (pooled) | α per seed | α mean ± sd over seeds | p ML (pooled) |\n|---|---|---|---|---|---|---|---|---|---|"
+        );
+        for p in &pooled {
+            let _ = writeln!(
+                md,
+                "| {} | {} | {} | {:.1} | {} | {} | {} | {} | {} | {} |",
+                p.label,
+                p.runs
+                    .iter()
+                    .map(|id| id.to_string())
+                    .collect::<Vec<_>>()
+                    .join(", "),
+                p.gr.n,
+                p.gr.decades,
+                pm(p.gr.c_all.as_ref().map(|c| (c.c, c.c_se)), 2),
+                pm(p.gr.c_tail.as_ref().map(|c| (c.c, c.c_se)), 2),
+                pm(p.gr.fit.as_ref().map(|f| (f.alpha, f.alpha_se)), 2),
+                p.alphas
+                    .iter()
+                    .map(|a| format!("{a:.2}"))
+                    .collect::<Vec<_>>()
+                    .join(", "),
+                pm(mean_sd(&p.alphas), 2),
+                pm(p.omori.as_ref().map(|f| (f.p, f.p_se)), 2),
+            );
+        }
     }
 
     let _ = writeln!(md, "\n## E_k⁰: the three definitions (Sec. 5.3)\n");
@@ -427,4 +539,129 @@ pub fn write(
     let path = out.join("chapter5.md");
     std::fs::write(&path, md)?;
     Ok(path)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::event::Avalanche;
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    fn run(id: i64, mu: f64, seed: u64) -> RunData {
+        RunData {
+            id,
+            lambda: 1.0,
+            axis: "H".into(),
+            mu,
+            seed,
+            ny: 16,
+            shear_rate: data::THESIS_SHEAR_RATE,
+            dt: 0.005,
+            tangential: "cundall".into(),
+            eps_n: Some(data::THESIS_EPS_N),
+            background_damping: 0.0,
+            status: "done".into(),
+            wall_seconds: None,
+            discard_strain: 0.2,
+            calibrate_strain: 0.0,
+            length: 0.16,
+            signal: Vec::new(),
+            interval: 0.19,
+            online: Vec::new(),
+            states: Vec::new(),
+            height_range: (0.0, 0.16),
+            strain_reached: 1.0,
+        }
+    }
+
+    /// A report whose main-rule catalogue is `n` power-law energies (α = 1.8 above 10⁻⁹ J)
+    /// at exponentially distributed gaps.
+    fn report(run: RunData, n: usize, rng: &mut ChaCha8Rng) -> RunReport {
+        let mut t = 0.0;
+        let events: Vec<Avalanche> = (0..n)
+            .map(|_| {
+                t += -(1.0 - rng.random::<f64>()).ln() * 50.0;
+                let e = 1e-9 * (1.0 - rng.random::<f64>()).powf(-1.0 / 0.8);
+                Avalanche {
+                    start_step: 0,
+                    end_step: 0,
+                    start_time: t,
+                    duration: 1.0,
+                    start_strain: 0.5,
+                    peak_kinetic_energy: e,
+                    released_energy: e,
+                    energy_integral: e,
+                    interval: 0.19,
+                    threshold: 1e-9,
+                    friction_drop: 0.0,
+                    stored_energy_drop: 0.0,
+                    sliding_before: 0.0,
+                    sliding_after: 0.0,
+                    stiffness_before: None,
+                }
+            })
+            .collect();
+        let energies: Vec<f64> = events.iter().map(|e| e.released_energy).collect();
+        let timed: Vec<(f64, f64)> = events
+            .iter()
+            .map(|e| (e.start_time, e.released_energy))
+            .collect();
+        let rule = RuleResult {
+            rule: LevelRule::Profile,
+            level: 1e-9,
+            above: 0.5,
+            stride: 1,
+            gr: stats::gutenberg_richter(&energies, run.id as u64),
+            omori: stats::omori_stats(&timed),
+            events,
+        };
+        RunReport {
+            run,
+            levels: Levels {
+                profile: None,
+                affine: None,
+                median: None,
+                given: None,
+            },
+            rules: vec![rule],
+            strides: Vec::new(),
+            weakening: None,
+            convergence: Vec::new(),
+            online_check: None,
+        }
+    }
+
+    #[test]
+    fn seeds_of_one_sample_are_pooled_and_other_samples_are_not() {
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let reports = vec![
+            report(run(1, 0.5, 1), 600, &mut rng),
+            report(run(2, 5.0, 1), 600, &mut rng),
+            report(run(3, 0.5, 2), 900, &mut rng),
+        ];
+        let pooled = pool_seeds(&reports, LevelRule::Profile);
+        assert_eq!(pooled.len(), 1, "only μ = 0.5 has two seeds");
+        let p = &pooled[0];
+        assert_eq!(p.label, "λ = 1, μ = 0.5");
+        assert_eq!(p.runs, vec![1, 3]);
+        assert_eq!(p.gr.n, 1500);
+        let alone: Vec<f64> = [&reports[0], &reports[2]]
+            .iter()
+            .map(|r| r.rules[0].gr.fit.as_ref().expect("fit").alpha)
+            .collect();
+        assert_eq!(p.alphas, alone);
+        let f = p.gr.fit.as_ref().expect("pooled fit");
+        assert!((f.alpha - 1.8).abs() < 3.0 * f.alpha_se, "{f:?}");
+        let se_alone = reports[2].rules[0].gr.fit.as_ref().expect("fit").alpha_se;
+        assert!(f.alpha_se < se_alone, "pooling must narrow the error");
+        // Each run's sequences are kept apart: the pooled Omori fit sees the sum of the runs'
+        // aftershocks, not sequences spanning two runs.
+        let aftershocks: usize = [&reports[0], &reports[2]]
+            .iter()
+            .map(|r| r.rules[0].omori.aftershocks)
+            .sum();
+        let omori = p.omori.as_ref().expect("pooled Omori");
+        assert_eq!(omori.n_aftershocks, aftershocks, "{omori:?}");
+    }
 }
