@@ -424,7 +424,8 @@ fn analysis_selections_cannot_write() {
 /// under 64 kPa overlaps its grains beyond the contact model within about a thousand steps
 /// (step 750 when last measured). At 16 kPa it needed 7900 steps with one kernel and 21 600 with
 /// the next, whose overlaps differ from it only by rounding: when it blows up is chaotic, so
-/// the pressure leaves a wide margin.
+/// the pressure leaves a wide margin. The damping is weak (ε = 0.99) so that the job passes the
+/// damping check at this Δt and the overlap, not the viscous force, is what blows up.
 const BLOWING_UP_JOB: &str = r#"
 [job]
 description = "a preparation whose time step is too large for its stiffness"
@@ -443,8 +444,8 @@ seed = 1
 kn = 1.6e8
 kt_over_kn = 0.33
 mu = 0.5
-eps_n = 0.8
-eps_t = 0.88
+eps_n = 0.99
+eps_t = 0.99
 density = 1000.0
 thickness = 0.01
 
