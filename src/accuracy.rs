@@ -19,6 +19,7 @@
 
 use crate::experiment::BuildContext;
 use crate::job::schema::RunSpec;
+pub use crate::job::schema::{integrator_name, model_name};
 use crate::job::{ExpandedRun, Job};
 use crate::quantity::Quantity;
 use crate::run_state::RunState;
@@ -175,22 +176,6 @@ fn allowed_names(spec: &RunSpec) -> Vec<&'static str> {
     }
     names.extend(spec.scene.experiment().columns().iter().map(|q| q.column()));
     names
-}
-
-/// The name of an integrator in job files.
-pub fn integrator_name(i: Integrator) -> &'static str {
-    match i {
-        Integrator::Gear5 => "gear5",
-        Integrator::VelocityVerlet => "velocity_verlet",
-    }
-}
-
-/// The name of a tangential model in job files.
-pub fn model_name(m: TangentialModel) -> &'static str {
-    match m {
-        TangentialModel::Cundall => "cundall",
-        TangentialModel::Geometric => "geometric",
-    }
 }
 
 /// What to measure.

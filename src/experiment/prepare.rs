@@ -92,7 +92,9 @@ pub struct PrepareConfig {
     pub protocol: Density,
     /// Factor of the contact damping while a loose sample is built (with friction on). The
     /// thesis uses 100; an explicit integrator does not hold that in a compressed packing at
-    /// any practical Δt (see `Integrator::dense_damping_limit`; measured on a 10 × 10 sample at p₀ = 64 kN/m, k_n = 1.6·10⁸ N/m, ε_n = 0.8, Gear: stable at ν Δt = 0.013, E_k unbounded at 0.045, blown up at 0.067), so the default is 3, which with friction during the
+    /// any practical Δt (see `Integrator::dense_damping_limit`; measured on a 10 × 10 sample at
+    /// p₀ = 64 kN/m, k_n = 1.6·10⁸ N/m, ε_n = 0.8, Gear: stable at ν Δt = 0.013, E_k unbounded
+    /// at 0.045, blown up at 0.067), so the default is 3, which with friction during the
     /// construction already gives e ≈ 0.33 against 0.18 for the dense protocol (10 × 10, p₀ =
     /// 64 kN/m).
     #[serde(default = "default_loose_damping")]

@@ -307,3 +307,19 @@ pub struct LauncherSection {
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub sbatch_options: Vec<String>,
 }
+
+/// The name of an integrator in job files.
+pub fn integrator_name(i: Integrator) -> &'static str {
+    match i {
+        Integrator::Gear5 => "gear5",
+        Integrator::VelocityVerlet => "velocity_verlet",
+    }
+}
+
+/// The name of a tangential model in job files.
+pub fn model_name(m: TangentialModel) -> &'static str {
+    match m {
+        TangentialModel::Cundall => "cundall",
+        TangentialModel::Geometric => "geometric",
+    }
+}

@@ -161,13 +161,8 @@ pub fn expand(
         TimeStep::FractionOfContactTime(f) => f * tc,
     };
     if dt > 0.2 * tc {
-        let key = if spec.numerics.dt.is_some() {
-            "numerics.dt"
-        } else {
-            "numerics.dt_over_tc"
-        };
         return Err(c.fail_derived(
-            key,
+            dt_key(&spec),
             format!(
                 "Δt = {dt:.4e} s is {} t_c, above the limit t_c/5 = {:.4e} s (t_c = {tc:.4e} s for two mean particles); use dt <= {:.4e} or dt_over_tc <= 0.2",
                 num(dt / tc),
@@ -187,6 +182,15 @@ pub fn expand(
     })
 }
 
+/// The key that sets the time step: `numerics.dt` or `numerics.dt_over_tc`.
+fn dt_key(spec: &RunSpec) -> &'static str {
+    if spec.numerics.dt.is_some() {
+        "numerics.dt"
+    } else {
+        "numerics.dt_over_tc"
+    }
+}
+
 /// Refuse a damping the integrator cannot hold at this Δt: in a dense packing the contact
 /// damping's fastest mode relaxes at about `DENSE_DAMPING_FACTOR` times ν, and above
 /// `Integrator::damping_limit` in ν Δt the explicit stepper pumps energy in (Gear at ν_n Δt =
@@ -194,21 +198,13 @@ pub fn expand(
 fn check_damping(c: &Checker, spec: &RunSpec, dt: f64) -> Result<(), Failure> {
     let (m, _) = spec.material().map_err(|e| material_failure(c, e))?;
     let integrator = spec.numerics.integrator;
-    let name = match integrator {
-        Integrator::Gear5 => "gear5",
-        Integrator::VelocityVerlet => "velocity_verlet",
-    };
+    let name = super::schema::integrator_name(integrator);
     let contact = m.nu_n.max(m.nu_t);
     let rate = DENSE_DAMPING_FACTOR * contact + m.nu_b;
     let limit = integrator.damping_limit();
     if rate * dt <= limit {
         return Ok(());
     }
-    let key = if spec.numerics.dt.is_some() {
-        "numerics.dt"
-    } else {
-        "numerics.dt_over_tc"
-    };
     let source = if spec.material.eps_n.is_some() {
         "material.eps_n/eps_t"
     } else {
@@ -222,7 +218,7 @@ fn check_damping(c: &Checker, spec: &RunSpec, dt: f64) -> Result<(), Failure> {
         Integrator::VelocityVerlet => String::new(),
     };
     Err(c.fail_derived(
-        key,
+        dt_key(spec),
         format!(
             "Δt = {dt:.4e} s is too long for the damping with integrator = \"{name}\": a dense packing's fastest damped mode relaxes at about {DENSE_DAMPING_FACTOR} ν{} (ν = {contact:.4e} 1/s, the contact damping from {source}), and that rate times Δt, {:.4}, is above {:.4}, where {name}'s damping pumps energy in instead of taking it out; use dt <= {:.4e} s{other}, or less damping",
             if m.nu_b > 0.0 { " + ν_b" } else { "" },

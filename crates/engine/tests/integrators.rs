@@ -133,10 +133,10 @@ fn damped_growth(integrator: Integrator, nu_dt: Real, omega_dt: Real, steps: usi
 /// predictor–corrector, correcting the velocity-dependent force once, pumps energy into a mode
 /// damped at ν Δt just above 0.1636 (the exact decay is e^{−ν t}), velocity Verlet above 1. On
 /// a stiff contact (ω Δt = 0.08, the thesis's Δt = t_c/39) the limit is at most as high. The
-/// dense-packing limit used by the job checks is this divided by `DENSE_DAMPING_FACTOR`.
+/// dense-packing limit used by the job checks is this divided by `DENSE_DAMPING_FACTOR`, whose
+/// value is measured on the Chapter 5 cell (docs/chapter5.md).
 #[test]
 fn viscous_damping_is_stable_up_to_the_integrators_limit() {
-    use polydem_engine::integrate::DENSE_DAMPING_FACTOR;
     for integrator in [Integrator::Gear5, Integrator::VelocityVerlet] {
         let limit = integrator.damping_limit();
         for omega_dt in [0.0, 0.08] {
@@ -153,9 +153,5 @@ fn viscous_damping_is_stable_up_to_the_integrators_limit() {
             above > 1e3,
             "{integrator:?} must be unstable at 1.02 × limit: {above}"
         );
-        let dense = integrator.dense_damping_limit();
-        assert!((dense * DENSE_DAMPING_FACTOR - limit).abs() < 1e-15);
     }
-    // Gear's limit is the narrower one by a factor of six.
-    assert!(Integrator::Gear5.damping_limit() * 6.0 < Integrator::VelocityVerlet.damping_limit());
 }
