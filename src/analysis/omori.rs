@@ -115,13 +115,8 @@ fn check_scale(name: &'static str, value: f64) -> Result<(), FitError> {
     }
 }
 
-/// Dimensionless waiting times `(t_aftershock − t_mainshock) / time_scale` of all aftershocks,
-/// sequence by sequence, and the number of sequences.
-fn pooled_waiting_times(
-    events: &[(f64, f64)],
-    time_scale: f64,
-) -> Result<(Vec<f64>, usize), FitError> {
-    check_scale("time_scale", time_scale)?;
+/// The valid events' times must not decrease.
+fn check_time_order(events: &[(f64, f64)]) -> Result<(), FitError> {
     let mut last = f64::NEG_INFINITY;
     for (i, &(t, e)) in events.iter().enumerate() {
         if !(t.is_finite() && e.is_finite() && e >= 0.0) {
@@ -135,6 +130,17 @@ fn pooled_waiting_times(
         }
         last = t;
     }
+    Ok(())
+}
+
+/// Dimensionless waiting times `(t_aftershock − t_mainshock) / time_scale` of all aftershocks,
+/// sequence by sequence, and the number of sequences.
+fn pooled_waiting_times(
+    events: &[(f64, f64)],
+    time_scale: f64,
+) -> Result<(Vec<f64>, usize), FitError> {
+    check_scale("time_scale", time_scale)?;
+    check_time_order(events)?;
     let seqs = sequences(events);
     let w = seqs
         .iter()
@@ -156,6 +162,59 @@ fn pooled_waiting_times(
 /// [`FitError::NotIncreasing`] if the (valid) event times decrease.
 pub fn waiting_times(events: &[(f64, f64)], time_scale: f64) -> Result<Vec<f64>, FitError> {
     pooled_waiting_times(events, time_scale).map(|(w, _)| w)
+}
+
+/// Waiting times of all aftershocks counted from the *end* of their mainshock:
+/// `(t_aftershock − t_mainshock − d_mainshock) / time_scale`, with `durations[i]` the duration of
+/// `events[i]`. Sec. 5.5 measures "the time after the mainshock" without saying from which end
+/// of it; [`waiting_times`] counts from its start. An event lasting `d` shifts every one of its
+/// aftershocks' waiting times by `d`, which moves the rising part of `n(t)` (waiting times
+/// shorter than the mainshock) and, through the `1` in `1 + t`, the fitted `p`.
+///
+/// # Errors
+/// [`FitError::LengthMismatch`] if `durations` and `events` differ in length,
+/// [`FitError::InvalidParameter`] for a negative or non-finite duration of a valid event or an
+/// aftershock that starts before its mainshock ends (overlapping events), otherwise as
+/// [`waiting_times`].
+pub fn waiting_times_since_end(
+    events: &[(f64, f64)],
+    durations: &[f64],
+    time_scale: f64,
+) -> Result<Vec<f64>, FitError> {
+    if durations.len() != events.len() {
+        return Err(FitError::LengthMismatch {
+            what: "events and durations",
+            left: events.len(),
+            right: durations.len(),
+        });
+    }
+    check_scale("time_scale", time_scale)?;
+    check_time_order(events)?;
+    let mut out = Vec::new();
+    for s in sequences(events) {
+        let d = durations[s.mainshock];
+        if !(d.is_finite() && d >= 0.0) {
+            return Err(FitError::InvalidParameter {
+                name: "mainshock duration",
+                value: d,
+                expected: "a non-negative finite number",
+            });
+        }
+        let end = events[s.mainshock].0 + d;
+        for &a in &s.aftershocks {
+            let w = events[a].0 - end;
+            if w < 0.0 {
+                return Err(FitError::InvalidParameter {
+                    name: "aftershock start minus mainshock end",
+                    value: w,
+                    expected:
+                        "events that do not overlap (an aftershock starts after its mainshock ends)",
+                });
+            }
+            out.push(w / time_scale);
+        }
+    }
+    Ok(out)
 }
 
 /// The distribution `n(t)` of dimensionless waiting times on logarithmic bins (thesis Fig. 5.9):
@@ -421,6 +480,72 @@ mod tests {
             }]
         );
         assert!(sequences(&[]).is_empty());
+    }
+
+    #[test]
+    fn waiting_times_since_the_mainshocks_end() {
+        // Two sequences: mainshock 0 lasts 1.5, mainshock 3 lasts 0.5.
+        let events = [
+            (0.0, 100.0),
+            (2.0, 5.0),
+            (4.0, 1.0),
+            (5.0, 50.0),
+            (6.0, 1.0),
+        ];
+        let durations = [1.5, 0.2, 0.2, 0.5, 0.1];
+        let w = waiting_times_since_end(&events, &durations, 0.5).unwrap();
+        assert_eq!(w, vec![1.0, 5.0, 1.0]);
+        assert_eq!(waiting_times(&events, 0.5).unwrap(), vec![4.0, 8.0, 2.0]);
+        assert!(matches!(
+            waiting_times_since_end(&events, &durations[..4], 1.0),
+            Err(FitError::LengthMismatch { .. })
+        ));
+        // A mainshock still going on when its "aftershock" starts is not a catalogue.
+        let long = [3.0, 0.2, 0.2, 0.5, 0.1];
+        assert!(matches!(
+            waiting_times_since_end(&events, &long, 1.0),
+            Err(FitError::InvalidParameter { .. })
+        ));
+        let bad = [f64::NAN, 0.2, 0.2, 0.5, 0.1];
+        assert!(waiting_times_since_end(&events, &bad, 1.0).is_err());
+    }
+
+    #[test]
+    fn counting_from_the_start_biases_p_when_mainshocks_last() {
+        // Aftershocks drawn from Omori's law with p = 1.6 counted from each mainshock's end,
+        // mainshocks lasting 3 time units: the end-origin fit recovers p, the start-origin one
+        // sees every waiting time shifted by 3 and a flatter law.
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        let (p, d) = (1.6, 3.0);
+        let mut events = Vec::new();
+        let mut durations = Vec::new();
+        let mut t0 = 0.0;
+        for _ in 0..400 {
+            events.push((t0, 1e6));
+            durations.push(d);
+            let mut ws: Vec<f64> = (0..10).map(|_| lomax(&mut rng, p)).collect();
+            ws.sort_by(f64::total_cmp);
+            for w in &ws {
+                events.push((t0 + d + w, 1e4));
+                durations.push(0.0);
+            }
+            t0 += d + ws.last().copied().unwrap_or(0.0) + 1.0;
+        }
+        let from_end = waiting_times_since_end(&events, &durations, 1.0).unwrap();
+        let fit_end = fit_waiting_times(&from_end, None).unwrap();
+        assert!(
+            (fit_end.p - p).abs() < 3.0 * fit_end.p_se,
+            "end-origin p {} ± {}",
+            fit_end.p,
+            fit_end.p_se
+        );
+        let fit_start = fit(&events, 1.0, None).unwrap();
+        assert!(
+            fit_start.p < p - 10.0 * fit_start.p_se,
+            "start-origin p {} ± {}",
+            fit_start.p,
+            fit_start.p_se
+        );
     }
 
     #[test]

@@ -487,6 +487,37 @@ pub fn write(
         }
     }
 
+    let _ = writeln!(
+        md,
+        "\n## Omori: waiting times from the mainshock's start or its end\n"
+    );
+    let _ = writeln!(
+        md,
+        "Sec. 5.5 counts \"the time after the mainshock\" without saying from which end of it. \
+         Counting from the end takes away each mainshock's duration from its aftershocks' \
+         waiting times. Main rule, t in s:\n\n| sample | median mainshock duration (s) | p ML from the start | from the end | p past the peak, from the start | from the end |\n|---|---|---|---|---|---|"
+    );
+    for r in reports {
+        let Some(m) = r.main(main) else { continue };
+        let tail = |f: &Option<crate::analysis::power_law::PowerLawFit>| {
+            f.as_ref().map_or("–".into(), |f| {
+                format!("{:.2} ± {:.2} (t ≥ {:.0} s)", f.alpha, f.alpha_se, f.xmin)
+            })
+        };
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} | {} | {} | {} |",
+            r.run.label(),
+            m.omori
+                .mainshock_duration
+                .map_or("–".into(), |d| format!("{d:.2}")),
+            pm(m.omori.ml.as_ref().map(|f| (f.p, f.p_se)), 2),
+            pm(m.omori.ml_from_end.as_ref().map(|f| (f.p, f.p_se)), 2),
+            tail(&m.omori.tail),
+            tail(&m.omori.tail_from_end),
+        );
+    }
+
     let _ = writeln!(md, "\n## Convergence with the strain window\n");
     let _ = writeln!(
         md,
@@ -603,17 +634,13 @@ mod tests {
             })
             .collect();
         let energies: Vec<f64> = events.iter().map(|e| e.released_energy).collect();
-        let timed: Vec<(f64, f64)> = events
-            .iter()
-            .map(|e| (e.start_time, e.released_energy))
-            .collect();
         let rule = RuleResult {
             rule: LevelRule::Profile,
             level: 1e-9,
             above: 0.5,
             stride: 1,
             gr: stats::gutenberg_richter(&energies, run.id as u64),
-            omori: stats::omori_stats(&timed),
+            omori: stats::omori_stats(&events),
             events,
         };
         RunReport {

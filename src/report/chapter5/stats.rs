@@ -142,12 +142,28 @@ pub struct Omori {
     pub tail: Option<PowerLawFit>,
     /// The log-binned n(t).
     pub bins: Vec<power_law::Bin>,
+    /// The other reading of Sec. 5.5: waiting times counted from the mainshock's end. Its
+    /// maximum-likelihood p on [0, ∞).
+    pub ml_from_end: Option<omori::OmoriFit>,
+    /// Its decay past the peak, as [`Omori::tail`].
+    pub tail_from_end: Option<PowerLawFit>,
+    /// Median duration of the mainshocks (s), the shift between the two readings.
+    pub mainshock_duration: Option<f64>,
 }
 
-/// Omori's law on `events` = (start time s, E_r J) in time order.
-pub fn omori_stats(events: &[(f64, f64)]) -> Omori {
+/// Omori's law on a catalogue in time order, time in seconds from each event's start.
+pub fn omori_stats(catalogue: &[Avalanche]) -> Omori {
+    let timed: Vec<(f64, f64)> = catalogue
+        .iter()
+        .map(|e| (e.start_time, e.released_energy))
+        .collect();
+    let events = &timed[..];
+    let durations: Vec<f64> = catalogue.iter().map(|e| e.duration).collect();
     let seqs = omori::sequences(events);
     let waits = omori::waiting_times(events, 1.0).unwrap_or_default();
+    let from_end = omori::waiting_times_since_end(events, &durations, 1.0).unwrap_or_default();
+    let mut main_durations: Vec<f64> = seqs.iter().map(|s| durations[s.mainshock]).collect();
+    main_durations.sort_by(f64::total_cmp);
     let t_max = waits.iter().copied().fold(0.0, f64::max);
     let bins = omori::waiting_time_distribution(events, 1.0, BINS_PER_DECADE).unwrap_or_default();
     let (x, y): (Vec<f64>, Vec<f64>) = bins
@@ -165,6 +181,9 @@ pub fn omori_stats(events: &[(f64, f64)]) -> Omori {
         binned: least_squares(&x, &y).map(|(s, se, _, _)| (-s, se)),
         tail: power_law::fit(&waits).ok(),
         bins,
+        ml_from_end: omori::fit_waiting_times(&from_end, None).ok(),
+        tail_from_end: power_law::fit(&from_end).ok(),
+        mainshock_duration: main_durations.get(main_durations.len() / 2).copied(),
     }
 }
 
@@ -313,17 +332,13 @@ pub fn rule_result(
 ) -> RuleResult {
     let events = detect(window, level, interval, stride);
     let energies: Vec<f64> = events.iter().map(|e| e.released_energy).collect();
-    let timed: Vec<(f64, f64)> = events
-        .iter()
-        .map(|e| (e.start_time, e.released_energy))
-        .collect();
     RuleResult {
         rule,
         level,
         above: fraction_above(window, level),
         stride,
         gr: gutenberg_richter(&energies, seed),
-        omori: omori_stats(&timed),
+        omori: omori_stats(&events),
         events,
     }
 }
