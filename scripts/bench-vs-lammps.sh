@@ -6,7 +6,7 @@
 #   POLYDEM=path/to/polydem scripts/bench-vs-lammps.sh   (time that build instead)
 #   ROUNDS=3 scripts/bench-vs-lammps.sh   (three rounds alternating the programs, best of each)
 #
-# Scenes (README, Performance, says how the twins match and differ):
+# Scenes (docs/benchmarks.md, "Against LAMMPS", says how the twins match and differ):
 #   discs static   polydem `bench` scene discs-4096 verlet+cundall (4096 bidisperse frictional
 #                  Hookean discs, φ = 0.84, fully periodic) against LAMMPS gran/hooke/history on
 #                  the very same discs, positions and velocities (exported by polydem), 2D,

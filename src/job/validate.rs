@@ -29,7 +29,7 @@ impl ExpandedRun {
     /// Δt against t_c, for the messages printed when a job starts.
     pub fn timestep(&self) -> String {
         format!(
-            "dt = {:.4e} s = {:.4} t_c (t_c = {:.4e} s for two mean particles; the thesis advises dt < t_c/5; with the Cundall spring relaxation times are off by about k_t dt/(2 m_r nu_t), see the README's 'Choosing the time step')",
+            "dt = {:.4e} s = {:.4} t_c (t_c = {:.4e} s for two mean particles; the thesis advises dt < t_c/5; with the Cundall spring relaxation times are off by about k_t dt/(2 m_r nu_t), see docs/chapter6.md)",
             self.dt,
             self.dt / self.contact_time,
             self.contact_time
