@@ -43,4 +43,7 @@ fn every_shipped_job_file_expands() {
     assert_eq!(runs("chapter5-small"), Some(2));
     assert_eq!(runs("chapter5-rates"), Some(3));
     assert_eq!(runs("chapter5-variants"), Some(3));
+    // 16 × 16 against 32 × 32; the geometric spring at the thesis's rate.
+    assert_eq!(runs("chapter5-size"), Some(2));
+    assert_eq!(runs("chapter5-spring"), Some(1));
 }
