@@ -245,10 +245,7 @@ impl RunSpec {
             (Some(n), _) => n,
             (None, Some(f)) => {
                 let tc = self.contact_time()?;
-                let dt = match self.time_step() {
-                    TimeStep::Seconds(dt) => dt,
-                    TimeStep::FractionOfContactTime(g) => g * tc,
-                };
+                let dt = self.time_step().seconds(tc);
                 ((f * tc / dt).round() as u64).max(1)
             }
             (None, None) => 1,

@@ -7,7 +7,6 @@ use super::locate;
 use super::schema::{MaterialSection, NumericsSection, RunSection, RunSpec};
 use polydem_engine::contact::MaterialError;
 use polydem_engine::integrate::{Integrator, DENSE_DAMPING_FACTOR};
-use polydem_engine::scene::TimeStep;
 use std::collections::BTreeMap;
 
 /// One run of a job: its swept values, its complete parameters and derived numbers.
@@ -156,10 +155,7 @@ pub fn expand(
     }
     let common = spec.common();
     let tc = spec.contact_time().map_err(|e| material_failure(&c, e))?;
-    let dt = match common.dt {
-        TimeStep::Seconds(dt) => dt,
-        TimeStep::FractionOfContactTime(f) => f * tc,
-    };
+    let dt = common.dt.seconds(tc);
     if dt > 0.2 * tc {
         return Err(c.fail_derived(
             dt_key(&spec),

@@ -70,6 +70,16 @@ pub enum TimeStep {
     FractionOfContactTime(Real),
 }
 
+impl TimeStep {
+    /// Δt in seconds, given the contact time `tc` (Eq. 2.15) a fraction refers to.
+    pub fn seconds(self, tc: Real) -> Real {
+        match self {
+            TimeStep::Seconds(dt) => dt,
+            TimeStep::FractionOfContactTime(f) => f * tc,
+        }
+    }
+}
+
 /// Material and rod parameters of a scene, as job files give them; [`Material`] is the
 /// resolved form the contact law reads.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -256,10 +266,7 @@ impl SceneBuilder {
         let rmax = b.radius.iter().copied().fold(0.0, Real::max);
         self.check_periodic(2.0 * rmax + skin)?;
         let tc = contact_time(material.kn, 0.5 * mean_mass, material.nu_n);
-        let dt = match self.dt {
-            TimeStep::Seconds(dt) => dt,
-            TimeStep::FractionOfContactTime(f) => f * tc,
-        };
+        let dt = self.dt.seconds(tc);
         if !(dt.is_finite() && dt > 0.0) {
             return Err(out_of_range("dt", dt, "Δt > 0 s"));
         }

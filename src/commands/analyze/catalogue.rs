@@ -1,0 +1,95 @@
+//! The avalanche catalogue as the analyses read it: the selected events by run, and the
+//! per-run and pooled results of a fit.
+
+use super::*;
+
+/// One event as the analyses read it.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Event {
+    pub(super) time: f64,
+    pub(super) energy: f64,
+    pub(super) strain: f64,
+}
+
+/// Events by run, in time order.
+#[derive(Default)]
+pub(super) struct Events {
+    pub(super) by_run: BTreeMap<i64, Vec<Event>>,
+    pub(super) bad: Option<String>,
+}
+
+impl QuerySink for Events {
+    fn columns(&mut self, _columns: &[String]) -> bool {
+        true
+    }
+
+    fn row(&mut self, row: Vec<Value>) -> bool {
+        match (
+            row[0].as_i64(),
+            row[1].as_f64(),
+            row[2].as_f64(),
+            row[3].as_f64(),
+        ) {
+            (Some(run), Some(time), Some(energy), Some(strain)) => {
+                self.by_run.entry(run).or_default().push(Event {
+                    time,
+                    energy,
+                    strain,
+                });
+                true
+            }
+            _ => {
+                self.bad = Some(format!("unexpected catalogue row {row:?}"));
+                false
+            }
+        }
+    }
+}
+
+/// The selected events, read where nothing can write.
+pub(super) async fn load(store: &Store, condition: Option<&str>) -> anyhow::Result<Events> {
+    let condition = condition.unwrap_or("1");
+    let sql = format!(
+        "SELECT run_id, start_time, released_energy, start_strain FROM catalogue \
+         WHERE ({condition}) \
+         ORDER BY run_id, start_step"
+    );
+    let mut events = Events::default();
+    store.query_each(&sql, &mut events).await.map_err(|e| {
+        anyhow::anyhow!(
+            "--where {condition:?}: {e} (a selection is an SQL condition over the columns of \
+             the catalogue view, e.g. \"lambda = 2.3 AND orientation = 'H'\")"
+        )
+    })?;
+    if let Some(bad) = events.bad {
+        anyhow::bail!("{bad}");
+    }
+    if events.by_run.is_empty() {
+        anyhow::bail!("no avalanches match the selection (is [avalanches] set in the job?)");
+    }
+    Ok(events)
+}
+
+/// Per-run fits, then the pooled one (`None` run): key → JSON result.
+pub(super) type Results = Vec<(Option<i64>, Value)>;
+
+pub(super) fn per_run_and_pooled(events: &Events, fit: impl Fn(&[&[Event]]) -> Value) -> Results {
+    let mut out: Results = events
+        .by_run
+        .iter()
+        .map(|(run, e)| (Some(*run), fit(&[e.as_slice()])))
+        .collect();
+    if events.by_run.len() > 1 {
+        let all: Vec<&[Event]> = events.by_run.values().map(Vec::as_slice).collect();
+        out.push((None, fit(&all)));
+    }
+    out
+}
+
+/// The (bin centre, density) points of the non-empty logarithmic bins.
+pub(super) fn densities(bins: &[power_law::Bin]) -> Vec<(f64, f64)> {
+    bins.iter()
+        .filter(|b| b.count > 0)
+        .map(|b| (b.centre, b.density))
+        .collect()
+}

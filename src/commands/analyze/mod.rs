@@ -1,0 +1,129 @@
+//! `polydem analyze …`: statistics of the avalanche catalogue (thesis Chapter 5) and of packings
+//! under large deformation (Chapter 3), per run and pooled over a selection of runs, printed and
+//! recorded in `fits`.
+//!
+//! The selection (`--where`) is the user's SQL over the columns of the `catalogue` view (the
+//! avalanche analyses), of the `packing_runs` view (critical state, Mohr–Coulomb) or of the
+//! `relaxation_runs` view (the two-particle time-step study of Chapter 6). It is
+//! evaluated on a read-only connection, like `polydem query`, so no selection can change the
+//! database; only the fit results are then written, by the store.
+
+mod aftershocks;
+mod catalogue;
+mod energies;
+mod packing;
+mod peak_envelope;
+mod relaxation;
+mod steady_state;
+mod steady_state_chart;
+mod tables;
+#[cfg(test)]
+mod tests;
+mod weakening;
+
+use super::output::Out;
+use crate::analysis::critical_state::{self, FabricMeasure, Steadiness, SteadyRule, Tested};
+use crate::analysis::mohr_coulomb::{self, Circle};
+use crate::analysis::{failure, omori, power_law};
+use crate::cli::{Analysis, AnalyzeArgs, QueryFormat};
+use crate::store::{QuerySink, Store};
+use anyhow::Context;
+use serde_json::{json, Value};
+use std::collections::BTreeMap;
+
+use aftershocks::*;
+use catalogue::*;
+use energies::*;
+use packing::*;
+use peak_envelope::*;
+use steady_state::*;
+use steady_state_chart::*;
+use tables::*;
+use weakening::*;
+
+/// `polydem analyze`.
+pub fn run(args: &AnalyzeArgs) -> anyhow::Result<()> {
+    let rt = tokio::runtime::Builder::new_current_thread()
+        .enable_all()
+        .build()
+        .context("starting the async runtime")?;
+    let analysis = &args.analysis;
+    let db = analysis.db();
+    let rule = match analysis {
+        Analysis::CriticalState(a) => SteadyRule {
+            min_span: a.window,
+            tolerance: a.tolerance,
+            ..SteadyRule::default()
+        },
+        _ => SteadyRule::default(),
+    };
+    check_rule(&rule)?;
+    if let Analysis::Relaxation(a) = analysis {
+        relaxation::check_args(a)?;
+    }
+    rt.block_on(async {
+        let store = Store::open(db)
+            .await
+            .with_context(|| format!("opening the database {}", db.display()))?;
+        let condition = analysis.condition();
+        let mut chart = None;
+        let sections = match analysis {
+            Analysis::GutenbergRichter(a) => {
+                let events = load(&store, condition).await?;
+                chart = Some(vec![gutenberg_richter_chart(&events, a.bins_per_decade)]);
+                catalogue_section(gutenberg_richter(&events, a.bins_per_decade))
+            }
+            Analysis::Omori(a) => {
+                let events = load(&store, condition).await?;
+                chart = Some(vec![omori_chart(&events, a.time_scale)]);
+                catalogue_section(omori_fits(&events, a.time_scale))
+            }
+            Analysis::FailureProbability(a) => {
+                let events = load(&store, condition).await?;
+                catalogue_section(failure_probability(&store, &events, a.dgamma, a.bins).await?)
+            }
+            Analysis::CriticalState(_) => {
+                let runs = load_packing(&store, condition).await?;
+                let sections = critical_state_fits(&runs, &rule);
+                if analysis.plot().is_some() {
+                    chart = Some(critical_state_chart(&runs, &sections)?);
+                }
+                sections
+            }
+            Analysis::MohrCoulomb(_) => {
+                let runs = load_packing(&store, condition).await?;
+                mohr_coulomb_fits(&runs)
+            }
+            Analysis::Relaxation(a) => {
+                let window = crate::analysis::relaxation::FitWindow {
+                    from: a.from,
+                    to: a.to,
+                };
+                let runs = relaxation::load(&store, condition).await?;
+                chart = Some(vec![relaxation::chart(&runs, window)]);
+                relaxation::sections(&runs, window, a.tolerance)
+            }
+        };
+        if let Some(path) = analysis.plot() {
+            let chart = chart.with_context(|| {
+                format!(
+                    "--plot: analyze {} has no chart yet; gutenberg-richter, omori, critical-state and relaxation have",
+                    analysis.name()
+                )
+            })?;
+            let width = 900 * chart.len() as u32;
+            super::plot::write_chart(&chart, (width, 600), path)?;
+        }
+        let name = analysis.name();
+        let selection = condition.unwrap_or_default();
+        for section in &sections {
+            for fit in &section.fits {
+                store
+                    .record_fit(name, selection, fit.run, &fit.result)
+                    .await?;
+            }
+        }
+        store.close().await;
+        print(&sections, analysis.format())
+    })
+}

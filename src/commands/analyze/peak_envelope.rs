@@ -1,0 +1,224 @@
+//! `analyze mohr-coulomb`: the peak Mohr circles of each run and their envelope (thesis
+//! Sec. 3.3.3).
+
+use super::*;
+
+pub(super) const PEAK_KEYS: [&str; 11] = [
+    "p0",
+    "mu",
+    "peak_strain",
+    "sin_phi_peak",
+    "sigma_1",
+    "sigma_2",
+    "phi_mobilised",
+    "stresses",
+    "error",
+    "kind",
+    "protocol",
+];
+
+pub(super) const GROUP_KEYS: [&str; 11] = [
+    "mu",
+    "phi_micro",
+    "circles",
+    "pressures",
+    "phi_peak",
+    "phi_peak_se",
+    "cohesion",
+    "cohesion_se",
+    "cohesion_assumed_zero",
+    "rms",
+    "error",
+];
+
+pub(super) const LAW_KEYS: [&str; 13] = [
+    "groups",
+    "a",
+    "a_se",
+    "b",
+    "b_se",
+    "d",
+    "d_se",
+    "rms",
+    "b_at_bound",
+    "thesis_a",
+    "thesis_b",
+    "thesis_d",
+    "thesis_rms",
+];
+
+/// One run's peak state: its result and, when there is one, (μ, p₀ or σ₂, circle).
+pub(super) fn peak_run(run: &PackingRun) -> (Value, Option<(f64, f64, Circle)>) {
+    let mut v = run.describe();
+    if let Some(mu) = run.mu {
+        v["phi_micro"] = json!(mohr_coulomb::micro_friction_angle_deg(mu));
+    }
+    let rows: Vec<(f64, &Row)> = run
+        .rows
+        .iter()
+        .filter_map(|r| Some((r.sin_phi()?, r)))
+        .collect();
+    let sin_phi: Vec<f64> = rows.iter().map(|r| r.0).collect();
+    let Some(i) = mohr_coulomb::peak_index(&sin_phi) else {
+        v["error"] = json!("no test-phase samples with sin_phi (or p' and q)");
+        return (v, None);
+    };
+    let (peak, row) = rows[i];
+    v["peak_strain"] = json!(row.strain);
+    v["sin_phi_peak"] = json!(peak);
+    let circle = match (row.sigma_1, row.sigma_2, row.p, row.q) {
+        (Some(s1), Some(s2), _, _) => {
+            v["stresses"] = json!("sigma_1, sigma_2");
+            Circle::from_principal(s1, s2)
+        }
+        (_, _, Some(p), Some(q)) => {
+            v["stresses"] = json!("p' +- q/2");
+            Circle::from_invariants(p, q)
+        }
+        _ => {
+            v["error"] = json!("the peak sample has neither sigma_1/sigma_2 nor p' and q");
+            return (v, None);
+        }
+    };
+    let (s1, s2) = circle.principal();
+    v["sigma_1"] = json!(s1);
+    v["sigma_2"] = json!(s2);
+    v["s"] = json!(circle.s);
+    v["t"] = json!(circle.t);
+    if circle.s > 0.0 && circle.t <= circle.s {
+        v["phi_mobilised"] = json!(circle.sin_phi().asin().to_degrees());
+    }
+    let Some(mu) = run.mu else {
+        v["error"] = json!("no mu in the run's parameters ($.material.mu): not grouped");
+        return (v, None);
+    };
+    // The confining pressure: p₀, or σ₂ at the peak when the run has none.
+    let confining = run.p0.unwrap_or(s2);
+    (v, Some((mu, confining, circle)))
+}
+
+/// `analyze mohr-coulomb`: every run's peak state, the envelope of each μ (Sec. 3.3.3) and the
+/// friction law of Fig. 3.15 across μ.
+pub(super) fn mohr_coulomb_fits(runs: &[PackingRun]) -> Vec<Section> {
+    let mut per_run = Vec::new();
+    let mut peaks: Vec<(i64, f64, f64, Circle)> = Vec::new();
+    for run in runs {
+        let (result, peak) = peak_run(run);
+        per_run.push(Fit {
+            run: Some(run.id),
+            label: format!("run {}", run.id),
+            result,
+        });
+        if let Some((mu, p0, c)) = peak {
+            peaks.push((run.id, mu, p0, c));
+        }
+    }
+    // Groups by μ (exact: μ is a parameter), in increasing μ.
+    let mut mus: Vec<f64> = peaks.iter().map(|p| p.1).collect();
+    mus.sort_by(f64::total_cmp);
+    mus.dedup();
+    let mut groups = Vec::new();
+    let mut law_points: Vec<(f64, f64)> = Vec::new();
+    for mu in mus {
+        let members: Vec<&(i64, f64, f64, Circle)> = peaks.iter().filter(|p| p.1 == mu).collect();
+        let circles: Vec<Circle> = members.iter().map(|p| p.3).collect();
+        let p0: Vec<f64> = members.iter().map(|p| p.2).collect();
+        let pressures = critical_state::group_pressures(&p0)
+            .into_iter()
+            .flatten()
+            .max()
+            .map_or(0, |g| g + 1);
+        let phi_micro = mohr_coulomb::micro_friction_angle_deg(mu);
+        let mut v = json!({
+            "mu": mu,
+            "phi_micro": phi_micro,
+            "runs": members.iter().map(|p| p.0).collect::<Vec<_>>(),
+            "pressures": pressures,
+        });
+        let fit = if pressures >= 2 {
+            mohr_coulomb::envelope(&circles)
+        } else {
+            v["note"] = json!(
+                "one confining pressure: phi_peak = asin(sin phi_peak) with the cohesion c = 0 \
+                 assumed"
+            );
+            mohr_coulomb::envelope_without_cohesion(&circles)
+        };
+        match fit {
+            Ok(f) => {
+                v["phi_peak"] = json!(f.phi_deg);
+                v["phi_peak_se"] = json!(f.phi_se_deg);
+                v["cohesion"] = json!(f.cohesion);
+                v["cohesion_se"] = json!(f.cohesion_se);
+                v["cohesion_assumed_zero"] = json!(f.cohesion_assumed_zero);
+                v["circles"] = json!(f.circles);
+                v["rms"] = json!(f.rms);
+                if mu > 0.0 {
+                    law_points.push((phi_micro, f.phi_deg));
+                }
+            }
+            Err(e) => v["error"] = json!(e.to_string()),
+        }
+        groups.push(Fit {
+            run: None,
+            label: format!("mu {mu}"),
+            result: v,
+        });
+    }
+    let (phi_micro, phi_peak): (Vec<f64>, Vec<f64>) = law_points.iter().copied().unzip();
+    let thesis = &mohr_coulomb::THESIS_LAW;
+    let mut v = json!({
+        "groups": law_points.len(),
+        "thesis": "phi_peak = 5.5 phi_micro^0.53 + 6 (Fig. 3.15)",
+        "thesis_a": thesis.a,
+        "thesis_b": thesis.b,
+        "thesis_d": thesis.d,
+        "points": law_points
+            .iter()
+            .map(|(m, p)| json!([m, p, thesis.phi_peak(*m)]))
+            .collect::<Vec<_>>(),
+    });
+    if !law_points.is_empty() {
+        let ss: f64 = law_points
+            .iter()
+            .map(|(m, p)| (p - thesis.phi_peak(*m)).powi(2))
+            .sum();
+        v["thesis_rms"] = json!((ss / law_points.len() as f64).sqrt());
+    }
+    match mohr_coulomb::fit_friction_law(&phi_micro, &phi_peak) {
+        Ok(f) => {
+            v["a"] = json!(f.a);
+            v["b"] = json!(f.b);
+            v["d"] = json!(f.d);
+            if let Some((a, b, d)) = f.se {
+                v["a_se"] = json!(a);
+                v["b_se"] = json!(b);
+                v["d_se"] = json!(d);
+            }
+            v["rms"] = json!(f.rms);
+            v["b_at_bound"] = json!(f.b_at_bound);
+        }
+        Err(e) => v["error"] = json!(format!("phi_peak(phi_micro) not fitted: {e}")),
+    }
+    vec![
+        Section {
+            title: Some("peak state of each run"),
+            keys: &PEAK_KEYS,
+            fits: per_run,
+        },
+        Section {
+            title: Some("Mohr-Coulomb envelope per friction mu: t = s sin phi + c cos phi"),
+            keys: &GROUP_KEYS,
+            fits: groups,
+        },
+        Section {
+            title: Some("phi_peak = a phi_micro^b + d over the groups with mu > 0 (Fig. 3.15)"),
+            keys: &LAW_KEYS,
+            fits: vec![Fit {
+                run: None,
+                label: "friction law".into(),
+                result: v,
+            }],
+        },
+    ]
+}

@@ -1,0 +1,197 @@
+//! Unit tests of the analyses' charts, command line and fits.
+
+use super::*;
+use clap::Parser;
+
+/// Two runs of power-law energies (α = 2.5 above 1e-5 J) at unit intervals.
+fn power_law_events() -> Events {
+    use rand::{Rng, SeedableRng};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+    let mut events = Events::default();
+    for run in [3, 5] {
+        let list = (0..400)
+            .map(|k| Event {
+                time: k as f64,
+                energy: 1e-5 * (1.0 - rng.random::<f64>()).powf(-1.0 / 1.5),
+                strain: 0.0,
+            })
+            .collect();
+        events.by_run.insert(run, list);
+    }
+    events
+}
+
+#[test]
+fn the_gutenberg_richter_chart_has_each_run_and_the_pool_with_its_fit_in_its_colour() {
+    let chart = gutenberg_richter_chart(&power_law_events(), 5);
+    assert!(chart.log_x && chart.log_y);
+    let data: Vec<&crate::plot::Series> = chart.series.iter().filter(|s| s.markers).collect();
+    let fits: Vec<&crate::plot::Series> = chart.series.iter().filter(|s| s.dashed).collect();
+    assert_eq!(data.len(), 3, "run 3, run 5, pooled");
+    assert_eq!(fits.len(), 3);
+    assert!(data[0].label.starts_with("run 3 (400 events)"));
+    assert!(data[2].label.starts_with("pooled (800 events)"));
+    for (d, f) in data.iter().zip(&fits) {
+        assert_eq!(d.colour, f.colour, "{} and {}", d.label, f.label);
+        // The fitted line is p(E) ∝ E^−α with α near 2.5, and it passes through the data.
+        let (a, b) = (f.points[0], f.points[1]);
+        let slope = (b.1 / a.1).ln() / (b.0 / a.0).ln();
+        assert!((slope + 2.5).abs() < 0.25, "{}: slope {slope}", f.label);
+        let near = d
+            .points
+            .iter()
+            .min_by(|p, q| (p.0 / a.0).ln().abs().total_cmp(&(q.0 / a.0).ln().abs()))
+            .expect("bins");
+        let fit_there = a.1 * (near.0 / a.0).powf(slope);
+        assert!(
+            (near.1 / fit_there).ln().abs() < 0.5,
+            "{}: density {} against the fit's {fit_there}",
+            d.label,
+            near.1
+        );
+    }
+    let colours: std::collections::BTreeSet<_> =
+        data.iter().map(|d| format!("{:?}", d.colour)).collect();
+    assert_eq!(colours.len(), 3, "each run its own colour");
+}
+
+#[test]
+fn the_omori_chart_has_one_density_per_run_and_the_pool() {
+    let chart = omori_chart(&power_law_events(), 1.0);
+    assert_eq!(chart.series.len(), 3);
+    assert!(chart
+        .series
+        .iter()
+        .all(|s| s.markers && !s.points.is_empty()));
+    assert!(chart.series[0].label.starts_with("run 3"));
+    assert!(chart.series[2].label.starts_with("pooled"));
+    // Every density is positive: drawable on the log axes.
+    assert!(chart
+        .series
+        .iter()
+        .flat_map(|s| &s.points)
+        .all(|p| p.0 > 0.0 && p.1 > 0.0));
+}
+
+#[test]
+fn the_critical_state_chart_draws_the_fitted_line_through_the_steady_points_in_kn_per_m() {
+    let run = |id, protocol: &str| PackingRun {
+        id,
+        kind: Some("biaxial".into()),
+        p0: None,
+        p0_source: None,
+        mu: Some(0.5),
+        protocol: Some(protocol.into()),
+        status: None,
+        rows: Vec::new(),
+    };
+    let runs = [run(1, "dense"), run(2, "loose"), run(3, "loose")];
+    let (e_ref, n, p_ref, m) = (0.35, 0.02, 20e3, 0.86);
+    let e = |p: f64| e_ref * (-n * p / p_ref).exp();
+    let pooled = json!({
+        "points": [
+            { "run": 1, "p_cs": 20e3, "q_cs": 17.2e3, "e_cs": e(20e3) },
+            { "run": 2, "p_cs": 100e3, "q_cs": 86e3, "e_cs": e(100e3) },
+            { "run": 3, "p_cs": 400e3, "q_cs": 344e3, "e_cs": e(400e3) },
+        ],
+        "e_ref": e_ref, "n": n, "p_ref": p_ref, "m": m, "phi_cs": 25.5,
+    });
+    let sections = [Section {
+        title: None,
+        keys: &[],
+        fits: vec![Fit {
+            run: None,
+            label: "pooled".into(),
+            result: pooled,
+        }],
+    }];
+    let charts = critical_state_chart(&runs, &sections).expect("charts");
+    assert_eq!(charts.len(), 2, "e–p′ and q–p′");
+    let [voids, stresses] = [&charts[0], &charts[1]];
+    let markers: Vec<_> = voids.series.iter().filter(|s| s.markers).collect();
+    assert_eq!(markers.len(), 2, "dense and loose");
+    assert!(markers[0].label.starts_with("dense, μ = 0.5 (1 runs)"));
+    assert_eq!(markers[1].points.len(), 2);
+    let line = voids
+        .series
+        .iter()
+        .find(|s| s.dashed)
+        .expect("the fitted line");
+    assert_eq!(line.colour, crate::plot::Colour::Black);
+    for &(p, e_line) in &line.points {
+        assert!((e_line - e(p * 1e3)).abs() < 1e-12, "in kN/m: {p}");
+    }
+    for s in &markers {
+        for &(p, e_point) in &s.points {
+            assert!((e_point - e(p * 1e3)).abs() < 1e-12);
+        }
+    }
+    let line = stresses.series.iter().find(|s| s.dashed).expect("q = M p′");
+    assert_eq!(line.points, vec![(0.0, 0.0), (400.0, m * 400.0)]);
+    assert!(line.label.contains("25.5°"), "{}", line.label);
+
+    let empty = [Section {
+        title: None,
+        keys: &[],
+        fits: vec![Fit {
+            run: None,
+            label: "pooled".into(),
+            result: json!({ "points": [] }),
+        }],
+    }];
+    let err = critical_state_chart(&runs, &empty).expect_err("nothing to draw");
+    assert!(
+        err.to_string().contains("no run reached a steady state"),
+        "{err}"
+    );
+}
+
+#[test]
+fn command_line_defaults_are_the_library_defaults() {
+    let cli =
+        crate::cli::Cli::try_parse_from(["polydem", "analyze", "critical-state"]).expect("parses");
+    let crate::cli::Command::Analyze(args) = cli.command else {
+        panic!("not analyze")
+    };
+    let Analysis::CriticalState(a) = args.analysis else {
+        panic!("not critical-state")
+    };
+    assert_eq!(a.tolerance, critical_state::DEFAULT_TOLERANCE);
+    assert_eq!(a.window, critical_state::DEFAULT_MIN_SPAN);
+    assert!(a.select.r#where.is_none());
+}
+
+#[test]
+fn a_run_of_one_pressure_has_phi_from_c_zero() {
+    let row = |strain: f64, p: f64, q: f64| Row {
+        strain: Some(strain),
+        p: Some(p),
+        q: Some(q),
+        ..Row::default()
+    };
+    let run = PackingRun {
+        id: 1,
+        kind: Some("biaxial".into()),
+        p0: Some(100e3),
+        p0_source: Some("parameter".into()),
+        mu: Some(0.5),
+        protocol: None,
+        status: None,
+        rows: vec![
+            row(0.0, 100e3, 0.0),
+            row(0.05, 150e3, 100e3),
+            row(0.1, 140e3, 70e3),
+        ],
+    };
+    let sections = mohr_coulomb_fits(&[run]);
+    let peak = &sections[0].fits[0].result;
+    assert_eq!(peak["peak_strain"], json!(0.05));
+    assert_eq!(peak["sigma_1"], json!(200e3));
+    assert_eq!(peak["sigma_2"], json!(100e3));
+    let group = &sections[1].fits[0].result;
+    let phi = group["phi_peak"].as_f64().expect("phi");
+    assert!((phi - (1.0f64 / 3.0).asin().to_degrees()).abs() < 1e-9);
+    assert_eq!(group["cohesion_assumed_zero"], json!(true));
+    assert!(group["note"].is_string());
+    assert!(sections[2].fits[0].result["error"].is_string());
+}
