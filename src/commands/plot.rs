@@ -6,6 +6,7 @@
 use crate::cli::{PlotArgs, PlotAxis, PlotRuns, PlotSeriesArgs, PlotSnapshotArgs, PlotWhat};
 use crate::plot::{Chart, Series};
 use crate::quantity::Quantity;
+use crate::store::manage::SnapshotTable;
 use crate::store::{RunRow, Store};
 use anyhow::{bail, Context};
 use serde_json::Value;
@@ -164,30 +165,15 @@ type Snapshot = (i64, Option<f64>, Vec<(f64, f64, f64)>);
 async fn snapshots(
     store: &Store,
     run: i64,
-    table: &str,
+    table: SnapshotTable,
     name: &str,
 ) -> anyhow::Result<Vec<Snapshot>> {
-    let (a, b) = if table == "profiles" {
-        ("position", "position")
-    } else {
-        ("lo", "hi")
-    };
-    let quoted = name.replace('\'', "''");
-    let sql = format!(
-        "SELECT step, strain, {a}, {b}, value FROM {table} \
-         WHERE run_id = {run} AND name = '{quoted}' AND value IS NOT NULL ORDER BY step, bin"
-    );
-    let (_, rows) = store.query(&sql).await?;
     let mut out: Vec<Snapshot> = Vec::new();
-    for row in rows {
-        let f = |k: usize| row.get(k).and_then(Value::as_f64);
-        let step = row.first().and_then(Value::as_i64).unwrap_or_default();
-        let (Some(lo), Some(hi), Some(v)) = (f(2), f(3), f(4)) else {
-            continue;
-        };
+    for bin in store.snapshot_bins(run, table, name).await? {
+        let cell = (bin.lo, bin.hi, bin.value);
         match out.last_mut() {
-            Some(last) if last.0 == step => last.2.push((lo, hi, v)),
-            _ => out.push((step, f(1), vec![(lo, hi, v)])),
+            Some(last) if last.0 == bin.step => last.2.push(cell),
+            _ => out.push((bin.step, bin.strain, vec![cell])),
         }
     }
     Ok(out)
@@ -200,9 +186,9 @@ async fn snapshot_chart(
     distribution: bool,
 ) -> anyhow::Result<Chart> {
     let table = if distribution {
-        "distributions"
+        SnapshotTable::Distributions
     } else {
-        "profiles"
+        SnapshotTable::Profiles
     };
     let polar = distribution && a.name.ends_with("_polar");
     let mut series = Vec::new();

@@ -250,18 +250,7 @@ async fn recorded_launcher(store: &Store, runs: &[RunRow]) -> anyhow::Result<Lau
     names.dedup();
     let mut found: Vec<(String, LauncherSection)> = Vec::new();
     for name in names {
-        let quoted = name.replace('\'', "''");
-        let (_, rows) = store
-            .query(&format!(
-                "SELECT spec FROM jobs WHERE name = '{quoted}' ORDER BY id DESC LIMIT 1"
-            ))
-            .await?;
-        let text = rows
-            .first()
-            .and_then(|r| r.first())
-            .and_then(|v| v.as_str())
-            .unwrap_or_default()
-            .to_string();
+        let text = store.newest_job_text(name).await?.unwrap_or_default();
         let table: toml::Table = toml::from_str(&text)
             .with_context(|| format!("the recorded text of job {name:?} does not parse"))?;
         let section = match table.get("launcher") {

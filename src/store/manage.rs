@@ -33,6 +33,40 @@ pub struct RunCounts {
     pub total: u64,
 }
 
+/// The snapshot tables a chart reads bins from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SnapshotTable {
+    /// `profiles`: a quantity per layer against height.
+    Profiles,
+    /// `distributions`: a distribution's classes.
+    Distributions,
+}
+
+impl std::fmt::Display for SnapshotTable {
+    /// The table's name.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            SnapshotTable::Profiles => "profiles",
+            SnapshotTable::Distributions => "distributions",
+        })
+    }
+}
+
+/// One bin of a snapshot: for a profile, `lo = hi` is the layer's height.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SnapshotBin {
+    /// The step of the snapshot.
+    pub step: i64,
+    /// The strain at that step, where the experiment has one.
+    pub strain: Option<f64>,
+    /// Lower edge of the bin (a profile's height).
+    pub lo: f64,
+    /// Upper edge of the bin (a profile's height).
+    pub hi: f64,
+    /// The value.
+    pub value: f64,
+}
+
 /// One job name of the catalogue: a job file may have been run in several versions (each a
 /// `jobs` row with the same name and another content hash); they are listed together.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize)]
@@ -176,6 +210,59 @@ impl Store {
         runs.sort_by_key(|r| r.id);
         runs.dedup_by_key(|r| r.id); // a run shared by two versions is listed once
         Ok(runs)
+    }
+
+    /// The recorded text of the newest version of the job called `name` (its TOML as it was
+    /// run); `None` if no job has that name.
+    #[tracing::instrument(level = "debug", skip(self), fields(db = %self.path().display()))]
+    pub async fn newest_job_text(&self, name: &str) -> Result<Option<String>, StoreError> {
+        sqlx::query_scalar("SELECT spec FROM jobs WHERE name = ? ORDER BY id DESC LIMIT 1")
+            .bind(name)
+            .fetch_optional(&self.inner.pool)
+            .await
+            .map_err(|e| self.sql_error(format!("reading the text of job {name:?}"), e))
+    }
+
+    /// The bins of a run's snapshots of `name` in `table` (`profiles`: one bin per layer at its
+    /// height; `distributions`: one per class `[lo, hi)`), ordered by step and bin, bins with
+    /// no value left out.
+    #[tracing::instrument(level = "debug", skip(self), fields(db = %self.path().display()))]
+    pub async fn snapshot_bins(
+        &self,
+        run_id: i64,
+        table: SnapshotTable,
+        name: &str,
+    ) -> Result<Vec<SnapshotBin>, StoreError> {
+        let sql = match table {
+            SnapshotTable::Profiles => {
+                "SELECT step, strain, position AS lo, position AS hi, value FROM profiles \
+                 WHERE run_id = ? AND name = ? AND value IS NOT NULL ORDER BY step, bin"
+            }
+            SnapshotTable::Distributions => {
+                "SELECT step, strain, lo, hi, value FROM distributions \
+                 WHERE run_id = ? AND name = ? AND value IS NOT NULL ORDER BY step, bin"
+            }
+        };
+        let rows = sqlx::query(sql)
+            .bind(run_id)
+            .bind(name)
+            .fetch_all(&self.inner.pool)
+            .await
+            .map_err(|e| {
+                self.sql_error(format!("reading run {run_id}'s snapshots of {name:?}"), e)
+            })?;
+        rows.iter()
+            .map(|r| {
+                Ok(SnapshotBin {
+                    step: r.try_get("step")?,
+                    strain: r.try_get("strain")?,
+                    lo: r.try_get("lo")?,
+                    hi: r.try_get("hi")?,
+                    value: r.try_get("value")?,
+                })
+            })
+            .collect::<Result<_, sqlx::Error>>()
+            .map_err(|e| self.sql_error(format!("reading run {run_id}'s snapshots of {name:?}"), e))
     }
 
     /// The runs with these ids, in the order given, each once; [`StoreError::NotFound`] for the
