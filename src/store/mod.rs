@@ -31,12 +31,14 @@ pub mod manage;
 mod query;
 mod runs;
 mod schema;
+mod selection;
 mod types;
 
 pub use crate::quantity::Sample;
 pub use accuracy::{AccuracyRecord, AccuracyRowRecord};
 pub use error::StoreError;
 pub use query::QuerySink;
+pub use selection::{PackingSample, SelectedEvent, SelectedPackingRun, ShearSample};
 pub use types::{CheckpointRow, ConnectionSettings, NewRun, RunRow, RunStatus, SweptKey};
 
 use sqlx::sqlite::{

@@ -56,7 +56,7 @@ impl Store {
         u64::try_from(value).map_err(|_| self.corrupt(what, format!("{value} is negative")))
     }
 
-    fn corrupt(&self, what: &str, reason: String) -> StoreError {
+    pub(super) fn corrupt(&self, what: &str, reason: String) -> StoreError {
         StoreError::Corrupt {
             path: self.inner.path.clone(),
             what: what.to_string(),

@@ -15,54 +15,24 @@ pub(super) struct Event {
 #[derive(Default)]
 pub(super) struct Events {
     pub(super) by_run: BTreeMap<i64, Vec<Event>>,
-    pub(super) bad: Option<String>,
-}
-
-impl QuerySink for Events {
-    fn columns(&mut self, _columns: &[String]) -> bool {
-        true
-    }
-
-    fn row(&mut self, row: Vec<Value>) -> bool {
-        match (
-            row[0].as_i64(),
-            row[1].as_f64(),
-            row[2].as_f64(),
-            row[3].as_f64(),
-        ) {
-            (Some(run), Some(time), Some(energy), Some(strain)) => {
-                self.by_run.entry(run).or_default().push(Event {
-                    time,
-                    energy,
-                    strain,
-                });
-                true
-            }
-            _ => {
-                self.bad = Some(format!("unexpected catalogue row {row:?}"));
-                false
-            }
-        }
-    }
 }
 
 /// The selected events, read where nothing can write.
 pub(super) async fn load(store: &Store, condition: Option<&str>) -> anyhow::Result<Events> {
-    let condition = condition.unwrap_or("1");
-    let sql = format!(
-        "SELECT run_id, start_time, released_energy, start_strain FROM catalogue \
-         WHERE ({condition}) \
-         ORDER BY run_id, start_step"
-    );
-    let mut events = Events::default();
-    store.query_each(&sql, &mut events).await.map_err(|e| {
+    let selected = store.selected_events(condition).await.map_err(|e| {
         anyhow::anyhow!(
-            "--where {condition:?}: {e} (a selection is an SQL condition over the columns of \
-             the catalogue view, e.g. \"lambda = 2.3 AND orientation = 'H'\")"
+            "--where {:?}: {e} (a selection is an SQL condition over the columns of \
+             the catalogue view, e.g. \"lambda = 2.3 AND orientation = 'H'\")",
+            condition.unwrap_or("1")
         )
     })?;
-    if let Some(bad) = events.bad {
-        anyhow::bail!("{bad}");
+    let mut events = Events::default();
+    for e in selected {
+        events.by_run.entry(e.run_id).or_default().push(Event {
+            time: e.start_time,
+            energy: e.released_energy,
+            strain: e.start_strain,
+        });
     }
     if events.by_run.is_empty() {
         anyhow::bail!("no avalanches match the selection (is [avalanches] set in the job?)");

@@ -26,7 +26,7 @@ use crate::analysis::critical_state::{self, FabricMeasure, Steadiness, SteadyRul
 use crate::analysis::mohr_coulomb::{self, Circle};
 use crate::analysis::{failure, omori, power_law};
 use crate::cli::{Analysis, AnalyzeArgs, QueryFormat};
-use crate::store::{QuerySink, Store};
+use crate::store::Store;
 use anyhow::Context;
 use serde_json::{json, Value};
 use std::collections::BTreeMap;

@@ -8,12 +8,6 @@ use super::*;
 /// samples without a phase (an experiment with one phase) are.
 pub(super) const TEST_PHASE: i64 = 3;
 
-/// The `samples` columns the packing analyses read, in the order of [`Row`].
-pub(super) const PACKING_COLUMNS: &str =
-    "run_id, strain, void_ratio, mean_stress, deviatoric_stress, \
-                               sin_phi, coordination, fabric_xx, fabric_yy, fabric_xy, sigma_1, \
-                               sigma_2";
-
 /// One sample of the test phase, as the packing analyses read it (NULL → `None`).
 #[derive(Debug, Clone, Copy, Default)]
 pub(super) struct Row {
@@ -76,99 +70,59 @@ impl PackingRun {
     }
 }
 
-/// Test-phase samples by run.
-#[derive(Default)]
-pub(super) struct Samples {
-    pub(super) by_run: BTreeMap<i64, Vec<Row>>,
-    pub(super) bad: Option<String>,
-}
-
-impl QuerySink for Samples {
-    fn columns(&mut self, _columns: &[String]) -> bool {
-        true
-    }
-
-    fn row(&mut self, row: Vec<Value>) -> bool {
-        let Some(run) = row.first().and_then(Value::as_i64) else {
-            self.bad = Some(format!("unexpected samples row {row:?}"));
-            return false;
-        };
-        let f = |i: usize| row.get(i).and_then(Value::as_f64);
-        self.by_run.entry(run).or_default().push(Row {
-            strain: f(1),
-            e: f(2),
-            p: f(3),
-            q: f(4),
-            sin_phi: f(5),
-            z: f(6),
-            fxx: f(7),
-            fyy: f(8),
-            fxy: f(9),
-            sigma_1: f(10),
-            sigma_2: f(11),
-        });
-        true
-    }
-}
-
 /// The selected runs with their test-phase samples, read where nothing can write.
 pub(super) async fn load_packing(
     store: &Store,
     condition: Option<&str>,
 ) -> anyhow::Result<Vec<PackingRun>> {
-    let condition = condition.unwrap_or("1");
-    let sql = format!(
-        "SELECT run_id, kind, p0, p0_source, mu, protocol, status FROM packing_runs \
-         WHERE ({condition}) ORDER BY run_id"
-    );
-    let (_, rows) = store.query(&sql).await.map_err(|e| {
+    let selected = store.selected_packing_runs(condition).await.map_err(|e| {
         anyhow::anyhow!(
-            "--where {condition:?}: {e} (a selection is an SQL condition over the columns of \
+            "--where {:?}: {e} (a selection is an SQL condition over the columns of \
              the packing_runs view: run_id, job_id, job, kind, p0, p0_source, mu, lambda, axis, \
-             random_rotation, protocol, seed, status; e.g. \"mu = 0.5 AND protocol = 'dense'\")"
+             random_rotation, protocol, seed, status; e.g. \"mu = 0.5 AND protocol = 'dense'\")",
+            condition.unwrap_or("1")
         )
     })?;
-    let text = |v: &Value| v.as_str().map(str::to_string);
-    let mut runs: Vec<PackingRun> = rows
-        .iter()
-        .map(|r| {
-            Ok(PackingRun {
-                id: r
-                    .first()
-                    .and_then(Value::as_i64)
-                    .ok_or_else(|| anyhow::anyhow!("unexpected packing_runs row {r:?}"))?,
-                kind: text(&r[1]),
-                p0: r[2].as_f64(),
-                p0_source: text(&r[3]),
-                mu: r[4].as_f64(),
-                protocol: text(&r[5]),
-                status: text(&r[6]),
-                rows: Vec::new(),
-            })
-        })
-        .collect::<anyhow::Result<_>>()?;
-    if runs.is_empty() {
-        anyhow::bail!("no runs match the selection --where {condition:?}");
+    if selected.is_empty() {
+        anyhow::bail!(
+            "no runs match the selection --where {:?}",
+            condition.unwrap_or("1")
+        );
     }
-    // The ids come from the database (integers), so they are safe to splice.
-    let ids: Vec<String> = runs.iter().map(|r| r.id.to_string()).collect();
-    let sql = format!(
-        "SELECT {PACKING_COLUMNS} FROM samples WHERE run_id IN ({}) \
-         AND (phase IS NULL OR phase = {TEST_PHASE}) ORDER BY run_id, step",
-        ids.join(", ")
-    );
-    let mut samples = Samples::default();
-    store
-        .query_each(&sql, &mut samples)
+    let ids: Vec<i64> = selected.iter().map(|r| r.run_id).collect();
+    let mut by_run: BTreeMap<i64, Vec<Row>> = BTreeMap::new();
+    for s in store
+        .packing_samples(&ids, TEST_PHASE)
         .await
-        .context("reading the samples of the selected runs")?;
-    if let Some(bad) = samples.bad {
-        anyhow::bail!("{bad}");
+        .context("reading the samples of the selected runs")?
+    {
+        by_run.entry(s.run_id).or_default().push(Row {
+            strain: s.strain,
+            e: s.void_ratio,
+            p: s.mean_stress,
+            q: s.deviatoric_stress,
+            sin_phi: s.sin_phi,
+            z: s.coordination,
+            fxx: s.fabric_xx,
+            fyy: s.fabric_yy,
+            fxy: s.fabric_xy,
+            sigma_1: s.sigma_1,
+            sigma_2: s.sigma_2,
+        });
     }
-    for r in &mut runs {
-        r.rows = samples.by_run.remove(&r.id).unwrap_or_default();
-    }
-    Ok(runs)
+    Ok(selected
+        .into_iter()
+        .map(|r| PackingRun {
+            id: r.run_id,
+            rows: by_run.remove(&r.run_id).unwrap_or_default(),
+            kind: r.kind,
+            p0: r.p0,
+            p0_source: r.p0_source,
+            mu: r.mu,
+            protocol: r.protocol,
+            status: r.status,
+        })
+        .collect())
 }
 
 /// Refuse a bad `--tolerance` or `--window` before reading anything.

@@ -6,7 +6,7 @@ use crate::analysis::catalogue::SignalPoint;
 use crate::analysis::stationary_level::ParticleState;
 use crate::checkpoint;
 use crate::observer::avalanches::{ContactState, Reading};
-use crate::store::{QuerySink, Store};
+use crate::store::Store;
 use anyhow::Context;
 use serde_json::Value;
 use std::path::Path;
@@ -123,53 +123,15 @@ impl RunData {
     }
 }
 
-#[derive(Default)]
-struct Rows(Vec<Vec<Value>>);
-
-impl QuerySink for Rows {
-    fn columns(&mut self, _columns: &[String]) -> bool {
-        true
-    }
-    fn row(&mut self, row: Vec<Value>) -> bool {
-        self.0.push(row);
-        true
-    }
-}
-
-async fn rows(store: &Store, sql: &str) -> anyhow::Result<Vec<Vec<Value>>> {
-    let mut r = Rows::default();
-    store
-        .query_each(sql, &mut r)
-        .await
-        .with_context(|| format!("query {sql:?}"))?;
-    Ok(r.0)
-}
-
-fn f(v: &Value) -> f64 {
-    v.as_f64().unwrap_or(f64::NAN)
-}
-
 /// The slow-shear runs with an avalanche detector, oldest first, of job `job` (any job for
 /// `None`), restricted to `only` when given.
 pub async fn run_ids(store: &Store, job: Option<&str>, only: &[i64]) -> anyhow::Result<Vec<i64>> {
-    let mut sql = "SELECT r.id FROM runs r JOIN jobs j ON j.id = r.job_id \
-                   WHERE json_extract(r.params, '$.scene.kind') = 'slow_shear' \
-                   AND json_extract(r.params, '$.avalanches') IS NOT NULL"
-        .to_string();
-    if let Some(name) = job {
-        sql += &format!(
-            " AND r.id IN (SELECT run_id FROM job_runs jr JOIN jobs jj ON jj.id = jr.job_id WHERE jj.name = '{}')",
-            name.replace('\'', "''")
-        );
-    }
-    sql += " ORDER BY r.id";
-    let ids: Vec<i64> = rows(store, &sql)
+    Ok(store
+        .avalanche_runs(job)
         .await?
-        .iter()
-        .filter_map(|r| r[0].as_i64())
+        .into_iter()
         .filter(|id| only.is_empty() || only.contains(id))
-        .collect();
-    Ok(ids)
+        .collect())
 }
 
 /// Read run `id` of the database at `db`.
@@ -187,39 +149,26 @@ pub async fn load(store: &Store, db: &Path, id: i64) -> anyhow::Result<RunData> 
         .boundary_length()
         .with_context(|| format!("run {id}: its experiment has no driving boundary"))?;
     let discard = avalanches.discard_strain;
-    let timing = rows(
-        store,
-        &format!(
-            "SELECT (julianday(updated_at) - julianday(started_at)) * 86400.0 FROM runs WHERE id = {id}"
-        ),
-    )
-    .await?;
-    let samples = rows(
-        store,
-        &format!(
-            "SELECT step, time, strain, kinetic_energy, stored_energy, sliding_fraction, \
-             shear_force, normal_force FROM samples WHERE run_id = {id} ORDER BY step"
-        ),
-    )
-    .await?;
-    let strain_reached = samples.last().map_or(0.0, |r| f(&r[2]));
+    let wall_seconds = store.wall_seconds(id).await?;
+    let samples = store.shear_signal(id).await?;
+    let strain_reached = samples.last().map_or(0.0, |r| r.strain);
     let signal: Vec<SignalPoint> = samples
         .iter()
-        .filter(|r| f(&r[2]) >= discard)
+        .filter(|r| r.strain >= discard)
         .map(|r| {
-            let (fs, fn_) = (f(&r[6]), f(&r[7]));
+            let (fs, fn_) = (r.shear_force, r.normal_force);
             SignalPoint {
                 reading: Reading {
-                    step: r[0].as_u64().unwrap_or(0),
-                    time: f(&r[1]),
-                    strain: f(&r[2]),
-                    kinetic_energy: f(&r[3]),
+                    step: r.step,
+                    time: r.time,
+                    strain: r.strain,
+                    kinetic_energy: r.kinetic_energy,
                     force_ratio: if fn_ != 0.0 { fs / fn_ } else { 0.0 },
                     shear_stress: fs / length,
                 },
                 contacts: ContactState {
-                    stored_energy: f(&r[4]),
-                    sliding: f(&r[5]),
+                    stored_energy: r.stored_energy,
+                    sliding: r.sliding_fraction,
                 },
             }
         })
@@ -230,22 +179,17 @@ pub async fn load(store: &Store, db: &Path, id: i64) -> anyhow::Result<RunData> 
         .collect();
     gaps.sort_by(f64::total_cmp);
     let interval = gaps.get(gaps.len() / 2).copied().unwrap_or(0.0);
-    let online = rows(
-        store,
-        &format!(
-            "SELECT start_time, start_strain, released_energy, threshold FROM avalanches \
-             WHERE run_id = {id} ORDER BY start_step"
-        ),
-    )
-    .await?
-    .iter()
-    .map(|r| OnlineEvent {
-        time: f(&r[0]),
-        strain: f(&r[1]),
-        energy: f(&r[2]),
-        threshold: f(&r[3]),
-    })
-    .collect();
+    let online = store
+        .avalanches(id)
+        .await?
+        .iter()
+        .map(|a| OnlineEvent {
+            time: a.start_time,
+            strain: a.start_strain,
+            energy: a.released_energy,
+            threshold: a.threshold,
+        })
+        .collect();
 
     let dir = checkpoint::run_dir(db, id);
     let mut kept: Vec<_> = store
@@ -256,8 +200,8 @@ pub async fn load(store: &Store, db: &Path, id: i64) -> anyhow::Result<RunData> 
         .collect();
     kept.sort_by_key(|c| c.step);
     let strain_at = |step: u64| {
-        let k = samples.partition_point(|r| r[0].as_u64().unwrap_or(0) <= step);
-        k.checked_sub(1).map_or(0.0, |k| f(&samples[k][2]))
+        let k = samples.partition_point(|r| r.step <= step);
+        k.checked_sub(1).map_or(0.0, |k| samples[k].strain)
     };
     let mut states = Vec::new();
     let mut height_range = (0.0, 0.0);
@@ -299,7 +243,7 @@ pub async fn load(store: &Store, db: &Path, id: i64) -> anyhow::Result<RunData> 
             .as_f64()
             .unwrap_or(0.0),
         status: run.status.to_string(),
-        wall_seconds: timing.first().and_then(|r| r[0].as_f64()),
+        wall_seconds,
         discard_strain: discard,
         calibrate_strain: avalanches.calibrate_strain,
         length,

@@ -1,0 +1,305 @@
+//! What the analyses and reports read: typed rows of the `catalogue` and `packing_runs` views
+//! under a user's `--where` condition, the samples of the selected runs, and a slow-shear run's
+//! boundary signal.
+//!
+//! A condition is the user's SQL, spliced into the query as `polydem query` runs SQL: on the
+//! read-only connection ([`Store::query_each`]), so it can read anything and write nothing.
+//! Every other value is bound. Rows are read by column name.
+
+use super::{Store, StoreError};
+use serde_json::Value;
+use sqlx::Row;
+
+/// One sample of a slow-shear run as the avalanche analyses read it (NULL → NaN).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ShearSample {
+    /// The step.
+    pub step: u64,
+    /// Simulated time (s).
+    pub time: f64,
+    /// Shear strain γ.
+    pub strain: f64,
+    /// Kinetic energy of the free particles (J).
+    pub kinetic_energy: f64,
+    /// Elastic energy stored at the contacts (J).
+    pub stored_energy: f64,
+    /// Fraction of sliding contacts n_s.
+    pub sliding_fraction: f64,
+    /// Shear force F_s on the driven layer (N).
+    pub shear_force: f64,
+    /// Normal force F_n on the driven layer (N).
+    pub normal_force: f64,
+}
+
+/// One avalanche of the `catalogue` view, as the catalogue analyses read it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SelectedEvent {
+    /// Its run.
+    pub run_id: i64,
+    /// Simulated time at its start (s).
+    pub start_time: f64,
+    /// E_r (J, thesis Eq. 5.2).
+    pub released_energy: f64,
+    /// Shear strain at its start.
+    pub start_strain: f64,
+}
+
+/// One run of the `packing_runs` view (biaxial tests and shear cells): its parameters.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SelectedPackingRun {
+    /// The run.
+    pub run_id: i64,
+    /// The experiment's kind (`biaxial`, `shear_cell`).
+    pub kind: Option<String>,
+    /// The confining pressure p₀ (N/m).
+    pub p0: Option<f64>,
+    /// Where p₀ came from (`parameter`, `measured`).
+    pub p0_source: Option<String>,
+    /// The friction coefficient μ.
+    pub mu: Option<f64>,
+    /// The preparation protocol (`dense`, `loose`).
+    pub protocol: Option<String>,
+    /// The run's status.
+    pub status: Option<String>,
+}
+
+/// One sample of a packing's test phase, the columns the packing analyses read (NULL → `None`).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct PackingSample {
+    /// Its run.
+    pub run_id: i64,
+    /// The experiment's strain.
+    pub strain: Option<f64>,
+    /// Void ratio e.
+    pub void_ratio: Option<f64>,
+    /// Mean stress p′ (N/m).
+    pub mean_stress: Option<f64>,
+    /// Deviatoric stress q (N/m).
+    pub deviatoric_stress: Option<f64>,
+    /// sin φ.
+    pub sin_phi: Option<f64>,
+    /// Coordination number Z.
+    pub coordination: Option<f64>,
+    /// Fabric tensor F_xx.
+    pub fabric_xx: Option<f64>,
+    /// Fabric tensor F_yy.
+    pub fabric_yy: Option<f64>,
+    /// Fabric tensor F_xy.
+    pub fabric_xy: Option<f64>,
+    /// Major principal stress σ₁ (N/m).
+    pub sigma_1: Option<f64>,
+    /// Minor principal stress σ₂ (N/m).
+    pub sigma_2: Option<f64>,
+}
+
+/// A result row read by column name.
+struct Named<'a> {
+    columns: &'a [String],
+    row: &'a [Value],
+}
+
+impl Named<'_> {
+    fn get(&self, name: &str) -> &Value {
+        self.columns
+            .iter()
+            .position(|c| c == name)
+            .and_then(|i| self.row.get(i))
+            .unwrap_or(&Value::Null)
+    }
+
+    fn real(&self, name: &str) -> Option<f64> {
+        self.get(name).as_f64()
+    }
+
+    fn text(&self, name: &str) -> Option<String> {
+        self.get(name).as_str().map(str::to_string)
+    }
+}
+
+impl Store {
+    /// The avalanches of the `catalogue` view that satisfy `condition` (all if `None`), by
+    /// run and in time order.
+    ///
+    /// # Errors
+    /// The user's SQL error or write refusal as [`Store::query_each`];
+    /// [`StoreError::Corrupt`] for an event without a run, time, energy or strain.
+    pub async fn selected_events(
+        &self,
+        condition: Option<&str>,
+    ) -> Result<Vec<SelectedEvent>, StoreError> {
+        let sql = format!(
+            "SELECT run_id, start_time, released_energy, start_strain FROM catalogue \
+             WHERE ({}) ORDER BY run_id, start_step",
+            condition.unwrap_or("1")
+        );
+        let (columns, rows) = self.query(&sql).await?;
+        rows.iter()
+            .map(|row| {
+                let r = Named {
+                    columns: &columns,
+                    row,
+                };
+                match (
+                    r.get("run_id").as_i64(),
+                    r.real("start_time"),
+                    r.real("released_energy"),
+                    r.real("start_strain"),
+                ) {
+                    (Some(run_id), Some(start_time), Some(released_energy), Some(start_strain)) => {
+                        Ok(SelectedEvent {
+                            run_id,
+                            start_time,
+                            released_energy,
+                            start_strain,
+                        })
+                    }
+                    _ => Err(self.corrupt("an avalanches row", format!("{row:?} has a NULL"))),
+                }
+            })
+            .collect()
+    }
+
+    /// The runs of the `packing_runs` view that satisfy `condition` (all if `None`), by id.
+    ///
+    /// # Errors
+    /// As [`Store::selected_events`].
+    pub async fn selected_packing_runs(
+        &self,
+        condition: Option<&str>,
+    ) -> Result<Vec<SelectedPackingRun>, StoreError> {
+        let sql = format!(
+            "SELECT run_id, kind, p0, p0_source, mu, protocol, status FROM packing_runs \
+             WHERE ({}) ORDER BY run_id",
+            condition.unwrap_or("1")
+        );
+        let (columns, rows) = self.query(&sql).await?;
+        rows.iter()
+            .map(|row| {
+                let r = Named {
+                    columns: &columns,
+                    row,
+                };
+                let run_id = r
+                    .get("run_id")
+                    .as_i64()
+                    .ok_or_else(|| self.corrupt("a packing_runs row", format!("{row:?}")))?;
+                Ok(SelectedPackingRun {
+                    run_id,
+                    kind: r.text("kind"),
+                    p0: r.real("p0"),
+                    p0_source: r.text("p0_source"),
+                    mu: r.real("mu"),
+                    protocol: r.text("protocol"),
+                    status: r.text("status"),
+                })
+            })
+            .collect()
+    }
+
+    /// The samples of `runs` in protocol phase `phase` or without a phase, by run and step.
+    ///
+    /// # Errors
+    /// [`StoreError::Sql`] if the samples cannot be read.
+    pub async fn packing_samples(
+        &self,
+        runs: &[i64],
+        phase: i64,
+    ) -> Result<Vec<PackingSample>, StoreError> {
+        // Integers formatted by Rust: nothing of the user's reaches this text.
+        let ids: Vec<String> = runs.iter().map(i64::to_string).collect();
+        let sql = format!(
+            "SELECT run_id, strain, void_ratio, mean_stress, deviatoric_stress, sin_phi, \
+             coordination, fabric_xx, fabric_yy, fabric_xy, sigma_1, sigma_2 FROM samples \
+             WHERE run_id IN ({}) AND (phase IS NULL OR phase = {phase}) ORDER BY run_id, step",
+            ids.join(", ")
+        );
+        let (columns, rows) = self.query(&sql).await?;
+        rows.iter()
+            .map(|row| {
+                let r = Named {
+                    columns: &columns,
+                    row,
+                };
+                let run_id = r
+                    .get("run_id")
+                    .as_i64()
+                    .ok_or_else(|| self.corrupt("a samples row", format!("{row:?}")))?;
+                Ok(PackingSample {
+                    run_id,
+                    strain: r.real("strain"),
+                    void_ratio: r.real("void_ratio"),
+                    mean_stress: r.real("mean_stress"),
+                    deviatoric_stress: r.real("deviatoric_stress"),
+                    sin_phi: r.real("sin_phi"),
+                    coordination: r.real("coordination"),
+                    fabric_xx: r.real("fabric_xx"),
+                    fabric_yy: r.real("fabric_yy"),
+                    fabric_xy: r.real("fabric_xy"),
+                    sigma_1: r.real("sigma_1"),
+                    sigma_2: r.real("sigma_2"),
+                })
+            })
+            .collect()
+    }
+
+    /// The slow-shear runs that have an avalanche detector, by id: of the job called `job`
+    /// (any of its versions), or of every job for `None`.
+    pub async fn avalanche_runs(&self, job: Option<&str>) -> Result<Vec<i64>, StoreError> {
+        let sql = "SELECT r.id FROM runs r \
+                   WHERE json_extract(r.params, '$.scene.kind') = 'slow_shear' \
+                   AND json_extract(r.params, '$.avalanches') IS NOT NULL \
+                   AND (?1 IS NULL OR r.id IN (SELECT jr.run_id FROM job_runs jr \
+                        JOIN jobs j ON j.id = jr.job_id WHERE j.name = ?1)) \
+                   ORDER BY r.id";
+        sqlx::query_scalar(sql)
+            .bind(job)
+            .fetch_all(&self.inner.pool)
+            .await
+            .map_err(|e| self.sql_error("listing the slow-shear runs with avalanches", e))
+    }
+
+    /// Seconds from a run's first start to its last update (its wall time if it is done).
+    pub async fn wall_seconds(&self, run_id: i64) -> Result<Option<f64>, StoreError> {
+        sqlx::query_scalar(
+            "SELECT (julianday(updated_at) - julianday(started_at)) * 86400.0 FROM runs \
+             WHERE id = ?",
+        )
+        .bind(run_id)
+        .fetch_optional(&self.inner.pool)
+        .await
+        .map(Option::flatten)
+        .map_err(|e| self.sql_error(format!("reading run {run_id}'s wall time"), e))
+    }
+
+    /// A slow-shear run's samples, by step: energies, sliding and the boundary forces.
+    pub async fn shear_signal(&self, run_id: i64) -> Result<Vec<ShearSample>, StoreError> {
+        let what = || format!("reading run {run_id}'s samples");
+        let rows = sqlx::query(
+            "SELECT step, time, strain, kinetic_energy, stored_energy, sliding_fraction, \
+             shear_force, normal_force FROM samples WHERE run_id = ? ORDER BY step",
+        )
+        .bind(run_id)
+        .fetch_all(&self.inner.pool)
+        .await
+        .map_err(|e| self.sql_error(what(), e))?;
+        rows.iter()
+            .map(|r| {
+                let real = |name: &str| -> Result<f64, sqlx::Error> {
+                    Ok(r.try_get::<Option<f64>, _>(name)?.unwrap_or(f64::NAN))
+                };
+                let step: i64 = r.try_get("step")?;
+                Ok(ShearSample {
+                    step: u64::try_from(step).unwrap_or(0),
+                    time: real("time")?,
+                    strain: real("strain")?,
+                    kinetic_energy: real("kinetic_energy")?,
+                    stored_energy: real("stored_energy")?,
+                    sliding_fraction: real("sliding_fraction")?,
+                    shear_force: real("shear_force")?,
+                    normal_force: real("normal_force")?,
+                })
+            })
+            .collect::<Result<_, sqlx::Error>>()
+            .map_err(|e| self.sql_error(what(), e))
+    }
+}
