@@ -38,7 +38,7 @@ pub use crate::quantity::Sample;
 pub use accuracy::{AccuracyRecord, AccuracyRowRecord};
 pub use error::StoreError;
 pub use query::QuerySink;
-pub use selection::{PackingSample, SelectedEvent, SelectedPackingRun, ShearSample};
+pub use selection::{EnvelopePoint, PackingSample, SelectedEvent, SelectedPackingRun, ShearSample};
 pub use types::{CheckpointRow, ConnectionSettings, NewRun, RunRow, RunStatus, SweptKey};
 
 use sqlx::sqlite::{

@@ -92,6 +92,19 @@ pub struct PackingSample {
     pub sigma_2: Option<f64>,
 }
 
+/// One recorded peak of the kinetic-energy envelope of a relaxation run.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EnvelopePoint {
+    /// Its run.
+    pub run_id: i64,
+    /// The step of the peak.
+    pub step: u64,
+    /// Its time (s).
+    pub time: f64,
+    /// E_k at the peak (J).
+    pub kinetic_energy: f64,
+}
+
 /// A result row read by column name.
 struct Named<'a> {
     columns: &'a [String],
@@ -301,5 +314,58 @@ impl Store {
             })
             .collect::<Result<_, sqlx::Error>>()
             .map_err(|e| self.sql_error(what(), e))
+    }
+
+    /// The runs of the `relaxation_runs` view that satisfy `condition` (all if `None`), by id:
+    /// each row its columns by name, with the values as SQLite holds them (the view's
+    /// parameters are JSON-extracted, so a column's type varies with the job file).
+    ///
+    /// # Errors
+    /// As [`Store::selected_events`].
+    pub async fn selected_relaxation_runs(
+        &self,
+        condition: Option<&str>,
+    ) -> Result<Vec<serde_json::Map<String, Value>>, StoreError> {
+        let sql = format!(
+            "SELECT * FROM relaxation_runs WHERE ({}) ORDER BY run_id",
+            condition.unwrap_or("1")
+        );
+        let (columns, rows) = self.query(&sql).await?;
+        Ok(rows
+            .into_iter()
+            .map(|row| columns.iter().cloned().zip(row).collect())
+            .collect())
+    }
+
+    /// The recorded envelope peaks of E_k of `runs` (the relaxation test, thesis Sec. 6.2), by
+    /// run and step.
+    pub async fn envelopes(&self, runs: &[i64]) -> Result<Vec<EnvelopePoint>, StoreError> {
+        let mut out = Vec::new();
+        for &run_id in runs {
+            let rows = sqlx::query(
+                "SELECT step, time, kinetic_energy FROM envelope WHERE run_id = ? ORDER BY step",
+            )
+            .bind(run_id)
+            .fetch_all(&self.inner.pool)
+            .await
+            .map_err(|e| self.sql_error(format!("reading run {run_id}'s envelope"), e))?;
+            for r in rows {
+                let read = || -> Result<EnvelopePoint, sqlx::Error> {
+                    let step: i64 = r.try_get("step")?;
+                    Ok(EnvelopePoint {
+                        run_id,
+                        step: u64::try_from(step).unwrap_or(0),
+                        time: r.try_get("time")?,
+                        kinetic_energy: r.try_get("kinetic_energy")?,
+                    })
+                };
+                out.push(
+                    read().map_err(|e| {
+                        self.sql_error(format!("reading run {run_id}'s envelope"), e)
+                    })?,
+                );
+            }
+        }
+        Ok(out)
     }
 }

@@ -89,24 +89,23 @@ pub(super) async fn load(
     condition: Option<&str>,
 ) -> anyhow::Result<Vec<RelaxationRun>> {
     let condition = condition.unwrap_or("1");
-    let sql = format!(
-        "SELECT {} FROM relaxation_runs WHERE ({condition}) ORDER BY run_id",
-        RELAXATION_COLUMNS.join(", ")
-    );
-    let (_, rows) = store.query(&sql).await.map_err(|e| {
-        anyhow::anyhow!(
-            "--where {condition:?}: {e} (a selection is an SQL condition over the columns of \
-             the relaxation_runs view: run_id, job_id, job, shape, sides, loading, rotation, \
-             tangential, integrator, kn, mu, dt_over_tc, dt, status; e.g. \"rotation = 0\")"
-        )
-    })?;
+    let rows = store
+        .selected_relaxation_runs(Some(condition))
+        .await
+        .map_err(|e| {
+            anyhow::anyhow!(
+                "--where {condition:?}: {e} (a selection is an SQL condition over the columns of \
+                 the relaxation_runs view: run_id, job_id, job, shape, sides, loading, rotation, \
+                 tangential, integrator, kn, mu, dt_over_tc, dt, status; e.g. \"rotation = 0\")"
+            )
+        })?;
     if rows.is_empty() {
         anyhow::bail!("no relaxation runs match the selection --where {condition:?}");
     }
     let mut runs = Vec::new();
     for r in rows {
         let id = r
-            .first()
+            .get("run_id")
             .and_then(Value::as_i64)
             .ok_or_else(|| anyhow::anyhow!("unexpected relaxation_runs row {r:?}"))?;
         let spec = store.run(id).await?.spec()?;
@@ -122,9 +121,10 @@ pub(super) async fn load(
             .with_context(|| format!("run {id}: rebuilding its two particles"))?;
         let limit = cfg.relaxation_limit(&world);
         let mut about = serde_json::Map::new();
-        for (name, v) in RELAXATION_COLUMNS.iter().zip(&r).skip(1) {
+        for name in RELAXATION_COLUMNS.iter().skip(1) {
             if *name != "dt" && *name != "status" {
-                about.insert(name.to_string(), v.clone());
+                let v = r.get(*name).cloned().unwrap_or(Value::Null);
+                about.insert(name.to_string(), v);
             }
         }
         if about.get("shape").and_then(Value::as_str) != Some("polygon") {
@@ -136,7 +136,10 @@ pub(super) async fn load(
             .and_then(Value::as_str)
             .unwrap_or("?")
             .to_string();
-        about.insert("status".into(), r[10].clone());
+        about.insert(
+            "status".into(),
+            r.get("status").cloned().unwrap_or(Value::Null),
+        );
         runs.push(RelaxationRun {
             id,
             about,
@@ -148,30 +151,21 @@ pub(super) async fn load(
             peaks: Vec::new(),
         });
     }
-    let ids: Vec<String> = runs.iter().map(|r| r.id.to_string()).collect();
-    let sql = format!(
-        "SELECT run_id, step, time, kinetic_energy FROM envelope WHERE run_id IN ({}) \
-         ORDER BY run_id, step",
-        ids.join(", ")
-    );
-    let (_, rows) = store
-        .query(&sql)
-        .await
-        .context("reading the envelopes of the selected runs")?;
+    let ids: Vec<i64> = runs.iter().map(|r| r.id).collect();
     let mut by_run: BTreeMap<i64, Vec<polydem_engine::measure::envelope::Peak>> = BTreeMap::new();
-    for r in rows {
-        if let (Some(id), Some(step), Some(time), Some(e)) =
-            (r[0].as_i64(), r[1].as_i64(), r[2].as_f64(), r[3].as_f64())
-        {
-            by_run
-                .entry(id)
-                .or_default()
-                .push(polydem_engine::measure::envelope::Peak {
-                    index: step.max(0) as u64,
-                    time,
-                    value: e,
-                });
-        }
+    for p in store
+        .envelopes(&ids)
+        .await
+        .context("reading the envelopes of the selected runs")?
+    {
+        by_run
+            .entry(p.run_id)
+            .or_default()
+            .push(polydem_engine::measure::envelope::Peak {
+                index: p.step,
+                time: p.time,
+                value: p.kinetic_energy,
+            });
     }
     for r in &mut runs {
         r.peaks = by_run.remove(&r.id).unwrap_or_default();
