@@ -15,6 +15,7 @@
 //! needs are re-exported here.
 #![warn(missing_docs)]
 
+pub mod bodies;
 pub mod boundary;
 pub mod contact;
 pub mod geometry;

@@ -6,9 +6,9 @@
 //! either fixed (constant volume, Chapter 5) or integrated under a constant normal force
 //! (Chapter 4) with the summed contact forces of its members.
 
+use crate::bodies::Bodies;
 use crate::integrate::Stepper;
 use crate::math::{Real, Vec2, Vec3};
-use crate::world::Bodies;
 use serde::{Deserialize, Serialize};
 
 /// Vertical behaviour of a driven block.

@@ -1,8 +1,8 @@
 //! External loads on single bodies and the background damping of Sec. 4.3.1: the forces of the
 //! step that come from outside the contact network.
 
+use crate::bodies::Bodies;
 use crate::math::{Real, Vec2, Vec3};
-use crate::world::Bodies;
 use serde::{Deserialize, Serialize};
 
 /// A constant external load on one body.

@@ -6,6 +6,7 @@
 //! damping with the particle's own mass, the wall counting as infinitely heavy) and no tangential
 //! force, since walls are frictionless.
 
+use crate::bodies::Bodies;
 use crate::contact::law::normal_force;
 use crate::contact::Material;
 use crate::geometry::contact_disc_wall::disc_wall;
@@ -13,7 +14,6 @@ use crate::geometry::contact_polygon_wall::for_each_penetrating_vertex;
 use crate::integrate::Stepper;
 use crate::math::{cross, cross_scalar, Real, Vec2, Vec3};
 use crate::shape::ShapeFamily;
-use crate::world::Bodies;
 use serde::{Deserialize, Serialize};
 
 /// How a wall moves.

@@ -15,7 +15,7 @@ use crate::math::{cross, cross_scalar, Real, Vec2, Vec3};
 use crate::neighbor::Pair;
 use crate::shape::ShapeFamily;
 
-use super::bodies::transform_vertices_on;
+use crate::bodies::transform_vertices_on;
 use crate::team::Team;
 
 impl World {
@@ -56,7 +56,7 @@ impl World {
 
     /// Geometry of one listed pair at the current positions, oriented like its history, with the
     /// elastic overlap measure δ (A/l_c for polygons). `vertices` are all world-frame vertices in
-    /// body order ([`transform_vertices`](super::bodies::transform_vertices); empty for discs).
+    /// body order ([`transform_vertices`](crate::bodies::transform_vertices); empty for discs).
     pub(crate) fn pair_geometry(
         &self,
         p: &Pair,

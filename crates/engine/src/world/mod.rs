@@ -11,13 +11,12 @@
 //! fields are private: the runner and the tests read the state through accessors, and the few
 //! set-up changes tests need go through the documented setters below.
 
-mod bodies;
 mod contacts;
 
+pub(crate) use crate::bodies::transform_vertices;
+pub use crate::bodies::Bodies;
 pub use crate::boundary::loads::{BodyLoad, LoadKind};
 pub use crate::math::Vec3;
-pub(crate) use bodies::transform_vertices;
-pub use bodies::Bodies;
 
 use crate::boundary::{driven, loads, wall, DrivenBlock, Periodic, Wall, WallControl};
 use crate::contact::{Material, TangentialModel};
