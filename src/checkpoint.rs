@@ -15,7 +15,7 @@
 //! folder fsynced, so a crash leaves either the old set of files or the new one, never a half
 //! file under a final name.
 
-use crate::run_state::{Saved, StateError};
+use crate::state_encoding::{Saved, StateError};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 

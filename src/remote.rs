@@ -217,7 +217,7 @@ pub fn bundles(dir: &Path) -> Result<Vec<PathBuf>, RemoteError> {
 /// Write the bundle of a checkpoint already written to `dir`.
 pub fn write_bundle(dir: &Path, bundle: &Bundle) -> Result<(), RemoteError> {
     let path = dir.join(bundle_name(bundle.row.step));
-    let payload = crate::run_state::encode_part(bundle).map_err(|e| RemoteError::Corrupt {
+    let payload = crate::state_encoding::encode_part(bundle).map_err(|e| RemoteError::Corrupt {
         path: path.clone(),
         reason: e.to_string(),
     })?;
@@ -241,7 +241,7 @@ pub fn read_bundle(path: &Path) -> Result<Bundle, RemoteError> {
     if crc32fast::hash(payload) != crc {
         return Err(corrupt("checksum mismatch: the file is corrupt".into()));
     }
-    crate::run_state::decode_part(payload).map_err(|e| corrupt(e.to_string()))
+    crate::state_encoding::decode_part(payload).map_err(|e| corrupt(e.to_string()))
 }
 
 /// Record the worker's step.

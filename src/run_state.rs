@@ -13,91 +13,9 @@ use crate::observer::Observer;
 use crate::quantity::Sample;
 use crate::table::Tables;
 use polydem_engine::World;
-use serde::{Deserialize, Serialize};
 
-/// A run state that cannot be encoded, decoded or put back together.
-#[derive(Debug, thiserror::Error)]
-pub enum StateError {
-    /// bincode could not encode a part.
-    #[error("the run state does not encode: {0}")]
-    Encode(#[from] bincode::error::EncodeError),
-    /// The bytes are not a run state of this format.
-    #[error("the run state does not decode: {0}")]
-    Decode(#[from] bincode::error::DecodeError),
-    /// Decoded, but bytes were left over.
-    #[error("the run state has {0} trailing bytes")]
-    Trailing(usize),
-    /// One part's state does not fit the part that is to take it back.
-    #[error("{part}: {reason}")]
-    Part {
-        /// Which part (a protocol or an observer).
-        part: String,
-        /// What does not fit.
-        reason: String,
-    },
-    /// The saved observers are not the ones the run is configured with.
-    #[error("the checkpoint holds the observers [{saved}] but the run has [{configured}]")]
-    Observers {
-        /// Names in the checkpoint.
-        saved: String,
-        /// Names the run's parameters give.
-        configured: String,
-    },
-}
-
-fn config() -> impl bincode::config::Config {
-    bincode::config::standard().with_fixed_int_encoding()
-}
-
-/// Encode one part's state with the run state's encoding.
-pub fn encode_part<T: Serialize>(value: &T) -> Result<Vec<u8>, StateError> {
-    Ok(bincode::serde::encode_to_vec(value, config())?)
-}
-
-/// Decode one part's state written by [`encode_part`]; all bytes must be used.
-pub fn decode_part<T: for<'de> Deserialize<'de>>(bytes: &[u8]) -> Result<T, StateError> {
-    let (value, used): (T, usize) = bincode::serde::decode_from_slice(bytes, config())?;
-    if used != bytes.len() {
-        return Err(StateError::Trailing(bytes.len() - used));
-    }
-    Ok(value)
-}
-
-/// A world alone as a run-state payload (no protocol, no observers): what the preparation
-/// store keeps, readable with the checkpoint reader.
-pub fn encode_world(world: &World) -> Result<Vec<u8>, StateError> {
-    encode_part(&SavedRef {
-        world,
-        protocol: Vec::new(),
-        observers: Vec::new(),
-    })
-}
-
-/// The saved form of a run state, as a checkpoint holds it.
-#[derive(Debug, Clone, Deserialize)]
-pub struct Saved {
-    /// The engine state.
-    pub world: World,
-    /// The protocol's own bytes.
-    pub protocol: Vec<u8>,
-    /// Each observer's name and bytes, in the run's order.
-    pub observers: Vec<(String, Vec<u8>)>,
-}
-
-/// The same layout as [`Saved`], borrowing the world.
-#[derive(Serialize)]
-struct SavedRef<'a> {
-    world: &'a World,
-    protocol: Vec<u8>,
-    observers: Vec<(String, Vec<u8>)>,
-}
-
-impl Saved {
-    /// Decode a payload written by [`RunState::save`].
-    pub fn decode(bytes: &[u8]) -> Result<Self, StateError> {
-        decode_part(bytes)
-    }
-}
+use crate::state_encoding::SavedRef;
+pub use crate::state_encoding::{decode_part, encode_part, encode_world, Saved, StateError};
 
 /// A run in memory: what one step reads and writes.
 pub struct RunState {

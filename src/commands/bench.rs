@@ -392,7 +392,7 @@ fn breakdown(
 fn checkpoint_cost(w: &World) -> anyhow::Result<(u64, f64)> {
     let dir = std::env::temp_dir().join(format!("polydem-bench-{}", std::process::id()));
     let start = Instant::now();
-    let payload = crate::run_state::encode_world(w)?;
+    let payload = crate::state_encoding::encode_world(w)?;
     let written = crate::checkpoint::write(&dir, w.step_count(), &payload)?;
     let secs = start.elapsed().as_secs_f64();
     std::fs::remove_dir_all(&dir)?;

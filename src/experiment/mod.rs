@@ -14,7 +14,7 @@ pub mod shear_cell;
 pub mod slow_shear;
 
 use crate::quantity::{Quantity, Sample};
-use crate::run_state::StateError;
+use crate::state_encoding::StateError;
 use crate::table::Tables;
 use polydem_engine::contact::TangentialModel;
 use polydem_engine::integrate::Integrator;
@@ -54,7 +54,7 @@ impl KeyError {
             key,
             message: format!(
                 "{} is out of range; allowed: {allowed}",
-                crate::job::validate::num(value)
+                crate::message::num(value)
             ),
         }
     }

@@ -32,7 +32,7 @@
 use super::packing::measure;
 use super::{BuildContext, BuildError, Common, Experiment, KeyError, Protocol};
 use crate::quantity::{Quantity, Sample};
-use crate::run_state::{decode_part, encode_part, StateError};
+use crate::state_encoding::{decode_part, encode_part, StateError};
 use polydem_engine::boundary::wall::separation;
 use polydem_engine::boundary::{BodyLoad, LoadKind, WallControl, WallLength};
 use polydem_engine::math::Vec2;
@@ -367,7 +367,7 @@ impl PrepareConfig {
             path: dir.to_owned(),
             reason,
         };
-        let bytes = crate::run_state::encode_world(world).map_err(|e| cache(e.to_string()))?;
+        let bytes = crate::state_encoding::encode_world(world).map_err(|e| cache(e.to_string()))?;
         crate::checkpoint::write(dir, 0, &bytes).map_err(|e| cache(e.to_string()))?;
         let keys = serde_json::to_string_pretty(&(self, common_key(common)))
             .map_err(|e| cache(e.to_string()))?;

@@ -7,7 +7,7 @@
 
 use super::{BuildContext, BuildError, Common, Experiment, KeyError, Protocol};
 use crate::quantity::{Quantity, Sample};
-use crate::run_state::{decode_part, encode_part, StateError};
+use crate::state_encoding::{decode_part, encode_part, StateError};
 use crate::table::{EnvelopeRow, Tables};
 use polydem_engine::measure::envelope::PeakDetector;
 use polydem_engine::measure::{contact_summary, kinetic_energy};

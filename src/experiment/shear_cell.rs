@@ -13,7 +13,7 @@ use super::packing::{self, measure, Snapshots};
 use super::prepare::PrepareConfig;
 use super::{BuildContext, BuildError, Common, Experiment, KeyError, Protocol};
 use crate::quantity::{Quantity, Sample};
-use crate::run_state::{decode_part, encode_part, StateError};
+use crate::state_encoding::{decode_part, encode_part, StateError};
 use crate::table::Tables;
 use polydem_engine::boundary::{BlockVertical, Periodic};
 use polydem_engine::scene::{

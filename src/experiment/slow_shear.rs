@@ -6,7 +6,7 @@
 
 use super::{BuildContext, BuildError, Common, Experiment, KeyError, Protocol};
 use crate::quantity::{Quantity, Sample};
-use crate::run_state::StateError;
+use crate::state_encoding::StateError;
 use polydem_engine::measure::{contact_summary, kinetic_energy, StressTensor};
 use polydem_engine::scene::{slow_shear, SlowShearConfig};
 use polydem_engine::tessellation::StretchAxis;

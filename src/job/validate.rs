@@ -38,21 +38,7 @@ impl ExpandedRun {
 
 type Failure = (usize, String);
 
-/// A number for a message: plain when it reads well, in scientific notation when it is very
-/// large or small (`1e300`, not three hundred digits).
-pub fn num(v: f64) -> String {
-    let a = v.abs();
-    if v != 0.0 && a.is_finite() && !(1e-3..1e6).contains(&a) {
-        format!("{v:.4e}")
-    } else if a.is_finite() && v.fract() != 0.0 {
-        format!("{:.6}", v)
-            .trim_end_matches('0')
-            .trim_end_matches('.')
-            .to_string()
-    } else {
-        format!("{v}")
-    }
-}
+pub use crate::message::num;
 
 /// Largest run, in steps (far beyond any practical run; keeps counts exact in SQLite's i64).
 const MAX_STEPS: u64 = 1_000_000_000_000_000;

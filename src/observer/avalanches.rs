@@ -21,7 +21,7 @@ use super::Observer;
 use crate::event::Avalanche;
 use crate::experiment::Protocol;
 use crate::quantity::{Quantity, Sample};
-use crate::run_state::{decode_part, encode_part, StateError};
+use crate::state_encoding::{decode_part, encode_part, StateError};
 use polydem_engine::measure::{contact_summary, kinetic_energy};
 use polydem_engine::World;
 use serde::{Deserialize, Serialize};

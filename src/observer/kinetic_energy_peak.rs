@@ -6,7 +6,7 @@
 use super::Observer;
 use crate::experiment::Protocol;
 use crate::quantity::{Quantity, Sample};
-use crate::run_state::{decode_part, encode_part, StateError};
+use crate::state_encoding::{decode_part, encode_part, StateError};
 use polydem_engine::measure::kinetic_energy;
 use polydem_engine::World;
 

@@ -12,7 +12,7 @@ pub mod kinetic_energy_peak;
 use crate::event::Avalanche;
 use crate::experiment::Protocol;
 use crate::quantity::{Quantity, Sample};
-use crate::run_state::StateError;
+use crate::state_encoding::StateError;
 use polydem_engine::World;
 
 /// A per-step observer.

@@ -32,7 +32,7 @@ fn model_label(about: &serde_json::Map<String, Value>) -> String {
         Some(Value::String(s)) => s.clone(),
         Some(Value::Number(n)) => n
             .as_f64()
-            .map_or_else(|| n.to_string(), crate::job::validate::num),
+            .map_or_else(|| n.to_string(), crate::message::num),
         Some(Value::Bool(b)) => u8::from(*b).to_string(),
         _ => String::new(),
     };
