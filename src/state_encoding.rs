@@ -85,7 +85,7 @@ pub(crate) struct SavedRef<'a> {
 }
 
 impl Saved {
-    /// Decode a payload written by [`RunState::save`].
+    /// Decode a payload written by the run state's `save`.
     pub fn decode(bytes: &[u8]) -> Result<Self, StateError> {
         decode_part(bytes)
     }

@@ -17,6 +17,10 @@ pub const THESIS_SHEAR_RATE: f64 = 1.25e-5;
 /// The thesis's normal restitution of Chapter 5 (Sec. 5.2).
 pub const THESIS_EPS_N: f64 = 0.9875;
 
+/// The thesis's cell of Chapter 5 in particles per side (16 × 16, Sec. 5.2; Fig. 5.6 shows a
+/// 32 × 32 one).
+pub const THESIS_CELL: (usize, usize) = (16, 16);
+
 /// One event of the online catalogue.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct OnlineEvent {
@@ -45,6 +49,8 @@ pub struct RunData {
     pub seed: u64,
     /// Rows of the tiling, the two driven ones included.
     pub ny: usize,
+    /// Particles per row.
+    pub nx: usize,
     /// γ̇ (1/s).
     pub shear_rate: f64,
     /// Δt (s).
@@ -96,6 +102,9 @@ impl RunData {
         let mut label = format!("{}, μ = {}", self.shape(), self.mu);
         if let Some(seed) = seed {
             label += &format!(", seed {seed}");
+        }
+        if (self.nx, self.ny) != THESIS_CELL {
+            label += &format!(", {} × {}", self.nx, self.ny);
         }
         let times = self.shear_rate / THESIS_SHEAR_RATE;
         if (times - 1.0).abs() > 1e-9 {
@@ -232,6 +241,7 @@ pub async fn load(store: &Store, db: &Path, id: i64) -> anyhow::Result<RunData> 
         mu: params["material"]["mu"].as_f64().unwrap_or(f64::NAN),
         seed: scene["seed"].as_u64().unwrap_or(1),
         ny: scene["ny"].as_u64().unwrap_or(3) as usize,
+        nx: scene["nx"].as_u64().unwrap_or(3) as usize,
         shear_rate: scene["shear_rate"].as_f64().unwrap_or(f64::NAN),
         dt: run.dt.unwrap_or(f64::NAN),
         tangential: params["numerics"]["tangential"]

@@ -587,6 +587,7 @@ mod tests {
             mu,
             seed,
             ny: 16,
+            nx: 16,
             shear_rate: data::THESIS_SHEAR_RATE,
             dt: 0.005,
             tangential: "cundall".into(),
@@ -666,9 +667,19 @@ mod tests {
             report(run(1, 0.5, 1), 600, &mut rng),
             report(run(2, 5.0, 1), 600, &mut rng),
             report(run(3, 0.5, 2), 900, &mut rng),
+            report(
+                RunData {
+                    nx: 32,
+                    ny: 32,
+                    ..run(4, 0.5, 3)
+                },
+                600,
+                &mut rng,
+            ),
         ];
+        assert_eq!(reports[3].run.label(), "λ = 1, μ = 0.5, seed 3, 32 × 32");
         let pooled = pool_seeds(&reports, LevelRule::Profile);
-        assert_eq!(pooled.len(), 1, "only μ = 0.5 has two seeds");
+        assert_eq!(pooled.len(), 1, "only μ = 0.5 at 16 × 16 has two seeds");
         let p = &pooled[0];
         assert_eq!(p.label, "λ = 1, μ = 0.5");
         assert_eq!(p.runs, vec![1, 3]);
