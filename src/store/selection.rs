@@ -130,6 +130,30 @@ impl Named<'_> {
 }
 
 impl Store {
+    /// Run `sql` on the read-only connection and read each row by name with `read`, given its
+    /// `run_id` (a row without one is [`StoreError::Corrupt`], naming `what`).
+    async fn rows_of_runs<T>(
+        &self,
+        sql: &str,
+        what: &str,
+        read: impl Fn(&Named<'_>, i64) -> T,
+    ) -> Result<Vec<T>, StoreError> {
+        let (columns, rows) = self.query(sql).await?;
+        rows.iter()
+            .map(|row| {
+                let r = Named {
+                    columns: &columns,
+                    row,
+                };
+                let run_id = r
+                    .get("run_id")
+                    .as_i64()
+                    .ok_or_else(|| self.corrupt(what, format!("{row:?} has no run_id")))?;
+                Ok(read(&r, run_id))
+            })
+            .collect()
+    }
+
     /// The avalanches of the `catalogue` view that satisfy `condition` (all if `None`), by
     /// run and in time order.
     ///
@@ -185,28 +209,16 @@ impl Store {
              WHERE ({}) ORDER BY run_id",
             condition.unwrap_or("1")
         );
-        let (columns, rows) = self.query(&sql).await?;
-        rows.iter()
-            .map(|row| {
-                let r = Named {
-                    columns: &columns,
-                    row,
-                };
-                let run_id = r
-                    .get("run_id")
-                    .as_i64()
-                    .ok_or_else(|| self.corrupt("a packing_runs row", format!("{row:?}")))?;
-                Ok(SelectedPackingRun {
-                    run_id,
-                    kind: r.text("kind"),
-                    p0: r.real("p0"),
-                    p0_source: r.text("p0_source"),
-                    mu: r.real("mu"),
-                    protocol: r.text("protocol"),
-                    status: r.text("status"),
-                })
-            })
-            .collect()
+        self.rows_of_runs(&sql, "a packing_runs row", |r, run_id| SelectedPackingRun {
+            run_id,
+            kind: r.text("kind"),
+            p0: r.real("p0"),
+            p0_source: r.text("p0_source"),
+            mu: r.real("mu"),
+            protocol: r.text("protocol"),
+            status: r.text("status"),
+        })
+        .await
     }
 
     /// The samples of `runs` in protocol phase `phase` or without a phase, by run and step.
@@ -226,33 +238,21 @@ impl Store {
              WHERE run_id IN ({}) AND (phase IS NULL OR phase = {phase}) ORDER BY run_id, step",
             ids.join(", ")
         );
-        let (columns, rows) = self.query(&sql).await?;
-        rows.iter()
-            .map(|row| {
-                let r = Named {
-                    columns: &columns,
-                    row,
-                };
-                let run_id = r
-                    .get("run_id")
-                    .as_i64()
-                    .ok_or_else(|| self.corrupt("a samples row", format!("{row:?}")))?;
-                Ok(PackingSample {
-                    run_id,
-                    strain: r.real("strain"),
-                    void_ratio: r.real("void_ratio"),
-                    mean_stress: r.real("mean_stress"),
-                    deviatoric_stress: r.real("deviatoric_stress"),
-                    sin_phi: r.real("sin_phi"),
-                    coordination: r.real("coordination"),
-                    fabric_xx: r.real("fabric_xx"),
-                    fabric_yy: r.real("fabric_yy"),
-                    fabric_xy: r.real("fabric_xy"),
-                    sigma_1: r.real("sigma_1"),
-                    sigma_2: r.real("sigma_2"),
-                })
-            })
-            .collect()
+        self.rows_of_runs(&sql, "a samples row", |r, run_id| PackingSample {
+            run_id,
+            strain: r.real("strain"),
+            void_ratio: r.real("void_ratio"),
+            mean_stress: r.real("mean_stress"),
+            deviatoric_stress: r.real("deviatoric_stress"),
+            sin_phi: r.real("sin_phi"),
+            coordination: r.real("coordination"),
+            fabric_xx: r.real("fabric_xx"),
+            fabric_yy: r.real("fabric_yy"),
+            fabric_xy: r.real("fabric_xy"),
+            sigma_1: r.real("sigma_1"),
+            sigma_2: r.real("sigma_2"),
+        })
+        .await
     }
 
     /// The slow-shear runs that have an avalanche detector, by id: of the job called `job`
