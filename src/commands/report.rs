@@ -61,7 +61,11 @@ fn chapter5_report(args: &Chapter5Args) -> anyhow::Result<()> {
             chapter5::analyse(run, main, layers, args.threshold)
         })
         .collect();
-    let command: Vec<String> = std::env::args().collect();
+    // The page names the program `polydem`, not the path it was started from: a page committed
+    // with the project must not carry one machine's folders.
+    let command: Vec<String> = std::iter::once("polydem".to_string())
+        .chain(std::env::args().skip(1))
+        .collect();
     let path = chapter5::write(&reports, main, &args.out, &command.join(" "))?;
     println!("{}", path.display());
     Ok(())
