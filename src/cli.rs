@@ -3,6 +3,8 @@
 use clap::{Parser, Subcommand, ValueEnum};
 use std::path::PathBuf;
 
+pub use crate::worker::WorkerArgs;
+
 /// polydem: 2D DEM of polygon and disc packings (after Peña, Stuttgart 2008).
 #[derive(Debug, Parser)]
 #[command(name = "polydem", version, about)]
@@ -169,25 +171,6 @@ pub struct QueryArgs {
     /// Output format.
     #[arg(long, value_enum, default_value_t = QueryFormat::Table)]
     pub format: QueryFormat,
-}
-
-/// `polydem worker`
-#[derive(Debug, clap::Args)]
-pub struct WorkerArgs {
-    /// Database.
-    #[arg(long)]
-    pub db: PathBuf,
-    /// Run id.
-    #[arg(long)]
-    pub run: i64,
-    /// Threads of the contact stage (results are bitwise the same for every count).
-    #[arg(long, default_value_t = 1)]
-    pub threads: usize,
-    /// A worker on another host (a batch system's node): never open the database; take the run
-    /// from its folder (`run.json`, `restore.json`) and leave the checkpoints' rows there as
-    /// bundles for the scheduler to ingest.
-    #[arg(long)]
-    pub remote: bool,
 }
 
 /// `polydem inspect …`

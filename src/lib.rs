@@ -10,9 +10,12 @@ pub mod commands;
 pub mod event;
 pub mod experiment;
 pub mod job;
+#[cfg(test)]
+mod layer_rule;
 pub mod message;
 pub mod observer;
 pub mod plot;
+pub mod prepared;
 pub mod quantity;
 pub mod remote;
 pub mod render;

@@ -335,6 +335,26 @@ pub fn figure_svg(charts: &[Chart], size: (u32, u32)) -> Result<String, PlotErro
     Ok(text)
 }
 
+/// Write `charts`, side by side, to `path`: SVG for a `.svg` file, else PNG; the file is
+/// replaced only once the image is complete.
+pub fn write_chart(charts: &[Chart], size: (u32, u32), path: &std::path::Path) -> anyhow::Result<()> {
+    use anyhow::Context;
+    let svg = figure_svg(charts, size)?;
+    let svg_file = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| e.eq_ignore_ascii_case("svg"));
+    let bytes = if svg_file {
+        svg.into_bytes()
+    } else {
+        crate::render::svg_to_png(&svg)?
+    };
+    let tmp = path.with_extension("partial");
+    std::fs::write(&tmp, &bytes).with_context(|| format!("writing {}", tmp.display()))?;
+    std::fs::rename(&tmp, path).with_context(|| format!("writing {}", path.display()))?;
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

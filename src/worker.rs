@@ -7,7 +7,6 @@
 //! corrupt) first deletes the rows committed after it.
 
 use crate::checkpoint;
-use crate::cli::WorkerArgs;
 use crate::event::Avalanche;
 use crate::job::schema::RunSpec;
 use crate::quantity::Sample;
@@ -18,7 +17,7 @@ use crate::table::Tables;
 use anyhow::{bail, Context};
 use polydem_engine::measure::{HealthError, Monitor};
 use polydem_engine::scene::timestep_info;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
@@ -34,6 +33,25 @@ pub const EXIT_BLOWN_UP: i32 = 5;
 /// Checkpoints kept per run (the newest and its predecessor, the fallback).
 const KEEP_CHECKPOINTS: usize = 2;
 const HEARTBEAT: Duration = Duration::from_secs(1);
+
+/// `polydem worker`
+#[derive(Debug, clap::Args)]
+pub struct WorkerArgs {
+    /// Database.
+    #[arg(long)]
+    pub db: PathBuf,
+    /// Run id.
+    #[arg(long)]
+    pub run: i64,
+    /// Threads of the contact stage (results are bitwise the same for every count).
+    #[arg(long, default_value_t = 1)]
+    pub threads: usize,
+    /// A worker on another host (a batch system's node): never open the database; take the run
+    /// from its folder (`run.json`, `restore.json`) and leave the checkpoints' rows there as
+    /// bundles for the scheduler to ingest.
+    #[arg(long)]
+    pub remote: bool,
+}
 
 /// Entry point of `polydem worker`.
 pub fn main(args: &WorkerArgs) -> anyhow::Result<()> {
@@ -561,7 +579,9 @@ fn restore(sink: &dyn Sink, run: &RunRow, spec: &RunSpec, dir: &Path) -> anyhow:
 /// Where this database's runs build their worlds: its preparation store.
 fn build_context(sink: &dyn Sink) -> crate::experiment::BuildContext {
     crate::experiment::BuildContext {
-        prepared_dir: Some(crate::experiment::prepare::store_dir(sink.db())),
+        samples: Some(std::sync::Arc::new(
+            crate::prepared::PreparedSamples::of_database(sink.db()),
+        )),
     }
 }
 

@@ -167,8 +167,9 @@ fn snapshot_plots(dir: &Path, db: &Path) {
 }
 
 fn prepared(db: &Path) -> Vec<std::path::PathBuf> {
-    let dir = polydem::experiment::prepare::store_dir(db);
-    let mut v: Vec<_> = std::fs::read_dir(&dir)
+    let store = polydem::prepared::PreparedSamples::of_database(db);
+    let dir = store.root();
+    let mut v: Vec<_> = std::fs::read_dir(dir)
         .map(|d| d.flatten().map(|e| e.path()).collect())
         .unwrap_or_default();
     v.sort();

@@ -95,7 +95,9 @@ pub fn run(args: &AccuracyArgs) -> anyhow::Result<()> {
         .block_on(Store::open(&args.db))
         .with_context(|| format!("opening the database {}", args.db.display()))?;
     let ctx = BuildContext {
-        prepared_dir: Some(crate::experiment::prepare::store_dir(&args.db)),
+        samples: Some(std::sync::Arc::new(
+            crate::prepared::PreparedSamples::of_database(&args.db),
+        )),
     };
     let report = accuracy::measure(run, &plan, &ctx, |row| {
         eprintln!(

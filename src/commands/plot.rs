@@ -10,7 +10,6 @@ use crate::store::manage::SnapshotTable;
 use crate::store::{RunRow, Store};
 use anyhow::{bail, Context};
 use serde_json::Value;
-use std::path::Path;
 
 /// Plot as the arguments say.
 pub fn run(args: &PlotArgs) -> anyhow::Result<()> {
@@ -40,7 +39,7 @@ pub fn run(args: &PlotArgs) -> anyhow::Result<()> {
         store.close().await;
         result
     })?;
-    write_chart(std::slice::from_ref(&chart), size, &select.out)?;
+    crate::plot::write_chart(std::slice::from_ref(&chart), size, &select.out)?;
     println!("{}", select.out.display());
     Ok(())
 }
@@ -387,25 +386,6 @@ fn parse_size(text: &str) -> anyhow::Result<(u32, u32)> {
         Some((w, h)) if (200..=10000).contains(&w) && (150..=10000).contains(&h) => Ok((w, h)),
         _ => bail!("--size {text:?}: write WIDTHxHEIGHT in pixels, e.g. 900x560 (200–10000 wide, 150–10000 high)"),
     }
-}
-
-/// Write `charts`, side by side, to `path`: SVG for a `.svg` file, else PNG; the file is
-/// replaced only once the image is complete.
-pub(crate) fn write_chart(charts: &[Chart], size: (u32, u32), path: &Path) -> anyhow::Result<()> {
-    let svg = crate::plot::figure_svg(charts, size)?;
-    let svg_file = path
-        .extension()
-        .and_then(|e| e.to_str())
-        .is_some_and(|e| e.eq_ignore_ascii_case("svg"));
-    let bytes = if svg_file {
-        svg.into_bytes()
-    } else {
-        crate::render::svg_to_png(&svg)?
-    };
-    let tmp = path.with_extension("partial");
-    std::fs::write(&tmp, &bytes).with_context(|| format!("writing {}", tmp.display()))?;
-    std::fs::rename(&tmp, path).with_context(|| format!("writing {}", path.display()))?;
-    Ok(())
 }
 
 #[cfg(test)]

@@ -60,12 +60,32 @@ impl KeyError {
     }
 }
 
-/// Where a world is built: the preparation store that tests starting from a prepared sample
-/// share (none: prepare in memory every time).
-#[derive(Debug, Clone, Default, PartialEq)]
+/// Where a world is built: the store of prepared samples that tests starting from a prepared
+/// sample share (none: prepare in memory every time).
+#[derive(Debug, Clone, Default)]
 pub struct BuildContext {
-    /// Folder of the preparation store (`<db stem>.runs/prepared/`).
-    pub prepared_dir: Option<std::path::PathBuf>,
+    /// The runner's store of prepared samples.
+    pub samples: Option<std::sync::Arc<dyn SampleStore>>,
+}
+
+/// A store of prepared samples shared by the runs of one database, keyed by a hash of what a
+/// preparation reads (Sec. 4.2's preparation is the slow part of every biaxial test, and the
+/// same sample serves every test of a sweep). The runner implements it on files; the model only
+/// asks for a sample or offers one.
+pub trait SampleStore: std::fmt::Debug + Send + Sync {
+    /// The sample kept under `key`, or the one `make` returns, kept under `key` with the
+    /// human-readable `keys` beside it. The key is held locked meanwhile, so concurrent callers
+    /// wait for the first instead of preparing the same sample twice.
+    fn get_or_make(
+        &self,
+        key: &str,
+        keys: &str,
+        make: &mut dyn FnMut() -> Result<World, BuildError>,
+    ) -> Result<World, BuildError>;
+
+    /// Keep `world` under `key` unless a sample is kept there already (it is the same world,
+    /// bitwise: a preparation is deterministic).
+    fn offer(&self, key: &str, keys: &str, world: &World) -> Result<(), BuildError>;
 }
 
 /// Why an experiment's world could not be built.

@@ -43,7 +43,6 @@ use polydem_engine::scene::{
 use polydem_engine::tessellation::StretchAxis;
 use polydem_engine::World;
 use serde::{Deserialize, Serialize};
-use std::path::{Path, PathBuf};
 
 /// Largest preparation a job may ask for.
 const MAX_PARTICLES: usize = 1_000_000;
@@ -324,54 +323,30 @@ impl PrepareConfig {
         Ok(w)
     }
 
-    /// The prepared sample: from the preparation store when it holds one for these keys,
-    /// otherwise prepared now and stored there (under a lock, so that tests sharing a
-    /// preparation wait for the first instead of repeating it).
+    /// The prepared sample: from the store of prepared samples when it holds one for these
+    /// keys, otherwise prepared now and kept there.
     pub fn prepared(&self, common: &Common, ctx: &BuildContext) -> Result<World, BuildError> {
-        let Some(root) = &ctx.prepared_dir else {
+        let Some(samples) = &ctx.samples else {
             return self.run(common);
         };
-        let dir = root.join(self.key(common));
-        let cache = |reason: String| BuildError::Store {
-            path: dir.clone(),
-            reason,
-        };
-        let _lock = wait_for_lock(&dir).map_err(cache)?;
-        let file = dir.join(crate::checkpoint::file_name(0));
-        if file.exists() {
-            match crate::checkpoint::read(&file) {
-                Ok(saved) => {
-                    tracing::info!("starting from the prepared sample {}", file.display());
-                    return Ok(saved.world);
-                }
-                Err(e) => tracing::warn!("prepared sample unusable, preparing again: {e}"),
-            }
-        }
-        tracing::info!(
-            "preparing the sample ({} × {} grains, p₀ = {} N/m, {:?}); it will be kept in {}",
-            self.nx,
-            self.ny,
-            self.pressure,
-            self.protocol,
-            dir.display()
-        );
-        let world = self.run(common)?;
-        tracing::info!(steps = world.step_count(), "sample prepared");
-        self.store(&dir, &world, common)?;
-        Ok(world)
+        let key = self.key(common);
+        samples.get_or_make(&key, &self.keys_text(common), &mut || {
+            tracing::info!(
+                "preparing the sample ({} × {} grains, p₀ = {} N/m, {:?}) as prepared sample {key}",
+                self.nx,
+                self.ny,
+                self.pressure,
+                self.protocol,
+            );
+            let world = self.run(common)?;
+            tracing::info!(steps = world.step_count(), "sample prepared");
+            Ok(world)
+        })
     }
 
-    /// Keep `world` as the prepared sample in `dir` (the caller holds the lock).
-    fn store(&self, dir: &Path, world: &World, common: &Common) -> Result<(), BuildError> {
-        let cache = |reason: String| BuildError::Store {
-            path: dir.to_owned(),
-            reason,
-        };
-        let bytes = crate::state_encoding::encode_world(world).map_err(|e| cache(e.to_string()))?;
-        crate::checkpoint::write(dir, 0, &bytes).map_err(|e| cache(e.to_string()))?;
-        let keys = serde_json::to_string_pretty(&(self, common_key(common)))
-            .map_err(|e| cache(e.to_string()))?;
-        std::fs::write(dir.join("prepare.json"), keys).map_err(|e| cache(e.to_string()))
+    /// The keys a prepared sample was made with, as pretty JSON kept beside it.
+    fn keys_text(&self, common: &Common) -> String {
+        serde_json::to_string_pretty(&(self, common_key(common))).unwrap_or_default()
     }
 
     /// The preparation store's key: a hash of the preparation keys and of everything of the
@@ -410,23 +385,6 @@ pub fn nested_key(key: &'static str) -> &'static str {
     }
 }
 
-/// Take the preparation's lock, waiting while another process prepares the same sample.
-fn wait_for_lock(dir: &Path) -> Result<std::fs::File, String> {
-    loop {
-        match crate::checkpoint::lock_run(dir) {
-            Ok(Some(f)) => return Ok(f),
-            Ok(None) => std::thread::sleep(std::time::Duration::from_millis(200)),
-            Err(e) => return Err(e.to_string()),
-        }
-    }
-}
-
-/// Where the preparation store of a database lives: `jobs/polydem.db` → `jobs/polydem.runs/prepared/`.
-pub fn store_dir(db: &Path) -> PathBuf {
-    let run = crate::checkpoint::run_dir(db, 0);
-    run.with_file_name("prepared")
-}
-
 impl Experiment for PrepareConfig {
     fn check(&self) -> Result<(), KeyError> {
         self.check_keys()
@@ -451,18 +409,10 @@ impl Experiment for PrepareConfig {
     /// A finished preparation becomes the prepared sample of every test with the same keys
     /// (unless the store holds it already: it is the same world, bitwise).
     fn finish(&self, world: &World, common: &Common, ctx: &BuildContext) -> Result<(), BuildError> {
-        let Some(root) = &ctx.prepared_dir else {
-            return Ok(());
-        };
-        let dir = root.join(self.key(common));
-        let _lock = wait_for_lock(&dir).map_err(|reason| BuildError::Store {
-            path: dir.clone(),
-            reason,
-        })?;
-        if crate::checkpoint::read(&dir.join(crate::checkpoint::file_name(0))).is_ok() {
-            return Ok(());
+        match &ctx.samples {
+            Some(samples) => samples.offer(&self.key(common), &self.keys_text(common), world),
+            None => Ok(()),
         }
-        self.store(&dir, world, common)
     }
 
     fn protocol(&self) -> Box<dyn Protocol> {

@@ -112,7 +112,7 @@ pub fn run(args: &AnalyzeArgs) -> anyhow::Result<()> {
                 )
             })?;
             let width = 900 * chart.len() as u32;
-            super::plot::write_chart(&chart, (width, 600), path)?;
+            crate::plot::write_chart(&chart, (width, 600), path)?;
         }
         let name = analysis.name();
         let selection = condition.unwrap_or_default();

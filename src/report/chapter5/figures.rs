@@ -90,7 +90,7 @@ pub fn write_all(
             return Ok::<(), anyhow::Error>(());
         }
         let file = format!("{name}.png");
-        crate::commands::plot::write_chart(&charts, size, &out.join(&file))?;
+        crate::plot::write_chart(&charts, size, &out.join(&file))?;
         done.push((file, caption));
         Ok(())
     };
