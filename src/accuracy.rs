@@ -658,8 +658,12 @@ fn run_one(
     for k in 1..=samples {
         for _ in 0..per_sample {
             state.step();
-            events += state.drain_events().len();
-            drop(state.drain_tables());
+            events += state
+                .drain_tables()
+                .observed
+                .iter()
+                .filter(|r| r.table == crate::observer::avalanches::TABLE.name)
+                .count();
         }
         if !state.world.is_finite() {
             blew_up = Some(state.world.step_count());

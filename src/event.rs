@@ -39,24 +39,3 @@ pub struct Avalanche {
     /// (N/m), τ = F_s/L; `None` when there is no reading that far back.
     pub stiffness_before: Option<f64>,
 }
-
-impl Avalanche {
-    /// The real-valued columns by name, in the table's order.
-    pub fn reals(&self) -> [(&'static str, Option<f64>); 13] {
-        [
-            ("start_time", Some(self.start_time)),
-            ("duration", Some(self.duration)),
-            ("start_strain", Some(self.start_strain)),
-            ("peak_kinetic_energy", Some(self.peak_kinetic_energy)),
-            ("released_energy", Some(self.released_energy)),
-            ("energy_integral", Some(self.energy_integral)),
-            ("interval", Some(self.interval)),
-            ("threshold", Some(self.threshold)),
-            ("friction_drop", Some(self.friction_drop)),
-            ("stored_energy_drop", Some(self.stored_energy_drop)),
-            ("sliding_before", Some(self.sliding_before)),
-            ("sliding_after", Some(self.sliding_after)),
-            ("stiffness_before", self.stiffness_before),
-        ]
-    }
-}

@@ -79,7 +79,8 @@ fn joined_uses(code: &str) -> String {
         let code_part = line.split("//").next().unwrap_or("");
         let opens = code_part.matches('{').count();
         let closes = code_part.matches('}').count();
-        let in_use = depth > 0 || code_part.trim_start().starts_with("use crate::{")
+        let in_use = depth > 0
+            || code_part.trim_start().starts_with("use crate::{")
             || code_part.trim_start().starts_with("pub use crate::{");
         out.push_str(code_part);
         if in_use && opens + depth > closes && !code_part.contains(';') {
@@ -179,7 +180,10 @@ fn root() -> PathBuf {
 fn runner_imports_point_down_the_layers() {
     let text = std::fs::read_to_string(root().join("ARCHITECTURE.md")).expect("ARCHITECTURE.md");
     let layer = layers(&text);
-    assert!(layer.len() > 10, "the layer block of ARCHITECTURE.md was not found");
+    assert!(
+        layer.len() > 10,
+        "the layer block of ARCHITECTURE.md was not found"
+    );
     let g = graph(&root().join("src"), &["main", "lib", "layer_rule"]);
     let mut wrong = Vec::new();
     for (module, imports) in &g {
@@ -197,14 +201,22 @@ fn runner_imports_point_down_the_layers() {
         }
     }
     assert!(wrong.is_empty(), "{}", wrong.join("\n"));
-    assert_eq!(circle(&g), None, "the runner's modules import each other in a circle");
+    assert_eq!(
+        circle(&g),
+        None,
+        "the runner's modules import each other in a circle"
+    );
 }
 
 #[test]
 fn the_engines_modules_form_no_circle() {
     let g = graph(&root().join("crates/engine/src"), &["lib"]);
     assert!(g.contains_key("world") && g.contains_key("boundary"));
-    assert_eq!(circle(&g), None, "the engine's modules import each other in a circle");
+    assert_eq!(
+        circle(&g),
+        None,
+        "the engine's modules import each other in a circle"
+    );
 }
 
 #[test]

@@ -337,7 +337,11 @@ pub fn figure_svg(charts: &[Chart], size: (u32, u32)) -> Result<String, PlotErro
 
 /// Write `charts`, side by side, to `path`: SVG for a `.svg` file, else PNG; the file is
 /// replaced only once the image is complete.
-pub fn write_chart(charts: &[Chart], size: (u32, u32), path: &std::path::Path) -> anyhow::Result<()> {
+pub fn write_chart(
+    charts: &[Chart],
+    size: (u32, u32),
+    path: &std::path::Path,
+) -> anyhow::Result<()> {
     use anyhow::Context;
     let svg = figure_svg(charts, size)?;
     let svg_file = path

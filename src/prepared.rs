@@ -51,8 +51,7 @@ impl PreparedSamples {
 
     /// Keep `world` in `dir` (the caller holds the lock).
     fn keep(dir: &Path, keys: &str, world: &World) -> Result<(), BuildError> {
-        let bytes =
-            crate::state_encoding::encode_world(world).map_err(|e| store_error(dir, e))?;
+        let bytes = crate::state_encoding::encode_world(world).map_err(|e| store_error(dir, e))?;
         checkpoint::write(dir, 0, &bytes).map_err(|e| store_error(dir, e))?;
         std::fs::write(dir.join("prepare.json"), keys).map_err(|e| store_error(dir, e))
     }

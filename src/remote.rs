@@ -21,7 +21,6 @@
 //! ingestions.
 
 use crate::checkpoint;
-use crate::event::Avalanche;
 use crate::quantity::Sample;
 use crate::store::{CheckpointRow, RunRow, RunStatus, Store, StoreError};
 use crate::table::Tables;
@@ -67,9 +66,7 @@ pub struct Bundle {
     pub row: CheckpointRow,
     /// Samples since the previous checkpoint.
     pub samples: Vec<Sample>,
-    /// Avalanches since the previous checkpoint.
-    pub events: Vec<Avalanche>,
-    /// Snapshot rows since the previous checkpoint.
+    /// Snapshot and observer rows since the previous checkpoint.
     pub tables: Tables,
     /// Whether this is the run's final checkpoint.
     pub done: bool,
@@ -241,7 +238,13 @@ pub fn read_bundle(path: &Path) -> Result<Bundle, RemoteError> {
     if crc32fast::hash(payload) != crc {
         return Err(corrupt("checksum mismatch: the file is corrupt".into()));
     }
-    crate::state_encoding::decode_part(payload).map_err(|e| corrupt(e.to_string()))
+    crate::state_encoding::decode_part(payload).map_err(|e| {
+        corrupt(format!(
+            "its checksum holds but its rows do not decode ({e}): a bundle written by another \
+             version of polydem; finish the run with the version that started it, or forget \
+             the bundle and resume from the newest checkpoint"
+        ))
+    })
 }
 
 /// Record the worker's step.
@@ -314,17 +317,10 @@ pub async fn ingest(
             .into_iter()
             .filter(|s| fresh(s.step))
             .collect();
-        let events: Vec<Avalanche> = bundle
-            .events
-            .into_iter()
-            .filter(|e| fresh(e.start_step))
-            .collect();
         let mut tables = bundle.tables;
-        tables.profiles.retain(|r| fresh(r.step));
-        tables.distributions.retain(|r| fresh(r.step));
-        tables.envelope.retain(|r| fresh(r.step));
+        tables.retain_after(newest);
         store
-            .commit_checkpoint_with_events(&row, &samples, &events, &tables, bundle.done)
+            .commit_checkpoint_with_rows(&row, &samples, &tables, bundle.done)
             .await?;
         report.committed += 1;
         report.done |= bundle.done;

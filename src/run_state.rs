@@ -7,7 +7,6 @@
 //! and bytes. A new protocol or observer never edits this file: it writes its own state through
 //! [`Protocol::save`] / [`Observer::save`].
 
-use crate::event::Avalanche;
 use crate::experiment::{BuildContext, Common, Experiment, Protocol};
 use crate::observer::Observer;
 use crate::quantity::Sample;
@@ -93,17 +92,14 @@ impl RunState {
         }
     }
 
-    /// The events the observers detected since the last call.
-    pub fn drain_events(&mut self) -> Vec<Avalanche> {
-        self.observers
-            .iter_mut()
-            .flat_map(|o| o.drain_events())
-            .collect()
-    }
-
-    /// The snapshot rows the protocol took since the last call.
+    /// The snapshot rows the protocol took and the rows the observers completed since the
+    /// last call (after steps and samples alike).
     pub fn drain_tables(&mut self) -> Tables {
-        self.protocol.drain_tables()
+        let mut tables = self.protocol.drain_tables();
+        for o in &mut self.observers {
+            tables.observed.extend(o.drain_rows());
+        }
+        tables
     }
 
     /// The experiment's strain measure now, if it has one.

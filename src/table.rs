@@ -1,8 +1,10 @@
 //! Rows of the snapshot tables `profiles` and `distributions`: what an experiment measures at
 //! chosen strains rather than at every sample (per-layer rotation profiles, rotation PDFs, polar
 //! distributions of contact directions and particle orientations; thesis Sec. 3.2, 4.3.3–4.3.4);
-//! and of `envelope`, the maxima of E_k of a relaxation (Eq. 6.2), taken when they occur.
-//! Written by the worker in the same transaction as the checkpoint that follows them, like
+//! and of `envelope`, the maxima of E_k of a relaxation (Eq. 6.2), taken when they occur; and
+//! the rows observers write to tables of their own ([`ObservedRow`], declared by a
+//! [`TableSpec`]), which the worker, the remote worker and the store carry without knowing the
+//! observer. Written by the worker in the same transaction as the checkpoint that follows them, like
 //! samples and avalanches, so a kill and a resume neither lose nor repeat one.
 
 use serde::{Deserialize, Serialize};
@@ -59,7 +61,52 @@ pub struct EnvelopeRow {
     pub kinetic_energy: f64,
 }
 
-/// Snapshot rows waiting for the next checkpoint.
+/// An observer's own output table: its name, the column holding the step a row is complete at
+/// (the step that orders it before or after a checkpoint), and its other columns. Declared in
+/// the observer's file; the table itself is created by a migration.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct TableSpec {
+    /// The table's name.
+    pub name: &'static str,
+    /// The column of [`ObservedRow::step`].
+    pub step: &'static str,
+    /// The other columns, in the order of [`ObservedRow::cells`].
+    pub columns: &'static [&'static str],
+}
+
+impl TableSpec {
+    /// A row of this table complete at `step`; `cells` in the order of [`TableSpec::columns`].
+    pub fn row(&'static self, step: u64, cells: Vec<Cell>) -> ObservedRow {
+        debug_assert_eq!(cells.len(), self.columns.len(), "{}", self.name);
+        ObservedRow {
+            table: Cow::Borrowed(self.name),
+            step,
+            cells,
+        }
+    }
+}
+
+/// One value of an [`ObservedRow`].
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub enum Cell {
+    /// An integer column (a step, a particle index); `None` is NULL.
+    Integer(Option<u64>),
+    /// A real column; `None` is NULL.
+    Real(Option<f64>),
+}
+
+/// One row of an observer's table ([`TableSpec`]).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ObservedRow {
+    /// The table's name.
+    pub table: Cow<'static, str>,
+    /// The value of the table's step column: the step the row is complete at.
+    pub step: u64,
+    /// The other columns' values, in the order of the table's [`TableSpec::columns`].
+    pub cells: Vec<Cell>,
+}
+
+/// Snapshot and observer rows waiting for the next checkpoint.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct Tables {
     /// `profiles` rows.
@@ -68,12 +115,18 @@ pub struct Tables {
     pub distributions: Vec<DistributionRow>,
     /// `envelope` rows.
     pub envelope: Vec<EnvelopeRow>,
+    /// Rows of the observers' own tables, in the order they were taken.
+    #[serde(default)]
+    pub observed: Vec<ObservedRow>,
 }
 
 impl Tables {
     /// No rows.
     pub fn is_empty(&self) -> bool {
-        self.profiles.is_empty() && self.distributions.is_empty() && self.envelope.is_empty()
+        self.profiles.is_empty()
+            && self.distributions.is_empty()
+            && self.envelope.is_empty()
+            && self.observed.is_empty()
     }
 
     /// Move `other`'s rows to the end of these.
@@ -81,6 +134,7 @@ impl Tables {
         self.profiles.append(&mut other.profiles);
         self.distributions.append(&mut other.distributions);
         self.envelope.append(&mut other.envelope);
+        self.observed.append(&mut other.observed);
     }
 
     /// Forget every row.
@@ -88,6 +142,17 @@ impl Tables {
         self.profiles.clear();
         self.distributions.clear();
         self.envelope.clear();
+        self.observed.clear();
+    }
+
+    /// Keep only the rows complete after `step` (all for `None`): the rows a catalogue whose
+    /// newest checkpoint is at `step` does not hold yet.
+    pub fn retain_after(&mut self, step: Option<u64>) {
+        let fresh = |s: u64| step.is_none_or(|n| s > n);
+        self.profiles.retain(|r| fresh(r.step));
+        self.distributions.retain(|r| fresh(r.step));
+        self.envelope.retain(|r| fresh(r.step));
+        self.observed.retain(|r| fresh(r.step));
     }
 
     /// The last step any row belongs to.
@@ -95,7 +160,8 @@ impl Tables {
         let p = self.profiles.iter().map(|r| r.step);
         let d = self.distributions.iter().map(|r| r.step);
         let e = self.envelope.iter().map(|r| r.step);
-        p.chain(d).chain(e).max()
+        let o = self.observed.iter().map(|r| r.step);
+        p.chain(d).chain(e).chain(o).max()
     }
 }
 

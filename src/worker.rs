@@ -7,7 +7,6 @@
 //! corrupt) first deletes the rows committed after it.
 
 use crate::checkpoint;
-use crate::event::Avalanche;
 use crate::job::schema::RunSpec;
 use crate::quantity::Sample;
 use crate::remote;
@@ -144,7 +143,6 @@ trait Sink {
         &self,
         row: &CheckpointRow,
         samples: &[Sample],
-        events: &[Avalanche],
         tables: &Tables,
         done: bool,
     ) -> anyhow::Result<()>;
@@ -190,13 +188,12 @@ impl Sink for DbSink {
         &self,
         row: &CheckpointRow,
         samples: &[Sample],
-        events: &[Avalanche],
         tables: &Tables,
         done: bool,
     ) -> anyhow::Result<()> {
         Ok(self.rt.block_on(
             self.store
-                .commit_checkpoint_with_events(row, samples, events, tables, done),
+                .commit_checkpoint_with_rows(row, samples, tables, done),
         )?)
     }
     fn prune(&self, keep: usize) -> anyhow::Result<Vec<CheckpointRow>> {
@@ -246,14 +243,12 @@ impl Sink for RemoteSink {
         &self,
         row: &CheckpointRow,
         samples: &[Sample],
-        events: &[Avalanche],
         tables: &Tables,
         done: bool,
     ) -> anyhow::Result<()> {
         let bundle = remote::Bundle {
             row: row.clone(),
             samples: samples.to_vec(),
-            events: events.to_vec(),
             tables: tables.clone(),
             done,
         };
@@ -362,7 +357,6 @@ fn work(
     }
     let fault = fault_step(run);
     let mut pending: Vec<Sample> = Vec::new();
-    let mut events: Vec<Avalanche> = Vec::new();
     let mut tables = Tables::default();
     if state.world.step_count() == 0 {
         tracing::info!(run = run.id, "{}", timestep_info(&state.world));
@@ -373,7 +367,7 @@ fn work(
                 run,
                 dir,
                 &state,
-                (&mut pending, &mut events, &mut tables),
+                (&mut pending, &mut tables),
                 (false, true),
             )?;
         }
@@ -389,8 +383,6 @@ fn work(
     let mut last_beat = Instant::now();
     while state.world.step_count() < plan.total {
         state.step();
-        events.extend(state.drain_events());
-        tables.append(&mut state.drain_tables());
         let step = state.world.step_count();
         let end = step == plan.total || state.finished();
         if fault == Some(step) {
@@ -414,13 +406,14 @@ fn work(
         if sampling {
             pending.push(state.sample());
         }
+        tables.append(&mut state.drain_tables());
         if due {
             commit(
                 sink,
                 run,
                 dir,
                 &state,
-                (&mut pending, &mut events, &mut tables),
+                (&mut pending, &mut tables),
                 (end, frame),
             )?;
             last_checkpoint = Instant::now();
@@ -480,7 +473,7 @@ fn commit(
     run: &RunRow,
     dir: &Path,
     state: &RunState,
-    (pending, events, tables): (&mut Vec<Sample>, &mut Vec<Avalanche>, &mut Tables),
+    (pending, tables): (&mut Vec<Sample>, &mut Tables),
     (done, kept): (bool, bool),
 ) -> anyhow::Result<()> {
     let step = state.world.step_count();
@@ -497,9 +490,8 @@ fn commit(
         checksum: written.checksum,
         kept,
     };
-    sink.commit(&row, pending, events, tables, done)?;
+    sink.commit(&row, pending, tables, done)?;
     pending.clear();
-    events.clear();
     tables.clear();
     for old in sink.prune(KEEP_CHECKPOINTS)? {
         let _ = std::fs::remove_file(dir.join(&old.path));

@@ -205,3 +205,60 @@ fn frames_kept_by_the_catalogue_survive_a_remote_worker_restarting() {
         assert!(path.exists(), "{} is gone", path.display());
     }
 }
+
+/// A row is fresh by the step it is complete at: an avalanche that started before the
+/// catalogue's newest checkpoint and ended after it is ingested with the next bundle, not
+/// dropped as a duplicate; one that ended before it is dropped.
+#[test]
+fn an_event_spanning_the_newest_checkpoint_is_ingested_once() {
+    use polydem::event::Avalanche;
+    use polydem::observer::avalanches;
+    use polydem::store::CheckpointRow;
+    use polydem::table::Tables;
+    let s = one_run(3000);
+    let db = s.db("remote");
+    let store = handed_over(&s, &db);
+    let dir = remote::run_dir(&db, 1);
+    let event = |start: u64, end: u64| Avalanche {
+        start_step: start,
+        end_step: end,
+        start_time: start as f64,
+        duration: (end - start) as f64,
+        start_strain: 0.25,
+        peak_kinetic_energy: 2.0,
+        released_energy: 5.0,
+        energy_integral: 1.0,
+        interval: 1.0,
+        threshold: 0.5,
+        friction_drop: 0.0,
+        stored_energy_drop: 0.0,
+        sliding_before: 0.1,
+        sliding_after: 0.1,
+        stiffness_before: Some(3.0),
+    };
+    let bundle = |step: u64, events: &[Avalanche]| remote::Bundle {
+        row: CheckpointRow {
+            run_id: 1,
+            step,
+            path: format!("ckpt-{step:012}.bin"),
+            bytes: 1,
+            checksum: "00000000".into(),
+            kept: false,
+        },
+        samples: Vec::new(),
+        tables: Tables {
+            observed: events.iter().map(avalanches::row).collect(),
+            ..Tables::default()
+        },
+        done: false,
+    };
+    remote::write_bundle(&dir, &bundle(1000, &[event(200, 400)])).expect("bundle");
+    assert_eq!(ingest(&store, &db).expect("ingest").committed, 1);
+    // A worker that restarted from step 0 recomputes the first event; the second spans the
+    // checkpoint at step 1000.
+    remote::write_bundle(&dir, &bundle(2000, &[event(200, 400), event(900, 1300)]))
+        .expect("bundle");
+    assert_eq!(ingest(&store, &db).expect("ingest").committed, 1);
+    let events = rt().block_on(store.avalanches(1)).expect("avalanches");
+    assert_eq!(events, [event(200, 400), event(900, 1300)]);
+}

@@ -607,16 +607,21 @@ fn another_runs_checkpoint_is_refused_not_resumed() {
     assert_same_as_reference(&db, &reference);
 }
 
-/// The avalanche catalogue is exactly-once: a run killed (SIGKILL, scheduler and workers) while
-/// events are open and resumed from its checkpoints ends with the same `avalanches` rows, bit
-/// for bit, as an uninterrupted run; and the detector finds events at all after the transient.
+/// The observers' tables are exactly-once: a run killed (SIGKILL, scheduler and workers) while
+/// events are open and resumed from its checkpoints ends with the same `avalanches` and
+/// `overlap_records` rows, bit for bit, as an uninterrupted run; the detector finds events at
+/// all after the transient; each overlap record exceeds the one before by the observer's factor,
+/// and the final state overlaps no deeper than the last record allows.
 #[test]
-fn avalanches_survive_kills_identically() {
+fn observer_tables_survive_kills_identically() {
     let s = Scratch::new(1);
     let text = std::fs::read_to_string(s.job())
         .expect("job")
         .replace("steps = 1\n", "strain = 0.32\n")
-        .replace("checkpoint_every = 1000", "checkpoint_every = 7000")
+        .replace(
+            "checkpoint_every = 1000",
+            "checkpoint_every = 7000\nobservers = [\"overlap_records\"]",
+        )
         .replace("material.mu = [0.5, 5.0]", "material.mu = [0.5]")
         + "\n[avalanches]\ndiscard_strain = 0.2\ncalibrate_strain = 0.02\n";
     std::fs::write(s.job(), text).expect("write");
@@ -632,6 +637,39 @@ fn avalanches_survive_kills_identically() {
     ok(s.run(&db));
     assert_eq!(catalogue(&db), reference, "the avalanche catalogue differs");
     assert_eq!(samples(&db), samples(&reference_db));
+    let records =
+        |db: &std::path::Path| query(db, "SELECT * FROM overlap_records ORDER BY run_id, step");
+    assert_eq!(
+        records(&db),
+        records(&reference_db),
+        "the overlap records differ"
+    );
+    let fractions: Vec<f64> = query(&db, "SELECT fraction FROM overlap_records ORDER BY step")
+        .lines()
+        .skip(1)
+        .map(|l| l.trim().parse().expect("a fraction"))
+        .collect();
+    assert!(fractions.len() >= 5, "only {} records", fractions.len());
+    let growth = polydem::observer::overlap_records::GROWTH;
+    assert!(
+        fractions.windows(2).all(|w| w[1] > w[0] * growth),
+        "{fractions:?}"
+    );
+    let newest = query(
+        &db,
+        "SELECT run_id, path FROM checkpoints ORDER BY step DESC LIMIT 1",
+    );
+    let last = checkpoint_path(&db, newest.lines().nth(1).expect("a checkpoint"));
+    let world = polydem::checkpoint::read(&last)
+        .expect("the final checkpoint")
+        .world;
+    let deepest = polydem_engine::measure::health::max_overlap(&world).expect("contacts");
+    let record = *fractions.last().expect("a record");
+    assert!(
+        deepest.fraction <= record * growth,
+        "{} > {record} · {growth}",
+        deepest.fraction
+    );
     // The catalogue view carries the run's parameters.
     assert_eq!(
         count(
@@ -687,4 +725,37 @@ fn avalanches_small_survives_kills_identically() {
     ok(run(&db));
     assert_eq!(catalogue(&db), reference, "the avalanche catalogue differs");
     assert_eq!(samples(&db), samples(&reference_db));
+    let records =
+        |db: &std::path::Path| query(db, "SELECT * FROM overlap_records ORDER BY run_id, step");
+    assert_eq!(
+        records(&db),
+        records(&reference_db),
+        "the overlap records differ"
+    );
+    let fractions: Vec<f64> = query(&db, "SELECT fraction FROM overlap_records ORDER BY step")
+        .lines()
+        .skip(1)
+        .map(|l| l.trim().parse().expect("a fraction"))
+        .collect();
+    assert!(fractions.len() >= 5, "only {} records", fractions.len());
+    let growth = polydem::observer::overlap_records::GROWTH;
+    assert!(
+        fractions.windows(2).all(|w| w[1] > w[0] * growth),
+        "{fractions:?}"
+    );
+    let newest = query(
+        &db,
+        "SELECT run_id, path FROM checkpoints ORDER BY step DESC LIMIT 1",
+    );
+    let last = checkpoint_path(&db, newest.lines().nth(1).expect("a checkpoint"));
+    let world = polydem::checkpoint::read(&last)
+        .expect("the final checkpoint")
+        .world;
+    let deepest = polydem_engine::measure::health::max_overlap(&world).expect("contacts");
+    let record = *fractions.last().expect("a record");
+    assert!(
+        deepest.fraction <= record * growth,
+        "{} > {record} · {growth}",
+        deepest.fraction
+    );
 }

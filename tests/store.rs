@@ -800,3 +800,133 @@ async fn a_newer_catalogue_is_refused_with_a_readable_message() {
     );
     assert!(!err.contains("  "), "a run of spaces: {err:?}");
 }
+
+/// Observer rows go through the store by their table's declaration alone: an avalanche and an
+/// overlap record land in their tables, bound by column name (integers as integers, NULLs as
+/// NULL), are discarded after a step by the table's step column, and are refused, with nothing
+/// written, when they name no registered table, miss a column, hold a NaN or belong after the
+/// checkpoint.
+#[tokio::test]
+async fn observer_rows_land_by_their_tables_declaration() {
+    use polydem::event::Avalanche;
+    use polydem::observer::{avalanches, overlap_records};
+    use polydem::table::{Cell, ObservedRow, Tables};
+    let (_dir, path) = temp_db();
+    let store = Store::open(&path).await.unwrap();
+    let (_, runs) = job_with_runs(&store).await;
+    let id = runs[0];
+    let event = |start: u64, end: u64| Avalanche {
+        start_step: start,
+        end_step: end,
+        start_time: start as f64 * 1e-4,
+        duration: (end - start) as f64 * 1e-4,
+        start_strain: 0.25,
+        peak_kinetic_energy: 2e-6,
+        released_energy: 5e-6,
+        energy_integral: 1e-9,
+        interval: 1e-3,
+        threshold: 1e-7,
+        friction_drop: 0.01,
+        stored_energy_drop: 1e-4,
+        sliding_before: 0.1,
+        sliding_after: 0.05,
+        stiffness_before: None,
+    };
+    let record = |step: u64, fraction: f64| {
+        overlap_records::TABLE.row(
+            step,
+            vec![
+                Cell::Real(Some(fraction)),
+                Cell::Integer(Some(3)),
+                Cell::Integer(Some(17)),
+                Cell::Integer(None),
+            ],
+        )
+    };
+    let rows = |observed: Vec<ObservedRow>| Tables {
+        observed,
+        ..Tables::default()
+    };
+    // An event that started before the first checkpoint and ended after it belongs to the
+    // second: the row is complete at its end step.
+    store
+        .commit_checkpoint_with_rows(
+            &ckpt(id, 100),
+            &samples_between(0, 100),
+            &rows(vec![avalanches::row(&event(20, 40)), record(50, 0.01)]),
+            false,
+        )
+        .await
+        .unwrap();
+    store
+        .commit_checkpoint_with_rows(
+            &ckpt(id, 200),
+            &samples_between(100, 200),
+            &rows(vec![avalanches::row(&event(90, 130)), record(150, 0.02)]),
+            false,
+        )
+        .await
+        .unwrap();
+    assert_eq!(
+        store.avalanches(id).await.unwrap(),
+        [event(20, 40), event(90, 130)]
+    );
+    assert_eq!(
+        column(
+            &store,
+            "SELECT typeof(body_j) || typeof(wall) FROM overlap_records"
+        )
+        .await,
+        [json!("integernull"), json!("integernull")]
+    );
+    assert_eq!(
+        scalar(
+            &store,
+            "SELECT typeof(stiffness_before) FROM avalanches LIMIT 1"
+        )
+        .await,
+        json!("null")
+    );
+
+    let refused = |observed: Vec<ObservedRow>, step: u64| {
+        let store = &store;
+        async move {
+            store
+                .commit_checkpoint_with_rows(&ckpt(id, step), &[], &rows(observed), false)
+                .await
+        }
+    };
+    let mut unknown = record(250, 0.03);
+    unknown.table = "runs".into();
+    let mut short = record(250, 0.03);
+    short.cells.pop();
+    for (bad, says) in [
+        (unknown, "no observer writes a table of that name; known:"),
+        (short, "it has 3 values for the 4 columns"),
+        (record(250, f64::NAN), "fraction is NaN"),
+        (
+            record(350, 0.03),
+            "belongs after the checkpoint at step 300",
+        ),
+    ] {
+        let e = refused(vec![bad], 300).await.expect_err("refused");
+        assert!(e.to_string().contains(says), "{e}");
+    }
+    assert_eq!(
+        scalar(&store, "SELECT count(*) FROM overlap_records").await,
+        json!(2)
+    );
+    assert_eq!(
+        store.checkpoints(id).await.unwrap().len(),
+        2,
+        "nothing written"
+    );
+
+    // Discarding after step 100 keeps the rows complete by then, whenever they started.
+    store.discard_after(id, Some(100)).await.unwrap();
+    assert_eq!(store.avalanches(id).await.unwrap(), [event(20, 40)]);
+    assert_eq!(
+        column(&store, "SELECT step FROM overlap_records").await,
+        [json!(50)]
+    );
+}

@@ -10,6 +10,7 @@
 //! in the queue, is taken out of it.
 
 use crate::cli::{CancelArgs, RunSelection};
+use crate::scheduler::launcher::BatchJob;
 use crate::store::{RunRow, RunStatus, Store, StoreError};
 use anyhow::Context;
 use std::path::{Path, PathBuf};
@@ -56,16 +57,13 @@ async fn cancel(
                 r.id, r.status, r.step, r.total_steps
             );
             if r.status == RunStatus::Running {
-                match r
-                    .launcher_job
-                    .as_deref()
-                    .and_then(|j| j.strip_prefix("slurm:"))
-                {
+                match BatchJob::of(r.launcher_job.as_deref()) {
                     Some(job) => {
-                        crate::scheduler::slurm::stop_job(job).await;
+                        job.stop().await;
                         line.push_str(&format!(
-                            "; asked its Slurm job {job} to checkpoint and stop (the polydem run \
-                             that submitted it records it interrupted)"
+                            "; asked its {} job {} to checkpoint and stop (the polydem run \
+                             that submitted it records it interrupted)",
+                            job.system.name, job.id
                         ));
                     }
                     None => line.push_str(&stop_worker(r, db)),

@@ -374,22 +374,13 @@ async fn schedule(
         Some((_, again)) => again.clone(),
         None => format!("polydem resume --db {}", db.display()),
     };
-    let summary = match slurm {
-        None => scheduler::run(store.clone(), todo, attempts, cfg).await?,
-        Some((section, _)) => {
-            // Slurm queues the runs: submit them all, and a job waiting in the queue is not a
-            // stalled worker.
-            cfg.workers = todo.len().max(1);
-            cfg.stall = std::time::Duration::MAX;
-            let mut launcher = scheduler::slurm::SlurmLauncher::new(
-                store.clone(),
-                cfg.program.clone(),
-                section,
-                std::time::Duration::from_millis(500),
-            );
-            scheduler::run_with(store.clone(), todo, attempts, &cfg, &mut launcher).await?
-        }
+    let choice = match slurm {
+        None => scheduler::LauncherChoice::Local,
+        Some((section, _)) => scheduler::LauncherChoice::Slurm(section),
     };
+    let mut launcher = scheduler::launcher(choice, store, &mut cfg, todo.len());
+    let summary =
+        scheduler::run_with(store.clone(), todo, attempts, &cfg, launcher.as_mut()).await?;
     let db_s = db.display();
     eprintln!(
         "finished: {} done, {} failed, {} interrupted this session; results in {db_s}",

@@ -7,6 +7,7 @@
 
 use super::output::Out;
 use crate::cli::StatusArgs;
+use crate::scheduler::launcher::BatchJob;
 use crate::store::{RunRow, RunStatus, Store, StoreError};
 use anyhow::Context;
 use serde::Serialize;
@@ -97,17 +98,14 @@ struct View<'a> {
     updated_ago: Option<f64>,
 }
 
-/// The Slurm state (`PENDING`, `RUNNING`, …) of each running run's batch job that Slurm still
-/// lists, by job id; empty without Slurm runs (or without `squeue`).
+/// The state (`PENDING`, `RUNNING`, …) of each running run's batch job that its batch system
+/// still lists, by the run's `launcher_job`; empty without batch runs (or when the system
+/// cannot say).
 async fn batch_states(runs: &[RunRow]) -> BTreeMap<String, String> {
     let mut out = BTreeMap::new();
     for r in runs.iter().filter(|r| r.status == RunStatus::Running) {
-        if let Some(job) = r
-            .launcher_job
-            .as_deref()
-            .and_then(|j| j.strip_prefix("slurm:"))
-        {
-            if let Some(state) = crate::scheduler::slurm::job_state(job).await {
+        if let Some(job) = BatchJob::of(r.launcher_job.as_deref()) {
+            if let Some(state) = job.state().await {
                 out.insert(job.to_string(), state);
             }
         }
@@ -118,16 +116,13 @@ async fn batch_states(runs: &[RunRow]) -> BTreeMap<String, String> {
 impl<'a> View<'a> {
     fn of(run: &'a RunRow, now: f64, batch: &BTreeMap<String, String>) -> Self {
         let updated = run.updated_at.as_deref().and_then(seconds);
-        let slurm = run
-            .launcher_job
-            .as_deref()
-            .and_then(|j| j.strip_prefix("slurm:"));
-        let batch_state = slurm.and_then(|j| batch.get(j)).cloned();
+        let job = BatchJob::of(run.launcher_job.as_deref());
+        let batch_state = job.and_then(|j| batch.get(&j.to_string())).cloned();
         let state = match run.status {
             RunStatus::Done => "done",
             _ if run.cancelled_at.is_some() => "cancelled",
             // A worker on a node: alive while Slurm lists its job.
-            RunStatus::Running if slurm.is_some() => {
+            RunStatus::Running if job.is_some() => {
                 if batch_state.is_some() {
                     "running"
                 } else {
@@ -155,9 +150,9 @@ impl<'a> View<'a> {
         Self {
             run,
             state,
-            batch: slurm.map(|job| match batch_state {
-                Some(st) => format!("slurm {job} {st}"),
-                None => format!("slurm {job}"),
+            batch: job.map(|job| match batch_state {
+                Some(st) => format!("{job} {st}"),
+                None => job.to_string(),
             }),
             rate,
             eta,

@@ -22,12 +22,60 @@ use crate::event::Avalanche;
 use crate::experiment::Protocol;
 use crate::quantity::{Quantity, Sample};
 use crate::state_encoding::{decode_part, encode_part, StateError};
+use crate::table::{Cell, ObservedRow, TableSpec};
 use polydem_engine::measure::{contact_summary, kinetic_energy};
 use polydem_engine::World;
 use serde::{Deserialize, Serialize};
 
 /// The observer's name in checkpoints.
 pub const NAME: &str = "avalanches";
+
+/// The avalanche catalogue (`migrations/0006_avalanches.sql`): one row per event, complete at
+/// the step of its end, so it is committed with the first checkpoint after the event ends.
+pub const TABLE: TableSpec = TableSpec {
+    name: "avalanches",
+    step: "end_step",
+    columns: &[
+        "start_step",
+        "start_time",
+        "duration",
+        "start_strain",
+        "peak_kinetic_energy",
+        "released_energy",
+        "energy_integral",
+        "interval",
+        "threshold",
+        "friction_drop",
+        "stored_energy_drop",
+        "sliding_before",
+        "sliding_after",
+        "stiffness_before",
+    ],
+};
+
+/// An event as a row of [`TABLE`].
+pub fn row(e: &Avalanche) -> ObservedRow {
+    let real = |v: f64| Cell::Real(Some(v));
+    TABLE.row(
+        e.end_step,
+        vec![
+            Cell::Integer(Some(e.start_step)),
+            real(e.start_time),
+            real(e.duration),
+            real(e.start_strain),
+            real(e.peak_kinetic_energy),
+            real(e.released_energy),
+            real(e.energy_integral),
+            real(e.interval),
+            real(e.threshold),
+            real(e.friction_drop),
+            real(e.stored_energy_drop),
+            real(e.sliding_before),
+            real(e.sliding_after),
+            Cell::Real(e.stiffness_before),
+        ],
+    )
+}
 
 /// `[avalanches]` of a job file.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -340,8 +388,8 @@ impl Observer for AvalancheObserver {
         &[]
     }
 
-    fn drain_events(&mut self) -> Vec<Avalanche> {
-        std::mem::take(&mut self.events)
+    fn drain_rows(&mut self) -> Vec<ObservedRow> {
+        std::mem::take(&mut self.events).iter().map(row).collect()
     }
 
     fn save(&self) -> Result<Vec<u8>, StateError> {

@@ -13,6 +13,13 @@ use polydem_engine::World;
 /// The observer's name.
 pub const NAME: &str = "kinetic_energy_peak";
 
+/// Its entry in the registry: a `samples` column, no table of its own.
+pub const REGISTRATION: super::Registration = super::Registration {
+    name: NAME,
+    make: KineticEnergyPeak::boxed,
+    tables: &[],
+};
+
 /// Running maximum of E_k over the current output interval.
 #[derive(Debug, Clone, Default)]
 pub struct KineticEnergyPeak {

@@ -3,16 +3,20 @@
 //! checkpointed run state.
 //!
 //! An observer is one file here and one line in [`REGISTRY`]; a job switches it on by name in
-//! `run.observers`. The avalanche detector has its own job section, `[avalanches]`, since it has
-//! settings. Read-only: it takes `&World`, and the protocol for the experiment's own measures.
+//! `run.observers`. Its file declares what it writes: `samples` columns ([`Observer::columns`])
+//! and tables of its own ([`TableSpec`], created by a migration), whose rows the worker, the
+//! remote worker and the store carry as [`ObservedRow`]s without knowing the observer. The
+//! avalanche detector has its own job section, `[avalanches]`, since it has settings.
+//! Read-only: it takes `&World`, and the protocol for the experiment's own measures.
 
 pub mod avalanches;
 pub mod kinetic_energy_peak;
+pub mod overlap_records;
 
-use crate::event::Avalanche;
 use crate::experiment::Protocol;
 use crate::quantity::{Quantity, Sample};
 use crate::state_encoding::StateError;
+use crate::table::{ObservedRow, TableSpec};
 use polydem_engine::World;
 
 /// A per-step observer.
@@ -30,8 +34,8 @@ pub trait Observer: Send {
     /// The `samples` columns it fills.
     fn columns(&self) -> &'static [Quantity];
 
-    /// Events detected since the last call (the rows of `avalanches`).
-    fn drain_events(&mut self) -> Vec<Avalanche> {
+    /// Rows of its own tables completed since the last call (after a step or a sample).
+    fn drain_rows(&mut self) -> Vec<ObservedRow> {
         Vec::new()
     }
 
@@ -45,18 +49,36 @@ pub trait Observer: Send {
 /// Makes a fresh observer.
 pub type Constructor = fn() -> Box<dyn Observer>;
 
-/// Name and constructor of every observer.
-pub const REGISTRY: &[(&str, Constructor)] = &[(
-    kinetic_energy_peak::NAME,
-    kinetic_energy_peak::KineticEnergyPeak::boxed,
-)];
+/// An observer that jobs name in `run.observers`: its name, its constructor and the tables of
+/// its own it writes to.
+#[derive(Debug, Clone, Copy)]
+pub struct Registration {
+    /// Its name in job files and checkpoints.
+    pub name: &'static str,
+    /// A fresh one.
+    pub make: Constructor,
+    /// Its own tables (none: it writes `samples` columns only).
+    pub tables: &'static [&'static TableSpec],
+}
+
+/// Every observer a job can name.
+pub const REGISTRY: &[Registration] = &[
+    kinetic_energy_peak::REGISTRATION,
+    overlap_records::REGISTRATION,
+];
+
+/// Every observer table, the avalanche catalogue's included: the store inserts, discards and
+/// forgets their rows by this list.
+pub fn tables() -> impl Iterator<Item = &'static TableSpec> {
+    REGISTRY
+        .iter()
+        .flat_map(|r| r.tables.iter().copied())
+        .chain(std::iter::once(&avalanches::TABLE))
+}
 
 /// A fresh observer by name.
 pub fn build(name: &str) -> Option<Box<dyn Observer>> {
-    REGISTRY
-        .iter()
-        .find(|(n, _)| *n == name)
-        .map(|(_, make)| make())
+    REGISTRY.iter().find(|r| r.name == name).map(|r| (r.make)())
 }
 
 /// The observers a run is configured with: those named in `run.observers`, then the avalanche
@@ -78,7 +100,7 @@ pub fn build_all(names: &[String]) -> Result<Vec<Box<dyn Observer>>, String> {
         .iter()
         .map(|n| {
             build(n).ok_or_else(|| {
-                let known: Vec<&str> = REGISTRY.iter().map(|(n, _)| *n).collect();
+                let known: Vec<&str> = REGISTRY.iter().map(|r| r.name).collect();
                 format!("unknown observer {n:?}; known: {}", known.join(", "))
             })
         })

@@ -30,3 +30,65 @@ pub trait Launcher {
     /// The worker of `run_id` has been reported ended; forget it.
     fn forget(&mut self, run_id: i64);
 }
+
+/// A future the batch-system calls return.
+pub type BatchFuture<'a, T> = std::pin::Pin<Box<dyn std::future::Future<Output = T> + Send + 'a>>;
+
+/// A batch system whose jobs run runs on other hosts. Its launcher records each run's job in
+/// `runs.launcher_job` as `PREFIX:ID`; `polydem status` and `polydem cancel` find the system by
+/// that prefix and ask it, never naming one themselves.
+#[derive(Debug, Clone, Copy)]
+pub struct BatchSystem {
+    /// The prefix of `runs.launcher_job`, e.g. `slurm`.
+    pub prefix: &'static str,
+    /// Its name in messages, e.g. `Slurm`.
+    pub name: &'static str,
+    /// The job's state (`PENDING`, `RUNNING`, …), `None` once the system no longer lists it.
+    pub state: for<'a> fn(&'a str) -> BatchFuture<'a, Option<String>>,
+    /// Ask the job's worker to checkpoint and exit (or withdraw a job still waiting).
+    pub stop: for<'a> fn(&'a str) -> BatchFuture<'a, ()>,
+}
+
+/// Every batch system a launcher can submit to.
+pub const BATCH_SYSTEMS: &[BatchSystem] = &[super::slurm::BATCH];
+
+/// One run's batch job: the system and the job's id in it.
+#[derive(Debug, Clone, Copy)]
+pub struct BatchJob<'a> {
+    /// The system that runs it.
+    pub system: &'static BatchSystem,
+    /// Its id there.
+    pub id: &'a str,
+}
+
+impl BatchSystem {
+    /// How its launcher records `job` in `runs.launcher_job`.
+    pub fn record(&self, job: &str) -> String {
+        format!("{}:{job}", self.prefix)
+    }
+}
+
+impl<'a> BatchJob<'a> {
+    /// The batch job recorded in a run's `launcher_job`, if a known system runs it.
+    pub fn of(launcher_job: Option<&'a str>) -> Option<Self> {
+        let (prefix, id) = launcher_job?.split_once(':')?;
+        let system = BATCH_SYSTEMS.iter().find(|s| s.prefix == prefix)?;
+        Some(Self { system, id })
+    }
+
+    /// Its state as the system lists it; `None` once it has ended.
+    pub async fn state(&self) -> Option<String> {
+        (self.system.state)(self.id).await
+    }
+
+    /// Ask it to checkpoint and stop.
+    pub async fn stop(&self) {
+        (self.system.stop)(self.id).await
+    }
+}
+
+impl std::fmt::Display for BatchJob<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{} {}", self.system.prefix, self.id)
+    }
+}

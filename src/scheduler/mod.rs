@@ -155,10 +155,43 @@ pub async fn run(
     store: Store,
     runs: Vec<RunRow>,
     max_attempts: impl Fn(&RunRow) -> u32,
-    cfg: Config,
+    mut cfg: Config,
 ) -> anyhow::Result<Summary> {
-    let mut launcher = local::LocalLauncher::new(&cfg);
-    run_with(store, runs, max_attempts, &cfg, &mut launcher).await
+    let mut launcher = launcher(LauncherChoice::Local, &store, &mut cfg, runs.len());
+    run_with(store, runs, max_attempts, &cfg, launcher.as_mut()).await
+}
+
+/// Which launcher a session's workers go through (`polydem run --launcher`).
+#[derive(Debug, Clone, PartialEq)]
+pub enum LauncherChoice {
+    /// Worker processes on this machine.
+    Local,
+    /// One Slurm job per run, configured by the job's `[launcher]` table.
+    Slurm(crate::job::schema::LauncherSection),
+}
+
+/// The launcher of `choice` for a session of `runs` runs, with `cfg` set as its workers need:
+/// a batch system queues every run, so it is handed them all at once, and a job waiting in its
+/// queue is not a stalled worker.
+pub fn launcher(
+    choice: LauncherChoice,
+    store: &Store,
+    cfg: &mut Config,
+    runs: usize,
+) -> Box<dyn Launcher> {
+    match choice {
+        LauncherChoice::Local => Box::new(local::LocalLauncher::new(cfg)),
+        LauncherChoice::Slurm(section) => {
+            cfg.workers = runs.max(1);
+            cfg.stall = Duration::MAX;
+            Box::new(slurm::SlurmLauncher::new(
+                store.clone(),
+                cfg.program.clone(),
+                section,
+                Duration::from_millis(500),
+            ))
+        }
+    }
 }
 
 /// Run `runs` to completion (or until a signal) on the workers of `launcher`.

@@ -15,7 +15,7 @@
 //! - A worker that died (SIGKILL on the node, a panic) is a failed attempt, retried by the
 //!   scheduler from the last committed checkpoint like a local one.
 
-use super::launcher::Launcher;
+use super::launcher::{BatchSystem, Launcher};
 use super::Message;
 use crate::job::schema::LauncherSection;
 use crate::remote;
@@ -256,6 +256,14 @@ impl Launcher for SlurmLauncher {
     }
 }
 
+/// Slurm as the status and cancel commands ask it about a run's job.
+pub const BATCH: BatchSystem = BatchSystem {
+    prefix: "slurm",
+    name: "Slurm",
+    state: |job| Box::pin(job_state(job)),
+    stop: |job| Box::pin(stop_job(job)),
+};
+
 /// Ask the worker of Slurm job `job` to checkpoint and exit: SIGTERM through the batch script,
 /// or, for a job still waiting, cancel it.
 pub async fn stop_job(job: &str) {
@@ -465,7 +473,7 @@ impl Submission {
         let Some(job) = run
             .launcher_job
             .as_deref()
-            .and_then(|j| j.strip_prefix("slurm:"))
+            .and_then(|j| j.strip_prefix(BATCH.prefix)?.strip_prefix(':'))
         else {
             return Ok(None);
         };
@@ -495,7 +503,7 @@ impl Submission {
             anyhow::bail!("sbatch printed no job id for run {}", self.run_id);
         }
         self.store
-            .set_launcher_job(self.run_id, Some(&format!("slurm:{job}")))
+            .set_launcher_job(self.run_id, Some(&BATCH.record(&job.to_string())))
             .await?;
         tracing::info!(run = self.run_id, "submitted as Slurm job {job}");
         Ok(job)
@@ -587,7 +595,7 @@ async fn submit_array(runs: &[Pending]) -> anyhow::Result<Vec<String>> {
         let task = format!("{array}_{k}");
         p.job
             .store
-            .set_launcher_job(p.job.run_id, Some(&format!("slurm:{task}")))
+            .set_launcher_job(p.job.run_id, Some(&BATCH.record(&task.to_string())))
             .await?;
         tracing::info!(
             run = p.job.run_id,

@@ -90,8 +90,8 @@ pub struct Forgotten {
     pub samples: u64,
     /// `checkpoints` rows (their files are the caller's to delete, after the commit).
     pub checkpoints: u64,
-    /// `avalanches` rows.
-    pub events: u64,
+    /// Rows of the observers' tables (`avalanches`, `overlap_records`, …), by table.
+    pub observed: std::collections::BTreeMap<String, u64>,
     /// `profiles` rows.
     pub profiles: u64,
     /// `distributions` rows.
@@ -372,9 +372,20 @@ impl Store {
         .map_err(err("finding their jobs"))?;
         let mut out = Forgotten::default();
         let mut links = 0;
+        for spec in crate::observer::tables() {
+            let gone = sqlx::query(&format!(
+                "DELETE FROM {} WHERE run_id IN (SELECT value FROM json_each(?))",
+                spec.name
+            ))
+            .bind(&list)
+            .execute(&mut *tx)
+            .await
+            .map_err(err(spec.name))?
+            .rows_affected();
+            out.observed.insert(spec.name.to_owned(), gone);
+        }
         for (table, column, counter) in [
             ("samples", "run_id", &mut out.samples),
-            ("avalanches", "run_id", &mut out.events),
             ("profiles", "run_id", &mut out.profiles),
             ("distributions", "run_id", &mut out.distributions),
             ("envelope", "run_id", &mut out.envelope),

@@ -4,7 +4,7 @@ use super::schema;
 use super::{CheckpointRow, NewRun, RunRow, RunStatus, Store, StoreError};
 use crate::event::Avalanche;
 use crate::quantity::{Quantity, Sample};
-use crate::table::Tables;
+use crate::table::{Cell, ObservedRow, Tables};
 use sqlx::sqlite::{SqliteConnection, SqliteRow};
 use sqlx::{Row, Sqlite, Transaction};
 
@@ -407,20 +407,19 @@ impl Store {
         samples: &[Sample],
         done: bool,
     ) -> Result<(), StoreError> {
-        self.commit_checkpoint_with_events(ckpt, samples, &[], &Tables::default(), done)
+        self.commit_checkpoint_with_rows(ckpt, samples, &Tables::default(), done)
             .await
     }
 
-    /// [`Store::commit_checkpoint`] with the avalanche events that closed since the previous
-    /// checkpoint and the snapshot rows (`profiles`, `distributions`) taken since, inserted in
-    /// the same transaction (an event ending, or a snapshot taken, after `ckpt.step` is
-    /// refused: it belongs to the next checkpoint).
-    #[tracing::instrument(level = "debug", skip(self, ckpt, samples, events, tables), fields(db = %self.path().display(), run_id = ckpt.run_id, step = ckpt.step, samples = samples.len(), events = events.len()))]
-    pub async fn commit_checkpoint_with_events(
+    /// [`Store::commit_checkpoint`] with the snapshot rows (`profiles`, `distributions`,
+    /// `envelope`) taken since the previous checkpoint and the rows the observers completed
+    /// since (the avalanche catalogue among them), inserted in the same transaction (a row
+    /// complete after `ckpt.step` is refused: it belongs to the next checkpoint).
+    #[tracing::instrument(level = "debug", skip(self, ckpt, samples, tables), fields(db = %self.path().display(), run_id = ckpt.run_id, step = ckpt.step, samples = samples.len(), observed = tables.observed.len()))]
+    pub async fn commit_checkpoint_with_rows(
         &self,
         ckpt: &CheckpointRow,
         samples: &[Sample],
-        events: &[Avalanche],
         tables: &Tables,
         done: bool,
     ) -> Result<(), StoreError> {
@@ -428,7 +427,6 @@ impl Store {
         let step = to_i64("checkpoint step", ckpt.step)?;
         let bytes = to_i64("checkpoint size", ckpt.bytes)?;
         check_samples(run_id, ckpt.step, samples)?;
-        check_events(run_id, ckpt.step, events)?;
         check_tables(run_id, ckpt.step, tables)?;
         let action = format!(
             "committing the checkpoint at step {} of run {run_id}",
@@ -440,17 +438,14 @@ impl Store {
                 .await
                 .map_err(|e| self.sql_error(format!("{action} (sample at step {})", s.step), e))?;
         }
-        for e in events {
-            insert_event(&mut tx, run_id, e).await.map_err(|err| {
-                self.sql_error(
-                    format!("{action} (avalanche at step {})", e.start_step),
-                    err,
-                )
-            })?;
-        }
         insert_tables(&mut tx, run_id, tables).await.map_err(|e| {
             self.sql_error(format!("{action} (profiles, distributions, envelope)"), e)
         })?;
+        for r in &tables.observed {
+            insert_observed(&mut tx, run_id, r).await.map_err(|e| {
+                self.sql_error(format!("{action} ({} row at step {})", r.table, r.step), e)
+            })?;
+        }
         sqlx::query(
             "INSERT INTO checkpoints (run_id, step, path, bytes, checksum, kept) \
              VALUES (?, ?, ?, ?, ?, ?)",
@@ -564,14 +559,15 @@ impl Store {
             None => format!("discarding all output of run {run_id}"),
         };
         let mut tx = self.begin_write(&action).await?;
-        for (table, step_column) in [
+        let fixed = [
             ("samples", "step"),
             ("checkpoints", "step"),
-            ("avalanches", "end_step"),
             ("profiles", "step"),
             ("distributions", "step"),
             ("envelope", "step"),
-        ] {
+        ];
+        let observed = crate::observer::tables().map(|t| (t.name, t.step));
+        for (table, step_column) in fixed.into_iter().chain(observed) {
             sqlx::query(&format!(
                 "DELETE FROM {table} WHERE run_id = ? AND {step_column} > ?"
             ))
@@ -694,36 +690,15 @@ fn check_samples(run_id: i64, ckpt_step: u64, samples: &[Sample]) -> Result<(), 
     Ok(())
 }
 
-/// Events must have ended at or before their checkpoint and hold finite values.
-fn check_events(run_id: i64, ckpt_step: u64, events: &[Avalanche]) -> Result<(), StoreError> {
-    for e in events {
-        let invalid = |reason: String| StoreError::Invalid {
-            what: format!("avalanche at step {} of run {run_id}", e.start_step),
-            reason,
-        };
-        if e.end_step > ckpt_step || e.start_step > e.end_step {
-            return Err(invalid(format!(
-                "it ends at step {} after the checkpoint at step {ckpt_step}",
-                e.end_step
-            )));
-        }
-        if let Some((name, v)) = e
-            .reals()
-            .into_iter()
-            .find(|(_, v)| v.is_some_and(|x| !x.is_finite()))
-        {
-            return Err(invalid(format!("{name} is {v:?}")));
-        }
-        to_i64("avalanche end step", e.end_step)?;
-    }
-    Ok(())
-}
-
+/// Snapshot and observer rows must be complete at or before their checkpoint and hold
+/// finite values.
 fn check_tables(run_id: i64, ckpt_step: u64, tables: &Tables) -> Result<(), StoreError> {
     if let Some(step) = tables.last_step().filter(|&s| s > ckpt_step) {
         return Err(StoreError::Invalid {
-            what: format!("snapshot at step {step} of run {run_id}"),
-            reason: format!("it was taken after the checkpoint at step {ckpt_step}"),
+            what: format!("a row complete at step {step} of run {run_id}"),
+            reason: format!(
+                "it belongs after the checkpoint at step {ckpt_step}, with the next one"
+            ),
         });
     }
     let bad = |v: f64| !v.is_finite();
@@ -747,6 +722,46 @@ fn check_tables(run_id: i64, ckpt_step: u64, tables: &Tables) -> Result<(), Stor
             what: format!("{name} at step {step} of run {run_id}"),
             reason: "a value is not finite".into(),
         });
+    }
+    tables
+        .observed
+        .iter()
+        .try_for_each(|r| check_observed(run_id, r))
+}
+
+/// An observer's row must belong to a registered table, fill its columns, and hold finite
+/// values and integers SQLite can store.
+fn check_observed(run_id: i64, r: &ObservedRow) -> Result<(), StoreError> {
+    let invalid = |reason: String| StoreError::Invalid {
+        what: format!("{} row at step {} of run {run_id}", r.table, r.step),
+        reason,
+    };
+    let Some(spec) = crate::observer::tables().find(|t| t.name == r.table) else {
+        let known: Vec<&str> = crate::observer::tables().map(|t| t.name).collect();
+        return Err(invalid(format!(
+            "no observer writes a table of that name; known: {}",
+            known.join(", ")
+        )));
+    };
+    if r.cells.len() != spec.columns.len() {
+        return Err(invalid(format!(
+            "it has {} values for the {} columns {}",
+            r.cells.len(),
+            spec.columns.len(),
+            spec.columns.join(", ")
+        )));
+    }
+    to_i64(spec.step, r.step)?;
+    for (column, cell) in spec.columns.iter().zip(&r.cells) {
+        match *cell {
+            Cell::Real(Some(v)) if !v.is_finite() => {
+                return Err(invalid(format!("{column} is {v}")));
+            }
+            Cell::Integer(Some(v)) => {
+                to_i64(column, v)?;
+            }
+            _ => {}
+        }
     }
     Ok(())
 }
@@ -805,25 +820,31 @@ async fn insert_tables(
     Ok(())
 }
 
-/// Insert one avalanche row (values already checked).
-async fn insert_event(
+/// Insert one row of an observer's table (checked by [`check_observed`]: its table and columns
+/// are those of a registered [`TableSpec`](crate::table::TableSpec), never input, so splicing
+/// their names into the SQL is safe).
+async fn insert_observed(
     conn: &mut SqliteConnection,
     run_id: i64,
-    e: &Avalanche,
+    r: &ObservedRow,
 ) -> Result<(), sqlx::Error> {
+    let spec = crate::observer::tables()
+        .find(|t| t.name == r.table)
+        .ok_or_else(|| sqlx::Error::Protocol(format!("no observer table {}", r.table)))?;
     let encode = |v: u64| i64::try_from(v).map_err(|x| sqlx::Error::Encode(Box::new(x)));
-    let reals = e.reals();
-    let names: String = reals.iter().map(|(n, _)| format!(", {n}")).collect();
+    let names: String = spec.columns.iter().map(|c| format!(", {c}")).collect();
     let sql = format!(
-        "INSERT INTO avalanches (run_id, start_step, end_step{names}) VALUES (?, ?, ?{})",
-        ", ?".repeat(reals.len())
+        "INSERT INTO {} (run_id, {}{names}) VALUES (?, ?{})",
+        spec.name,
+        spec.step,
+        ", ?".repeat(spec.columns.len())
     );
-    let mut q = sqlx::query(&sql)
-        .bind(run_id)
-        .bind(encode(e.start_step)?)
-        .bind(encode(e.end_step)?);
-    for (_, v) in reals {
-        q = q.bind(v);
+    let mut q = sqlx::query(&sql).bind(run_id).bind(encode(r.step)?);
+    for cell in &r.cells {
+        q = match *cell {
+            Cell::Integer(v) => q.bind(v.map(encode).transpose()?),
+            Cell::Real(v) => q.bind(v),
+        };
     }
     q.execute(conn).await.map(|_| ())
 }
