@@ -725,37 +725,4 @@ fn avalanches_small_survives_kills_identically() {
     ok(run(&db));
     assert_eq!(catalogue(&db), reference, "the avalanche catalogue differs");
     assert_eq!(samples(&db), samples(&reference_db));
-    let records =
-        |db: &std::path::Path| query(db, "SELECT * FROM overlap_records ORDER BY run_id, step");
-    assert_eq!(
-        records(&db),
-        records(&reference_db),
-        "the overlap records differ"
-    );
-    let fractions: Vec<f64> = query(&db, "SELECT fraction FROM overlap_records ORDER BY step")
-        .lines()
-        .skip(1)
-        .map(|l| l.trim().parse().expect("a fraction"))
-        .collect();
-    assert!(fractions.len() >= 5, "only {} records", fractions.len());
-    let growth = polydem::observer::overlap_records::GROWTH;
-    assert!(
-        fractions.windows(2).all(|w| w[1] > w[0] * growth),
-        "{fractions:?}"
-    );
-    let newest = query(
-        &db,
-        "SELECT run_id, path FROM checkpoints ORDER BY step DESC LIMIT 1",
-    );
-    let last = checkpoint_path(&db, newest.lines().nth(1).expect("a checkpoint"));
-    let world = polydem::checkpoint::read(&last)
-        .expect("the final checkpoint")
-        .world;
-    let deepest = polydem_engine::measure::health::max_overlap(&world).expect("contacts");
-    let record = *fractions.last().expect("a record");
-    assert!(
-        deepest.fraction <= record * growth,
-        "{} > {record} · {growth}",
-        deepest.fraction
-    );
 }

@@ -7,6 +7,7 @@
 //! only through [`SceneSpec::experiment`] and the [`Protocol`] it builds.
 
 pub mod biaxial;
+pub mod lattice;
 pub mod packing;
 pub mod prepare;
 pub mod relaxation;

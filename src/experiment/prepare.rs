@@ -29,6 +29,7 @@
 //! instead of preparing it again. The stored sample is the world
 //! a `prepare` run of the same keys ends with, bitwise.
 
+use super::lattice::{self, SizeLimits};
 use super::packing::measure;
 use super::{BuildContext, BuildError, Common, Experiment, KeyError, Protocol};
 use crate::quantity::{Quantity, Sample};
@@ -67,22 +68,22 @@ pub struct PrepareConfig {
     /// Lattice cells along y.
     pub ny: usize,
     /// Voronoi cell size ℓ (m).
-    #[serde(default = "default_cell")]
+    #[serde(default = "lattice::default_cell")]
     pub cell: f64,
     /// Disorder a/ℓ ∈ [0, 1] of the lattice.
-    #[serde(default = "one")]
+    #[serde(default = "lattice::one")]
     pub disorder: f64,
     /// Aspect ratio λ ≥ 1.
-    #[serde(default = "one")]
+    #[serde(default = "lattice::one")]
     pub lambda: f64,
     /// Stretch axis, "H" or "V".
-    #[serde(default = "default_axis")]
+    #[serde(default = "lattice::default_axis")]
     pub axis: StretchAxis,
     /// Random rotation of each polygon before the compression (HR/VR samples).
     #[serde(default)]
     pub random_rotation: bool,
     /// Seed of the tessellation.
-    #[serde(default = "one_u64")]
+    #[serde(default = "lattice::one_u64")]
     pub seed: u64,
     /// Isotropic confining pressure p₀ (N/m).
     pub pressure: f64,
@@ -104,7 +105,7 @@ pub struct PrepareConfig {
     /// Place the grains at a random permutation of the expanded lattice's sites (default
     /// true): the thesis does not say what keeps its compacted tiling from closing again; with
     /// every grain on its own site it does (e ≈ 0), so the grains are dealt out at random.
-    #[serde(default = "yes")]
+    #[serde(default = "lattice::yes")]
     pub shuffle: bool,
     /// Mass of each wall (kg); default √N ⟨m⟩.
     pub wall_mass: Option<f64>,
@@ -124,21 +125,6 @@ pub struct PrepareConfig {
     pub max_steps: u64,
 }
 
-fn default_cell() -> f64 {
-    0.01
-}
-fn one() -> f64 {
-    1.0
-}
-fn yes() -> bool {
-    true
-}
-fn one_u64() -> u64 {
-    1
-}
-fn default_axis() -> StretchAxis {
-    StretchAxis::H
-}
 fn default_loose_damping() -> f64 {
     3.0
 }
@@ -170,41 +156,17 @@ const STRESS_TOLERANCE: f64 = 0.01;
 impl PrepareConfig {
     /// Check the keys (relative to where the preparation sits in `[scene]`).
     pub fn check_keys(&self) -> Result<(), KeyError> {
-        let (nx, ny) = (self.nx, self.ny);
-        if nx.saturating_mul(ny) > MAX_PARTICLES {
-            return Err(KeyError {
-                key: "nx",
-                message: format!(
-                    "nx × ny = {nx} × {ny} is too large; allowed: at most {MAX_PARTICLES} particles"
-                ),
-            });
-        }
-        if nx < 2 {
-            return Err(KeyError::range("nx", nx as f64, "nx >= 2"));
-        }
-        if ny < 2 {
-            return Err(KeyError::range("ny", ny as f64, "ny >= 2"));
-        }
+        lattice::check(
+            (self.nx, self.ny),
+            (self.cell, self.disorder, self.lambda),
+            SizeLimits {
+                max_particles: MAX_PARTICLES,
+                min_nx: (2, "nx >= 2"),
+                min_ny: (2, "ny >= 2"),
+            },
+        )?;
         let expansion = self.expansion.unwrap_or(DEFAULT_EXPANSION);
-        let ranges: [(&'static str, f64, bool, &str); 7] = [
-            (
-                "cell",
-                self.cell,
-                self.cell > 0.0 && self.cell <= 10.0,
-                "0 < cell <= 10 m (the thesis uses 0.01)",
-            ),
-            (
-                "disorder",
-                self.disorder,
-                (0.0..=1.0).contains(&self.disorder),
-                "0 <= disorder <= 1 (a/ℓ)",
-            ),
-            (
-                "lambda",
-                self.lambda,
-                (1.0..=10.0).contains(&self.lambda),
-                "1 <= lambda <= 10 (the thesis uses up to 4)",
-            ),
+        let ranges: [(&'static str, f64, bool, &str); 4] = [
             (
                 "pressure",
                 self.pressure,

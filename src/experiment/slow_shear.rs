@@ -4,6 +4,7 @@
 //! prescribed shear; the shear strain is γ = D_x/h with D_x the relative displacement of the
 //! blocks and h the sample height.
 
+use super::lattice::{self, SizeLimits};
 use super::{BuildContext, BuildError, Common, Experiment, KeyError, Protocol};
 use crate::quantity::{Quantity, Sample};
 use crate::state_encoding::StateError;
@@ -15,9 +16,6 @@ use serde::{Deserialize, Serialize};
 
 /// Largest scene a job may ask for.
 const MAX_PARTICLES: usize = 10_000_000;
-/// Largest Voronoi cell (m): beyond it the lattice's coordinates lose the precision the
-/// overlap geometry needs.
-const MAX_CELL: f64 = 10.0;
 
 /// `[scene]` of a slow-shear job.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -28,44 +26,28 @@ pub struct SlowShear {
     /// Lattice cells along y, including the two driven rows.
     pub ny: usize,
     /// Voronoi cell size ℓ (m).
-    #[serde(default = "default_cell")]
+    #[serde(default = "lattice::default_cell")]
     pub cell: f64,
     /// Disorder a/ℓ ∈ [0, 1] of the lattice.
-    #[serde(default = "one")]
+    #[serde(default = "lattice::one")]
     pub disorder: f64,
     /// Aspect ratio λ ≥ 1.
-    #[serde(default = "one")]
+    #[serde(default = "lattice::one")]
     pub lambda: f64,
     /// Stretch axis, "H" (along the shear) or "V".
-    #[serde(default = "default_axis")]
+    #[serde(default = "lattice::default_axis")]
     pub axis: StretchAxis,
     /// Random rotation of each polygon (HR/VR samples).
     #[serde(default)]
     pub random_rotation: bool,
     /// Seed of the tessellation.
-    #[serde(default = "one_u64")]
+    #[serde(default = "lattice::one_u64")]
     pub seed: u64,
     /// Whether gouge particles may rotate.
-    #[serde(default = "yes")]
+    #[serde(default = "lattice::yes")]
     pub rotation: bool,
     /// Shear rate γ̇ (1/s).
     pub shear_rate: f64,
-}
-
-fn default_cell() -> f64 {
-    0.01
-}
-fn one() -> f64 {
-    1.0
-}
-fn one_u64() -> u64 {
-    1
-}
-fn yes() -> bool {
-    true
-}
-fn default_axis() -> StretchAxis {
-    StretchAxis::H
 }
 
 impl SlowShear {
@@ -102,55 +84,21 @@ impl SlowShear {
 
 impl Experiment for SlowShear {
     fn check(&self) -> Result<(), KeyError> {
-        let (nx, ny) = (self.nx, self.ny);
-        if nx.saturating_mul(ny) > MAX_PARTICLES {
-            return Err(KeyError {
-                key: "nx",
-                message: format!(
-                    "nx × ny = {nx} × {ny} is too large; allowed: at most {MAX_PARTICLES} particles"
-                ),
-            });
-        }
-        if nx < 3 {
-            return Err(KeyError::range("nx", nx as f64, "nx >= 3 (periodic axis)"));
-        }
-        if ny < 3 {
+        lattice::check(
+            (self.nx, self.ny),
+            (self.cell, self.disorder, self.lambda),
+            SizeLimits {
+                max_particles: MAX_PARTICLES,
+                min_nx: (3, "nx >= 3 (periodic axis)"),
+                min_ny: (3, "ny >= 3 (two driven rows and a gouge)"),
+            },
+        )?;
+        if !((0.0..=1.0e6).contains(&self.shear_rate) && self.shear_rate.is_finite()) {
             return Err(KeyError::range(
-                "ny",
-                ny as f64,
-                "ny >= 3 (two driven rows and a gouge)",
-            ));
-        }
-        let ranges: [(&'static str, f64, bool, &str); 4] = [
-            (
-                "cell",
-                self.cell,
-                self.cell > 0.0 && self.cell <= MAX_CELL,
-                "0 < cell <= 10 m (the thesis uses 0.01)",
-            ),
-            (
-                "disorder",
-                self.disorder,
-                (0.0..=1.0).contains(&self.disorder),
-                "0 <= disorder <= 1 (a/ℓ)",
-            ),
-            (
-                "lambda",
-                self.lambda,
-                (1.0..=10.0).contains(&self.lambda),
-                "1 <= lambda <= 10 (the thesis uses up to 4)",
-            ),
-            (
                 "shear_rate",
                 self.shear_rate,
-                (0.0..=1.0e6).contains(&self.shear_rate),
                 "0 <= shear_rate <= 1e6 1/s",
-            ),
-        ];
-        for (key, value, ok, allowed) in ranges {
-            if !(ok && value.is_finite()) {
-                return Err(KeyError::range(key, value, allowed));
-            }
+            ));
         }
         Ok(())
     }
