@@ -75,6 +75,9 @@ fn conditional_series(
     )
 }
 
+/// Draws and keeps one figure: its file stem, caption, panels and size in pixels.
+type Save<'a> = dyn FnMut(&str, String, Vec<Chart>, (u32, u32)) -> anyhow::Result<()> + 'a;
+
 /// Write every figure into `out`; returns (file name, caption) in page order.
 pub fn write_all(
     reports: &[RunReport],
@@ -97,45 +100,59 @@ pub fn write_all(
     let Some(first) = reports.first() else {
         return Ok(done);
     };
+    fig_5_5_kinetic_energy(first, &mut save)?;
+    figs_5_7_5_8_gutenberg_richter(reports, main, &mut save)?;
+    fig_5_9_omori(reports, main, &mut save)?;
+    figs_5_10_5_11_weakening(first, &mut save)?;
+    figs_5_12_5_13_conditional(reports, &mut save)?;
+    fig_5_14_failure(first, main, &mut save)?;
+    Ok(done)
+}
 
-    // Fig. 5.5: E_k against γ with the three levels.
-    {
-        let r = first;
-        let pts: Vec<(f64, f64)> = r
-            .run
-            .signal
-            .iter()
-            .map(|p| (p.reading.strain, p.reading.kinetic_energy))
-            .collect();
-        let (g0, g1) = (
-            pts.first().map_or(0.0, |p| p.0),
-            pts.last().map_or(0.0, |p| p.0),
-        );
-        let mut series = vec![Series::line(
-            "E_k (largest per strain bin)",
-            envelope(&pts, 3000),
-        )];
-        for rule in LevelRule::ALL {
-            if let Some(level) = r.levels.of(rule) {
-                series.push(Series::dashed(
-                    format!("E_k⁰ {} = {level:.2e} J", rule.name()),
-                    vec![(g0, level), (g1, level)],
-                ));
-            }
+/// Fig. 5.5: E_k against γ with the three levels.
+fn fig_5_5_kinetic_energy(first: &RunReport, save: &mut Save) -> anyhow::Result<()> {
+    let r = first;
+    let pts: Vec<(f64, f64)> = r
+        .run
+        .signal
+        .iter()
+        .map(|p| (p.reading.strain, p.reading.kinetic_energy))
+        .collect();
+    let (g0, g1) = (
+        pts.first().map_or(0.0, |p| p.0),
+        pts.last().map_or(0.0, |p| p.0),
+    );
+    let mut series = vec![Series::line(
+        "E_k (largest per strain bin)",
+        envelope(&pts, 3000),
+    )];
+    for rule in LevelRule::ALL {
+        if let Some(level) = r.levels.of(rule) {
+            series.push(Series::dashed(
+                format!("E_k⁰ {} = {level:.2e} J", rule.name()),
+                vec![(g0, level), (g1, level)],
+            ));
         }
-        save(
-            "fig5-5-kinetic-energy",
-            format!(
-                "Fig. 5.5 analogue: kinetic energy against shear strain, {} (run {}), with the three levels E_k⁰",
-                r.run.label(),
-                r.run.id
-            ),
-            vec![chart("E_k and E_k⁰", "shear strain γ", "E_k (J)", false, true, series)],
-            (1100, 500),
-        )?;
     }
+    save(
+        "fig5-5-kinetic-energy",
+        format!(
+            "Fig. 5.5 analogue: kinetic energy against shear strain, {} (run {}), with the three levels E_k⁰",
+            r.run.label(),
+            r.run.id
+        ),
+        vec![chart("E_k and E_k⁰", "shear strain γ", "E_k (J)", false, true, series)],
+        (1100, 500),
+    )?;
+    Ok(())
+}
 
-    // Figs. 5.7–5.8: D(E_r), counts per log bin, with the maximum-likelihood line.
+/// Figs. 5.7–5.8: D(E_r), counts per log bin, with the maximum-likelihood line.
+fn figs_5_7_5_8_gutenberg_richter(
+    reports: &[RunReport],
+    main: LevelRule,
+    save: &mut Save,
+) -> anyhow::Result<()> {
     type Pick = fn(&RunReport) -> bool;
     let groups: [(&str, &str, Pick); 3] = [
         (
@@ -213,181 +230,186 @@ pub fn write_all(
             (900, 600),
         )?;
     }
+    Ok(())
+}
 
-    // Fig. 5.9: n(t) of the aftershocks' waiting times.
-    {
-        let mut series = Vec::new();
-        for (k, r) in reports.iter().enumerate() {
-            let Some(m) = r.main(main) else { continue };
-            let pts: Vec<(f64, f64)> = m
-                .omori
-                .bins
+/// Fig. 5.9: n(t) of the aftershocks' waiting times.
+fn fig_5_9_omori(reports: &[RunReport], main: LevelRule, save: &mut Save) -> anyhow::Result<()> {
+    let mut series = Vec::new();
+    for (k, r) in reports.iter().enumerate() {
+        let Some(m) = r.main(main) else { continue };
+        let pts: Vec<(f64, f64)> = m
+            .omori
+            .bins
+            .iter()
+            .filter(|b| b.count > 0)
+            .map(|b| (b.centre, b.density))
+            .collect();
+        if pts.is_empty() {
+            continue;
+        }
+        series.push(Series::markers(r.run.label(), pts.clone()).coloured(Colour::Palette(k)));
+        if let Some(f) = &m.omori.ml {
+            let line = pts.iter().map(|&(t, _)| (t, f.density(t))).collect();
+            series.push(
+                Series::dashed(format!("p = {:.2} ± {:.2}", f.p, f.p_se), line)
+                    .coloured(Colour::Palette(k)),
+            );
+        }
+        if let Some(f) = &m.omori.tail {
+            // The tail's share of the waiting times times its normalised density.
+            let share = f.n_tail as f64 / m.omori.aftershocks.max(1) as f64;
+            let line = pts
                 .iter()
-                .filter(|b| b.count > 0)
-                .map(|b| (b.centre, b.density))
+                .filter(|(t, _)| *t >= f.xmin)
+                .map(|&(t, _)| {
+                    (
+                        t,
+                        share * (f.alpha - 1.0) / f.xmin * (t / f.xmin).powf(-f.alpha),
+                    )
+                })
                 .collect();
-            if pts.is_empty() {
-                continue;
-            }
-            series.push(Series::markers(r.run.label(), pts.clone()).coloured(Colour::Palette(k)));
-            if let Some(f) = &m.omori.ml {
-                let line = pts.iter().map(|&(t, _)| (t, f.density(t))).collect();
-                series.push(
-                    Series::dashed(format!("p = {:.2} ± {:.2}", f.p, f.p_se), line)
-                        .coloured(Colour::Palette(k)),
-                );
-            }
-            if let Some(f) = &m.omori.tail {
-                // The tail's share of the waiting times times its normalised density.
-                let share = f.n_tail as f64 / m.omori.aftershocks.max(1) as f64;
-                let line = pts
-                    .iter()
-                    .filter(|(t, _)| *t >= f.xmin)
-                    .map(|&(t, _)| {
-                        (
-                            t,
-                            share * (f.alpha - 1.0) / f.xmin * (t / f.xmin).powf(-f.alpha),
-                        )
-                    })
-                    .collect();
-                series.push(
-                    Series::line(
-                        format!(
-                            "tail t ≥ {:.0} s: p = {:.2} ± {:.2}",
-                            f.xmin, f.alpha, f.alpha_se
-                        ),
-                        line,
+            series.push(
+                Series::line(
+                    format!(
+                        "tail t ≥ {:.0} s: p = {:.2} ± {:.2}",
+                        f.xmin, f.alpha, f.alpha_se
+                    ),
+                    line,
+                )
+                .coloured(Colour::Palette(k)),
+            );
+        }
+    }
+    save(
+        "fig5-9-omori",
+        "Fig. 5.9 analogue: distribution n(t) of the aftershocks' waiting times since their mainshock (Sec. 5.5 rule), t in s; dashed: maximum-likelihood c/(1+t)^p over all t; solid: the power law of the decay past the peak".into(),
+        vec![chart("n(t)", "waiting time t (s)", "n(t) (1/s)", true, true, series)],
+        (900, 600),
+    )?;
+    Ok(())
+}
+
+/// Figs. 5.10–5.11: n_s, E_stored, E_k and F_s against γ over a window of the first run.
+fn figs_5_10_5_11_weakening(first: &RunReport, save: &mut Save) -> anyhow::Result<()> {
+    let r = first;
+    let start = r.run.discard_strain + r.run.calibrate_strain;
+    let window: Vec<_> = r
+        .run
+        .signal
+        .iter()
+        .filter(|p| p.reading.strain >= start && p.reading.strain <= start + 0.05)
+        .collect();
+    let pick = |f: &dyn Fn(&crate::analysis::catalogue::SignalPoint) -> f64| -> Vec<(f64, f64)> {
+        window.iter().map(|p| (p.reading.strain, f(p))).collect()
+    };
+    save(
+        "fig5-10-weakening",
+        format!(
+            "Fig. 5.10 analogue: sliding contacts n_s, stored energy E_stored and E_k against γ, {} (run {}), γ = {:.2}…{:.2}",
+            r.run.label(),
+            r.run.id,
+            start,
+            start + 0.05
+        ),
+        vec![
+            chart("n_s", "shear strain γ", "n_s", false, false, vec![Series::line("n_s", pick(&|p| p.contacts.sliding))]),
+            chart("E_stored", "shear strain γ", "E_stored (J)", false, false, vec![Series::line("E_stored", pick(&|p| p.contacts.stored_energy))]),
+            chart("E_k", "shear strain γ", "E_k (J)", false, true, vec![Series::line("E_k", pick(&|p| p.reading.kinetic_energy))]),
+        ],
+        (1500, 450),
+    )?;
+    let length = r.run.length;
+    save(
+        "fig5-11-shear-force",
+        format!(
+            "Fig. 5.11 analogue: shear force F_s against γ, {} (run {})",
+            r.run.label(),
+            r.run.id
+        ),
+        vec![chart(
+            "F_s",
+            "shear strain γ",
+            "F_s (N)",
+            false,
+            false,
+            vec![Series::line(
+                "F_s",
+                pick(&|p| p.reading.shear_stress * length),
+            )],
+        )],
+        (900, 500),
+    )?;
+    Ok(())
+}
+
+/// Figs. 5.12–5.13: conditional probabilities.
+fn figs_5_12_5_13_conditional(reports: &[RunReport], save: &mut Save) -> anyhow::Result<()> {
+    let (mut given_k, mut of_k, mut given_r, mut of_r) =
+        (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    for (k, r) in reports.iter().enumerate() {
+        let Some(w) = &r.weakening else { continue };
+        let label = r.run.label();
+        if let Some(cp) = &w.by_stiffness {
+            let (given, of) = conditional_series(&label, cp, k, false);
+            given_k.push(given);
+            of_k.push(of);
+            if let Some(q) = &w.q {
+                let xs: Vec<f64> = cp.bins.iter().map(|b| b.centre).collect();
+                given_k.push(
+                    Series::dashed(
+                        format!("q = {:.3}", q.q),
+                        xs.iter().map(|&x| (x, q.a + q.q * x.log10())).collect(),
                     )
                     .coloured(Colour::Palette(k)),
                 );
             }
         }
-        save(
-            "fig5-9-omori",
-            "Fig. 5.9 analogue: distribution n(t) of the aftershocks' waiting times since their mainshock (Sec. 5.5 rule), t in s; dashed: maximum-likelihood c/(1+t)^p over all t; solid: the power law of the decay past the peak".into(),
-            vec![chart("n(t)", "waiting time t (s)", "n(t) (1/s)", true, true, series)],
-            (900, 600),
-        )?;
-    }
-
-    // Figs. 5.10–5.11: n_s, E_stored, E_k and F_s against γ over a window of the first run.
-    {
-        let r = first;
-        let start = r.run.discard_strain + r.run.calibrate_strain;
-        let window: Vec<_> = r
-            .run
-            .signal
-            .iter()
-            .filter(|p| p.reading.strain >= start && p.reading.strain <= start + 0.05)
-            .collect();
-        let pick =
-            |f: &dyn Fn(&crate::analysis::catalogue::SignalPoint) -> f64| -> Vec<(f64, f64)> {
-                window.iter().map(|p| (p.reading.strain, f(p))).collect()
-            };
-        save(
-            "fig5-10-weakening",
-            format!(
-                "Fig. 5.10 analogue: sliding contacts n_s, stored energy E_stored and E_k against γ, {} (run {}), γ = {:.2}…{:.2}",
-                r.run.label(),
-                r.run.id,
-                start,
-                start + 0.05
-            ),
-            vec![
-                chart("n_s", "shear strain γ", "n_s", false, false, vec![Series::line("n_s", pick(&|p| p.contacts.sliding))]),
-                chart("E_stored", "shear strain γ", "E_stored (J)", false, false, vec![Series::line("E_stored", pick(&|p| p.contacts.stored_energy))]),
-                chart("E_k", "shear strain γ", "E_k (J)", false, true, vec![Series::line("E_k", pick(&|p| p.reading.kinetic_energy))]),
-            ],
-            (1500, 450),
-        )?;
-        let length = r.run.length;
-        save(
-            "fig5-11-shear-force",
-            format!(
-                "Fig. 5.11 analogue: shear force F_s against γ, {} (run {})",
-                r.run.label(),
-                r.run.id
-            ),
-            vec![chart(
-                "F_s",
-                "shear strain γ",
-                "F_s (N)",
-                false,
-                false,
-                vec![Series::line(
-                    "F_s",
-                    pick(&|p| p.reading.shear_stress * length),
-                )],
-            )],
-            (900, 500),
-        )?;
-    }
-
-    // Figs. 5.12–5.13: conditional probabilities.
-    {
-        let (mut given_k, mut of_k, mut given_r, mut of_r) =
-            (Vec::new(), Vec::new(), Vec::new(), Vec::new());
-        for (k, r) in reports.iter().enumerate() {
-            let Some(w) = &r.weakening else { continue };
-            let label = r.run.label();
-            if let Some(cp) = &w.by_stiffness {
-                let (given, of) = conditional_series(&label, cp, k, false);
-                given_k.push(given);
-                of_k.push(of);
-                if let Some(q) = &w.q {
-                    let xs: Vec<f64> = cp.bins.iter().map(|b| b.centre).collect();
-                    given_k.push(
-                        Series::dashed(
-                            format!("q = {:.3}", q.q),
-                            xs.iter().map(|&x| (x, q.a + q.q * x.log10())).collect(),
+        if let Some(cp) = &w.by_ratio {
+            let (given, of) = conditional_series(&label, cp, k, true);
+            given_r.push(given);
+            of_r.push(of);
+            if let Some((m, s)) = w.ratio_at_failure {
+                let line = (0..=60)
+                    .map(|i| {
+                        let x = m - 4.0 * s + 8.0 * s * i as f64 / 60.0;
+                        (
+                            x,
+                            (-0.5 * ((x - m) / s).powi(2)).exp()
+                                / (s * std::f64::consts::TAU.sqrt()),
                         )
+                    })
+                    .collect();
+                of_r.push(
+                    Series::dashed(format!("normal {m:.3} ± {s:.3}"), line)
                         .coloured(Colour::Palette(k)),
-                    );
-                }
-            }
-            if let Some(cp) = &w.by_ratio {
-                let (given, of) = conditional_series(&label, cp, k, true);
-                given_r.push(given);
-                of_r.push(of);
-                if let Some((m, s)) = w.ratio_at_failure {
-                    let line = (0..=60)
-                        .map(|i| {
-                            let x = m - 4.0 * s + 8.0 * s * i as f64 / 60.0;
-                            (
-                                x,
-                                (-0.5 * ((x - m) / s).powi(2)).exp()
-                                    / (s * std::f64::consts::TAU.sqrt()),
-                            )
-                        })
-                        .collect();
-                    of_r.push(
-                        Series::dashed(format!("normal {m:.3} ± {s:.3}"), line)
-                            .coloured(Colour::Palette(k)),
-                    );
-                }
+                );
             }
         }
-        save(
-            "fig5-12-stiffness",
-            "Fig. 5.12 analogue: (a) P(A_E | Δτ/Δγ), events per increment dγ = 0.0016 given its stiffness, with the fitted a + q log10; (b) P(Δτ/Δγ | A_E) per log bin".into(),
-            vec![
-                chart("P(A_E | Δτ/Δγ)", "stiffness Δτ/Δγ (N/m)", "P(A_E | Δτ/Δγ)", true, false, given_k),
-                chart("P(Δτ/Δγ | A_E)", "stiffness Δτ/Δγ (N/m)", "P(Δτ/Δγ | A_E)", true, false, of_k),
-            ],
-            (1400, 550),
-        )?;
-        save(
-            "fig5-13-force-ratio",
-            "Fig. 5.13 analogue: (a) P(A_E | F_s/F_n); (b) the density P(F_s/F_n | A_E) with its normal fit".into(),
-            vec![
-                chart("P(A_E | F_s/F_n)", "F_s/F_n", "P(A_E | F_s/F_n)", false, false, given_r),
-                chart("P(F_s/F_n | A_E)", "F_s/F_n", "density", false, false, of_r),
-            ],
-            (1400, 550),
-        )?;
     }
+    save(
+        "fig5-12-stiffness",
+        "Fig. 5.12 analogue: (a) P(A_E | Δτ/Δγ), events per increment dγ = 0.0016 given its stiffness, with the fitted a + q log10; (b) P(Δτ/Δγ | A_E) per log bin".into(),
+        vec![
+            chart("P(A_E | Δτ/Δγ)", "stiffness Δτ/Δγ (N/m)", "P(A_E | Δτ/Δγ)", true, false, given_k),
+            chart("P(Δτ/Δγ | A_E)", "stiffness Δτ/Δγ (N/m)", "P(Δτ/Δγ | A_E)", true, false, of_k),
+        ],
+        (1400, 550),
+    )?;
+    save(
+        "fig5-13-force-ratio",
+        "Fig. 5.13 analogue: (a) P(A_E | F_s/F_n); (b) the density P(F_s/F_n | A_E) with its normal fit".into(),
+        vec![
+            chart("P(A_E | F_s/F_n)", "F_s/F_n", "P(A_E | F_s/F_n)", false, false, given_r),
+            chart("P(F_s/F_n | A_E)", "F_s/F_n", "density", false, false, of_r),
+        ],
+        (1400, 550),
+    )?;
+    Ok(())
+}
 
-    // Fig. 5.14: n_s and E_r against the stiffness at failure, first run.
+/// Fig. 5.14: n_s and E_r against the stiffness at failure, first run.
+fn fig_5_14_failure(first: &RunReport, main: LevelRule, save: &mut Save) -> anyhow::Result<()> {
     if let Some(m) = first.main(main) {
         let ns: Vec<(f64, f64)> = m
             .events
@@ -409,5 +431,5 @@ pub fn write_all(
             (1400, 550),
         )?;
     }
-    Ok(done)
+    Ok(())
 }

@@ -250,6 +250,26 @@ pub fn write(
         env!("CARGO_PKG_VERSION"),
         main.name()
     );
+    section_runs(&mut md, reports);
+    section_thesis(&mut md, reports, main);
+    section_seeds(&mut md, reports, main);
+    section_levels(&mut md, reports);
+    section_intervals(&mut md, reports, main);
+    section_omori_units(&mut md, reports, main);
+    section_omori_ends(&mut md, reports, main);
+    section_convergence(&mut md, reports);
+    section_weakening(&mut md, reports);
+    let _ = writeln!(md, "\n## Figures\n");
+    for (file, caption) in figures::write_all(reports, main, out)? {
+        let _ = writeln!(md, "![{caption}]({file})\n\n*{caption}*\n");
+    }
+    let path = out.join("chapter5.md");
+    std::fs::write(&path, md)?;
+    Ok(path)
+}
+
+/// The runs: sample, rate, Δt, spring, how far each got.
+fn section_runs(md: &mut String, reports: &[RunReport]) {
     let _ = writeln!(md, "## Runs\n");
     let _ = writeln!(
         md,
@@ -272,7 +292,10 @@ pub fn write(
             x.interval
         );
     }
+}
 
+/// The thesis's c, p, q and F_s/F_n at failure (Secs. 5.4–5.6) beside this run's under the main rule.
+fn section_thesis(md: &mut String, reports: &[RunReport], main: LevelRule) {
     let _ = writeln!(md, "\n## Thesis against polydem\n");
     let _ = writeln!(
         md,
@@ -325,7 +348,10 @@ pub fn write(
                 .map_or("–".into(), |(m, s)| format!("{m:.3} ± {s:.3}")),
         );
     }
+}
 
+/// The seeds of one sample pooled (Fig. 5.7a), when there are any.
+fn section_seeds(md: &mut String, reports: &[RunReport], main: LevelRule) {
     let pooled = pool_seeds(reports, main);
     if !pooled.is_empty() {
         let _ = writeln!(md, "\n## Seeds pooled (Fig. 5.7a)\n");
@@ -365,7 +391,10 @@ pub fn write(
             );
         }
     }
+}
 
+/// Every definition of E_k⁰ (Sec. 5.3) and the catalogue each gives, with the online check.
+fn section_levels(md: &mut String, reports: &[RunReport]) {
     let _ = writeln!(md, "\n## E_k⁰: the three definitions (Sec. 5.3)\n");
     let _ = writeln!(
         md,
@@ -420,7 +449,10 @@ pub fn write(
             );
         }
     }
+}
 
+/// The catalogue read at every k-th reading: E_r of Eq. 5.2 depends on the interval.
+fn section_intervals(md: &mut String, reports: &[RunReport], main: LevelRule) {
     let _ = writeln!(md, "\n## The reading interval (Eq. 5.2)\n");
     let _ = writeln!(
         md,
@@ -447,7 +479,10 @@ pub fn write(
             );
         }
     }
+}
 
+/// Omori's p in three units of t: the 1 of Eq. 5.3 fixes one, which the thesis does not state.
+fn section_omori_units(md: &mut String, reports: &[RunReport], main: LevelRule) {
     let _ = writeln!(md, "\n## Omori: the unit of t (Eq. 5.3)\n");
     let _ = writeln!(
         md,
@@ -486,7 +521,10 @@ pub fn write(
             );
         }
     }
+}
 
+/// Omori's p with waiting times counted from the mainshock's start and from its end (Sec. 5.5).
+fn section_omori_ends(md: &mut String, reports: &[RunReport], main: LevelRule) {
     let _ = writeln!(
         md,
         "\n## Omori: waiting times from the mainshock's start or its end\n"
@@ -517,7 +555,10 @@ pub fn write(
             tail(&m.omori.tail_from_end),
         );
     }
+}
 
+/// α and p as the strain window grows.
+fn section_convergence(md: &mut String, reports: &[RunReport]) {
     let _ = writeln!(md, "\n## Convergence with the strain window\n");
     let _ = writeln!(
         md,
@@ -536,7 +577,10 @@ pub fn write(
             );
         }
     }
+}
 
+/// Sec. 5.6: P(A_E), its decay with the stiffness, F_s/F_n at failure.
+fn section_weakening(md: &mut String, reports: &[RunReport]) {
     let _ = writeln!(md, "\n## Weakening and stability (Sec. 5.6)\n");
     let _ = writeln!(
         md,
@@ -562,14 +606,6 @@ pub fn write(
             );
         }
     }
-
-    let _ = writeln!(md, "\n## Figures\n");
-    for (file, caption) in figures::write_all(reports, main, out)? {
-        let _ = writeln!(md, "![{caption}]({file})\n\n*{caption}*\n");
-    }
-    let path = out.join("chapter5.md");
-    std::fs::write(&path, md)?;
-    Ok(path)
 }
 
 #[cfg(test)]
