@@ -161,18 +161,54 @@ pub fn document(pic: &Picture, width: u32) -> Document {
             ),
         );
 
-    let mut scene = Group::new().set("clip-path", "url(#view)");
+    let scene = Group::new().set("clip-path", "url(#view)");
+    let fmax = pic.forces.iter().map(|l| l.magnitude).fold(0.0, Real::max);
+    let smax = pic.dots.iter().map(|d| d.strain).fold(0.0, Real::max);
+    let scene = outlines(scene, pic, &f);
+    let scene = force_lines(scene, pic, &f, fmax);
+    let scene = strain_dots(scene, pic, &f, smax);
+    let scene = principal_axes(seams(scene, pic, &f), pic, &f);
+    doc = doc.add(scene).add(
+        Rectangle::new()
+            .set("x", f.left)
+            .set("y", f.top)
+            .set("width", draw_w)
+            .set("height", draw_h)
+            .set("fill", "none")
+            .set("stroke", "#606060")
+            .set("stroke-width", 1),
+    );
+
+    doc = doc.add(label(
+        PAD,
+        22.0,
+        15.0,
+        "start",
+        format!("step {}   t = {} s", pic.step, short(pic.time)),
+    ));
+
+    doc = scale_bar(
+        doc,
+        pic,
+        (width as f64 - legend, draw_h, scale),
+        (fmax, smax),
+    );
+    legends(doc, pic, width as f64 - legend, (draw_h, axes_top))
+}
+
+/// The walls' excluded sides and the particles' outlines, filled by their field value (faded
+/// under force lines or strain dots).
+fn outlines(mut scene: Group, pic: &Picture, f: &Frame) -> Group {
     for wall in &pic.walls {
         scene = scene.add(
             Polygon::new()
-                .set("points", points(&f, wall))
+                .set("points", points(f, wall))
                 .set("fill", "#b8b8b8")
                 .set("stroke", "#404040")
                 .set("stroke-width", 1.5),
         );
     }
     let faded = !pic.forces.is_empty() || !pic.dots.is_empty();
-    let mean_radius = mean_radius(pic);
     for p in &pic.particles {
         let fill = match (p.value, pic.range) {
             (Some(v), Some(r)) => hex(colour(pic.field, v, r)),
@@ -184,7 +220,7 @@ pub fn document(pic: &Picture, width: u32) -> Document {
             Outline::Polygon(v) => {
                 scene = scene.add(
                     Polygon::new()
-                        .set("points", points(&f, v))
+                        .set("points", points(f, v))
                         .set("fill", fill)
                         .set("fill-opacity", opacity)
                         .set("stroke", "#303030")
@@ -204,7 +240,7 @@ pub fn document(pic: &Picture, width: u32) -> Document {
                         svg::node::element::Circle::new()
                             .set("cx", cx)
                             .set("cy", cy)
-                            .set("r", radius * scale)
+                            .set("r", radius * f.scale)
                             .set("fill", fill)
                             .set("fill-opacity", opacity)
                             .set("stroke", "#303030")
@@ -222,9 +258,13 @@ pub fn document(pic: &Picture, width: u32) -> Document {
             }
         }
     }
-    let fmax = pic.forces.iter().map(|l| l.magnitude).fold(0.0, Real::max);
+    scene
+}
+
+/// The contact force lines, width ∝ |f| (`fmax` the largest).
+fn force_lines(mut scene: Group, pic: &Picture, f: &Frame, fmax: Real) -> Group {
     if fmax > 0.0 {
-        let wmax = 0.35 * mean_radius * scale;
+        let wmax = 0.35 * mean_radius(pic) * f.scale;
         for l in &pic.forces {
             let (x1, y1) = f.px(l.from);
             let (x2, y2) = f.px(l.to);
@@ -240,9 +280,13 @@ pub fn document(pic: &Picture, width: u32) -> Document {
             );
         }
     }
-    let smax = pic.dots.iter().map(|d| d.strain).fold(0.0, Real::max);
+    scene
+}
+
+/// The contact strain dots, diameter ∝ |f_el|/k_n (`smax` the largest).
+fn strain_dots(mut scene: Group, pic: &Picture, f: &Frame, smax: Real) -> Group {
     if smax > 0.0 {
-        let dmax = 0.6 * mean_radius * scale;
+        let dmax = 0.6 * mean_radius(pic) * f.scale;
         for d in &pic.dots {
             let (x, y) = f.px(d.at);
             scene = scene.add(
@@ -254,10 +298,15 @@ pub fn document(pic: &Picture, width: u32) -> Document {
             );
         }
     }
+    scene
+}
+
+/// The periodic seams.
+fn seams(mut scene: Group, pic: &Picture, f: &Frame) -> Group {
     if let Some(l) = pic.periodic.0 {
         for x in [0.0, l] {
             scene = scene.add(seam(
-                &f,
+                f,
                 Vec2::new(x, pic.view.min.y),
                 Vec2::new(x, pic.view.max.y),
             ));
@@ -266,12 +315,17 @@ pub fn document(pic: &Picture, width: u32) -> Document {
     if let Some(l) = pic.periodic.1 {
         for y in [0.0, l] {
             scene = scene.add(seam(
-                &f,
+                f,
                 Vec2::new(pic.view.min.x, y),
                 Vec2::new(pic.view.max.x, y),
             ));
         }
     }
+    scene
+}
+
+/// The principal axes of the fabric, inertia and stress tensors, crossed at the view's centre.
+fn principal_axes(mut scene: Group, pic: &Picture, f: &Frame) -> Group {
     let centre = Vec2::new(
         0.5 * (pic.view.min.x + pic.view.max.x),
         0.5 * (pic.view.min.y + pic.view.max.y),
@@ -300,25 +354,17 @@ pub fn document(pic: &Picture, width: u32) -> Document {
             );
         }
     }
-    doc = doc.add(scene).add(
-        Rectangle::new()
-            .set("x", f.left)
-            .set("y", f.top)
-            .set("width", draw_w)
-            .set("height", draw_h)
-            .set("fill", "none")
-            .set("stroke", "#606060")
-            .set("stroke-width", 1),
-    );
+    scene
+}
 
-    doc = doc.add(label(
-        PAD,
-        22.0,
-        15.0,
-        "start",
-        format!("step {}   t = {} s", pic.step, short(pic.time)),
-    ));
-
+/// The scale bar below the view and, at its right, the scale of the force lines or strain dots;
+/// `right` is where the legend column begins.
+fn scale_bar(
+    mut doc: Document,
+    pic: &Picture,
+    (right, draw_h, scale): (Real, Real, Real),
+    (fmax, smax): (Real, Real),
+) -> Document {
     // Scale bar: a round length of at most a quarter of the view.
     let bar = nice_length(0.25 * pic.view.width());
     let (y, x0) = (TITLE + draw_h + 22.0, PAD);
@@ -341,7 +387,7 @@ pub fn document(pic: &Picture, width: u32) -> Document {
         ));
     if fmax > 0.0 {
         doc = doc.add(label(
-            width as f64 - legend - PAD,
+            right - PAD,
             y + 5.0,
             13.0,
             "end",
@@ -349,7 +395,7 @@ pub fn document(pic: &Picture, width: u32) -> Document {
         ));
     } else if smax > 0.0 {
         doc = doc.add(label(
-            width as f64 - legend - PAD,
+            right - PAD,
             y + 5.0,
             13.0,
             "end",
@@ -357,29 +403,33 @@ pub fn document(pic: &Picture, width: u32) -> Document {
         ));
     }
 
+    doc
+}
+
+/// The legend column: the colour bar of the field and the key of the principal axes.
+fn legends(
+    mut doc: Document,
+    pic: &Picture,
+    right: Real,
+    (draw_h, axes_top): (Real, Real),
+) -> Document {
     if let Some(range) = pic.range {
-        doc = doc.add(colour_bar(
-            pic.field,
-            range,
-            width as f64 - legend + 20.0,
-            TITLE,
-            draw_h,
-        ));
+        doc = doc.add(colour_bar(pic.field, range, right + 20.0, TITLE, draw_h));
     }
     let mut y = axes_top + 10.0;
     for a in &pic.axes {
         doc = doc
             .add(
                 line()
-                    .set("x1", width as f64 - legend + 20.0)
+                    .set("x1", right + 20.0)
                     .set("y1", y - 5.0)
-                    .set("x2", width as f64 - legend + 44.0)
+                    .set("x2", right + 44.0)
                     .set("y2", y - 5.0)
                     .set("stroke", axes_colour(a.kind))
                     .set("stroke-width", 3),
             )
             .add(label(
-                width as f64 - legend + 50.0,
+                right + 50.0,
                 y,
                 13.0,
                 "start",
