@@ -10,7 +10,7 @@
 //! in the queue, is taken out of it.
 
 use crate::cli::{CancelArgs, RunSelection};
-use crate::scheduler::launcher::BatchJob;
+use crate::scheduler::BatchJob;
 use crate::store::{RunRow, RunStatus, Store, StoreError};
 use anyhow::Context;
 use std::path::{Path, PathBuf};

@@ -7,7 +7,7 @@
 
 use super::output::Out;
 use crate::cli::StatusArgs;
-use crate::scheduler::launcher::BatchJob;
+use crate::scheduler::BatchJob;
 use crate::store::{RunRow, RunStatus, Store, StoreError};
 use anyhow::Context;
 use serde::Serialize;

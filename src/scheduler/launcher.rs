@@ -49,46 +49,9 @@ pub struct BatchSystem {
     pub stop: for<'a> fn(&'a str) -> BatchFuture<'a, ()>,
 }
 
-/// Every batch system a launcher can submit to.
-pub const BATCH_SYSTEMS: &[BatchSystem] = &[super::slurm::BATCH];
-
-/// One run's batch job: the system and the job's id in it.
-#[derive(Debug, Clone, Copy)]
-pub struct BatchJob<'a> {
-    /// The system that runs it.
-    pub system: &'static BatchSystem,
-    /// Its id there.
-    pub id: &'a str,
-}
-
 impl BatchSystem {
     /// How its launcher records `job` in `runs.launcher_job`.
     pub fn record(&self, job: &str) -> String {
         format!("{}:{job}", self.prefix)
-    }
-}
-
-impl<'a> BatchJob<'a> {
-    /// The batch job recorded in a run's `launcher_job`, if a known system runs it.
-    pub fn of(launcher_job: Option<&'a str>) -> Option<Self> {
-        let (prefix, id) = launcher_job?.split_once(':')?;
-        let system = BATCH_SYSTEMS.iter().find(|s| s.prefix == prefix)?;
-        Some(Self { system, id })
-    }
-
-    /// Its state as the system lists it; `None` once it has ended.
-    pub async fn state(&self) -> Option<String> {
-        (self.system.state)(self.id).await
-    }
-
-    /// Ask it to checkpoint and stop.
-    pub async fn stop(&self) {
-        (self.system.stop)(self.id).await
-    }
-}
-
-impl std::fmt::Display for BatchJob<'_> {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "{} {}", self.system.prefix, self.id)
     }
 }

@@ -32,7 +32,7 @@ pub mod local;
 pub mod progress;
 pub mod slurm;
 
-pub use launcher::Launcher;
+pub use launcher::{BatchSystem, Launcher};
 
 use crate::store::{RunRow, RunStatus, Store};
 use std::collections::{BTreeMap, VecDeque};
@@ -40,6 +40,43 @@ use std::path::PathBuf;
 use std::time::{Duration, Instant};
 use tokio::signal::unix::{signal, Signal, SignalKind};
 use tokio::sync::mpsc;
+
+/// Every batch system a launcher can submit to.
+pub const BATCH_SYSTEMS: &[BatchSystem] = &[slurm::BATCH];
+
+/// One run's batch job: the system and the job's id in it.
+#[derive(Debug, Clone, Copy)]
+pub struct BatchJob<'a> {
+    /// The system that runs it.
+    pub system: &'static BatchSystem,
+    /// Its id there.
+    pub id: &'a str,
+}
+
+impl<'a> BatchJob<'a> {
+    /// The batch job recorded in a run's `launcher_job`, if a known system runs it.
+    pub fn of(launcher_job: Option<&'a str>) -> Option<Self> {
+        let (prefix, id) = launcher_job?.split_once(':')?;
+        let system = BATCH_SYSTEMS.iter().find(|s| s.prefix == prefix)?;
+        Some(Self { system, id })
+    }
+
+    /// Its state as the system lists it; `None` once it has ended.
+    pub async fn state(&self) -> Option<String> {
+        (self.system.state)(self.id).await
+    }
+
+    /// Ask it to checkpoint and stop.
+    pub async fn stop(&self) {
+        (self.system.stop)(self.id).await
+    }
+}
+
+impl std::fmt::Display for BatchJob<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{} {}", self.system.prefix, self.id)
+    }
+}
 
 /// What the loop hears from its launcher.
 #[derive(Debug)]
