@@ -119,6 +119,70 @@ fn graph(src: &Path, skip: &[&str]) -> Graph {
     g
 }
 
+/// For each folder of `src`, the import graph of its files other than `mod.rs`: file → the
+/// sibling files it names, as `super::sibling` or by its whole `crate::folder::sibling` path.
+fn sibling_graphs(src: &Path) -> Vec<(PathBuf, Graph)> {
+    let mut files = Vec::new();
+    rust_files(src, &mut files);
+    let mut folders: BTreeMap<PathBuf, Vec<PathBuf>> = BTreeMap::new();
+    for f in files {
+        if f.file_name().is_some_and(|n| n != "mod.rs") {
+            if let Some(dir) = f.parent() {
+                folders.entry(dir.to_owned()).or_default().push(f);
+            }
+        }
+    }
+    let mut out = Vec::new();
+    for (dir, files) in folders {
+        let stem = |f: &Path| {
+            f.file_stem()
+                .and_then(|s| s.to_str())
+                .unwrap_or_default()
+                .to_owned()
+        };
+        let names: BTreeSet<String> = files.iter().map(|f| stem(f)).collect();
+        let path = dir
+            .strip_prefix(src)
+            .ok()
+            .map(|r| {
+                r.components()
+                    .filter_map(|c| c.as_os_str().to_str())
+                    .collect::<Vec<_>>()
+                    .join("::")
+            })
+            .unwrap_or_default();
+        let mut g = Graph::new();
+        for f in &files {
+            let code = std::fs::read_to_string(f).expect("a source file");
+            let code = joined_uses(&code);
+            let me = stem(f);
+            let mut named = BTreeSet::new();
+            for line in code.lines() {
+                let line = line.split("//").next().unwrap_or("");
+                for prefix in [String::from("super::"), format!("crate::{path}::")] {
+                    if prefix == "crate::::" {
+                        continue;
+                    }
+                    let mut rest = line;
+                    while let Some(i) = rest.find(prefix.as_str()) {
+                        rest = &rest[i + prefix.len()..];
+                        let word: String = rest
+                            .chars()
+                            .take_while(|c| c.is_alphanumeric() || *c == '_')
+                            .collect();
+                        if names.contains(&word) && word != me {
+                            named.insert(word);
+                        }
+                    }
+                }
+            }
+            g.insert(me, named);
+        }
+        out.push((dir, g));
+    }
+    out
+}
+
 /// A circle of modules, if the graph has one (depth-first search, in name order).
 fn circle(g: &Graph) -> Option<Vec<String>> {
     fn visit(
@@ -206,6 +270,20 @@ fn runner_imports_point_down_the_layers() {
         None,
         "the runner's modules import each other in a circle"
     );
+}
+
+#[test]
+fn no_two_files_of_one_folder_import_each_other_in_a_circle() {
+    for root in [root().join("src"), root().join("crates/engine/src")] {
+        for (dir, g) in sibling_graphs(&root) {
+            assert_eq!(
+                circle(&g),
+                None,
+                "the files of {} import each other in a circle",
+                dir.display()
+            );
+        }
+    }
 }
 
 #[test]
