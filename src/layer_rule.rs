@@ -74,20 +74,15 @@ fn named_modules(code: &str) -> BTreeSet<String> {
 /// A `use crate::{a, b::{c, d}}` spanning lines: join every statement onto one line first.
 fn joined_uses(code: &str) -> String {
     let mut out = String::with_capacity(code.len());
-    let mut depth = 0usize;
+    let mut in_use = false;
     for line in code.lines() {
         let code_part = line.split("//").next().unwrap_or("");
-        let opens = code_part.matches('{').count();
-        let closes = code_part.matches('}').count();
-        let in_use = depth > 0
-            || code_part.trim_start().starts_with("use crate::{")
-            || code_part.trim_start().starts_with("pub use crate::{");
+        in_use |= code_part.contains("use crate::{");
         out.push_str(code_part);
-        if in_use && opens + depth > closes && !code_part.contains(';') {
-            depth = depth + opens - closes.min(opens + depth);
+        if in_use && !code_part.contains(';') {
             out.push(' ');
         } else {
-            depth = 0;
+            in_use = false;
             out.push('\n');
         }
     }
@@ -159,10 +154,8 @@ fn sibling_graphs(src: &Path) -> Vec<(PathBuf, Graph)> {
             let mut named = BTreeSet::new();
             for line in code.lines() {
                 let line = line.split("//").next().unwrap_or("");
-                for prefix in [String::from("super::"), format!("crate::{path}::")] {
-                    if prefix == "crate::::" {
-                        continue;
-                    }
+                let whole = (!path.is_empty()).then(|| format!("crate::{path}::"));
+                for prefix in std::iter::once("super::".to_owned()).chain(whole) {
                     let mut rest = line;
                     while let Some(i) = rest.find(prefix.as_str()) {
                         rest = &rest[i + prefix.len()..];
