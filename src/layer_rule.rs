@@ -1,11 +1,29 @@
-//! The layer rule of ARCHITECTURE.md, checked on the source: runner modules import only their
-//! own layer and those below, and neither the runner's nor the engine's top-level modules import
-//! each other in a circle.
+//! The layer rule of ARCHITECTURE.md, checked on the source: the modules of the runner's crates
+//! sit in the crate their layer says, import only their own layer and those below, and neither
+//! they nor the engine's top-level modules import each other in a circle.
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 
-/// Top-level module → the top-level modules its code names through `crate::` paths.
+/// The paths through which code names a top-level module: its own crate's, and the crates of
+/// the runner by name.
+const PREFIXES: [&str; 4] = [
+    "crate::",
+    "polydem_draw::",
+    "polydem_model::",
+    "polydem_runner::",
+];
+
+/// The runner's crates: source folder (from the workspace root), the files of its root that are
+/// no module of a layer, and the layers its modules may sit in.
+const CRATES: [(&str, &[&str], &[u32]); 4] = [
+    ("crates/draw/src", &["lib"], &[0]),
+    ("crates/model/src", &["lib"], &[0, 1]),
+    ("crates/runner/src", &["lib"], &[2]),
+    ("src", &["lib", "main", "layer_rule"], &[3]),
+];
+
+/// Top-level module → the top-level modules its code names through [`PREFIXES`] paths.
 type Graph = BTreeMap<String, BTreeSet<String>>;
 
 fn rust_files(dir: &Path, out: &mut Vec<PathBuf>) {
@@ -24,8 +42,8 @@ fn rust_files(dir: &Path, out: &mut Vec<PathBuf>) {
     }
 }
 
-/// The top-level modules named by `crate::` paths in `code`, comments left out (an intra-doc
-/// link is not an import).
+/// The top-level modules named by [`PREFIXES`] paths in `code`, comments left out (an
+/// intra-doc link is not an import).
 fn named_modules(code: &str) -> BTreeSet<String> {
     let mut out = BTreeSet::new();
     for line in code.lines() {
@@ -33,9 +51,23 @@ fn named_modules(code: &str) -> BTreeSet<String> {
             Some(i) => &line[..i],
             None => line,
         };
+        for prefix in PREFIXES {
+            named_after(line, prefix, &mut out);
+        }
+    }
+    out
+}
+
+/// The top-level modules named by `prefix` paths in one line of code.
+fn named_after(line: &str, prefix: &str, out: &mut BTreeSet<String>) {
+    {
         let mut rest = line;
-        while let Some(i) = rest.find("crate::") {
-            rest = &rest[i + "crate::".len()..];
+        while let Some(i) = rest.find(prefix) {
+            if rest[..i].ends_with(|c: char| c.is_alphanumeric() || c == '_') {
+                rest = &rest[i + prefix.len()..];
+                continue;
+            }
+            rest = &rest[i + prefix.len()..];
             if let Some(group) = rest.strip_prefix('{') {
                 let mut depth = 0usize;
                 let mut at_item = true;
@@ -68,7 +100,6 @@ fn named_modules(code: &str) -> BTreeSet<String> {
             }
         }
     }
-    out
 }
 
 /// A `use crate::{a, b::{c, d}}` spanning lines: join every statement onto one line first.
@@ -77,7 +108,9 @@ fn joined_uses(code: &str) -> String {
     let mut in_use = false;
     for line in code.lines() {
         let code_part = line.split("//").next().unwrap_or("");
-        in_use |= code_part.contains("use crate::{");
+        in_use |= PREFIXES
+            .iter()
+            .any(|p| code_part.contains(&format!("use {p}{{")));
         out.push_str(code_part);
         if in_use && !code_part.contains(';') {
             out.push(' ');
@@ -209,16 +242,17 @@ fn circle(g: &Graph) -> Option<Vec<String>> {
         .find_map(|n| visit(n, g, &mut done, &mut Vec::new()))
 }
 
-/// The layers of ARCHITECTURE.md: module → layer number.
+/// The layers of ARCHITECTURE.md, the lines `layer N name: modules…`: module → layer number.
 fn layers(architecture: &str) -> BTreeMap<String, u32> {
     let mut out = BTreeMap::new();
     for line in architecture.lines() {
-        let Some(rest) = line.strip_prefix("layer ") else {
+        let Some((number, rest)) = line.strip_prefix("layer ").and_then(|r| r.split_once(' '))
+        else {
             continue;
         };
-        let (number, rest) = rest.split_once(' ').expect("layer N name: modules");
-        let layer: u32 = number.parse().expect("a layer number");
-        let (_, modules) = rest.split_once(':').expect("layer N name: modules");
+        let (Ok(layer), Some((_, modules))) = (number.parse::<u32>(), rest.split_once(':')) else {
+            continue;
+        };
         for m in modules.split_whitespace() {
             assert!(
                 out.insert(m.to_owned(), layer).is_none(),
@@ -241,11 +275,23 @@ fn runner_imports_point_down_the_layers() {
         layer.len() > 10,
         "the layer block of ARCHITECTURE.md was not found"
     );
-    let g = graph(&root().join("src"), &["main", "lib", "layer_rule"]);
+    let mut g = Graph::new();
     let mut wrong = Vec::new();
+    for (src, skip, allowed) in CRATES {
+        let own = graph(&root().join(src), skip);
+        for module in own.keys() {
+            match layer.get(module) {
+                None => wrong.push(format!("{src}/{module} is in no layer of ARCHITECTURE.md")),
+                Some(l) if !allowed.contains(l) => wrong.push(format!(
+                    "{src}/{module} is in layer {l}, which is not a layer of that crate"
+                )),
+                Some(_) => {}
+            }
+        }
+        g.extend(own);
+    }
     for (module, imports) in &g {
         let Some(&own) = layer.get(module) else {
-            wrong.push(format!("src/{module} is in no layer of ARCHITECTURE.md"));
             continue;
         };
         for m in imports {
@@ -267,7 +313,11 @@ fn runner_imports_point_down_the_layers() {
 
 #[test]
 fn no_two_files_of_one_folder_import_each_other_in_a_circle() {
-    for root in [root().join("src"), root().join("crates/engine/src")] {
+    let crates = CRATES.iter().map(|(src, _, _)| *src);
+    for root in crates
+        .chain(["crates/engine/src"])
+        .map(|src| root().join(src))
+    {
         for (dir, g) in sibling_graphs(&root) {
             assert_eq!(
                 circle(&g),
@@ -292,9 +342,9 @@ fn the_engines_modules_form_no_circle() {
 
 #[test]
 fn the_rule_sees_imports_and_circles() {
-    let code = "use crate::{job::Spec, store::{Store, Row}};\nuse crate::worker;\n// crate::cli\nlet x = crate::plot::draw();\n";
+    let code = "use crate::{job::Spec, store::{Store, Row}};\nuse crate::worker;\n// crate::cli\nlet x = polydem_draw::plot::draw();\nuse polydem_model::{\n    quantity,\n};\n";
     let names = named_modules(&joined_uses(code));
-    let want: BTreeSet<String> = ["job", "store", "worker", "plot"]
+    let want: BTreeSet<String> = ["job", "store", "worker", "plot", "quantity"]
         .iter()
         .map(|s| s.to_string())
         .collect();

@@ -169,7 +169,7 @@ fn a_png_has_the_requested_size_and_shows_the_packing() {
     let png = render::svg_to_png(&svg_of(&w, &opt)).expect("png");
     let decoder = png::Decoder::new(std::io::Cursor::new(png));
     let mut reader = decoder.read_info().expect("the PNG decodes");
-    let mut buf = vec![0; reader.output_buffer_size().expect("size")];
+    let mut buf = vec![0; reader.output_buffer_size()];
     let info = reader.next_frame(&mut buf).expect("a frame");
     assert_eq!(info.width, 640);
     assert!(info.height > 100, "{}", info.height);
@@ -309,7 +309,7 @@ fn an_animation_has_every_kept_state_as_a_frame_of_one_size() {
     let (w, h) = (reader.info().width, reader.info().height);
     assert_eq!(w, 320);
     let mut frames = Vec::new();
-    let mut buf = vec![0; reader.output_buffer_size().expect("size")];
+    let mut buf = vec![0; reader.output_buffer_size()];
     for _ in 0..n {
         let info = reader.next_frame(&mut buf).expect("a frame");
         assert_eq!((info.width, info.height), (w, h));

@@ -112,7 +112,7 @@ async fn open_creates_the_file_applies_migrations_and_reopens_idempotently() {
         assert!(tables.contains(&json!(t)), "table {t} missing: {tables:?}");
     }
     let migrations = column(&store, "SELECT version FROM _sqlx_migrations WHERE success").await;
-    let ours: Vec<Value> = sqlx::migrate!("./migrations")
+    let ours: Vec<Value> = polydem::store::migrations::migrator()
         .iter()
         .map(|m| json!(m.version))
         .collect();

@@ -4,8 +4,8 @@
 //! (Sec. 4.2: the biaxial tests of a sweep) reads it instead of preparing again.
 
 use crate::checkpoint;
-use crate::experiment::{BuildError, SampleStore};
 use polydem_engine::World;
+use polydem_model::experiment::{BuildError, SampleStore};
 use std::path::{Path, PathBuf};
 
 /// The prepared samples of one database.
@@ -51,7 +51,8 @@ impl PreparedSamples {
 
     /// Keep `world` in `dir` (the caller holds the lock).
     fn keep(dir: &Path, keys: &str, world: &World) -> Result<(), BuildError> {
-        let bytes = crate::state_encoding::encode_world(world).map_err(|e| store_error(dir, e))?;
+        let bytes =
+            polydem_model::state_encoding::encode_world(world).map_err(|e| store_error(dir, e))?;
         checkpoint::write(dir, 0, &bytes).map_err(|e| store_error(dir, e))?;
         std::fs::write(dir.join("prepare.json"), keys).map_err(|e| store_error(dir, e))
     }

@@ -20,7 +20,7 @@ pub struct Progress {
 
 /// What a run's progress is measured in: its experiment's own terms at a given step.
 struct Measure {
-    scene: crate::experiment::SceneSpec,
+    scene: polydem_model::experiment::SceneSpec,
     dt: f64,
 }
 
@@ -196,7 +196,7 @@ mod tests {
     fn progress_uses_the_resolved_time_step() {
         let text = std::fs::read_to_string(concat!(
             env!("CARGO_MANIFEST_DIR"),
-            "/jobs/smoke-sweep.toml"
+            "/../../jobs/smoke-sweep.toml"
         ))
         .expect("smoke job")
         .replace("dt = 0.005", "dt_over_tc = 0.026");

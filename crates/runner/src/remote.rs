@@ -21,9 +21,9 @@
 //! ingestions.
 
 use crate::checkpoint;
-use crate::quantity::Sample;
 use crate::store::{CheckpointRow, RunRow, RunStatus, Store, StoreError};
-use crate::table::Tables;
+use polydem_model::quantity::Sample;
+use polydem_model::table::Tables;
 use serde::{Deserialize, Serialize};
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -214,10 +214,11 @@ pub fn bundles(dir: &Path) -> Result<Vec<PathBuf>, RemoteError> {
 /// Write the bundle of a checkpoint already written to `dir`.
 pub fn write_bundle(dir: &Path, bundle: &Bundle) -> Result<(), RemoteError> {
     let path = dir.join(bundle_name(bundle.row.step));
-    let payload = crate::state_encoding::encode_part(bundle).map_err(|e| RemoteError::Corrupt {
-        path: path.clone(),
-        reason: e.to_string(),
-    })?;
+    let payload =
+        polydem_model::state_encoding::encode_part(bundle).map_err(|e| RemoteError::Corrupt {
+            path: path.clone(),
+            reason: e.to_string(),
+        })?;
     let mut bytes = crc32fast::hash(&payload).to_le_bytes().to_vec();
     bytes.extend_from_slice(&payload);
     write_atomic(&path, &bytes)
@@ -238,7 +239,7 @@ pub fn read_bundle(path: &Path) -> Result<Bundle, RemoteError> {
     if crc32fast::hash(payload) != crc {
         return Err(corrupt("checksum mismatch: the file is corrupt".into()));
     }
-    crate::state_encoding::decode_part(payload).map_err(|e| {
+    polydem_model::state_encoding::decode_part(payload).map_err(|e| {
         corrupt(format!(
             "its checksum holds but its rows do not decode ({e}): a bundle written by another \
              version of polydem; finish the run with the version that started it, or forget \

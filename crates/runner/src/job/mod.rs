@@ -56,12 +56,12 @@ pub enum JobError {
 struct JobFile {
     #[serde(default)]
     job: schema::JobSection,
-    scene: crate::experiment::SceneSpec,
+    scene: polydem_model::experiment::SceneSpec,
     material: schema::MaterialSection,
     #[serde(default)]
     numerics: schema::NumericsSection,
     run: schema::RunSection,
-    avalanches: Option<crate::observer::avalanches::AvalancheConfig>,
+    avalanches: Option<polydem_model::observer::avalanches::AvalancheConfig>,
     launcher: Option<schema::LauncherSection>,
     sweep: Option<toml::Table>,
 }

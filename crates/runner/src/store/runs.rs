@@ -2,9 +2,9 @@
 
 use super::schema;
 use super::{CheckpointRow, NewRun, RunRow, RunStatus, Store, StoreError};
-use crate::event::Avalanche;
-use crate::quantity::{Quantity, Sample};
-use crate::table::{Cell, ObservedRow, Tables};
+use polydem_model::event::Avalanche;
+use polydem_model::quantity::{Quantity, Sample};
+use polydem_model::table::{Cell, ObservedRow, Tables};
 use sqlx::sqlite::{SqliteConnection, SqliteRow};
 use sqlx::{Row, Sqlite, Transaction};
 
@@ -566,7 +566,7 @@ impl Store {
             ("distributions", "step"),
             ("envelope", "step"),
         ];
-        let observed = crate::observer::tables().map(|t| (t.name, t.step));
+        let observed = polydem_model::observer::tables().map(|t| (t.name, t.step));
         for (table, step_column) in fixed.into_iter().chain(observed) {
             sqlx::query(&format!(
                 "DELETE FROM {table} WHERE run_id = ? AND {step_column} > ?"
@@ -736,8 +736,8 @@ fn check_observed(run_id: i64, r: &ObservedRow) -> Result<(), StoreError> {
         what: format!("{} row at step {} of run {run_id}", r.table, r.step),
         reason,
     };
-    let Some(spec) = crate::observer::tables().find(|t| t.name == r.table) else {
-        let known: Vec<&str> = crate::observer::tables().map(|t| t.name).collect();
+    let Some(spec) = polydem_model::observer::tables().find(|t| t.name == r.table) else {
+        let known: Vec<&str> = polydem_model::observer::tables().map(|t| t.name).collect();
         return Err(invalid(format!(
             "no observer writes a table of that name; known: {}",
             known.join(", ")
@@ -821,14 +821,14 @@ async fn insert_tables(
 }
 
 /// Insert one row of an observer's table (checked by [`check_observed`]: its table and columns
-/// are those of a registered [`TableSpec`](crate::table::TableSpec), never input, so splicing
+/// are those of a registered [`TableSpec`](polydem_model::table::TableSpec), never input, so splicing
 /// their names into the SQL is safe).
 async fn insert_observed(
     conn: &mut SqliteConnection,
     run_id: i64,
     r: &ObservedRow,
 ) -> Result<(), sqlx::Error> {
-    let spec = crate::observer::tables()
+    let spec = polydem_model::observer::tables()
         .find(|t| t.name == r.table)
         .ok_or_else(|| sqlx::Error::Protocol(format!("no observer table {}", r.table)))?;
     let encode = |v: u64| i64::try_from(v).map_err(|x| sqlx::Error::Encode(Box::new(x)));

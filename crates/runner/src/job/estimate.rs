@@ -139,7 +139,7 @@ mod tests {
     fn job(nx: usize, steps: u64) -> Job {
         let text = std::fs::read_to_string(concat!(
             env!("CARGO_MANIFEST_DIR"),
-            "/jobs/smoke-sweep.toml"
+            "/../../jobs/smoke-sweep.toml"
         ))
         .expect("smoke job")
         .replace("nx = 16", &format!("nx = {nx}"))

@@ -376,7 +376,7 @@ pub fn log_binned(values: &[f64], bins_per_decade: usize) -> Vec<Bin> {
 /// Ordinary least squares `y = intercept + slope · x`; returns
 /// `(slope, slope_se, intercept, intercept_se)`, or `None` with fewer than 3 points or no
 /// spread in `x` (the standard errors need `n − 2 > 0` degrees of freedom).
-pub(crate) fn least_squares(x: &[f64], y: &[f64]) -> Option<(f64, f64, f64, f64)> {
+pub fn least_squares(x: &[f64], y: &[f64]) -> Option<(f64, f64, f64, f64)> {
     let n = x.len();
     if n < 3 || y.len() != n {
         return None;

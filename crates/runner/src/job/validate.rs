@@ -1,6 +1,6 @@
 //! Physical and logical checks of one run's parameters, and what follows from them: the time
 //! step and the number of steps. Each section is checked once, here or by the code that owns it
-//! (the experiment's [`check`](crate::experiment::Experiment::check), the engine's
+//! (the experiment's [`check`](polydem_model::experiment::Experiment::check), the engine's
 //! [`Material::new`](polydem_engine::Material::new)); no world is built.
 
 use super::locate;
@@ -38,7 +38,7 @@ impl ExpandedRun {
 
 type Failure = (usize, String);
 
-pub use crate::message::num;
+pub use polydem_model::message::num;
 
 /// Largest run, in steps (far beyond any practical run; keeps counts exact in SQLite's i64).
 const MAX_STEPS: u64 = 1_000_000_000_000_000;
@@ -378,7 +378,7 @@ fn check_run(c: &Checker, r: &RunSection) -> Result<(), Failure> {
                 .into(),
         ));
     }
-    if let Err(e) = crate::observer::build_all(&r.observers) {
+    if let Err(e) = polydem_model::observer::build_all(&r.observers) {
         return Err(c.fail("run.observers", e));
     }
     Ok(())
@@ -386,7 +386,7 @@ fn check_run(c: &Checker, r: &RunSection) -> Result<(), Failure> {
 
 fn check_avalanches(
     c: &Checker,
-    a: &crate::observer::avalanches::AvalancheConfig,
+    a: &polydem_model::observer::avalanches::AvalancheConfig,
 ) -> Result<(), Failure> {
     if a.every == Some(0) {
         return Err(c.fail(

@@ -28,15 +28,16 @@
 mod accuracy;
 mod error;
 pub mod manage;
+pub mod migrations;
 mod query;
 mod runs;
 mod schema;
 mod selection;
 mod types;
 
-pub use crate::quantity::Sample;
 pub use accuracy::{AccuracyRecord, AccuracyRowRecord};
 pub use error::StoreError;
+pub use polydem_model::quantity::Sample;
 pub use query::QuerySink;
 pub use selection::{EnvelopePoint, PackingSample, SelectedEvent, SelectedPackingRun, ShearSample};
 pub use types::{CheckpointRow, ConnectionSettings, NewRun, RunRow, RunStatus, SweptKey};
@@ -341,7 +342,7 @@ fn absolute(path: &Path) -> Result<PathBuf, StoreError> {
 /// loser's migration fails (its table already exists or its snapshot is stale); trying again
 /// then finds the migration applied and does nothing.
 async fn migrate(pool: &SqlitePool, path: &Path) -> Result<(), StoreError> {
-    let migrator = sqlx::migrate!("./migrations");
+    let migrator = migrations::migrator();
     let mut attempt = 1;
     loop {
         match migrator.run(pool).await {

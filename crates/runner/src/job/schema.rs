@@ -2,12 +2,12 @@
 //! rejected (`deny_unknown_fields`); `[scene]` is the experiment registry's
 //! [`SceneSpec`], each kind owning its keys.
 
-use crate::experiment::{Common, SceneSpec};
 use polydem_engine::contact::material::contact_time;
 use polydem_engine::contact::{DampingSpec, Material, MaterialError, TangentialModel};
 use polydem_engine::integrate::Integrator;
 use polydem_engine::measure::Limits;
 use polydem_engine::scene::{MaterialSpec, TimeStep};
+use polydem_model::experiment::{Common, SceneSpec};
 use serde::{Deserialize, Serialize};
 
 /// One run's complete parameters: a job file with its sweep applied. This is what the `params`
@@ -29,7 +29,7 @@ pub struct RunSpec {
     pub run: RunSection,
     /// `[avalanches]`: the avalanche detector, when the job asks for it.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub avalanches: Option<crate::observer::avalanches::AvalancheConfig>,
+    pub avalanches: Option<polydem_model::observer::avalanches::AvalancheConfig>,
 }
 
 /// `[job]`
@@ -160,7 +160,7 @@ pub struct RunSection {
     /// for `polydem render`: a checkpoint like any other, ≈550 bytes per particle each.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub frames_every: Option<u64>,
-    /// Per-step observers to run, by name (see `crate::observer`), e.g.
+    /// Per-step observers to run, by name (see `polydem_model::observer`), e.g.
     /// `["kinetic_energy_peak"]`; their columns join the samples.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub observers: Vec<String>,
@@ -175,8 +175,8 @@ pub struct RunSection {
 impl RunSpec {
     /// The run's observers, fresh: those named in `run.observers`, then the avalanche detector
     /// if configured (names checked when the job was expanded).
-    pub fn observers(&self) -> Result<Vec<Box<dyn crate::observer::Observer>>, String> {
-        crate::observer::configured(&self.run.observers, self.avalanches.as_ref())
+    pub fn observers(&self) -> Result<Vec<Box<dyn polydem_model::observer::Observer>>, String> {
+        polydem_model::observer::configured(&self.run.observers, self.avalanches.as_ref())
     }
 
     /// What every experiment is built with: material, time step, integrator, spring model.

@@ -5,7 +5,7 @@
 //! export of 10⁶ rows never holds them all in memory.
 
 use super::{RunRow, Store, StoreError};
-use crate::quantity::{Quantity, Sample};
+use polydem_model::quantity::{Quantity, Sample};
 use serde::Serialize;
 use sqlx::sqlite::SqliteRow;
 use sqlx::{Row, Sqlite, Transaction};
@@ -372,7 +372,7 @@ impl Store {
         .map_err(err("finding their jobs"))?;
         let mut out = Forgotten::default();
         let mut links = 0;
-        for spec in crate::observer::tables() {
+        for spec in polydem_model::observer::tables() {
             let gone = sqlx::query(&format!(
                 "DELETE FROM {} WHERE run_id IN (SELECT value FROM json_each(?))",
                 spec.name

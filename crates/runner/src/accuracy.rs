@@ -17,15 +17,15 @@
 //! Runs are in memory and sequential on one thread: results are deterministic and the wall time
 //! of each setting is its single-threaded cost.
 
-use crate::experiment::BuildContext;
 use crate::job::schema::RunSpec;
 pub use crate::job::schema::{integrator_name, model_name};
 use crate::job::{ExpandedRun, Job};
-use crate::quantity::Quantity;
-use crate::run_state::RunState;
 use polydem_engine::contact::TangentialModel;
 use polydem_engine::integrate::Integrator;
 use polydem_engine::math::Vec2;
+use polydem_model::experiment::BuildContext;
+use polydem_model::quantity::Quantity;
+use polydem_model::run_state::RunState;
 use std::collections::BTreeMap;
 use std::time::Instant;
 
@@ -662,7 +662,7 @@ fn run_one(
                 .drain_tables()
                 .observed
                 .iter()
-                .filter(|r| r.table == crate::observer::avalanches::TABLE.name)
+                .filter(|r| r.table == polydem_model::observer::avalanches::TABLE.name)
                 .count();
         }
         if !state.world.is_finite() {

@@ -8,14 +8,14 @@
 
 use crate::checkpoint;
 use crate::job::schema::RunSpec;
-use crate::quantity::Sample;
 use crate::remote;
-use crate::run_state::RunState;
 use crate::store::{CheckpointRow, RunRow, RunStatus, Store};
-use crate::table::Tables;
 use anyhow::{bail, Context};
 use polydem_engine::measure::{HealthError, Monitor};
 use polydem_engine::scene::timestep_info;
+use polydem_model::quantity::Sample;
+use polydem_model::run_state::RunState;
+use polydem_model::table::Tables;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
@@ -569,8 +569,8 @@ fn restore(sink: &dyn Sink, run: &RunRow, spec: &RunSpec, dir: &Path) -> anyhow:
 }
 
 /// Where this database's runs build their worlds: its preparation store.
-fn build_context(sink: &dyn Sink) -> crate::experiment::BuildContext {
-    crate::experiment::BuildContext {
+fn build_context(sink: &dyn Sink) -> polydem_model::experiment::BuildContext {
+    polydem_model::experiment::BuildContext {
         samples: Some(std::sync::Arc::new(
             crate::prepared::PreparedSamples::of_database(sink.db()),
         )),

@@ -1,7 +1,7 @@
 //! Checkpoint files: the run state with a header, written atomically.
 //!
 //! Layout: magic `PDMCKPT\0` (8 bytes), format version (u32 LE), payload length (u64 LE),
-//! CRC-32 of the payload (u32 LE), payload (the run state of [`crate::run_state`], bincode).
+//! CRC-32 of the payload (u32 LE), payload (the run state of [`polydem_model::run_state`], bincode).
 //! Format 1 held only the engine world; format 2 holds world, protocol and observers; format 3
 //! adds to every pair's contact history the edge that last separated it; format 4 has format 3's
 //! payload, written by the polygon kernel that clips within the slab where two grains can meet,
@@ -15,7 +15,7 @@
 //! folder fsynced, so a crash leaves either the old set of files or the new one, never a half
 //! file under a final name.
 
-use crate::state_encoding::{Saved, StateError};
+use polydem_model::state_encoding::{Saved, StateError};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 

@@ -1,0 +1,13 @@
+//! polydem's runner: job files and their sweeps ([`job`]), checkpoint files ([`checkpoint`]),
+//! prepared samples on files ([`prepared`]), the SQLite store ([`store`]), the worker that runs
+//! one run ([`worker`], [`remote`]), the scheduler with its launchers ([`scheduler`]) and the
+//! accuracy driver ([`accuracy`]).
+
+pub mod accuracy;
+pub mod checkpoint;
+pub mod job;
+pub mod prepared;
+pub mod remote;
+pub mod scheduler;
+pub mod store;
+pub mod worker;
