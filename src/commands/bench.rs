@@ -133,26 +133,7 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
     // The table prints each row as it is measured, the largest scenes taking minutes; JSON is
     // one document at the end.
     if !args.json {
-        println!(
-            "{:<30} {:>7} {:>3} {:>8} {:>9} {:>9} {:>12} {:>7}  {:>6} {:>6} {:>6} {:>6} {:>6} {:>7} {:>7} {:>9} {:>7}",
-            "scene",
-            "N",
-            "T",
-            "isa",
-            "pairs/N",
-            "cont/N",
-            "psteps/s",
-            "speedup",
-            "neigh%",
-            "geom%",
-            "force%",
-            "integ%",
-            "bound%",
-            "check",
-            "B/part",
-            "ckpt MB",
-            "ckpt s"
-        );
+        print_header();
     }
     let mut rows = Vec::new();
     for (name, build) in scenes() {
@@ -174,22 +155,7 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
             .iter()
             .flat_map(|&t| isas.iter().map(move |&isa| (t, isa)))
             .collect();
-        let mut built = Some(built);
-        let mut worlds = Vec::with_capacity(variants.len());
-        for (at, &(threads, isa)) in variants.iter().enumerate() {
-            let mut w = match (at + 1 == variants.len(), built.take()) {
-                (true, Some(w)) => w,
-                (_, Some(w)) => {
-                    let copy = w.clone();
-                    built = Some(w);
-                    copy
-                }
-                (_, None) => unreachable!("the scene is taken only by the last count"),
-            };
-            w.set_threads(usize::try_from(threads)?)?;
-            w.set_instruction_set(isa)?;
-            worlds.push(w);
-        }
+        let worlds = variant_worlds(built, &variants)?;
         let mut first: Option<f64> = None;
         for (at, (w, mut r)) in measure(name, worlds, args.steps).into_iter().enumerate() {
             let base = *first.get_or_insert(r.particle_steps_per_s);
@@ -219,6 +185,52 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
         println!("{}", serde_json::to_string_pretty(&report)?);
     }
     Ok(())
+}
+
+/// The table's header line.
+fn print_header() {
+    println!(
+        "{:<30} {:>7} {:>3} {:>8} {:>9} {:>9} {:>12} {:>7}  {:>6} {:>6} {:>6} {:>6} {:>6} {:>7} {:>7} {:>9} {:>7}",
+        "scene",
+        "N",
+        "T",
+        "isa",
+        "pairs/N",
+        "cont/N",
+        "psteps/s",
+        "speedup",
+        "neigh%",
+        "geom%",
+        "force%",
+        "integ%",
+        "bound%",
+        "check",
+        "B/part",
+        "ckpt MB",
+        "ckpt s"
+    );
+}
+
+/// One world per (threads, instruction set) variant: copies of the built scene, the last
+/// variant taking the original.
+fn variant_worlds(built: World, variants: &[(u64, InstructionSet)]) -> anyhow::Result<Vec<World>> {
+    let mut built = Some(built);
+    let mut worlds = Vec::with_capacity(variants.len());
+    for (at, &(threads, isa)) in variants.iter().enumerate() {
+        let mut w = match (at + 1 == variants.len(), built.take()) {
+            (true, Some(w)) => w,
+            (_, Some(w)) => {
+                let copy = w.clone();
+                built = Some(w);
+                copy
+            }
+            (_, None) => unreachable!("the scene is taken only by the last count"),
+        };
+        w.set_threads(usize::try_from(threads)?)?;
+        w.set_instruction_set(isa)?;
+        worlds.push(w);
+    }
+    Ok(worlds)
 }
 
 /// One row of the table, as soon as it is measured.

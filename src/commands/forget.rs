@@ -54,58 +54,10 @@ async fn forget_locked(
     runs: &[RunRow],
 ) -> anyhow::Result<()> {
     let db = &args.db;
-    let mut locks = Vec::with_capacity(runs.len());
-    let mut busy = Vec::new();
-    for r in runs {
-        match RunLock::try_take(&checkpoint::run_dir(db, r.id))? {
-            Some(lock) => locks.push(lock),
-            None => busy.push(r.id),
-        }
-    }
-    if !busy.is_empty() {
-        let list: Vec<String> = busy.iter().map(i64::to_string).collect();
-        anyhow::bail!(
-            "run {} is busy: a live worker holds its lock ({}); nothing was forgotten. Stop it \
-             first (polydem cancel --db {} --run {} asks it to checkpoint and stop) and try again",
-            list.join(", run "),
-            checkpoint::run_dir(db, busy[0]).join("lock").display(),
-            db.display(),
-            list.join(" ")
-        );
-    }
-    let mut summary = String::new();
-    for r in runs {
-        let (samples, checkpoints) = store.output_counts(r.id).await?;
-        summary.push_str(&format!(
-            "  run {}  job {}  {}  step {}/{}  {samples} samples  {checkpoints} checkpoints  {}\n",
-            r.id,
-            r.job_name,
-            r.status,
-            r.step,
-            r.total_steps,
-            checkpoint::run_dir(db, r.id).display()
-        ));
-    }
+    let mut locks = take_locks(db, runs)?;
     if !args.yes {
-        if !std::io::stdin().is_terminal() {
-            anyhow::bail!(
-                "refusing to forget {} run(s) without confirmation: stdin is not a terminal; \
-                 pass --yes to forget them without asking",
-                runs.len()
-            );
-        }
-        eprint!(
-            "about to delete from {}, for good:\n{summary}forget these {} run(s)? [y/N] ",
-            db.display(),
-            runs.len()
-        );
-        let _ = std::io::stderr().flush();
-        let mut answer = String::new();
-        std::io::stdin()
-            .lock()
-            .read_line(&mut answer)
-            .context("reading the answer")?;
-        if !matches!(answer.trim().to_lowercase().as_str(), "y" | "yes") {
+        let summary = summary(store, db, runs).await?;
+        if !confirmed(db, runs.len(), &summary)? {
             eprintln!("nothing forgotten");
             return Ok(());
         }
@@ -145,6 +97,76 @@ async fn forget_locked(
         );
     }
     Ok(())
+}
+
+/// Every run's folder lock, or an error naming the busy runs (a live worker holds their lock).
+fn take_locks(db: &Path, runs: &[RunRow]) -> anyhow::Result<Vec<RunLock>> {
+    let mut locks = Vec::with_capacity(runs.len());
+    let mut busy = Vec::new();
+    for r in runs {
+        match RunLock::try_take(&checkpoint::run_dir(db, r.id))? {
+            Some(lock) => locks.push(lock),
+            None => busy.push(r.id),
+        }
+    }
+    if !busy.is_empty() {
+        let list: Vec<String> = busy.iter().map(i64::to_string).collect();
+        anyhow::bail!(
+            "run {} is busy: a live worker holds its lock ({}); nothing was forgotten. Stop it \
+             first (polydem cancel --db {} --run {} asks it to checkpoint and stop) and try again",
+            list.join(", run "),
+            checkpoint::run_dir(db, busy[0]).join("lock").display(),
+            db.display(),
+            list.join(" ")
+        );
+    }
+    Ok(locks)
+}
+
+/// One line per run to be forgotten: its job, state, progress, output and folder.
+async fn summary(
+    store: &crate::store::Store,
+    db: &Path,
+    runs: &[RunRow],
+) -> anyhow::Result<String> {
+    let mut summary = String::new();
+    for r in runs {
+        let (samples, checkpoints) = store.output_counts(r.id).await?;
+        summary.push_str(&format!(
+            "  run {}  job {}  {}  step {}/{}  {samples} samples  {checkpoints} checkpoints  {}\n",
+            r.id,
+            r.job_name,
+            r.status,
+            r.step,
+            r.total_steps,
+            checkpoint::run_dir(db, r.id).display()
+        ));
+    }
+    Ok(summary)
+}
+
+/// Whether the user, asked on the terminal, agrees to forget `count` runs; refused without a
+/// terminal to ask on.
+fn confirmed(db: &Path, count: usize, summary: &str) -> anyhow::Result<bool> {
+    if !std::io::stdin().is_terminal() {
+        anyhow::bail!(
+            "refusing to forget {} run(s) without confirmation: stdin is not a terminal; \
+             pass --yes to forget them without asking",
+            count
+        );
+    }
+    eprint!(
+        "about to delete from {}, for good:\n{summary}forget these {} run(s)? [y/N] ",
+        db.display(),
+        count
+    );
+    let _ = std::io::stderr().flush();
+    let mut answer = String::new();
+    std::io::stdin()
+        .lock()
+        .read_line(&mut answer)
+        .context("reading the answer")?;
+    Ok(matches!(answer.trim().to_lowercase().as_str(), "y" | "yes"))
 }
 
 /// A run folder's lock (`run-ID/lock`, flock `LOCK_EX`), the one a worker holds while it runs

@@ -59,20 +59,7 @@ pub fn run(args: &RenderArgs) -> anyhow::Result<()> {
     };
     let reference = load(&rows[0])?;
     if let Some(file) = &args.animate {
-        let mut pictures = Vec::with_capacity(rows.len());
-        for row in &rows {
-            let w = load(row)?;
-            pictures.push(Picture::new(&w, Some(&reference), &opt).with_context(|| {
-                format!("run {run_id}: drawing the state at step {}", row.step)
-            })?);
-        }
-        render::animation::share_frame(&mut pictures);
-        let tmp = file.with_extension("partial");
-        let out =
-            std::fs::File::create(&tmp).with_context(|| format!("creating {}", tmp.display()))?;
-        render::animation::write_apng(std::io::BufWriter::new(out), &pictures, opt.width, args.fps)
-            .with_context(|| format!("writing {}", tmp.display()))?;
-        std::fs::rename(&tmp, file).with_context(|| format!("writing {}", file.display()))?;
+        animate(&rows, &load, &reference, args, file).with_context(|| format!("run {run_id}"))?;
         println!(
             "{} ({} frames at {} per second)",
             file.display(),
@@ -88,14 +75,7 @@ pub fn run(args: &RenderArgs) -> anyhow::Result<()> {
             .out
             .clone()
             .unwrap_or_else(|| PathBuf::from(format!("run-{run_id}-frames")));
-        std::fs::create_dir_all(&folder)
-            .with_context(|| format!("creating the folder {}", folder.display()))?;
-        let format = args.format.unwrap_or(ImageFormat::Png);
-        for row in &rows {
-            let w = load(row)?;
-            let out = folder.join(format!("frame-{:012}.{}", row.step, extension(format)));
-            write_image(&w, Some(&reference), &opt, &out, format)?;
-        }
+        write_frames(&rows, &load, &reference, args, &folder)?;
         println!("{} frames in {}", rows.len(), folder.display());
         return Ok(());
     }
@@ -108,6 +88,55 @@ pub fn run(args: &RenderArgs) -> anyhow::Result<()> {
         .unwrap_or_else(|| PathBuf::from(format!("run-{run_id}-step-{}.png", row.step)));
     write_image(&w, Some(&reference), &opt, &out, args.format_for(&out))?;
     println!("{}", out.display());
+    Ok(())
+}
+
+/// A kept state read from its checkpoint file.
+type Load<'a> = dyn Fn(&CheckpointRow) -> anyhow::Result<World> + 'a;
+
+/// Every kept state as one frame of an APNG at `file`, on one view and colour scale, written
+/// under a temporary name and then moved into place.
+fn animate(
+    rows: &[CheckpointRow],
+    load: &Load,
+    reference: &World,
+    args: &RenderArgs,
+    file: &Path,
+) -> anyhow::Result<()> {
+    let opt = args.options();
+    let mut pictures = Vec::with_capacity(rows.len());
+    for row in rows {
+        let w = load(row)?;
+        pictures.push(
+            Picture::new(&w, Some(reference), &opt)
+                .with_context(|| format!("drawing the state at step {}", row.step))?,
+        );
+    }
+    render::animation::share_frame(&mut pictures);
+    let tmp = file.with_extension("partial");
+    let out = std::fs::File::create(&tmp).with_context(|| format!("creating {}", tmp.display()))?;
+    render::animation::write_apng(std::io::BufWriter::new(out), &pictures, opt.width, args.fps)
+        .with_context(|| format!("writing {}", tmp.display()))?;
+    std::fs::rename(&tmp, file).with_context(|| format!("writing {}", file.display()))
+}
+
+/// Every kept state as one image file `frame-STEP.EXT` in `folder`.
+fn write_frames(
+    rows: &[CheckpointRow],
+    load: &Load,
+    reference: &World,
+    args: &RenderArgs,
+    folder: &Path,
+) -> anyhow::Result<()> {
+    let opt = args.options();
+    std::fs::create_dir_all(folder)
+        .with_context(|| format!("creating the folder {}", folder.display()))?;
+    let format = args.format.unwrap_or(ImageFormat::Png);
+    for row in rows {
+        let w = load(row)?;
+        let out = folder.join(format!("frame-{:012}.{}", row.step, extension(format)));
+        write_image(&w, Some(reference), &opt, &out, format)?;
+    }
     Ok(())
 }
 

@@ -203,7 +203,9 @@ impl Chart {
     }
 
     /// Draw on `root` with axes `x` and `y`; `spans` are the axes' linear extents, below a
-    /// billionth of which a tick position is the rounding noise of zero.
+    /// billionth of which a tick position is the rounding noise of zero. One plotters chart
+    /// context built and filled in order (mesh, series, legend); kept whole because that
+    /// context's type depends on both axes' coordinate types, which every helper would repeat.
     fn draw<X, Y>(&self, root: &Area<'_>, x: X, y: Y, spans: (f64, f64)) -> Result<(), PlotError>
     where
         X: AsRangedCoord<Value = f64>,

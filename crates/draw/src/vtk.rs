@@ -313,3 +313,37 @@ pub fn write_collection(path: &Path, frames: &[(f64, String)]) -> Result<(), Vtk
     let bytes = xml.into_inner();
     std::fs::write(path, bytes).map_err(|e| err(&e))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn decoded(text: &str) -> Vec<u8> {
+        let bytes = base64::engine::general_purpose::STANDARD
+            .decode(text)
+            .expect("base64");
+        let (count, data) = bytes.split_at(8);
+        let count = u64::from_le_bytes(count.try_into().expect("8 bytes"));
+        assert_eq!(
+            count as usize,
+            data.len(),
+            "the header counts the data bytes"
+        );
+        data.to_vec()
+    }
+
+    #[test]
+    fn arrays_decode_to_their_values_in_little_endian() {
+        let x = [1.5, -0.25, f64::MIN_POSITIVE, 1e300];
+        let data = decoded(&Values::F64(x.to_vec()).encoded());
+        let back: Vec<f64> = data
+            .chunks(8)
+            .map(|c| f64::from_le_bytes(c.try_into().expect("8 bytes")))
+            .collect();
+        assert_eq!(back, x);
+        let ids = decoded(&Values::U32(vec![7, u32::MAX]).encoded());
+        assert_eq!(ids, [7, 0, 0, 0, 255, 255, 255, 255]);
+        assert_eq!(decoded(&Values::U8(vec![0, 1, 1]).encoded()), [0, 1, 1]);
+        assert!(decoded(&Values::U64(Vec::new()).encoded()).is_empty());
+    }
+}

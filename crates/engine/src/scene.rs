@@ -630,21 +630,7 @@ pub const BOX_RIGHT: usize = 3;
 
 /// Build the preparation box described by `cfg`.
 pub fn preparation_box(cfg: &PreparationBox) -> Result<World, SceneError> {
-    if !(cfg.expansion.is_finite() && cfg.expansion >= 1.0) {
-        return Err(out_of_range("expansion", cfg.expansion, "expansion >= 1"));
-    }
-    if !(cfg.agitation.is_finite() && cfg.agitation >= 0.0) {
-        return Err(out_of_range(
-            "agitation",
-            cfg.agitation,
-            "agitation >= 0 m/s",
-        ));
-    }
-    for (name, v) in [("wall_mass", cfg.wall_mass), ("pressure", cfg.pressure)] {
-        if !(v.is_finite() && v > 0.0) {
-            return Err(out_of_range(name, v, "> 0"));
-        }
-    }
+    check_preparation_box(cfg)?;
     let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed);
     let t = stretched_lattice(
         (cfg.nx, cfg.ny, cfg.ell, cfg.disorder),
@@ -708,12 +694,39 @@ pub fn preparation_box(cfg: &PreparationBox) -> Result<World, SceneError> {
     };
     let half =
         Vec2::new(0.5 * t.width, 0.5 * t.height).component_mul(&scale) + Vec2::new(margin, margin);
+    sb.walls = preparation_walls(cfg, centre, half);
+    sb.build()
+}
+
+/// The preparation box's parameters are in range.
+fn check_preparation_box(cfg: &PreparationBox) -> Result<(), SceneError> {
+    if !(cfg.expansion.is_finite() && cfg.expansion >= 1.0) {
+        return Err(out_of_range("expansion", cfg.expansion, "expansion >= 1"));
+    }
+    if !(cfg.agitation.is_finite() && cfg.agitation >= 0.0) {
+        return Err(out_of_range(
+            "agitation",
+            cfg.agitation,
+            "agitation >= 0 m/s",
+        ));
+    }
+    for (name, v) in [("wall_mass", cfg.wall_mass), ("pressure", cfg.pressure)] {
+        if !(v.is_finite() && v > 0.0) {
+            return Err(out_of_range(name, v, "> 0"));
+        }
+    }
+    Ok(())
+}
+
+/// The four stress-controlled walls of the preparation box (bottom, top, left, right, as
+/// [`BOX_BOTTOM`] … [`BOX_RIGHT`] index them), `half` the box's half sizes about `centre`.
+fn preparation_walls(cfg: &PreparationBox, centre: Vec2, half: Vec2) -> Vec<Wall> {
     let stress = |between: (usize, usize)| WallControl::Stress {
         pressure: cfg.pressure,
         mass: cfg.wall_mass,
         length: WallLength::Between(between.0, between.1),
     };
-    sb.walls = vec![
+    vec![
         Wall::new(
             centre - Vec2::new(0.0, half.y),
             Vec2::new(0.0, 1.0),
@@ -734,8 +747,7 @@ pub fn preparation_box(cfg: &PreparationBox) -> Result<World, SceneError> {
             Vec2::new(-1.0, 0.0),
             stress((BOX_BOTTOM, BOX_TOP)),
         ),
-    ];
-    sb.build()
+    ]
 }
 
 /// A fully periodic packing of `n × n` Voronoi polygons for benchmarks and neighbour-list tests:

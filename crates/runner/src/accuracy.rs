@@ -474,21 +474,7 @@ pub fn measure(
     let spec = &run.spec;
     let experiment = spec.scene.experiment();
     let tc = run.contact_time;
-    let horizon = match plan.horizon {
-        Horizon::Steps(n) => n as f64 * run.dt,
-        Horizon::Time(t) => t,
-        Horizon::ContactTimes(k) => k * tc,
-        Horizon::Strain(s) => match experiment.strain_rate() {
-            Some(rate) if rate > 0.0 => s / rate,
-            _ => {
-                return Err(option(
-                    "--strain",
-                    s,
-                    "this experiment has no prescribed strain rate; give --time or --steps",
-                ))
-            }
-        },
-    };
+    let horizon = horizon(plan.horizon, run, experiment.strain_rate())?;
     let largest = plan.ladder.first().copied().unwrap_or(MAX_DT_OVER_TC);
     let coarse_steps = (horizon / (largest * tc)).round();
     if coarse_steps < 1.0 {
@@ -519,6 +505,80 @@ pub fn measure(
         .collect();
     let grain = experiment.mean_particle_area().sqrt();
 
+    let measured = run_ladder(
+        spec,
+        plan,
+        ctx,
+        (horizon, tc),
+        (samples, trajectory_sample),
+        &means,
+        &mut progress,
+    )?;
+    let block = |integrator: Integrator, model: TangentialModel| {
+        let i = plan.integrators.iter().position(|&x| x == integrator)?;
+        let m = plan.models.iter().position(|&x| x == model)?;
+        Some(i * plan.models.len() + m)
+    };
+    let rungs = plan.ladder.len();
+    let reference =
+        block(Integrator::Gear5, TangentialModel::Geometric).unwrap_or(0) * rungs + rungs - 1;
+    let rows = rows_with_errors(measured, &observables, plan, (reference, rungs), grain);
+    let chosen = rows
+        .iter()
+        .enumerate()
+        .filter(|(k, r)| *k != reference && r.max_error().is_some_and(|e| e <= plan.tol))
+        .min_by(|(_, a), (_, b)| a.wall_seconds.total_cmp(&b.wall_seconds))
+        .map(|(k, _)| k);
+    Ok(Report {
+        observables,
+        rows,
+        horizon,
+        trajectory_time: trajectory_sample as f64 * horizon / samples as f64,
+        contact_time: tc,
+        particles: experiment.particles(),
+        samples,
+        reference,
+        chosen,
+        tol: plan.tol,
+        floor: plan.floor,
+    })
+}
+
+/// The simulated time a plan covers: its steps of the run's Δt, its time, its contact times, or
+/// its strain at the experiment's prescribed rate.
+fn horizon(
+    horizon: Horizon,
+    run: &ExpandedRun,
+    strain_rate: Option<f64>,
+) -> Result<f64, AccuracyError> {
+    Ok(match horizon {
+        Horizon::Steps(n) => n as f64 * run.dt,
+        Horizon::Time(t) => t,
+        Horizon::ContactTimes(k) => k * run.contact_time,
+        Horizon::Strain(s) => match strain_rate {
+            Some(rate) if rate > 0.0 => s / rate,
+            _ => {
+                return Err(option(
+                    "--strain",
+                    s,
+                    "this experiment has no prescribed strain rate; give --time or --steps",
+                ))
+            }
+        },
+    })
+}
+
+/// Every setting of the plan (integrator × spring model × Δt of the ladder, in that order) run
+/// over the horizon `(horizon, t_c)` with `(samples, trajectory_sample)` samples.
+fn run_ladder(
+    spec: &RunSpec,
+    plan: &Plan,
+    ctx: &BuildContext,
+    (horizon, tc): (f64, f64),
+    (samples, trajectory_sample): (u64, u64),
+    means: &[Quantity],
+    progress: &mut impl FnMut(&Row),
+) -> Result<Vec<Measured>, AccuracyError> {
     let mut measured = Vec::new();
     for &integrator in &plan.integrators {
         for &model in &plan.models {
@@ -535,7 +595,7 @@ pub fn measure(
                     &s,
                     ctx,
                     (per_sample, samples, trajectory_sample),
-                    &means,
+                    means,
                     (dt / tc, dt, steps),
                 )?;
                 progress(&m.row);
@@ -543,28 +603,33 @@ pub fn measure(
             }
         }
     }
-    let block = |integrator: Integrator, model: TangentialModel| {
-        let i = plan.integrators.iter().position(|&x| x == integrator)?;
-        let m = plan.models.iter().position(|&x| x == model)?;
-        Some(i * plan.models.len() + m)
-    };
-    let rungs = plan.ladder.len();
-    let reference =
-        block(Integrator::Gear5, TangentialModel::Geometric).unwrap_or(0) * rungs + rungs - 1;
+    Ok(measured)
+}
+
+/// The rows of the report: each setting's observables and its errors against the global
+/// reference (`reference`: Gear with the geometric spring at the smallest Δt) and against the
+/// smallest Δt of its own block of `rungs` settings.
+fn rows_with_errors(
+    measured: Vec<Measured>,
+    observables: &[Observable],
+    plan: &Plan,
+    (reference, rungs): (usize, usize),
+    grain: f64,
+) -> Vec<Row> {
     let own_reference = |k: usize| (k / rungs + 1) * rungs - 1;
     let errors: Vec<(Errors, Errors)> = (0..measured.len())
         .map(|k| {
             let global = compare(
                 &measured[k],
                 &measured[reference],
-                &observables,
+                observables,
                 plan.floor,
                 grain,
             );
             let own = compare(
                 &measured[k],
                 &measured[own_reference(k)],
-                &observables,
+                observables,
                 plan.floor,
                 grain,
             );
@@ -590,29 +655,13 @@ pub fn measure(
         row.error_self = own;
         rows.push(row);
     }
-    let chosen = rows
-        .iter()
-        .enumerate()
-        .filter(|(k, r)| *k != reference && r.max_error().is_some_and(|e| e <= plan.tol))
-        .min_by(|(_, a), (_, b)| a.wall_seconds.total_cmp(&b.wall_seconds))
-        .map(|(k, _)| k);
-    Ok(Report {
-        observables,
-        rows,
-        horizon,
-        trajectory_time: trajectory_sample as f64 * horizon / samples as f64,
-        contact_time: tc,
-        particles: experiment.particles(),
-        samples,
-        reference,
-        chosen,
-        tol: plan.tol,
-        floor: plan.floor,
-    })
+    rows
 }
 
 /// Run one setting: `(per_sample, samples, trajectory_sample)` say when to sample;
-/// `(dt_over_tc, dt, steps)` describe the setting.
+/// `(dt_over_tc, dt, steps)` describe the setting. Long on purpose: its clock must enclose the
+/// stepping and sampling and nothing else, and the sums, peaks and trajectory it keeps are
+/// taken inside that loop.
 fn run_one(
     spec: &RunSpec,
     ctx: &BuildContext,

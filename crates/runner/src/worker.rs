@@ -336,6 +336,9 @@ fn fault_step(run: &RunRow) -> Option<u64> {
     Some(step)
 }
 
+/// Run the run to its end, a stop, a blow-up or an error. The step loop is kept in one piece on
+/// purpose: the order of step, health check, sample, table rows, commit and stop within it is
+/// what makes a resumed run repeat an uninterrupted one bitwise, and it reads in that order.
 fn work(
     sink: &dyn Sink,
     run: &RunRow,

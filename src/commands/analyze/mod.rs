@@ -65,45 +65,7 @@ pub fn run(args: &AnalyzeArgs) -> anyhow::Result<()> {
         let store = Store::open(db)
             .await
             .with_context(|| format!("opening the database {}", db.display()))?;
-        let condition = analysis.condition();
-        let mut chart = None;
-        let sections = match analysis {
-            Analysis::GutenbergRichter(a) => {
-                let events = load(&store, condition).await?;
-                chart = Some(vec![gutenberg_richter_chart(&events, a.bins_per_decade)]);
-                catalogue_section(gutenberg_richter(&events, a.bins_per_decade))
-            }
-            Analysis::Omori(a) => {
-                let events = load(&store, condition).await?;
-                chart = Some(vec![omori_chart(&events, a.time_scale)]);
-                catalogue_section(omori_fits(&events, a.time_scale))
-            }
-            Analysis::FailureProbability(a) => {
-                let events = load(&store, condition).await?;
-                catalogue_section(failure_probability(&store, &events, a.dgamma, a.bins).await?)
-            }
-            Analysis::CriticalState(_) => {
-                let runs = load_packing(&store, condition).await?;
-                let sections = critical_state_fits(&runs, &rule);
-                if analysis.plot().is_some() {
-                    chart = Some(critical_state_chart(&runs, &sections)?);
-                }
-                sections
-            }
-            Analysis::MohrCoulomb(_) => {
-                let runs = load_packing(&store, condition).await?;
-                mohr_coulomb_fits(&runs)
-            }
-            Analysis::Relaxation(a) => {
-                let window = crate::analysis::relaxation::FitWindow {
-                    from: a.from,
-                    to: a.to,
-                };
-                let runs = relaxation::load(&store, condition).await?;
-                chart = Some(vec![relaxation::chart(&runs, window)]);
-                relaxation::sections(&runs, window, a.tolerance)
-            }
-        };
+        let (sections, chart) = analyse(&store, analysis, &rule).await?;
         if let Some(path) = analysis.plot() {
             let chart = chart.with_context(|| {
                 format!(
@@ -115,7 +77,7 @@ pub fn run(args: &AnalyzeArgs) -> anyhow::Result<()> {
             crate::plot::write_chart(&chart, (width, 600), path)?;
         }
         let name = analysis.name();
-        let selection = condition.unwrap_or_default();
+        let selection = analysis.condition().unwrap_or_default();
         for section in &sections {
             for fit in &section.fits {
                 store
@@ -126,4 +88,52 @@ pub fn run(args: &AnalyzeArgs) -> anyhow::Result<()> {
         store.close().await;
         print(&sections, analysis.format())
     })
+}
+
+/// The analysis's sections, and its charts where it has them.
+async fn analyse(
+    store: &Store,
+    analysis: &Analysis,
+    rule: &SteadyRule,
+) -> anyhow::Result<(Vec<Section>, Option<Vec<crate::plot::Chart>>)> {
+    let condition = analysis.condition();
+    let mut chart = None;
+    let sections = match analysis {
+        Analysis::GutenbergRichter(a) => {
+            let events = load(store, condition).await?;
+            chart = Some(vec![gutenberg_richter_chart(&events, a.bins_per_decade)]);
+            catalogue_section(gutenberg_richter(&events, a.bins_per_decade))
+        }
+        Analysis::Omori(a) => {
+            let events = load(store, condition).await?;
+            chart = Some(vec![omori_chart(&events, a.time_scale)]);
+            catalogue_section(omori_fits(&events, a.time_scale))
+        }
+        Analysis::FailureProbability(a) => {
+            let events = load(store, condition).await?;
+            catalogue_section(failure_probability(store, &events, a.dgamma, a.bins).await?)
+        }
+        Analysis::CriticalState(_) => {
+            let runs = load_packing(store, condition).await?;
+            let sections = critical_state_fits(&runs, rule);
+            if analysis.plot().is_some() {
+                chart = Some(critical_state_chart(&runs, &sections)?);
+            }
+            sections
+        }
+        Analysis::MohrCoulomb(_) => {
+            let runs = load_packing(store, condition).await?;
+            mohr_coulomb_fits(&runs)
+        }
+        Analysis::Relaxation(a) => {
+            let window = crate::analysis::relaxation::FitWindow {
+                from: a.from,
+                to: a.to,
+            };
+            let runs = relaxation::load(store, condition).await?;
+            chart = Some(vec![relaxation::chart(&runs, window)]);
+            relaxation::sections(&runs, window, a.tolerance)
+        }
+    };
+    Ok((sections, chart))
 }

@@ -101,7 +101,7 @@ pub(super) fn peak_run(run: &PackingRun) -> (Value, Option<(f64, f64, Circle)>) 
 /// friction law of Fig. 3.15 across μ.
 pub(super) fn mohr_coulomb_fits(runs: &[PackingRun]) -> Vec<Section> {
     let mut per_run = Vec::new();
-    let mut peaks: Vec<(i64, f64, f64, Circle)> = Vec::new();
+    let mut peaks: Vec<Peak> = Vec::new();
     for run in runs {
         let (result, peak) = peak_run(run);
         per_run.push(Fit {
@@ -113,14 +113,44 @@ pub(super) fn mohr_coulomb_fits(runs: &[PackingRun]) -> Vec<Section> {
             peaks.push((run.id, mu, p0, c));
         }
     }
-    // Groups by μ (exact: μ is a parameter), in increasing μ.
+    let (groups, law_points) = envelope_groups(&peaks);
+    let v = friction_law(&law_points);
+    vec![
+        Section {
+            title: Some("peak state of each run"),
+            keys: &PEAK_KEYS,
+            fits: per_run,
+        },
+        Section {
+            title: Some("Mohr-Coulomb envelope per friction mu: t = s sin phi + c cos phi"),
+            keys: &GROUP_KEYS,
+            fits: groups,
+        },
+        Section {
+            title: Some("phi_peak = a phi_micro^b + d over the groups with mu > 0 (Fig. 3.15)"),
+            keys: &LAW_KEYS,
+            fits: vec![Fit {
+                run: None,
+                label: "friction law".into(),
+                result: v,
+            }],
+        },
+    ]
+}
+
+/// One peak state: run, μ, confining pressure, Mohr circle.
+type Peak = (i64, f64, f64, Circle);
+
+/// The Mohr–Coulomb envelope of each μ (Sec. 3.3.3), in increasing μ (grouped exactly: μ is a
+/// parameter), and the (φ_micro, φ_peak) points of the groups with μ > 0 for the friction law.
+fn envelope_groups(peaks: &[Peak]) -> (Vec<Fit>, Vec<(f64, f64)>) {
     let mut mus: Vec<f64> = peaks.iter().map(|p| p.1).collect();
     mus.sort_by(f64::total_cmp);
     mus.dedup();
     let mut groups = Vec::new();
     let mut law_points: Vec<(f64, f64)> = Vec::new();
     for mu in mus {
-        let members: Vec<&(i64, f64, f64, Circle)> = peaks.iter().filter(|p| p.1 == mu).collect();
+        let members: Vec<&Peak> = peaks.iter().filter(|p| p.1 == mu).collect();
         let circles: Vec<Circle> = members.iter().map(|p| p.3).collect();
         let p0: Vec<f64> = members.iter().map(|p| p.2).collect();
         let pressures = critical_state::group_pressures(&p0)
@@ -165,6 +195,12 @@ pub(super) fn mohr_coulomb_fits(runs: &[PackingRun]) -> Vec<Section> {
             result: v,
         });
     }
+    (groups, law_points)
+}
+
+/// The friction law φ_peak = a φ_micro^b + d fitted to the groups (Fig. 3.15), beside the
+/// thesis's.
+fn friction_law(law_points: &[(f64, f64)]) -> Value {
     let (phi_micro, phi_peak): (Vec<f64>, Vec<f64>) = law_points.iter().copied().unzip();
     let thesis = &mohr_coulomb::THESIS_LAW;
     let mut v = json!({
@@ -200,25 +236,5 @@ pub(super) fn mohr_coulomb_fits(runs: &[PackingRun]) -> Vec<Section> {
         }
         Err(e) => v["error"] = json!(format!("phi_peak(phi_micro) not fitted: {e}")),
     }
-    vec![
-        Section {
-            title: Some("peak state of each run"),
-            keys: &PEAK_KEYS,
-            fits: per_run,
-        },
-        Section {
-            title: Some("Mohr-Coulomb envelope per friction mu: t = s sin phi + c cos phi"),
-            keys: &GROUP_KEYS,
-            fits: groups,
-        },
-        Section {
-            title: Some("phi_peak = a phi_micro^b + d over the groups with mu > 0 (Fig. 3.15)"),
-            keys: &LAW_KEYS,
-            fits: vec![Fit {
-                run: None,
-                label: "friction law".into(),
-                result: v,
-            }],
-        },
-    ]
+    v
 }

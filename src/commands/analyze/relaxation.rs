@@ -7,6 +7,7 @@ use crate::analysis::relaxation;
 use crate::cli::RelaxationArgs;
 use crate::store::Store;
 use anyhow::Context;
+use polydem_engine::measure::envelope::DecayFit;
 use serde_json::{json, Value};
 use std::collections::BTreeMap;
 
@@ -104,53 +105,67 @@ pub(super) async fn load(
     }
     let mut runs = Vec::new();
     for r in rows {
-        let id = r
-            .get("run_id")
-            .and_then(Value::as_i64)
-            .ok_or_else(|| anyhow::anyhow!("unexpected relaxation_runs row {r:?}"))?;
-        let spec = store.run(id).await?.spec()?;
-        let crate::experiment::SceneSpec::Relaxation(scene) = &spec.scene else {
-            anyhow::bail!("run {id} is not a relaxation run");
-        };
-        let contact_time = spec
-            .contact_time()
-            .with_context(|| format!("run {id}: its contact time"))?;
-        let cfg = scene.engine_config(&spec.common());
-        let world = cfg
-            .build()
-            .with_context(|| format!("run {id}: rebuilding its two particles"))?;
-        let limit = cfg.relaxation_limit(&world);
-        let mut about = serde_json::Map::new();
-        for name in RELAXATION_COLUMNS.iter().skip(1) {
-            if *name != "dt" && *name != "status" {
-                let v = r.get(*name).cloned().unwrap_or(Value::Null);
-                about.insert(name.to_string(), v);
-            }
-        }
-        if about.get("shape").and_then(Value::as_str) != Some("polygon") {
-            about.insert("sides".into(), Value::Null);
-        }
-        let group = model_label(&about);
-        let tangential = about
-            .get("tangential")
-            .and_then(Value::as_str)
-            .unwrap_or("?")
-            .to_string();
-        about.insert(
-            "status".into(),
-            r.get("status").cloned().unwrap_or(Value::Null),
-        );
-        runs.push(RelaxationRun {
-            id,
-            about,
-            group,
-            tangential,
-            dt_over_tc: world.dt() / contact_time,
-            contact_time,
-            limit,
-            peaks: Vec::new(),
-        });
+        runs.push(relaxation_run(store, &r).await?);
     }
+    attach_envelopes(store, &mut runs).await?;
+    Ok(runs)
+}
+
+/// One selected row of `relaxation_runs`: its parameters, t_c and limit from the stored spec.
+async fn relaxation_run(
+    store: &Store,
+    r: &serde_json::Map<String, Value>,
+) -> anyhow::Result<RelaxationRun> {
+    let id = r
+        .get("run_id")
+        .and_then(Value::as_i64)
+        .ok_or_else(|| anyhow::anyhow!("unexpected relaxation_runs row {r:?}"))?;
+    let spec = store.run(id).await?.spec()?;
+    let crate::experiment::SceneSpec::Relaxation(scene) = &spec.scene else {
+        anyhow::bail!("run {id} is not a relaxation run");
+    };
+    let contact_time = spec
+        .contact_time()
+        .with_context(|| format!("run {id}: its contact time"))?;
+    let cfg = scene.engine_config(&spec.common());
+    let world = cfg
+        .build()
+        .with_context(|| format!("run {id}: rebuilding its two particles"))?;
+    let limit = cfg.relaxation_limit(&world);
+    let mut about = serde_json::Map::new();
+    for name in RELAXATION_COLUMNS.iter().skip(1) {
+        if *name != "dt" && *name != "status" {
+            let v = r.get(*name).cloned().unwrap_or(Value::Null);
+            about.insert(name.to_string(), v);
+        }
+    }
+    if about.get("shape").and_then(Value::as_str) != Some("polygon") {
+        about.insert("sides".into(), Value::Null);
+    }
+    let group = model_label(&about);
+    let tangential = about
+        .get("tangential")
+        .and_then(Value::as_str)
+        .unwrap_or("?")
+        .to_string();
+    about.insert(
+        "status".into(),
+        r.get("status").cloned().unwrap_or(Value::Null),
+    );
+    Ok(RelaxationRun {
+        id,
+        about,
+        group,
+        tangential,
+        dt_over_tc: world.dt() / contact_time,
+        contact_time,
+        limit,
+        peaks: Vec::new(),
+    })
+}
+
+/// The E_k envelope peaks of each run, read in one query.
+async fn attach_envelopes(store: &Store, runs: &mut [RelaxationRun]) -> anyhow::Result<()> {
     let ids: Vec<i64> = runs.iter().map(|r| r.id).collect();
     let mut by_run: BTreeMap<i64, Vec<polydem_engine::measure::envelope::Peak>> = BTreeMap::new();
     for p in store
@@ -167,10 +182,10 @@ pub(super) async fn load(
                 value: p.kinetic_energy,
             });
     }
-    for r in &mut runs {
+    for r in runs {
         r.peaks = by_run.remove(&r.id).unwrap_or_default();
     }
-    Ok(runs)
+    Ok(())
 }
 
 const RELAXATION_RUN_KEYS: [&str; 19] = [
@@ -227,6 +242,12 @@ const RELAXATION_RATIO_KEYS: [&str; 11] = [
     "ratio_is_lower_bound",
 ];
 
+/// A model: its group (the parameters but Δt and the spring) and its tangential spring.
+type ModelKey = (String, String);
+
+/// Per model: the reference t_R, the admissible step (if any) and the largest step run.
+type Converged = BTreeMap<ModelKey, (f64, Option<f64>, f64)>;
+
 /// Per run t_R (in t_c) and its errors; per model the admissible step; per model pair the
 /// geometric/Cundall ratio of admissible steps.
 pub(super) fn sections(
@@ -234,43 +255,83 @@ pub(super) fn sections(
     window: relaxation::FitWindow,
     tolerance: f64,
 ) -> Vec<Section> {
-    let fits: Vec<Option<polydem_engine::measure::envelope::DecayFit>> = runs
+    let fits: Vec<Option<DecayFit>> = runs
         .iter()
         .map(|r| relaxation::relaxation_time(&r.peaks, r.contact_time, window))
         .collect();
     // Models: same parameters but Δt, in a fixed order.
-    let mut models: BTreeMap<(String, String), Vec<usize>> = BTreeMap::new();
+    let mut models: BTreeMap<ModelKey, Vec<usize>> = BTreeMap::new();
     for (k, r) in runs.iter().enumerate() {
         models
             .entry((r.group.clone(), r.tangential.clone()))
             .or_default()
             .push(k);
     }
-    // Per model: the reference t_R, the admissible step (if any) and the largest step run.
-    let mut converged: BTreeMap<(String, String), (f64, Option<f64>, f64)> = BTreeMap::new();
-    let mut model_fits = Vec::new();
-    let points = |members: &[usize]| -> Vec<(f64, f64)> {
-        members
-            .iter()
-            .filter_map(|&k| Some((runs[k].dt_over_tc, fits[k]?.relaxation_time)))
-            .collect()
-    };
-    // The closed-form limit assumes a contact that never slides. It is the reference of a
-    // group (both springs) only when some spring's t_R at its smallest step reaches it; a group
-    // whose contact slid (μ small against the load) is judged against its smallest step.
-    let mut limit_holds: BTreeMap<&String, bool> = BTreeMap::new();
-    for ((group, _), members) in &models {
-        let pts = points(members);
+    let (model_fits, converged) = model_fits(runs, &fits, &models, tolerance);
+    vec![
+        Section {
+            title: Some("relaxation time t_R (in t_c) of each run"),
+            keys: &RELAXATION_RUN_KEYS,
+            fits: run_fits(runs, &fits, &converged, window),
+        },
+        Section {
+            title: Some("admissible time step per model: t_R within the tolerance of the reference (the closed-form limit, else t_R at the smallest step) from there down"),
+            keys: &RELAXATION_MODEL_KEYS,
+            fits: model_fits,
+        },
+        Section {
+            title: Some("admissible step, geometric over Cundall"),
+            keys: &RELAXATION_RATIO_KEYS,
+            fits: ratio_fits(runs, &models, &converged),
+        },
+    ]
+}
+
+/// (Δt/t_c, t_R/t_c) of the members of a model whose envelope gave a fit.
+fn points(runs: &[RelaxationRun], fits: &[Option<DecayFit>], members: &[usize]) -> Vec<(f64, f64)> {
+    members
+        .iter()
+        .filter_map(|&k| Some((runs[k].dt_over_tc, fits[k]?.relaxation_time)))
+        .collect()
+}
+
+/// Per group, whether the closed-form limit is its reference. The limit assumes a contact that
+/// never slides: it is the reference of a group (both springs) only when some spring's t_R at
+/// its smallest step reaches it; a group whose contact slid (μ small against the load) is
+/// judged against its smallest step.
+fn limit_holds<'a>(
+    runs: &[RelaxationRun],
+    fits: &[Option<DecayFit>],
+    models: &'a BTreeMap<ModelKey, Vec<usize>>,
+    tolerance: f64,
+) -> BTreeMap<&'a String, bool> {
+    let mut holds: BTreeMap<&String, bool> = BTreeMap::new();
+    for ((group, _), members) in models {
+        let pts = points(runs, fits, members);
         let first = &runs[members[0]];
         let reached = first.limit.is_some_and(|l| {
             pts.iter()
                 .min_by(|a, b| a.0.total_cmp(&b.0))
                 .is_some_and(|&(_, t_r)| (t_r / (l / first.contact_time) - 1.0).abs() <= tolerance)
         });
-        *limit_holds.entry(group).or_default() |= reached;
+        *holds.entry(group).or_default() |= reached;
     }
-    for (key, members) in &models {
-        let pts = points(members);
+    holds
+}
+
+/// One row per model (its smallest step's t_R, the reference and the admissible step), and what
+/// converged.
+fn model_fits(
+    runs: &[RelaxationRun],
+    fits: &[Option<DecayFit>],
+    models: &BTreeMap<ModelKey, Vec<usize>>,
+    tolerance: f64,
+) -> (Vec<Fit>, Converged) {
+    let limit_holds = limit_holds(runs, fits, models, tolerance);
+    let mut converged = Converged::new();
+    let mut out = Vec::new();
+    for (key, members) in models {
+        let pts = points(runs, fits, members);
         let first = &runs[members[0]];
         let mut v = Value::Object(first.about.clone());
         v.as_object_mut().map(|o| o.remove("status"));
@@ -298,15 +359,25 @@ pub(super) fn sections(
             let max_dt = pts.iter().map(|p| p.0).fold(0.0, f64::max);
             converged.insert(key.clone(), (reference, largest, max_dt));
         }
-        model_fits.push(Fit {
+        out.push(Fit {
             run: None,
             label: format!("{} {}", key.1, key.0),
             result: v,
         });
     }
-    let per_run = runs
-        .iter()
-        .zip(&fits)
+    (out, converged)
+}
+
+/// One row per run: its t_R with the fit's span, and its error against the limit and against
+/// its model's reference.
+fn run_fits(
+    runs: &[RelaxationRun],
+    fits: &[Option<DecayFit>],
+    converged: &Converged,
+    window: relaxation::FitWindow,
+) -> Vec<Fit> {
+    runs.iter()
+        .zip(fits)
         .map(|(r, fit)| {
             let mut v = Value::Object(r.about.clone());
             v["dt_over_tc"] = json!(r.dt_over_tc);
@@ -342,7 +413,16 @@ pub(super) fn sections(
                 result: v,
             }
         })
-        .collect();
+        .collect()
+}
+
+/// Per group with both springs converged: the geometric spring's admissible step over the
+/// Cundall spring's.
+fn ratio_fits(
+    runs: &[RelaxationRun],
+    models: &BTreeMap<ModelKey, Vec<usize>>,
+    converged: &Converged,
+) -> Vec<Fit> {
     let mut ratios = Vec::new();
     let groups: Vec<&String> = {
         let mut g: Vec<&String> = models.keys().map(|k| &k.0).collect();
@@ -372,23 +452,7 @@ pub(super) fn sections(
             });
         }
     }
-    vec![
-        Section {
-            title: Some("relaxation time t_R (in t_c) of each run"),
-            keys: &RELAXATION_RUN_KEYS,
-            fits: per_run,
-        },
-        Section {
-            title: Some("admissible time step per model: t_R within the tolerance of the reference (the closed-form limit, else t_R at the smallest step) from there down"),
-            keys: &RELAXATION_MODEL_KEYS,
-            fits: model_fits,
-        },
-        Section {
-            title: Some("admissible step, geometric over Cundall"),
-            keys: &RELAXATION_RATIO_KEYS,
-            fits: ratios,
-        },
-    ]
+    ratios
 }
 
 /// t_R/t_c against Δt/t_c, one line per model and spring (the thesis's Fig. 6.3), with the

@@ -122,64 +122,80 @@ pub(super) fn critical_state_run(
             span,
             drifts,
         } => {
-            v["steady"] = json!("no");
-            let failing: Vec<String> = drifts
-                .iter()
-                .filter(|d| !d.steady())
-                .map(|d| {
-                    format!(
-                        "{} drifts by {:.3e} (allowed {:.3e})",
-                        d.name, d.drift, d.allowed
-                    )
-                })
-                .collect();
-            v["reason"] = json!(format!(
-                "still drifting in the final window (strain {start_strain:.4} + {span:.4}): {}",
-                failing.join(", ")
-            ));
-            v["final_window_start"] = json!(start_strain);
-            v["final_window_span"] = json!(span);
-            v["drifts"] = drifts.iter().map(drift_json).collect();
+            put_drifting(&mut v, start_strain, span, &drifts);
             (v, None)
         }
         Steadiness::Steady(st) => {
-            let tail: Vec<&Row> = rows[st.start..].iter().map(|r| &r.2).collect();
-            let col = |f: fn(&Row) -> Option<f64>| -> Vec<f64> {
-                tail.iter().filter_map(|r| f(r)).collect()
-            };
-            v["steady"] = json!("yes");
-            v["start_strain"] = json!(st.start_strain);
-            v["span"] = json!(st.span);
-            v["samples"] = json!(st.samples);
-            v["worst"] = st.worst.iter().map(drift_json).collect();
-            let (e, p, q) = (col(|r| r.e), col(|r| r.p), col(|r| r.q));
-            put_stat(&mut v, "e_cs", &e);
-            put_stat(&mut v, "p_cs", &p);
-            put_stat(&mut v, "q_cs", &q);
-            put_stat(&mut v, "sin_phi_cs", &sin_phi[st.start..]);
-            put_stat(&mut v, "z_cs", &col(|r| r.z));
-            let measure = run.fabric_measure();
-            let fabric: Vec<f64> = tail
-                .iter()
-                .filter_map(|r| measure.value(r.fxx?, r.fyy?, r.fxy))
-                .collect();
-            if !fabric.is_empty() {
-                put_stat(&mut v, "f_cs", &fabric);
-                v["f_definition"] = json!(measure.definition());
-            }
-            // Both components' difference too, whatever the kind.
-            let axial: Vec<f64> = tail.iter().filter_map(|r| Some(r.fyy? - r.fxx?)).collect();
-            put_stat(&mut v, "f_yy_minus_xx_cs", &axial);
-            let mean = |x: &[f64]| critical_state::mean_sd(x).map(|m| m.0);
-            let point = SteadyPoint {
-                run: run.id,
-                p0: run.p0,
-                p: mean(&p),
-                q: mean(&q),
-                e: mean(&e),
-            };
+            let point = put_steady(&mut v, run, &rows, &sin_phi, &st);
             (v, Some(point))
         }
+    }
+}
+
+/// The result of a run still drifting in its final window: which series drift, by how much.
+fn put_drifting(v: &mut Value, start_strain: f64, span: f64, drifts: &[critical_state::Drift]) {
+    v["steady"] = json!("no");
+    let failing: Vec<String> = drifts
+        .iter()
+        .filter(|d| !d.steady())
+        .map(|d| {
+            format!(
+                "{} drifts by {:.3e} (allowed {:.3e})",
+                d.name, d.drift, d.allowed
+            )
+        })
+        .collect();
+    v["reason"] = json!(format!(
+        "still drifting in the final window (strain {start_strain:.4} + {span:.4}): {}",
+        failing.join(", ")
+    ));
+    v["final_window_start"] = json!(start_strain);
+    v["final_window_span"] = json!(span);
+    v["drifts"] = drifts.iter().map(drift_json).collect();
+}
+
+/// The result of a steady run: the means and spreads of e, p′, q, sin φ, Z and the fabric over
+/// its steady tail; returns its point for the fits across runs.
+fn put_steady(
+    v: &mut Value,
+    run: &PackingRun,
+    rows: &[(f64, f64, Row)],
+    sin_phi: &[f64],
+    st: &critical_state::SteadyState,
+) -> SteadyPoint {
+    let tail: Vec<&Row> = rows[st.start..].iter().map(|r| &r.2).collect();
+    let col =
+        |f: fn(&Row) -> Option<f64>| -> Vec<f64> { tail.iter().filter_map(|r| f(r)).collect() };
+    v["steady"] = json!("yes");
+    v["start_strain"] = json!(st.start_strain);
+    v["span"] = json!(st.span);
+    v["samples"] = json!(st.samples);
+    v["worst"] = st.worst.iter().map(drift_json).collect();
+    let (e, p, q) = (col(|r| r.e), col(|r| r.p), col(|r| r.q));
+    put_stat(v, "e_cs", &e);
+    put_stat(v, "p_cs", &p);
+    put_stat(v, "q_cs", &q);
+    put_stat(v, "sin_phi_cs", &sin_phi[st.start..]);
+    put_stat(v, "z_cs", &col(|r| r.z));
+    let measure = run.fabric_measure();
+    let fabric: Vec<f64> = tail
+        .iter()
+        .filter_map(|r| measure.value(r.fxx?, r.fyy?, r.fxy))
+        .collect();
+    if !fabric.is_empty() {
+        put_stat(v, "f_cs", &fabric);
+        v["f_definition"] = json!(measure.definition());
+    }
+    // Both components' difference too, whatever the kind.
+    let axial: Vec<f64> = tail.iter().filter_map(|r| Some(r.fyy? - r.fxx?)).collect();
+    put_stat(v, "f_yy_minus_xx_cs", &axial);
+    let mean = |x: &[f64]| critical_state::mean_sd(x).map(|m| m.0);
+    SteadyPoint {
+        run: run.id,
+        p0: run.p0,
+        p: mean(&p),
+        q: mean(&q),
+        e: mean(&e),
     }
 }
 
@@ -203,8 +219,30 @@ pub(super) fn critical_state_fits(runs: &[PackingRun], rule: &SteadyRule) -> Vec
         "tolerance": rule.tolerance,
         "window": rule.min_span,
     });
-    // p′_ref: the mean p′_cs of the steady runs of the lowest p₀ (Sec. 3.3.1); without any p₀,
-    // the lowest p′_cs.
+    put_csl(&mut v, &points);
+    put_stress_ratio(&mut v, &points);
+    vec![
+        Section {
+            title: Some("steady state of each run"),
+            keys: &CRITICAL_RUN_KEYS,
+            fits: per_run,
+        },
+        Section {
+            title: Some("critical state line (Eq. 3.6) and M = q/p' = 2 sin phi_cs (Eq. 3.7)"),
+            keys: &CRITICAL_POOLED_KEYS,
+            fits: vec![Fit {
+                run: None,
+                label: "pooled".into(),
+                result: v,
+            }],
+        },
+    ]
+}
+
+/// The critical state line (Eq. 3.6) through the steady points with a void ratio and a mean
+/// stress, about p′_ref: the mean p′_cs of the steady runs of the lowest p₀ (Sec. 3.3.1), or
+/// without any p₀ the lowest p′_cs.
+fn put_csl(v: &mut Value, points: &[SteadyPoint]) {
     let csl: Vec<&SteadyPoint> = points
         .iter()
         .filter(|s| s.p.is_some_and(|p| p > 0.0) && s.e.is_some_and(|e| e > 0.0))
@@ -254,6 +292,10 @@ pub(super) fn critical_state_fits(runs: &[PackingRun], rule: &SteadyRule) -> Vec
             v["csl_error"] = json!("no steady run with a void ratio and a mean stress");
         }
     }
+}
+
+/// M = q/p′ of the steady points (Eq. 3.7) and the angle φ_cs it gives.
+fn put_stress_ratio(v: &mut Value, points: &[SteadyPoint]) {
     let stress: Vec<(f64, f64)> = points
         .iter()
         .filter_map(|s| Some((s.p.filter(|p| *p > 0.0)?, s.q?)))
@@ -270,20 +312,4 @@ pub(super) fn critical_state_fits(runs: &[PackingRun], rule: &SteadyRule) -> Vec
         }
         Err(e) => v["m_error"] = json!(e.to_string()),
     }
-    vec![
-        Section {
-            title: Some("steady state of each run"),
-            keys: &CRITICAL_RUN_KEYS,
-            fits: per_run,
-        },
-        Section {
-            title: Some("critical state line (Eq. 3.6) and M = q/p' = 2 sin phi_cs (Eq. 3.7)"),
-            keys: &CRITICAL_POOLED_KEYS,
-            fits: vec![Fit {
-                run: None,
-                label: "pooled".into(),
-                result: v,
-            }],
-        },
-    ]
 }

@@ -2,6 +2,7 @@
 //! (thesis Figs. 3.11–3.12).
 
 use super::*;
+use crate::plot::{Chart, Colour, Legend, Series};
 
 /// The critical state line in its two projections (Fig. 3.11–3.12): the steady void ratio e_cs
 /// against p′_cs with the fitted e = e_ref exp(−n p′/p′_ref) (Eq. 3.6), and q_cs against p′_cs
@@ -11,33 +12,12 @@ pub(super) fn critical_state_chart(
     runs: &[PackingRun],
     sections: &[Section],
 ) -> anyhow::Result<Vec<crate::plot::Chart>> {
-    use crate::plot::{Chart, Colour, Legend, Series};
     let pooled = sections
         .last()
         .and_then(|s| s.fits.first())
         .map(|f| &f.result)
         .context("the critical-state analysis gave no pooled result")?;
-    let kilo = 1e-3;
-    type Points = Vec<(f64, f64)>;
-    let mut groups: BTreeMap<String, (Points, Points)> = BTreeMap::new();
-    for point in pooled["points"].as_array().into_iter().flatten() {
-        let run = point["run"].as_i64();
-        let Some(run) = runs.iter().find(|r| Some(r.id) == run) else {
-            continue;
-        };
-        let mut label = run.protocol.clone().unwrap_or_else(|| "steady runs".into());
-        if let Some(mu) = run.mu {
-            label = format!("{label}, μ = {mu}");
-        }
-        let (Some(p), Some(e)) = (point["p_cs"].as_f64(), point["e_cs"].as_f64()) else {
-            continue;
-        };
-        let group = groups.entry(label).or_default();
-        group.0.push((p * kilo, e));
-        if let Some(q) = point["q_cs"].as_f64() {
-            group.1.push((p * kilo, q * kilo));
-        }
-    }
+    let groups = steady_groups(runs, pooled);
     if groups.is_empty() {
         anyhow::bail!(
             "--plot: no run reached a steady state with a void ratio and a mean stress, so there \
@@ -62,25 +42,7 @@ pub(super) fn critical_state_chart(
         .enumerate()
         .map(marker)
         .collect();
-    let fit = |key: &str| pooled[key].as_f64();
-    if let (Some(e_ref), Some(n), Some(p_ref)) = (fit("e_ref"), fit("n"), fit("p_ref")) {
-        let line = (0..=40)
-            .map(|k| {
-                let p = p_min + (p_max - p_min) * k as f64 / 40.0;
-                (p, e_ref * (-n * p / (p_ref * kilo)).exp())
-            })
-            .collect();
-        voids.push(
-            Series::dashed(
-                format!(
-                    "e = {e_ref:.3} exp(−{n:.3} p′/p′_ref), p′_ref = {:.0} kN/m",
-                    p_ref * kilo
-                ),
-                line,
-            )
-            .coloured(Colour::Black),
-        );
-    }
+    voids.extend(void_ratio_line(pooled, p_min, p_max));
     let mut stresses: Vec<Series> = groups
         .iter()
         .map(|(l, g)| (l, &g.1))
@@ -88,18 +50,7 @@ pub(super) fn critical_state_chart(
         .map(marker)
         .filter(|s| !s.points.is_empty())
         .collect();
-    if let Some(m) = fit("m") {
-        stresses.push(
-            Series::dashed(
-                format!(
-                    "q = {m:.3} p′ (φ_cs = {:.1}°)",
-                    fit("phi_cs").unwrap_or(f64::NAN)
-                ),
-                vec![(0.0, 0.0), (p_max, m * p_max)],
-            )
-            .coloured(Colour::Black),
-        );
-    }
+    stresses.extend(stress_line(pooled, p_max));
     let mut charts = vec![Chart {
         title: "critical state line: void ratio".into(),
         x_label: "mean stress p′_cs (kN/m)".into(),
@@ -123,4 +74,74 @@ pub(super) fn critical_state_chart(
         });
     }
     Ok(charts)
+}
+
+/// Stresses are drawn in kN/m.
+const KILO: f64 = 1e-3;
+
+/// (p′, value) points of one group of runs.
+type Points = Vec<(f64, f64)>;
+
+/// The steady points by preparation protocol and friction: (p′_cs, e_cs) and (p′_cs, q_cs).
+fn steady_groups(runs: &[PackingRun], pooled: &Value) -> BTreeMap<String, (Points, Points)> {
+    let kilo = KILO;
+    let mut groups: BTreeMap<String, (Points, Points)> = BTreeMap::new();
+    for point in pooled["points"].as_array().into_iter().flatten() {
+        let run = point["run"].as_i64();
+        let Some(run) = runs.iter().find(|r| Some(r.id) == run) else {
+            continue;
+        };
+        let mut label = run.protocol.clone().unwrap_or_else(|| "steady runs".into());
+        if let Some(mu) = run.mu {
+            label = format!("{label}, μ = {mu}");
+        }
+        let (Some(p), Some(e)) = (point["p_cs"].as_f64(), point["e_cs"].as_f64()) else {
+            continue;
+        };
+        let group = groups.entry(label).or_default();
+        group.0.push((p * kilo, e));
+        if let Some(q) = point["q_cs"].as_f64() {
+            group.1.push((p * kilo, q * kilo));
+        }
+    }
+    groups
+}
+
+/// The fitted critical state line e = e_ref exp(−n p′/p′_ref) (Eq. 3.6) over the points' range.
+fn void_ratio_line(pooled: &Value, p_min: f64, p_max: f64) -> Option<Series> {
+    let kilo = KILO;
+    let fit = |key: &str| pooled[key].as_f64();
+    let (e_ref, n, p_ref) = (fit("e_ref")?, fit("n")?, fit("p_ref")?);
+    let line = (0..=40)
+        .map(|k| {
+            let p = p_min + (p_max - p_min) * k as f64 / 40.0;
+            (p, e_ref * (-n * p / (p_ref * kilo)).exp())
+        })
+        .collect();
+    Some(
+        Series::dashed(
+            format!(
+                "e = {e_ref:.3} exp(−{n:.3} p′/p′_ref), p′_ref = {:.0} kN/m",
+                p_ref * kilo
+            ),
+            line,
+        )
+        .coloured(Colour::Black),
+    )
+}
+
+/// The fitted line q = M p′ (Eq. 3.7) from the origin.
+fn stress_line(pooled: &Value, p_max: f64) -> Option<Series> {
+    let fit = |key: &str| pooled[key].as_f64();
+    let m = fit("m")?;
+    Some(
+        Series::dashed(
+            format!(
+                "q = {m:.3} p′ (φ_cs = {:.1}°)",
+                fit("phi_cs").unwrap_or(f64::NAN)
+            ),
+            vec![(0.0, 0.0), (p_max, m * p_max)],
+        )
+        .coloured(Colour::Black),
+    )
 }

@@ -12,7 +12,7 @@
 //! LAMMPS's `neigh_modify delay 0 every 1 check yes` with the same skin.
 
 use anyhow::Context;
-use polydem_engine::boundary::BlockVertical;
+use polydem_engine::boundary::{BlockVertical, DrivenBlock};
 use polydem_engine::shape::ShapeFamily;
 use polydem_engine::World;
 use std::fmt::Write as _;
@@ -28,25 +28,7 @@ pub fn write(w: &World, name: &str, dir: &Path) -> anyhow::Result<()> {
     }
     let b = w.bodies();
     let n = b.len();
-    let rmax = (0..n).map(|k| b.radius(k)).fold(0.0, f64::max);
-    // Fully periodic, or periodic in x between two driven layers of fixed height: the box in y
-    // is then the discs' extent with a margin (LAMMPS loses atoms that leave a fixed boundary).
-    let (lx, (ylo, yhi), layers) = match (w.periodic().lx, w.periodic().ly, w.blocks()) {
-        (Some(lx), Some(ly), []) => (lx, (0.0, ly), None),
-        (Some(lx), None, [bottom, top])
-            if bottom.vertical() == BlockVertical::Fixed
-                && top.vertical() == BlockVertical::Fixed =>
-        {
-            let ys = (0..n).map(|k| b.position(k).y);
-            let lo = ys.clone().fold(f64::INFINITY, f64::min) - 2.0 * rmax;
-            let hi = ys.fold(f64::NEG_INFINITY, f64::max) + 2.0 * rmax;
-            (lx, (lo, hi), Some((bottom, top)))
-        }
-        _ => anyhow::bail!(
-            "{name}: only fully periodic scenes and x-periodic cells between two fixed-height \
-             driven layers have a LAMMPS twin here"
-        ),
-    };
+    let (lx, (ylo, yhi), layers) = twin_box(w, name)?;
     let ly = yhi - ylo;
     let mut kind = vec![1u8; n];
     if let Some((bottom, top)) = layers {
@@ -95,6 +77,47 @@ pub fn write(w: &World, name: &str, dir: &Path) -> anyhow::Result<()> {
         let om = b.angular_velocity(k);
         writeln!(data, "{} {:.17e} {:.17e} 0 0 0 {om:.17e}", k + 1, v.x, v.y)?;
     }
+    let vars = vars_file(w, name, rho_area, layers)?;
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    for (file, text) in [("scene.data", data), ("scene.vars", vars)] {
+        let path = dir.join(file);
+        std::fs::write(&path, text).with_context(|| format!("writing {}", path.display()))?;
+    }
+    Ok(())
+}
+
+/// Two driven layers of a cell: bottom and top.
+type Layers<'a> = Option<(&'a DrivenBlock, &'a DrivenBlock)>;
+
+/// The LAMMPS box of the scene: x length, y range and the driven layers. Fully periodic, or
+/// periodic in x between two driven layers of fixed height: the box in y is then the discs'
+/// extent with a margin (LAMMPS loses atoms that leave a fixed boundary).
+fn twin_box<'a>(w: &'a World, name: &str) -> anyhow::Result<(f64, (f64, f64), Layers<'a>)> {
+    let b = w.bodies();
+    let n = b.len();
+    let rmax = (0..n).map(|k| b.radius(k)).fold(0.0, f64::max);
+    Ok(match (w.periodic().lx, w.periodic().ly, w.blocks()) {
+        (Some(lx), Some(ly), []) => (lx, (0.0, ly), None),
+        (Some(lx), None, [bottom, top])
+            if bottom.vertical() == BlockVertical::Fixed
+                && top.vertical() == BlockVertical::Fixed =>
+        {
+            let ys = (0..n).map(|k| b.position(k).y);
+            let lo = ys.clone().fold(f64::INFINITY, f64::min) - 2.0 * rmax;
+            let hi = ys.fold(f64::NEG_INFINITY, f64::max) + 2.0 * rmax;
+            (lx, (lo, hi), Some((bottom, top)))
+        }
+        _ => anyhow::bail!(
+            "{name}: only fully periodic scenes and x-periodic cells between two fixed-height \
+             driven layers have a LAMMPS twin here"
+        ),
+    })
+}
+
+/// `scene.vars`: the material, Δt, skin and (for a cell) the layers' velocities as LAMMPS
+/// variables for pair_style gran/hooke/history.
+fn vars_file(w: &World, name: &str, rho_area: f64, layers: Layers) -> anyhow::Result<String> {
+    let b = w.bodies();
     let m = w.material();
     let mut vars = String::new();
     writeln!(
@@ -122,10 +145,5 @@ pub fn write(w: &World, name: &str, dir: &Path) -> anyhow::Result<()> {
     for (key, value) in values {
         writeln!(vars, "variable {key} equal {value:.17e}")?;
     }
-    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-    for (file, text) in [("scene.data", data), ("scene.vars", vars)] {
-        let path = dir.join(file);
-        std::fs::write(&path, text).with_context(|| format!("writing {}", path.display()))?;
-    }
-    Ok(())
+    Ok(vars)
 }

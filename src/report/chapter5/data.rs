@@ -6,7 +6,7 @@ use crate::analysis::catalogue::SignalPoint;
 use crate::analysis::stationary_level::ParticleState;
 use crate::checkpoint;
 use crate::observer::avalanches::{ContactState, Reading};
-use crate::store::Store;
+use crate::store::{ShearSample, Store};
 use anyhow::Context;
 use serde_json::Value;
 use std::path::Path;
@@ -161,7 +161,62 @@ pub async fn load(store: &Store, db: &Path, id: i64) -> anyhow::Result<RunData> 
     let wall_seconds = store.wall_seconds(id).await?;
     let samples = store.shear_signal(id).await?;
     let strain_reached = samples.last().map_or(0.0, |r| r.strain);
-    let signal: Vec<SignalPoint> = samples
+    let signal = signal(&samples, discard, length);
+    let mut gaps: Vec<f64> = signal
+        .windows(2)
+        .map(|w| w[1].reading.time - w[0].reading.time)
+        .collect();
+    gaps.sort_by(f64::total_cmp);
+    let interval = gaps.get(gaps.len() / 2).copied().unwrap_or(0.0);
+    let online = store
+        .avalanches(id)
+        .await?
+        .iter()
+        .map(|a| OnlineEvent {
+            time: a.start_time,
+            strain: a.start_strain,
+            energy: a.released_energy,
+            threshold: a.threshold,
+        })
+        .collect();
+
+    let (states, height_range) = kept_states(store, db, id, &samples, discard).await?;
+    Ok(RunData {
+        id,
+        lambda: scene["lambda"].as_f64().unwrap_or(1.0),
+        axis: scene["axis"].as_str().unwrap_or("H").to_string(),
+        mu: params["material"]["mu"].as_f64().unwrap_or(f64::NAN),
+        seed: scene["seed"].as_u64().unwrap_or(1),
+        ny: scene["ny"].as_u64().unwrap_or(3) as usize,
+        nx: scene["nx"].as_u64().unwrap_or(3) as usize,
+        shear_rate: scene["shear_rate"].as_f64().unwrap_or(f64::NAN),
+        dt: run.dt.unwrap_or(f64::NAN),
+        tangential: params["numerics"]["tangential"]
+            .as_str()
+            .unwrap_or("cundall")
+            .to_string(),
+        eps_n: params["material"]["eps_n"].as_f64(),
+        background_damping: params["material"]["background_damping"]
+            .as_f64()
+            .unwrap_or(0.0),
+        status: run.status.to_string(),
+        wall_seconds,
+        discard_strain: discard,
+        calibrate_strain: avalanches.calibrate_strain,
+        length,
+        signal,
+        interval,
+        online,
+        states,
+        height_range,
+        strain_reached,
+    })
+}
+
+/// The detector's readings of the samples from the strain `discard` on: F_s/F_n and the
+/// shear stress F_s/L of the driving boundary of length `length`.
+fn signal(samples: &[ShearSample], discard: f64, length: f64) -> Vec<SignalPoint> {
+    samples
         .iter()
         .filter(|r| r.strain >= discard)
         .map(|r| {
@@ -181,25 +236,18 @@ pub async fn load(store: &Store, db: &Path, id: i64) -> anyhow::Result<RunData> 
                 },
             }
         })
-        .collect();
-    let mut gaps: Vec<f64> = signal
-        .windows(2)
-        .map(|w| w[1].reading.time - w[0].reading.time)
-        .collect();
-    gaps.sort_by(f64::total_cmp);
-    let interval = gaps.get(gaps.len() / 2).copied().unwrap_or(0.0);
-    let online = store
-        .avalanches(id)
-        .await?
-        .iter()
-        .map(|a| OnlineEvent {
-            time: a.start_time,
-            strain: a.start_strain,
-            energy: a.released_energy,
-            threshold: a.threshold,
-        })
-        .collect();
+        .collect()
+}
 
+/// The free particles of every kept state from the strain `discard` on, and the height range
+/// of the first of them (the stripes of the velocity profile).
+async fn kept_states(
+    store: &Store,
+    db: &Path,
+    id: i64,
+    samples: &[ShearSample],
+    discard: f64,
+) -> anyhow::Result<(Vec<ParticleState>, (f64, f64))> {
     let dir = checkpoint::run_dir(db, id);
     let mut kept: Vec<_> = store
         .checkpoints(id)
@@ -234,34 +282,5 @@ pub async fn load(store: &Store, db: &Path, id: i64) -> anyhow::Result<RunData> 
         }
         states.push(state);
     }
-    Ok(RunData {
-        id,
-        lambda: scene["lambda"].as_f64().unwrap_or(1.0),
-        axis: scene["axis"].as_str().unwrap_or("H").to_string(),
-        mu: params["material"]["mu"].as_f64().unwrap_or(f64::NAN),
-        seed: scene["seed"].as_u64().unwrap_or(1),
-        ny: scene["ny"].as_u64().unwrap_or(3) as usize,
-        nx: scene["nx"].as_u64().unwrap_or(3) as usize,
-        shear_rate: scene["shear_rate"].as_f64().unwrap_or(f64::NAN),
-        dt: run.dt.unwrap_or(f64::NAN),
-        tangential: params["numerics"]["tangential"]
-            .as_str()
-            .unwrap_or("cundall")
-            .to_string(),
-        eps_n: params["material"]["eps_n"].as_f64(),
-        background_damping: params["material"]["background_damping"]
-            .as_f64()
-            .unwrap_or(0.0),
-        status: run.status.to_string(),
-        wall_seconds,
-        discard_strain: discard,
-        calibrate_strain: avalanches.calibrate_strain,
-        length,
-        signal,
-        interval,
-        online,
-        states,
-        height_range,
-        strain_reached,
-    })
+    Ok((states, height_range))
 }

@@ -151,48 +151,11 @@ impl Picture {
     /// as the thesis draws shear bands) are measured from; without it the state is its own
     /// reference, i.e. rotation is the angle θ itself and layers are today's heights.
     pub fn new(w: &World, reference: Option<&World>, opt: &Options) -> Result<Self, PictureError> {
-        let b = w.bodies();
-        let n = b.len();
-        if n == 0 {
-            return Err(PictureError::Empty);
-        }
-        if let Some(r) = reference {
-            if r.bodies().len() != n {
-                return Err(PictureError::Reference {
-                    reference: r.bodies().len(),
-                    state: n,
-                });
-            }
-        }
-        if let Some(k) = (0..n).find(|&k| {
-            let p = b.position(k);
-            !(p.x.is_finite() && p.y.is_finite() && b.angle(k).is_finite())
-        }) {
-            return Err(PictureError::NonFinite(k));
-        }
+        check_drawable(w, reference)?;
         let per = w.periodic();
         let values = field_values(w, reference, opt);
 
-        let mut particles = Vec::with_capacity(n);
-        let mut lo = Vec2::new(Real::INFINITY, Real::INFINITY);
-        let mut hi = -lo;
-        for (k, &value) in values.iter().enumerate() {
-            let outline = outline(w, k);
-            let (olo, ohi) = extent(&outline);
-            let wrapped = per.wrap(b.position(k)) - b.position(k);
-            let outline = translated(&outline, wrapped);
-            let (olo, ohi) = (olo + wrapped, ohi + wrapped);
-            lo = lo.inf(&olo);
-            hi = hi.sup(&ohi);
-            let value = if b.is_driven(k) { None } else { value };
-            for shift in images(per.lx, per.ly, olo, ohi) {
-                particles.push(Particle {
-                    body: k,
-                    outline: translated(&outline, shift),
-                    value,
-                });
-            }
-        }
+        let (particles, lo, hi) = particles(w, &values);
         let margin = 0.01 * (hi - lo).max();
         let mut view = Rect {
             min: lo - Vec2::new(margin, margin),
@@ -220,32 +183,7 @@ impl Picture {
         } else {
             Vec::new()
         };
-        let mut forces = Vec::new();
-        let mut dots = Vec::new();
-        for c in &contacts {
-            let from = per.wrap(b.position(c.i as usize));
-            let shift = from - b.position(c.i as usize);
-            if opt.forces {
-                let to = from + c.branch;
-                let magnitude = (c.elastic + c.viscous).norm();
-                for s in images(per.lx, per.ly, from.inf(&to), from.sup(&to)) {
-                    forces.push(ForceLine {
-                        from: from + s,
-                        to: to + s,
-                        magnitude,
-                    });
-                }
-            }
-            if opt.strain_dots {
-                let at = c.point + shift;
-                for s in images(per.lx, per.ly, at, at) {
-                    dots.push(StrainDot {
-                        at: at + s,
-                        strain: c.elastic.norm() / w.material().kn,
-                    });
-                }
-            }
-        }
+        let (forces, dots) = forces_and_dots(w, &contacts, opt);
         let axes = opt
             .axes
             .iter()
@@ -273,6 +211,97 @@ impl Picture {
             time: w.time(),
         })
     }
+}
+
+/// A state can be drawn: it has bodies, all at finite places, and as many as its reference.
+fn check_drawable(w: &World, reference: Option<&World>) -> Result<(), PictureError> {
+    let b = w.bodies();
+    let n = b.len();
+    if n == 0 {
+        return Err(PictureError::Empty);
+    }
+    if let Some(r) = reference {
+        if r.bodies().len() != n {
+            return Err(PictureError::Reference {
+                reference: r.bodies().len(),
+                state: n,
+            });
+        }
+    }
+    if let Some(k) = (0..n).find(|&k| {
+        let p = b.position(k);
+        !(p.x.is_finite() && p.y.is_finite() && b.angle(k).is_finite())
+    }) {
+        return Err(PictureError::NonFinite(k));
+    }
+    Ok(())
+}
+
+/// Each body's outline at its wrapped position and at each periodic image it reaches into the
+/// box, with its field value (none for a driven wall-layer particle), and the extent of the
+/// wrapped outlines.
+fn particles(w: &World, values: &[Option<f64>]) -> (Vec<Particle>, Vec2, Vec2) {
+    let b = w.bodies();
+    let per = w.periodic();
+    let mut particles = Vec::with_capacity(b.len());
+    let mut lo = Vec2::new(Real::INFINITY, Real::INFINITY);
+    let mut hi = -lo;
+    for (k, &value) in values.iter().enumerate() {
+        let outline = outline(w, k);
+        let (olo, ohi) = extent(&outline);
+        let wrapped = per.wrap(b.position(k)) - b.position(k);
+        let outline = translated(&outline, wrapped);
+        let (olo, ohi) = (olo + wrapped, ohi + wrapped);
+        lo = lo.inf(&olo);
+        hi = hi.sup(&ohi);
+        let value = if b.is_driven(k) { None } else { value };
+        for shift in images(per.lx, per.ly, olo, ohi) {
+            particles.push(Particle {
+                body: k,
+                outline: translated(&outline, shift),
+                value,
+            });
+        }
+    }
+    (particles, lo, hi)
+}
+
+/// The force lines (centroid to centroid, with the force's magnitude) and the contact strain
+/// dots `opt` asks for, each at every periodic image that reaches into the box.
+fn forces_and_dots(
+    w: &World,
+    contacts: &[ContactPoint],
+    opt: &Options,
+) -> (Vec<ForceLine>, Vec<StrainDot>) {
+    let b = w.bodies();
+    let per = w.periodic();
+    let mut forces = Vec::new();
+    let mut dots = Vec::new();
+    for c in contacts {
+        let from = per.wrap(b.position(c.i as usize));
+        let shift = from - b.position(c.i as usize);
+        if opt.forces {
+            let to = from + c.branch;
+            let magnitude = (c.elastic + c.viscous).norm();
+            for s in images(per.lx, per.ly, from.inf(&to), from.sup(&to)) {
+                forces.push(ForceLine {
+                    from: from + s,
+                    to: to + s,
+                    magnitude,
+                });
+            }
+        }
+        if opt.strain_dots {
+            let at = c.point + shift;
+            for s in images(per.lx, per.ly, at, at) {
+                dots.push(StrainDot {
+                    at: at + s,
+                    strain: c.elastic.norm() / w.material().kn,
+                });
+            }
+        }
+    }
+    (forces, dots)
 }
 
 fn tensor(w: &World, contacts: &[ContactPoint], kind: Axes, view: Rect) -> Tensor2 {

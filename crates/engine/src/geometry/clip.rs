@@ -600,6 +600,10 @@ impl Slab {
 
 /// The overlap of [`clip_chains`] once the two polygons are known to meet along the axis, and
 /// its crossings.
+///
+/// Kept as one function although it is long: it is the inner loop of the contact kernel,
+/// inlined into it, and its two chain walks share the cursor, buffer and crossing state that a
+/// split would pass through calls on the hottest path of the step.
 #[inline(always)]
 fn chains_within(
     slab: &Slab,

@@ -485,6 +485,8 @@ mod tests {
 
     // ---------------------------------------------------------------- Tensor2
 
+    // One long test on purpose: a table of hand-made tensors, each checked against its
+    // principal values and angles worked out by hand.
     #[test]
     fn tensor_principal_values_and_angles_of_hand_made_tensors() {
         let t = Tensor2 {

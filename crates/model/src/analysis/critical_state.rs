@@ -340,26 +340,7 @@ pub fn detect_steady(
     tested: &[Tested<'_>],
     rule: &SteadyRule,
 ) -> Result<Steadiness, PackingError> {
-    rule.check()?;
-    if tested.is_empty() {
-        return Err(PackingError::TooFew {
-            what: "tested series",
-            got: 0,
-            need: 1,
-        });
-    }
-    finite("strain", strain)?;
-    if let Some(i) = strain.windows(2).position(|w| w[1] < w[0]) {
-        return Err(PackingError::BadValue {
-            what: "strain",
-            index: i + 1,
-            value: strain[i + 1],
-            expected: "a strain not below the previous sample's (sort the samples by strain)",
-        });
-    }
-    for t in tested {
-        check_series(t.name, strain, t.values)?;
-    }
+    check_steady_inputs(strain, tested, rule)?;
     let total = strain.len();
     let span_all = match (strain.first(), strain.last()) {
         (Some(a), Some(b)) => b - a,
@@ -377,18 +358,7 @@ pub fn detect_steady(
             samples: total,
         });
     };
-    // Centre everything on the series' means.
-    let cx = strain.iter().sum::<f64>() / total as f64;
-    let x: Vec<f64> = strain.iter().map(|v| v - cx).collect();
-    let centres: Vec<f64> = tested
-        .iter()
-        .map(|t| t.values.iter().sum::<f64>() / total as f64)
-        .collect();
-    let ys: Vec<Vec<f64>> = tested
-        .iter()
-        .zip(&centres)
-        .map(|(t, c)| t.values.iter().map(|v| v - c).collect())
-        .collect();
+    let (x, ys) = centred(strain, tested);
     let mut window = Window::new(tested.len());
     window.fill(&x, &ys, final_start, last);
     let mut end = last;
@@ -415,24 +385,7 @@ pub fn detect_steady(
             }
         }
         let span = strain[end] - strain[j];
-        let drifts: Vec<Drift> = tested
-            .iter()
-            .enumerate()
-            .map(|(i, t)| {
-                let (mean, drift, fluctuation) = window.line(i, span);
-                if reference.len() < tested.len() {
-                    reference.push(mean);
-                }
-                Drift {
-                    name: t.name,
-                    drift,
-                    offset: (mean - reference[i]).abs(),
-                    fluctuation,
-                    allowed: (rule.tolerance * fluctuation).max(t.absolute),
-                    window_start: strain[j],
-                }
-            })
-            .collect();
+        let drifts = window_drifts(&window, tested, rule, (span, strain[j]), &mut reference);
         if !drifts.iter().all(Drift::steady) {
             if start.is_none() {
                 return Ok(Steadiness::Drifting {
@@ -458,6 +411,80 @@ pub fn detect_steady(
         samples: total - start,
         worst: worst.into_iter().flatten().collect(),
     }))
+}
+
+/// The checks of [`detect_steady`]'s arguments, with its errors.
+fn check_steady_inputs(
+    strain: &[f64],
+    tested: &[Tested<'_>],
+    rule: &SteadyRule,
+) -> Result<(), PackingError> {
+    rule.check()?;
+    if tested.is_empty() {
+        return Err(PackingError::TooFew {
+            what: "tested series",
+            got: 0,
+            need: 1,
+        });
+    }
+    finite("strain", strain)?;
+    if let Some(i) = strain.windows(2).position(|w| w[1] < w[0]) {
+        return Err(PackingError::BadValue {
+            what: "strain",
+            index: i + 1,
+            value: strain[i + 1],
+            expected: "a strain not below the previous sample's (sort the samples by strain)",
+        });
+    }
+    for t in tested {
+        check_series(t.name, strain, t.values)?;
+    }
+    Ok(())
+}
+
+/// The strain and each tested series centred on their means, so that the running sums of the
+/// window's line fits stay well conditioned.
+fn centred(strain: &[f64], tested: &[Tested<'_>]) -> (Vec<f64>, Vec<Vec<f64>>) {
+    let total = strain.len() as f64;
+    let cx = strain.iter().sum::<f64>() / total;
+    let x: Vec<f64> = strain.iter().map(|v| v - cx).collect();
+    let ys = tested
+        .iter()
+        .map(|t| {
+            let c = t.values.iter().sum::<f64>() / total;
+            t.values.iter().map(|v| v - c).collect()
+        })
+        .collect();
+    (x, ys)
+}
+
+/// Each tested series' drift in the current window (`span`, starting at strain
+/// `window_start`); the first window's means become the `reference` the offsets are taken from.
+fn window_drifts(
+    window: &Window,
+    tested: &[Tested<'_>],
+    rule: &SteadyRule,
+    (span, window_start): (f64, f64),
+    reference: &mut Vec<f64>,
+) -> Vec<Drift> {
+    tested
+        .iter()
+        .enumerate()
+        .map(|(i, t)| {
+            let (mean, drift, fluctuation) = window.line(i, span);
+            if reference.len() < tested.len() {
+                reference.push(mean);
+            }
+            Drift {
+                name: t.name,
+                drift,
+                offset: (mean - reference[i]).abs(),
+                fluctuation,
+                allowed: (rule.tolerance * fluctuation).max(t.absolute),
+                window_start,
+            }
+        })
+        .collect()
 }
 
 /// Mean and sample standard deviation (`n − 1` in the denominator; 0 for one value), as the

@@ -301,24 +301,7 @@ pub fn fit(
 /// [`FitError::NonFinite`] or [`FitError::InvalidParameter`] for a non-finite or negative
 /// waiting time, otherwise as [`fit`].
 pub fn fit_waiting_times(waiting_times: &[f64], t_max: Option<f64>) -> Result<OmoriFit, FitError> {
-    for (i, &t) in waiting_times.iter().enumerate() {
-        if !t.is_finite() {
-            return Err(FitError::NonFinite {
-                what: "waiting time",
-                index: i,
-            });
-        }
-        if t < 0.0 {
-            return Err(FitError::InvalidParameter {
-                name: "waiting time",
-                value: t,
-                expected: "a non-negative number",
-            });
-        }
-    }
-    if let Some(t) = t_max {
-        check_scale("dimensionless t_max", t)?;
-    }
+    check_waiting_times(waiting_times, t_max)?;
     let w = waiting_times;
     let total = w.len();
     let used: Vec<f64> = match t_max {
@@ -342,41 +325,7 @@ pub fn fit_waiting_times(waiting_times: &[f64], t_max: Option<f64>) -> Result<Om
             let beta = 1.0 / mean_u;
             (1.0 + beta, beta / nf.sqrt(), beta)
         }
-        Some(tm) => {
-            let l = tm.ln_1p();
-            let r = mean_u / l;
-            if r.is_nan() || r >= 1.0 {
-                return Err(FitError::Degenerate("all waiting times are at t_max"));
-            }
-            // tilted_mean is decreasing from 1 (x → −∞) to 0 (x → ∞); bracket and bisect.
-            let (mut lo, mut hi) = (-1.0_f64, 1.0_f64);
-            while tilted_mean(lo) <= r && lo > -1e12 {
-                lo *= 2.0;
-            }
-            while tilted_mean(hi) >= r && hi < 1e12 {
-                hi *= 2.0;
-            }
-            for _ in 0..200 {
-                let mid = 0.5 * (lo + hi);
-                if mid == lo || mid == hi {
-                    break;
-                }
-                if tilted_mean(mid) > r {
-                    lo = mid;
-                } else {
-                    hi = mid;
-                }
-            }
-            let x = 0.5 * (lo + hi);
-            let var_u = l * l * tilted_var(x);
-            // Z = ∫₀ᴸ e^{−βu} du = L (1 − e^{−x})/x with x = βL.
-            let z = if x.abs() < 1e-8 {
-                l * (1.0 - 0.5 * x)
-            } else {
-                l * (-(-x).exp_m1()) / x
-            };
-            (1.0 + x / l, 1.0 / (nf * var_u).sqrt(), 1.0 / z)
-        }
+        Some(tm) => truncated_fit(mean_u, tm, nf)?,
     };
     Ok(OmoriFit {
         p,
@@ -388,6 +337,68 @@ pub fn fit_waiting_times(waiting_times: &[f64], t_max: Option<f64>) -> Result<Om
         n_aftershocks: n,
         n_beyond_t_max: total - n,
     })
+}
+
+/// The waiting times are finite and non-negative, `t_max` a valid scale.
+fn check_waiting_times(waiting_times: &[f64], t_max: Option<f64>) -> Result<(), FitError> {
+    for (i, &t) in waiting_times.iter().enumerate() {
+        if !t.is_finite() {
+            return Err(FitError::NonFinite {
+                what: "waiting time",
+                index: i,
+            });
+        }
+        if t < 0.0 {
+            return Err(FitError::InvalidParameter {
+                name: "waiting time",
+                value: t,
+                expected: "a non-negative number",
+            });
+        }
+    }
+    if let Some(t) = t_max {
+        check_scale("dimensionless t_max", t)?;
+    }
+    Ok(())
+}
+
+/// (p, its standard error, c) of the waiting-time law truncated at `tm`, from the mean
+/// `mean_u` of ln(1 + t) over `nf` waiting times: the tilted exponential's mean matched by
+/// bisection.
+fn truncated_fit(mean_u: f64, tm: f64, nf: f64) -> Result<(f64, f64, f64), FitError> {
+    let l = tm.ln_1p();
+    let r = mean_u / l;
+    if r.is_nan() || r >= 1.0 {
+        return Err(FitError::Degenerate("all waiting times are at t_max"));
+    }
+    // tilted_mean is decreasing from 1 (x → −∞) to 0 (x → ∞); bracket and bisect.
+    let (mut lo, mut hi) = (-1.0_f64, 1.0_f64);
+    while tilted_mean(lo) <= r && lo > -1e12 {
+        lo *= 2.0;
+    }
+    while tilted_mean(hi) >= r && hi < 1e12 {
+        hi *= 2.0;
+    }
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if mid == lo || mid == hi {
+            break;
+        }
+        if tilted_mean(mid) > r {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    let x = 0.5 * (lo + hi);
+    let var_u = l * l * tilted_var(x);
+    // Z = ∫₀ᴸ e^{−βu} du = L (1 − e^{−x})/x with x = βL.
+    let z = if x.abs() < 1e-8 {
+        l * (1.0 - 0.5 * x)
+    } else {
+        l * (-(-x).exp_m1()) / x
+    };
+    Ok((1.0 + x / l, 1.0 / (nf * var_u).sqrt(), 1.0 / z))
 }
 
 #[cfg(test)]

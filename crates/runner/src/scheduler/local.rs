@@ -108,19 +108,8 @@ fn spawn(
         if let Some(err) = stderr {
             let mut lines = BufReader::new(err).lines();
             while let Ok(Some(line)) = lines.next_line().await {
-                // Re-logged at the worker's level, without the worker's own level word, and
-                // naming the run once.
+                relog(&line, run_id);
                 let l = line.trim_start();
-                let (level, rest) = l.split_once(' ').unwrap_or(("", l));
-                let rest = rest.trim_start();
-                let named = rest.contains(&format!("run={run_id}"));
-                match (level, named) {
-                    ("ERROR", true) => tracing::error!(target: "worker", "{rest}"),
-                    ("ERROR", false) => tracing::error!(target: "worker", run = run_id, "{rest}"),
-                    ("WARN", true) => tracing::warn!(target: "worker", "{rest}"),
-                    ("WARN", false) => tracing::warn!(target: "worker", run = run_id, "{rest}"),
-                    _ => tracing::debug!(target: "worker", run = run_id, "{l}"),
-                }
                 if l.starts_with("ERROR") || l.starts_with("error:") || l.contains("panicked") {
                     last_error = Some(line.clone());
                 }
@@ -150,6 +139,22 @@ fn spawn(
         });
     });
     Ok(pid)
+}
+
+/// One line of a worker's stderr, logged again at the worker's level without the worker's own
+/// level word, naming the run once.
+fn relog(line: &str, run_id: i64) {
+    let l = line.trim_start();
+    let (level, rest) = l.split_once(' ').unwrap_or(("", l));
+    let rest = rest.trim_start();
+    let named = rest.contains(&format!("run={run_id}"));
+    match (level, named) {
+        ("ERROR", true) => tracing::error!(target: "worker", "{rest}"),
+        ("ERROR", false) => tracing::error!(target: "worker", run = run_id, "{rest}"),
+        ("WARN", true) => tracing::warn!(target: "worker", "{rest}"),
+        ("WARN", false) => tracing::warn!(target: "worker", run = run_id, "{rest}"),
+        _ => tracing::debug!(target: "worker", run = run_id, "{l}"),
+    }
 }
 
 fn signal(pid: u32, sig: nix::sys::signal::Signal) {

@@ -330,7 +330,8 @@ struct Submission {
 impl Submission {
     /// Submit the run (or attach to its live job), ingest what its workers leave, resubmit it
     /// after each time limit, and return how its last worker ended: (exit code, signal, error
-    /// text).
+    /// text). One loop over one run's Slurm jobs, long on purpose: requeue, end, resubmission
+    /// and outcome all act on the same current job and allocation count.
     async fn watch(
         &self,
         watch: &Mutex<Watch>,
