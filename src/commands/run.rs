@@ -320,24 +320,9 @@ enum Pinned {
     Runs(BTreeMap<i64, usize>),
 }
 
-async fn schedule(
-    store: &Store,
-    db: &Path,
-    runs: Vec<RunRow>,
-    workers: usize,
-    retry_failed: bool,
-    pinned: Pinned,
-    slurm: Option<(LauncherSection, String)>,
-) -> anyhow::Result<()> {
-    let todo = scheduler::runnable(&runs, retry_failed);
-    for r in todo
-        .iter()
-        .filter(|r| r.status == crate::store::RunStatus::Failed)
-    {
-        store
-            .set_status(r.id, crate::store::RunStatus::Queued, r.error.as_deref())
-            .await?;
-    }
+/// What this session will do: the runs done, to run and failed (not retried without
+/// `--retry-failed`); an error when nothing is left to run but failed runs.
+fn announce(db: &Path, runs: &[RunRow], todo: usize, retry_failed: bool) -> anyhow::Result<()> {
     let finished = runs
         .iter()
         .filter(|r| r.status == crate::store::RunStatus::Done)
@@ -355,32 +340,21 @@ async fn schedule(
         "{} run(s): {} done, {} to run{skipped}",
         runs.len(),
         finished,
-        todo.len()
+        todo
     );
-    if todo.is_empty() && failed > 0 && !retry_failed {
+    if todo == 0 && failed > 0 && !retry_failed {
         anyhow::bail!(
             "nothing to run, but {failed} run(s) failed earlier: see polydem status --db {}; \
              retry them with --retry-failed",
             db.display()
         );
     }
-    let attempts = |r: &RunRow| r.spec().map_or(3, |s| s.job.max_attempts);
-    let mut cfg = Config::new(db.to_owned(), workers)?;
-    cfg.pinned_threads = match pinned {
-        Pinned::All(t) => todo.iter().map(|r| (r.id, t)).collect(),
-        Pinned::Runs(map) => map,
-    };
-    let again = match &slurm {
-        Some((_, again)) => again.clone(),
-        None => format!("polydem resume --db {}", db.display()),
-    };
-    let choice = match slurm {
-        None => scheduler::LauncherChoice::Local,
-        Some((section, _)) => scheduler::LauncherChoice::Slurm(section),
-    };
-    let mut launcher = scheduler::launcher(choice, store, &mut cfg, todo.len());
-    let summary =
-        scheduler::run_with(store.clone(), todo, attempts, &cfg, launcher.as_mut()).await?;
+    Ok(())
+}
+
+/// The session's outcome, and how to go on: an error when a signal stopped it or a run was
+/// interrupted or failed.
+fn report(db: &Path, summary: &scheduler::Summary, again: &str) -> anyhow::Result<()> {
     let db_s = db.display();
     eprintln!(
         "finished: {} done, {} failed, {} interrupted this session; results in {db_s}",
@@ -406,4 +380,43 @@ async fn schedule(
         );
     }
     Ok(())
+}
+
+async fn schedule(
+    store: &Store,
+    db: &Path,
+    runs: Vec<RunRow>,
+    workers: usize,
+    retry_failed: bool,
+    pinned: Pinned,
+    slurm: Option<(LauncherSection, String)>,
+) -> anyhow::Result<()> {
+    let todo = scheduler::runnable(&runs, retry_failed);
+    for r in todo
+        .iter()
+        .filter(|r| r.status == crate::store::RunStatus::Failed)
+    {
+        store
+            .set_status(r.id, crate::store::RunStatus::Queued, r.error.as_deref())
+            .await?;
+    }
+    announce(db, &runs, todo.len(), retry_failed)?;
+    let attempts = |r: &RunRow| r.spec().map_or(3, |s| s.job.max_attempts);
+    let mut cfg = Config::new(db.to_owned(), workers)?;
+    cfg.pinned_threads = match pinned {
+        Pinned::All(t) => todo.iter().map(|r| (r.id, t)).collect(),
+        Pinned::Runs(map) => map,
+    };
+    let again = match &slurm {
+        Some((_, again)) => again.clone(),
+        None => format!("polydem resume --db {}", db.display()),
+    };
+    let choice = match slurm {
+        None => scheduler::LauncherChoice::Local,
+        Some((section, _)) => scheduler::LauncherChoice::Slurm(section),
+    };
+    let mut launcher = scheduler::launcher(choice, store, &mut cfg, todo.len());
+    let summary =
+        scheduler::run_with(store.clone(), todo, attempts, &cfg, launcher.as_mut()).await?;
+    report(db, &summary, &again)
 }

@@ -14,6 +14,7 @@ mod energies;
 mod packing;
 mod peak_envelope;
 mod relaxation;
+mod relaxation_fits;
 mod steady_state;
 mod steady_state_chart;
 mod tables;
@@ -132,7 +133,7 @@ async fn analyse(
             };
             let runs = relaxation::load(store, condition).await?;
             chart = Some(vec![relaxation::chart(&runs, window)]);
-            relaxation::sections(&runs, window, a.tolerance)
+            relaxation_fits::sections(&runs, window, a.tolerance)
         }
     };
     Ok((sections, chart))
