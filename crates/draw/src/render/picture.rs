@@ -240,7 +240,7 @@ fn check_drawable(w: &World, reference: Option<&World>) -> Result<(), PictureErr
 /// Each body's outline at its wrapped position and at each periodic image it reaches into the
 /// box, with its field value (none for a driven wall-layer particle), and the extent of the
 /// wrapped outlines.
-fn particles(w: &World, values: &[Option<f64>]) -> (Vec<Particle>, Vec2, Vec2) {
+fn particles(w: &World, values: &[Option<Real>]) -> (Vec<Particle>, Vec2, Vec2) {
     let b = w.bodies();
     let per = w.periodic();
     let mut particles = Vec::with_capacity(b.len());
