@@ -285,6 +285,72 @@ fn forget_removes_exactly_its_runs_and_jobs_counts_follow() {
     assert!(stdout(&ok(s.cmd("jobs", &[]))).starts_with("no jobs in"));
 }
 
+/// Two jobs whose sweeps give the same parameters share their runs: forgetting either by name
+/// keeps every row and file of the runs the other still has, whichever recorded them first.
+#[test]
+fn forget_job_keeps_the_runs_another_job_shares() {
+    let s = Scratch::new(1000, &[]);
+    let db = s.db();
+    // Job "other" (another file, the same sweep) is recorded second and shares both runs.
+    let other = s.dir().join("jobs/other.toml");
+    std::fs::copy(s.job(), &other).expect("copy job");
+    ok(s.run(2));
+    let mut c = polydem();
+    c.args(["run", "--workers", "2", "--db"]).arg(&db).arg(&other);
+    ok(c);
+    assert_eq!(count(&db, "SELECT count(*) FROM runs"), 2);
+    assert_eq!(count(&db, "SELECT count(*) FROM job_runs"), 4);
+    let before = everything(&db);
+
+    // The job that recorded the runs first goes: the runs stay, now recorded by "other".
+    let out = ok(s.cmd("forget", &["--job", "smoke", "--yes"]));
+    let text = stdout(&out);
+    assert!(text.contains("kept run 1: job other has it too"), "{text}");
+    assert!(text.contains("no run was deleted"), "{text}");
+    let (tables, folders) = everything(&db);
+    assert_eq!(folders, before.1, "run folders or checkpoints changed");
+    assert_eq!(tables[2..], before.0[2..], "samples or checkpoint rows changed");
+    assert_eq!(
+        query(&db, "SELECT DISTINCT name FROM jobs"),
+        "name\nother\n",
+        "job rows"
+    );
+    assert_eq!(
+        count(
+            &db,
+            "SELECT count(*) FROM runs r JOIN jobs j ON j.id = r.job_id WHERE j.name = 'other'"
+        ),
+        2
+    );
+    assert_eq!(count(&db, "SELECT count(*) FROM job_runs"), 2);
+    assert_eq!(
+        count(
+            &db,
+            "SELECT count(*) FROM runs WHERE job_id NOT IN (SELECT id FROM jobs)"
+        ),
+        0,
+        "a run names a forgotten job"
+    );
+    assert_eq!(jobs_json(&s)[0]["runs"]["done"], 2);
+    assert_jobs_match_the_table(&s);
+    // "other" resumes nothing: its runs are done.
+    let mut c = polydem();
+    c.args(["run", "--db"]).arg(&db).arg(&other);
+    ok(c);
+    assert_eq!(everything(&db).0[2..], before.0[2..]);
+
+    // The last job that has them takes them with it.
+    let out = ok(s.cmd("forget", &["--job", "other", "--yes"]));
+    assert!(stdout(&out).contains("forgot run 1, 2"), "{}", stdout(&out));
+    for t in ["jobs", "runs", "samples", "checkpoints", "job_runs"] {
+        assert_eq!(count(&db, &format!("SELECT count(*) FROM {t}")), 0, "{t}");
+    }
+    assert!(
+        files(&db.with_file_name("m.runs")).is_empty(),
+        "run folders left"
+    );
+}
+
 #[test]
 fn forget_refuses_without_a_terminal_or_for_a_locked_run_and_changes_nothing() {
     let s = Scratch::new(1000, &[]);

@@ -54,40 +54,33 @@ async fn forget_locked(
     runs: &[RunRow],
 ) -> anyhow::Result<()> {
     let db = &args.db;
+    let job = args.select.job.as_deref();
+    let ids: Vec<i64> = runs.iter().map(|r| r.id).collect();
+    let shared = match job {
+        Some(name) => store.runs_shared_beyond(&ids, name).await?,
+        None => Default::default(),
+    };
     let mut locks = take_locks(db, runs)?;
     if !args.yes {
-        let summary = summary(store, db, runs).await?;
-        if !confirmed(db, runs.len(), &summary)? {
+        let summary = summary(store, db, runs, &shared).await?;
+        if !confirmed(db, runs.len() - shared.len(), &summary)? {
             eprintln!("nothing forgotten");
             return Ok(());
         }
     }
-    let ids: Vec<i64> = runs.iter().map(|r| r.id).collect();
-    let gone = store.forget_runs(&ids).await?;
-    // The rows are committed: now the folders may go. Each lock is kept until its folder is gone.
+    let gone = store.forget_runs(&ids, job).await?;
+    // The rows are committed: now the folders of the deleted runs may go. Each lock is kept
+    // until its folder is gone.
     let mut failures = Vec::new();
     for lock in &mut locks {
-        if let Err(e) = lock.remove_folder() {
-            failures.push(format!("{}: {e}", lock.dir.display()));
+        if gone.deleted.contains(&lock.run) {
+            if let Err(e) = lock.remove_folder() {
+                failures.push(format!("{}: {e}", lock.dir.display()));
+            }
         }
     }
     drop(locks);
-    let list: Vec<String> = ids.iter().map(i64::to_string).collect();
-    let mut report = format!(
-        "forgot run {}: {} run row(s), {} sample(s), {} checkpoint(s), {} folder(s)",
-        list.join(", "),
-        gone.runs,
-        gone.samples,
-        gone.checkpoints,
-        ids.len() - failures.len()
-    );
-    if !gone.jobs.is_empty() {
-        report.push_str(&format!(
-            " and {} job row(s) left without runs",
-            gone.jobs.len()
-        ));
-    }
-    report.push('\n');
+    let report = report(&gone, &shared, job, failures.len());
     super::export::print_quietly(&report)?;
     if !failures.is_empty() {
         anyhow::bail!(
@@ -99,12 +92,55 @@ async fn forget_locked(
     Ok(())
 }
 
+/// What was deleted and what was kept, as printed.
+fn report(
+    gone: &crate::store::manage::Forgotten,
+    shared: &std::collections::BTreeMap<i64, Vec<String>>,
+    job: Option<&str>,
+    failures: usize,
+) -> String {
+    let list = |ids: &[i64]| ids.iter().map(i64::to_string).collect::<Vec<_>>().join(", ");
+    let mut report = String::new();
+    if !gone.deleted.is_empty() {
+        report = format!(
+            "forgot run {}: {} run row(s), {} sample(s), {} checkpoint(s), {} folder(s)",
+            list(&gone.deleted),
+            gone.runs,
+            gone.samples,
+            gone.checkpoints,
+            gone.deleted.len() - failures
+        );
+        if !gone.jobs.is_empty() {
+            report.push_str(&format!(
+                " and {} job row(s) left without runs",
+                gone.jobs.len()
+            ));
+        }
+        report.push('\n');
+    }
+    if let (Some(job), false) = (job, gone.kept_shared.is_empty()) {
+        for id in &gone.kept_shared {
+            let others = shared.get(id).map(|v| v.join(", ")).unwrap_or_default();
+            report.push_str(&format!(
+                "kept run {id}: job {others} has it too; only its link to job {job} is gone\n"
+            ));
+        }
+        if gone.deleted.is_empty() {
+            report.push_str(&format!(
+                "forgot job {job} ({} job row(s)); no run was deleted\n",
+                gone.jobs.len()
+            ));
+        }
+    }
+    report
+}
+
 /// Every run's folder lock, or an error naming the busy runs (a live worker holds their lock).
 fn take_locks(db: &Path, runs: &[RunRow]) -> anyhow::Result<Vec<RunLock>> {
     let mut locks = Vec::with_capacity(runs.len());
     let mut busy = Vec::new();
     for r in runs {
-        match RunLock::try_take(&checkpoint::run_dir(db, r.id))? {
+        match RunLock::try_take(r.id, &checkpoint::run_dir(db, r.id))? {
             Some(lock) => locks.push(lock),
             None => busy.push(r.id),
         }
@@ -123,14 +159,22 @@ fn take_locks(db: &Path, runs: &[RunRow]) -> anyhow::Result<Vec<RunLock>> {
     Ok(locks)
 }
 
-/// One line per run to be forgotten: its job, state, progress, output and folder.
+/// One line per run to be forgotten: its job, state, progress, output and folder; then the
+/// runs that are kept because another job has them too.
 async fn summary(
     store: &crate::store::Store,
     db: &Path,
     runs: &[RunRow],
+    shared: &std::collections::BTreeMap<i64, Vec<String>>,
 ) -> anyhow::Result<String> {
     let mut summary = String::new();
-    for r in runs {
+    for (id, others) in shared {
+        summary.push_str(&format!(
+            "  (run {id} is kept: job {} has it too)\n",
+            others.join(", ")
+        ));
+    }
+    for r in runs.iter().filter(|r| !shared.contains_key(&r.id)) {
         let (samples, checkpoints) = store.output_counts(r.id).await?;
         summary.push_str(&format!(
             "  run {}  job {}  {}  step {}/{}  {samples} samples  {checkpoints} checkpoints  {}\n",
@@ -172,6 +216,7 @@ fn confirmed(db: &Path, count: usize, summary: &str) -> anyhow::Result<bool> {
 /// A run folder's lock (`run-ID/lock`, flock `LOCK_EX`), the one a worker holds while it runs
 /// the run. Dropped unused, it removes the folder again if it was made only to hold the lock.
 struct RunLock {
+    run: i64,
     dir: PathBuf,
     file: Option<std::fs::File>,
     created: bool,
@@ -180,10 +225,11 @@ struct RunLock {
 impl RunLock {
     /// Take the lock without waiting (making the folder and lock file if missing); `None` when
     /// another process holds it.
-    fn try_take(dir: &Path) -> anyhow::Result<Option<RunLock>> {
+    fn try_take(run: i64, dir: &Path) -> anyhow::Result<Option<RunLock>> {
         let created = !dir.exists();
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
         let mut lock = RunLock {
+            run,
             dir: dir.to_path_buf(),
             file: None,
             created,

@@ -102,6 +102,27 @@ pub struct Forgotten {
     pub fits: u64,
     /// `jobs` rows left without runs, by id.
     pub jobs: Vec<i64>,
+    /// The runs deleted, ascending: only their folders may go.
+    pub deleted: Vec<i64>,
+    /// The runs kept because a job of another name has them too: only their link to the
+    /// forgotten job went.
+    pub kept_shared: Vec<i64>,
+}
+
+/// The selected runs (`?1`, a JSON array of ids) that a job of another name than `?2` also
+/// has, with that job's name: a run is shared by every job whose sweep produces the same
+/// parameters.
+const SHARED_RUNS: &str = "SELECT DISTINCT jr.run_id, j.name FROM job_runs jr JOIN jobs j ON j.id = jr.job_id \
+     WHERE jr.run_id IN (SELECT value FROM json_each(?1)) AND j.name <> ?2 \
+     ORDER BY jr.run_id, j.name";
+
+/// [`SHARED_RUNS`]'s rows as run id → the other jobs' names.
+fn shared_map(rows: Vec<(i64, String)>) -> std::collections::BTreeMap<i64, Vec<String>> {
+    let mut map = std::collections::BTreeMap::<i64, Vec<String>>::new();
+    for (run, name) in rows {
+        map.entry(run).or_default().push(name);
+    }
+    map
 }
 
 /// The ids as a JSON array, for `IN (SELECT value FROM json_each(?))`: one bound parameter
@@ -332,17 +353,40 @@ impl Store {
         ))
     }
 
-    /// In one transaction: delete the runs `ids` with their samples and checkpoint rows, and
-    /// the jobs rows those runs belonged to that are left without runs. If any id is missing
-    /// (forgotten meanwhile) nothing is deleted and the error is [`StoreError::NotFound`].
-    /// Checkpoint files and run folders are not touched: the caller deletes them after this
-    /// returns (a folder without rows is harmless; rows without their files are not).
+    /// Of the runs `ids`, those that a job of another name than `job` has too, with those
+    /// jobs' names.
     #[tracing::instrument(level = "debug", skip(self), fields(db = %self.path().display()))]
-    pub async fn forget_runs(&self, ids: &[i64]) -> Result<Forgotten, StoreError> {
+    pub async fn runs_shared_beyond(
+        &self,
+        ids: &[i64],
+        job: &str,
+    ) -> Result<std::collections::BTreeMap<i64, Vec<String>>, StoreError> {
+        let rows: Vec<(i64, String)> = sqlx::query_as(SHARED_RUNS)
+            .bind(id_list(ids))
+            .bind(job)
+            .fetch_all(&self.inner.pool)
+            .await
+            .map_err(|e| self.sql_error(format!("finding the jobs that share job {job:?}'s runs"), e))?;
+        Ok(shared_map(rows))
+    }
+
+    /// In one transaction: delete the runs `ids` with their samples and checkpoint rows, and
+    /// the jobs rows those runs belonged to that are left without runs. With `job` (forgetting
+    /// a job by name), a run that a job of another name has too is kept and only unlinked
+    /// from the versions of `job`, so that forgetting one job never takes another's runs.
+    /// If any id is missing (forgotten meanwhile) nothing is deleted and the error is
+    /// [`StoreError::NotFound`]. Checkpoint files and run folders are not touched: the caller
+    /// deletes those of [`Forgotten::deleted`] after this returns (a folder without rows is
+    /// harmless; rows without their files are not).
+    #[tracing::instrument(level = "debug", skip(self), fields(db = %self.path().display()))]
+    pub async fn forget_runs(
+        &self,
+        ids: &[i64],
+        job: Option<&str>,
+    ) -> Result<Forgotten, StoreError> {
         let mut ids = ids.to_vec();
         ids.sort_unstable();
         ids.dedup();
-        let list = id_list(&ids);
         let action = format!("forgetting {} run(s)", ids.len());
         let mut tx = self.begin_manage(&action).await?;
         let err = |part: &str| {
@@ -352,7 +396,7 @@ impl Store {
         let present: Vec<i64> = sqlx::query_scalar(
             "SELECT id FROM runs WHERE id IN (SELECT value FROM json_each(?)) ORDER BY id",
         )
-        .bind(&list)
+        .bind(id_list(&ids))
         .fetch_all(&mut *tx)
         .await
         .map_err(err("finding the runs"))?;
@@ -366,11 +410,43 @@ impl Store {
         let jobs: Vec<i64> = sqlx::query_scalar(
             "SELECT DISTINCT job_id FROM job_runs WHERE run_id IN (SELECT value FROM json_each(?))",
         )
-        .bind(&list)
+        .bind(id_list(&ids))
         .fetch_all(&mut *tx)
         .await
         .map_err(err("finding their jobs"))?;
         let mut out = Forgotten::default();
+        if let Some(job) = job {
+            let rows: Vec<(i64, String)> = sqlx::query_as(SHARED_RUNS)
+                .bind(id_list(&ids))
+                .bind(job)
+                .fetch_all(&mut *tx)
+                .await
+                .map_err(err("finding the runs other jobs share"))?;
+            out.kept_shared = shared_map(rows).into_keys().collect();
+            sqlx::query(
+                "DELETE FROM job_runs WHERE run_id IN (SELECT value FROM json_each(?1)) \
+                 AND job_id IN (SELECT id FROM jobs WHERE name = ?2)",
+            )
+            .bind(id_list(&out.kept_shared))
+            .bind(job)
+            .execute(&mut *tx)
+            .await
+            .map_err(err("unlinking the shared runs"))?;
+            // `runs.job_id` names the version that first recorded a run: where that was one of
+            // the forgotten versions, the oldest version left takes its place.
+            sqlx::query(
+                "UPDATE runs SET job_id = (SELECT min(job_id) FROM job_runs WHERE run_id = runs.id) \
+                 WHERE id IN (SELECT value FROM json_each(?1)) \
+                 AND job_id IN (SELECT id FROM jobs WHERE name = ?2)",
+            )
+            .bind(id_list(&out.kept_shared))
+            .bind(job)
+            .execute(&mut *tx)
+            .await
+            .map_err(err("re-pointing the shared runs"))?;
+            ids.retain(|id| !out.kept_shared.contains(id));
+        }
+        let list = id_list(&ids);
         let mut links = 0;
         for spec in polydem_model::observer::tables() {
             let gone = sqlx::query(&format!(
@@ -413,6 +489,7 @@ impl Store {
         .map_err(err("jobs left without runs"))?;
         out.jobs.sort_unstable();
         tx.commit().await.map_err(err("at commit"))?;
+        out.deleted = ids;
         Ok(out)
     }
 
