@@ -25,7 +25,11 @@ pub fn init_logging(worker: bool) {
         .and_then(|directives| directives.parse().ok())
         .unwrap_or_else(|| Targets::new().with_default(tracing::Level::INFO));
     let tty = std::io::IsTerminal::is_terminal(&std::io::stderr());
-    let layer = tracing_subscriber::fmt::layer().with_writer(std::io::stderr);
+    // A closed stderr (a pager or `tee` that went away) must not stop a scheduler: the layer
+    // would otherwise report its failed write with `eprintln!`, which panics.
+    let layer = tracing_subscriber::fmt::layer()
+        .with_writer(std::io::stderr)
+        .log_internal_errors(false);
     let layer = if worker {
         layer
             .without_time()

@@ -62,6 +62,31 @@ fn query_and_status_end_quietly_when_the_reader_goes_away() {
     assert_quiet_success(child.wait_with_output().expect("wait"));
 }
 
+/// `polydem run … 2>&1 | head -1`: the scheduler's stdout and stderr close after its first
+/// line, and it must still finish every run, bitwise as without the pipe.
+#[test]
+fn the_scheduler_finishes_its_runs_when_its_output_pipe_closes() {
+    let s = Scratch::new(3_000);
+    let reference = reference(&s);
+    let db = s.db("piped");
+    let (reader, writer) = std::io::pipe().expect("pipe");
+    let mut c = s.run(&db);
+    let mut child = c
+        .stdout(writer.try_clone().expect("clone"))
+        .stderr(writer)
+        .spawn()
+        .expect("spawn");
+    drop(c); // the parent's copies of the write end
+    let mut first = String::new();
+    let mut reader = BufReader::new(reader);
+    reader.read_line(&mut first).expect("read");
+    assert!(first.contains("run(s)"), "{first}");
+    drop(reader);
+    let status = child.wait().expect("wait");
+    assert!(status.success(), "the scheduler ended with {status}");
+    assert_same_as_reference(&db, &reference);
+}
+
 #[test]
 fn query_prints_no_sql_warnings_and_refuses_a_settings_pragma_as_a_write() {
     let (_s, db) = catalogue(1_000);

@@ -1,5 +1,15 @@
 //! One file per subcommand.
 
+/// `eprintln!` that survives a closed stderr: a scheduler whose terminal, pager or `tee` went
+/// away keeps running its workers instead of panicking (the tracing log ignores such errors
+/// too, see `init_logging`).
+macro_rules! note {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stderr(), $($arg)*);
+    }};
+}
+
 pub mod accuracy;
 pub mod analyze;
 pub mod bench;

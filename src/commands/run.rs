@@ -91,7 +91,7 @@ fn print_timesteps(job: &Job) {
             } else {
                 swept
             };
-            eprintln!("  {name}: {}", r.timestep());
+            note!("  {name}: {}", r.timestep());
         }
         return;
     }
@@ -99,7 +99,7 @@ fn print_timesteps(job: &Job) {
     let (lo, hi) = ratios.fold((f64::INFINITY, 0.0_f64), |(lo, hi), x| {
         (lo.min(x), hi.max(x))
     });
-    eprintln!(
+    note!(
         "  dt = {lo:.4} … {hi:.4} t_c over the {} runs (the thesis advises dt < t_c/5)",
         job.runs.len()
     );
@@ -109,7 +109,7 @@ fn print_timesteps(job: &Job) {
 fn confirm(job: &Job, args: &RunArgs) -> anyhow::Result<()> {
     use crate::job::estimate;
     let e = estimate::estimate(job);
-    eprintln!("{}", e.describe(args.workers));
+    note!("{}", e.describe(args.workers));
     let concerns = e.concerns(args.workers, estimate::memory_total());
     if concerns.is_empty() || args.yes {
         return Ok(());
@@ -121,7 +121,10 @@ fn confirm(job: &Job, args: &RunArgs) -> anyhow::Result<()> {
             job.path.display()
         );
     }
-    eprint!("this job needs {what}. Start it? [y/N] ");
+    {
+        use std::io::Write as _;
+        let _ = write!(std::io::stderr(), "this job needs {what}. Start it? [y/N] ");
+    }
     let mut answer = String::new();
     std::io::stdin()
         .read_line(&mut answer)
@@ -138,7 +141,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     check_args(&args.db, args.workers)?;
     let job = job::load(&args.job)?;
     let db = &args.db;
-    eprintln!("{}: {} run(s)", job.path.display(), job.runs.len());
+    note!("{}: {} run(s)", job.path.display(), job.runs.len());
     print_timesteps(&job);
     confirm(&job, args)?;
     let rt = runtime()?;
@@ -304,7 +307,7 @@ fn pinned_threads(
         } else {
             "[run] threads"
         };
-        eprintln!(
+        note!(
             "warning: {what} = {most} is more than the {cores} cores of this machine; each run \
              gets at most the free cores (the results do not depend on the count)"
         );
@@ -336,7 +339,7 @@ fn announce(db: &Path, runs: &[RunRow], todo: usize, retry_failed: bool) -> anyh
     } else {
         String::new()
     };
-    eprintln!(
+    note!(
         "{} run(s): {} done, {} to run{skipped}",
         runs.len(),
         finished,
@@ -356,14 +359,14 @@ fn announce(db: &Path, runs: &[RunRow], todo: usize, retry_failed: bool) -> anyh
 /// interrupted or failed.
 fn report(db: &Path, summary: &scheduler::Summary, again: &str) -> anyhow::Result<()> {
     let db_s = db.display();
-    eprintln!(
+    note!(
         "finished: {} done, {} failed, {} interrupted this session; results in {db_s}",
         summary.done.len(),
         summary.failed.len(),
         summary.interrupted.len()
     );
-    eprintln!("try: polydem query --db {db_s} \"SELECT run_id, max(strain), avg(kinetic_energy), max(stored_energy) FROM samples GROUP BY run_id\"");
-    eprintln!("     polydem status --db {db_s}");
+    note!("try: polydem query --db {db_s} \"SELECT run_id, max(strain), avg(kinetic_energy), max(stored_energy) FROM samples GROUP BY run_id\"");
+    note!("     polydem status --db {db_s}");
     if summary.stopped {
         anyhow::bail!("stopped by a signal; continue with: {again}");
     }
