@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Stop the private Slurm cluster started by scripts/slurm-up.sh. Not run by CI.
+# Stop the private Slurm cluster started by scripts/slurm-up.sh (tests/slurm.rs runs it when it
+# started the cluster itself).
 #
 #   scripts/slurm-down.sh            stop it; keep $POLYDEM_SLURM_DIR (logs, jobcomp.txt, state)
 #   scripts/slurm-down.sh --clean    stop it and delete that folder (next up starts afresh)

@@ -99,6 +99,11 @@ pub struct RunArgs {
     /// `[launcher]` options; this process stays to ingest their results).
     #[arg(long, value_enum, default_value_t = LauncherKind::Local)]
     pub launcher: LauncherKind,
+    /// Restart from step 0, deleting their samples, the unfinished runs whose recorded
+    /// checkpoint files are all missing (a database copied or moved without its `.runs`
+    /// folder). Without it, such runs stop the command before anything starts or changes.
+    #[arg(long)]
+    pub recompute: bool,
 }
 
 /// Where `polydem run` runs its workers.
@@ -129,6 +134,11 @@ pub struct ResumeArgs {
     /// newest recorded version of each unfinished run's job (they must agree).
     #[arg(long, value_enum, default_value_t = LauncherKind::Local)]
     pub launcher: LauncherKind,
+    /// Restart from step 0, deleting their samples, the unfinished runs whose recorded
+    /// checkpoint files are all missing (a database copied or moved without its `.runs`
+    /// folder). Without it, such runs stop the command before anything starts or changes.
+    #[arg(long)]
+    pub recompute: bool,
 }
 
 /// `polydem status`

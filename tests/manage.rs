@@ -296,7 +296,9 @@ fn forget_job_keeps_the_runs_another_job_shares() {
     std::fs::copy(s.job(), &other).expect("copy job");
     ok(s.run(2));
     let mut c = polydem();
-    c.args(["run", "--workers", "2", "--db"]).arg(&db).arg(&other);
+    c.args(["run", "--workers", "2", "--db"])
+        .arg(&db)
+        .arg(&other);
     ok(c);
     assert_eq!(count(&db, "SELECT count(*) FROM runs"), 2);
     assert_eq!(count(&db, "SELECT count(*) FROM job_runs"), 4);
@@ -309,7 +311,11 @@ fn forget_job_keeps_the_runs_another_job_shares() {
     assert!(text.contains("no run was deleted"), "{text}");
     let (tables, folders) = everything(&db);
     assert_eq!(folders, before.1, "run folders or checkpoints changed");
-    assert_eq!(tables[2..], before.0[2..], "samples or checkpoint rows changed");
+    assert_eq!(
+        tables[2..],
+        before.0[2..],
+        "samples or checkpoint rows changed"
+    );
     assert_eq!(
         query(&db, "SELECT DISTINCT name FROM jobs"),
         "name\nother\n",

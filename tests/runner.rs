@@ -4,7 +4,7 @@
 //! byte for byte, as an uninterrupted run of the same job.
 
 use rand::{Rng, SeedableRng};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::Stdio;
 use std::time::Duration;
 
@@ -443,6 +443,91 @@ fn two_schedulers_on_one_database_do_not_run_a_run_twice() {
         );
     }
     assert_same_as_reference(&db, &reference);
+}
+
+/// The run lock follows the database file, not its name: two schedulers, one reaching the
+/// database through a symbolic link, still run each run once, and every checkpoint lands in
+/// the one folder beside the real file.
+#[test]
+fn a_symbolic_link_to_the_database_shares_its_runs_and_their_locks() {
+    let s = Scratch::new(12_000);
+    let reference = reference(&s);
+    let db = s.db("real");
+    let link = s.dir.path().join("link.db");
+    std::os::unix::fs::symlink(&db, &link).expect("symlink");
+    let spawn = |db: &Path| {
+        let mut c = polydem();
+        c.arg("run")
+            .arg(s.job())
+            .arg("--db")
+            .arg(db)
+            .arg("--workers")
+            .arg("1");
+        c.stdin(Stdio::null())
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("spawn")
+    };
+    let a = spawn(&db);
+    std::thread::sleep(Duration::from_millis(300));
+    let b = spawn(&link);
+    for child in [a, b] {
+        let out = child.wait_with_output().expect("wait");
+        let log = String::from_utf8_lossy(&out.stderr);
+        assert!(out.status.success(), "{log}");
+        assert!(
+            !log.contains("restarting the run from step 0"),
+            "a run restarted:\n{log}"
+        );
+    }
+    assert!(
+        !s.dir.path().join("link.runs").exists(),
+        "a second run folder was made for the link"
+    );
+    assert_same_as_reference(&db, &reference);
+    assert_eq!(
+        count(&db, "SELECT count(*) FROM runs WHERE attempts <> 1"),
+        0,
+        "{}",
+        query(&db, "SELECT id, attempts, error FROM runs")
+    );
+}
+
+/// A database moved without its `.runs` folder is not resumed from step 0 (which would delete
+/// every sample its checkpoints back): the command stops, changing nothing, and says what to
+/// do; `--recompute` then restarts those runs, to the same result as an uninterrupted run.
+#[test]
+fn a_database_moved_without_its_folder_stops_until_told_to_recompute() {
+    let s = Scratch::new(12_000);
+    let reference = reference(&s);
+    let db = s.db("old");
+    interrupted_job(&s, &db);
+    let moved = s.dir.path().join("moved.db");
+    std::fs::rename(&db, &moved).expect("move");
+    for ext in ["db-wal", "db-shm"] {
+        let _ = std::fs::rename(db.with_extension(ext), moved.with_extension(ext));
+    }
+    let before = samples(&moved);
+    assert!(!before.is_empty());
+    let out = output(s.run(&moved));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "{err}");
+    assert!(
+        err.contains("are missing") && err.contains("--recompute") && !err.contains("old.runs"),
+        "{err}"
+    );
+    assert!(err.contains("moved.runs"), "{err}");
+    assert_eq!(samples(&moved), before, "the refusal changed rows");
+    let mut c = s.run(&moved);
+    c.arg("--recompute");
+    let out = ok(c);
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("restart from step 0"),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_same_as_reference(&moved, &reference);
 }
 
 /// A checkpoint this build cannot read for reasons other than damage (another format version)

@@ -15,11 +15,38 @@ use std::process::{Child, Command, Stdio};
 use std::sync::{Mutex, OnceLock};
 use std::time::{Duration, Instant};
 
-/// `SLURM_CONF` of the cluster, started once per test binary.
+/// Whether the private cluster's slurmctld is running now (its pid file names a live
+/// slurmctld).
+fn slurmctld_alive() -> bool {
+    let dir = std::env::var("POLYDEM_SLURM_DIR").unwrap_or_else(|_| "/tmp/polydem-slurm".into());
+    std::fs::read_to_string(Path::new(&dir).join("run/slurmctld.pid"))
+        .ok()
+        .and_then(|pid| std::fs::read_to_string(format!("/proc/{}/comm", pid.trim())).ok())
+        .is_some_and(|comm| comm.trim() == "slurmctld")
+}
+
+/// `SLURM_CONF` of the cluster, started once per test binary. A cluster this binary started
+/// is stopped when it exits (a cluster that was already up is someone's, and stays): a
+/// watcher in its own session waits for this process to end, then runs `slurm-down.sh`.
 fn cluster() -> &'static str {
     static CONF: OnceLock<String> = OnceLock::new();
     CONF.get_or_init(|| {
+        let was_up = slurmctld_alive();
         let script = concat!(env!("CARGO_MANIFEST_DIR"), "/scripts/slurm-up.sh");
+        if !was_up {
+            let down = concat!(env!("CARGO_MANIFEST_DIR"), "/scripts/slurm-down.sh");
+            let watch = format!(
+                "while kill -0 {} 2>/dev/null; do sleep 0.5; done; exec bash {down}",
+                std::process::id()
+            );
+            Command::new("setsid")
+                .args(["bash", "-c", &watch])
+                .stdin(Stdio::null())
+                .stdout(Stdio::null())
+                .stderr(Stdio::null())
+                .spawn()
+                .expect("setsid starts the watcher that stops the cluster");
+        }
         let out = Command::new("bash")
             .arg(script)
             .stderr(Stdio::inherit())

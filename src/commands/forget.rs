@@ -99,7 +99,12 @@ fn report(
     job: Option<&str>,
     failures: usize,
 ) -> String {
-    let list = |ids: &[i64]| ids.iter().map(i64::to_string).collect::<Vec<_>>().join(", ");
+    let list = |ids: &[i64]| {
+        ids.iter()
+            .map(i64::to_string)
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
     let mut report = String::new();
     if !gone.deleted.is_empty() {
         report = format!(

@@ -69,7 +69,8 @@ fn check_args(db: &Path, workers: usize) -> anyhow::Result<()> {
     if workers == 0 {
         anyhow::bail!("--workers 0: at least one worker is needed (default: the number of cores)");
     }
-    if crate::checkpoint::run_dir(db, 0).parent() == Some(db) {
+    // The folder is the database's name with its extension replaced by `.runs`.
+    if db.extension().is_some_and(|e| e == "runs") {
         anyhow::bail!(
             "--db {}: the checkpoints of a catalogue live in a folder named after it with .runs, \
              which would be the database itself; name the database e.g. {}",
@@ -175,6 +176,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
             .filter_map(|(&id, r)| Some((id, r.spec.run.threads?)));
         let pinned = pinned_threads(args.threads, from_job)?;
         let runs = store.runs_of_job(job_id).await?;
+        check_checkpoint_files(&store, db, &runs, args.retry_failed, args.recompute).await?;
         let launcher = match args.launcher {
             LauncherKind::Local => None,
             LauncherKind::Slurm => Some((
@@ -212,6 +214,7 @@ pub fn resume(args: &ResumeArgs) -> anyhow::Result<()> {
     rt.block_on(async {
         let store = Store::open(&args.db).await?;
         let runs = store.all_runs().await?;
+        check_checkpoint_files(&store, &args.db, &runs, args.retry_failed, args.recompute).await?;
         let recorded = runs
             .iter()
             .filter_map(|r| Some((r.id, r.spec().ok()?.run.threads?)));
@@ -242,6 +245,51 @@ pub fn resume(args: &ResumeArgs) -> anyhow::Result<()> {
         )
         .await
     })
+}
+
+/// The runs about to be resumed whose checkpoint rows name files of which none is in the run's
+/// folder: the database was copied or moved without its `.runs` folder (or reached through a
+/// hard link of another name). Without `recompute` that stops the command, with nothing
+/// changed; with it, those runs restart from step 0, their output deleted.
+async fn check_checkpoint_files(
+    store: &Store,
+    db: &Path,
+    runs: &[RunRow],
+    retry_failed: bool,
+    recompute: bool,
+) -> anyhow::Result<()> {
+    let mut lost = Vec::new();
+    for r in scheduler::runnable(runs, retry_failed) {
+        let rows = store.checkpoints(r.id).await?;
+        let dir = crate::checkpoint::run_dir(db, r.id);
+        if !rows.is_empty() && rows.iter().all(|c| !dir.join(&c.path).exists()) {
+            lost.push((r.id, r.step, dir));
+        }
+    }
+    let Some((_, _, first)) = lost.first() else {
+        return Ok(());
+    };
+    let list: Vec<String> = lost
+        .iter()
+        .map(|(id, step, _)| format!("run {id} (step {step})"))
+        .collect();
+    if !recompute {
+        anyhow::bail!(
+            "the checkpoints of {} are missing (none of the files its rows name is in {}): was              {} copied or moved without its folder {}? Nothing was started or changed. Put the              folder back beside the database, or run the same command with --recompute to              restart those runs from step 0, deleting their samples",
+            list.join(", "),
+            first.display(),
+            db.display(),
+            first.parent().map_or_else(String::new, |p| p.display().to_string())
+        );
+    }
+    for (id, _, _) in &lost {
+        store.discard_after(*id, None).await?;
+    }
+    tracing::warn!(
+        "--recompute: {} restart from step 0, their output deleted (their checkpoint files were missing)",
+        list.join(", ")
+    );
+    Ok(())
 }
 
 /// The `[launcher]` table of the newest recorded version of each job among `runs`; an error

@@ -91,6 +91,11 @@ pub enum CheckpointError {
 }
 
 impl CheckpointError {
+    /// Whether the file is not there at all (as opposed to there and damaged).
+    pub fn is_missing(&self) -> bool {
+        matches!(self, Self::Io { cause, .. } if cause.kind() == std::io::ErrorKind::NotFound)
+    }
+
     /// Whether the file is damaged or gone (truncated, bit-flipped, not a checkpoint, missing):
     /// the run may fall back to an older checkpoint. Anything else — another format version, a
     /// payload this build cannot decode, an I/O failure — is not the file's fault and must not
@@ -270,6 +275,9 @@ pub fn lock_run(dir: &Path) -> Result<Option<std::fs::File>, CheckpointError> {
 /// Folder of a run's checkpoints: beside the database, never inside it
 /// (`jobs/polydem.db` → `jobs/polydem.runs/run-7/`).
 pub fn run_dir(db: &Path, run_id: i64) -> PathBuf {
+    // The folder follows the file, not the name it was reached by: through a symbolic link two
+    // schedulers would otherwise lock and checkpoint one database's runs in two folders.
+    let db = std::fs::canonicalize(db).unwrap_or_else(|_| db.to_path_buf());
     let stem = db
         .file_stem()
         .map(|s| s.to_string_lossy().into_owned())

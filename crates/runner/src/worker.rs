@@ -515,6 +515,7 @@ fn restore(sink: &dyn Sink, run: &RunRow, spec: &RunSpec, dir: &Path) -> anyhow:
     if sink.owns_files() {
         remove_strays(dir, &rows);
     }
+    let mut missing = 0;
     for (k, row) in rows.iter().enumerate() {
         let path = dir.join(&row.path);
         match checkpoint::read_recorded(&path, &row.checksum) {
@@ -544,16 +545,31 @@ fn restore(sink: &dyn Sink, run: &RunRow, spec: &RunSpec, dir: &Path) -> anyhow:
                 saved.world.step_count(),
                 row.step
             ),
-            Err(e) if e.is_damage() => tracing::warn!(
-                run = run.id,
-                "checkpoint unusable, falling back to the previous one: {e}"
-            ),
+            Err(e) if e.is_damage() => {
+                missing += usize::from(e.is_missing());
+                tracing::warn!(
+                    run = run.id,
+                    "checkpoint unusable, falling back to the previous one: {e}"
+                );
+            }
             Err(e) => bail!(
                 "run {}: cannot use checkpoint {}: {e}; nothing was discarded (is this the polydem that wrote it?)",
                 run.id,
                 path.display()
             ),
         }
+    }
+    if !rows.is_empty() && missing == rows.len() {
+        // Not one file is there: the folder is elsewhere (the database was copied or moved
+        // without it), and restarting would delete output that a checkpoint still backs.
+        bail!(
+            "run {}: none of its {} recorded checkpoint files is in {}; nothing was discarded. \
+             Put the database's .runs folder back beside it, or restart the run from step 0 \
+             with polydem run JOB --recompute",
+            run.id,
+            rows.len(),
+            dir.display()
+        );
     }
     if !rows.is_empty() {
         tracing::warn!(

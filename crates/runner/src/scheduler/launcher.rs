@@ -29,6 +29,14 @@ pub trait Launcher {
 
     /// The worker of `run_id` has been reported ended; forget it.
     fn forget(&mut self, run_id: i64);
+
+    /// Whether a run whose lock another process holds is another scheduler's to run, so that
+    /// this one leaves it without claiming it. True for workers on this machine; a batch
+    /// launcher says false, because the holder may be its own job from an earlier session,
+    /// which it attaches to.
+    fn leaves_locked_runs(&self) -> bool {
+        true
+    }
 }
 
 /// A future the batch-system calls return.

@@ -356,6 +356,23 @@ impl<'a> Session<'a> {
                 waiting.push_back(r);
                 continue;
             }
+            // A run whose lock a live worker holds (of another scheduler, perhaps reaching the
+            // database by another path) is left alone without claiming it, so that its
+            // attempts and worker are not overwritten.
+            let probe =
+                || crate::checkpoint::lock_run(&crate::checkpoint::run_dir(&self.cfg.db, r.id));
+            match self.launcher.leaves_locked_runs().then(probe).transpose() {
+                Ok(None | Some(Some(_))) => {}
+                Ok(Some(None)) => {
+                    tracing::warn!(
+                        run = r.id,
+                        "run {} is being run by another worker; leaving it",
+                        r.id
+                    );
+                    continue;
+                }
+                Err(e) => return Err(e.into()),
+            }
             match self.store.start_attempt(r.id, None).await {
                 Ok(Some(_)) => {}
                 // Finished, failed or cancelled meanwhile (another scheduler, `polydem cancel`),
@@ -400,6 +417,7 @@ impl<'a> Session<'a> {
             self.summary.done.push(run_id);
             self.progress.finished(&row);
         } else if code == Some(crate::worker::EXIT_BUSY) {
+            self.store.uncount_attempt(run_id).await?;
             tracing::warn!(
                 run = run_id,
                 "run {run_id} is being run by another worker; leaving it"

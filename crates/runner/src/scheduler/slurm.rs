@@ -251,6 +251,10 @@ impl Launcher for SlurmLauncher {
         }
     }
 
+    fn leaves_locked_runs(&self) -> bool {
+        false
+    }
+
     fn forget(&mut self, run_id: i64) {
         self.watches.remove(&run_id);
     }

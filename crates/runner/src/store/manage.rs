@@ -112,7 +112,8 @@ pub struct Forgotten {
 /// The selected runs (`?1`, a JSON array of ids) that a job of another name than `?2` also
 /// has, with that job's name: a run is shared by every job whose sweep produces the same
 /// parameters.
-const SHARED_RUNS: &str = "SELECT DISTINCT jr.run_id, j.name FROM job_runs jr JOIN jobs j ON j.id = jr.job_id \
+const SHARED_RUNS: &str =
+    "SELECT DISTINCT jr.run_id, j.name FROM job_runs jr JOIN jobs j ON j.id = jr.job_id \
      WHERE jr.run_id IN (SELECT value FROM json_each(?1)) AND j.name <> ?2 \
      ORDER BY jr.run_id, j.name";
 
@@ -366,7 +367,9 @@ impl Store {
             .bind(job)
             .fetch_all(&self.inner.pool)
             .await
-            .map_err(|e| self.sql_error(format!("finding the jobs that share job {job:?}'s runs"), e))?;
+            .map_err(|e| {
+                self.sql_error(format!("finding the jobs that share job {job:?}'s runs"), e)
+            })?;
         Ok(shared_map(rows))
     }
 

@@ -333,6 +333,18 @@ impl Store {
         Ok(())
     }
 
+    /// Take back the attempt [`Store::start_attempt`] counted for a worker that found the run
+    /// locked by another live worker and did nothing: `attempts` counts attempts that ran.
+    #[tracing::instrument(level = "debug", skip(self), fields(db = %self.path().display()))]
+    pub async fn uncount_attempt(&self, run_id: i64) -> Result<(), StoreError> {
+        sqlx::query("UPDATE runs SET attempts = attempts - 1 WHERE id = ? AND attempts > 0")
+            .bind(run_id)
+            .execute(&self.inner.pool)
+            .await
+            .map_err(|e| self.sql_error(format!("uncounting an attempt of run {run_id}"), e))?;
+        Ok(())
+    }
+
     /// Record (or clear, `None`) the batch job running a run on another host, e.g.
     /// `slurm:1234`.
     pub async fn set_launcher_job(&self, run_id: i64, job: Option<&str>) -> Result<(), StoreError> {
