@@ -39,13 +39,15 @@ fn cluster() -> &'static str {
                 "while kill -0 {} 2>/dev/null; do sleep 0.5; done; exec bash {down}",
                 std::process::id()
             );
-            Command::new("setsid")
-                .args(["bash", "-c", &watch])
+            // `setsid -f` forks the watcher into its own session and returns at once.
+            let started = Command::new("setsid")
+                .args(["-f", "bash", "-c", &watch])
                 .stdin(Stdio::null())
                 .stdout(Stdio::null())
                 .stderr(Stdio::null())
-                .spawn()
-                .expect("setsid starts the watcher that stops the cluster");
+                .status()
+                .expect("setsid runs");
+            assert!(started.success(), "the watcher did not start: {started}");
         }
         let out = Command::new("bash")
             .arg(script)
