@@ -104,6 +104,11 @@ pub struct RunArgs {
     /// folder). Without it, such runs stop the command before anything starts or changes.
     #[arg(long)]
     pub recompute: bool,
+    /// Let runs continue from checkpoints written by another build of polydem (a rebuilt or
+    /// upgraded binary). Without it such a run is left as it is, with a message naming both
+    /// builds; with it, the attempt records the build it continued.
+    #[arg(long)]
+    pub allow_build_change: bool,
 }
 
 /// Where `polydem run` runs its workers.
@@ -139,6 +144,11 @@ pub struct ResumeArgs {
     /// folder). Without it, such runs stop the command before anything starts or changes.
     #[arg(long)]
     pub recompute: bool,
+    /// Let runs continue from checkpoints written by another build of polydem (a rebuilt or
+    /// upgraded binary). Without it such a run is left as it is, with a message naming both
+    /// builds; with it, the attempt records the build it continued.
+    #[arg(long)]
+    pub allow_build_change: bool,
 }
 
 /// `polydem status`

@@ -12,7 +12,9 @@ pub use polydem_draw::{plot, render, vtk};
 pub use polydem_model::{
     analysis, event, experiment, message, observer, quantity, run_state, state_encoding, table,
 };
-pub use polydem_runner::{accuracy, checkpoint, job, prepared, remote, scheduler, store, worker};
+pub use polydem_runner::{
+    accuracy, checkpoint, job, prepared, provenance, remote, scheduler, store, worker,
+};
 
 /// Log to stderr, filtered by `RUST_LOG` as comma-separated `target=level` directives or one
 /// default level (default: info). A worker logs compact lines (no time, no colours): the

@@ -93,6 +93,7 @@ async fn commit(store: &Store, id: i64, samples: &[Sample]) {
         bytes: 1,
         checksum: "0".into(),
         kept: false,
+        build: None,
     };
     store
         .commit_checkpoint(&ckpt, samples, true)

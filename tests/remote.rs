@@ -244,6 +244,7 @@ fn an_event_spanning_the_newest_checkpoint_is_ingested_once() {
             bytes: 1,
             checksum: "00000000".into(),
             kept: false,
+            build: None,
         },
         samples: Vec::new(),
         tables: Tables {

@@ -67,6 +67,7 @@ fn ckpt(run_id: i64, step: u64) -> CheckpointRow {
         bytes: 1000 + step,
         checksum: format!("{:08x}", step * 2654435761),
         kept: false,
+        build: None,
     }
 }
 

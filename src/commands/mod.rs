@@ -32,6 +32,14 @@ use crate::cli::{Cli, Command, Inspect};
 
 /// Run a parsed command line.
 pub fn run(cli: Cli) -> anyhow::Result<()> {
+    crate::provenance::set_source(crate::provenance::Source {
+        commit: Some(env!("POLYDEM_GIT_COMMIT")),
+        dirty: match env!("POLYDEM_GIT_STATE") {
+            "dirty" => Some(true),
+            "clean" => Some(false),
+            _ => None,
+        },
+    });
     match cli.command {
         Command::Inspect {
             what: Inspect::Contact { file },

@@ -193,7 +193,10 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
             db,
             runs,
             args.workers,
-            args.retry_failed,
+            Flags {
+                retry_failed: args.retry_failed,
+                allow_build_change: args.allow_build_change,
+            },
             pinned,
             launcher,
         )
@@ -239,7 +242,10 @@ pub fn resume(args: &ResumeArgs) -> anyhow::Result<()> {
             &args.db,
             runs,
             args.workers,
-            args.retry_failed,
+            Flags {
+                retry_failed: args.retry_failed,
+                allow_build_change: args.allow_build_change,
+            },
             pinned,
             slurm,
         )
@@ -418,6 +424,9 @@ fn report(db: &Path, summary: &scheduler::Summary, again: &str) -> anyhow::Resul
     if summary.stopped {
         anyhow::bail!("stopped by a signal; continue with: {again}");
     }
+    if let Some(why) = &summary.refused {
+        anyhow::bail!("a worker refused to run, and no further run was started: {why}");
+    }
     if !summary.interrupted.is_empty() {
         anyhow::bail!(
             "{} run(s) were interrupted by a signal to their worker; continue with: {again}",
@@ -433,15 +442,22 @@ fn report(db: &Path, summary: &scheduler::Summary, again: &str) -> anyhow::Resul
     Ok(())
 }
 
+/// The choices of `run` and `resume` that the scheduler follows.
+struct Flags {
+    retry_failed: bool,
+    allow_build_change: bool,
+}
+
 async fn schedule(
     store: &Store,
     db: &Path,
     runs: Vec<RunRow>,
     workers: usize,
-    retry_failed: bool,
+    flags: Flags,
     pinned: Pinned,
     slurm: Option<(LauncherSection, String)>,
 ) -> anyhow::Result<()> {
+    let retry_failed = flags.retry_failed;
     let todo = scheduler::runnable(&runs, retry_failed);
     for r in todo
         .iter()
@@ -454,6 +470,7 @@ async fn schedule(
     announce(db, &runs, todo.len(), retry_failed)?;
     let attempts = |r: &RunRow| r.spec().map_or(3, |s| s.job.max_attempts);
     let mut cfg = Config::new(db.to_owned(), workers)?;
+    cfg.allow_build_change = flags.allow_build_change;
     cfg.pinned_threads = match pinned {
         Pinned::All(t) => todo.iter().map(|r| (r.id, t)).collect(),
         Pinned::Runs(map) => map,

@@ -10,7 +10,9 @@ pub fn polydem() -> Command {
     let mut c = Command::new(env!("CARGO_BIN_EXE_polydem"));
     c.env("RUST_LOG", "info")
         .env_remove("POLYDEM_DB")
-        .env_remove("POLYDEM_FAULT_PANIC_AT_STEP");
+        .env_remove("POLYDEM_FAULT_PANIC_AT_STEP")
+        .env_remove("POLYDEM_BUILD")
+        .env_remove("POLYDEM_ALLOW_BUILD_CHANGE");
     c
 }
 

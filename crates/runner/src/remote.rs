@@ -11,6 +11,8 @@
 //!   whether the run is done), CRC-checked, written after the checkpoint file to a temporary
 //!   name, fsynced and renamed.
 //! - `progress`: the worker's step, rewritten about once a second (liveness and progress).
+//! - `attempt.json`: the build and machine of the worker's attempt, entered in `attempts` at the
+//!   next ingestion.
 //! - `outcome.json`: how the worker ended when that is not a committed end: interrupted, or
 //!   failed with its error text.
 //!
@@ -85,6 +87,7 @@ const RUN: &str = "run.json";
 const RESTORE: &str = "restore.json";
 const PROGRESS: &str = "progress";
 const OUTCOME: &str = "outcome.json";
+const ATTEMPT: &str = "attempt.json";
 
 /// File name of the bundle of the checkpoint at `step`.
 pub fn bundle_name(step: u64) -> String {
@@ -262,6 +265,12 @@ pub fn read_progress(dir: &Path) -> Option<u64> {
         .ok()
 }
 
+/// Record the build and machine of the worker's attempt, for the scheduler to enter in the
+/// `attempts` table at its next ingestion.
+pub fn write_attempt(dir: &Path, attempt: &crate::provenance::Attempt) -> Result<(), RemoteError> {
+    write_json(&dir.join(ATTEMPT), attempt)
+}
+
 /// Record how the worker ended.
 pub fn write_outcome(dir: &Path, outcome: &Outcome) -> Result<(), RemoteError> {
     write_json(&dir.join(OUTCOME), outcome)
@@ -302,6 +311,11 @@ pub async fn ingest(
     keep: usize,
 ) -> Result<Ingested, RemoteError> {
     let mut report = Ingested::default();
+    if let Some(attempt) = read_json::<crate::provenance::Attempt>(&dir.join(ATTEMPT))? {
+        store.record_attempt(run_id, &attempt).await?;
+        let path = dir.join(ATTEMPT);
+        std::fs::remove_file(&path).map_err(io(&path))?;
+    }
     for path in bundles(dir)? {
         let bundle = read_bundle(&path)?;
         let newest = store.run(run_id).await?.last_checkpoint_step;

@@ -29,6 +29,10 @@ pub const EXIT_BUSY: i32 = 4;
 /// with the reason in its error text, its last good checkpoint kept. Retrying would blow up
 /// again at the same step, so the scheduler does not.
 pub const EXIT_BLOWN_UP: i32 = 5;
+/// Exit status of a worker that refused to run because it is another build than its scheduler,
+/// or than the build that wrote the checkpoint it would resume (without the user's leave). It
+/// changed nothing; the scheduler stops starting workers and says what to do.
+pub const EXIT_BUILD: i32 = 6;
 /// Checkpoints kept per run (the newest and its predecessor, the fallback).
 const KEEP_CHECKPOINTS: usize = 2;
 const HEARTBEAT: Duration = Duration::from_secs(1);
@@ -97,6 +101,10 @@ pub fn main(args: &WorkerArgs) -> anyhow::Result<()> {
             run_id: args.run,
         })
     };
+    if let Err(e) = crate::provenance::check_scheduler_build() {
+        tracing::error!(run = args.run, "{e}");
+        std::process::exit(EXIT_BUILD);
+    }
     let run = sink.run()?;
     let Some(_lock) = checkpoint::lock_run(&dir)? else {
         tracing::warn!(
@@ -112,6 +120,10 @@ pub fn main(args: &WorkerArgs) -> anyhow::Result<()> {
             sink.set_status(RunStatus::Interrupted, None)?;
             tracing::info!(run = run.id, "interrupted after a checkpoint");
             std::process::exit(EXIT_INTERRUPTED);
+        }
+        Ok(Outcome::OtherBuild(text)) => {
+            tracing::error!(run = run.id, "{text}");
+            std::process::exit(EXIT_BUILD);
         }
         Ok(Outcome::BlownUp(text)) => {
             sink.set_status(RunStatus::Failed, Some(&text))?;
@@ -134,6 +146,8 @@ trait Sink {
     fn run(&self) -> anyhow::Result<RunRow>;
     /// This process now runs the run (it holds the run's lock).
     fn started(&self) -> anyhow::Result<()>;
+    /// Record the build, machine and start of this attempt.
+    fn attempt(&self, attempt: &crate::provenance::Attempt) -> anyhow::Result<()>;
     /// The checkpoints to restore from, newest first.
     fn checkpoints(&self) -> anyhow::Result<Vec<CheckpointRow>>;
     /// Drop the rows after `step` (all rows for `None`): the run restarts from there.
@@ -175,6 +189,11 @@ impl Sink for DbSink {
         Ok(self
             .rt
             .block_on(self.store.set_worker_pid(self.run_id, std::process::id()))?)
+    }
+    fn attempt(&self, attempt: &crate::provenance::Attempt) -> anyhow::Result<()> {
+        Ok(self
+            .rt
+            .block_on(self.store.record_attempt(self.run_id, attempt))?)
     }
     fn checkpoints(&self) -> anyhow::Result<Vec<CheckpointRow>> {
         Ok(self.rt.block_on(self.store.checkpoints(self.run_id))?)
@@ -231,6 +250,9 @@ impl Sink for RemoteSink {
     fn started(&self) -> anyhow::Result<()> {
         Ok(())
     }
+    fn attempt(&self, attempt: &crate::provenance::Attempt) -> anyhow::Result<()> {
+        Ok(remote::write_attempt(&self.dir, attempt)?)
+    }
     fn checkpoints(&self) -> anyhow::Result<Vec<CheckpointRow>> {
         Ok(remote::restore_points(&self.dir)?)
     }
@@ -286,6 +308,8 @@ enum Outcome {
     Interrupted,
     /// The health check failed; the text says where, what and what to change.
     BlownUp(String),
+    /// The checkpoint to resume is another build's (see [`EXIT_BUILD`]).
+    OtherBuild(String),
 }
 
 /// Everything one run needs per step, resolved once.
@@ -348,11 +372,24 @@ fn work(
 ) -> anyhow::Result<Outcome> {
     let spec = run.spec()?;
     let plan = Plan::new(&spec, run)?;
-    let mut state = restore(sink, run, &spec, dir)?;
+    let build = crate::provenance::this_build()?;
+    let (mut state, resumed_other_build) = match restore(sink, run, &spec, dir, build)? {
+        Restored::State(state, other) => (*state, other),
+        Restored::OtherBuild(text) => return Ok(Outcome::OtherBuild(text)),
+    };
     state
         .world
         .set_threads(threads)
         .with_context(|| format!("run {}: --threads {threads}", run.id))?;
+    sink.attempt(&crate::provenance::Attempt {
+        build: build.clone(),
+        isa: state.world.instruction_set().name().into(),
+        threads,
+        host: crate::provenance::host(),
+        pid: std::process::id(),
+        start_step: state.world.step_count(),
+        resumed_other_build,
+    })?;
     if state.world.step_count() >= plan.total || state.finished() {
         // The final checkpoint is committed: the run is done whatever its status says.
         sink.set_status(RunStatus::Done, None)?;
@@ -492,6 +529,7 @@ fn commit(
         bytes: written.bytes,
         checksum: written.checksum,
         kept,
+        build: Some(crate::provenance::this_build()?.exe_sha256.clone()),
     };
     sink.commit(&row, pending, tables, done)?;
     pending.clear();
@@ -505,7 +543,13 @@ fn commit(
 /// The newest checkpoint that reads back valid, else a fresh run state; rows after the restored
 /// step are discarded so that nothing is counted twice. Only a damaged or missing file is passed
 /// over; any other failure to read one stops the attempt with nothing changed.
-fn restore(sink: &dyn Sink, run: &RunRow, spec: &RunSpec, dir: &Path) -> anyhow::Result<RunState> {
+fn restore(
+    sink: &dyn Sink,
+    run: &RunRow,
+    spec: &RunSpec,
+    dir: &Path,
+    build: &crate::provenance::Build,
+) -> anyhow::Result<Restored> {
     let experiment = spec.scene.experiment();
     let observers = || {
         spec.observers()
@@ -520,6 +564,10 @@ fn restore(sink: &dyn Sink, run: &RunRow, spec: &RunSpec, dir: &Path) -> anyhow:
         let path = dir.join(&row.path);
         match checkpoint::read_recorded(&path, &row.checksum) {
             Ok(saved) if saved.world.step_count() == row.step => {
+                let other = other_build(run, row, build);
+                if let Err(text) = &other {
+                    return Ok(Restored::OtherBuild(text.clone()));
+                }
                 let state = RunState::restore(saved, experiment, observers()?).with_context(|| {
                     format!(
                         "run {}: checkpoint {} does not fit the run's parameters; nothing was discarded",
@@ -536,7 +584,7 @@ fn restore(sink: &dyn Sink, run: &RunRow, spec: &RunSpec, dir: &Path) -> anyhow:
                     sink.discard_after(Some(row.step))?;
                 }
                 tracing::info!(run = run.id, step = row.step, "resumed from {}", path.display());
-                return Ok(state);
+                return Ok(Restored::State(Box::new(state), other.ok().flatten()));
             }
             Ok(saved) => tracing::warn!(
                 run = run.id,
@@ -578,13 +626,63 @@ fn restore(sink: &dyn Sink, run: &RunRow, spec: &RunSpec, dir: &Path) -> anyhow:
         );
     }
     sink.discard_after(None)?;
-    RunState::start(
+    let state = RunState::start(
         experiment,
         &spec.common(),
         &build_context(sink),
         observers()?,
     )
-    .map_err(|e| anyhow::anyhow!("run {}: building the scene: {e}", run.id))
+    .map_err(|e| anyhow::anyhow!("run {}: building the scene: {e}", run.id))?;
+    Ok(Restored::State(Box::new(state), None))
+}
+
+/// What [`restore`] found.
+enum Restored {
+    /// The state to continue, and the build of the checkpoint it came from where that is
+    /// another build (allowed by the user).
+    State(Box<RunState>, Option<String>),
+    /// The newest usable checkpoint was written by another build and the user did not allow
+    /// continuing it with this one: why, and what to do.
+    OtherBuild(String),
+}
+
+/// Whether resuming `row` continues another build's trajectory: `Ok(None)` for the same build,
+/// `Ok(Some(that build))` where the user allowed it, `Err(message)` where not.
+fn other_build(
+    run: &RunRow,
+    row: &CheckpointRow,
+    build: &crate::provenance::Build,
+) -> Result<Option<String>, String> {
+    if row.build.as_deref() == Some(build.exe_sha256.as_str()) {
+        return Ok(None);
+    }
+    let theirs = row.build.clone().unwrap_or_else(|| "unknown".into());
+    if crate::provenance::build_change_allowed() {
+        tracing::warn!(
+            run = run.id,
+            "resuming the checkpoint at step {} of build {theirs} with {} (allowed by \
+             --allow-build-change; recorded in the attempts table)",
+            row.step,
+            build.describe()
+        );
+        return Ok(Some(theirs));
+    }
+    let written = match &row.build {
+        Some(h) => format!(
+            "by the build with executable sha256 {}",
+            &h[..h.len().min(12)]
+        ),
+        None => "before polydem recorded builds".into(),
+    };
+    Err(format!(
+        "run {}: its checkpoint at step {} was written {written}, and this is {}; nothing was \
+         run or changed. Continuing it would join two builds' trajectories in one run: resume \
+         with the build that wrote it, or pass --allow-build-change to polydem run or resume \
+         to continue with this one (the attempt records it)",
+        run.id,
+        row.step,
+        build.describe()
+    ))
 }
 
 /// Where this database's runs build their worlds: its preparation store.

@@ -17,15 +17,18 @@ const TAIL_LINES: usize = 8;
 pub struct LocalLauncher {
     program: PathBuf,
     db: PathBuf,
+    env: Vec<(&'static str, String)>,
     pids: BTreeMap<i64, u32>,
 }
 
 impl LocalLauncher {
-    /// Workers of `cfg.db`, started as `cfg.program`.
+    /// Workers of `cfg.db`, started as `cfg.program` with this scheduler's build in their
+    /// environment (they refuse to run as another build).
     pub fn new(cfg: &Config) -> Self {
         Self {
             program: cfg.program.clone(),
             db: cfg.db.clone(),
+            env: crate::provenance::worker_env(cfg.allow_build_change),
             pids: BTreeMap::new(),
         }
     }
@@ -38,7 +41,12 @@ impl Launcher for LocalLauncher {
         threads: usize,
         events: UnboundedSender<Message>,
     ) -> anyhow::Result<()> {
-        if let Some(pid) = spawn(&self.program, &self.db, run_id, threads, events)? {
+        let worker = Worker {
+            program: &self.program,
+            db: &self.db,
+            env: &self.env,
+        };
+        if let Some(pid) = spawn(&worker, run_id, threads, events)? {
             self.pids.insert(run_id, pid);
         }
         Ok(())
@@ -61,16 +69,24 @@ impl Launcher for LocalLauncher {
     }
 }
 
+/// How a worker is started: the program, the database and the environment it is given.
+struct Worker<'a> {
+    program: &'a std::path::Path,
+    db: &'a std::path::Path,
+    env: &'a [(&'static str, String)],
+}
+
 /// Start `PROGRAM worker --threads N` for `run_id`; its exit is reported on `tx` with the worker's last
 /// error line (or the last lines of its stderr). Returns its pid.
 fn spawn(
-    program: &std::path::Path,
-    db: &std::path::Path,
+    worker: &Worker<'_>,
     run_id: i64,
     threads: usize,
     tx: UnboundedSender<Message>,
 ) -> anyhow::Result<Option<u32>> {
+    let (program, db) = (worker.program, worker.db);
     let mut cmd = tokio::process::Command::new(program);
+    cmd.envs(worker.env.iter().map(|(k, v)| (*k, v)));
     cmd.arg("worker")
         .arg("--db")
         .arg(db)

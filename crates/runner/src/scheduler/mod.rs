@@ -107,6 +107,8 @@ pub struct Config {
     /// get [`threads_for`]'s share of the free cores. A pin never takes more than the free cores
     /// ([`threads_for`]).
     pub pinned_threads: BTreeMap<i64, usize>,
+    /// Let workers resume checkpoints written by another build (`--allow-build-change`).
+    pub allow_build_change: bool,
     /// The program the local launcher starts as `PROGRAM worker --db DB --run ID` (normally
     /// this binary).
     pub program: PathBuf,
@@ -131,6 +133,7 @@ impl Config {
             workers: workers.max(1),
             cores: std::thread::available_parallelism().map_or(1, |n| n.get()),
             pinned_threads: BTreeMap::new(),
+            allow_build_change: false,
             program: std::env::current_exe()?,
             grace: Duration::from_secs(60),
             stall: Duration::from_secs(600),
@@ -150,6 +153,9 @@ pub struct Summary {
     pub interrupted: Vec<i64>,
     /// Whether the session was stopped by a signal.
     pub stopped: bool,
+    /// Why a worker refused to run as another build (its scheduler's, or its checkpoint's);
+    /// no further worker was started after it.
+    pub refused: Option<String>,
 }
 
 struct Active {
@@ -226,6 +232,7 @@ pub fn launcher(
                 cfg.program.clone(),
                 section,
                 Duration::from_millis(500),
+                crate::provenance::worker_env(cfg.allow_build_change),
             ))
         }
     }
@@ -423,6 +430,19 @@ impl<'a> Session<'a> {
                 "run {run_id} is being run by another worker; leaving it"
             );
             self.progress.finished(&row);
+        } else if code == Some(crate::worker::EXIT_BUILD) {
+            // Not the run's fault and nothing was run: the run waits, uncounted, for a worker
+            // of the right build, and no other worker of this build is started.
+            self.store.uncount_attempt(run_id).await?;
+            let text = stderr_tail.trim();
+            self.store
+                .set_status(run_id, RunStatus::Interrupted, Some(text))
+                .await?;
+            tracing::error!(run = run_id, "the worker refused to run: {text}");
+            self.summary.interrupted.push(run_id);
+            self.summary.refused.get_or_insert_with(|| text.to_owned());
+            self.queue.clear();
+            self.progress.finished(&self.store.run(run_id).await?);
         } else if code == Some(crate::worker::EXIT_INTERRUPTED) {
             self.summary.interrupted.push(run_id);
             self.progress.finished(&row);

@@ -120,6 +120,7 @@ pub struct SlurmLauncher {
     program: PathBuf,
     section: LauncherSection,
     poll: Duration,
+    env: Vec<(&'static str, String)>,
     watches: BTreeMap<i64, Arc<Mutex<Watch>>>,
     /// Runs launched but not yet submitted: launched together, they go as one job array.
     batch: Arc<Mutex<Vec<Pending>>>,
@@ -144,8 +145,14 @@ const BATCH_WINDOW: Duration = Duration::from_millis(200);
 
 impl SlurmLauncher {
     /// Submit workers of `db`'s runs as `program worker --remote`, with the options of
-    /// `section`, watching them every `poll`.
-    pub fn new(store: Store, program: PathBuf, section: LauncherSection, poll: Duration) -> Self {
+    /// `section` and `env` in their batch script's environment, watching them every `poll`.
+    pub fn new(
+        store: Store,
+        program: PathBuf,
+        section: LauncherSection,
+        poll: Duration,
+        env: Vec<(&'static str, String)>,
+    ) -> Self {
         // The batch jobs start in other folders, on other hosts: every path they get is
         // absolute.
         let db = std::path::absolute(store.path()).unwrap_or_else(|_| store.path().to_owned());
@@ -155,6 +162,7 @@ impl SlurmLauncher {
             program,
             section,
             poll,
+            env,
             watches: BTreeMap::new(),
             batch: Arc::new(Mutex::new(Vec::new())),
         }
@@ -190,6 +198,7 @@ impl Launcher for SlurmLauncher {
             db: self.db.clone(),
             program: self.program.clone(),
             options: sbatch_options(&self.section),
+            env: self.env.clone(),
             cpus: self.cpus(),
             run_id,
             dir: remote::run_dir(&self.db, run_id),
@@ -326,6 +335,7 @@ struct Submission {
     db: PathBuf,
     program: PathBuf,
     options: Vec<String>,
+    env: Vec<(&'static str, String)>,
     cpus: usize,
     run_id: i64,
     dir: PathBuf,
@@ -467,7 +477,13 @@ impl Submission {
         let script = self.dir.join("slurm-job.sh");
         std::fs::write(
             &script,
-            batch_script(&self.program, &self.db, self.run_id, self.cpus, &self.dir),
+            batch_script(
+                &self.program,
+                &self.db,
+                (self.run_id, self.cpus),
+                &self.dir,
+                &self.env,
+            ),
         )?;
         Ok(script)
     }
@@ -618,9 +634,20 @@ fn lock(w: &Mutex<Watch>) -> std::sync::MutexGuard<'_, Watch> {
 /// The batch script of a run's worker: it passes SIGUSR1 (the time limit's warning) and
 /// SIGTERM (a stop) on to the worker, and records the worker's exit status and which signal
 /// came in `exit-JOBID`.
-fn batch_script(program: &Path, db: &Path, run_id: i64, cpus: usize, dir: &Path) -> String {
-    let q = |p: &Path| format!("'{}'", p.display().to_string().replace('\'', r"'\''"));
+fn batch_script(
+    program: &Path,
+    db: &Path,
+    (run_id, cpus): (i64, usize),
+    dir: &Path,
+    env: &[(&str, String)],
+) -> String {
+    let quote = |s: &str| format!("'{}'", s.replace('\'', r"'\''"));
+    let q = |p: &Path| quote(&p.display().to_string());
     let (program, db, dir) = (q(program), q(db), q(dir));
+    let exports: String = env
+        .iter()
+        .map(|(k, v)| format!("export {k}={}\n", quote(v)))
+        .collect();
     format!(
         r#"#!/bin/bash
 # The worker of polydem run {run_id}, written by `polydem run --launcher slurm`.
@@ -630,7 +657,7 @@ else
     key="$SLURM_JOB_ID"
 fi
 exec >>{dir}/slurm-"$key".out 2>&1
-rm -f {dir}/exit-"$key"
+{exports}rm -f {dir}/exit-"$key"
 cause=none
 {program} worker --remote --db {db} --run {run_id} --threads {cpus} &
 pid=$!
@@ -713,9 +740,13 @@ mod tests {
         let script = batch_script(
             Path::new("/opt/polydem"),
             Path::new("/data/it's.db"),
-            5,
-            2,
+            (5, 2),
             Path::new("/data/it's.runs/run-5"),
+            &[("POLYDEM_BUILD", "ab@1:2".into())],
+        );
+        assert!(
+            script.contains("\nexport POLYDEM_BUILD='ab@1:2'\n"),
+            "{script}"
         );
         assert!(script.contains(
             "'/opt/polydem' worker --remote --db '/data/it'\\''s.db' --run 5 --threads 2"

@@ -450,7 +450,7 @@ impl Store {
             ids.retain(|id| !out.kept_shared.contains(id));
         }
         let list = id_list(&ids);
-        let mut links = 0;
+        let (mut links, mut attempts) = (0, 0);
         for spec in polydem_model::observer::tables() {
             let gone = sqlx::query(&format!(
                 "DELETE FROM {} WHERE run_id IN (SELECT value FROM json_each(?))",
@@ -470,6 +470,7 @@ impl Store {
             ("envelope", "run_id", &mut out.envelope),
             ("fits", "run_id", &mut out.fits),
             ("checkpoints", "run_id", &mut out.checkpoints),
+            ("attempts", "run_id", &mut attempts),
             ("job_runs", "run_id", &mut links),
             ("runs", "id", &mut out.runs),
         ] {

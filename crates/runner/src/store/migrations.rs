@@ -29,6 +29,7 @@ pub const FILES: &[(&str, &str)] = embedded![
     "0012_frames.sql",
     "0013_launcher_job.sql",
     "0014_overlap_records.sql",
+    "0015_provenance.sql",
 ];
 
 /// The version and description of a migration file named `VERSION_words_of_description.sql`.

@@ -40,7 +40,9 @@ pub use error::StoreError;
 pub use polydem_model::quantity::Sample;
 pub use query::QuerySink;
 pub use selection::{EnvelopePoint, PackingSample, SelectedEvent, SelectedPackingRun, ShearSample};
-pub use types::{CheckpointRow, ConnectionSettings, NewRun, RunRow, RunStatus, SweptKey};
+pub use types::{
+    AttemptRow, CheckpointRow, ConnectionSettings, NewRun, RunRow, RunStatus, SweptKey,
+};
 
 use sqlx::sqlite::{
     SqliteConnectOptions, SqliteJournalMode, SqlitePool, SqlitePoolOptions, SqliteSynchronous,

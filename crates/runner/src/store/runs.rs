@@ -1,7 +1,7 @@
 //! Jobs, runs, checkpoints and samples: the methods the scheduler and the workers call.
 
 use super::schema;
-use super::{CheckpointRow, NewRun, RunRow, RunStatus, Store, StoreError};
+use super::{AttemptRow, CheckpointRow, NewRun, RunRow, RunStatus, Store, StoreError};
 use polydem_model::event::Avalanche;
 use polydem_model::quantity::{Quantity, Sample};
 use polydem_model::table::{Cell, ObservedRow, Tables};
@@ -19,7 +19,7 @@ const RUN_COLUMNS: &str = "SELECT r.id, r.job_id, j.name AS job_name, r.run_key,
 
 /// The columns of a [`CheckpointRow`].
 const CHECKPOINT_COLUMNS: &str =
-    "SELECT run_id, step, path, bytes, checksum, kept FROM checkpoints";
+    "SELECT run_id, step, path, bytes, checksum, kept, build FROM checkpoints";
 
 /// A count or step for an INTEGER column; values beyond `i64::MAX` are refused, not wrapped.
 fn to_i64(what: &str, value: u64) -> Result<i64, StoreError> {
@@ -141,6 +141,7 @@ impl Store {
             bytes: self.to_u64(&what("bytes"), self.get(row, "bytes", w)?)?,
             checksum: self.get(row, "checksum", w)?,
             kept: self.get::<i64>(row, "kept", w)? != 0,
+            build: self.get(row, "build", w)?,
         })
     }
 
@@ -333,6 +334,83 @@ impl Store {
         Ok(())
     }
 
+    /// Record the build and machine of the run's current attempt (numbered by `runs.attempts`):
+    /// one `attempts` row, replaced if that attempt was recorded already.
+    #[tracing::instrument(level = "debug", skip(self, a), fields(db = %self.path().display()))]
+    pub async fn record_attempt(
+        &self,
+        run_id: i64,
+        a: &crate::provenance::Attempt,
+    ) -> Result<(), StoreError> {
+        let threads = to_i64("threads", a.threads as u64)?;
+        let start_step = to_i64("start step", a.start_step)?;
+        let done = sqlx::query(&format!(
+            "INSERT OR REPLACE INTO attempts (run_id, attempt, started_at, start_step, version, \
+             git_commit, git_dirty, exe_sha256, isa, threads, host, pid, resumed_other_build) \
+             SELECT id, max(attempts, 1), {NOW}, ?, ?, ?, ?, ?, ?, ?, ?, ?, ? FROM runs WHERE id = ?"
+        ))
+        .bind(start_step)
+        .bind(&a.build.version)
+        .bind(&a.build.commit)
+        .bind(a.build.dirty.map(i64::from))
+        .bind(&a.build.exe_sha256)
+        .bind(&a.isa)
+        .bind(threads)
+        .bind(&a.host)
+        .bind(i64::from(a.pid))
+        .bind(&a.resumed_other_build)
+        .bind(run_id)
+        .execute(&self.inner.pool)
+        .await
+        .map_err(|e| self.sql_error(format!("recording the attempt of run {run_id}"), e))?;
+        if done.rows_affected() == 0 {
+            return Err(self.not_found(format!("run {run_id}")));
+        }
+        Ok(())
+    }
+
+    /// The recorded attempts of a run, oldest first.
+    #[tracing::instrument(level = "debug", skip(self), fields(db = %self.path().display()))]
+    pub async fn attempts(&self, run_id: i64) -> Result<Vec<AttemptRow>, StoreError> {
+        let rows = sqlx::query(
+            "SELECT attempt, started_at, start_step, version, git_commit, git_dirty, exe_sha256, \
+             isa, threads, host, pid, resumed_other_build FROM attempts WHERE run_id = ? \
+             ORDER BY attempt",
+        )
+        .bind(run_id)
+        .fetch_all(&self.inner.pool)
+        .await
+        .map_err(|e| self.sql_error(format!("reading the attempts of run {run_id}"), e))?;
+        let w = "an attempts row";
+        rows.iter()
+            .map(|row| {
+                let what = |f: &str| format!("attempts.{f} of run {run_id}");
+                Ok(AttemptRow {
+                    attempt: self.to_u64(&what("attempt"), self.get(row, "attempt", w)?)?,
+                    started_at: self.get(row, "started_at", w)?,
+                    attempt_info: crate::provenance::Attempt {
+                        build: crate::provenance::Build {
+                            version: self.get(row, "version", w)?,
+                            commit: self.get(row, "git_commit", w)?,
+                            dirty: self
+                                .get::<Option<i64>>(row, "git_dirty", w)?
+                                .map(|d| d != 0),
+                            exe_sha256: self.get(row, "exe_sha256", w)?,
+                        },
+                        isa: self.get(row, "isa", w)?,
+                        threads: self.to_u64(&what("threads"), self.get(row, "threads", w)?)?
+                            as usize,
+                        host: self.get(row, "host", w)?,
+                        pid: u32::try_from(self.get::<i64>(row, "pid", w)?).unwrap_or(0),
+                        start_step: self
+                            .to_u64(&what("start_step"), self.get(row, "start_step", w)?)?,
+                        resumed_other_build: self.get(row, "resumed_other_build", w)?,
+                    },
+                })
+            })
+            .collect()
+    }
+
     /// Take back the attempt [`Store::start_attempt`] counted for a worker that found the run
     /// locked by another live worker and did nothing: `attempts` counts attempts that ran.
     #[tracing::instrument(level = "debug", skip(self), fields(db = %self.path().display()))]
@@ -459,8 +537,8 @@ impl Store {
             })?;
         }
         sqlx::query(
-            "INSERT INTO checkpoints (run_id, step, path, bytes, checksum, kept) \
-             VALUES (?, ?, ?, ?, ?, ?)",
+            "INSERT INTO checkpoints (run_id, step, path, bytes, checksum, kept, build) \
+             VALUES (?, ?, ?, ?, ?, ?, ?)",
         )
         .bind(run_id)
         .bind(step)
@@ -468,6 +546,7 @@ impl Store {
         .bind(bytes)
         .bind(&ckpt.checksum)
         .bind(i64::from(ckpt.kept))
+        .bind(&ckpt.build)
         .execute(&mut *tx)
         .await
         .map_err(|e| self.sql_error(format!("{action} (checkpoint row)"), e))?;

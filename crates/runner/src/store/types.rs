@@ -173,6 +173,10 @@ pub struct CheckpointRow {
     pub checksum: String,
     /// A frame the job asked to keep (`run.frames_every`): never pruned.
     pub kept: bool,
+    /// SHA-256 of the executable that wrote it; `None` for a checkpoint from before builds
+    /// were recorded.
+    #[serde(default)]
+    pub build: Option<String>,
 }
 
 /// The settings of a writable connection as SQLite reports them (see
@@ -189,4 +193,16 @@ pub struct ConnectionSettings {
     pub busy_timeout_ms: i64,
     /// `PRAGMA query_only`.
     pub query_only: bool,
+}
+
+/// One attempt of a run as `attempts` records it.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize)]
+pub struct AttemptRow {
+    /// Its number (1 for the first).
+    pub attempt: u64,
+    /// When it started (ISO 8601, UTC).
+    pub started_at: String,
+    /// Its build, machine and start.
+    #[serde(flatten)]
+    pub attempt_info: crate::provenance::Attempt,
 }
