@@ -167,6 +167,10 @@ pub struct StatusArgs {
     /// repeated.
     #[arg(long = "status", value_name = "STATUS")]
     pub statuses: Vec<String>,
+    /// Only this run, with each of its attempts: the build that ran it (version, git commit,
+    /// executable hash), instruction set, threads, host and the step it started from.
+    #[arg(long = "run", value_name = "ID")]
+    pub run: Option<i64>,
 }
 
 /// Output format of `polydem query`.

@@ -11,7 +11,10 @@ use std::process::{Command, Stdio};
 use std::time::Duration;
 
 fn sha256(path: &Path) -> String {
-    let out = Command::new("sha256sum").arg(path).output().expect("sha256sum");
+    let out = Command::new("sha256sum")
+        .arg(path)
+        .output()
+        .expect("sha256sum");
     String::from_utf8_lossy(&out.stdout)
         .split_whitespace()
         .next()
@@ -108,7 +111,10 @@ fn every_attempt_records_its_build_and_a_checkpoint_of_another_build_needs_leave
     assert_eq!(samples(&db), rows, "the refusal changed rows");
     assert_eq!(attempts(&db), first, "a refused attempt was recorded");
     assert_eq!(
-        count(&db, "SELECT count(*) FROM runs WHERE attempts <> 1 AND status <> 'done'"),
+        count(
+            &db,
+            "SELECT count(*) FROM runs WHERE attempts <> 1 AND status <> 'done'"
+        ),
         0,
         "a refused attempt was counted: {}",
         query(&db, "SELECT id, status, attempts FROM runs")
@@ -118,7 +124,11 @@ fn every_attempt_records_its_build_and_a_checkpoint_of_another_build_needs_leave
     let out = run_with(&other, &s, &db, &["--allow-build-change"])
         .output()
         .expect("run");
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     assert_same_as_reference(&db, &reference);
     let all = attempts(&db);
     let resumed: Vec<&Vec<String>> = all.iter().filter(|a| a[1] == "2").collect();
@@ -128,6 +138,24 @@ fn every_attempt_records_its_build_and_a_checkpoint_of_another_build_needs_leave
         assert_eq!(a[9], this, "the build whose checkpoint it continued");
         assert_ne!(a[2], "0", "it started from a checkpoint");
     }
+
+    // `status --run` and `export` show them.
+    let mut c = polydem();
+    c.args(["status", "--run", "1", "--db"]).arg(&db);
+    let text = String::from_utf8(ok(c).stdout).expect("utf8");
+    assert!(text.contains("attempts of run 1:"), "{text}");
+    assert!(
+        text.contains(&format!("executable sha256 {}", &this[..12])),
+        "{text}"
+    );
+    let mut c = polydem();
+    c.args(["export", "1", "--db"]).arg(&db);
+    let csv = String::from_utf8(ok(c).stdout).expect("utf8");
+    assert!(csv.contains("# attempt.1 = "), "{csv}");
+    let mut c = polydem();
+    c.args(["export", "1", "--format", "json", "--db"]).arg(&db);
+    let json: serde_json::Value = serde_json::from_slice(&ok(c).stdout).expect("json");
+    assert_eq!(json["attempts"][0]["build"]["exe_sha256"], this.as_str());
 }
 
 #[test]
@@ -165,6 +193,10 @@ fn a_binary_replaced_while_the_scheduler_runs_is_refused_and_nothing_more_starts
     );
     // The new build, started anew, runs what is left.
     let out = run_with(&first, &s, &db, &[]).output().expect("run");
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     assert_same_as_reference(&db, &reference);
 }

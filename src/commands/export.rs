@@ -4,7 +4,8 @@
 //! - CSV: a block of `# key = value` lines (run id, job name, status, progress, Δt, then every
 //!   leaf of the run's parameters as a dotted key such as `material.mu`), a header row `step,…`
 //!   and one row per sample.
-//! - JSON: `{"run": {…}, "params": {…}, "columns": ["step", …], "samples": [[…], …]}`.
+//! - JSON: `{"run": {…}, "attempts": [{…}, …], "params": {…}, "columns": ["step", …],
+//!   "samples": [[…], …]}`; the attempts carry the build and machine of each (see `status --run`).
 //!
 //! The columns are those of `samples` that are not NULL in at least one of the run's rows, so a
 //! run shows what its experiment and observers measure and nothing else. Reals are written with
@@ -83,9 +84,11 @@ async fn export(store: &Store, args: &ExportArgs) -> anyhow::Result<()> {
         )
     })?;
     let quantities = store.sampled_quantities(run.id).await?;
+    let attempts = store.attempts(run.id).await?;
     let export = Export {
         store,
         run: &run,
+        attempts: &attempts,
         params: &params,
         quantities: &quantities,
         format: args.format,
@@ -182,6 +185,7 @@ impl<'a> RunInfo<'a> {
 struct Export<'a> {
     store: &'a Store,
     run: &'a RunRow,
+    attempts: &'a [crate::store::AttemptRow],
     params: &'a Value,
     quantities: &'a [Quantity],
     format: ExportFormat,
@@ -236,6 +240,24 @@ impl Export<'_> {
             Some(dt) => writeln!(w, "# dt = {dt}")?,
             None => writeln!(w, "# dt =")?,
         }
+        for a in self.attempts {
+            let i = &a.attempt_info;
+            writeln!(
+                w,
+                "# attempt.{} = {} from step {}; {}; {}, {} thread(s), host {}{}",
+                a.attempt,
+                a.started_at,
+                i.start_step,
+                i.build.describe(),
+                i.isa,
+                i.threads,
+                one_line(&i.host),
+                i.resumed_other_build
+                    .as_deref()
+                    .map(|b| format!("; continued a checkpoint of build {b}"))
+                    .unwrap_or_default()
+            )?;
+        }
         let mut leaves = Vec::new();
         flatten("", self.params, &mut leaves);
         for (key, value) in leaves {
@@ -264,8 +286,9 @@ impl Export<'_> {
             .chain(self.quantities.iter().map(|q| q.column()))
             .collect();
         let text = format!(
-            "{{\"run\": {},\n\"params\": {},\n\"columns\": {},\n\"samples\": [",
+            "{{\"run\": {},\n\"attempts\": {},\n\"params\": {},\n\"columns\": {},\n\"samples\": [",
             serde_json::to_string(&RunInfo::of(self.run))?,
+            serde_json::to_string(self.attempts)?,
             serde_json::to_string(self.params)?,
             serde_json::to_string(&columns)?
         );

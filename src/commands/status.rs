@@ -30,13 +30,26 @@ pub fn run(args: &StatusArgs) -> anyhow::Result<()> {
         .enable_all()
         .build()
         .context("starting the async runtime")?;
-    let (runs, now) = runtime.block_on(async {
+    let (runs, now, attempts) = runtime.block_on(async {
         let store = open(&args.db).await?;
         let runs = store.all_runs().await;
         let now = store.now().await;
+        let attempts = match args.run {
+            Some(id) => Some(store.attempts(id).await),
+            None => None,
+        };
         store.close().await;
-        anyhow::Ok((runs?, now?))
+        anyhow::Ok((runs?, now?, attempts.transpose()?))
     })?;
+    if let Some(id) = args.run {
+        if !runs.iter().any(|r| r.id == id) {
+            anyhow::bail!(
+                "--run {id}: no such run in {}; polydem status --db {} lists them",
+                args.db.display(),
+                args.db.display()
+            );
+        }
+    }
     let now = seconds(&now).unwrap_or(0.0);
     let batch = runtime.block_on(batch_states(&runs));
     let views: Vec<View> = runs
@@ -44,6 +57,7 @@ pub fn run(args: &StatusArgs) -> anyhow::Result<()> {
         .map(|r| View::of(r, now, &batch))
         .filter(|v| args.job.as_ref().is_none_or(|j| &v.run.job_name == j))
         .filter(|v| args.statuses.is_empty() || args.statuses.iter().any(|s| s == v.state))
+        .filter(|v| args.run.is_none_or(|id| v.run.id == id))
         .collect();
     if let Some(job) = &args.job {
         if !runs.iter().any(|r| &r.job_name == job) {
@@ -56,10 +70,15 @@ pub fn run(args: &StatusArgs) -> anyhow::Result<()> {
             );
         }
     }
+    let attempts = attempts.unwrap_or_default();
     let text = if args.json {
-        json(&views)?
+        json(&views, args.run.map(|_| attempts.as_slice()))?
     } else {
-        table(&views, &args.db.display().to_string())
+        let mut text = table(&views, &args.db.display().to_string());
+        if let Some(id) = args.run {
+            text.push_str(&attempt_lines(id, &attempts));
+        }
+        text
     };
     let mut out = Out::default();
     out.write(&text);
@@ -222,7 +241,40 @@ struct JsonRun<'a> {
 }
 
 /// The `--json` output: a pretty-printed array, one object per run, ordered by id.
-fn json(views: &[View]) -> anyhow::Result<String> {
+/// One line per attempt of run `id`: when, from which step, which build, where.
+fn attempt_lines(id: i64, attempts: &[crate::store::AttemptRow]) -> String {
+    if attempts.is_empty() {
+        return format!("run {id}: no attempt recorded (none has started, or they ran before polydem recorded builds)\n");
+    }
+    let mut out = format!("attempts of run {id}:\n");
+    for a in attempts {
+        let i = &a.attempt_info;
+        let _ = write!(
+            out,
+            "  {}  {}  from step {}  {}  {}, {} thread(s), host {}, pid {}",
+            a.attempt,
+            a.started_at,
+            i.start_step,
+            i.build.describe(),
+            i.isa,
+            i.threads,
+            i.host,
+            i.pid
+        );
+        if let Some(other) = &i.resumed_other_build {
+            let _ = write!(
+                out,
+                "  (continued a checkpoint of build {}, --allow-build-change)",
+                &other[..other.len().min(12)]
+            );
+        }
+        out.push('\n');
+    }
+    out
+}
+
+/// With `attempts` (for `--run`), each row also lists the run's attempts.
+fn json(views: &[View], attempts: Option<&[crate::store::AttemptRow]>) -> anyhow::Result<String> {
     let rows: Vec<JsonRun<'_>> = views
         .iter()
         .map(|v| JsonRun {
@@ -238,6 +290,12 @@ fn json(views: &[View]) -> anyhow::Result<String> {
         if let Some(o) = row.as_object_mut() {
             o.remove("params_json");
             o.remove("run_key");
+            if let Some(attempts) = attempts {
+                o.insert(
+                    "attempts_recorded".into(),
+                    serde_json::to_value(attempts).context("encoding the attempts as JSON")?,
+                );
+            }
         }
     }
     let mut s = serde_json::to_string_pretty(&value).context("encoding the runs as JSON")?;
