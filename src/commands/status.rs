@@ -531,7 +531,7 @@ mod tests {
         let col = |l: &str, w: &str| l.find(w);
         assert_eq!(col(lines[1], "done"), col(lines[2], "failed"));
 
-        let v: serde_json::Value = serde_json::from_str(&json(&views).unwrap()).unwrap();
+        let v: serde_json::Value = serde_json::from_str(&json(&views, None).unwrap()).unwrap();
         assert_eq!(v[1]["progress"], serde_json::json!(0.25));
         assert_eq!(v[1]["status"], "failed");
         assert_eq!(v[0]["job_name"], "quickstart");
