@@ -3,7 +3,9 @@
 -- the instruction set of the step's hot loops, threads, host and pid, the step it started from,
 -- and, where the user allowed it, the build of the checkpoint it resumed when that was another.
 -- Each checkpoint row records the executable hash of the build that wrote it (NULL for
--- checkpoints from before builds were recorded).
+-- checkpoints from before builds were recorded), and the blow-up check's energy reference at
+-- that step (step and J; NULL while the scene is driven), so that a resumed run is judged as the
+-- uninterrupted one.
 CREATE TABLE attempts (
     run_id               INTEGER NOT NULL REFERENCES runs (id),
     attempt              INTEGER NOT NULL CHECK (attempt >= 1),
@@ -22,3 +24,5 @@ CREATE TABLE attempts (
 );
 
 ALTER TABLE checkpoints ADD COLUMN build TEXT;
+ALTER TABLE checkpoints ADD COLUMN health_reference_step INTEGER;
+ALTER TABLE checkpoints ADD COLUMN health_reference_energy REAL;

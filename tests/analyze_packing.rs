@@ -94,6 +94,7 @@ async fn commit(store: &Store, id: i64, samples: &[Sample]) {
         checksum: "0".into(),
         kept: false,
         build: None,
+        health_reference: None,
     };
     store
         .commit_checkpoint(&ckpt, samples, true)

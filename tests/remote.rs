@@ -245,6 +245,7 @@ fn an_event_spanning_the_newest_checkpoint_is_ingested_once() {
             checksum: "00000000".into(),
             kept: false,
             build: None,
+            health_reference: None,
         },
         samples: Vec::new(),
         tables: Tables {

@@ -67,7 +67,9 @@ fn ckpt(run_id: i64, step: u64) -> CheckpointRow {
         bytes: 1000 + step,
         checksum: format!("{:08x}", step * 2654435761),
         kept: false,
-        build: None,
+        // Both kinds of value round-trip: some rows name a build and an energy reference.
+        build: (step % 200 == 0).then(|| format!("{step:064x}")),
+        health_reference: (step % 200 == 0).then(|| (step / 2, 1.0e-3 * step as f64 + 0.1)),
     }
 }
 

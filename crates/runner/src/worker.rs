@@ -373,8 +373,8 @@ fn work(
     let spec = run.spec()?;
     let plan = Plan::new(&spec, run)?;
     let build = crate::provenance::this_build()?;
-    let (mut state, resumed_other_build) = match restore(sink, run, &spec, dir, build)? {
-        Restored::State(state, other) => (*state, other),
+    let (mut state, resumed_other_build, reference) = match restore(sink, run, &spec, dir, build)? {
+        Restored::State(state, other, reference) => (*state, other, reference),
         Restored::OtherBuild(text) => return Ok(Outcome::OtherBuild(text)),
     };
     state
@@ -398,6 +398,7 @@ fn work(
     let fault = fault_step(run);
     let mut pending: Vec<Sample> = Vec::new();
     let mut tables = Tables::default();
+    let mut health = Monitor::resume(spec.health_limits(), reference);
     if state.world.step_count() == 0 {
         tracing::info!(run = run.id, "{}", timestep_info(&state.world));
         pending.push(state.sample());
@@ -408,7 +409,7 @@ fn work(
                 dir,
                 &state,
                 (&mut pending, &mut tables),
-                (false, true),
+                (false, true, health.reference()),
             )?;
         }
     }
@@ -418,7 +419,6 @@ fn work(
         total = plan.total,
         "running"
     );
-    let mut health = Monitor::new(spec.health_limits());
     let mut last_checkpoint = Instant::now();
     let mut last_beat = Instant::now();
     while state.world.step_count() < plan.total {
@@ -454,7 +454,7 @@ fn work(
                 dir,
                 &state,
                 (&mut pending, &mut tables),
-                (end, frame),
+                (end, frame, health.reference()),
             )?;
             last_checkpoint = Instant::now();
             if end {
@@ -514,7 +514,7 @@ fn commit(
     dir: &Path,
     state: &RunState,
     (pending, tables): (&mut Vec<Sample>, &mut Tables),
-    (done, kept): (bool, bool),
+    (done, kept, health_reference): (bool, bool, Option<(u64, f64)>),
 ) -> anyhow::Result<()> {
     let step = state.world.step_count();
     let payload = state
@@ -530,6 +530,7 @@ fn commit(
         checksum: written.checksum,
         kept,
         build: Some(crate::provenance::this_build()?.exe_sha256.clone()),
+        health_reference,
     };
     sink.commit(&row, pending, tables, done)?;
     pending.clear();
@@ -584,7 +585,11 @@ fn restore(
                     sink.discard_after(Some(row.step))?;
                 }
                 tracing::info!(run = run.id, step = row.step, "resumed from {}", path.display());
-                return Ok(Restored::State(Box::new(state), other.ok().flatten()));
+                return Ok(Restored::State(
+                    Box::new(state),
+                    other.ok().flatten(),
+                    row.health_reference,
+                ));
             }
             Ok(saved) => tracing::warn!(
                 run = run.id,
@@ -633,14 +638,14 @@ fn restore(
         observers()?,
     )
     .map_err(|e| anyhow::anyhow!("run {}: building the scene: {e}", run.id))?;
-    Ok(Restored::State(Box::new(state), None))
+    Ok(Restored::State(Box::new(state), None, None))
 }
 
 /// What [`restore`] found.
 enum Restored {
-    /// The state to continue, and the build of the checkpoint it came from where that is
-    /// another build (allowed by the user).
-    State(Box<RunState>, Option<String>),
+    /// The state to continue, the build of the checkpoint it came from where that is another
+    /// build (allowed by the user), and the blow-up check's energy reference at it.
+    State(Box<RunState>, Option<String>, Option<(u64, f64)>),
     /// The newest usable checkpoint was written by another build and the user did not allow
     /// continuing it with this one: why, and what to do.
     OtherBuild(String),

@@ -557,7 +557,7 @@ impl HealthError {
 ///
 /// The reference is the energy at the first check of a stretch without a [`driver`]; it is
 /// dropped while the scene is driven and taken anew when driving stops. It is not part of the
-/// world: a runner that resumes from a checkpoint starts a new reference there.
+/// world: a runner that resumes from a checkpoint restores it with [`Monitor::resume`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct Monitor {
     limits: Limits,
@@ -571,6 +571,13 @@ impl Monitor {
             limits,
             reference: None,
         }
+    }
+
+    /// A monitor continuing where one that reported [`Monitor::reference`] left off: a run
+    /// resumed from a checkpoint keeps the energy reference of the uninterrupted run, so that
+    /// it is judged at the same step against the same value.
+    pub fn resume(limits: Limits, reference: Option<(u64, Real)>) -> Self {
+        Self { limits, reference }
     }
 
     /// The thresholds.
@@ -805,6 +812,42 @@ mod tests {
         );
         w.set_velocity(1, Vec3::new(0.0, 0.5 * v, 0.0));
         assert!(m.check(&w).is_ok());
+    }
+
+    /// Energy growing by 30 % of the start's per check: the uninterrupted monitor stops at
+    /// 2.2 E_0; one resumed from the reference it reported at 1.6 E_0 stops at the same state,
+    /// where a fresh reference taken at the resume would let it pass.
+    #[test]
+    fn a_resumed_monitor_judges_as_the_uninterrupted_one() {
+        let mut w = world(
+            vec![
+                disc(Vec2::zeros(), 0.005),
+                disc(Vec2::new(0.0099, 0.0), 0.005),
+            ],
+            vec![],
+        );
+        let e0 = energy_balance(&w).total();
+        let mass = w.bodies().mass(1);
+        let at = |w: &mut World, factor: Real| {
+            let v = ((factor - 1.0) * e0 / (0.5 * mass)).sqrt();
+            w.set_velocity(1, Vec3::new(0.0, v, 0.0));
+        };
+        let factors = [1.0, 1.3, 1.6, 1.9, 2.2];
+        let judge = |m: &mut Monitor, w: &mut World, f: &[Real]| -> Option<Real> {
+            f.iter().copied().find(|&x| {
+                at(w, x);
+                m.check(w).is_err()
+            })
+        };
+        let mut whole = Monitor::new(Limits::default());
+        assert_eq!(judge(&mut whole, &mut w, &factors), Some(2.2));
+        let mut before = Monitor::new(Limits::default());
+        assert_eq!(judge(&mut before, &mut w, &factors[..3]), None);
+        let mut resumed = Monitor::resume(Limits::default(), before.reference());
+        assert_eq!(resumed, before);
+        assert_eq!(judge(&mut resumed, &mut w, &factors[3..]), Some(2.2));
+        let mut fresh = Monitor::new(Limits::default());
+        assert_eq!(judge(&mut fresh, &mut w, &factors[2..]), None);
     }
 
     #[test]

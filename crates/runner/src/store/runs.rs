@@ -19,7 +19,8 @@ const RUN_COLUMNS: &str = "SELECT r.id, r.job_id, j.name AS job_name, r.run_key,
 
 /// The columns of a [`CheckpointRow`].
 const CHECKPOINT_COLUMNS: &str =
-    "SELECT run_id, step, path, bytes, checksum, kept, build FROM checkpoints";
+    "SELECT run_id, step, path, bytes, checksum, kept, build, health_reference_step, \
+     health_reference_energy FROM checkpoints";
 
 /// A count or step for an INTEGER column; values beyond `i64::MAX` are refused, not wrapped.
 fn to_i64(what: &str, value: u64) -> Result<i64, StoreError> {
@@ -142,6 +143,13 @@ impl Store {
             checksum: self.get(row, "checksum", w)?,
             kept: self.get::<i64>(row, "kept", w)? != 0,
             build: self.get(row, "build", w)?,
+            health_reference: match (
+                self.get::<Option<i64>>(row, "health_reference_step", w)?,
+                self.get::<Option<f64>>(row, "health_reference_energy", w)?,
+            ) {
+                (Some(s), Some(e)) => Some((self.to_u64(&what("health_reference_step"), s)?, e)),
+                _ => None,
+            },
         })
     }
 
@@ -537,8 +545,8 @@ impl Store {
             })?;
         }
         sqlx::query(
-            "INSERT INTO checkpoints (run_id, step, path, bytes, checksum, kept, build) \
-             VALUES (?, ?, ?, ?, ?, ?, ?)",
+            "INSERT INTO checkpoints (run_id, step, path, bytes, checksum, kept, build, \
+             health_reference_step, health_reference_energy) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?)",
         )
         .bind(run_id)
         .bind(step)
@@ -547,6 +555,12 @@ impl Store {
         .bind(&ckpt.checksum)
         .bind(i64::from(ckpt.kept))
         .bind(&ckpt.build)
+        .bind(
+            ckpt.health_reference
+                .map(|(s, _)| to_i64("health reference step", s))
+                .transpose()?,
+        )
+        .bind(ckpt.health_reference.map(|(_, e)| e))
         .execute(&mut *tx)
         .await
         .map_err(|e| self.sql_error(format!("{action} (checkpoint row)"), e))?;

@@ -159,7 +159,7 @@ impl RunRow {
 }
 
 /// A checkpoint file of a run, as recorded in `checkpoints`.
-#[derive(Debug, Clone, PartialEq, Eq, Serialize, serde::Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, serde::Deserialize)]
 pub struct CheckpointRow {
     /// The run.
     pub run_id: i64,
@@ -177,6 +177,9 @@ pub struct CheckpointRow {
     /// were recorded.
     #[serde(default)]
     pub build: Option<String>,
+    /// The blow-up check's energy reference (step, J) at this checkpoint, restored with it.
+    #[serde(default)]
+    pub health_reference: Option<(u64, f64)>,
 }
 
 /// The settings of a writable connection as SQLite reports them (see
