@@ -69,7 +69,7 @@ fn ckpt(run_id: i64, step: u64) -> CheckpointRow {
         kept: false,
         // Both kinds of value round-trip: some rows name a build and an energy reference.
         build: (step % 200 == 0).then(|| format!("{step:064x}")),
-        health_reference: (step % 200 == 0).then(|| (step / 2, 1.0e-3 * step as f64 + 0.1)),
+        health_reference: (step % 200 == 0).then_some((step / 2, 1.0e-3 * step as f64 + 0.1)),
     }
 }
 
