@@ -87,6 +87,43 @@ fn the_scheduler_finishes_its_runs_when_its_output_pipe_closes() {
     assert_same_as_reference(&db, &reference);
 }
 
+/// An analysis's `--where` is one expression (no statement after it, no parenthesis closing
+/// the query's, not empty), and a mistyped `--db` is an error, not a new database.
+#[test]
+fn analysis_selections_are_one_expression_and_need_an_existing_database() {
+    let (s, db) = catalogue(1_000);
+    let before = query(&db, "SELECT * FROM runs ORDER BY id");
+    for (condition, why) in [
+        ("1; DROP TABLE runs", "one SQL expression only: a ';'"),
+        (
+            "1) UNION SELECT 1, 2, 3, 4 --",
+            "closes a parenthesis it did not open",
+        ),
+        ("", "the condition is empty"),
+    ] {
+        let mut c = polydem();
+        c.args(["analyze", "gutenberg-richter", "--db"])
+            .arg(&db)
+            .args(["--where", condition]);
+        let out = output(c);
+        assert!(!out.status.success(), "{condition:?} accepted");
+        assert!(
+            stderr(&out).contains(why),
+            "{condition:?}: {}",
+            stderr(&out)
+        );
+    }
+    assert_eq!(query(&db, "SELECT * FROM runs ORDER BY id"), before);
+    let missing = s.dir.path().join("mistyped.db");
+    let mut c = polydem();
+    c.args(["analyze", "gutenberg-richter", "--db"])
+        .arg(&missing);
+    let out = output(c);
+    assert!(!out.status.success());
+    assert!(stderr(&out).contains("no database at"), "{}", stderr(&out));
+    assert!(!missing.exists(), "the mistyped path became a database");
+}
+
 #[test]
 fn query_prints_no_sql_warnings_and_refuses_a_settings_pragma_as_a_write() {
     let (_s, db) = catalogue(1_000);

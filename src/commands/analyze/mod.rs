@@ -63,9 +63,8 @@ pub fn run(args: &AnalyzeArgs) -> anyhow::Result<()> {
         relaxation::check_args(a)?;
     }
     rt.block_on(async {
-        let store = Store::open(db)
-            .await
-            .with_context(|| format!("opening the database {}", db.display()))?;
+        // A mistyped path must not become a new, empty database (the analyses write their fits).
+        let store = super::cancel::open_existing(db).await?;
         let (sections, chart) = analyse(&store, analysis, &rule).await?;
         if let Some(path) = analysis.plot() {
             let chart = chart.with_context(|| {

@@ -3,12 +3,84 @@
 //! boundary signal.
 //!
 //! A condition is the user's SQL, spliced into the query as `polydem query` runs SQL: on the
-//! read-only connection ([`Store::query_each`]), so it can read anything and write nothing.
-//! Every other value is bound. Rows are read by column name.
+//! read-only connection ([`Store::query_each`]), so it can read anything and write nothing. It
+//! must be one expression ([`where_clause`]): no statement may follow it, and its parentheses
+//! may not close the query's. Every other value is bound. Rows are read by column name.
 
 use super::{Store, StoreError};
 use serde_json::Value;
 use sqlx::Row;
+
+/// `WHERE (condition)` for a user's `--where` text, or `WHERE (1)` without one. The text must
+/// be one SQL expression: outside its string literals, quoted names and comments it may not
+/// hold a `;` (a statement after it) nor a `)` closing more than it opened, and it may not be
+/// empty. A comment runs to its line's end, so the closing parenthesis goes on a line of its own.
+pub fn where_clause(condition: Option<&str>) -> Result<String, StoreError> {
+    let Some(text) = condition else {
+        return Ok("WHERE (1)".into());
+    };
+    let invalid = |reason: String| StoreError::Invalid {
+        what: format!("--where {text:?}"),
+        reason,
+    };
+    if text.trim().is_empty() {
+        return Err(invalid(
+            "the condition is empty; leave --where out to select everything".into(),
+        ));
+    }
+    let chars: Vec<char> = text.chars().collect();
+    let mut depth = 0i64;
+    let mut i = 0;
+    while i < chars.len() {
+        let c = chars[i];
+        let close = match c {
+            '\'' | '"' | '`' => Some(c),
+            '[' => Some(']'),
+            _ => None,
+        };
+        if let Some(close) = close {
+            // A quoted string or name; a doubled quote inside it is the quote itself.
+            i += 1;
+            while i < chars.len() {
+                if chars[i] == close {
+                    if close != ']' && chars.get(i + 1) == Some(&close) {
+                        i += 2;
+                        continue;
+                    }
+                    break;
+                }
+                i += 1;
+            }
+        } else if c == '-' && chars.get(i + 1) == Some(&'-') {
+            while i < chars.len() && chars[i] != '\n' {
+                i += 1;
+            }
+        } else if c == '/' && chars.get(i + 1) == Some(&'*') {
+            i += 2;
+            while i < chars.len() && !(chars[i] == '*' && chars.get(i + 1) == Some(&'/')) {
+                i += 1;
+            }
+            i += 1;
+        } else if c == ';' {
+            return Err(invalid(format!(
+                "one SQL expression only: a ';' at character {} would start another statement",
+                i + 1
+            )));
+        } else if c == '(' {
+            depth += 1;
+        } else if c == ')' {
+            depth -= 1;
+            if depth < 0 {
+                return Err(invalid(format!(
+                    "one SQL expression only: the ')' at character {} closes a parenthesis it did not open",
+                    i + 1
+                )));
+            }
+        }
+        i += 1;
+    }
+    Ok(format!("WHERE (\n{text}\n)"))
+}
 
 /// One sample of a slow-shear run as the avalanche analyses read it (NULL → NaN).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -165,9 +237,9 @@ impl Store {
         condition: Option<&str>,
     ) -> Result<Vec<SelectedEvent>, StoreError> {
         let sql = format!(
-            "SELECT run_id, start_time, released_energy, start_strain FROM catalogue \
-             WHERE ({}) ORDER BY run_id, start_step",
-            condition.unwrap_or("1")
+            "SELECT run_id, start_time, released_energy, start_strain FROM catalogue {} \
+             ORDER BY run_id, start_step",
+            where_clause(condition)?
         );
         let (columns, rows) = self.query(&sql).await?;
         rows.iter()
@@ -205,9 +277,9 @@ impl Store {
         condition: Option<&str>,
     ) -> Result<Vec<SelectedPackingRun>, StoreError> {
         let sql = format!(
-            "SELECT run_id, kind, p0, p0_source, mu, protocol, status FROM packing_runs \
-             WHERE ({}) ORDER BY run_id",
-            condition.unwrap_or("1")
+            "SELECT run_id, kind, p0, p0_source, mu, protocol, status FROM packing_runs {} \
+             ORDER BY run_id",
+            where_clause(condition)?
         );
         self.rows_of_runs(&sql, "a packing_runs row", |r, run_id| SelectedPackingRun {
             run_id,
@@ -327,8 +399,8 @@ impl Store {
         condition: Option<&str>,
     ) -> Result<Vec<serde_json::Map<String, Value>>, StoreError> {
         let sql = format!(
-            "SELECT * FROM relaxation_runs WHERE ({}) ORDER BY run_id",
-            condition.unwrap_or("1")
+            "SELECT * FROM relaxation_runs {} ORDER BY run_id",
+            where_clause(condition)?
         );
         let (columns, rows) = self.query(&sql).await?;
         Ok(rows
@@ -367,5 +439,33 @@ impl Store {
             }
         }
         Ok(out)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::where_clause;
+
+    #[test]
+    fn a_condition_is_one_expression() {
+        for ok in [
+            "lambda = 2.3 AND orientation = 'H'",
+            "name = 'a;b' OR name = 'it''s)'",
+            "\"odd;name\" > 1 -- a comment; with ) in it",
+            "(a OR b) AND /* ; ) */ c",
+            "[x;y] = 1",
+        ] {
+            let clause = where_clause(Some(ok)).unwrap_or_else(|e| panic!("{ok}: {e}"));
+            assert!(clause.ends_with("\n)"), "{clause}");
+        }
+        assert_eq!(where_clause(None).unwrap(), "WHERE (1)");
+        for bad in [
+            "1; DROP TABLE runs",
+            "1) UNION SELECT * FROM jobs --",
+            "",
+            "  ",
+        ] {
+            assert!(where_clause(Some(bad)).is_err(), "{bad:?} accepted");
+        }
     }
 }
