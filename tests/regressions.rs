@@ -280,6 +280,23 @@ fn job_file_errors_point_at_the_key_and_say_why() {
         "material.mu = [0.5, 5.0, 0.5]",
         &["duplicate.toml:39:", "material.mu", "twice"],
     );
+    // Keys outside a run's identity cannot be swept: their values would all be one run.
+    for (name, key) in [
+        ("swept-threads", "run.threads = [1, 2]"),
+        ("swept-attempts", "job.max_attempts = [1, 3]"),
+    ] {
+        rejected(
+            &s,
+            name,
+            "material.mu = [0.5, 5.0]",
+            key,
+            &[
+                &format!("{name}.toml:39:"),
+                "does not change a run",
+                key.split(' ').next().expect("key"),
+            ],
+        );
+    }
     // A swept stiffness that breaks the Δt limit names the sweep point.
     rejected(
         &s,

@@ -93,8 +93,24 @@ pub fn axes(sweep: Option<&toml::Table>, text: &str) -> Result<Vec<Axis>, Failur
                 format!("sweep key {p} is swept twice"),
             ));
         }
+        if !changes_a_run(p) {
+            return Err((
+                locate::sweep_line(text, p),
+                format!(
+                    "sweep key {p} does not change a run: a run is its physics, without [job], \
+                     [launcher] and run.threads (the results are the same for every value), so \
+                     its values would all name one run. Set {p} once in its own section"
+                ),
+            ));
+        }
     }
     Ok(out)
+}
+
+/// Whether a key is part of a run's identity: `[job]` (description, attempts), `[launcher]`
+/// (where it runs) and `run.threads` (the trajectory is bitwise the same on any count) are not.
+fn changes_a_run(path: &str) -> bool {
+    !(path.starts_with("job.") || path.starts_with("launcher.") || path == "run.threads")
 }
 
 /// The lists under a sweep table, by dotted path; with `unique`, a value listed twice is an
