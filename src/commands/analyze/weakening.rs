@@ -94,9 +94,12 @@ pub(super) fn conditional_result(
         match failure::conditional(x, counts, &failure::Binning::Linear(bins)) {
             Ok(cp) => {
                 v["p_event"] = json!(cp.p_event);
-                if let Ok(fit) = failure::log_decay(&cp, 5) {
-                    v[format!("q_{name}")] = json!(fit.q);
-                    v[format!("q_{name}_se")] = json!(fit.q_se);
+                match failure::log_decay(&cp, 5) {
+                    Ok(fit) => {
+                        v[format!("q_{name}")] = json!(fit.q);
+                        v[format!("q_{name}_se")] = json!(fit.q_se);
+                    }
+                    Err(e) => v[format!("q_{name}_error")] = json!(e.to_string()),
                 }
                 v[format!("bins_{name}")] = cp
                     .bins

@@ -26,6 +26,8 @@ use super::power_law::{least_squares, FitError};
 
 /// Minimum number of increments (`N`) for a conditional probability.
 pub const MIN_INCREMENTS: usize = 10;
+/// Fewest events a failure-probability fit takes.
+pub const MIN_EVENTS: usize = 10;
 
 /// How the conditioning variable is binned.
 #[derive(Debug, Clone, PartialEq)]
@@ -392,11 +394,20 @@ pub fn force_ratio_conditional(
 /// non-empty bins.
 ///
 /// # Errors
-/// [`FitError::TooFewBins`] with fewer than 3 usable bins (or no spread in their centres).
+/// [`FitError::TooFewEvents`] with fewer than [`MIN_EVENTS`] events in all (a slope through a
+/// handful of events is noise with an error bar); [`FitError::TooFewBins`] with fewer than 3
+/// usable bins (or no spread in their centres).
 pub fn log_decay(
     cp: &ConditionalProbability,
     min_increments: usize,
 ) -> Result<LogDecayFit, FitError> {
+    let events: usize = cp.bins.iter().map(|b| b.n_events).sum();
+    if events < MIN_EVENTS {
+        return Err(FitError::TooFewEvents {
+            got: events,
+            need: MIN_EVENTS,
+        });
+    }
     let (x, y): (Vec<f64>, Vec<f64>) = cp
         .bins
         .iter()
@@ -662,7 +673,13 @@ mod tests {
             conditional(&[1.0; 19], &ev, &Binning::Linear(3)),
             Err(FitError::Degenerate(_))
         ));
-        let cp = conditional(&x, &ev, &Binning::Linear(2)).unwrap();
+        let cp = conditional(&x, &ev, &Binning::Linear(3)).unwrap();
+        assert_eq!(
+            log_decay(&cp, 1),
+            Err(FitError::TooFewEvents { got: 1, need: 10 })
+        );
+        let many = vec![1; 19];
+        let cp = conditional(&x, &many, &Binning::Linear(2)).unwrap();
         assert_eq!(
             log_decay(&cp, 1),
             Err(FitError::TooFewBins { got: 2, need: 3 })

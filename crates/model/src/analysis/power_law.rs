@@ -424,6 +424,10 @@ pub fn thesis_exponent(bins: &[Bin]) -> Option<LineFit> {
         .filter(|b| b.count > 0 && b.centre > 0.0 && b.centre.is_finite())
         .map(|b| (b.centre.log10(), (b.count as f64).log10()))
         .unzip();
+    if x.len() < 3 {
+        // A line through two points has no error to quote.
+        return None;
+    }
     let (slope, slope_se, intercept, _) = least_squares(&x, &y)?;
     Some(LineFit {
         c: -slope,
@@ -690,7 +694,10 @@ pub fn gutenberg_richter(
         lognormal: fit
             .as_ref()
             .and_then(|f| compare_lognormal(energies, f.xmin, f.alpha).ok()),
-        c_all: thesis_exponent(&bins),
+        // No line from fewer events than the maximum-likelihood fit takes.
+        c_all: (energies.len() >= MIN_TAIL)
+            .then(|| thesis_exponent(&bins))
+            .flatten(),
         c_tail: fit.as_ref().and_then(|f| tail_exponent(&bins, f.xmin, 5)),
         fit,
         bins,
@@ -830,6 +837,13 @@ mod tests {
         assert_eq!((g.n, g.skipped, g.n_tail), (500, 4, 500));
 
         let few = [1.0, 2.0, 3.0];
+        // Neither the fit nor the thesis's line comes from three events, nor a line from two
+        // bins.
+        let gr = gutenberg_richter(&[1.0, 10.0, 100.0], 5, 0, 1);
+        assert!(gr.fit.is_none() && gr.c_all.is_none() && gr.c_tail.is_none());
+        let two_bins = log_binned(&[1.0, 1.1, 1.2, 100.0, 110.0], 1);
+        assert_eq!(two_bins.iter().filter(|b| b.count > 0).count(), 2);
+        assert!(thesis_exponent(&two_bins).is_none());
         let e = fit(&few).unwrap_err();
         assert_eq!(e, FitError::TooFewEvents { got: 3, need: 10 });
         assert_eq!(e.to_string(), "too few events: 3, need at least 10");
