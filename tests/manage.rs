@@ -478,10 +478,18 @@ fn cancelling_a_running_run_stops_its_worker_and_no_other_process() {
     });
     assert_eq!(status_of(&db, 1).0, "running");
 
-    // Run 2 claims a process that is not its worker; run 1 gets a real worker.
+    // Run 2 claims a process that is not its worker; run 1 gets a real worker, from a copy of
+    // the binary whose name does not say polydem (a worker is known by its arguments).
     let mut impostor = Command::new("sleep").arg("60").spawn().expect("sleep");
-    let mut c = polydem();
-    c.arg("worker").arg("--db").arg(&db).arg("--run").arg("1");
+    let renamed = s.dir().join("dem-worker");
+    std::fs::copy(env!("CARGO_BIN_EXE_polydem"), &renamed).expect("copy binary");
+    let mut c = Command::new(&renamed);
+    c.env("RUST_LOG", "info")
+        .arg("worker")
+        .arg("--db")
+        .arg(&db)
+        .arg("--run")
+        .arg("1");
     let mut worker = background(c);
     let rt = tokio::runtime::Builder::new_current_thread()
         .enable_all()

@@ -122,21 +122,17 @@ fn stop_worker(run: &RunRow, db: &Path) -> String {
     }
 }
 
-/// Whether process `pid` is `polydem worker … --db DB … --run RUN` for this database: the
-/// program's file name starts with `polydem`, its first argument is `worker`, its `--run` is
-/// `run` and its `--db` (relative to the process's working folder) is the same file as `db`.
+/// Whether process `pid` is `polydem worker … --db DB … --run RUN` for this database, whatever
+/// the binary's file is called: its first argument is `worker`, its `--run` is `run` and its
+/// `--db` (relative to the process's working folder) is the same file as `db`.
 fn is_worker_of(pid: u32, run: i64, db: &Path) -> bool {
     let Ok(bytes) = std::fs::read(format!("/proc/{pid}/cmdline")) else {
         return false;
     };
     let args: Vec<&[u8]> = bytes.split(|&b| b == 0).filter(|a| !a.is_empty()).collect();
     let arg = |i: usize| args.get(i).map(|a| String::from_utf8_lossy(a).into_owned());
-    let program_ok = arg(0).is_some_and(|p| {
-        Path::new(&p)
-            .file_name()
-            .is_some_and(|n| n.to_string_lossy().starts_with("polydem"))
-    });
-    if !program_ok || arg(1).as_deref() != Some("worker") {
+    // Known by its arguments, `worker --run ID --db DB`, whatever the binary is called.
+    if arg(1).as_deref() != Some("worker") {
         return false;
     }
     let value_of = |flag: &str| -> Option<String> {
