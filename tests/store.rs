@@ -933,3 +933,40 @@ async fn observer_rows_land_by_their_tables_declaration() {
         [json!(50)]
     );
 }
+
+/// A catalogue whose newest migration is missing (an older polydem's file, or an update that
+/// was interrupted) is refused by read-only commands with a message naming both versions,
+/// not left to fail later on a missing column.
+#[tokio::test]
+async fn a_read_only_open_refuses_an_older_schema_by_its_versions() {
+    let (_dir, path) = temp_db();
+    let store = Store::open(&path).await.unwrap();
+    store.close().await;
+    let newest = polydem::store::migrations::newest_version();
+    {
+        use sqlx::ConnectOptions;
+        let mut conn = sqlx::sqlite::SqliteConnectOptions::new()
+            .filename(&path)
+            .connect()
+            .await
+            .unwrap();
+        sqlx::query("DELETE FROM _sqlx_migrations WHERE version = ?")
+            .bind(newest)
+            .execute(&mut conn)
+            .await
+            .unwrap();
+    }
+    match Store::open_read_only(&path).await {
+        Err(e @ StoreError::Outdated { have, want, .. }) => {
+            assert_eq!((have, want), (newest - 1, newest));
+            let text = e.to_string();
+            assert!(
+                text.contains(&format!("migration {} of {newest}", newest - 1))
+                    && text.contains("polydem resume --db"),
+                "{text}"
+            );
+        }
+        Err(e) => panic!("another error: {e}"),
+        Ok(_) => panic!("an older schema was opened"),
+    }
+}

@@ -32,6 +32,16 @@ use crate::cli::{Cli, Command, Inspect};
 
 /// Run a parsed command line.
 pub fn run(cli: Cli) -> anyhow::Result<()> {
+    // Past the file-size limit (`ulimit -f`) a write fails with EFBIG, which is reported with
+    // the file it was for, instead of SIGXFSZ ending the process without a word. Workers
+    // inherit the setting.
+    // SAFETY: setting a signal to be ignored installs no handler; nothing else runs yet.
+    let _ = unsafe {
+        nix::sys::signal::signal(
+            nix::sys::signal::Signal::SIGXFSZ,
+            nix::sys::signal::SigHandler::SigIgn,
+        )
+    };
     crate::provenance::set_source(crate::provenance::Source {
         commit: Some(env!("POLYDEM_GIT_COMMIT")),
         dirty: match env!("POLYDEM_GIT_STATE") {

@@ -48,6 +48,25 @@ pub enum StoreError {
         /// The database file.
         path: PathBuf,
     },
+    /// A read-only command was pointed at a catalogue whose schema is older than this build's
+    /// (written by an older polydem, or its update was interrupted, which leaves it as it was
+    /// before): read-only commands never change a file, so they refuse it.
+    #[error(
+        "{} has the schema of an older polydem (migration {have} of {want}; an interrupted update \
+         leaves the file as it was before it). Read-only commands do not change it: bring it up to \
+         date with a command that writes, e.g. polydem resume --db {} (which also continues its \
+         unfinished runs), then try again",
+        path.display(),
+        path.display()
+    )]
+    Outdated {
+        /// The database file.
+        path: PathBuf,
+        /// The newest migration it has.
+        have: i64,
+        /// The newest this build has.
+        want: i64,
+    },
     /// `open` was pointed at an SQLite database that holds tables of something else: polydem
     /// will not add its own tables to it.
     #[error("{} is an SQLite database of something else (tables: {tables}); polydem leaves it alone: give --db a new file or an existing polydem catalogue", path.display())]

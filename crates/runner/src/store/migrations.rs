@@ -32,6 +32,13 @@ pub const FILES: &[(&str, &str)] = embedded![
     "0015_provenance.sql",
 ];
 
+/// The version of the newest embedded migration: the schema this build reads and writes.
+pub fn newest_version() -> i64 {
+    FILES
+        .last()
+        .map_or(0, |(file, _)| version_and_description(file).0)
+}
+
 /// The version and description of a migration file named `VERSION_words_of_description.sql`.
 fn version_and_description(file: &str) -> (i64, String) {
     let stem = file.trim_end_matches(".sql");

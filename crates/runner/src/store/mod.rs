@@ -202,6 +202,20 @@ impl Store {
                 path: path.to_path_buf(),
             });
         }
+        let have: i64 = sqlx::query_scalar(
+            "SELECT coalesce(max(version), 0) FROM _sqlx_migrations WHERE success",
+        )
+        .fetch_one(&pool)
+        .await
+        .unwrap_or(0);
+        let want = migrations::newest_version();
+        if have < want {
+            return Err(StoreError::Outdated {
+                path: path.to_path_buf(),
+                have,
+                want,
+            });
+        }
         Ok(Store {
             inner: Arc::new(Inner {
                 path: path.to_path_buf(),
