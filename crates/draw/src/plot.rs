@@ -345,11 +345,25 @@ pub fn write_chart(
     path: &std::path::Path,
 ) -> anyhow::Result<()> {
     use anyhow::Context;
-    let svg = figure_svg(charts, size)?;
-    let svg_file = path
+    let extension = path
         .extension()
         .and_then(|e| e.to_str())
-        .is_some_and(|e| e.eq_ignore_ascii_case("svg"));
+        .map(str::to_ascii_lowercase);
+    let svg_file = match extension.as_deref() {
+        Some("svg") => true,
+        Some("png") => false,
+        other => anyhow::bail!(
+            "{}: a chart is written as PNG or SVG, chosen by the file's extension; {} \
+             (name it e.g. {})",
+            path.display(),
+            match other {
+                Some(e) => format!(".{e} is neither"),
+                None => "it has none".into(),
+            },
+            path.with_extension("png").display()
+        ),
+    };
+    let svg = figure_svg(charts, size)?;
     let bytes = if svg_file {
         svg.into_bytes()
     } else {
@@ -364,6 +378,17 @@ pub fn write_chart(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_chart_file_is_png_or_svg_by_its_extension() {
+        let dir = tempfile::tempdir().expect("tempdir");
+        for name in ["p.jpg", "p"] {
+            let path = dir.path().join(name);
+            let e = write_chart(&[], (100, 100), &path).expect_err(name);
+            assert!(e.to_string().contains("PNG or SVG"), "{e}");
+            assert!(!path.exists());
+        }
+    }
 
     #[test]
     fn tick_labels_hide_the_rounding_of_log_positions() {

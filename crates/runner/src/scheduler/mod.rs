@@ -269,6 +269,11 @@ pub async fn run_with(
     Ok(session.summary)
 }
 
+/// The first line of a worker's failure, which names the reason (the rest is in `runs.error`).
+fn first_line(text: &str) -> &str {
+    text.lines().next().unwrap_or(text)
+}
+
 /// What a signal number means, for error texts.
 fn signal_name(signal: i32) -> String {
     match nix::sys::signal::Signal::try_from(signal) {
@@ -492,7 +497,8 @@ impl<'a> Session<'a> {
                 run = run_id,
                 attempt = n,
                 limit,
-                "{why}; retrying from the last checkpoint in {delay:?}"
+                "{}; retrying from the last checkpoint in {delay:?}",
+                first_line(&text)
             );
             self.retry_at.insert(run_id, Instant::now() + delay);
             self.store
@@ -500,7 +506,11 @@ impl<'a> Session<'a> {
                 .await?;
             self.queue.push_back(self.store.run(run_id).await?);
         } else {
-            tracing::error!(run = run_id, "{why}; giving up after {n} failed attempts");
+            tracing::error!(
+                run = run_id,
+                "{}; giving up after {n} failed attempts",
+                first_line(&text)
+            );
             self.store
                 .set_status(run_id, RunStatus::Failed, Some(&text))
                 .await?;
