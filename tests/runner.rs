@@ -410,6 +410,22 @@ fn the_database_path_may_be_spelled_differently_on_resume() {
     assert_same_as_reference(&dir.join("k.db"), &reference);
 }
 
+/// `polydem run JOB --db DB --workers 1` in the background, its stderr kept.
+fn one_worker_scheduler(s: &Scratch, db: &Path) -> std::process::Child {
+    let mut c = polydem();
+    c.arg("run")
+        .arg(s.job())
+        .arg("--db")
+        .arg(db)
+        .arg("--workers")
+        .arg("1");
+    c.stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("spawn")
+}
+
 /// Two schedulers on one database: each run is run by exactly one worker (the run lock), no
 /// sample row is doubled, and the result equals the uninterrupted run.
 #[test]
@@ -417,23 +433,9 @@ fn two_schedulers_on_one_database_do_not_run_a_run_twice() {
     let s = Scratch::new(12_000);
     let reference = reference(&s);
     let db = s.db("shared");
-    let spawn = || {
-        let mut c = polydem();
-        c.arg("run")
-            .arg(s.job())
-            .arg("--db")
-            .arg(&db)
-            .arg("--workers")
-            .arg("1");
-        c.stdin(Stdio::null())
-            .stdout(Stdio::null())
-            .stderr(Stdio::piped())
-            .spawn()
-            .expect("spawn")
-    };
-    let a = spawn();
+    let a = one_worker_scheduler(&s, &db);
     std::thread::sleep(Duration::from_millis(300));
-    let b = spawn();
+    let b = one_worker_scheduler(&s, &db);
     for child in [a, b] {
         let out = child.wait_with_output().expect("wait");
         assert!(
@@ -455,23 +457,9 @@ fn a_symbolic_link_to_the_database_shares_its_runs_and_their_locks() {
     let db = s.db("real");
     let link = s.dir.path().join("link.db");
     std::os::unix::fs::symlink(&db, &link).expect("symlink");
-    let spawn = |db: &Path| {
-        let mut c = polydem();
-        c.arg("run")
-            .arg(s.job())
-            .arg("--db")
-            .arg(db)
-            .arg("--workers")
-            .arg("1");
-        c.stdin(Stdio::null())
-            .stdout(Stdio::null())
-            .stderr(Stdio::piped())
-            .spawn()
-            .expect("spawn")
-    };
-    let a = spawn(&db);
+    let a = one_worker_scheduler(&s, &db);
     std::thread::sleep(Duration::from_millis(300));
-    let b = spawn(&link);
+    let b = one_worker_scheduler(&s, &link);
     for child in [a, b] {
         let out = child.wait_with_output().expect("wait");
         let log = String::from_utf8_lossy(&out.stderr);

@@ -241,22 +241,7 @@ impl Export<'_> {
             None => writeln!(w, "# dt =")?,
         }
         for a in self.attempts {
-            let i = &a.attempt_info;
-            writeln!(
-                w,
-                "# attempt.{} = {} from step {}; {}; {}, {} thread(s), host {}{}",
-                a.attempt,
-                a.started_at,
-                i.start_step,
-                i.build.describe(),
-                i.isa,
-                i.threads,
-                one_line(&i.host),
-                i.resumed_other_build
-                    .as_deref()
-                    .map(|b| format!("; continued a checkpoint of build {b}"))
-                    .unwrap_or_default()
-            )?;
+            writeln!(w, "# attempt.{} = {}", a.attempt, a.describe())?;
         }
         let mut leaves = Vec::new();
         flatten("", self.params, &mut leaves);

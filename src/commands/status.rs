@@ -248,27 +248,7 @@ fn attempt_lines(id: i64, attempts: &[crate::store::AttemptRow]) -> String {
     }
     let mut out = format!("attempts of run {id}:\n");
     for a in attempts {
-        let i = &a.attempt_info;
-        let _ = write!(
-            out,
-            "  {}  {}  from step {}  {}  {}, {} thread(s), host {}, pid {}",
-            a.attempt,
-            a.started_at,
-            i.start_step,
-            i.build.describe(),
-            i.isa,
-            i.threads,
-            i.host,
-            i.pid
-        );
-        if let Some(other) = &i.resumed_other_build {
-            let _ = write!(
-                out,
-                "  (continued a checkpoint of build {}, --allow-build-change)",
-                &other[..other.len().min(12)]
-            );
-        }
-        out.push('\n');
+        let _ = writeln!(out, "  {}  {}", a.attempt, a.describe());
     }
     out
 }

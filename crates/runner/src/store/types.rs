@@ -209,3 +209,29 @@ pub struct AttemptRow {
     #[serde(flatten)]
     pub attempt_info: crate::provenance::Attempt,
 }
+
+impl AttemptRow {
+    /// `2026-12-23T21:45:04.931Z from step 0; polydem 0.1.0, commit …, executable sha256 …;
+    /// avx2, 1 thread(s), host vm, pid 6850`, and the other build it continued, if any: one line
+    /// for `status --run` and `export`.
+    pub fn describe(&self) -> String {
+        let i = &self.attempt_info;
+        let mut text = format!(
+            "{} from step {}; {}; {}, {} thread(s), host {}, pid {}",
+            self.started_at,
+            i.start_step,
+            i.build.describe(),
+            i.isa,
+            i.threads,
+            i.host.replace(['\n', '\r'], " "),
+            i.pid
+        );
+        if let Some(other) = &i.resumed_other_build {
+            text.push_str(&format!(
+                "; continued a checkpoint of build {} (--allow-build-change)",
+                &other[..other.len().min(12)]
+            ));
+        }
+        text
+    }
+}
