@@ -520,7 +520,12 @@ fn selections_are_checked_and_cannot_write() {
         ],
     ));
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("read-only"), "not refused as a write: {err}");
+    // Refused before SQLite sees it: a condition is one expression (the read-only connection
+    // would refuse the write behind it too).
+    assert!(
+        err.contains("one SQL expression only"),
+        "a statement after the condition was not refused: {err}"
+    );
     // A bad rule is refused before any database is opened (or created).
     let missing = dir.path().join("missing.db");
     for (flag, value) in [
