@@ -565,10 +565,10 @@ fn restore(
         let path = dir.join(&row.path);
         match checkpoint::read_recorded(&path, &row.checksum) {
             Ok(saved) if saved.world.step_count() == row.step => {
-                let other = other_build(run, row, build);
-                if let Err(text) = &other {
-                    return Ok(Restored::OtherBuild(text.clone()));
-                }
+                let other = match other_build(run, row, build) {
+                    Ok(other) => other,
+                    Err(text) => return Ok(Restored::OtherBuild(text)),
+                };
                 let state = RunState::restore(saved, experiment, observers()?).with_context(|| {
                     format!(
                         "run {}: checkpoint {} does not fit the run's parameters; nothing was discarded",
@@ -587,7 +587,7 @@ fn restore(
                 tracing::info!(run = run.id, step = row.step, "resumed from {}", path.display());
                 return Ok(Restored::State(
                     Box::new(state),
-                    other.ok().flatten(),
+                    other,
                     row.health_reference,
                 ));
             }

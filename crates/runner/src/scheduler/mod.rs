@@ -371,11 +371,10 @@ impl<'a> Session<'a> {
             // A run whose lock a live worker holds (of another scheduler, perhaps reaching the
             // database by another path) is left alone without claiming it, so that its
             // attempts and worker are not overwritten.
-            let probe =
-                || crate::checkpoint::lock_run(&crate::checkpoint::run_dir(&self.cfg.db, r.id));
-            match self.launcher.leaves_locked_runs().then(probe).transpose() {
-                Ok(None | Some(Some(_))) => {}
-                Ok(Some(None)) => {
+            if self.launcher.leaves_locked_runs() {
+                let dir = crate::checkpoint::run_dir(&self.cfg.db, r.id);
+                // Taken and dropped at once: only whether it was free matters.
+                if crate::checkpoint::lock_run(&dir)?.is_none() {
                     tracing::warn!(
                         run = r.id,
                         "run {} is being run by another worker; leaving it",
@@ -383,7 +382,6 @@ impl<'a> Session<'a> {
                     );
                     continue;
                 }
-                Err(e) => return Err(e.into()),
             }
             match self.store.start_attempt(r.id, None).await {
                 Ok(Some(_)) => {}
