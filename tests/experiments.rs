@@ -42,6 +42,7 @@ fn common_dt(mu: f64, nu_b: f64, dt_over_tc: f64) -> Common {
         dt: TimeStep::FractionOfContactTime(dt_over_tc),
         integrator: Integrator::Gear5,
         tangential: TangentialModel::Cundall,
+        health: Default::default(),
     }
 }
 
@@ -341,4 +342,43 @@ fn stress_controlled_biaxial_follows_the_cosine_law() {
         assert!((s2 - p0).abs() < 0.02 * p0, "window {w}: σ₂ = {s2}");
     }
     assert!(state.world.is_finite());
+}
+
+/// A test's own preparation is health-checked as a run is: λ = 4 needles prepared at
+/// Δt = t_c/5 (the thesis's usual limit) inside a biaxial test's build fail the check with the
+/// step, the particle and a smaller Δt to try, instead of handing a blown-up sample to the
+/// test; at t_c/50 the same build passes.
+#[test]
+fn a_preparation_inside_a_build_is_health_checked() {
+    let needles = scene(
+        "kind = \"biaxial\"\ncontrol = \"strain\"\nstrain_rate = 1.0\n[prepare]\nnx = 8\nny = 8\npressure = 64e3\nprotocol = \"dense\"\nlambda = 4.0\naxis = \"V\"\n",
+    );
+    let e = needles.experiment();
+    let err = RunState::start(
+        e,
+        &common_dt(0.5, 0.0, 0.2),
+        &BuildContext::default(),
+        Vec::new(),
+    )
+    .err()
+    .expect("the preparation at t_c/5 fails its health check");
+    let text = err.to_string();
+    assert!(
+        matches!(err, polydem::experiment::BuildError::Unhealthy(_)),
+        "not a health failure: {text}"
+    );
+    assert!(
+        text.starts_with("while preparing the sample: step ")
+            && text.contains("particle")
+            && text.contains("Δt = 0.200 t_c")
+            && text.contains("try Δt ≤ 0.05 t_c"),
+        "{text}"
+    );
+    RunState::start(
+        e,
+        &common_dt(0.5, 0.0, 0.02),
+        &BuildContext::default(),
+        Vec::new(),
+    )
+    .expect("at t_c/50 the preparation is healthy");
 }

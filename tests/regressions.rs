@@ -6,6 +6,7 @@ mod common;
 
 use common::*;
 use std::io::{BufRead, BufReader};
+use std::path::Path;
 use std::process::Stdio;
 
 fn stderr(out: &std::process::Output) -> String {
@@ -303,7 +304,11 @@ fn job_file_errors_point_at_the_key_and_say_why() {
         "swept-kn",
         "material.mu = [0.5, 5.0]",
         "material.kn = [400.0, 4.0e9]",
-        &["numerics.dt", "t_c/5", "(swept: kn=4000000000.0)"],
+        &[
+            "numerics.dt",
+            "above gear5's limit 0.075 t_c*",
+            "(swept: kn=4000000000.0)",
+        ],
     );
     // Absurd sizes are reported as the key that is absurd, in readable numbers.
     rejected(
@@ -499,12 +504,12 @@ fn analysis_selections_cannot_write() {
     );
 }
 
-/// A dense 10×10 preparation of λ = 4 needles at Δt = t_c/5 (the largest Δt validation accepts)
-/// under 64 kPa overlaps its grains beyond the contact model within about a thousand steps
-/// (step 750 when last measured). At 16 kPa it needed 7900 steps with one kernel and 21 600 with
-/// the next, whose overlaps differ from it only by rounding: when it blows up is chaotic, so
-/// the pressure leaves a wide margin. The damping is weak (ε = 0.99) so that the job passes the
-/// damping check at this Δt and the overlap, not the viscous force, is what blows up.
+/// A dense 10×10 preparation of λ = 4 needles under 64 kPa with an overlap limit of 0.04, which
+/// its grains pass within a few thousand steps (step 2750 when last measured) at Δt =
+/// 0.035 t_c, just below the largest Δt validation accepts for Gear and these needles
+/// (0.038 t_c). The same preparation blows up on its own (an overlap of 0.31 at step 2850) at
+/// 0.05 t_c, which validation now refuses. The damping is weak (ε = 0.99) so that the job passes
+/// the damping check and the overlap, not the viscous force, is what trips.
 const BLOWING_UP_JOB: &str = r#"
 [job]
 description = "a preparation whose time step is too large for its stiffness"
@@ -529,7 +534,8 @@ density = 1000.0
 thickness = 0.01
 
 [numerics]
-dt_over_tc = 0.2
+dt_over_tc = 0.035
+max_overlap_fraction = 0.04
 
 [run]
 steps = 20000
@@ -565,9 +571,9 @@ fn a_run_that_blows_up_fails_with_the_place_and_the_time_step_to_try() {
         // The deepest overlap: of two particles or of a particle and a wall, whichever the
         // blow-up reaches first.
         "the overlap of particle",
-        "of the smaller particle's area, above the limit max_overlap_fraction = 0.25",
-        "Δt = 0.200 t_c",
-        "try Δt ≤ 0.05 t_c",
+        "of the smaller particle's area, above the limit max_overlap_fraction = 0.04",
+        "Δt = 0.035 t_c",
+        "try Δt ≤ 0.008 t_c",
         "numerics.dt_over_tc",
     ] {
         assert!(error.contains(part), "{part:?} missing from {error}");
@@ -600,12 +606,14 @@ fn a_run_that_blows_up_fails_with_the_place_and_the_time_step_to_try() {
     );
 }
 
-/// The same preparation at Δt = t_c/50 is healthy for its first 10⁴ steps and is not flagged.
+/// The same preparation at Δt = t_c/50 and the default overlap limit is healthy for its first
+/// 10⁴ steps and is not flagged.
 #[test]
 fn a_healthy_preparation_is_not_flagged() {
     let dir = tempfile::tempdir().expect("tempdir");
     let text = BLOWING_UP_JOB
-        .replace("dt_over_tc = 0.2", "dt_over_tc = 0.02")
+        .replace("dt_over_tc = 0.035", "dt_over_tc = 0.02")
+        .replace("max_overlap_fraction = 0.04\n", "")
         .replace("steps = 20000", "steps = 10000");
     let job = dir.path().join("healthy.toml");
     std::fs::write(&job, text).expect("write");
@@ -622,4 +630,55 @@ fn a_healthy_preparation_is_not_flagged() {
         "{}",
         query(&db, "SELECT status, error FROM runs")
     );
+}
+
+/// The quickstart cell with `integrator`, Δt = `dt_over_tc` t_c and λ swept over `lambdas`,
+/// parsed and checked as `polydem run` does.
+fn quickstart_at(integrator: &str, dt_over_tc: f64, lambdas: &str) -> Result<(), String> {
+    let text =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/jobs/quickstart.toml"))
+            .expect("quickstart job");
+    let edited = text
+        .replace(
+            "integrator = \"gear5\"",
+            &format!("integrator = \"{integrator}\""),
+        )
+        .replace("dt = 0.005\n", &format!("dt_over_tc = {dt_over_tc:?}\n"))
+        .replace(
+            "scene.lambda = [1.0, 2.3]",
+            &format!("scene.lambda = [{lambdas}]"),
+        );
+    assert_ne!(
+        edited.matches("dt_over_tc").count(),
+        0,
+        "edit did not apply"
+    );
+    polydem::job::parse(Path::new("quickstart.toml"), &edited)
+        .map(|_| ())
+        .map_err(|e| e.to_string())
+}
+
+/// Gear at 0.12 and 0.15 t_c on the quickstart cell ran to `done` with mean E_k 1300 and
+/// 40 000 times the converged value (docs/accuracy.md): the Δt limit is now measured per
+/// integrator, in the shape's contact time t_c* (t_c scaled by the smallest dimension), and
+/// refuses them, naming velocity Verlet, which holds there. Elongated grains get a shorter
+/// limit: 0.05 t_c passes at λ = 1 and is refused at λ = 4.
+#[test]
+fn a_time_step_that_gives_wrong_energies_is_refused_per_integrator_and_shape() {
+    for f in [0.12, 0.15] {
+        let err = quickstart_at("gear5", f, "1.0").expect_err("refused");
+        assert!(
+            err.contains("numerics.dt_over_tc")
+                && err.contains("above gear5's limit 0.075 t_c*")
+                && err.contains("or integrator = \"velocity_verlet\""),
+            "{err}"
+        );
+        quickstart_at("velocity_verlet", f, "1.0")
+            .unwrap_or_else(|e| panic!("Verlet at {f} t_c: {e}"));
+    }
+    quickstart_at("velocity_verlet", 0.2, "4.0").expect_err("Verlet at 0.2 t_c, λ = 4");
+    quickstart_at("gear5", 0.05, "1.0").expect("λ = 1 at 0.05 t_c");
+    let err = quickstart_at("gear5", 0.05, "4.0").expect_err("λ = 4 at 0.05 t_c");
+    assert!(err.contains("0.51"), "names the smallest dimension: {err}");
+    quickstart_at("gear5", 0.03, "4.0").expect("λ = 4 at 0.03 t_c");
 }

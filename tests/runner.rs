@@ -218,7 +218,12 @@ fn bad_job_files_are_rejected_with_the_place_and_nothing_is_written() {
         "dt-too-large",
         "dt = 0.005",
         "dt = 0.5",
-        &["dt-too-large.toml:31:", "numerics.dt", "t_c/5"],
+        &[
+            "dt-too-large.toml:31:",
+            "numerics.dt",
+            "above gear5's limit 0.075 t_c*",
+            "or integrator = \"velocity_verlet\"",
+        ],
     );
     // ε_n = 0.5 at the thesis's Δt = t_c/39: ν_n Δt = 0.035, eight times that above Gear's
     // limit 0.1636 (this cell ran 4000 times too hot and blew up).

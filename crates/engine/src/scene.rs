@@ -149,6 +149,12 @@ pub struct TimestepInfo {
     pub contact_time: Real,
     /// Oscillation period t_s of the lightest particle (Eq. 2.14).
     pub oscillation_period: Real,
+    /// The particles' smallest dimension over their size, [`width_ratio`]: 1 for discs.
+    pub width_ratio: Real,
+    /// The contact time of the particles' shape, t_c* = t_c × [`width_ratio`]: the time a
+    /// dense packing's fastest motion takes, which the integrators' step limits are fractions
+    /// of ([`Integrator::packing_step_limit`]). Elongated particles have a shorter one.
+    pub shape_contact_time: Real,
     /// The relative error of relaxation times that the Cundall spring's increment v_t Δt makes
     /// at this Δt: it adds a damping k_t Δt/2 to the contact's m_r ν_t (two mean particles),
     /// i.e. k_t Δt/(2 m_r ν_t) (Sec. 6.2, measured in the two-particle test). `None` without
@@ -167,6 +173,15 @@ impl std::fmt::Display for TimestepInfo {
             self.contact_time,
             self.oscillation_period
         )?;
+        if self.width_ratio != 1.0 {
+            write!(
+                f,
+                "; dt = {:.4} t_c* (t_c* = {:.4e} s, t_c scaled by the particles' smallest dimension, {:.3} of their size)",
+                self.dt / self.shape_contact_time,
+                self.shape_contact_time,
+                self.width_ratio
+            )?;
+        }
         if let Some(e) = self.cundall_relaxation_error {
             write!(
                 f,
@@ -409,6 +424,45 @@ impl SceneBuilder {
     }
 }
 
+/// The smallest dimension of the free particles relative to their size: the mean over them of
+/// the minimum width w (the smallest distance between two parallel lines enclosing the
+/// particle) over the diameter 2c of the disc of the same area (Eq. 2.3's c). 1 for discs,
+/// about 0.86 for the thesis's λ = 1 Voronoi cells, and falling as 1/√λ for cells stretched
+/// at constant area (0.66 at λ = 2.3, 0.51 at λ = 4). The time step an integrator needs in a
+/// dense packing was measured to scale with it (docs/accuracy.md): [`TimestepInfo::shape_contact_time`].
+pub fn width_ratio(b: &Bodies) -> Real {
+    let (mut sum, mut count) = (0.0, 0usize);
+    for k in (0..b.len()).filter(|&k| b.group[k] == 0) {
+        let v = &b.body_vertices[b.vertex_start[k] as usize..b.vertex_start[k + 1] as usize];
+        if v.len() < 3 || b.char_radius[k] <= 0.0 {
+            continue;
+        }
+        sum += min_width(v) / (2.0 * b.char_radius[k]);
+        count += 1;
+    }
+    if count == 0 {
+        1.0
+    } else {
+        sum / count as Real
+    }
+}
+
+/// Minimum width of a convex polygon: the smallest, over its sides, of the largest distance of
+/// a vertex from the side's line (the minimum is always attained against a side).
+fn min_width(v: &[Vec2]) -> Real {
+    let n = v.len();
+    (0..n)
+        .map(|i| {
+            let (a, b) = (v[i], v[(i + 1) % n]);
+            let side = b - a;
+            let len = side.norm();
+            v.iter()
+                .map(|p| crate::math::cross(side, p - a).abs() / len)
+                .fold(0.0, Real::max)
+        })
+        .fold(Real::INFINITY, Real::min)
+}
+
 /// Time-step guidance for a built world.
 pub fn timestep_info(w: &World) -> TimestepInfo {
     let b = &w.bodies;
@@ -421,6 +475,8 @@ pub fn timestep_info(w: &World) -> TimestepInfo {
         dt: w.dt,
         contact_time: contact_time(m.kn, 0.5 * mean, m.nu_n),
         oscillation_period: oscillation_period(m.kn, min),
+        width_ratio: width_ratio(b),
+        shape_contact_time: contact_time(m.kn, 0.5 * mean, m.nu_n) * width_ratio(b),
         cundall_relaxation_error: cundall.then(|| m.kt * w.dt / (2.0 * 0.5 * mean * m.nu_t)),
     }
 }

@@ -490,3 +490,59 @@ fn rotation_disabled_keeps_angles_fixed_through_an_off_centre_collision() {
     let e = kinetic(&w);
     assert!(e < e0 && e > 0.0, "E_k {e0:.4e} → {e:.4e}");
 }
+
+/// The smallest dimension that scales the step limits: 1 for discs; for a rectangle of sides
+/// s√λ × s/√λ (area s² at every λ) the minimum width s/√λ over the equal-area disc's diameter
+/// 2s/√π, i.e. (√π/2)/√λ; a regular hexagon's width is its apothem's double.
+#[test]
+fn the_width_ratio_is_the_smallest_dimension_over_the_equal_area_diameter() {
+    use polydem_engine::scene::{width_ratio, ParticleShape, ParticleSpec, SceneBuilder};
+    use polydem_engine::shape::{ConvexPolygon, Disc};
+    let build = |particles: Vec<ParticleSpec>| {
+        let mut sb = SceneBuilder::new(
+            material(1e6, 0.5, no_damping()),
+            TimeStep::FractionOfContactTime(0.02),
+        );
+        sb.particles = particles;
+        sb.build().expect("scene")
+    };
+    let discs = build(vec![ParticleSpec::new(
+        ParticleShape::Disc(Disc::new(0.005).expect("disc")),
+        Vec2::zeros(),
+    )]);
+    assert_eq!(width_ratio(discs.bodies()), 1.0);
+    let info = timestep_info(&discs);
+    assert_eq!(info.shape_contact_time, info.contact_time);
+    let s = 0.01;
+    for lambda in [1.0, 2.3, 4.0] {
+        let (a, b) = (0.5 * s * Real::sqrt(lambda), 0.5 * s / Real::sqrt(lambda));
+        let v = [
+            Vec2::new(-a, -b),
+            Vec2::new(a, -b),
+            Vec2::new(a, b),
+            Vec2::new(-a, b),
+        ];
+        let (poly, c) = ConvexPolygon::from_world(&v).expect("rectangle");
+        let w = build(vec![ParticleSpec::new(ParticleShape::Polygon(poly), c)]);
+        let expected = 0.5 * std::f64::consts::PI.sqrt() / lambda.sqrt();
+        let got = width_ratio(w.bodies());
+        assert!(
+            (got - expected).abs() < 1e-12,
+            "λ = {lambda}: {got} against {expected}"
+        );
+        let info = timestep_info(&w);
+        assert!((info.shape_contact_time / info.contact_time - expected).abs() < 1e-12);
+    }
+    let (hexagon, c) =
+        ConvexPolygon::from_world(&regular(6, 0.01, Vec2::zeros(), 0.3)).expect("hexagon");
+    let w = build(vec![ParticleSpec::new(ParticleShape::Polygon(hexagon), c)]);
+    // Circumradius r: width √3 r, area (3√3/2) r².
+    let r: Real = 0.01;
+    let expected =
+        3.0_f64.sqrt() * r / (2.0 * (1.5 * 3.0_f64.sqrt() * r * r / std::f64::consts::PI).sqrt());
+    assert!(
+        (width_ratio(w.bodies()) - expected).abs() < 1e-9,
+        "{}",
+        width_ratio(w.bodies())
+    );
+}

@@ -7,7 +7,7 @@
 //! and bytes. A new protocol or observer never edits this file: it writes its own state through
 //! [`Protocol::save`] / [`Observer::save`].
 
-use crate::experiment::{BuildContext, Common, Experiment, Protocol};
+use crate::experiment::{BuildContext, BuildError, Common, Experiment, Protocol};
 use crate::observer::Observer;
 use crate::quantity::Sample;
 use crate::table::Tables;
@@ -32,8 +32,8 @@ impl RunState {
         common: &Common,
         ctx: &BuildContext,
         observers: Vec<Box<dyn Observer>>,
-    ) -> Result<Self, String> {
-        let world = experiment.build(common, ctx).map_err(|e| e.to_string())?;
+    ) -> Result<Self, BuildError> {
+        let world = experiment.build(common, ctx)?;
         Ok(Self {
             world,
             protocol: experiment.protocol(),

@@ -679,8 +679,12 @@ fn run_one(
         setting: setting.clone(),
         message,
     })?;
-    let mut state = RunState::start(experiment, &spec.common(), ctx, observers)
-        .map_err(|message| AccuracyError::Build { setting, message })?;
+    let mut state = RunState::start(experiment, &spec.common(), ctx, observers).map_err(|e| {
+        AccuracyError::Build {
+            setting,
+            message: e.to_string(),
+        }
+    })?;
     let particles = state.world.bodies().len();
     let mut sums = vec![0.0; means.len()];
     let mut peaks = vec![0.0f64; means.len()];

@@ -13,6 +13,7 @@ use crate::store::{CheckpointRow, RunRow, RunStatus, Store};
 use anyhow::{bail, Context};
 use polydem_engine::measure::{HealthError, Monitor};
 use polydem_engine::scene::timestep_info;
+use polydem_model::experiment::BuildError;
 use polydem_model::quantity::Sample;
 use polydem_model::run_state::RunState;
 use polydem_model::table::Tables;
@@ -376,6 +377,7 @@ fn work(
     let (mut state, resumed_other_build, reference) = match restore(sink, run, &spec, dir, build)? {
         Restored::State(state, other, reference) => (*state, other, reference),
         Restored::OtherBuild(text) => return Ok(Outcome::OtherBuild(text)),
+        Restored::Unhealthy(text) => return Ok(Outcome::BlownUp(text)),
     };
     state
         .world
@@ -440,7 +442,7 @@ fn work(
             || stopping;
         if sampling || due {
             if let Err(e) = health.check(&state.world) {
-                return Ok(Outcome::BlownUp(blown_up(run, &spec, &e, sink)?));
+                return Ok(Outcome::BlownUp(blown_up(run, &spec, &e, sink, "")?));
             }
         }
         if sampling {
@@ -479,12 +481,14 @@ fn work(
 }
 
 /// The error text of a run that failed its health check: the engine's finding and advice, the
-/// job keys that set Δt and the thresholds, and the checkpoint kept.
+/// job keys that set Δt and the thresholds, and the checkpoint kept; `stage` says where, when
+/// not in the run's own steps.
 fn blown_up(
     run: &RunRow,
     spec: &RunSpec,
     e: &HealthError,
     sink: &dyn Sink,
+    stage: &str,
 ) -> anyhow::Result<String> {
     let dt_key = if spec.numerics.dt.is_some() {
         "numerics.dt"
@@ -492,7 +496,7 @@ fn blown_up(
         "numerics.dt_over_tc"
     };
     let threshold = match e {
-        HealthError::NonFinite { .. } => String::new(),
+        HealthError::NonFinite { .. } | HealthError::Escaped { .. } => String::new(),
         HealthError::Overlap { .. } => " (the limit is numerics.max_overlap_fraction)".to_string(),
         HealthError::EnergyGrowth { .. } => {
             " (the limit is numerics.max_energy_growth)".to_string()
@@ -503,7 +507,7 @@ fn blown_up(
         None => "no checkpoint had been written".to_string(),
     };
     Ok(format!(
-        "run {}: the simulation blew up: {e}; set {dt_key} accordingly, or check the material{threshold}; {kept}",
+        "run {}: the simulation blew up{stage}: {e}; set {dt_key} accordingly, or check the material{threshold}; {kept}",
         run.id
     ))
 }
@@ -631,13 +635,24 @@ fn restore(
         );
     }
     sink.discard_after(None)?;
-    let state = RunState::start(
+    let state = match RunState::start(
         experiment,
         &spec.common(),
         &build_context(sink),
         observers()?,
-    )
-    .map_err(|e| anyhow::anyhow!("run {}: building the scene: {e}", run.id))?;
+    ) {
+        Ok(state) => state,
+        Err(BuildError::Unhealthy(e)) => {
+            return Ok(Restored::Unhealthy(blown_up(
+                run,
+                spec,
+                &e,
+                sink,
+                " while preparing its sample",
+            )?));
+        }
+        Err(e) => bail!("run {}: building the scene: {e}", run.id),
+    };
     Ok(Restored::State(Box::new(state), None, None))
 }
 
@@ -649,6 +664,9 @@ enum Restored {
     /// The newest usable checkpoint was written by another build and the user did not allow
     /// continuing it with this one: why, and what to do.
     OtherBuild(String),
+    /// Building the scene stepped through a state that failed its health check (a
+    /// preparation inside the experiment): the run's error text.
+    Unhealthy(String),
 }
 
 /// Whether resuming `row` continues another build's trajectory: `Ok(None)` for the same build,

@@ -44,12 +44,35 @@ impl Integrator {
         }
     }
 
+    /// The largest Δt, as a fraction of the shape's contact time t_c* (t_c scaled by the
+    /// particles' smallest dimension, [`crate::scene::TimestepInfo::shape_contact_time`]), at
+    /// which the stepper keeps a dense packing's kinetic energy at its converged value.
+    /// Measured with `polydem accuracy` (docs/accuracy.md): on the Chapter 5 cell (16 × 16, to
+    /// γ = 0.02) Gear's mean E_k is within 3·10⁻³ at 0.104, 0.105 and 0.117 t_c* (λ = 1, 2.3,
+    /// 4) and 28, 4.6 and 3.1 times too high at 0.116, 0.120 and 0.137 t_c*; a 10 × 10
+    /// preparation of λ = 4 needles under 64 kPa holds at 0.078 t_c* and blows up at
+    /// 0.098 t_c*. Velocity Verlet holds to 0.23, 0.26 and 0.33 t_c*, and E_k is 2.2 and 380
+    /// times too high at 0.30 and 0.39 t_c* (λ = 2.3, 4). The many contacts of a packing make its fastest
+    /// mode faster than one contact's, so Gear's limit is well below the thesis's t_c/5
+    /// (Sec. 2.7), which holds for a single contact.
+    pub fn packing_step_limit(self) -> Real {
+        match self {
+            Integrator::Gear5 => PACKING_STEP_LIMIT_GEAR,
+            Integrator::VelocityVerlet => PACKING_STEP_LIMIT_VERLET,
+        }
+    }
+
     /// The largest ν Δt of a contact damping ν in a dense packing:
     /// [`Self::damping_limit`] / [`DENSE_DAMPING_FACTOR`] (0.020 for Gear, 0.125 for Verlet).
     pub fn dense_damping_limit(self) -> Real {
         self.damping_limit() / DENSE_DAMPING_FACTOR
     }
 }
+
+/// [`Integrator::packing_step_limit`] of Gear's predictor–corrector.
+const PACKING_STEP_LIMIT_GEAR: Real = 0.075;
+/// [`Integrator::packing_step_limit`] of velocity Verlet.
+const PACKING_STEP_LIMIT_VERLET: Real = 0.2;
 
 /// A state coordinate the integrators work on: `f64` or a vector of them.
 pub trait Coord: Copy + Add<Output = Self> + Sub<Output = Self> + Mul<Real, Output = Self> {}

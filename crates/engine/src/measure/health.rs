@@ -1,8 +1,9 @@
-//! Numerical health of a state: the three signs that a run has blown up, each reported with the
+//! Numerical health of a state: the four signs that a run has blown up, each reported with the
 //! step, the particles involved, the quantity and its value, and what to change.
 //!
 //! - A non-finite number anywhere in the state the next step reads (body derivatives, walls,
 //!   driven blocks, tangential springs).
+//! - A particle that left the box: beyond a wall, or past the driven blocks (see [`escaped`]).
 //! - An overlap too deep for the contact model: the overlap area A of a polygon pair over the
 //!   smaller particle's area (the model of Sec. 2.2 assumes A small against both, Eq. 2.3); for
 //!   discs the lens area over the smaller disc's area, for walls the particle's area beyond the
@@ -206,6 +207,85 @@ pub fn non_finite(w: &World) -> Option<(StateItem, Real)> {
             };
             (StateItem::Spring(c), p.hist.xi)
         })
+}
+
+/// What holds a particle in: the boundary it left through.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Boundary {
+    /// A wall, by index in scene order.
+    Wall(usize),
+    /// The driven blocks, which bound a non-periodic y between their lowest and highest members.
+    Blocks,
+}
+
+impl fmt::Display for Boundary {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Boundary::Wall(k) => write!(f, "wall {k}"),
+            Boundary::Blocks => write!(f, "the driven blocks"),
+        }
+    }
+}
+
+/// A free particle outside the region its boundaries enclose.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Escape {
+    /// The particle.
+    pub body: usize,
+    /// Its centre (m).
+    pub position: Vec2,
+    /// The boundary it is beyond.
+    pub boundary: Boundary,
+    /// How far beyond, centre to boundary (m).
+    pub distance: Real,
+}
+
+/// The first free particle that has left the box: its centre on the far side of a wall, or,
+/// in a scene with driven blocks and a non-periodic y, more than the largest block member's
+/// bounding radius below the lowest block member or above the highest. A contact force never
+/// pushes a particle there; it got there in one step too long for its stiffness, through a
+/// neighbour it overlapped deeply. Periodic axes and open sides bound nothing.
+pub fn escaped(w: &World) -> Option<Escape> {
+    let b = &w.bodies;
+    let mut member = vec![false; b.len()];
+    for k in w.blocks.iter().flat_map(|bl| bl.members.iter()) {
+        member[*k as usize] = true;
+    }
+    let free = || (0..b.len()).filter(|&k| !member[k]);
+    for k in free() {
+        let r = b.position(k);
+        for (i, wall) in w.walls.iter().enumerate() {
+            let beyond = wall.state[0] - wall.normal.dot(&r);
+            if beyond > 0.0 {
+                return Some(Escape {
+                    body: k,
+                    position: r,
+                    boundary: Boundary::Wall(i),
+                    distance: beyond,
+                });
+            }
+        }
+    }
+    if w.blocks.is_empty() || w.periodic.ly.is_some() {
+        return None;
+    }
+    let (mut lo, mut hi, mut reach) = (Real::INFINITY, Real::NEG_INFINITY, 0.0 as Real);
+    for k in (0..b.len()).filter(|&k| member[k]) {
+        let y = b.position(k).y;
+        lo = lo.min(y);
+        hi = hi.max(y);
+        reach = reach.max(b.radius[k]);
+    }
+    free().find_map(|k| {
+        let r = b.position(k);
+        let distance = (lo - reach - r.y).max(r.y - hi - reach);
+        (distance > 0.0).then_some(Escape {
+            body: k,
+            position: r,
+            boundary: Boundary::Blocks,
+            distance,
+        })
+    })
 }
 
 /// Area of a disc of radius `a` beyond a line at distance a − δ from its centre (a circular
@@ -501,6 +581,23 @@ pub enum HealthError {
         /// What to change.
         advice: TimeStepAdvice,
     },
+    /// A particle left the box.
+    #[error(
+        "step {step}: particle {} left the box: its centre ({:.4e}, {:.4e}) m is {:.4e} m beyond {}; {advice}",
+        escape.body,
+        escape.position.x,
+        escape.position.y,
+        escape.distance,
+        escape.boundary
+    )]
+    Escaped {
+        /// Step of the state.
+        step: u64,
+        /// Which particle, where.
+        escape: Escape,
+        /// What to change.
+        advice: TimeStepAdvice,
+    },
     /// An overlap deeper than the limit.
     #[error(
         "step {step}: the overlap of {} is {:.4} of the smaller particle's area, above the limit max_overlap_fraction = {limit}; {advice}",
@@ -547,6 +644,7 @@ impl HealthError {
     pub fn step(&self) -> u64 {
         match self {
             HealthError::NonFinite { step, .. }
+            | HealthError::Escaped { step, .. }
             | HealthError::Overlap { step, .. }
             | HealthError::EnergyGrowth { step, .. } => *step,
         }
@@ -590,8 +688,9 @@ impl Monitor {
         self.reference
     }
 
-    /// Check `w`: finite, overlaps below the limit, and (undriven) energy within the tolerance
-    /// of the reference. The first failure found is returned, in that order.
+    /// Check `w`: finite, every free particle inside the box, overlaps below the limit, and
+    /// (undriven) energy within the tolerance of the reference. The first failure found is
+    /// returned, in that order.
     pub fn check(&mut self, w: &World) -> Result<(), HealthError> {
         let step = w.step_count();
         if let Some((item, value)) = non_finite(w) {
@@ -599,6 +698,13 @@ impl Monitor {
                 step,
                 item,
                 value,
+                advice: TimeStepAdvice::of(w),
+            });
+        }
+        if let Some(escape) = escaped(w) {
+            return Err(HealthError::Escaped {
+                step,
+                escape,
                 advice: TimeStepAdvice::of(w),
             });
         }
@@ -884,6 +990,73 @@ mod tests {
             },
         );
         assert_eq!(driver(&w), None);
+    }
+
+    #[test]
+    fn a_particle_beyond_a_wall_has_left_the_box() {
+        let wall = || {
+            Wall::new(
+                Vec2::new(0.0, -0.01),
+                Vec2::new(0.0, 1.0),
+                WallControl::Velocity(0.0),
+            )
+        };
+        let inside = world(vec![disc(Vec2::zeros(), 0.005)], vec![wall()]);
+        assert_eq!(escaped(&inside), None);
+        let mut w = world(
+            vec![
+                disc(Vec2::zeros(), 0.005),
+                disc(Vec2::new(0.03, -0.025), 0.005),
+            ],
+            vec![wall()],
+        );
+        let e = escaped(&w).expect("escaped");
+        assert_eq!((e.body, e.boundary), (1, Boundary::Wall(0)));
+        assert!((e.distance - 0.015).abs() < 1e-12, "{e:?}");
+        let err = Monitor::new(Limits::default())
+            .check(&w)
+            .expect_err("flagged");
+        assert!(matches!(err, HealthError::Escaped { .. }));
+        let text = err.to_string();
+        assert!(
+            text.contains("particle 1 left the box") && text.contains("beyond wall 0"),
+            "{text}"
+        );
+        w.bodies.kin[1][0].y = 0.0;
+        assert_eq!(escaped(&w), None);
+    }
+
+    #[test]
+    fn a_particle_past_the_driven_blocks_has_left_the_box() {
+        let mut w = crate::scene::slow_shear(&crate::scene::SlowShearConfig {
+            nx: 6,
+            ny: 4,
+            ..Default::default()
+        })
+        .expect("cell");
+        assert_eq!(escaped(&w), None);
+        let members: Vec<usize> = w
+            .blocks
+            .iter()
+            .flat_map(|b| b.members.iter().map(|&k| k as usize))
+            .collect();
+        let free = (0..w.bodies.len())
+            .find(|k| !members.contains(k))
+            .expect("a gouge particle");
+        let top = members
+            .iter()
+            .map(|&k| w.bodies.position(k).y + w.bodies.radius[k])
+            .fold(Real::NEG_INFINITY, Real::max);
+        w.bodies.kin[free][0].y = top - 1e-4;
+        assert_eq!(escaped(&w), None, "inside the reach of the top row");
+        w.bodies.kin[free][0].y = top + 0.02;
+        let e = escaped(&w).expect("escaped");
+        assert_eq!((e.body, e.boundary), (free, Boundary::Blocks));
+        // A member of a block is the boundary, never an escapee.
+        let mut moved = w.clone();
+        moved.bodies.kin[free][0].y = 0.0;
+        moved.bodies.kin[members[0]][0].y += 0.05;
+        assert_eq!(escaped(&moved), None);
     }
 
     #[test]

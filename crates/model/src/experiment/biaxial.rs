@@ -130,6 +130,10 @@ impl Experiment for Biaxial {
         }
     }
 
+    fn width_ratio(&self, common: &Common) -> Result<f64, BuildError> {
+        self.prepare.width_ratio(common)
+    }
+
     fn build(&self, common: &Common, ctx: &BuildContext) -> Result<World, BuildError> {
         let mut w = self.prepare.prepared(common, ctx)?;
         w.reset_clock();

@@ -19,9 +19,22 @@ use crate::state_encoding::StateError;
 use crate::table::Tables;
 use polydem_engine::contact::TangentialModel;
 use polydem_engine::integrate::Integrator;
+use polydem_engine::measure::{HealthError, Limits};
 use polydem_engine::scene::{MaterialSpec, TimeStep};
 use polydem_engine::{SceneError, World};
 use serde::{Deserialize, Serialize};
+
+/// The largest Δt/t_c* a kind's scenes hold with an integrator, and what it rests on.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StepLimit {
+    /// Δt/t_c*.
+    pub fraction: f64,
+    /// Where the figure comes from, for messages.
+    pub basis: &'static str,
+}
+
+/// Largest side, in cells, of the lattice patch [`Experiment::width_ratio`] is measured on.
+pub const FACE_PATCH: usize = 16;
 
 /// What every experiment is built with besides its own config: the `[material]` and
 /// `[numerics]` sections of the job file.
@@ -35,6 +48,9 @@ pub struct Common {
     pub integrator: Integrator,
     /// Tangential spring model.
     pub tangential: TangentialModel,
+    /// Health-check thresholds of every stage a build steps through (a preparation inside a
+    /// test is checked as a run is).
+    pub health: Limits,
 }
 
 /// A `[scene]` value that fails a check: the key (relative to `[scene]`) and what is wrong,
@@ -106,6 +122,9 @@ pub enum BuildError {
     /// The settings would make the integration unstable.
     #[error("{0}")]
     Unstable(String),
+    /// A state stepped while building failed its health check.
+    #[error("while preparing the sample: {0}")]
+    Unhealthy(#[from] HealthError),
     /// The preparation store could not be read or written.
     #[error("the preparation store {}: {reason}", path.display())]
     Store {
@@ -154,6 +173,22 @@ pub trait Experiment {
 
     /// The `samples` columns its protocol fills.
     fn columns(&self) -> &'static [Quantity];
+
+    /// The smallest dimension of its particles over their size (the engine's
+    /// [`polydem_engine::scene::width_ratio`]), which scales t_c to the shape's contact time
+    /// t_c* that the step limits are fractions of; lattice kinds measure it on a patch of at
+    /// most [`FACE_PATCH`] × [`FACE_PATCH`] cells of their own lattice, so that it costs
+    /// nothing at any size.
+    fn width_ratio(&self, common: &Common) -> Result<f64, BuildError>;
+
+    /// The largest Δt/t_c* its scenes hold with `integrator`: a dense packing's measured
+    /// [`Integrator::packing_step_limit`], unless the kind is a single contact.
+    fn step_limit(&self, integrator: Integrator) -> StepLimit {
+        StepLimit {
+            fraction: integrator.packing_step_limit(),
+            basis: "a dense packing (measured, docs/accuracy.md)",
+        }
+    }
 
     /// The sampled columns whose run averages `polydem accuracy` compares by default: those
     /// that converge as Δt → 0 over a short horizon even when the packing is chaotic (stresses,

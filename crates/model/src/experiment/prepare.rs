@@ -37,7 +37,7 @@ use crate::state_encoding::{decode_part, encode_part, StateError};
 use polydem_engine::boundary::wall::separation;
 use polydem_engine::boundary::{BodyLoad, LoadKind, WallControl, WallLength};
 use polydem_engine::math::Vec2;
-use polydem_engine::measure::kinetic_energy;
+use polydem_engine::measure::{kinetic_energy, Monitor};
 use polydem_engine::scene::{
     preparation_box, PreparationBox, BOX_BOTTOM, BOX_LEFT, BOX_RIGHT, BOX_TOP,
 };
@@ -134,6 +134,10 @@ fn default_relax() -> f64 {
 fn default_max_steps() -> u64 {
     5_000_000
 }
+
+/// Steps between the health checks of a preparation built in memory: a check costs about one
+/// step's contact geometry, so this keeps it below 0.1 % of the work.
+pub const HEALTH_CHECK_EVERY: u64 = 2000;
 
 /// Contact time t_c of two mean particles of a world (Eq. 2.15).
 pub fn contact_time(w: &World) -> f64 {
@@ -267,11 +271,16 @@ impl PrepareConfig {
     }
 
     /// Prepare the sample in memory: the box, then the protocol step by step until it has
-    /// relaxed (the same steps a `prepare` run takes).
+    /// relaxed (the same steps a `prepare` run takes), health-checked every
+    /// [`HEALTH_CHECK_EVERY`] steps and at the end as a run's states are.
     pub fn run(&self, common: &Common) -> Result<World, BuildError> {
         let mut w = self.build_box(common)?;
         let mut p = Preparation::new(self.clone());
+        let mut health = Monitor::new(common.health);
         while !p.finished(&w) {
+            if w.step_count() % HEALTH_CHECK_EVERY == 0 {
+                health.check(&w)?;
+            }
             if w.step_count() >= self.max_steps {
                 return Err(BuildError::NotRelaxed {
                     steps: self.max_steps,
@@ -282,6 +291,7 @@ impl PrepareConfig {
             w.step();
             p.after_step(&w);
         }
+        health.check(&w)?;
         Ok(w)
     }
 
@@ -366,6 +376,17 @@ impl Experiment for PrepareConfig {
 
     fn build(&self, common: &Common, _ctx: &BuildContext) -> Result<World, BuildError> {
         self.build_box(common)
+    }
+
+    fn width_ratio(&self, common: &Common) -> Result<f64, BuildError> {
+        let patch = PreparationBox {
+            nx: self.nx.min(super::FACE_PATCH),
+            ny: self.ny.min(super::FACE_PATCH),
+            ..self.engine_box(common)
+        };
+        Ok(polydem_engine::scene::width_ratio(
+            preparation_box(&patch)?.bodies(),
+        ))
     }
 
     /// A finished preparation becomes the prepared sample of every test with the same keys

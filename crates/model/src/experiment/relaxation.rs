@@ -178,6 +178,21 @@ impl Experiment for Relaxation {
         Ok(self.engine_config(common).build()?)
     }
 
+    fn width_ratio(&self, common: &Common) -> Result<f64, BuildError> {
+        Ok(polydem_engine::scene::width_ratio(
+            self.build(common, &BuildContext::default())?.bodies(),
+        ))
+    }
+
+    /// Two particles and one contact: the single oscillator the thesis's t_c/5 (Sec. 2.7) is
+    /// the stability limit of, for both integrators, in t_c* of the pair (t_c for discs).
+    fn step_limit(&self, _integrator: polydem_engine::Integrator) -> super::StepLimit {
+        super::StepLimit {
+            fraction: SINGLE_CONTACT_STEP_LIMIT,
+            basis: "a single contact (the thesis's t_c/5, Sec. 2.7)",
+        }
+    }
+
     fn protocol(&self) -> Box<dyn Protocol> {
         Box::new(RelaxationProtocol {
             decay: self.decay,
@@ -285,6 +300,10 @@ impl Protocol for RelaxationProtocol {
     }
 }
 
+/// The largest Δt/t_c of a single contact: the thesis's t_c/5 (Sec. 2.7), within the
+/// stability of both integrators for one oscillator.
+pub const SINGLE_CONTACT_STEP_LIMIT: f64 = 0.2;
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -331,6 +350,7 @@ mod tests {
                 dt: polydem_engine::scene::TimeStep::FractionOfContactTime(0.01),
                 integrator: polydem_engine::Integrator::Gear5,
                 tangential: polydem_engine::TangentialModel::Geometric,
+                health: Default::default(),
             };
             let w = r.build(&common, &BuildContext::default()).unwrap();
             let area = w.bodies().area(1);

@@ -121,6 +121,10 @@ impl Experiment for ShearCell {
         Some(self.shear_rate)
     }
 
+    fn width_ratio(&self, common: &Common) -> Result<f64, BuildError> {
+        self.prepare.width_ratio(common)
+    }
+
     fn build(&self, common: &Common, ctx: &BuildContext) -> Result<World, BuildError> {
         let prepared = self.prepare.prepared(common, ctx)?;
         let mut w = self.cell_from(&prepared, common)?;

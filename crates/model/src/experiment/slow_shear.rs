@@ -129,6 +129,17 @@ impl Experiment for SlowShear {
         Ok(slow_shear(&self.engine_config(common))?)
     }
 
+    fn width_ratio(&self, common: &Common) -> Result<f64, BuildError> {
+        let patch = SlowShearConfig {
+            nx: self.nx.min(super::FACE_PATCH),
+            ny: self.ny.min(super::FACE_PATCH),
+            ..self.engine_config(common)
+        };
+        Ok(polydem_engine::scene::width_ratio(
+            slow_shear(&patch)?.bodies(),
+        ))
+    }
+
     fn protocol(&self) -> Box<dyn Protocol> {
         Box::new(ShearProtocol {
             height: self.height(),

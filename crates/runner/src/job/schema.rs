@@ -186,6 +186,7 @@ impl RunSpec {
             dt: self.time_step(),
             integrator: self.numerics.integrator,
             tangential: self.numerics.tangential,
+            health: self.health_limits(),
         }
     }
 

@@ -142,17 +142,7 @@ pub fn expand(
     let common = spec.common();
     let tc = spec.contact_time().map_err(|e| material_failure(&c, e))?;
     let dt = common.dt.seconds(tc);
-    if dt > 0.2 * tc {
-        return Err(c.fail_derived(
-            dt_key(&spec),
-            format!(
-                "Δt = {dt:.4e} s is {} t_c, above the limit t_c/5 = {:.4e} s (t_c = {tc:.4e} s for two mean particles); use dt <= {:.4e} or dt_over_tc <= 0.2",
-                num(dt / tc),
-                0.2 * tc,
-                0.2 * tc
-            ),
-        ));
-    }
+    check_step(&c, &spec, dt, tc)?;
     check_damping(&c, &spec, dt)?;
     let total_steps = total_steps(&c, &spec.run, dt, tc, experiment.strain_rate())?;
     Ok(ExpandedRun {
@@ -162,6 +152,49 @@ pub fn expand(
         dt,
         contact_time: tc,
     })
+}
+
+/// Refuse a Δt above the integrator's limit for this kind of scene, in units of the shape's
+/// contact time t_c* (t_c scaled by the particles' smallest dimension, which elongated
+/// particles make shorter): a dense packing's measured [`Integrator::packing_step_limit`], or
+/// t_c/5 for a single contact. Above it a run does not always blow up: it can end with
+/// energies orders of magnitude off (Gear at 0.12 t_c on the Chapter 5 cell: mean E_k 1300
+/// times the converged value).
+fn check_step(c: &Checker, spec: &RunSpec, dt: f64, tc: f64) -> Result<(), Failure> {
+    let experiment = spec.scene.experiment();
+    let ratio = experiment
+        .width_ratio(&spec.common())
+        .map_err(|e| c.fail("scene.kind", e.to_string()))?;
+    let shape_tc = tc * ratio;
+    let integrator = spec.numerics.integrator;
+    let limit = experiment.step_limit(integrator);
+    let seconds = |i: Integrator| experiment.step_limit(i).fraction * shape_tc;
+    if dt <= seconds(integrator) {
+        return Ok(());
+    }
+    let name = super::schema::integrator_name(integrator);
+    let other = match integrator {
+        Integrator::Gear5 if seconds(Integrator::VelocityVerlet) > seconds(integrator) => format!(
+            ", or integrator = \"velocity_verlet\" (its limit is {} t_c* = {:.4e} s)",
+            num(experiment.step_limit(Integrator::VelocityVerlet).fraction),
+            seconds(Integrator::VelocityVerlet)
+        ),
+        _ => String::new(),
+    };
+    Err(c.fail_derived(
+        dt_key(spec),
+        format!(
+            "Δt = {dt:.4e} s is {} t_c = {} t_c*, above {name}'s limit {} t_c* = {:.4e} s for {} (t_c = {tc:.4e} s for two mean particles; t_c* = {shape_tc:.4e} s, t_c scaled by the particles' smallest dimension, {:.3} of their size); use dt <= {:.4e} or dt_over_tc <= {}{other}",
+            num(dt / tc),
+            num(dt / shape_tc),
+            num(limit.fraction),
+            seconds(integrator),
+            limit.basis,
+            ratio,
+            seconds(integrator),
+            num(seconds(integrator) / tc),
+        ),
+    ))
 }
 
 /// The key that sets the time step: `numerics.dt` or `numerics.dt_over_tc`.
