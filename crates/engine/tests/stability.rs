@@ -5,6 +5,7 @@
 
 mod common;
 use common::*;
+use polydem_engine::boundary::WallControl;
 use polydem_engine::contact::{DampingSpec, TangentialModel};
 use polydem_engine::geometry::contact_polygon_polygon::polygon_polygon_report;
 use polydem_engine::math::{Real, Vec2};
@@ -545,4 +546,152 @@ fn the_width_ratio_is_the_smallest_dimension_over_the_equal_area_diameter() {
         "{}",
         width_ratio(w.bodies())
     );
+}
+
+/// One case of the hard-case suite: how it ended.
+#[derive(Debug, Clone, PartialEq)]
+enum Outcome {
+    /// Every state passed the check; the largest total energy over the first.
+    Healthy(Real),
+    /// The first failure, as text, and whether it was a non-finite number.
+    Flagged { text: String, non_finite: bool },
+}
+
+/// A 6 × 6 box of λ-stretched Voronoi cells, touching, jumbled at 0.05 ℓ/t_c, between fixed
+/// walls (nothing does work) and without damping, stepped for 30 t_c and checked
+/// at every step.
+fn hard_case(
+    lambda: Real,
+    mu: Real,
+    kn: Real,
+    integrator: Integrator,
+    dt_over_tc: Real,
+) -> Outcome {
+    let ell = 0.01;
+    let m = 1000.0 * 0.01 * ell * ell;
+    let tc = polydem_engine::contact::material::contact_time(kn, 0.5 * m, 0.0);
+    let mut w = preparation_box(&PreparationBox {
+        nx: 6,
+        ny: 6,
+        ell,
+        disorder: 1.0,
+        lambda,
+        axis: StretchAxis::V,
+        random_rotation: false,
+        seed: 7,
+        expansion: 1.0,
+        wall_mass: 36.0 * m,
+        agitation: 0.05 * ell / tc,
+        shuffle: false,
+        pressure: 1.0,
+        material: material(kn, mu, no_damping()),
+        dt: TimeStep::FractionOfContactTime(dt_over_tc),
+        integrator,
+        tangential: TangentialModel::Cundall,
+    })
+    .expect("box");
+    for k in 0..4 {
+        w.set_wall_control(k, WallControl::Velocity(0.0));
+    }
+    let mut monitor = Monitor::new(Limits::default());
+    let steps = (30.0 / dt_over_tc).ceil() as u64;
+    let mut first = None;
+    let mut largest: Real = 0.0;
+    for _ in 0..steps {
+        if let Err(e) = monitor.check(&w) {
+            return Outcome::Flagged {
+                text: e.to_string(),
+                non_finite: matches!(e, HealthError::NonFinite { .. }),
+            };
+        }
+        let e = energy_balance(&w).total();
+        let e0 = *first.get_or_insert(e);
+        largest = largest.max(e / e0);
+        w.step();
+    }
+    Outcome::Healthy(largest)
+}
+
+/// The hard-case suite: λ = 1 … 5, μ = 0 and 10, k_n over 8 decades, both integrators, Δt from
+/// 0.01 to 1 t_c, an undriven elastic box checked every step. Every case at or below the
+/// integrator's packing step limit (in the shape's t_c*) stays healthy, its energy within the
+/// check's tolerance; every case above it either stays healthy or is stopped with a diagnostic
+/// naming a particle and the Δt to try, and none is first seen as a NaN: the check catches the
+/// blow-up while the state is still finite. k_n only rescales time: the same case at every k_n
+/// ends the same way.
+#[test]
+fn hard_cases_run_healthy_within_the_limits_or_stop_with_a_diagnostic() {
+    let mut flagged = 0;
+    for lambda in [1.0, 2.0, 3.0, 4.0, 5.0] {
+        for mu in [0.0, 10.0] {
+            for integrator in [Integrator::Gear5, Integrator::VelocityVerlet] {
+                for f in [0.01, 0.03, 0.1, 0.3, 1.0] {
+                    let outcomes: Vec<Outcome> = [1.0e2, 1.0e6, 1.0e10]
+                        .into_iter()
+                        .map(|kn| hard_case(lambda, mu, kn, integrator, f))
+                        .collect();
+                    let case = format!("λ = {lambda}, μ = {mu}, {integrator:?}, Δt = {f} t_c");
+                    let probe = preparation_box(&PreparationBox {
+                        nx: 6,
+                        ny: 6,
+                        ell: 0.01,
+                        disorder: 1.0,
+                        lambda,
+                        axis: StretchAxis::V,
+                        random_rotation: false,
+                        seed: 7,
+                        expansion: 1.0,
+                        wall_mass: 1.0,
+                        agitation: 0.0,
+                        shuffle: false,
+                        pressure: 1.0,
+                        material: material(1e6, mu, no_damping()),
+                        dt: TimeStep::FractionOfContactTime(f),
+                        integrator,
+                        tangential: TangentialModel::Cundall,
+                    })
+                    .expect("box");
+                    let info = timestep_info(&probe);
+                    let within =
+                        info.dt / info.shape_contact_time <= integrator.packing_step_limit();
+                    for (o, kn) in outcomes.iter().zip([1.0e2, 1.0e6, 1.0e10]) {
+                        match o {
+                            Outcome::Healthy(_) => {}
+                            Outcome::Flagged { text, non_finite } => {
+                                assert!(
+                                    !within,
+                                    "{case}, k_n = {kn}: flagged within the limit: {text}"
+                                );
+                                assert!(
+                                    !non_finite,
+                                    "{case}, k_n = {kn}: first seen as NaN: {text}"
+                                );
+                                assert!(
+                                    text.contains("particle") && text.contains("try Δt ≤"),
+                                    "{case}, k_n = {kn}: {text}"
+                                );
+                                flagged += 1;
+                            }
+                        }
+                    }
+                    let summary = match &outcomes[0] {
+                        Outcome::Healthy(e) => format!("healthy, E ≤ {e:.3} E₀"),
+                        Outcome::Flagged { text, .. } => {
+                            text.split(';').next().unwrap_or_default().to_string()
+                        }
+                    };
+                    eprintln!(
+                        "{case} ({} the limit): {summary}",
+                        if within { "within" } else { "above" }
+                    );
+                    let kind = |o: &Outcome| matches!(o, Outcome::Healthy(_));
+                    assert!(
+                        outcomes.iter().all(|o| kind(o) == kind(&outcomes[0])),
+                        "{case}: k_n changes the outcome: {outcomes:?}"
+                    );
+                }
+            }
+        }
+    }
+    assert!(flagged > 0, "no case was unstable enough to be flagged");
 }
