@@ -42,6 +42,7 @@ fn common_dt(mu: f64, nu_b: f64, dt_over_tc: f64) -> Common {
         dt: TimeStep::FractionOfContactTime(dt_over_tc),
         integrator: Integrator::Gear5,
         tangential: TangentialModel::Cundall,
+        normal: Default::default(),
         health: Default::default(),
     }
 }

@@ -682,3 +682,37 @@ fn a_time_step_that_gives_wrong_energies_is_refused_per_integrator_and_shape() {
     assert!(err.contains("0.51"), "names the smallest dimension: {err}");
     quickstart_at("gear5", 0.03, "4.0").expect("λ = 4 at 0.03 t_c");
 }
+
+/// `numerics.normal_model` selects the area potential for a job's runs; the thesis's law stays
+/// the default and does not appear in a run's parameters (so that runs expanded before the
+/// key existed keep their identity); a misspelt value is refused at its line with the allowed
+/// values.
+#[test]
+fn the_normal_model_is_a_job_key() {
+    let text =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/jobs/quickstart.toml"))
+            .expect("quickstart job");
+    let parse = |t: &str| polydem::job::parse(Path::new("quickstart.toml"), t);
+    let thesis = parse(&text).expect("quickstart");
+    let spec = &thesis.runs[0].spec;
+    assert_eq!(
+        spec.common().normal,
+        polydem_engine::contact::NormalModel::Thesis
+    );
+    let json = serde_json::to_string(spec).expect("json");
+    assert!(!json.contains("normal_model"), "{json}");
+    let potential =
+        parse(&text.replace("dt = 0.005\n", "dt = 0.005\nnormal_model = \"potential\"\n"))
+            .expect("potential");
+    assert_eq!(
+        potential.runs[0].spec.common().normal,
+        polydem_engine::contact::NormalModel::Potential
+    );
+    let err = parse(&text.replace("dt = 0.005\n", "dt = 0.005\nnormal_model = \"energy\"\n"))
+        .expect_err("refused")
+        .to_string();
+    assert!(
+        err.contains("quickstart.toml:") && err.contains("thesis") && err.contains("potential"),
+        "{err}"
+    );
+}

@@ -45,6 +45,7 @@ pub fn config(args: &ShearArgs) -> (SlowShear, Common) {
             Tangential::Cundall => TangentialModel::Cundall,
             Tangential::Geometric => TangentialModel::Geometric,
         },
+        normal: Default::default(),
         health: Default::default(),
     };
     (experiment, common)

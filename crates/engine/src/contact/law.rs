@@ -1,7 +1,8 @@
 //! The contact law, as two slots run in order for every contact:
 //!
-//! - the **normal slot** [`normal_force`]: elastic repulsion (k_n A / l_c for polygons, Eq. 2.3;
-//!   k_n δ for discs) plus normal viscous damping (Eq. 2.8). Pairs and walls both use it;
+//! - the **normal slot** [`normal_force`]: elastic repulsion (k_n A / l_c for polygons, Eq. 2.3,
+//!   or k_n A|S|/l_c² under [`super::NormalModel::Potential`]; k_n δ for discs) plus normal
+//!   viscous damping (Eq. 2.8). Pairs and walls both use it;
 //! - the **tangential slot** [`tangential_force`]: the spring ξ with Coulomb limit (Eqs. 2.4–2.7)
 //!   plus tangential viscous damping (Eq. 2.8). Pairs only: walls are frictionless (Sec. 2.6.1).
 //!

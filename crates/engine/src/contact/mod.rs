@@ -8,8 +8,10 @@
 pub mod history;
 pub mod law;
 pub mod material;
+pub mod normal;
 pub mod tangential;
 
 pub use history::ContactHistory;
 pub use material::{DampingSpec, Material, MaterialError};
+pub use normal::NormalModel;
 pub use tangential::TangentialModel;

@@ -293,6 +293,32 @@ pub fn area_centroid_line(v: &[ClipVertex]) -> (Real, Vec2, Vec2) {
     (0.5 * a2, o + c / (3.0 * a2), s)
 }
 
+/// The contact-line vector S and the moment M = ∫ x × n̂_j dl of j's boundary inside i (x
+/// relative to the overlap's frame origin, n̂_j j's outward normal), of an overlap polygon.
+///
+/// Along a j-chain edge from p to q, n̂_j dl integrates to the edge turned by −90° and
+/// ∫ x × n̂_j dl to −(|q|² − |p|²)/2, so M telescopes, like S, to the intersection points:
+/// M = −½ Σ (|P2|² − |P1|²) over the j-chains. ∫ n̂_j dl = (S_y, −S_x) is ∂A/∂r_j and
+/// M − r_j × (S_y, −S_x) is ∂A/∂θ_j, the derivatives of the overlap area that
+/// [`crate::contact::NormalModel::Potential`] takes its force and torque from.
+pub fn chain_line_and_moment(v: &[ClipVertex]) -> (Vec2, Real) {
+    let n = v.len();
+    let o = v[0].p;
+    let mut s = Vec2::zeros();
+    let mut m = 0.0;
+    for k in 0..n {
+        if v[k].tag < J_TAG {
+            continue;
+        }
+        let k1 = if k + 1 == n { 0 } else { k + 1 };
+        let p = v[k].p - o;
+        let q = v[k1].p - o;
+        s += q - p;
+        m -= 0.5 * (q.norm_squared() - p.norm_squared());
+    }
+    (s, m + cross(o, Vec2::new(s.y, -s.x)))
+}
+
 /// Intersection points of the two boundaries, in counter-clockwise order along the overlap
 /// boundary starting at the beginning of a j-chain (so pairs (P1,P2), (P3,P4), … span j-chains).
 pub fn intersection_points(v: &[ClipVertex]) -> Vec<Vec2> {

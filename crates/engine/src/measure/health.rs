@@ -17,7 +17,8 @@
 //! which is not exactly the work done by the force of Eq. 2.3 (a face contact of length L
 //! stores L/l_c times that work): the energy tolerance must therefore be coarse, and the default
 //! lets the energy double. A real blow-up grows by orders of magnitude and usually trips the
-//! overlap limit first.
+//! overlap limit first. Under [`crate::contact::NormalModel::Potential`] the force derives from
+//! exactly this energy, and the measure is exact.
 //!
 //! Everything here reads the state and costs one contact-geometry pass; a runner calls
 //! [`Monitor::check`] before it keeps a state (each sample and checkpoint), not every step.
@@ -470,9 +471,10 @@ pub fn energy_balance(w: &World) -> EnergyBalance {
     }
     let mut buf = ClipBuffer::default();
     for p in &w.neighbors.pairs {
-        let Some((_, delta)) = w.pair_geometry(p, &verts, &mut buf) else {
+        let Some((g, delta)) = w.pair_geometry(p, &verts, &mut buf) else {
             continue;
         };
+        let delta = w.energy_measure(p, &g, delta);
         let s = 0.5 * (mat.kn * delta * delta + mat.kt * p.hist.xi * p.hist.xi);
         e.stored_pairs += s;
         let c = Contact::Pair {

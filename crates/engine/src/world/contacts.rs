@@ -5,13 +5,13 @@
 use super::{Bodies, World};
 use crate::contact::law::{pair_force, reduced_mass};
 use crate::contact::tangential::geometric_increment;
-use crate::contact::{ContactHistory, Material};
-use crate::geometry::clip::ClipBuffer;
+use crate::contact::{ContactHistory, Material, NormalModel};
+use crate::geometry::clip::{chain_line_and_moment, ClipBuffer};
 use crate::geometry::contact_disc_disc::disc_disc;
 use crate::geometry::contact_polygon_polygon::polygon_polygon_hinted;
 use crate::geometry::ContactGeometry;
 use crate::isa::multiversion;
-use crate::math::{cross, cross_scalar, Real, Vec2, Vec3};
+use crate::math::{cross, cross_scalar, perp, Real, Vec2, Vec3};
 use crate::neighbor::Pair;
 use crate::shape::ShapeFamily;
 
@@ -89,11 +89,32 @@ impl World {
                     &mut crossings,
                     buf,
                 )?;
-                Some((g, g.overlap / (b.char_radius[i] + b.char_radius[j])))
+                let lc = b.char_radius[i] + b.char_radius[j];
+                Some(match self.normal_model {
+                    NormalModel::Thesis => (g, g.overlap / lc),
+                    NormalModel::Potential => {
+                        let (g, f_el) = potential_contact(g, buf, 1.0, lc);
+                        (g, f_el)
+                    }
+                })
             }
             ShapeFamily::Disc => {
                 disc_disc(ri, b.radius[i], rj, b.radius[j]).map(|g| (g, g.overlap))
             }
+        }
+    }
+
+    /// The δ of a pair's stored elastic energy ½ k_n δ² (Sec. 2.8), from its
+    /// [`World::pair_geometry`]: the force measure itself under the thesis's law (A/l_c) and for
+    /// discs, A/l_c again under [`NormalModel::Potential`], whose force k_n A|S|/l_c² derives
+    /// from exactly that energy.
+    pub(crate) fn energy_measure(&self, p: &Pair, g: &ContactGeometry, delta: Real) -> Real {
+        match (self.family, self.normal_model) {
+            (ShapeFamily::Polygon, NormalModel::Potential) => {
+                let b = &self.bodies;
+                g.overlap / (b.char_radius[p.i as usize] + b.char_radius[p.j as usize])
+            }
+            _ => delta,
         }
     }
 
@@ -169,6 +190,7 @@ impl World {
             material: self.material,
             dt: self.dt,
             turn: &self.scratch.turn,
+            potential: self.normal_model == NormalModel::Potential,
         };
         let kernel = Kernel::<PERIODIC, ROT, FRICTION, GEOM, POLY>(ctx);
         let force = &mut self.scratch.force;
@@ -543,10 +565,12 @@ impl<
                     clip,
                 )
                 .map(|g| {
-                    (
-                        g,
-                        ctx.material.kn * g.overlap / (v.char_radius[i] + v.char_radius[j]),
-                    )
+                    let lc = v.char_radius[i] + v.char_radius[j];
+                    if ctx.potential {
+                        potential_contact(g, clip, ctx.material.kn, lc)
+                    } else {
+                        (g, ctx.material.kn * g.overlap / lc)
+                    }
                 })
             } else {
                 None
@@ -618,6 +642,40 @@ struct PairContext<'a> {
     dt: Real,
     /// (cos, sin) of each body's predicted turn since the previous step (geometric spring only).
     turn: &'a [(Real, Real)],
+    /// Polygon pairs feel [`NormalModel::Potential`].
+    potential: bool,
+}
+
+/// The contact of [`NormalModel::Potential`] from the thesis's contact `g` of the overlap
+/// polygon in `clip` (relative to i's centroid): the normal and tangent of S itself (no
+/// fallback blend: where S vanishes so does the force), the elastic force k_n A |S|/l_c² =
+/// |∇_{r_j} U| of U = ½ k_n (A/l_c)², and as contact point the overlap's centroid moved along
+/// t̂ onto the line of action, where r × F is the torque −∂U/∂θ_j: c × n̂ = −M/|S| with M the
+/// moment of [`chain_line_and_moment`].
+#[inline]
+pub(crate) fn potential_contact(
+    g: ContactGeometry,
+    clip: &ClipBuffer,
+    kn: Real,
+    lc: Real,
+) -> (ContactGeometry, Real) {
+    let (s, m) = chain_line_and_moment(clip.vertices());
+    let len = s.norm();
+    if len <= 0.0 || !len.is_finite() {
+        return (g, 0.0);
+    }
+    let tangent = s / len;
+    let normal = perp(tangent);
+    let along = -m / len - cross(g.branch_i, normal);
+    (
+        ContactGeometry {
+            overlap: g.overlap,
+            branch_i: g.branch_i + tangent * along,
+            normal,
+            tangent,
+        },
+        kn * g.overlap * len / (lc * lc),
+    )
 }
 
 /// Relative velocity, spring increment and law for one touching pair of geometry `touch`: the

@@ -19,7 +19,7 @@ pub use crate::boundary::loads::{BodyLoad, LoadKind};
 pub use crate::math::Vec3;
 
 use crate::boundary::{driven, loads, wall, DrivenBlock, Periodic, Wall, WallControl};
-use crate::contact::{Material, TangentialModel};
+use crate::contact::{Material, NormalModel, TangentialModel};
 use crate::geometry::clip::ClipBuffer;
 use crate::integrate::{Integrator, Stepper};
 use crate::isa::InstructionSet;
@@ -84,6 +84,8 @@ pub struct World {
     pub(crate) material: Material,
     /// Tangential spring model.
     pub(crate) tangential: TangentialModel,
+    /// Elastic normal force of polygon pairs.
+    pub(crate) normal_model: NormalModel,
     /// Time integrator.
     pub(crate) integrator: Integrator,
     /// Time step Δt (s).
@@ -141,6 +143,7 @@ impl World {
             family,
             material,
             tangential,
+            normal_model: NormalModel::Thesis,
             integrator,
             dt,
             step: 0,
@@ -221,6 +224,17 @@ impl World {
     /// Tangential spring model.
     pub fn tangential(&self) -> TangentialModel {
         self.tangential
+    }
+
+    /// Elastic normal force of polygon pairs.
+    pub fn normal_model(&self) -> NormalModel {
+        self.normal_model
+    }
+
+    /// Choose the elastic normal force of polygon pairs (the thesis's by default); discs and
+    /// walls are the same under both.
+    pub fn set_normal_model(&mut self, model: NormalModel) {
+        self.normal_model = model;
     }
 
     /// Whether every body's position and angle is finite: false once a run has blown up (Δt too

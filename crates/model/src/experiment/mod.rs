@@ -17,7 +17,7 @@ pub mod slow_shear;
 use crate::quantity::{Quantity, Sample};
 use crate::state_encoding::StateError;
 use crate::table::Tables;
-use polydem_engine::contact::TangentialModel;
+use polydem_engine::contact::{NormalModel, TangentialModel};
 use polydem_engine::integrate::Integrator;
 use polydem_engine::measure::{HealthError, Limits};
 use polydem_engine::scene::{MaterialSpec, TimeStep};
@@ -48,6 +48,8 @@ pub struct Common {
     pub integrator: Integrator,
     /// Tangential spring model.
     pub tangential: TangentialModel,
+    /// Elastic normal force of polygon pairs.
+    pub normal: NormalModel,
     /// Health-check thresholds of every stage a build steps through (a preparation inside a
     /// test is checked as a run is).
     pub health: Limits,

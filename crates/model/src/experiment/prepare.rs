@@ -250,7 +250,8 @@ impl PrepareConfig {
 
     /// The box, refused when the loose protocol's damping is more than the integrator holds.
     pub fn build_box(&self, common: &Common) -> Result<World, BuildError> {
-        let w = preparation_box(&self.engine_box(common))?;
+        let mut w = preparation_box(&self.engine_box(common))?;
+        w.set_normal_model(common.normal);
         if self.protocol == Density::Loose {
             let m = w.material();
             let nu = m.nu_n.max(m.nu_t) * self.loose_damping;
@@ -330,12 +331,18 @@ impl PrepareConfig {
 }
 
 fn common_key(common: &Common) -> serde_json::Value {
-    serde_json::json!({
+    let mut key = serde_json::json!({
         "material": common.material,
         "dt": common.dt,
         "integrator": common.integrator,
         "tangential": common.tangential,
-    })
+    });
+    // Only when it is not the thesis's, so that the keys of samples prepared before the
+    // choice existed still find them.
+    if common.normal != polydem_engine::contact::NormalModel::Thesis {
+        key["normal"] = serde_json::json!(common.normal);
+    }
+    key
 }
 
 /// `prepare.`-prefixed key names for errors of the nested preparation.

@@ -175,7 +175,9 @@ impl Experiment for Relaxation {
     }
 
     fn build(&self, common: &Common, _ctx: &BuildContext) -> Result<World, BuildError> {
-        Ok(self.engine_config(common).build()?)
+        let mut w = self.engine_config(common).build()?;
+        w.set_normal_model(common.normal);
+        Ok(w)
     }
 
     fn width_ratio(&self, common: &Common) -> Result<f64, BuildError> {
@@ -350,6 +352,7 @@ mod tests {
                 dt: polydem_engine::scene::TimeStep::FractionOfContactTime(0.01),
                 integrator: polydem_engine::Integrator::Gear5,
                 tangential: polydem_engine::TangentialModel::Geometric,
+                normal: Default::default(),
                 health: Default::default(),
             };
             let w = r.build(&common, &BuildContext::default()).unwrap();

@@ -209,7 +209,9 @@ impl ShearCell {
                 mass: top_mass,
             },
         ));
-        sb.build()
+        let mut cell = sb.build()?;
+        cell.set_normal_model(common.normal);
+        Ok(cell)
     }
 }
 

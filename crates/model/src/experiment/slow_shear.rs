@@ -126,7 +126,9 @@ impl Experiment for SlowShear {
     }
 
     fn build(&self, common: &Common, _ctx: &BuildContext) -> Result<World, BuildError> {
-        Ok(slow_shear(&self.engine_config(common))?)
+        let mut w = slow_shear(&self.engine_config(common))?;
+        w.set_normal_model(common.normal);
+        Ok(w)
     }
 
     fn width_ratio(&self, common: &Common) -> Result<f64, BuildError> {

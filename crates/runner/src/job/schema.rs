@@ -3,7 +3,7 @@
 //! [`SceneSpec`], each kind owning its keys.
 
 use polydem_engine::contact::material::contact_time;
-use polydem_engine::contact::{DampingSpec, Material, MaterialError, TangentialModel};
+use polydem_engine::contact::{DampingSpec, Material, MaterialError, NormalModel, TangentialModel};
 use polydem_engine::integrate::Integrator;
 use polydem_engine::measure::Limits;
 use polydem_engine::scene::{MaterialSpec, TimeStep};
@@ -96,6 +96,9 @@ pub struct NumericsSection {
     /// "cundall" or "geometric".
     #[serde(default = "default_tangential")]
     pub tangential: TangentialModel,
+    /// "thesis" or "potential": the elastic normal force of polygon pairs.
+    #[serde(default, skip_serializing_if = "is_thesis")]
+    pub normal_model: NormalModel,
     /// Δt (s). Exclusive with `dt_over_tc`.
     pub dt: Option<f64>,
     /// Δt as a fraction of the contact time t_c of two mean particles.
@@ -115,12 +118,17 @@ impl Default for NumericsSection {
         Self {
             integrator: default_integrator(),
             tangential: default_tangential(),
+            normal_model: NormalModel::Thesis,
             dt: None,
             dt_over_tc: None,
             max_overlap_fraction: None,
             max_energy_growth: None,
         }
     }
+}
+
+fn is_thesis(m: &NormalModel) -> bool {
+    *m == NormalModel::Thesis
 }
 
 fn default_integrator() -> Integrator {
@@ -186,6 +194,7 @@ impl RunSpec {
             dt: self.time_step(),
             integrator: self.numerics.integrator,
             tangential: self.numerics.tangential,
+            normal: self.numerics.normal_model,
             health: self.health_limits(),
         }
     }
