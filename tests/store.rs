@@ -747,6 +747,66 @@ async fn an_old_catalogue_is_migrated_without_losing_rows() {
     assert_eq!(run.dt, None, "runs recorded before dt was stored have none");
 }
 
+/// The migrations apply all at once: a schema-0001 file whose last migration cannot apply (a
+/// table of that name is already there) is left at 0001 by the failed update, none of the
+/// migrations before the failing one half-applied, and its rows untouched.
+#[tokio::test]
+async fn a_failed_update_leaves_the_schema_as_it_was() {
+    let (dir, path) = temp_db();
+    std::fs::create_dir_all(path.parent().expect("parent")).expect("mkdir");
+    let first = dir.path().join("first-migration");
+    std::fs::create_dir_all(&first).expect("mkdir");
+    std::fs::copy(
+        concat!(env!("CARGO_MANIFEST_DIR"), "/migrations/0001_initial.sql"),
+        first.join("0001_initial.sql"),
+    )
+    .expect("copy");
+    let options = sqlx::sqlite::SqliteConnectOptions::new()
+        .filename(&path)
+        .create_if_missing(true);
+    let pool = sqlx::SqlitePool::connect_with(options)
+        .await
+        .expect("create");
+    sqlx::migrate::Migrator::new(first.as_path())
+        .await
+        .expect("migrator")
+        .run(&pool)
+        .await
+        .expect("schema 0001");
+    sqlx::query(
+        "INSERT INTO jobs (name, path, content_hash, spec) VALUES ('old', 'old.toml', '0', '');
+         CREATE TABLE attempts (x INTEGER);",
+    )
+    .execute(&pool)
+    .await
+    .expect("old rows and an obstacle for migration 0015");
+    pool.close().await;
+
+    let err = Store::open(&path).await.err().expect("the update fails");
+    assert!(err.to_string().contains("attempts"), "{err}");
+    let options = sqlx::sqlite::SqliteConnectOptions::new().filename(&path);
+    let pool = sqlx::SqlitePool::connect_with(options)
+        .await
+        .expect("reopen");
+    let versions: Vec<i64> = sqlx::query_scalar("SELECT version FROM _sqlx_migrations")
+        .fetch_all(&pool)
+        .await
+        .expect("versions");
+    assert_eq!(versions, [1], "migrations 2–14 were rolled back with 15");
+    let later: i64 = sqlx::query_scalar(
+        "SELECT count(*) FROM sqlite_schema WHERE name IN ('samples_v2', 'job_runs', 'avalanches', 'fits', 'overlap_records')",
+    )
+    .fetch_one(&pool)
+    .await
+    .expect("tables");
+    assert_eq!(later, 0, "no table of a later migration is left");
+    let jobs: i64 = sqlx::query_scalar("SELECT count(*) FROM jobs")
+        .fetch_one(&pool)
+        .await
+        .expect("jobs");
+    assert_eq!(jobs, 1);
+}
+
 /// A database of another program is refused before anything is written to it: no polydem
 /// tables, no migration record, no journal-mode change.
 #[tokio::test]

@@ -186,34 +186,30 @@ impl Store {
                 path: path.to_path_buf(),
                 cause,
             })?;
-        let tables: i64 = sqlx::query(
-            "SELECT count(*) FROM sqlite_schema WHERE type = 'table' \
-             AND name IN ('jobs', 'runs', 'samples', 'checkpoints')",
-        )
-        .fetch_one(&pool)
-        .await
-        .and_then(|row| row.try_get(0))
-        .map_err(|cause| StoreError::Open {
-            path: path.to_path_buf(),
-            cause,
-        })?;
-        if tables != 4 {
-            return Err(StoreError::NotCatalogue {
-                path: path.to_path_buf(),
-            });
-        }
-        let have: i64 = sqlx::query_scalar(
-            "SELECT coalesce(max(version), 0) FROM _sqlx_migrations WHERE success",
-        )
-        .fetch_one(&pool)
-        .await
-        .unwrap_or(0);
-        let want = migrations::newest_version();
-        if have < want {
-            return Err(StoreError::Outdated {
-                path: path.to_path_buf(),
-                have,
-                want,
+        // A writer creating or updating the file commits its whole schema at once; a reader
+        // that comes in the moment before sees no tables or the older version, and waits a
+        // little for the commit before calling the file foreign or outdated.
+        let started = std::time::Instant::now();
+        loop {
+            let (tables, have) = schema_state(&pool, path).await?;
+            let want = migrations::newest_version();
+            if tables == 4 && have >= want {
+                break;
+            }
+            if started.elapsed() < SCHEMA_WAIT {
+                tokio::time::sleep(Duration::from_millis(50)).await;
+                continue;
+            }
+            return Err(if tables != 4 {
+                StoreError::NotCatalogue {
+                    path: path.to_path_buf(),
+                }
+            } else {
+                StoreError::Outdated {
+                    path: path.to_path_buf(),
+                    have,
+                    want,
+                }
             });
         }
         Ok(Store {
@@ -345,6 +341,43 @@ fn read_only_options(file: &Path) -> SqliteConnectOptions {
         .disable_statement_logging()
 }
 
+/// One try of [`migrate`]: every pending migration inside one transaction.
+async fn migrate_at_once(
+    pool: &SqlitePool,
+    migrator: &sqlx::migrate::Migrator,
+) -> Result<(), sqlx::migrate::MigrateError> {
+    let mut tx = pool.begin().await?;
+    migrator.run_direct(&mut *tx).await?;
+    tx.commit().await?;
+    Ok(())
+}
+
+/// How long a read-only open waits for a writer's schema to be committed: migrating a fresh
+/// file takes milliseconds.
+const SCHEMA_WAIT: Duration = Duration::from_secs(2);
+
+/// How many of the catalogue's four main tables the file has, and its newest applied
+/// migration (0 without the migrations table).
+async fn schema_state(pool: &SqlitePool, path: &Path) -> Result<(i64, i64), StoreError> {
+    let tables: i64 = sqlx::query(
+        "SELECT count(*) FROM sqlite_schema WHERE type = 'table' \
+         AND name IN ('jobs', 'runs', 'samples', 'checkpoints')",
+    )
+    .fetch_one(pool)
+    .await
+    .and_then(|row| row.try_get(0))
+    .map_err(|cause| StoreError::Open {
+        path: path.to_path_buf(),
+        cause,
+    })?;
+    let have: i64 =
+        sqlx::query_scalar("SELECT coalesce(max(version), 0) FROM _sqlx_migrations WHERE success")
+            .fetch_one(pool)
+            .await
+            .unwrap_or(0);
+    Ok((tables, have))
+}
+
 /// The path made absolute without resolving links. sqlx opens with `SQLITE_OPEN_URI`, so a
 /// relative name starting with `file:` would otherwise be parsed as a URI.
 fn absolute(path: &Path) -> Result<PathBuf, StoreError> {
@@ -354,19 +387,22 @@ fn absolute(path: &Path) -> Result<PathBuf, StoreError> {
     })
 }
 
-/// Apply the embedded migrations. When two processes open a fresh file at the same moment, the
-/// loser's migration fails (its table already exists or its snapshot is stale); trying again
-/// then finds the migration applied and does nothing.
+/// Apply the embedded migrations, all in one transaction (each file in a savepoint of it): a
+/// reader sees the schema before or after, never a file migrated half way, and a process
+/// killed mid-way leaves the file as it was. When two processes open a fresh file at the same
+/// moment, the loser's migration fails (its table already exists or its snapshot is stale);
+/// trying again then finds the migrations applied and does nothing.
 async fn migrate(pool: &SqlitePool, path: &Path) -> Result<(), StoreError> {
     let migrator = migrations::migrator();
     let mut attempt = 1;
     loop {
-        match migrator.run(pool).await {
+        match migrate_at_once(pool, &migrator).await {
             Ok(()) => return Ok(()),
             Err(
                 e @ (sqlx::migrate::MigrateError::Execute(_)
                 | sqlx::migrate::MigrateError::ExecuteMigration(..)),
             ) if attempt < MIGRATE_ATTEMPTS => {
+                // The loser of a race for a fresh file, or a writer's lock.
                 tracing::debug!(attempt, error = %e, "migration failed; retrying");
                 tokio::time::sleep(Duration::from_millis(50 * u64::from(attempt))).await;
                 attempt += 1;
