@@ -782,7 +782,9 @@ async fn a_failed_update_leaves_the_schema_as_it_was() {
     .expect("old rows and an obstacle for migration 0015");
     pool.close().await;
 
-    let err = Store::open(&path).await.err().expect("the update fails");
+    let Err(err) = Store::open(&path).await else {
+        panic!("the update succeeded");
+    };
     assert!(err.to_string().contains("attempts"), "{err}");
     let options = sqlx::sqlite::SqliteConnectOptions::new().filename(&path);
     let pool = sqlx::SqlitePool::connect_with(options)
