@@ -716,3 +716,25 @@ fn the_normal_model_is_a_job_key() {
         "{err}"
     );
 }
+
+/// `discard_strain` (plus the calibration strain after it) at or past the run's end would
+/// leave the avalanche detector idle through the whole run; it is refused at its line.
+#[test]
+fn a_detector_that_would_never_start_is_refused() {
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/jobs/avalanches-small.toml"
+    ))
+    .expect("avalanches-small job");
+    let parse = |t: &str| polydem::job::parse(Path::new("avalanches-small.toml"), t);
+    parse(&text).expect("the job as it is");
+    let err = parse(&text.replace("discard_strain = 0.2", "discard_strain = 1.5"))
+        .expect_err("refused")
+        .to_string();
+    assert!(
+        err.contains("avalanches-small.toml:48:")
+            && err.contains("avalanches.discard_strain")
+            && err.contains("run's end at strain 1.4"),
+        "{err}"
+    );
+}

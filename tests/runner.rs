@@ -524,7 +524,9 @@ fn a_database_moved_without_its_folder_stops_until_told_to_recompute() {
 }
 
 /// A checkpoint this build cannot read for reasons other than damage (another format version)
-/// stops the attempt without discarding anything; once it is readable again the run finishes.
+/// stops the attempt without discarding anything, and is not retried (another attempt would
+/// read the same file the same way): one attempt, the reason said once. Once it is readable
+/// again the run finishes.
 #[test]
 fn an_unreadable_format_is_an_error_not_a_restart() {
     let s = Scratch::new(12_000);
@@ -546,15 +548,23 @@ fn an_unreadable_format_is_an_error_not_a_restart() {
     bytes[8..12].copy_from_slice(&older.to_le_bytes());
     std::fs::write(&path, &bytes).expect("write");
     let rows_before = samples(&db);
+    let attempts = count(&db, &format!("SELECT attempts FROM runs WHERE id = {id}"));
     let out = output(s.run(&db));
     assert!(!out.status.success());
     let err = query(
         &db,
-        &format!("SELECT status, error FROM runs WHERE id = {id}"),
+        &format!("SELECT status, attempts, error FROM runs WHERE id = {id}"),
     );
     assert!(
-        err.contains("failed") && err.contains(&format!("checkpoint format {older}")),
+        err.contains(&format!("failed,{},", attempts + 1))
+            && err.contains(&format!("checkpoint format {older}")),
         "{err}"
+    );
+    assert_eq!(err.matches("nothing was discarded").count(), 1, "{err}");
+    assert!(
+        !String::from_utf8_lossy(&out.stderr).contains("retrying"),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
     );
     let now = samples(&db);
     let kept = rows_before

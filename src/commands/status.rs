@@ -152,10 +152,11 @@ impl<'a> View<'a> {
             s => s.as_str(),
         };
         let live = state == "running";
+        // An attempt that made no step (it failed or was refused at its start) has no rate,
+        // not a rate of 0.
+        let made = run.step.saturating_sub(run.attempt_start_step.unwrap_or(0));
         let rate = match (run.attempt_started_at.as_deref().and_then(seconds), updated) {
-            (Some(a), Some(u)) if u > a => {
-                Some(run.step.saturating_sub(run.attempt_start_step.unwrap_or(0)) as f64 / (u - a))
-            }
+            (Some(a), Some(u)) if u > a && made > 0 => Some(made as f64 / (u - a)),
             _ => None,
         };
         let eta = rate
@@ -470,6 +471,18 @@ mod tests {
             "a stopped run's elapsed ends at its last update"
         );
         assert_eq!(v.eta, None);
+    }
+
+    #[test]
+    fn an_attempt_that_made_no_step_has_no_rate() {
+        let mut r = row(4, "{}", RunStatus::Failed, 250, Some("refused"));
+        r.attempt_start_step = Some(250);
+        let v = View::of(&r, 0.0, &BTreeMap::new());
+        assert_eq!(v.rate, None);
+        let t = table(&[v], "db");
+        assert!(!t.contains("0/s"), "{t}");
+        r.attempt_start_step = Some(150);
+        assert_eq!(View::of(&r, 0.0, &BTreeMap::new()).rate, Some(10.0));
     }
 
     #[test]

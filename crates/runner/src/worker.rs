@@ -6,7 +6,7 @@
 //! run recomputes bitwise identically; resuming from an older checkpoint (the newest being
 //! corrupt) first deletes the rows committed after it.
 
-use crate::checkpoint;
+use crate::checkpoint::{self, CheckpointError};
 use crate::job::schema::RunSpec;
 use crate::remote;
 use crate::store::{CheckpointRow, RunRow, RunStatus, Store};
@@ -34,6 +34,16 @@ pub const EXIT_BLOWN_UP: i32 = 5;
 /// or than the build that wrote the checkpoint it would resume (without the user's leave). It
 /// changed nothing; the scheduler stops starting workers and says what to do.
 pub const EXIT_BUILD: i32 = 6;
+/// Exit status of a worker whose run failed for a reason another attempt cannot change (its
+/// checkpoint is of another format, or does not decode with this build): the run is `failed`
+/// with the reason, nothing discarded, and the scheduler does not retry it.
+pub const EXIT_PERMANENT: i32 = 7;
+
+/// A failure that retrying cannot mend; the worker exits with [`EXIT_PERMANENT`].
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+struct Permanent(String);
+
 /// Checkpoints kept per run (the newest and its predecessor, the fallback).
 const KEEP_CHECKPOINTS: usize = 2;
 const HEARTBEAT: Duration = Duration::from_secs(1);
@@ -134,6 +144,10 @@ pub fn main(args: &WorkerArgs) -> anyhow::Result<()> {
         Err(e) => {
             let text = format!("{e:#}");
             let _ = sink.set_status(RunStatus::Failed, Some(&text));
+            if e.downcast_ref::<Permanent>().is_some() {
+                tracing::error!(run = run.id, "{text}");
+                std::process::exit(EXIT_PERMANENT);
+            }
             Err(e)
         }
     }
@@ -588,7 +602,12 @@ fn restore(
                     );
                     sink.discard_after(Some(row.step))?;
                 }
-                tracing::info!(run = run.id, step = row.step, "resumed from {}", path.display());
+                tracing::info!(
+                    run = run.id,
+                    step = row.step,
+                    "resumed from {}",
+                    path.display()
+                );
                 return Ok(Restored::State(
                     Box::new(state),
                     other,
@@ -609,8 +628,22 @@ fn restore(
                     "checkpoint unusable, falling back to the previous one: {e}"
                 );
             }
+            Err(e @ (CheckpointError::Version { .. } | CheckpointError::State { .. })) => {
+                // The file is intact and another attempt of this build reads it the same way.
+                let discarded = if matches!(e, CheckpointError::Version { .. }) {
+                    ""
+                } else {
+                    "; nothing was discarded (is this the polydem that wrote it?)"
+                };
+                return Err(Permanent(format!(
+                    "run {}: cannot use checkpoint {}: {e}{discarded}",
+                    run.id,
+                    path.display()
+                ))
+                .into());
+            }
             Err(e) => bail!(
-                "run {}: cannot use checkpoint {}: {e}; nothing was discarded (is this the polydem that wrote it?)",
+                "run {}: cannot use checkpoint {}: {e}; nothing was discarded",
                 run.id,
                 path.display()
             ),

@@ -55,7 +55,7 @@ pub fn measure(w: &World, volume: f64, reference: &[f64], row: &mut Sample) -> S
         .set(Quantity::StressAngle, total.major_angle())
         .set(Quantity::ViscousMeanStress, 0.5 * stress.viscous.trace())
         .set(Quantity::Volume, volume)
-        .set(Quantity::VoidRatio, (volume - solid) / solid)
+        .set(Quantity::VoidRatio, void_ratio(volume, solid, b.len()))
         .set(Quantity::RotationMean, mean_rot)
         .set(Quantity::RotationAbsMean, abs_rot);
     stress
@@ -232,5 +232,37 @@ impl Snapshots {
             }
             _ => false,
         }
+    }
+}
+
+/// The void ratio e = (V − V_s)/V_s of a volume V holding particles of total area V_s (summed
+/// over `n` particles), with a difference within the rounding of the two sums taken as 0: a
+/// perfect tiling fills its box, and e = −1.4·10⁻¹⁶ would be a negative void ratio.
+pub fn void_ratio(volume: f64, solid: f64, n: usize) -> f64 {
+    let rounding = 4.0 * f64::EPSILON * (n.max(1) as f64) * solid.abs().max(volume.abs());
+    if (volume - solid).abs() <= rounding {
+        0.0
+    } else {
+        (volume - solid) / solid
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_tiling_that_fills_its_box_has_no_voids_and_never_negative_ones() {
+        // 256 cells of 1 cm² summed in another order than the box's 16 × 16 cm².
+        let cells: Vec<f64> = (0..256)
+            .map(|k| 1e-4 * (1.0 + 1e-3 * ((k % 7) as f64 - 3.0)))
+            .collect();
+        let solid: f64 = cells.iter().sum();
+        let volume: f64 = cells.iter().rev().sum();
+        assert_eq!(void_ratio(volume, solid, 256), 0.0);
+        assert_eq!(void_ratio(solid * (1.0 + 1e-15), solid, 256), 0.0);
+        let e = void_ratio(1.25 * solid, solid, 256);
+        assert!((e - 0.25).abs() < 1e-15, "{e}");
+        assert!(void_ratio(solid * (1.0 + 1e-9), solid, 256) > 0.0);
     }
 }

@@ -254,7 +254,10 @@ impl Protocol for ShearProtocol {
             .set(Quantity::SlidingFraction, c.sliding_fraction())
             .set(Quantity::ShearForce, -f.x)
             .set(Quantity::NormalForce, f.y)
-            .set(Quantity::VoidRatio, (volume - solid) / solid)
+            .set(
+                Quantity::VoidRatio,
+                super::packing::void_ratio(volume, solid, b.len()),
+            )
             .set(
                 Quantity::Coordination,
                 2.0 * c.contacts as f64 / b.len().max(1) as f64,

@@ -145,6 +145,22 @@ pub fn expand(
     check_step(&c, &spec, dt, tc)?;
     check_damping(&c, &spec, dt)?;
     let total_steps = total_steps(&c, &spec.run, dt, tc, experiment.strain_rate())?;
+    if let (Some(a), Some(rate)) = (&spec.avalanches, experiment.strain_rate()) {
+        let end = total_steps as f64 * dt * rate;
+        let start = a.discard_strain + a.calibrate_strain;
+        if start >= end {
+            return Err(c.fail(
+                "avalanches.discard_strain",
+                format!(
+                    "{} plus calibrate_strain = {} is {}, at or past the run's end at strain {}: the detector would never start; lower them or lengthen the run",
+                    num(a.discard_strain),
+                    num(a.calibrate_strain),
+                    num(start),
+                    num(end)
+                ),
+            ));
+        }
+    }
     Ok(ExpandedRun {
         key,
         spec,

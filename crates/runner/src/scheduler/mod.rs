@@ -449,11 +449,15 @@ impl<'a> Session<'a> {
         } else if code == Some(crate::worker::EXIT_INTERRUPTED) {
             self.summary.interrupted.push(run_id);
             self.progress.finished(&row);
-        } else if code == Some(crate::worker::EXIT_BLOWN_UP) && row.status == RunStatus::Failed {
+        } else if matches!(
+            code,
+            Some(crate::worker::EXIT_BLOWN_UP | crate::worker::EXIT_PERMANENT)
+        ) && row.status == RunStatus::Failed
+        {
             tracing::error!(
                 run = run_id,
                 "{}",
-                row.error.as_deref().unwrap_or("the simulation blew up")
+                row.error.as_deref().unwrap_or("the run failed")
             );
             self.summary.failed.push(run_id);
             self.progress.finished(&row);
