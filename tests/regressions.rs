@@ -502,6 +502,30 @@ fn analysis_selections_cannot_write() {
         count(&db, "SELECT count(*) FROM fits WHERE analysis = 'omori'"),
         1
     );
+    // A run that has not finished is marked where its events are fitted.
+    tokio::runtime::Runtime::new()
+        .expect("runtime")
+        .block_on(async {
+            let pool = sqlx::SqlitePool::connect(&format!("sqlite:{}", db.display()))
+                .await
+                .expect("open");
+            sqlx::query(
+                "UPDATE runs SET status = 'interrupted', step = total_steps / 2 WHERE id = 1",
+            )
+            .execute(&pool)
+            .await
+            .expect("mark run 1 unfinished");
+            pool.close().await;
+        });
+    let mut c = polydem();
+    c.args(["analyze", "gutenberg-richter", "--db"]).arg(&db);
+    let table = String::from_utf8(ok(c).stdout).expect("utf8");
+    assert!(table.contains("run 1 (interrupted at 50 %)"), "{table}");
+    let mut c = polydem();
+    c.args(["analyze", "gutenberg-richter", "--format", "json", "--db"])
+        .arg(&db);
+    let v: serde_json::Value = serde_json::from_slice(&ok(c).stdout).expect("json");
+    assert_eq!(v[0]["unfinished"], "interrupted at 50 %", "{v}");
 }
 
 /// A dense 10×10 preparation of λ = 4 needles under 64 kPa with an overlap limit of 0.04, which
@@ -737,4 +761,38 @@ fn a_detector_that_would_never_start_is_refused() {
             && err.contains("run's end at strain 1.4"),
         "{err}"
     );
+}
+
+/// Under a file-size limit (`ulimit -f`) the scheduler is not killed by SIGXFSZ: the write
+/// fails, SQLite calls it a disk I/O error, and the message names the limit and its size
+/// instead of the disk or a lock; what was committed before stays readable.
+#[test]
+fn a_file_size_limit_is_named() {
+    use std::os::unix::process::CommandExt;
+    let s = Scratch::new(6000);
+    let db = s.db("limited");
+    let mut c = s.run(&db);
+    // SAFETY: between fork and exec the closure only calls setrlimit, which is
+    // async-signal-safe, and allocates nothing.
+    unsafe {
+        c.pre_exec(|| {
+            nix::sys::resource::setrlimit(
+                nix::sys::resource::Resource::RLIMIT_FSIZE,
+                300 * 1024,
+                300 * 1024,
+            )
+            .map_err(std::io::Error::from)
+        });
+    }
+    let out = output(c);
+    let err = stderr(&out);
+    assert!(!out.status.success(), "{err}");
+    assert!(
+        err.contains("beyond 307200 bytes (ulimit -f)") && !err.contains("locked"),
+        "{err}"
+    );
+    assert!(out.status.code().is_some(), "killed by a signal: {err}");
+    let mut c = polydem();
+    c.arg("status").arg("--db").arg(&db);
+    ok(c);
 }

@@ -102,16 +102,22 @@ async fn analyse(
         Analysis::GutenbergRichter(a) => {
             let events = load(store, condition).await?;
             chart = Some(vec![gutenberg_richter_chart(&events, a.bins_per_decade)]);
-            catalogue_section(gutenberg_richter(&events, a.bins_per_decade))
+            catalogue_section(
+                gutenberg_richter(&events, a.bins_per_decade),
+                &events.unfinished,
+            )
         }
         Analysis::Omori(a) => {
             let events = load(store, condition).await?;
             chart = Some(vec![omori_chart(&events, a.time_scale)]);
-            catalogue_section(omori_fits(&events, a.time_scale))
+            catalogue_section(omori_fits(&events, a.time_scale), &events.unfinished)
         }
         Analysis::FailureProbability(a) => {
             let events = load(store, condition).await?;
-            catalogue_section(failure_probability(store, &events, a.dgamma, a.bins).await?)
+            catalogue_section(
+                failure_probability(store, &events, a.dgamma, a.bins).await?,
+                &events.unfinished,
+            )
         }
         Analysis::CriticalState(_) => {
             let runs = load_packing(store, condition).await?;

@@ -52,7 +52,13 @@ pub(super) struct Fit {
 }
 
 /// The avalanche analyses' results as one untitled section: "run N" rows, then "pooled".
-pub(super) fn catalogue_section(results: Results) -> Vec<Section> {
+/// The catalogue analyses' results as one section, labelled by run; a run that has not
+/// finished says so in its label, and the pooled row says how many of its runs have not.
+pub(super) fn catalogue_section(
+    results: Results,
+    unfinished: &BTreeMap<i64, String>,
+) -> Vec<Section> {
+    let runs = results.iter().filter(|(run, _)| run.is_some()).count();
     vec![Section {
         title: None,
         keys: &KEY_ORDER,
@@ -60,7 +66,14 @@ pub(super) fn catalogue_section(results: Results) -> Vec<Section> {
             .into_iter()
             .map(|(run, result)| Fit {
                 run,
-                label: run.map_or_else(|| "pooled".to_string(), |r| format!("run {r}")),
+                label: match run {
+                    None if unfinished.is_empty() => "pooled".to_string(),
+                    None => format!("pooled ({} of {runs} runs unfinished)", unfinished.len()),
+                    Some(r) => match unfinished.get(&r) {
+                        Some(state) => format!("run {r} ({state})"),
+                        None => format!("run {r}"),
+                    },
+                },
                 result,
             })
             .collect(),

@@ -199,6 +199,14 @@ fn describe_migrate(e: &sqlx::migrate::MigrateError) -> String {
     }
 }
 
+/// The process's file-size limit (RLIMIT_FSIZE, `ulimit -f`) in bytes, when there is one: a
+/// write past it fails with EFBIG, which SQLite reports as a disk I/O error.
+fn file_size_limit() -> Option<u64> {
+    use nix::sys::resource::{getrlimit, Resource, RLIM_INFINITY};
+    let (soft, _) = getrlimit(Resource::RLIMIT_FSIZE).ok()?;
+    (soft != RLIM_INFINITY).then_some(soft)
+}
+
 /// A sentence telling the user what to do about the common operational failures; empty for the
 /// rest (their SQLite message, in the source, says enough).
 fn hint(e: &sqlx::Error) -> String {
@@ -215,7 +223,16 @@ fn hint(e: &sqlx::Error) -> String {
         Some(SQLITE_READONLY) => {
             "the database is read-only here (file or folder permissions, or opened read-only)"
         }
-        Some(SQLITE_IOERR) => "a disk I/O error; check the disk and the free space",
+        Some(SQLITE_IOERR) => {
+            if let Some(limit) = file_size_limit() {
+                let _ = write!(
+                    s,
+                    " (a disk I/O error: this process may not write files beyond {limit} bytes (ulimit -f); raise the limit and resume: the failed transaction was rolled back)"
+                );
+                return s;
+            }
+            "a disk I/O error; check the disk and the free space"
+        }
         Some(SQLITE_CORRUPT | SQLITE_NOTADB) => "the file is not a valid SQLite database",
         Some(SQLITE_CANTOPEN) => {
             "SQLite cannot open the file; check that the path and its folder exist and are \
