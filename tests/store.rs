@@ -694,10 +694,9 @@ async fn samples_columns_are_the_quantities() {
     assert_eq!(columns, expected);
 }
 
-/// A catalogue written before samples were stored by name (schema 0001) is migrated in place:
-/// its rows keep every value, and the new columns are NULL.
-#[tokio::test]
-async fn an_old_catalogue_is_migrated_without_losing_rows() {
+/// A fresh file at the schema of the first migration only (an old polydem's catalogue), and
+/// a connection to it.
+async fn schema_0001() -> (tempfile::TempDir, PathBuf, sqlx::SqlitePool) {
     let (dir, path) = temp_db();
     std::fs::create_dir_all(path.parent().expect("parent")).expect("mkdir");
     let first = dir.path().join("first-migration");
@@ -719,6 +718,14 @@ async fn an_old_catalogue_is_migrated_without_losing_rows() {
         .run(&pool)
         .await
         .expect("schema 0001");
+    (dir, path, pool)
+}
+
+/// A catalogue written before samples were stored by name (schema 0001) is migrated in place:
+/// its rows keep every value, and the new columns are NULL.
+#[tokio::test]
+async fn an_old_catalogue_is_migrated_without_losing_rows() {
+    let (_dir, path, pool) = schema_0001().await;
     sqlx::query(
         "INSERT INTO jobs (name, path, content_hash, spec) VALUES ('old', 'old.toml', '0', '');
          INSERT INTO runs (job_id, run_key, params, total_steps) VALUES (1, '{}', '{}', 100);
@@ -752,27 +759,7 @@ async fn an_old_catalogue_is_migrated_without_losing_rows() {
 /// migrations before the failing one half-applied, and its rows untouched.
 #[tokio::test]
 async fn a_failed_update_leaves_the_schema_as_it_was() {
-    let (dir, path) = temp_db();
-    std::fs::create_dir_all(path.parent().expect("parent")).expect("mkdir");
-    let first = dir.path().join("first-migration");
-    std::fs::create_dir_all(&first).expect("mkdir");
-    std::fs::copy(
-        concat!(env!("CARGO_MANIFEST_DIR"), "/migrations/0001_initial.sql"),
-        first.join("0001_initial.sql"),
-    )
-    .expect("copy");
-    let options = sqlx::sqlite::SqliteConnectOptions::new()
-        .filename(&path)
-        .create_if_missing(true);
-    let pool = sqlx::SqlitePool::connect_with(options)
-        .await
-        .expect("create");
-    sqlx::migrate::Migrator::new(first.as_path())
-        .await
-        .expect("migrator")
-        .run(&pool)
-        .await
-        .expect("schema 0001");
+    let (_dir, path, pool) = schema_0001().await;
     sqlx::query(
         "INSERT INTO jobs (name, path, content_hash, spec) VALUES ('old', 'old.toml', '0', '');
          CREATE TABLE attempts (x INTEGER);",

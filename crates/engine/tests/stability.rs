@@ -548,6 +548,34 @@ fn the_width_ratio_is_the_smallest_dimension_over_the_equal_area_diameter() {
     );
 }
 
+/// The hard-case box: 6 × 6 λ-stretched Voronoi cells, touching, jumbled at 0.05 ℓ/t_c,
+/// without damping, at Δt = `dt_over_tc` t_c (its walls still pressure-driven).
+fn hard_box(lambda: Real, mu: Real, kn: Real, integrator: Integrator, dt_over_tc: Real) -> World {
+    let ell = 0.01;
+    let m = 1000.0 * 0.01 * ell * ell;
+    let tc = polydem_engine::contact::material::contact_time(kn, 0.5 * m, 0.0);
+    preparation_box(&PreparationBox {
+        nx: 6,
+        ny: 6,
+        ell,
+        disorder: 1.0,
+        lambda,
+        axis: StretchAxis::V,
+        random_rotation: false,
+        seed: 7,
+        expansion: 1.0,
+        wall_mass: 36.0 * m,
+        agitation: 0.05 * ell / tc,
+        shuffle: false,
+        pressure: 1.0,
+        material: material(kn, mu, no_damping()),
+        dt: TimeStep::FractionOfContactTime(dt_over_tc),
+        integrator,
+        tangential: TangentialModel::Cundall,
+    })
+    .expect("box")
+}
+
 /// One case of the hard-case suite: how it ended.
 #[derive(Debug, Clone, PartialEq)]
 enum Outcome {
@@ -567,29 +595,7 @@ fn hard_case(
     integrator: Integrator,
     dt_over_tc: Real,
 ) -> Outcome {
-    let ell = 0.01;
-    let m = 1000.0 * 0.01 * ell * ell;
-    let tc = polydem_engine::contact::material::contact_time(kn, 0.5 * m, 0.0);
-    let mut w = preparation_box(&PreparationBox {
-        nx: 6,
-        ny: 6,
-        ell,
-        disorder: 1.0,
-        lambda,
-        axis: StretchAxis::V,
-        random_rotation: false,
-        seed: 7,
-        expansion: 1.0,
-        wall_mass: 36.0 * m,
-        agitation: 0.05 * ell / tc,
-        shuffle: false,
-        pressure: 1.0,
-        material: material(kn, mu, no_damping()),
-        dt: TimeStep::FractionOfContactTime(dt_over_tc),
-        integrator,
-        tangential: TangentialModel::Cundall,
-    })
-    .expect("box");
+    let mut w = hard_box(lambda, mu, kn, integrator, dt_over_tc);
     for k in 0..4 {
         w.set_wall_control(k, WallControl::Velocity(0.0));
     }
@@ -631,26 +637,7 @@ fn hard_cases_run_healthy_within_the_limits_or_stop_with_a_diagnostic() {
                         .map(|kn| hard_case(lambda, mu, kn, integrator, f))
                         .collect();
                     let case = format!("λ = {lambda}, μ = {mu}, {integrator:?}, Δt = {f} t_c");
-                    let probe = preparation_box(&PreparationBox {
-                        nx: 6,
-                        ny: 6,
-                        ell: 0.01,
-                        disorder: 1.0,
-                        lambda,
-                        axis: StretchAxis::V,
-                        random_rotation: false,
-                        seed: 7,
-                        expansion: 1.0,
-                        wall_mass: 1.0,
-                        agitation: 0.0,
-                        shuffle: false,
-                        pressure: 1.0,
-                        material: material(1e6, mu, no_damping()),
-                        dt: TimeStep::FractionOfContactTime(f),
-                        integrator,
-                        tangential: TangentialModel::Cundall,
-                    })
-                    .expect("box");
+                    let probe = hard_box(lambda, mu, 1e6, integrator, f);
                     let info = timestep_info(&probe);
                     let within =
                         info.dt / info.shape_contact_time <= integrator.packing_step_limit();
