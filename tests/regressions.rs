@@ -796,3 +796,26 @@ fn a_file_size_limit_is_named() {
     c.arg("status").arg("--db").arg(&db);
     ok(c);
 }
+
+/// On the way to the limit `polydem run` warns: at 0.045 t_c the λ = 2.3 run of the
+/// quickstart cell is at 90 % of Gear's limit (0.0502 t_c there) and says so; the λ = 1 run
+/// (limit 0.0645 t_c, 70 %) does not.
+#[test]
+fn a_time_step_near_the_limit_is_warned_about() {
+    let text =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/jobs/quickstart.toml"))
+            .expect("quickstart job")
+            .replace("dt = 0.005\n", "dt_over_tc = 0.045\n");
+    let job = polydem::job::parse(Path::new("quickstart.toml"), &text).expect("parses");
+    let (one, stretched) = (job.runs[0].timestep(), job.runs[1].timestep());
+    assert!(
+        !one.contains("WARNING") && one.contains("gear5's limit here is"),
+        "{one}"
+    );
+    assert!(
+        stretched.contains("WARNING: 90 % of the limit"),
+        "{stretched}"
+    );
+    let limit = job.runs[1].step_limit / job.runs[1].contact_time;
+    assert!((limit - 0.0502).abs() < 5e-4, "{limit}");
+}

@@ -100,8 +100,25 @@ fn print_timesteps(job: &Job) {
     let (lo, hi) = ratios.fold((f64::INFINITY, 0.0_f64), |(lo, hi), x| {
         (lo.min(x), hi.max(x))
     });
+    let near: Vec<String> = job
+        .runs
+        .iter()
+        .enumerate()
+        .filter(|(_, r)| r.dt > crate::job::validate::STEP_WARNING * r.step_limit)
+        .map(|(k, _)| (k + 1).to_string())
+        .collect();
+    let warning = if near.is_empty() {
+        String::new()
+    } else {
+        format!(
+            "; WARNING: {} of them above {:.0} % of their integrator's step limit (runs {} in expansion order), close to where a packing runs on with wrong energies (docs/accuracy.md)",
+            near.len(),
+            100.0 * crate::job::validate::STEP_WARNING,
+            near.join(", ")
+        )
+    };
     note!(
-        "  dt = {lo:.4} … {hi:.4} t_c over the {} runs (the thesis advises dt < t_c/5)",
+        "  dt = {lo:.4} … {hi:.4} t_c over the {} runs{warning}",
         job.runs.len()
     );
 }

@@ -22,16 +22,34 @@ pub struct ExpandedRun {
     pub dt: f64,
     /// Contact time t_c of two mean particles (s, Eq. 2.15).
     pub contact_time: f64,
+    /// The largest Δt the run's integrator holds in its kind of scene (s): see [`check_step`].
+    pub step_limit: f64,
 }
 
+/// Above this fraction of the step limit `polydem run` warns: the limit was measured on a few
+/// scenes, and a run close to it has little margin for one that differs.
+pub const STEP_WARNING: f64 = 0.7;
+
 impl ExpandedRun {
-    /// Δt against t_c, for the messages printed when a job starts.
+    /// Δt against t_c and against the integrator's limit, for the messages printed when a job
+    /// starts; with a warning when Δt is above [`STEP_WARNING`] of the limit.
     pub fn timestep(&self) -> String {
+        let name = super::schema::integrator_name(self.spec.numerics.integrator);
+        let near = if self.dt > STEP_WARNING * self.step_limit {
+            format!(
+                "; WARNING: {:.0} % of the limit, close to where a packing runs on with wrong energies (docs/accuracy.md); a smaller Δt or integrator = \"velocity_verlet\" leaves a margin",
+                100.0 * self.dt / self.step_limit
+            )
+        } else {
+            String::new()
+        };
         format!(
-            "dt = {:.4e} s = {:.4} t_c (t_c = {:.4e} s for two mean particles; the thesis advises dt < t_c/5; with the Cundall spring relaxation times are off by about k_t dt/(2 m_r nu_t), see docs/chapter6.md)",
+            "dt = {:.4e} s = {:.4} t_c (t_c = {:.4e} s for two mean particles; {name}'s limit here is {:.4e} s = {:.4} t_c{near}; with the Cundall spring relaxation times are off by about k_t dt/(2 m_r nu_t), see docs/chapter6.md)",
             self.dt,
             self.dt / self.contact_time,
-            self.contact_time
+            self.contact_time,
+            self.step_limit,
+            self.step_limit / self.contact_time,
         )
     }
 }
@@ -142,7 +160,7 @@ pub fn expand(
     let common = spec.common();
     let tc = spec.contact_time().map_err(|e| material_failure(&c, e))?;
     let dt = common.dt.seconds(tc);
-    check_step(&c, &spec, dt, tc)?;
+    let step_limit = check_step(&c, &spec, dt, tc)?;
     check_damping(&c, &spec, dt)?;
     let total_steps = total_steps(&c, &spec.run, dt, tc, experiment.strain_rate())?;
     if let (Some(a), Some(rate)) = (&spec.avalanches, experiment.strain_rate()) {
@@ -167,6 +185,7 @@ pub fn expand(
         total_steps,
         dt,
         contact_time: tc,
+        step_limit,
     })
 }
 
@@ -175,8 +194,8 @@ pub fn expand(
 /// particles make shorter): a dense packing's measured [`Integrator::packing_step_limit`], or
 /// t_c/5 for a single contact. Above it a run does not always blow up: it can end with
 /// energies orders of magnitude off (Gear at 0.12 t_c on the Chapter 5 cell: mean E_k 1300
-/// times the converged value).
-fn check_step(c: &Checker, spec: &RunSpec, dt: f64, tc: f64) -> Result<(), Failure> {
+/// times the converged value). Returns the limit (s).
+fn check_step(c: &Checker, spec: &RunSpec, dt: f64, tc: f64) -> Result<f64, Failure> {
     let experiment = spec.scene.experiment();
     let ratio = experiment
         .width_ratio(&spec.common())
@@ -186,7 +205,7 @@ fn check_step(c: &Checker, spec: &RunSpec, dt: f64, tc: f64) -> Result<(), Failu
     let limit = experiment.step_limit(integrator);
     let seconds = |i: Integrator| experiment.step_limit(i).fraction * shape_tc;
     if dt <= seconds(integrator) {
-        return Ok(());
+        return Ok(seconds(integrator));
     }
     let name = super::schema::integrator_name(integrator);
     let other = match integrator {
