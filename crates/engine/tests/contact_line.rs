@@ -123,6 +123,15 @@ fn elastic_collisions_conserve_energy_under_the_area_potential() {
         let [thesis_coarse, thesis_fine, potential_coarse, potential_fine] = worst[..] else {
             unreachable!()
         };
+        // The regularised line keeps the thesis's force: continuous, not conservative.
+        let (regularised, case, _) = sweep(s, s, 0.01, NormalModel::Regularised);
+        eprintln!(
+            "{name}, Regularised, Δt = 0.01 t_c: worst |ΔE/E| = {regularised:.3e} at {case:?}"
+        );
+        assert!(
+            (regularised - thesis_coarse).abs() < 0.5 * thesis_coarse,
+            "{name}: regularised {regularised:.3e} against the thesis's {thesis_coarse:.3e}"
+        );
         assert!(
             thesis_coarse > 0.05 && (thesis_fine - thesis_coarse).abs() < 0.1 * thesis_coarse,
             "{name}: the thesis's law's error {thesis_coarse:.3e} / {thesis_fine:.3e} is no longer a property of the law: tighten this test"
@@ -228,4 +237,125 @@ fn the_area_derivatives_match_finite_differences() {
         }
     }
     assert!(checked > 150, "only {checked} overlapping pairs");
+}
+
+/// The thesis's contact and the regularised one of polygons `vi`, `vj` (world frame).
+fn both_contacts(
+    vi: &[Vec2],
+    vj: &[Vec2],
+    reference: Vec2,
+) -> Option<(
+    polydem_engine::geometry::ContactGeometry,
+    polydem_engine::geometry::ContactGeometry,
+)> {
+    use polydem_engine::geometry::clip::ClipBuffer;
+    use polydem_engine::geometry::contact_polygon_polygon::{polygon_polygon, regularised_contact};
+    let (pi, pj) = (poly(vi.to_vec()), poly(vj.to_vec()));
+    let lc = (pi.a / std::f64::consts::PI).sqrt() + (pj.a / std::f64::consts::PI).sqrt();
+    let g = polygon_polygon(
+        pi.pose(),
+        pj.pose(),
+        Vec2::zeros(),
+        reference,
+        &mut ClipBuffer::default(),
+    )?;
+    let r = regularised_contact(pi.pose(), pj.pose(), Vec2::zeros(), reference, lc, g);
+    Some((g, r))
+}
+
+/// The largest change of t̂ (thesis's, regularised) over [a, b] in `m` steps of a family.
+fn tangent_jumps(
+    m: usize,
+    a: Real,
+    b: Real,
+    f: &dyn Fn(Real) -> (Vec<Vec2>, Vec<Vec2>),
+) -> (Real, Real) {
+    let (mut prev, mut worst): (Option<(Vec2, Vec2)>, (Real, Real)) = (None, (0.0, 0.0));
+    for k in 0..=m {
+        let (vi, vj) = f(a + (b - a) * k as Real / m as Real);
+        let reference = prev.map_or(Vec2::zeros(), |(_, t)| Vec2::new(-t.y, t.x));
+        let (g, r) = both_contacts(&vi, &vj, reference).expect("touching");
+        if let Some((pt, pr)) = prev {
+            worst = (
+                worst.0.max((g.tangent - pt).norm()),
+                worst.1.max((r.tangent - pr).norm()),
+            );
+        }
+        prev = Some((g.tangent, r.tangent));
+    }
+    worst
+}
+
+/// Where a side of one polygon comes to lie along a side of the other, the thesis's contact line
+/// jumps by the shared segment (t̂ turns by 0.05–0.4 in an interval of 10⁻⁸ of the size); the
+/// regularised line turns by an amount that shrinks with the interval: it is continuous. Away
+/// from such configurations (a vertex in a face, crossing needles) it is the thesis's line.
+#[test]
+fn the_regularised_contact_line_is_continuous_through_parallel_sides() {
+    let s = 0.01;
+    let box_at = |x0: Real, y0: Real, x1: Real, y1: Real| {
+        vec![
+            Vec2::new(x0, y0),
+            Vec2::new(x1, y0),
+            Vec2::new(x1, y1),
+            Vec2::new(x0, y1),
+        ]
+    };
+    let sliver = |eta: Real| {
+        (
+            box_at(0.0, 0.0, s, s),
+            box_at(0.95 * s, eta, 1.95 * s, s + eta),
+        )
+    };
+    let shared = |eta: Real| {
+        (
+            box_at(0.0, 0.0, s, s),
+            box_at(0.2 * s, eta, 0.5 * s, 0.3 * s + eta),
+        )
+    };
+    let bar_end = |x: Real| {
+        (
+            box_at(0.0, 0.0, s, s),
+            box_at(x - 3.0 * s, 0.05 * s, x, 0.35 * s),
+        )
+    };
+    let families: [(&str, &dyn Fn(Real) -> (Vec<Vec2>, Vec<Vec2>), Real); 3] = [
+        ("sliver", &sliver, 0.0),
+        ("shared edge", &shared, 0.0),
+        ("bar end", &bar_end, s),
+    ];
+    for (name, f, at) in families {
+        let (thesis_coarse, reg_coarse) = tangent_jumps(2, at - 1e-4 * s, at + 1e-4 * s, f);
+        let (thesis_fine, reg_fine) = tangent_jumps(2, at - 1e-8 * s, at + 1e-8 * s, f);
+        eprintln!(
+            "{name}: thesis |Δt̂| {thesis_coarse:.3e} over ±1e-4, {thesis_fine:.3e} over ±1e-8; regularised {reg_coarse:.3e}, {reg_fine:.3e}"
+        );
+        assert!(
+            thesis_fine > 0.01,
+            "{name}: the thesis's line no longer jumps ({thesis_fine:e})"
+        );
+        assert!(
+            reg_fine < 1e-5 && reg_fine < 1e-2 * reg_coarse.max(1e-9),
+            "{name}: the regularised line jumps by {reg_fine:e} (by {reg_coarse:e} over 1e-4)"
+        );
+    }
+    // A turned square's vertex in a face, and needles crossing (four intersection points).
+    let turned: Vec<Vec2> = regular(4, 0.7 * s, Vec2::new(0.0, 1.15 * s), 0.3);
+    let needle = |a: Real| placed(&rect(Vec2::zeros(), 3.0 * s, 0.2 * s), a, Vec2::zeros());
+    for (name, vi, vj) in [
+        (
+            "vertex in face",
+            rect(Vec2::zeros(), 2.0 * s, 2.0 * s),
+            turned,
+        ),
+        ("crossing needles", needle(0.0), needle(1.2)),
+    ] {
+        let (g, r) = both_contacts(&vi, &vj, Vec2::zeros()).expect("touching");
+        assert!(
+            (g.normal - r.normal).norm() < 1e-12,
+            "{name}: {:?} against {:?}",
+            g.normal,
+            r.normal
+        );
+    }
 }

@@ -6,7 +6,7 @@
 mod common;
 use common::*;
 use polydem_engine::boundary::WallControl;
-use polydem_engine::contact::{DampingSpec, TangentialModel};
+use polydem_engine::contact::{DampingSpec, NormalModel, TangentialModel};
 use polydem_engine::geometry::contact_polygon_polygon::polygon_polygon_report;
 use polydem_engine::math::{Real, Vec2};
 use polydem_engine::measure::health::{energy_balance, max_overlap, HealthError, Limits, Monitor};
@@ -45,6 +45,18 @@ fn intersections(w: &World) -> usize {
 /// intersection points seen, after asserting at every step: finite forces, |f_t| ≤ μ f_n on the
 /// elastic part, and no jump of the force larger than `jump` times its largest magnitude.
 fn slide(i: Vec<Vec2>, j: Vec<Vec2>, v: Vec2, steps: u64, jump: Real) -> (usize, Real) {
+    slide_with(NormalModel::Thesis, i, j, v, steps, jump)
+}
+
+/// [`slide`] under the given normal model.
+fn slide_with(
+    model: NormalModel,
+    i: Vec<Vec2>,
+    j: Vec<Vec2>,
+    v: Vec2,
+    steps: u64,
+    jump: Real,
+) -> (usize, Real) {
     let mu = 0.5;
     let mut sb = builder(material(1.0e5, mu, no_damping()), 1.0e-5);
     for (shape, vel) in [(i, Vec3::zeros()), (j, Vec3::new(v.x, v.y, 0.0))] {
@@ -54,6 +66,7 @@ fn slide(i: Vec<Vec2>, j: Vec<Vec2>, v: Vec2, steps: u64, jump: Real) -> (usize,
         sb.particles.push(p);
     }
     let mut w = sb.build().expect("scene");
+    w.set_normal_model(model);
     let mut forces = Vec::new();
     let mut most = 0;
     for _ in 0..steps {
@@ -117,6 +130,20 @@ fn four_and_six_point_contacts_slide_with_continuous_bounded_forces() {
     assert!(
         offset > 0.2,
         "the collinear-side jump is gone ({offset}): tighten this case"
+    );
+    // The regularised contact line passes the same configuration continuously.
+    let (_, smooth) = slide_with(
+        NormalModel::Regularised,
+        rect(Vec2::zeros(), 0.01, 0.004),
+        rect(Vec2::new(-0.012, 0.0015), 0.006, 0.004),
+        Vec2::new(1.0, 0.0),
+        2400,
+        0.5,
+    );
+    eprintln!("largest force jump per step: thesis {offset:.3}, regularised {smooth:.3} of the largest force");
+    assert!(
+        smooth < 0.05,
+        "the regularised line still jumps by {smooth}"
     );
     let tri = |c: Vec2, up: Real| regular(3, 0.006, c, up * std::f64::consts::FRAC_PI_2);
     let (six, _) = slide(

@@ -16,6 +16,11 @@
 //! then conserved up to the integrator's error, and the health check's stored energy is exact.
 //! Discs and walls are unchanged: k_n δ and the penetrating-vertex springs already derive from
 //! an energy.
+//!
+//! Neither force can be continuous where a side of one polygon passes a parallel side of the
+//! other: the area itself has a kink there, so its gradient jumps. [`NormalModel::Regularised`]
+//! keeps the thesis's force and smooths its contact line over a thin band instead, which makes
+//! the normal continuous everywhere, at the price of the energy.
 
 use serde::{Deserialize, Serialize};
 
@@ -28,4 +33,8 @@ pub enum NormalModel {
     Thesis,
     /// The gradient of U = ½ k_n (A/l_c)² (Sec. 2.8): energy-conserving.
     Potential,
+    /// The thesis's force along the normal of the regularised contact line
+    /// ([`crate::geometry::contact_polygon_polygon::regularised_line`]): continuous in the
+    /// relative position, also where a side passes a parallel side; not energy-conserving.
+    Regularised,
 }

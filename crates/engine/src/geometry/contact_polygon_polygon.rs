@@ -186,6 +186,159 @@ fn overlap_contact(
     )
 }
 
+/// Width of the band, as a fraction of the overlap measure δ = A/l_c, over which
+/// [`regularised_line`] weighs a boundary point from outside (0) to inside (1).
+pub const BAND_FRACTION: Real = 0.1;
+
+/// The contact line S regularised: S_ε = ½ (∫_{∂j} w(d_i) t̂_j dl − ∫_{∂i} w(d_j) t̂_i dl), the
+/// tangent of each polygon's boundary weighted by w(d) = clamp(d/ε + ½, 0, 1) of its signed
+/// depth d inside the other (positive inside), over a band ε = [`BAND_FRACTION`] A/l_c. With
+/// ε → 0 it is the thesis's S (Fig. 2.2: the j-chains' chords, which the i-chains' equal with
+/// the opposite sign); with ε > 0 it is a continuous function of the relative position, also
+/// where an edge of one polygon comes to lie along an edge of the other and the chords jump by
+/// the shared segment. Away from corners and parallel edges the band's two halves cancel and
+/// S_ε equals S. `vi` and `vj` are in one frame (counter-clockwise).
+pub fn regularised_line(vi: &[Vec2], vj: &[Vec2], area: Real, lc: Real) -> Vec2 {
+    let eps = BAND_FRACTION * area / lc;
+    if eps.is_nan() || eps <= 0.0 {
+        return Vec2::zeros();
+    }
+    0.5 * (weighted_boundary(vj, vi, eps) - weighted_boundary(vi, vj, eps))
+}
+
+/// ∫_{∂a} w(d_b) t̂ dl: each edge of `a` times the exact mean, along it, of the weight of its
+/// points' depth inside `b`, d_b = min over b's edges of the distance to the inside of the edge.
+/// On a sub-interval without a kink of w or a change of the nearest edge the weight is linear,
+/// so the mean is a sum of trapezoids between those breakpoints.
+fn weighted_boundary(a: &[Vec2], b: &[Vec2], eps: Real) -> Vec2 {
+    let nb = b.len();
+    // Inward unit normals and offsets of b's edges: d_k(x) = n_k · x − c_k, positive inside.
+    let mut lines = [(Vec2::zeros(), 0.0); crate::shape::MAX_VERTICES];
+    for k in 0..nb {
+        let (p, q) = (b[k], b[(k + 1) % nb]);
+        let e = q - p;
+        let n = Vec2::new(-e.y, e.x) / e.norm();
+        lines[k] = (n, n.dot(&p));
+    }
+    let lines = &lines[..nb];
+    let half = 0.5 * eps;
+    let weight = |x: Vec2| {
+        let d = lines
+            .iter()
+            .map(|(n, c)| n.dot(&x) - c)
+            .fold(Real::INFINITY, Real::min);
+        (d / eps + 0.5).clamp(0.0, 1.0)
+    };
+    let mut sum = Vec2::zeros();
+    let na = a.len();
+    for k in 0..na {
+        let (p, q) = (a[k], a[(k + 1) % na]);
+        let e = q - p;
+        // Depth along the edge by b's edge m: g_m(s) = g0 + s (g1 − g0).
+        let mut outside = false;
+        let mut inside = true;
+        let mut relevant = [(0.0, 0.0); crate::shape::MAX_VERTICES];
+        let mut nrel = 0;
+        for (n, c) in lines {
+            let (g0, g1) = (n.dot(&p) - c, n.dot(&q) - c);
+            if g0 < -half && g1 < -half {
+                outside = true;
+                break;
+            }
+            if g0.min(g1) < half {
+                inside = false;
+                relevant[nrel] = (g0, g1);
+                nrel += 1;
+            }
+        }
+        if outside {
+            continue;
+        }
+        if inside {
+            sum += e;
+            continue;
+        }
+        let relevant = &relevant[..nrel];
+        let mut cuts = [0.0; 2
+            + 2 * crate::shape::MAX_VERTICES
+            + crate::shape::MAX_VERTICES * crate::shape::MAX_VERTICES / 2];
+        let mut ncut = 0;
+        let mut cut = |s: Real| {
+            if s > 0.0 && s < 1.0 && ncut < cuts.len() {
+                cuts[ncut] = s;
+                ncut += 1;
+            }
+        };
+        for (m, &(g0, g1)) in relevant.iter().enumerate() {
+            let dg = g1 - g0;
+            if dg != 0.0 {
+                cut((half - g0) / dg);
+                cut((-half - g0) / dg);
+            }
+            for &(h0, h1) in &relevant[m + 1..] {
+                let dd = (g1 - g0) - (h1 - h0);
+                if dd != 0.0 {
+                    cut((h0 - g0) / dd);
+                }
+            }
+        }
+        let cuts = &mut cuts[..ncut];
+        cuts.sort_by(Real::total_cmp);
+        let mut mean = 0.0;
+        let (mut s0, mut w0) = (0.0, weight(p));
+        for &s1 in cuts.iter().chain(std::iter::once(&1.0)) {
+            let w1 = weight(p + e * s1);
+            mean += 0.5 * (w0 + w1) * (s1 - s0);
+            (s0, w0) = (s1, w1);
+        }
+        sum += e * mean;
+    }
+    sum
+}
+
+/// The thesis's contact `g` with its line S replaced by [`regularised_line`] of the two
+/// polygons (j at its image `shift_j`): the same overlap and contact point, the normal of S_ε
+/// with the same small-|S| fallback and orientation.
+pub fn regularised_contact(
+    i: PolygonPose,
+    j: PolygonPose,
+    shift_j: Vec2,
+    reference: Vec2,
+    lc: Real,
+    g: ContactGeometry,
+) -> ContactGeometry {
+    let ri = i.centroid;
+    let mut vi = [Vec2::zeros(); crate::shape::MAX_VERTICES];
+    let mut vj = [Vec2::zeros(); crate::shape::MAX_VERTICES];
+    for (o, v) in vi.iter_mut().zip(i.vertices) {
+        *o = v - ri;
+    }
+    for (o, v) in vj.iter_mut().zip(j.vertices) {
+        *o = v + shift_j - ri;
+    }
+    let s = regularised_line(
+        &vi[..i.vertices.len()],
+        &vj[..j.vertices.len()],
+        g.overlap,
+        lc,
+    );
+    let d = j.centroid + shift_j - ri;
+    let area = g.overlap;
+    let line = if s.norm_squared() >= LINE_FALLBACK_FRACTION.powi(2) * area {
+        s
+    } else {
+        let s0 = LINE_FALLBACK_FRACTION * area.sqrt();
+        s + fallback_tangent(d, reference) * (s0 - s.norm())
+    };
+    let tangent = line / line.norm();
+    ContactGeometry {
+        normal: perp(tangent),
+        tangent,
+        ..g
+    }
+    .oriented_like(reference)
+}
+
 /// Tangent whose +90° rotation is the unit centre line, or the reference normal (x̂ without
 /// one) when the centres coincide.
 fn fallback_tangent(d: Vec2, reference: Vec2) -> Vec2 {

@@ -8,7 +8,7 @@ use crate::contact::tangential::geometric_increment;
 use crate::contact::{ContactHistory, Material, NormalModel};
 use crate::geometry::clip::{chain_line_and_moment, ClipBuffer};
 use crate::geometry::contact_disc_disc::disc_disc;
-use crate::geometry::contact_polygon_polygon::polygon_polygon_hinted;
+use crate::geometry::contact_polygon_polygon::{polygon_polygon_hinted, regularised_contact};
 use crate::geometry::ContactGeometry;
 use crate::isa::multiversion;
 use crate::math::{cross, cross_scalar, perp, Real, Vec2, Vec3};
@@ -92,10 +92,18 @@ impl World {
                 let lc = b.char_radius[i] + b.char_radius[j];
                 Some(match self.normal_model {
                     NormalModel::Thesis => (g, g.overlap / lc),
-                    NormalModel::Potential => {
-                        let (g, f_el) = potential_contact(g, buf, 1.0, lc);
-                        (g, f_el)
-                    }
+                    NormalModel::Potential => potential_contact(g, buf, 1.0, lc),
+                    NormalModel::Regularised => (
+                        regularised_contact(
+                            b.pose(i, vertices),
+                            b.pose(j, vertices),
+                            p.shift,
+                            reference,
+                            lc,
+                            g,
+                        ),
+                        g.overlap / lc,
+                    ),
                 })
             }
             ShapeFamily::Disc => {
@@ -190,7 +198,7 @@ impl World {
             material: self.material,
             dt: self.dt,
             turn: &self.scratch.turn,
-            potential: self.normal_model == NormalModel::Potential,
+            normal: self.normal_model,
         };
         let kernel = Kernel::<PERIODIC, ROT, FRICTION, GEOM, POLY>(ctx);
         let force = &mut self.scratch.force;
@@ -566,10 +574,20 @@ impl<
                 )
                 .map(|g| {
                     let lc = v.char_radius[i] + v.char_radius[j];
-                    if ctx.potential {
-                        potential_contact(g, clip, ctx.material.kn, lc)
-                    } else {
-                        (g, ctx.material.kn * g.overlap / lc)
+                    match ctx.normal {
+                        NormalModel::Thesis => (g, ctx.material.kn * g.overlap / lc),
+                        NormalModel::Potential => potential_contact(g, clip, ctx.material.kn, lc),
+                        NormalModel::Regularised => (
+                            regularised_contact(
+                                ctx.all.pose(i, ctx.world_vertices),
+                                ctx.all.pose(j, ctx.world_vertices),
+                                shift,
+                                reference,
+                                lc,
+                                g,
+                            ),
+                            ctx.material.kn * g.overlap / lc,
+                        ),
                     }
                 })
             } else {
@@ -642,8 +660,8 @@ struct PairContext<'a> {
     dt: Real,
     /// (cos, sin) of each body's predicted turn since the previous step (geometric spring only).
     turn: &'a [(Real, Real)],
-    /// Polygon pairs feel [`NormalModel::Potential`].
-    potential: bool,
+    /// The elastic normal force of polygon pairs.
+    normal: NormalModel,
 }
 
 /// The contact of [`NormalModel::Potential`] from the thesis's contact `g` of the overlap

@@ -22,7 +22,8 @@ pub struct ExpandedRun {
     pub dt: f64,
     /// Contact time t_c of two mean particles (s, Eq. 2.15).
     pub contact_time: f64,
-    /// The largest Δt the run's integrator holds in its kind of scene (s): see [`check_step`].
+    /// The largest Δt the run's integrator holds in its kind of scene (s): the measured
+    /// packing limit, or t_c/5 for a single contact, in the shape's contact time.
     pub step_limit: f64,
 }
 
