@@ -124,8 +124,25 @@ fn the_ladder_converges_the_choice_is_the_fastest_within_tol_and_reruns_agree() 
 
     let csv = s.dir.path().join("acc.csv");
     let out = ok(s.accuracy(&db, &["--csv", csv.to_str().expect("path")]));
-    let text = String::from_utf8_lossy(&out.stdout);
+    let text = String::from_utf8_lossy(&out.stdout).to_string();
     assert!(text.contains("fastest within tol"), "{text}");
+    // Gear at 0.1 t_c is above its step limit in this λ = 1 cell (0.075 t_c* ≈ 0.065 t_c):
+    // shown with its Δt/t_c*, marked, and never chosen; Verlet's 0.1 t_c is within its own.
+    let marked: Vec<&str> = text
+        .lines()
+        .filter(|l| l.starts_with('!') && l.contains('+'))
+        .collect();
+    assert!(
+        marked.len() == 2
+            && marked
+                .iter()
+                .all(|l| l.contains("gear5") && l.contains(" 0.1000 ")),
+        "{text}"
+    );
+    assert!(
+        text.contains("dt/tc*") && text.contains("which polydem run refuses"),
+        "{text}"
+    );
     ok(s.accuracy(&db, &[]));
 
     assert_eq!(
@@ -221,8 +238,10 @@ fn the_ladder_converges_the_choice_is_the_fastest_within_tol_and_reruns_agree() 
     let picked = first.get(&key).expect("the chosen setting is a row");
     assert!(max_error(picked) <= tol, "{key:?} meets the tolerance");
     let reference = ("gear5".to_string(), "geometric".to_string(), smallest);
+    let above = |k: &(String, String, String)| k.0 == "gear5" && k.2 == "0.1";
+    assert!(!above(&key), "a setting above the step limit was chosen");
     for (k, obs) in &first {
-        if *k != reference && max_error(obs) <= tol {
+        if *k != reference && !above(k) && max_error(obs) <= tol {
             assert!(
                 wall(picked) <= wall(obs),
                 "{key:?} is not faster than {k:?}"

@@ -172,8 +172,8 @@ pub fn table(report: &Report) -> String {
         reference.dt_over_tc
     );
     let mut head = format!(
-        "{:<2}{:<26} {:>8} {:>10} {:>9} {:>8} {:>10}",
-        "", "setting", "dt/tc", "dt (s)", "steps", "wall s", "psteps/s"
+        "{:<2}{:<26} {:>8} {:>8} {:>10} {:>9} {:>8} {:>10}",
+        "", "setting", "dt/tc", "dt/tc*", "dt (s)", "steps", "wall s", "psteps/s"
     );
     let widths: Vec<usize> = report
         .observables
@@ -190,15 +190,18 @@ pub fn table(report: &Report) -> String {
             "*"
         } else if Some(k) == report.chosen {
             ">"
+        } else if r.above_limit {
+            "!"
         } else {
             ""
         };
         let _ = write!(
             s,
-            "{:<2}{:<26} {:>8.4} {:>10.3e} {:>9} {:>8.2} {:>10.3e}",
+            "{:<2}{:<26} {:>8.4} {:>8.4} {:>10.3e} {:>9} {:>8.2} {:>10.3e}",
             mark,
             r.name(),
             r.dt_over_tc,
+            r.dt_over_shape_tc,
             r.dt,
             r.steps,
             r.wall_seconds,
@@ -217,6 +220,12 @@ pub fn table(report: &Report) -> String {
             let _ = write!(s, "  blew up before step {step}");
         }
         let _ = writeln!(s);
+    }
+    if report.rows.iter().any(|r| r.above_limit) {
+        let _ = writeln!(
+            s,
+            "! above the integrator's step limit in t_c* (t_c scaled by the particles' smallest dimension), which polydem run refuses (docs/jobs.md): shown, never chosen"
+        );
     }
     s
 }

@@ -263,13 +263,11 @@ fn both_contacts(
     Some((g, r))
 }
 
+/// A one-parameter family of polygon pairs (world frame).
+type Family<'a> = &'a dyn Fn(Real) -> (Vec<Vec2>, Vec<Vec2>);
+
 /// The largest change of t̂ (thesis's, regularised) over [a, b] in `m` steps of a family.
-fn tangent_jumps(
-    m: usize,
-    a: Real,
-    b: Real,
-    f: &dyn Fn(Real) -> (Vec<Vec2>, Vec<Vec2>),
-) -> (Real, Real) {
+fn tangent_jumps(m: usize, a: Real, b: Real, f: Family) -> (Real, Real) {
     let (mut prev, mut worst): (Option<(Vec2, Vec2)>, (Real, Real)) = (None, (0.0, 0.0));
     for k in 0..=m {
         let (vi, vj) = f(a + (b - a) * k as Real / m as Real);
@@ -319,7 +317,7 @@ fn the_regularised_contact_line_is_continuous_through_parallel_sides() {
             box_at(x - 3.0 * s, 0.05 * s, x, 0.35 * s),
         )
     };
-    let families: [(&str, &dyn Fn(Real) -> (Vec<Vec2>, Vec<Vec2>), Real); 3] = [
+    let families: [(&str, Family, Real); 3] = [
         ("sliver", &sliver, 0.0),
         ("shared edge", &shared, 0.0),
         ("bar end", &bar_end, s),

@@ -379,6 +379,12 @@ pub struct Row {
     pub dt_over_tc: f64,
     /// Δt (s).
     pub dt: f64,
+    /// Δt over the shape's contact time t_c* (t_c scaled by the particles' smallest
+    /// dimension), the unit of the integrators' step limits.
+    pub dt_over_shape_tc: f64,
+    /// Whether Δt is above the integrator's step limit in this kind of scene, which `polydem
+    /// run` refuses: such a setting is shown, never chosen.
+    pub above_limit: bool,
     /// Steps to the horizon.
     pub steps: u64,
     /// Wall time of the steps and samples (build excluded), one thread (s).
@@ -526,7 +532,9 @@ pub fn measure(
     let chosen = rows
         .iter()
         .enumerate()
-        .filter(|(k, r)| *k != reference && r.max_error().is_some_and(|e| e <= plan.tol))
+        .filter(|(k, r)| {
+            *k != reference && !r.above_limit && r.max_error().is_some_and(|e| e <= plan.tol)
+        })
         .min_by(|(_, a), (_, b)| a.wall_seconds.total_cmp(&b.wall_seconds))
         .map(|(k, _)| k);
     Ok(Report {
@@ -686,6 +694,10 @@ fn run_one(
         }
     })?;
     let particles = state.world.bodies().len();
+    let info = polydem_engine::scene::timestep_info(&state.world);
+    let dt_over_shape_tc = info.dt / info.shape_contact_time;
+    let above_limit =
+        dt_over_shape_tc > experiment.step_limit(spec.numerics.integrator).fraction * (1.0 + 1e-9);
     let mut sums = vec![0.0; means.len()];
     let mut peaks = vec![0.0f64; means.len()];
     let mut previous: Vec<f64> = Vec::new();
@@ -744,6 +756,8 @@ fn run_one(
             model: spec.numerics.tangential,
             dt_over_tc,
             dt,
+            dt_over_shape_tc,
+            above_limit,
             steps,
             wall_seconds: wall,
             particle_steps_per_s: if wall > 0.0 {
