@@ -574,20 +574,10 @@ impl<
                 )
                 .map(|g| {
                     let lc = v.char_radius[i] + v.char_radius[j];
-                    match ctx.normal {
-                        NormalModel::Thesis => (g, ctx.material.kn * g.overlap / lc),
-                        NormalModel::Potential => potential_contact(g, clip, ctx.material.kn, lc),
-                        NormalModel::Regularised => (
-                            regularised_contact(
-                                ctx.all.pose(i, ctx.world_vertices),
-                                ctx.all.pose(j, ctx.world_vertices),
-                                shift,
-                                reference,
-                                lc,
-                                g,
-                            ),
-                            ctx.material.kn * g.overlap / lc,
-                        ),
+                    if ctx.normal == NormalModel::Thesis {
+                        (g, ctx.material.kn * g.overlap / lc)
+                    } else {
+                        other_normal(ctx, (i, j, shift, reference), lc, g, clip)
                     }
                 })
             } else {
@@ -662,6 +652,34 @@ struct PairContext<'a> {
     turn: &'a [(Real, Real)],
     /// The elastic normal force of polygon pairs.
     normal: NormalModel,
+}
+
+/// The contact and elastic force of a polygon pair under a normal model other than the
+/// thesis's, out of line so that the thesis's kernel carries none of its code.
+#[inline(never)]
+fn other_normal(
+    ctx: &PairContext,
+    (i, j, shift, reference): (usize, usize, Vec2, Vec2),
+    lc: Real,
+    g: ContactGeometry,
+    clip: &ClipBuffer,
+) -> (ContactGeometry, Real) {
+    let kn = ctx.material.kn;
+    match ctx.normal {
+        NormalModel::Thesis => (g, kn * g.overlap / lc),
+        NormalModel::Potential => potential_contact(g, clip, kn, lc),
+        NormalModel::Regularised => (
+            regularised_contact(
+                ctx.all.pose(i, ctx.world_vertices),
+                ctx.all.pose(j, ctx.world_vertices),
+                shift,
+                reference,
+                lc,
+                g,
+            ),
+            kn * g.overlap / lc,
+        ),
+    }
 }
 
 /// The contact of [`NormalModel::Potential`] from the thesis's contact `g` of the overlap
