@@ -741,8 +741,8 @@ fn the_normal_model_is_a_job_key() {
     );
 }
 
-/// `discard_strain` (plus the calibration strain after it) at or past the run's end would
-/// leave the avalanche detector idle through the whole run; it is refused at its line.
+/// `discard_strain` at or past the run's end would leave the avalanche detector idle through
+/// the whole run; it is refused at its line.
 #[test]
 fn a_detector_that_would_never_start_is_refused() {
     let text = std::fs::read_to_string(concat!(

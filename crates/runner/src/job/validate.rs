@@ -165,16 +165,15 @@ pub fn expand(
     check_damping(&c, &spec, dt)?;
     let total_steps = total_steps(&c, &spec.run, dt, tc, experiment.strain_rate())?;
     if let (Some(a), Some(rate)) = (&spec.avalanches, experiment.strain_rate()) {
+        // A run may end while the detector calibrates (its state is checkpointed and a longer
+        // run continues it), but not before the detector has seen a single sample.
         let end = total_steps as f64 * dt * rate;
-        let start = a.discard_strain + a.calibrate_strain;
-        if start >= end {
+        if a.discard_strain >= end {
             return Err(c.fail(
                 "avalanches.discard_strain",
                 format!(
-                    "{} plus calibrate_strain = {} is {}, at or past the run's end at strain {}: the detector would never start; lower them or lengthen the run",
+                    "{} is at or past the run's end at strain {}: the detector would see nothing; lower it or lengthen the run",
                     num(a.discard_strain),
-                    num(a.calibrate_strain),
-                    num(start),
                     num(end)
                 ),
             ));
