@@ -135,58 +135,67 @@ impl World {
         // The geometric spring's turns were computed with the prediction.
         let f = self.features();
         macro_rules! dispatch {
-            ($poly:literal) => {
+            ($poly:literal, $thesis:literal) => {
                 match (f.periodic, f.rotation, f.friction, f.geometric) {
                     (false, false, false, _) => {
-                        self.pair_kernel::<false, false, false, false, $poly>()
+                        self.pair_kernel::<false, false, false, false, $poly, $thesis>()
                     }
                     (false, false, true, false) => {
-                        self.pair_kernel::<false, false, true, false, $poly>()
+                        self.pair_kernel::<false, false, true, false, $poly, $thesis>()
                     }
                     (false, false, true, true) => {
-                        self.pair_kernel::<false, false, true, true, $poly>()
+                        self.pair_kernel::<false, false, true, true, $poly, $thesis>()
                     }
                     (false, true, false, _) => {
-                        self.pair_kernel::<false, true, false, false, $poly>()
+                        self.pair_kernel::<false, true, false, false, $poly, $thesis>()
                     }
                     (false, true, true, false) => {
-                        self.pair_kernel::<false, true, true, false, $poly>()
+                        self.pair_kernel::<false, true, true, false, $poly, $thesis>()
                     }
                     (false, true, true, true) => {
-                        self.pair_kernel::<false, true, true, true, $poly>()
+                        self.pair_kernel::<false, true, true, true, $poly, $thesis>()
                     }
                     (true, false, false, _) => {
-                        self.pair_kernel::<true, false, false, false, $poly>()
+                        self.pair_kernel::<true, false, false, false, $poly, $thesis>()
                     }
                     (true, false, true, false) => {
-                        self.pair_kernel::<true, false, true, false, $poly>()
+                        self.pair_kernel::<true, false, true, false, $poly, $thesis>()
                     }
                     (true, false, true, true) => {
-                        self.pair_kernel::<true, false, true, true, $poly>()
+                        self.pair_kernel::<true, false, true, true, $poly, $thesis>()
                     }
-                    (true, true, false, _) => self.pair_kernel::<true, true, false, false, $poly>(),
+                    (true, true, false, _) => {
+                        self.pair_kernel::<true, true, false, false, $poly, $thesis>()
+                    }
                     (true, true, true, false) => {
-                        self.pair_kernel::<true, true, true, false, $poly>()
+                        self.pair_kernel::<true, true, true, false, $poly, $thesis>()
                     }
-                    (true, true, true, true) => self.pair_kernel::<true, true, true, true, $poly>(),
+                    (true, true, true, true) => {
+                        self.pair_kernel::<true, true, true, true, $poly, $thesis>()
+                    }
                 }
             };
         }
         match self.family {
             // The world-frame vertices were computed with the prediction.
-            ShapeFamily::Polygon => dispatch!(true),
-            ShapeFamily::Disc => dispatch!(false),
+            ShapeFamily::Polygon if self.normal_model == NormalModel::Thesis => {
+                dispatch!(true, true)
+            }
+            ShapeFamily::Polygon => dispatch!(true, false),
+            ShapeFamily::Disc => dispatch!(false, true),
         }
     }
 
-    /// The contact loop over the Verlet list, monomorphised over the scene's features and shape
-    /// family (`POLY`): geometry, then the law, then accumulation into `scratch.force`.
+    /// The contact loop over the Verlet list, monomorphised over the scene's features, shape
+    /// family (`POLY`) and normal model (`THESIS`): geometry, then the law, then accumulation
+    /// into `scratch.force`.
     fn pair_kernel<
         const PERIODIC: bool,
         const ROT: bool,
         const FRICTION: bool,
         const GEOM: bool,
         const POLY: bool,
+        const THESIS: bool,
     >(
         &mut self,
     ) {
@@ -200,7 +209,7 @@ impl World {
             turn: &self.scratch.turn,
             normal: self.normal_model,
         };
-        let kernel = Kernel::<PERIODIC, ROT, FRICTION, GEOM, POLY>(ctx);
+        let kernel = Kernel::<PERIODIC, ROT, FRICTION, GEOM, POLY, THESIS>(ctx);
         let force = &mut self.scratch.force;
         let pairs = &mut self.neighbors.pairs;
         let sums = &mut self.scratch.block_sums;
@@ -526,7 +535,10 @@ fn each_pair<K: PairLaw>(
     }
 }
 
-/// The pair kernel monomorphised over the scene's features and shape family (`POLY`).
+/// The pair kernel monomorphised over the scene's features, shape family (`POLY`) and normal
+/// model (`THESIS`: the thesis's force of Eq. 2.3 for polygon pairs; otherwise the world's
+/// [`NormalModel`], out of line). The thesis's kernel is compiled with no branch on the model:
+/// one predictable branch in the polygon loop cost it 5–8 % of its speed.
 struct Kernel<
     'a,
     const PERIODIC: bool,
@@ -534,6 +546,7 @@ struct Kernel<
     const FRICTION: bool,
     const GEOM: bool,
     const POLY: bool,
+    const THESIS: bool,
 >(PairContext<'a>);
 
 impl<
@@ -542,7 +555,8 @@ impl<
         const FRICTION: bool,
         const GEOM: bool,
         const POLY: bool,
-    > PairLaw for Kernel<'_, PERIODIC, ROT, FRICTION, GEOM, POLY>
+        const THESIS: bool,
+    > PairLaw for Kernel<'_, PERIODIC, ROT, FRICTION, GEOM, POLY, THESIS>
 {
     // A polygon's clip is long and branchy enough that staging gains nothing for it.
     const STAGED: bool = !POLY;
@@ -574,7 +588,7 @@ impl<
                 )
                 .map(|g| {
                     let lc = v.char_radius[i] + v.char_radius[j];
-                    if ctx.normal == NormalModel::Thesis {
+                    if THESIS {
                         (g, ctx.material.kn * g.overlap / lc)
                     } else {
                         other_normal(ctx, (i, j, shift, reference), lc, g, clip)
