@@ -976,6 +976,11 @@ pub struct AccuracyArgs {
     /// Time of the trajectory comparison in contact times (capped at the horizon).
     #[arg(long, default_value_t = 20.0, allow_negative_numbers = true)]
     pub trajectory_tc: f64,
+    /// After every sample (outside the clock), check Δt as a run's health check does: copies
+    /// stepped this many steps at Δt and at Δt/2 from the state; the table shows the ratio of
+    /// their kinetic energies farthest from 1 (`numerics.max_step_error` in docs/jobs.md).
+    #[arg(long, value_name = "STEPS")]
+    pub step_check: Option<u64>,
     /// Also write the rows to this CSV file.
     #[arg(long, value_name = "FILE")]
     pub csv: Option<PathBuf>,

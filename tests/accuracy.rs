@@ -251,9 +251,59 @@ fn the_ladder_converges_the_choice_is_the_fastest_within_tol_and_reruns_agree() 
 }
 
 #[test]
+fn the_step_check_column_is_one_where_the_step_has_converged() {
+    // Gear on the tiny cell over 500 t_c: measured 1.0084 at 0.12 t_c, 1.0028 at 0.1 t_c and
+    // 1.0000 from 0.05 t_c down; each setting's Δt check is recorded as an observable row.
+    let s = Scene::new();
+    let db = s.db("check.db");
+    let mut c = polydem();
+    c.arg("accuracy")
+        .arg(s.job())
+        .arg("--db")
+        .arg(&db)
+        .args([
+            "--select",
+            "mu=5.0",
+            "--horizon-tc",
+            "500",
+            "--samples",
+            "5",
+        ])
+        .args(["--dt-over-tc", "0.12,0.05,0.02,0.01"])
+        .args(["--integrator", "gear5", "--model", "geometric"])
+        .args(["--step-check", "200"]);
+    let out = ok(c);
+    let text = String::from_utf8_lossy(&out.stdout).to_string();
+    assert!(text.contains("dt_check"), "{text}");
+    let csv = query(
+        &db,
+        "SELECT dt_over_tc, value FROM accuracy_rows WHERE observable = 'dt_check' \
+         ORDER BY dt_over_tc DESC",
+    );
+    let ratios: Vec<(f64, f64)> = csv
+        .lines()
+        .skip(1)
+        .map(|l| {
+            let f: Vec<f64> = l.split(',').map(|x| x.parse().expect("number")).collect();
+            (f[0], f[1])
+        })
+        .collect();
+    assert_eq!(ratios.len(), 4, "{csv}");
+    let departure = |r: f64| r.ln().abs();
+    for &(f, r) in &ratios[1..] {
+        assert!(departure(r) < 1e-3, "Δt = {f} t_c: ratio {r}");
+    }
+    let (f, r) = ratios[0];
+    assert!(
+        departure(r) > 10.0 * departure(ratios[2].1).max(1e-5),
+        "Δt = {f} t_c departs more than the converged steps: {ratios:?}"
+    );
+}
+
+#[test]
 fn bad_options_are_named_and_nothing_is_written() {
     let s = Scene::new();
-    let cases: [(&[&str], &[&str]); 4] = [
+    let cases: [(&[&str], &[&str]); 5] = [
         (
             &["--dt-over-tc=0.1,-0.05"],
             &["--dt-over-tc", "-0.05", "(0, 0.2]"],
@@ -270,6 +320,7 @@ fn bad_options_are_named_and_nothing_is_written() {
             &["--select", "lambda=2"],
             &["--select", "lambda is not swept"],
         ),
+        (&["--step-check", "0"], &["--step-check", "at least 1"]),
     ];
     for (k, (args, wanted)) in cases.iter().enumerate() {
         let db = s.db(&format!("bad{k}.db"));

@@ -264,6 +264,28 @@ fn bad_job_files_are_rejected_with_the_place_and_nothing_is_written() {
     );
     rejected(
         &s,
+        "step-error",
+        "dt = 0.005",
+        "dt = 0.005\nmax_step_error = 0.0",
+        &[
+            "step-error.toml:32:",
+            "numerics.max_step_error",
+            "max_step_error > 0",
+        ],
+    );
+    rejected(
+        &s,
+        "step-window",
+        "dt = 0.005",
+        "dt = 0.005\nstep_check_every = 1000\nstep_check_window = 1000",
+        &[
+            "step-window.toml:33:",
+            "numerics.step_check_window",
+            "step_check_window < step_check_every",
+        ],
+    );
+    rejected(
+        &s,
         "bad-sweep",
         "material.mu = [0.5, 5.0]",
         "material.mu = [0.5, -1.0]",
@@ -368,6 +390,53 @@ fn results_do_not_depend_on_when_checkpoints_are_taken() {
     );
     ok(s.run(&db));
     assert_same_as_reference(&db, &reference);
+}
+
+/// The Δt check steps copies of the state: checking every 1000 steps changes no sample, and a
+/// run whose check fails (a tolerance no trajectory meets) fails once, naming the check, with
+/// its samples up to the last checkpoint kept.
+#[test]
+fn the_step_check_changes_no_result_and_fails_a_run_that_depends_on_dt() {
+    let s = Scratch::new(4_000);
+    let reference = reference(&s);
+    let plain = std::fs::read_to_string(s.job()).expect("job");
+    let checked = plain.replace(
+        "dt = 0.005",
+        "dt = 0.005\nstep_check_every = 1000\nstep_check_window = 50",
+    );
+    std::fs::write(s.job(), &checked).expect("write");
+    let db = s.db("checked");
+    ok(s.run(&db));
+    assert_same_as_reference(&db, &reference);
+
+    std::fs::write(
+        s.job(),
+        checked.replace(
+            "step_check_window = 50",
+            "step_check_window = 50\nmax_step_error = 1e-15",
+        ),
+    )
+    .expect("write");
+    let db = s.db("strict");
+    let out = output(s.run(&db));
+    assert!(!out.status.success(), "a run passed a check of 1e-15");
+    let rows = query(&db, "SELECT status, attempts, error FROM runs ORDER BY id");
+    for line in rows.lines().skip(1) {
+        assert!(line.starts_with("failed,1,"), "{rows}");
+        for part in [
+            "its Δt is too large",
+            "step 1000: the mean kinetic energy over the next 50 steps",
+            "at Δt/2",
+            "numerics.max_step_error",
+            "step_check_every = 0",
+        ] {
+            assert!(line.contains(part), "{part:?} missing from {line}");
+        }
+    }
+    assert_eq!(
+        count(&db, "SELECT count(*) FROM samples WHERE step > 1000"),
+        0
+    );
 }
 
 /// The catalogue does not care how its path is spelled: a run stopped with `--db k.db` resumes

@@ -53,6 +53,7 @@ fn plan(args: &AccuracyArgs) -> Plan {
     plan.trajectory_tc = args.trajectory_tc;
     plan.tol = args.tol;
     plan.floor = args.floor;
+    plan.step_check = args.step_check;
     plan
 }
 
@@ -184,6 +185,10 @@ pub fn table(report: &Report) -> String {
         let _ = write!(head, " {:>w$}", o.name(), w = *w);
     }
     let _ = write!(head, " {:>8} {:>8}", "max", "max_self");
+    let checked = report.rows.iter().any(|r| r.step_check.is_some());
+    if checked {
+        let _ = write!(head, " {:>8}", "dt_check");
+    }
     let _ = writeln!(s, "{head}");
     for (k, r) in report.rows.iter().enumerate() {
         let mark = if k == report.reference {
@@ -216,6 +221,13 @@ pub fn table(report: &Report) -> String {
             cell(r.max_error()),
             cell(r.max_error_self())
         );
+        if checked {
+            let _ = write!(
+                s,
+                " {:>8}",
+                r.step_check.map_or("—".into(), |x| format!("{x:.4}"))
+            );
+        }
         if let Some(step) = r.blew_up {
             let _ = write!(s, "  blew up before step {step}");
         }
@@ -281,6 +293,10 @@ pub fn verdict(report: &Report) -> String {
     }
 }
 
+/// The observable name of a setting's Δt check in `accuracy_rows` and the CSV: its value is
+/// the ratio E_k(Δt)/E_k(Δt/2) farthest from 1.
+const STEP_CHECK_ROW: &str = "dt_check";
+
 fn records(
     args: &AccuracyArgs,
     job_name: &str,
@@ -313,6 +329,19 @@ fn records(
         .rows
         .iter()
         .flat_map(|r| {
+            let check = r.step_check.map(|ratio| AccuracyRowRecord {
+                integrator: accuracy::integrator_name(r.integrator).to_string(),
+                model: accuracy::model_name(r.model).to_string(),
+                dt_over_tc: r.dt_over_tc,
+                dt: r.dt,
+                steps: r.steps,
+                wall_seconds: r.wall_seconds,
+                particle_steps_per_s: r.particle_steps_per_s,
+                observable: STEP_CHECK_ROW.to_string(),
+                value: Some(ratio),
+                error: None,
+                error_self: None,
+            });
             report
                 .observables
                 .iter()
@@ -330,6 +359,7 @@ fn records(
                     error: r.error[k],
                     error_self: r.error_self[k],
                 })
+                .chain(check)
         })
         .collect();
     (record, rows)

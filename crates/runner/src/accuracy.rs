@@ -23,6 +23,7 @@ use crate::job::{ExpandedRun, Job};
 use polydem_engine::contact::TangentialModel;
 use polydem_engine::integrate::Integrator;
 use polydem_engine::math::Vec2;
+use polydem_engine::measure::step_error;
 use polydem_model::experiment::BuildContext;
 use polydem_model::quantity::Quantity;
 use polydem_model::run_state::RunState;
@@ -199,6 +200,8 @@ pub struct Plan {
     pub floor: f64,
     /// Largest acceptable error.
     pub tol: f64,
+    /// The window (steps) of a Δt check after every sample, outside the clock; `None` for none.
+    pub step_check: Option<u64>,
 }
 
 impl Plan {
@@ -212,6 +215,7 @@ impl Plan {
             observables: Vec::new(),
             samples: DEFAULT_SAMPLES,
             trajectory_tc: DEFAULT_TRAJECTORY_TC,
+            step_check: None,
             floor: 1e-2,
             tol: 1e-2,
         }
@@ -254,6 +258,13 @@ impl Plan {
                 ))
             }
         };
+        if self.step_check == Some(0) {
+            return Err(option(
+                "--step-check",
+                0,
+                "must be at least 1 (steps of the Δt check's window, e.g. 200)",
+            ));
+        }
         match self.horizon {
             Horizon::Steps(0) => return Err(option("--steps", 0, "must be at least 1")),
             Horizon::Steps(_) => {}
@@ -393,6 +404,9 @@ pub struct Row {
     pub particle_steps_per_s: f64,
     /// The step at which the run stopped being finite, if it blew up.
     pub blew_up: Option<u64>,
+    /// With [`Plan::step_check`]: of the Δt checks after each sample, the ratio E_k(Δt) /
+    /// E_k(Δt/2) farthest from 1 ([`step_error`]), what a run's health check would have judged.
+    pub step_check: Option<f64>,
     /// Per observable: the run average (mean observables) or event count; `None` for the
     /// trajectory or a run that blew up.
     pub values: Vec<Option<f64>>,
@@ -605,6 +619,7 @@ fn run_ladder(
                     (per_sample, samples, trajectory_sample),
                     means,
                     (dt / tc, dt, steps),
+                    plan.step_check,
                 )?;
                 progress(&m.row);
                 measured.push(m);
@@ -676,6 +691,7 @@ fn run_one(
     (per_sample, samples, trajectory_sample): (u64, u64, u64),
     means: &[Quantity],
     (dt_over_tc, dt, steps): (f64, f64, u64),
+    step_check: Option<u64>,
 ) -> Result<Measured, AccuracyError> {
     let setting = format!(
         "{}+{} dt/tc={dt_over_tc:.4}",
@@ -719,6 +735,8 @@ fn run_one(
     let mut positions = Vec::new();
     let mut events = 0;
     let mut blew_up = None;
+    let mut worst = None;
+    let mut checking = std::time::Duration::ZERO;
     let start = Instant::now();
     for k in 1..=samples {
         for _ in 0..per_sample {
@@ -735,6 +753,14 @@ fn run_one(
             break;
         }
         take(&mut state, &mut previous, false);
+        if let Some(window) = step_check {
+            let clock = Instant::now();
+            let r = step_error(&state.world, window).ratio();
+            if worst.is_none_or(|w: f64| r.ln().abs() > w.ln().abs()) {
+                worst = Some(r);
+            }
+            checking += clock.elapsed();
+        }
         if k == trajectory_sample {
             let b = state.world.bodies();
             positions = (0..b.len())
@@ -743,7 +769,7 @@ fn run_one(
                 .collect();
         }
     }
-    let wall = start.elapsed().as_secs_f64();
+    let wall = start.elapsed().saturating_sub(checking).as_secs_f64();
     let done = state.world.step_count();
     let means = sums
         .iter()
@@ -766,6 +792,7 @@ fn run_one(
                 0.0
             },
             blew_up,
+            step_check: worst,
             values: Vec::new(),
             error: Vec::new(),
             error_self: Vec::new(),

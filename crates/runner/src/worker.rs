@@ -454,7 +454,7 @@ fn work(
                 .is_some_and(|d| last_checkpoint.elapsed() >= d)
             || end
             || stopping;
-        if sampling || due {
+        if sampling || due || health.step_check_due(step) {
             if let Err(e) = health.check(&state.world) {
                 return Ok(Outcome::BlownUp(blown_up(run, &spec, &e, sink, "")?));
             }
@@ -515,13 +515,20 @@ fn blown_up(
         HealthError::EnergyGrowth { .. } => {
             " (the limit is numerics.max_energy_growth)".to_string()
         }
+        HealthError::StepDependent { .. } => {
+            " (the limit is numerics.max_step_error; numerics.step_check_every = 0 turns the check off)".to_string()
+        }
     };
     let kept = match sink.checkpoints()?.first() {
         Some(c) => format!("the last good checkpoint, step {}, is kept", c.step),
         None => "no checkpoint had been written".to_string(),
     };
+    let what = match e {
+        HealthError::StepDependent { .. } => "its Δt is too large",
+        _ => "the simulation blew up",
+    };
     Ok(format!(
-        "run {}: the simulation blew up{stage}: {e}; set {dt_key} accordingly, or check the material{threshold}; {kept}",
+        "run {}: {what}{stage}: {e}; set {dt_key} accordingly, or check the material{threshold}; {kept}",
         run.id
     ))
 }

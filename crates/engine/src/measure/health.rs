@@ -12,6 +12,10 @@
 //!   the energy E_k + stored elastic energy can only fall (damping, sliding) or, undamped, stay;
 //!   a run whose energy grows beyond a tolerance has a time step too large for its stiffness
 //!   (Sec. 6.1: Δt against t_c, Eq. 2.15).
+//! - A kinetic energy that depends on Δt, driven or not: every [`Limits::step_check_every`]
+//!   steps, copies of the state stepped at Δt and at Δt/2 over a short window must agree
+//!   ([`super::step_check`]). This sees a Δt whose energy is wrong but bounded, which the growth
+//!   check cannot see in a driven scene.
 //!
 //! The stored energy of a polygon contact is the measure of Sec. 2.8, ½ k_n δ² with δ = A/l_c,
 //! which is not exactly the work done by the force of Eq. 2.3 (a face contact of length L
@@ -26,6 +30,7 @@
 use crate::boundary::{BlockVertical, WallControl};
 use crate::geometry::clip::ClipBuffer;
 use crate::math::{Real, Vec2};
+use crate::measure::step_check::{step_error, StepError};
 use crate::scene::timestep_info;
 use crate::shape::ShapeFamily;
 use crate::world::{transform_vertices, World};
@@ -40,6 +45,14 @@ pub struct Limits {
     /// Largest allowed relative growth of the total energy of an undriven scene over its value
     /// when the monitor started watching: E ≤ (1 + g) E_ref. Positive.
     pub max_energy_growth: Real,
+    /// Steps between two Δt checks ([`super::step_check`]), at every positive multiple of it;
+    /// 0 turns the check off.
+    pub step_check_every: u64,
+    /// Steps of Δt a Δt check's window spans. Positive.
+    pub step_check_window: u64,
+    /// Largest allowed departure of the Δt check's kinetic-energy ratio from 1:
+    /// 1/(1 + m) ≤ E_k(Δt)/E_k(Δt/2) ≤ 1 + m. Positive.
+    pub max_step_error: Real,
 }
 
 impl Limits {
@@ -50,6 +63,18 @@ impl Limits {
     /// Default energy growth tolerance: 1, the energy may double (see the module docs on why it
     /// is coarse).
     pub const DEFAULT_MAX_ENERGY_GROWTH: Real = 1.0;
+    /// Default steps between Δt checks: 100 000, so that the check's 3 × 200 steps cost 0.6 %
+    /// of a run, and a day-long run is checked a few hundred times.
+    pub const DEFAULT_STEP_CHECK_EVERY: u64 = 100_000;
+    /// Default window of a Δt check: 200 steps, 16 t_c at Gear's limit on the Chapter 5 cell,
+    /// enough for the half-step copy to shed most of the spurious energy of a Δt too large.
+    pub const DEFAULT_STEP_CHECK_WINDOW: u64 = 200;
+    /// Default tolerance of the Δt check: 0.1. Where Δt has converged the ratio is within
+    /// 10⁻³ of 1 (Gear up to 0.08 t_c on the Chapter 5 cell at λ = 1 and 0.06 t_c at λ = 4, up
+    /// to 0.03 t_c on a λ = 4 preparation; velocity Verlet up to 0.2 and 0.12 t_c); one step
+    /// up, where E_k is 3–70 times the converged value, it reaches 1.14–6.9, and 21 on the
+    /// preparation (measured with `polydem accuracy --step-check`, docs/accuracy.md).
+    pub const DEFAULT_MAX_STEP_ERROR: Real = 0.1;
 }
 
 impl Default for Limits {
@@ -57,9 +82,16 @@ impl Default for Limits {
         Self {
             max_overlap_fraction: Self::DEFAULT_MAX_OVERLAP_FRACTION,
             max_energy_growth: Self::DEFAULT_MAX_ENERGY_GROWTH,
+            step_check_every: Self::DEFAULT_STEP_CHECK_EVERY,
+            step_check_window: Self::DEFAULT_STEP_CHECK_WINDOW,
+            max_step_error: Self::DEFAULT_MAX_STEP_ERROR,
         }
     }
 }
+
+/// Kinetic energies below this fraction of the state's total energy are rounding, not motion:
+/// the Δt check does not compare two copies that are both at rest to this level.
+const STEP_CHECK_FLOOR: Real = 1e-12;
 
 /// One contact: a pair of particles, or a particle against a wall.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -639,6 +671,25 @@ pub enum HealthError {
         /// What to change.
         advice: TimeStepAdvice,
     },
+    /// Halving Δt changes the kinetic energy beyond the tolerance: the result depends on Δt.
+    #[error(
+        "step {step}: the mean kinetic energy over the next {} steps is {:.4e} J at this Δt and {:.4e} J at Δt/2 (ratio {:.3}, outside 1/(1 + max_step_error) … 1 + max_step_error = {}): the results depend on Δt; {advice}",
+        error.steps,
+        error.kinetic,
+        error.kinetic_half,
+        error.ratio(),
+        1.0 + limit
+    )]
+    StepDependent {
+        /// Step of the state.
+        step: u64,
+        /// What the two copies measured.
+        error: StepError,
+        /// The tolerance.
+        limit: Real,
+        /// What to change.
+        advice: TimeStepAdvice,
+    },
 }
 
 impl HealthError {
@@ -648,7 +699,8 @@ impl HealthError {
             HealthError::NonFinite { step, .. }
             | HealthError::Escaped { step, .. }
             | HealthError::Overlap { step, .. }
-            | HealthError::EnergyGrowth { step, .. } => *step,
+            | HealthError::EnergyGrowth { step, .. }
+            | HealthError::StepDependent { step, .. } => *step,
         }
     }
 }
@@ -690,9 +742,17 @@ impl Monitor {
         self.reference
     }
 
-    /// Check `w`: finite, every free particle inside the box, overlaps below the limit, and
-    /// (undriven) energy within the tolerance of the reference. The first failure found is
-    /// returned, in that order.
+    /// Whether [`Monitor::check`] runs the Δt check at `step`: a caller that checks less often
+    /// checks at these steps too, so that the outcome does not depend on its other cadences.
+    pub fn step_check_due(&self, step: u64) -> bool {
+        let every = self.limits.step_check_every;
+        every > 0 && step > 0 && step % every == 0
+    }
+
+    /// Check `w`: finite, every free particle inside the box, overlaps below the limit,
+    /// (undriven) energy within the tolerance of the reference, and, at the steps
+    /// [`Monitor::step_check_due`] names, a kinetic energy that does not depend on Δt. The first
+    /// failure found is returned, in that order.
     pub fn check(&mut self, w: &World) -> Result<(), HealthError> {
         let step = w.step_count();
         if let Some((item, value)) = non_finite(w) {
@@ -722,8 +782,36 @@ impl Monitor {
         }
         if driver(w).is_some() {
             self.reference = None;
-            return Ok(());
+        } else {
+            self.check_growth(w)?;
         }
+        if self.step_check_due(step) {
+            let floor = STEP_CHECK_FLOOR * energy_balance(w).total();
+            let error = step_error(w, self.limits.step_check_window.max(1));
+            let m = self.limits.max_step_error;
+            let (k, kh) = (error.kinetic, error.kinetic_half);
+            let departs = if k.max(kh) <= floor {
+                false
+            } else {
+                let r = k.max(floor) / kh.max(floor);
+                !(r <= 1.0 + m && r * (1.0 + m) >= 1.0)
+            };
+            if departs {
+                return Err(HealthError::StepDependent {
+                    step,
+                    error,
+                    limit: m,
+                    advice: TimeStepAdvice::of(w),
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// The growth check of an undriven state: the reference taken at the first check, the
+    /// energy of later ones within (1 + g) of it.
+    fn check_growth(&mut self, w: &World) -> Result<(), HealthError> {
+        let step = w.step_count();
         let e = energy_balance(w);
         let energy = e.total();
         match self.reference {

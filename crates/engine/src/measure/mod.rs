@@ -13,6 +13,7 @@ pub mod energy;
 pub mod envelope;
 pub mod fabric;
 pub mod health;
+pub mod step_check;
 pub mod stress;
 
 pub use contacts::{contact_summary, ContactSummary};
@@ -22,4 +23,5 @@ pub use fabric::{
     stress_parts, ContactPoint, StressParts, Tensor2,
 };
 pub use health::{HealthError, Limits, Monitor};
+pub use step_check::{step_error, StepError};
 pub use stress::StressTensor;

@@ -253,6 +253,16 @@ impl World {
         self.dt = dt;
     }
 
+    /// A copy at Δt/2 at the same time (twice the step count), for
+    /// [`crate::measure::step_check`]: prescribed motions read time as step · Δt, so both
+    /// change together.
+    pub(crate) fn halved_step(&self) -> World {
+        let mut w = self.clone();
+        w.dt = 0.5 * self.dt;
+        w.step = 2 * self.step;
+        w
+    }
+
     /// Step on `threads` threads (1: the calling thread only): the predictor, corrector and
     /// vertex transform body-wise, and the listed pairs by blocks of bodies, whose force sums
     /// have an order fixed by the list and the body count alone (`contacts::BlockSums`). So the

@@ -279,7 +279,7 @@ impl PrepareConfig {
         let mut p = Preparation::new(self.clone());
         let mut health = Monitor::new(common.health);
         while !p.finished(&w) {
-            if w.step_count() % HEALTH_CHECK_EVERY == 0 {
+            if w.step_count() % HEALTH_CHECK_EVERY == 0 || health.step_check_due(w.step_count()) {
                 health.check(&w)?;
             }
             if w.step_count() >= self.max_steps {

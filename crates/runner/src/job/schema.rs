@@ -111,6 +111,16 @@ pub struct NumericsSection {
     /// blown up (default [`Limits::DEFAULT_MAX_ENERGY_GROWTH`]).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub max_energy_growth: Option<f64>,
+    /// Steps between two Δt checks, 0 for none (default [`Limits::DEFAULT_STEP_CHECK_EVERY`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub step_check_every: Option<u64>,
+    /// Steps a Δt check's window spans (default [`Limits::DEFAULT_STEP_CHECK_WINDOW`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub step_check_window: Option<u64>,
+    /// Largest departure from 1 of the Δt check's kinetic-energy ratio (default
+    /// [`Limits::DEFAULT_MAX_STEP_ERROR`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_step_error: Option<f64>,
 }
 
 impl Default for NumericsSection {
@@ -123,6 +133,9 @@ impl Default for NumericsSection {
             dt_over_tc: None,
             max_overlap_fraction: None,
             max_energy_growth: None,
+            step_check_every: None,
+            step_check_window: None,
+            max_step_error: None,
         }
     }
 }
@@ -274,6 +287,12 @@ impl RunSpec {
                 .numerics
                 .max_energy_growth
                 .unwrap_or(d.max_energy_growth),
+            step_check_every: self.numerics.step_check_every.unwrap_or(d.step_check_every),
+            step_check_window: self
+                .numerics
+                .step_check_window
+                .unwrap_or(d.step_check_window),
+            max_step_error: self.numerics.max_step_error.unwrap_or(d.max_step_error),
         }
     }
 

@@ -7,6 +7,7 @@ use super::locate;
 use super::schema::{MaterialSection, NumericsSection, RunSection, RunSpec};
 use polydem_engine::contact::MaterialError;
 use polydem_engine::integrate::{Integrator, DENSE_DAMPING_FACTOR};
+use polydem_engine::measure::Limits;
 use std::collections::BTreeMap;
 
 /// One run of a job: its swept values, its complete parameters and derived numbers.
@@ -371,6 +372,25 @@ fn check_numerics(c: &Checker, n: &NumericsSection) -> Result<(), Failure> {
             g,
             g > 0.0,
             "max_energy_growth > 0 (relative growth of the energy of an undriven scene)",
+        )?;
+    }
+    if let Some(m) = n.max_step_error {
+        c.range(
+            "numerics.max_step_error",
+            m,
+            m > 0.0,
+            "max_step_error > 0 (departure from 1 of E_k at Δt over E_k at Δt/2)",
+        )?;
+    }
+    if let Some(w) = n.step_check_window {
+        let every = n
+            .step_check_every
+            .unwrap_or(Limits::DEFAULT_STEP_CHECK_EVERY);
+        c.range(
+            "numerics.step_check_window",
+            w as f64,
+            w >= 1 && (every == 0 || w < every),
+            "1 <= step_check_window < step_check_every (steps of the Δt check's window)",
         )?;
     }
     Ok(())
