@@ -83,3 +83,27 @@ fn a_time_step_whose_energy_is_wrong_but_bounded_is_caught_in_a_driven_scene() {
     });
     assert!(!off.step_check_due(10_000));
 }
+
+#[test]
+fn a_run_is_checked_four_times_unless_it_is_long_or_short() {
+    let job = polydem::job::load(Path::new("jobs/quickstart.toml")).expect("the quickstart job");
+    let mut spec = job.runs[0].spec.clone();
+    let every = |spec: &polydem::job::schema::RunSpec, total| {
+        spec.run_health_limits(total).step_check_every
+    };
+    // Gear at 0.12 t_c to 2 % strain is 69 310 steps: checked at 17 000, 34 000, … .
+    assert_eq!(every(&spec, 69_310), 17_000);
+    assert_eq!(
+        every(&spec, 5_000),
+        10_000,
+        "never more often than every 10⁴ steps"
+    );
+    assert_eq!(every(&spec, 10_000_000), Limits::DEFAULT_STEP_CHECK_EVERY);
+    assert_eq!(
+        spec.health_limits().step_check_every,
+        Limits::DEFAULT_STEP_CHECK_EVERY,
+        "a preparation inside a build has no run length"
+    );
+    spec.numerics.step_check_every = Some(0);
+    assert_eq!(every(&spec, 69_310), 0, "the job's own value wins");
+}

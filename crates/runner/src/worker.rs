@@ -414,7 +414,7 @@ fn work(
     let fault = fault_step(run);
     let mut pending: Vec<Sample> = Vec::new();
     let mut tables = Tables::default();
-    let mut health = Monitor::resume(spec.health_limits(), reference);
+    let mut health = Monitor::resume(spec.run_health_limits(plan.total), reference);
     if state.world.step_count() == 0 {
         tracing::info!(run = run.id, "{}", timestep_info(&state.world));
         pending.push(state.sample());

@@ -296,6 +296,19 @@ impl RunSpec {
         }
     }
 
+    /// The thresholds of a run of `total_steps` steps: those of [`RunSpec::health_limits`],
+    /// with the Δt check, unless `step_check_every` is given, every quarter of the run
+    /// rounded down to 1000 steps, between 10 000 and
+    /// [`Limits::DEFAULT_STEP_CHECK_EVERY`]: a short run is checked four times, not never.
+    pub fn run_health_limits(&self, total_steps: u64) -> Limits {
+        let mut limits = self.health_limits();
+        if self.numerics.step_check_every.is_none() {
+            limits.step_check_every =
+                (total_steps / 4 / 1000 * 1000).clamp(10_000, Limits::DEFAULT_STEP_CHECK_EVERY);
+        }
+        limits
+    }
+
     /// Engine time step from `[numerics]`.
     pub fn time_step(&self) -> TimeStep {
         match (self.numerics.dt, self.numerics.dt_over_tc) {
