@@ -13,7 +13,7 @@ pub use polydem_model::{
     analysis, event, experiment, message, observer, quantity, run_state, state_encoding, table,
 };
 pub use polydem_runner::{
-    accuracy, checkpoint, job, prepared, provenance, remote, scheduler, store, worker,
+    accuracy, checkpoint, job, prepared, provenance, remote, scheduler, store, time_use, worker,
 };
 
 /// Log to stderr, filtered by `RUST_LOG` as comma-separated `target=level` directives or one

@@ -200,3 +200,56 @@ fn a_binary_replaced_while_the_scheduler_runs_is_refused_and_nothing_more_starts
     );
     assert_same_as_reference(&db, &reference);
 }
+
+/// Each attempt records where its wall time went: the shares add up to the whole, every step
+/// is counted, one in 64 is timed part by part, and `status --run` and `export` show it.
+#[test]
+fn every_attempt_accounts_for_its_wall_time() {
+    let s = Scratch::new(4_000);
+    let db = s.db("time");
+    ok(s.run(&db));
+    let rows = query(
+        &db,
+        "SELECT run_id, start_step, time_use FROM attempts ORDER BY run_id",
+    );
+    let mut seen = 0;
+    for line in rows.lines().skip(1) {
+        let json = &line[line.find('{').expect("a time report")..line.rfind('}').expect("}") + 1]
+            .replace("\"\"", "\"");
+        let t: polydem::time_use::TimeReport = serde_json::from_str(json).expect("JSON");
+        assert_eq!(t.steps, 4_000, "{t:?}");
+        // Steps 0, 64, …, 3968 are timed.
+        assert_eq!(t.profiled_steps, 63, "{t:?}");
+        let parts = [
+            t.contacts,
+            t.neighbors,
+            t.integration,
+            t.boundaries,
+            t.protocol,
+            t.observers,
+            t.loop_overhead,
+            t.sampling,
+            t.health,
+            t.checkpoint_files,
+            t.commits,
+        ];
+        assert!(parts.iter().all(|&x| (0.0..=1.0).contains(&x)), "{t:?}");
+        let sum: f64 = parts.iter().sum();
+        assert!((sum - 1.0).abs() < 1e-9, "shares add to {sum}: {t:?}");
+        assert!(t.contacts > t.boundaries && t.engine() > 0.5, "{t:?}");
+        assert!(
+            t.sampling > 0.0 && t.checkpoint_files > 0.0 && t.commits > 0.0,
+            "{t:?}"
+        );
+        assert_eq!(t.loop_overhead, 0.0);
+        seen += 1;
+    }
+    assert_eq!(seen, 2, "{rows}");
+    let mut c = polydem();
+    c.args(["status", "--db"]).arg(&db).args(["--run", "1"]);
+    let out = String::from_utf8_lossy(&ok(c).stdout).to_string();
+    assert!(
+        out.contains("time: ") && out.contains("over 4000 steps: engine"),
+        "{out}"
+    );
+}

@@ -242,6 +242,9 @@ impl Export<'_> {
         }
         for a in self.attempts {
             writeln!(w, "# attempt.{} = {}", a.attempt, a.describe())?;
+            if let Some(t) = &a.time_use {
+                writeln!(w, "# attempt.{}.time = {t}", a.attempt)?;
+            }
         }
         let mut leaves = Vec::new();
         flatten("", self.params, &mut leaves);

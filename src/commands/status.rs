@@ -250,6 +250,9 @@ fn attempt_lines(id: i64, attempts: &[crate::store::AttemptRow]) -> String {
     let mut out = format!("attempts of run {id}:\n");
     for a in attempts {
         let _ = writeln!(out, "  {}  {}", a.attempt, a.describe());
+        if let Some(t) = &a.time_use {
+            let _ = writeln!(out, "     time: {t}");
+        }
     }
     out
 }

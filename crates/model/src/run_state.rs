@@ -11,10 +11,33 @@ use crate::experiment::{BuildContext, BuildError, Common, Experiment, Protocol};
 use crate::observer::Observer;
 use crate::quantity::Sample;
 use crate::table::Tables;
+use polydem_engine::world::StageTimes;
 use polydem_engine::World;
+use std::time::Instant;
 
 use crate::state_encoding::SavedRef;
 pub use crate::state_encoding::{decode_part, encode_part, encode_world, Saved, StateError};
+
+/// Wall-clock seconds of the parts of [`RunState::step_timed`] steps, summed.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct StepTimes {
+    /// Steps timed.
+    pub steps: u64,
+    /// The engine's stages.
+    pub world: StageTimes,
+    /// The protocol's controls before and its bookkeeping after each step.
+    pub protocol: f64,
+    /// The observers' look after each step.
+    pub observers: f64,
+}
+
+impl StepTimes {
+    /// Seconds of all parts.
+    pub fn total(&self) -> f64 {
+        let w = &self.world;
+        w.integration + w.neighbors + w.contacts + w.boundaries + self.protocol + self.observers
+    }
+}
 
 /// A run in memory: what one step reads and writes.
 pub struct RunState {
@@ -90,6 +113,25 @@ impl RunState {
         for o in &mut self.observers {
             o.after_step(&self.world, self.protocol.as_ref());
         }
+    }
+
+    /// [`RunState::step`], adding the wall-clock time of its parts to `times`: the same state
+    /// changes, so a profiled step is bitwise the step it times.
+    pub fn step_timed(&mut self, times: &mut StepTimes) {
+        let t0 = Instant::now();
+        self.protocol.before_step(&mut self.world);
+        let t1 = Instant::now();
+        self.world.step_profiled(Some(&mut times.world));
+        let t2 = Instant::now();
+        self.protocol.after_step(&self.world);
+        let t3 = Instant::now();
+        for o in &mut self.observers {
+            o.after_step(&self.world, self.protocol.as_ref());
+        }
+        let t4 = Instant::now();
+        times.protocol += ((t1 - t0) + (t3 - t2)).as_secs_f64();
+        times.observers += (t4 - t3).as_secs_f64();
+        times.steps += 1;
     }
 
     /// The snapshot rows the protocol took and the rows the observers completed since the

@@ -11,4 +11,5 @@ pub mod provenance;
 pub mod remote;
 pub mod scheduler;
 pub mod store;
+pub mod time_use;
 pub mod worker;

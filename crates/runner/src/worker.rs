@@ -10,6 +10,7 @@ use crate::checkpoint::{self, CheckpointError};
 use crate::job::schema::RunSpec;
 use crate::remote;
 use crate::store::{CheckpointRow, RunRow, RunStatus, Store};
+use crate::time_use::{Activity, TimeReport, TimeUse};
 use anyhow::{bail, Context};
 use polydem_engine::measure::{HealthError, Monitor};
 use polydem_engine::scene::timestep_info;
@@ -179,6 +180,8 @@ trait Sink {
     fn prune(&self, keep: usize) -> anyhow::Result<Vec<CheckpointRow>>;
     /// The worker is alive at `step`.
     fn heartbeat(&self, step: u64) -> anyhow::Result<()>;
+    /// Where the attempt's wall time went so far.
+    fn time_use(&self, report: &TimeReport) -> anyhow::Result<()>;
     /// The run ended, or stopped, this way.
     fn set_status(&self, status: RunStatus, error: Option<&str>) -> anyhow::Result<()>;
     /// The database the run belongs to (its preparation store is beside it).
@@ -237,6 +240,11 @@ impl Sink for DbSink {
     }
     fn heartbeat(&self, step: u64) -> anyhow::Result<()> {
         Ok(self.rt.block_on(self.store.heartbeat(self.run_id, step))?)
+    }
+    fn time_use(&self, report: &TimeReport) -> anyhow::Result<()> {
+        Ok(self
+            .rt
+            .block_on(self.store.record_time_use(self.run_id, report))?)
     }
     fn set_status(&self, status: RunStatus, error: Option<&str>) -> anyhow::Result<()> {
         Ok(self
@@ -299,6 +307,10 @@ impl Sink for RemoteSink {
     }
     fn heartbeat(&self, step: u64) -> anyhow::Result<()> {
         Ok(remote::write_progress(&self.dir, step)?)
+    }
+    fn time_use(&self, _report: &TimeReport) -> anyhow::Result<()> {
+        // The worker's log says it when the attempt ends; the bundles do not carry it.
+        Ok(())
     }
     fn set_status(&self, status: RunStatus, error: Option<&str>) -> anyhow::Result<()> {
         if status == RunStatus::Done {
@@ -415,6 +427,7 @@ fn work(
     let mut pending: Vec<Sample> = Vec::new();
     let mut tables = Tables::default();
     let mut health = Monitor::resume(spec.run_health_limits(plan.total), reference);
+    let mut time = TimeUse::start();
     if state.world.step_count() == 0 {
         tracing::info!(run = run.id, "{}", timestep_info(&state.world));
         pending.push(state.sample());
@@ -426,6 +439,7 @@ fn work(
                 &state,
                 (&mut pending, &mut tables),
                 (false, true, health.reference()),
+                &mut time,
             )?;
         }
     }
@@ -438,7 +452,7 @@ fn work(
     let mut last_checkpoint = Instant::now();
     let mut last_beat = Instant::now();
     while state.world.step_count() < plan.total {
-        state.step();
+        time.step(&mut state);
         let step = state.world.step_count();
         let end = step == plan.total || state.finished();
         if fault == Some(step) {
@@ -455,12 +469,14 @@ fn work(
             || end
             || stopping;
         if sampling || due || health.step_check_due(step) {
-            if let Err(e) = health.check(&state.world) {
+            if let Err(e) = time.time(Activity::Health, || health.check(&state.world)) {
+                tracing::info!(run = run.id, "time: {}", time.report());
                 return Ok(Outcome::BlownUp(blown_up(run, &spec, &e, sink, "")?));
             }
         }
         if sampling {
-            pending.push(state.sample());
+            let row = time.time(Activity::Sampling, || state.sample());
+            pending.push(row);
         }
         tables.append(&mut state.drain_tables());
         if due {
@@ -471,8 +487,12 @@ fn work(
                 &state,
                 (&mut pending, &mut tables),
                 (end, frame, health.reference()),
+                &mut time,
             )?;
             last_checkpoint = Instant::now();
+            if end || stopping {
+                tracing::info!(run = run.id, "time: {}", time.report());
+            }
             if end {
                 if state.finished() {
                     tracing::info!(run = run.id, step, "the experiment reached its end");
@@ -487,7 +507,7 @@ fn work(
                 return Ok(Outcome::Interrupted);
             }
         } else if last_beat.elapsed() >= HEARTBEAT {
-            sink.heartbeat(step)?;
+            time.time(Activity::Commits, || sink.heartbeat(step))?;
             last_beat = Instant::now();
         }
     }
@@ -540,13 +560,16 @@ fn commit(
     state: &RunState,
     (pending, tables): (&mut Vec<Sample>, &mut Tables),
     (done, kept, health_reference): (bool, bool, Option<(u64, f64)>),
+    time: &mut TimeUse,
 ) -> anyhow::Result<()> {
     let step = state.world.step_count();
-    let payload = state
-        .save()
-        .with_context(|| format!("run {}: encoding the run state", run.id))?;
-    let written = checkpoint::write(dir, step, &payload)
-        .with_context(|| format!("run {}: writing a checkpoint", run.id))?;
+    let written = time.time(Activity::CheckpointFiles, || -> anyhow::Result<_> {
+        let payload = state
+            .save()
+            .with_context(|| format!("run {}: encoding the run state", run.id))?;
+        checkpoint::write(dir, step, &payload)
+            .with_context(|| format!("run {}: writing a checkpoint", run.id))
+    })?;
     let row = CheckpointRow {
         run_id: run.id,
         step,
@@ -557,13 +580,17 @@ fn commit(
         build: Some(crate::provenance::this_build()?.exe_sha256.clone()),
         health_reference,
     };
-    sink.commit(&row, pending, tables, done)?;
+    time.time(Activity::Commits, || -> anyhow::Result<()> {
+        sink.commit(&row, pending, tables, done)?;
+        for old in sink.prune(KEEP_CHECKPOINTS)? {
+            let _ = std::fs::remove_file(dir.join(&old.path));
+        }
+        Ok(())
+    })?;
     pending.clear();
     tables.clear();
-    for old in sink.prune(KEEP_CHECKPOINTS)? {
-        let _ = std::fs::remove_file(dir.join(&old.path));
-    }
-    Ok(())
+    let report = time.report();
+    time.time(Activity::Commits, || sink.time_use(&report))
 }
 
 /// The newest checkpoint that reads back valid, else a fresh run state; rows after the restored

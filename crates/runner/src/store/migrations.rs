@@ -30,6 +30,7 @@ pub const FILES: &[(&str, &str)] = embedded![
     "0013_launcher_job.sql",
     "0014_overlap_records.sql",
     "0015_provenance.sql",
+    "0016_time_use.sql",
 ];
 
 /// The version of the newest embedded migration: the schema this build reads and writes.

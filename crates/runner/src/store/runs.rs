@@ -377,12 +377,38 @@ impl Store {
         Ok(())
     }
 
+    /// Record where the current attempt's wall time went so far (`attempts.time_use`).
+    #[tracing::instrument(level = "debug", skip_all, fields(db = %self.path().display(), run_id))]
+    pub async fn record_time_use(
+        &self,
+        run_id: i64,
+        report: &crate::time_use::TimeReport,
+    ) -> Result<(), StoreError> {
+        let json = serde_json::to_string(report).map_err(|e| {
+            self.sql_error(
+                format!("encoding the time use of run {run_id}"),
+                sqlx::Error::Encode(Box::new(e)),
+            )
+        })?;
+        sqlx::query(
+            "UPDATE attempts SET time_use = ? WHERE run_id = ? \
+             AND attempt = (SELECT max(attempts, 1) FROM runs WHERE id = ?)",
+        )
+        .bind(json)
+        .bind(run_id)
+        .bind(run_id)
+        .execute(&self.inner.pool)
+        .await
+        .map_err(|e| self.sql_error(format!("recording the time use of run {run_id}"), e))?;
+        Ok(())
+    }
+
     /// The recorded attempts of a run, oldest first.
     #[tracing::instrument(level = "debug", skip(self), fields(db = %self.path().display()))]
     pub async fn attempts(&self, run_id: i64) -> Result<Vec<AttemptRow>, StoreError> {
         let rows = sqlx::query(
             "SELECT attempt, started_at, start_step, version, git_commit, git_dirty, exe_sha256, \
-             isa, threads, host, pid, resumed_other_build FROM attempts WHERE run_id = ? \
+             isa, threads, host, pid, resumed_other_build, time_use FROM attempts WHERE run_id = ? \
              ORDER BY attempt",
         )
         .bind(run_id)
@@ -414,6 +440,9 @@ impl Store {
                             .to_u64(&what("start_step"), self.get(row, "start_step", w)?)?,
                         resumed_other_build: self.get(row, "resumed_other_build", w)?,
                     },
+                    time_use: self
+                        .get::<Option<String>>(row, "time_use", w)?
+                        .and_then(|t| serde_json::from_str(&t).ok()),
                 })
             })
             .collect()

@@ -199,7 +199,7 @@ pub struct ConnectionSettings {
 }
 
 /// One attempt of a run as `attempts` records it.
-#[derive(Debug, Clone, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct AttemptRow {
     /// Its number (1 for the first).
     pub attempt: u64,
@@ -208,6 +208,8 @@ pub struct AttemptRow {
     /// Its build, machine and start.
     #[serde(flatten)]
     pub attempt_info: crate::provenance::Attempt,
+    /// Where its wall time went, as of its last commit.
+    pub time_use: Option<crate::time_use::TimeReport>,
 }
 
 impl AttemptRow {
