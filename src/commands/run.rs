@@ -123,11 +123,37 @@ fn print_timesteps(job: &Job) {
     );
 }
 
+/// The speeds the database (if there is one) recorded, keyed for the estimate; nothing when
+/// it cannot be read, since an estimate never stops a job.
+fn recorded_speeds(db: &Path) -> Vec<(String, f64, f64)> {
+    if !db.exists() {
+        return Vec::new();
+    }
+    let Ok(rt) = runtime() else {
+        return Vec::new();
+    };
+    rt.block_on(async {
+        let Ok(store) = crate::store::Store::open_read_only(db).await else {
+            return Vec::new();
+        };
+        let rows = store.measured_speeds().await.unwrap_or_default();
+        store.close().await;
+        crate::job::estimate::history_by_key(&rows)
+    })
+}
+
 /// Print the job's estimate; above the limits ask on a terminal, or refuse without `--yes`.
 fn confirm(job: &Job, args: &RunArgs) -> anyhow::Result<()> {
     use crate::job::estimate;
     let e = estimate::estimate(job);
     note!("{}", e.describe(args.workers));
+    if e.cpu_seconds > estimate::CALIBRATE_ABOVE_CPU_SECONDS {
+        let history = recorded_speeds(&args.db);
+        match estimate::wall_estimate(job, &history) {
+            Ok(w) => note!("{}", w.describe(args.workers)),
+            Err(why) => note!("wall time: could not time the job's scenes ({why})"),
+        }
+    }
     let concerns = e.concerns(args.workers, estimate::memory_total());
     if concerns.is_empty() || args.yes {
         return Ok(());

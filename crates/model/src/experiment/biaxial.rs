@@ -134,6 +134,10 @@ impl Experiment for Biaxial {
         self.prepare.width_ratio(common)
     }
 
+    fn builds_quickly(&self) -> bool {
+        false
+    }
+
     fn build(&self, common: &Common, ctx: &BuildContext) -> Result<World, BuildError> {
         let mut w = self.prepare.prepared(common, ctx)?;
         w.reset_clock();

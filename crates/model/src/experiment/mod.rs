@@ -158,6 +158,12 @@ pub trait Experiment {
     /// from `ctx`'s store or prepared now, set up for the test with its clock at 0).
     fn build(&self, common: &Common, ctx: &BuildContext) -> Result<World, BuildError>;
 
+    /// Whether [`Experiment::build`] builds the scene directly, with no preparation to run
+    /// first, so that it may be built just to time a few of its steps before a job starts.
+    fn builds_quickly(&self) -> bool {
+        true
+    }
+
     /// After the run's final checkpoint, when its protocol reached its own end: e.g. a
     /// preparation hands its sample to the tests that start from it.
     fn finish(

@@ -125,6 +125,10 @@ impl Experiment for ShearCell {
         self.prepare.width_ratio(common)
     }
 
+    fn builds_quickly(&self) -> bool {
+        false
+    }
+
     fn build(&self, common: &Common, ctx: &BuildContext) -> Result<World, BuildError> {
         let prepared = self.prepare.prepared(common, ctx)?;
         let mut w = self.cell_from(&prepared, common)?;

@@ -2,7 +2,11 @@
 //! rates are measured (see each constant) and deliberately rough: they decide whether to ask
 //! before starting, not when a run will end (the progress view and `status` say that).
 
-use super::Job;
+use super::{ExpandedRun, Job};
+use polydem_engine::measure::Monitor;
+use polydem_model::experiment::BuildContext;
+use polydem_model::run_state::RunState;
+use std::time::{Duration, Instant};
 
 /// Particle-steps per second of one worker on a polygon packing (`polydem bench`, Gear, on a
 /// 2-core Xeon: 1.3–1.7·10⁶).
@@ -100,6 +104,287 @@ impl Estimate {
     }
 }
 
+/// A job is timed on its own scenes ([`wall_estimate`]) only when the fixed rate puts it above
+/// this much CPU time (s): below it starting at once matters more than a better figure.
+pub const CALIBRATE_ABOVE_CPU_SECONDS: f64 = 600.0;
+/// Scenes larger than this are not built to be timed (building 10⁶ particles takes seconds
+/// and gigabytes before the job has been confirmed); they take the timed scenes' mean rate.
+const CALIBRATE_UP_TO_PARTICLES: usize = 100_000;
+/// Steps a calibration runs before it starts its clock. The first 2000 steps of the Chapter 5
+/// cell run at 0.6 of the speed of the next 26 000 (8700 against 13 500-14 500 steps/s):
+/// first-touch page faults, cold caches, the first neighbour lists.
+const WARM_UP_STEPS: u64 = 2_000;
+/// Wall time a calibration's warm-up takes, at most.
+const WARM_UP_TIME: Duration = Duration::from_millis(300);
+/// Steps a calibration times, at most.
+const CALIBRATION_STEPS: u64 = 5_000;
+/// Wall time a calibration times, at most.
+const CALIBRATION_TIME: Duration = Duration::from_millis(400);
+/// Blocks the timed steps are cut into; their median is the calibration.
+const BLOCKS: usize = 5;
+/// Wall time all calibrations of a job may take; the scenes left over take the measured rate
+/// per particle-step of the others.
+const CALIBRATION_BUDGET: Duration = Duration::from_secs(6);
+
+/// A run's speed measured on its own scene.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Calibration {
+    /// Steps timed.
+    pub steps: u64,
+    /// Particles of the scene.
+    pub particles: usize,
+    /// Wall seconds per step on one thread, the protocol, the observers, and the samples and
+    /// health checks at the run's interval included (database commits are not).
+    pub seconds_per_step: f64,
+}
+
+/// Time a run's first steps on its own scene, as a worker steps it (protocol, observers,
+/// health checks and samples) on one thread; `None` for a kind that must prepare a sample first
+/// ([`polydem_model::experiment::Experiment::builds_quickly`]).
+pub fn calibrate(run: &ExpandedRun) -> Result<Option<Calibration>, String> {
+    let experiment = run.spec.scene.experiment();
+    if !experiment.builds_quickly() || experiment.particles() > CALIBRATE_UP_TO_PARTICLES {
+        return Ok(None);
+    }
+    let every = run.spec.sample_interval().map_err(|e| e.to_string())?;
+    let mut health = Monitor::new(run.spec.run_health_limits(run.total_steps));
+    let observers = run.spec.observers()?;
+    let mut state = RunState::start(
+        experiment,
+        &run.spec.common(),
+        &BuildContext::default(),
+        observers,
+    )
+    .map_err(|e| e.to_string())?;
+    let mut step = |state: &mut RunState| {
+        state.step();
+        if state.world.step_count() % every == 0 {
+            let _ = health.check(&state.world);
+            let _ = state.sample();
+        }
+        let _ = state.drain_tables();
+    };
+    let warm = Instant::now();
+    for _ in 0..WARM_UP_STEPS.min(run.total_steps) {
+        step(&mut state);
+        if warm.elapsed() >= WARM_UP_TIME {
+            break;
+        }
+    }
+    // The median of blocks: one block slowed by another process does not move it.
+    let mut per_step = Vec::with_capacity(BLOCKS);
+    let mut steps = 0;
+    for _ in 0..BLOCKS {
+        let clock = Instant::now();
+        let mut n = 0;
+        while n < CALIBRATION_STEPS / BLOCKS as u64
+            && clock.elapsed() < CALIBRATION_TIME / BLOCKS as u32
+        {
+            step(&mut state);
+            n += 1;
+        }
+        steps += n;
+        per_step.push(clock.elapsed().as_secs_f64() / n.max(1) as f64);
+    }
+    per_step.sort_by(f64::total_cmp);
+    Ok(Some(Calibration {
+        steps,
+        particles: state.world.bodies().len(),
+        seconds_per_step: per_step[BLOCKS / 2],
+    }))
+}
+
+/// [`spec_speed_key`] of an expanded run.
+fn speed_key(run: &ExpandedRun) -> String {
+    spec_speed_key(&run.spec)
+}
+
+/// What decides a run's speed: its parameters without its length, seed and output files, so
+/// that the runs of a sweep over seeds or strains share one calibration.
+pub fn spec_speed_key(spec: &super::schema::RunSpec) -> String {
+    let mut v = serde_json::to_value(spec).unwrap_or_default();
+    if let Some(o) = v.as_object_mut() {
+        o.remove("job");
+        if let Some(scene) = o.get_mut("scene").and_then(|s| s.as_object_mut()) {
+            scene.remove("seed");
+        }
+        if let Some(r) = o.get_mut("run").and_then(|s| s.as_object_mut()) {
+            for k in [
+                "steps",
+                "time",
+                "time_over_tc",
+                "strain",
+                "checkpoint_every",
+                "checkpoint_minutes",
+                "frames_every",
+                "threads",
+            ] {
+                r.remove(k);
+            }
+        }
+    }
+    v.to_string()
+}
+
+/// A job's wall time from its runs' own measured speeds.
+#[derive(Debug, Clone, PartialEq)]
+pub struct WallEstimate {
+    /// Each run's estimated wall time on one thread (s), in job order.
+    pub per_run: Vec<f64>,
+    /// Runs whose time comes from a calibration of their own scene (or one with the same
+    /// parameters but seed and length).
+    pub measured: usize,
+    /// Distinct scenes timed.
+    pub calibrations: usize,
+    /// The measured particle-steps per second, slowest and fastest scene.
+    pub rates: Option<(f64, f64)>,
+    /// Runs whose time comes from attempts this database recorded of runs with the same
+    /// parameters but seed and length, rather than from a calibration.
+    pub from_history: usize,
+}
+
+/// Steps per second this machine recorded for runs like `run`: total steps over total wall
+/// time of the recorded attempts of runs with its [`spec_speed_key`] (`history`: parameters JSON,
+/// steps, wall seconds, as [`crate::store::Store::measured_speeds`] reads them). Attempts
+/// shorter than a minute are left out: their start-up is a large part of them.
+fn recorded_speed(run: &ExpandedRun, history: &[(String, f64, f64)]) -> Option<f64> {
+    let key = speed_key(run);
+    let (steps, wall) = history
+        .iter()
+        .filter(|(k, _, wall)| *k == key && *wall >= 60.0)
+        .fold((0.0, 0.0), |(s, w), (_, steps, wall)| (s + steps, w + wall));
+    (wall > 0.0).then(|| steps / wall)
+}
+
+/// [`crate::store::Store::measured_speeds`] keyed by [`spec_speed_key`] (rows whose
+/// parameters no longer parse are left out).
+pub fn history_by_key(rows: &[(String, u64, f64)]) -> Vec<(String, f64, f64)> {
+    rows.iter()
+        .filter_map(|(params, steps, wall)| {
+            let spec: super::schema::RunSpec = serde_json::from_str(params).ok()?;
+            Some((spec_speed_key(&spec), *steps as f64, *wall))
+        })
+        .collect()
+}
+
+/// Time each distinct scene of `job` ([`calibrate`], [`spec_speed_key`]) within a budget of a few
+/// seconds and give every run its wall time at its scene's speed; runs left untimed (kinds
+/// that prepare first, or past the budget) take the mean measured rate per particle-step, or
+/// [`PARTICLE_STEPS_PER_SECOND`] when nothing was measured.
+pub fn wall_estimate(job: &Job, history: &[(String, f64, f64)]) -> Result<WallEstimate, String> {
+    let started = Instant::now();
+    let mut timed: std::collections::BTreeMap<String, Option<Calibration>> = Default::default();
+    for run in &job.runs {
+        let key = speed_key(run);
+        if timed.contains_key(&key)
+            || recorded_speed(run, history).is_some()
+            || started.elapsed() >= CALIBRATION_BUDGET
+        {
+            continue;
+        }
+        timed.insert(key, calibrate(run)?);
+    }
+    let rate = |c: &Calibration| c.particles as f64 / c.seconds_per_step;
+    let measured_rates: Vec<f64> = timed.values().flatten().map(rate).collect();
+    let fallback = if measured_rates.is_empty() {
+        PARTICLE_STEPS_PER_SECOND
+    } else {
+        measured_rates.iter().sum::<f64>() / measured_rates.len() as f64
+    };
+    let (mut measured, mut from_history) = (0, 0);
+    let per_run = job
+        .runs
+        .iter()
+        .map(
+            |run| match (recorded_speed(run, history), timed.get(&speed_key(run))) {
+                (Some(steps_per_s), _) => {
+                    from_history += 1;
+                    run.total_steps as f64 / steps_per_s
+                }
+                (None, Some(Some(c))) => {
+                    measured += 1;
+                    c.seconds_per_step * run.total_steps as f64
+                }
+                _ => {
+                    run.spec.scene.experiment().particles() as f64 * run.total_steps as f64
+                        / fallback
+                }
+            },
+        )
+        .collect();
+    let rates = measured_rates
+        .iter()
+        .fold(None, |acc: Option<(f64, f64)>, &r| {
+            Some(acc.map_or((r, r), |(lo, hi)| (lo.min(r), hi.max(r))))
+        });
+    Ok(WallEstimate {
+        per_run,
+        measured,
+        calibrations: measured_rates.len(),
+        rates,
+        from_history,
+    })
+}
+
+impl WallEstimate {
+    /// The wall time of the runs on `workers` workers of one thread each, taken in job order
+    /// by whichever worker is free first, as the scheduler does.
+    pub fn makespan(&self, workers: usize) -> f64 {
+        let mut free = vec![0.0_f64; workers.max(1)];
+        for &t in &self.per_run {
+            let (k, _) = free
+                .iter()
+                .enumerate()
+                .min_by(|a, b| a.1.total_cmp(b.1))
+                .unwrap_or((0, &0.0));
+            free[k] += t;
+        }
+        free.iter().copied().fold(0.0, f64::max)
+    }
+
+    /// One line for the start of a job: here on `workers` workers, and on a batch allocation
+    /// of one node per run (the longest run).
+    pub fn describe(&self, workers: usize) -> String {
+        let longest = self.per_run.iter().copied().fold(0.0, f64::max);
+        let mut parts = Vec::new();
+        if self.from_history > 0 {
+            parts.push(format!(
+                "{} at the speed this database recorded for runs like them",
+                self.from_history
+            ));
+        }
+        if let Some((lo, hi)) = self.rates {
+            let rates = if (hi - lo) <= 0.005 * hi {
+                format!("{lo:.3e}")
+            } else {
+                format!("{lo:.3e} … {hi:.3e}")
+            };
+            parts.push(format!(
+                "{} timed on {} of the job's scenes at {rates} particle-steps/s on one thread",
+                self.measured, self.calibrations
+            ));
+        }
+        let rest = self.per_run.len() - self.from_history - self.measured;
+        if rest > 0 {
+            parts.push(format!(
+                "{rest} at {} particle-steps/s",
+                if self.rates.is_some() {
+                    "the timed scenes' mean"
+                } else {
+                    "the default 1.5e6"
+                }
+            ));
+        }
+        format!(
+            "wall time (of {} run(s): {}): ≈ {} here on {workers} worker(s), ≈ {} with one Slurm node per run (the longest run)",
+            self.per_run.len(),
+            parts.join(", "),
+            human_seconds(self.makespan(workers)),
+            human_seconds(longest),
+        )
+    }
+}
+
 /// `42 s`, `12 min`, `3.5 h`, `2.1 d`.
 pub fn human_seconds(s: f64) -> String {
     if s < 120.0 {
@@ -145,6 +430,59 @@ mod tests {
         .replace("nx = 16", &format!("nx = {nx}"))
         .replace("steps = 6000", &format!("steps = {steps}"));
         super::super::parse(std::path::Path::new("smoke.toml"), &text).expect("job")
+    }
+
+    #[test]
+    fn runs_that_differ_only_in_seed_or_length_share_a_calibration() {
+        let text = |extra: &str| {
+            std::fs::read_to_string(concat!(
+                env!("CARGO_MANIFEST_DIR"),
+                "/../../jobs/smoke-sweep.toml"
+            ))
+            .expect("smoke job")
+            .replace("steps = 6000", "steps = 3000")
+            .replace("[sweep]\nmaterial.mu = [0.5, 5.0]", extra)
+        };
+        let parse = |t: &str| super::super::parse(std::path::Path::new("s.toml"), t).expect("job");
+        let seeds = parse(&text("[sweep]\nscene.seed = [1, 2]"));
+        assert_eq!(speed_key(&seeds.runs[0]), speed_key(&seeds.runs[1]));
+        let lambdas = parse(&text("[sweep]\nscene.lambda = [1.0, 2.3]"));
+        assert_ne!(speed_key(&lambdas.runs[0]), speed_key(&lambdas.runs[1]));
+
+        let w = wall_estimate(&seeds, &[]).expect("timed");
+        assert_eq!((w.calibrations, w.measured), (1, 2), "{w:?}");
+        assert_eq!(w.per_run[0], w.per_run[1], "one calibration for both");
+        let (lo, hi) = w.rates.expect("a rate");
+        assert!(lo == hi && lo > 1e4, "{w:?}");
+        // 256 particles × 3000 steps at the measured rate.
+        assert!((w.per_run[0] - 256.0 * 3000.0 / lo).abs() < 1e-9 * w.per_run[0]);
+        assert!((w.makespan(1) - 2.0 * w.per_run[0]).abs() < 1e-12);
+        assert_eq!(w.makespan(2), w.per_run[0]);
+        assert!(
+            w.describe(2)
+                .contains("(of 2 run(s): 2 timed on 1 of the job's scenes at"),
+            "{}",
+            w.describe(2)
+        );
+        // A database that ran a run like them (another seed, another length) for 2 minutes at
+        // 1000 steps/s: both take that speed, and nothing is timed.
+        let history = vec![(speed_key(&lambdas.runs[0]), 120_000.0, 120.0)];
+        let w = wall_estimate(&seeds, &history).expect("from history");
+        assert_eq!(
+            (w.from_history, w.measured, w.calibrations),
+            (2, 0, 0),
+            "{w:?}"
+        );
+        assert_eq!(w.per_run, vec![3.0, 3.0]);
+        assert!(w
+            .describe(1)
+            .contains("(of 2 run(s): 2 at the speed this database recorded"));
+        // Attempts shorter than a minute do not count.
+        let short = vec![(speed_key(&seeds.runs[0]), 1000.0, 1.0)];
+        assert_eq!(
+            wall_estimate(&seeds, &short).expect("timed").from_history,
+            0
+        );
     }
 
     #[test]

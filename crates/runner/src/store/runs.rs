@@ -377,6 +377,29 @@ impl Store {
         Ok(())
     }
 
+    /// Every recorded attempt's run parameters (`runs.params`) with its steps and wall time
+    /// (from `attempts.time_use`): what this machine measured, for estimates.
+    #[tracing::instrument(level = "debug", skip(self), fields(db = %self.path().display()))]
+    pub async fn measured_speeds(&self) -> Result<Vec<(String, u64, f64)>, StoreError> {
+        let rows = sqlx::query(
+            "SELECT r.params, a.time_use FROM attempts a JOIN runs r ON r.id = a.run_id \
+             WHERE a.time_use IS NOT NULL",
+        )
+        .fetch_all(&self.inner.pool)
+        .await
+        .map_err(|e| self.sql_error("reading the attempts' time use", e))?;
+        let w = "an attempts row";
+        let mut out = Vec::new();
+        for row in &rows {
+            let params: String = self.get(row, "params", w)?;
+            let json: String = self.get(row, "time_use", w)?;
+            if let Ok(t) = serde_json::from_str::<crate::time_use::TimeReport>(&json) {
+                out.push((params, t.steps, t.wall_seconds));
+            }
+        }
+        Ok(out)
+    }
+
     /// Record where the current attempt's wall time went so far (`attempts.time_use`).
     #[tracing::instrument(level = "debug", skip_all, fields(db = %self.path().display(), run_id))]
     pub async fn record_time_use(
