@@ -325,40 +325,31 @@ fn records(
             )
         }),
     };
+    let row = |r: &accuracy::Row, observable: &str, (value, error, error_self)| AccuracyRowRecord {
+        integrator: accuracy::integrator_name(r.integrator).to_string(),
+        model: accuracy::model_name(r.model).to_string(),
+        dt_over_tc: r.dt_over_tc,
+        dt: r.dt,
+        steps: r.steps,
+        wall_seconds: r.wall_seconds,
+        particle_steps_per_s: r.particle_steps_per_s,
+        observable: observable.to_string(),
+        value,
+        error,
+        error_self,
+    };
     let rows = report
         .rows
         .iter()
         .flat_map(|r| {
-            let check = r.step_check.map(|ratio| AccuracyRowRecord {
-                integrator: accuracy::integrator_name(r.integrator).to_string(),
-                model: accuracy::model_name(r.model).to_string(),
-                dt_over_tc: r.dt_over_tc,
-                dt: r.dt,
-                steps: r.steps,
-                wall_seconds: r.wall_seconds,
-                particle_steps_per_s: r.particle_steps_per_s,
-                observable: STEP_CHECK_ROW.to_string(),
-                value: Some(ratio),
-                error: None,
-                error_self: None,
-            });
+            let check = r
+                .step_check
+                .map(|ratio| row(r, STEP_CHECK_ROW, (Some(ratio), None, None)));
             report
                 .observables
                 .iter()
                 .enumerate()
-                .map(move |(k, o)| AccuracyRowRecord {
-                    integrator: accuracy::integrator_name(r.integrator).to_string(),
-                    model: accuracy::model_name(r.model).to_string(),
-                    dt_over_tc: r.dt_over_tc,
-                    dt: r.dt,
-                    steps: r.steps,
-                    wall_seconds: r.wall_seconds,
-                    particle_steps_per_s: r.particle_steps_per_s,
-                    observable: o.name().to_string(),
-                    value: r.values[k],
-                    error: r.error[k],
-                    error_self: r.error_self[k],
-                })
+                .map(move |(k, o)| row(r, o.name(), (r.values[k], r.error[k], r.error_self[k])))
                 .chain(check)
         })
         .collect();

@@ -140,7 +140,8 @@ pub struct Calibration {
 
 /// Time a run's first steps on its own scene, as a worker steps it (protocol, observers,
 /// health checks and samples) on one thread; `None` for a kind that must prepare a sample first
-/// ([`polydem_model::experiment::Experiment::builds_quickly`]).
+/// ([`polydem_model::experiment::Experiment::builds_quickly`]) and for a scene of more than
+/// 10⁵ particles.
 pub fn calibrate(run: &ExpandedRun) -> Result<Option<Calibration>, String> {
     let experiment = run.spec.scene.experiment();
     if !experiment.builds_quickly() || experiment.particles() > CALIBRATE_UP_TO_PARTICLES {
