@@ -109,15 +109,6 @@ fn selected(name: &str, only: Option<&str>) -> bool {
     }
 }
 
-/// Resident memory of this process in bytes, from `/proc/self/statm` (None where there is none).
-fn resident_bytes() -> Option<u64> {
-    let statm = std::fs::read_to_string("/proc/self/statm").ok()?;
-    let pages: u64 = statm.split_whitespace().nth(1)?.parse().ok()?;
-    // SAFETY: sysconf only reads a constant of the system.
-    let page = unsafe { libc::sysconf(libc::_SC_PAGESIZE) };
-    Some(pages * u64::try_from(page).ok()?)
-}
-
 /// Run the benchmark scenes and print one line each (or, with `--json`, one JSON report), or with `--write-lammps` write the LAMMPS
 /// twin of the one disc scene `--only` names.
 pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
@@ -140,11 +131,7 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
         if !selected(name, args.only.as_deref()) {
             continue;
         }
-        let before = resident_bytes();
         let built = build()?;
-        let grown = resident_bytes()
-            .zip(before)
-            .map(|(a, b)| a.saturating_sub(b));
         let isas = if args.isa.is_empty() {
             vec![InstructionSet::best()]
         } else {
@@ -163,7 +150,6 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
                 r.speedup = Some(r.particle_steps_per_s / base);
             }
             if name.starts_with(SCALE) && at == 0 {
-                r.bytes_per_particle = grown.map(|g| g as f64 / r.n as f64);
                 let (bytes, secs) = checkpoint_cost(&w)?;
                 r.checkpoint_bytes = Some(bytes);
                 r.checkpoint_write_s = Some(secs);
@@ -292,8 +278,9 @@ struct Row {
     boundaries_pct: f64,
     /// Cost of one blow-up check, in steps.
     check_steps: f64,
-    /// Scaling family only: growth of resident memory while the scene was built, per particle
-    /// (the world with its neighbour and contact buffers, plus whatever the build left behind).
+    /// Heap bytes of the world per particle after the timed steps ([`World::memory`]: its
+    /// arrays' capacities, the neighbour list and its rebuild buffers included), so that it
+    /// does not depend on what the allocator kept from the scenes before.
     bytes_per_particle: Option<f64>,
     /// Scaling family only: size of the scene's checkpoint file, bytes.
     checkpoint_bytes: Option<u64>,
@@ -392,7 +379,7 @@ fn breakdown(
         integration_pct: pct(t.integration),
         boundaries_pct: pct(t.boundaries),
         check_steps: check * block as f64 / wall,
-        bytes_per_particle: None,
+        bytes_per_particle: Some(w.memory().total() as f64 / n),
         checkpoint_bytes: None,
         checkpoint_write_s: None,
     };

@@ -43,6 +43,24 @@ pub struct Bodies {
 }
 
 impl Bodies {
+    /// Heap bytes of the per-body arrays and of the body-frame vertices.
+    pub(crate) fn heap_bytes(&self) -> (usize, usize) {
+        use crate::math::vec_bytes;
+        let per_body = vec_bytes(&self.kin)
+            + vec_bytes(&self.higher)
+            + vec_bytes(&self.mass)
+            + vec_bytes(&self.inertia)
+            + vec_bytes(&self.inv_mass)
+            + vec_bytes(&self.inv_inertia)
+            + vec_bytes(&self.radius)
+            + vec_bytes(&self.area)
+            + vec_bytes(&self.char_radius)
+            + vec_bytes(&self.group)
+            + vec_bytes(&self.vertex_start)
+            + vec_bytes(&self.prev_predicted);
+        (per_body, vec_bytes(&self.body_vertices))
+    }
+
     /// Number of bodies.
     pub fn len(&self) -> usize {
         self.kin.len()

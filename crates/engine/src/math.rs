@@ -54,6 +54,11 @@ pub fn round(x: Real) -> Real {
     r.copysign(x)
 }
 
+/// Heap bytes of a vector's buffer (its capacity), for the memory a world reports.
+pub(crate) fn vec_bytes<T>(v: &Vec<T>) -> usize {
+    v.capacity() * std::mem::size_of::<T>()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -73,6 +73,14 @@ pub struct CellGrid {
 }
 
 impl CellGrid {
+    /// Heap bytes the grid holds (its buffers' capacities).
+    pub(crate) fn heap_bytes(&self) -> usize {
+        [&self.start, &self.order, &self.cell_of, &self.fill]
+            .iter()
+            .map(|v| crate::math::vec_bytes(v))
+            .sum()
+    }
+
     /// Whether the grid can enumerate each unordered cell pair once: a periodic axis needs at
     /// least three cells. Otherwise (a period below three interaction ranges: small test boxes)
     /// the caller falls back to the O(N²) search at each rebuild.

@@ -43,6 +43,20 @@ pub struct NeighborList {
 }
 
 impl NeighborList {
+    /// Heap bytes of the list itself (the pairs with their springs) and of its rebuild's
+    /// buffers (the previous list, the candidates, the cells).
+    pub(crate) fn heap_bytes(&self) -> (usize, usize) {
+        use crate::math::vec_bytes;
+        (
+            vec_bytes(&self.pairs),
+            vec_bytes(&self.reference)
+                + vec_bytes(&self.old)
+                + vec_bytes(&self.found)
+                + vec_bytes(&self.fill)
+                + self.grid.heap_bytes(),
+        )
+    }
+
     /// An empty list with the given skin; the first [`Self::update`] builds it.
     pub fn new(skin: Real) -> Self {
         Self {

@@ -11,6 +11,7 @@ use crate::geometry::contact_disc_disc::disc_disc;
 use crate::geometry::contact_polygon_polygon::{polygon_polygon_hinted, regularised_contact};
 use crate::geometry::ContactGeometry;
 use crate::isa::multiversion;
+use crate::math::vec_bytes;
 use crate::math::{cross, cross_scalar, perp, Real, Vec2, Vec3};
 use crate::neighbor::Pair;
 use crate::shape::ShapeFamily;
@@ -352,6 +353,18 @@ impl Clone for BlockSums {
 }
 
 impl BlockSums {
+    /// Heap bytes of the blocks' tables and cross terms.
+    pub(super) fn heap_bytes(&self) -> usize {
+        vec_bytes(&self.pair_start)
+            + vec_bytes(&self.cross_start)
+            + vec_bytes(&self.row_body)
+            + vec_bytes(&self.row_start)
+            + vec_bytes(&self.row_terms)
+            + vec_bytes(&self.cross)
+            + vec_bytes(&self.cross_body)
+            + vec_bytes(&self.row_fill)
+    }
+
     /// Cut the blocks again if the list changed since they were cut (`builds` counts its
     /// builds).
     fn refresh(&mut self, pairs: &[Pair], bodies: usize, builds: u64, rows: bool) {

@@ -42,6 +42,36 @@ pub struct StageTimes {
     pub boundaries: f64,
 }
 
+/// Heap bytes a world holds, by part: what a scene costs in memory, measured from the buffers'
+/// capacities (so it does not depend on what the allocator kept from earlier scenes).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct MemoryUse {
+    /// Per-body arrays: the derivatives Gear keeps (Sec. 2.5), masses, radii, groups.
+    pub bodies: usize,
+    /// Polygon vertices in the body frame and in the world frame.
+    pub vertices: usize,
+    /// The Verlet list: every listed pair with its tangential spring.
+    pub pairs: usize,
+    /// The list's rebuild buffers: the previous list, the candidates, the link cells.
+    pub neighbor_buffers: usize,
+    /// The step's other work buffers: forces, turns, the blocks of the force sums.
+    pub scratch: usize,
+    /// Walls, driven blocks and loads.
+    pub boundaries: usize,
+}
+
+impl MemoryUse {
+    /// All parts.
+    pub fn total(&self) -> usize {
+        self.bodies
+            + self.vertices
+            + self.pairs
+            + self.neighbor_buffers
+            + self.scratch
+            + self.boundaries
+    }
+}
+
 /// Work buffers rebuilt every step; never serialised.
 #[derive(Debug, Clone, Default)]
 struct Scratch {
@@ -235,6 +265,33 @@ impl World {
     /// walls are the same under both.
     pub fn set_normal_model(&mut self, model: NormalModel) {
         self.normal_model = model;
+    }
+
+    /// The heap bytes this world holds, by part ([`MemoryUse`]).
+    pub fn memory(&self) -> MemoryUse {
+        use crate::math::vec_bytes;
+        let (bodies, body_vertices) = self.bodies.heap_bytes();
+        let (pairs, neighbor_buffers) = self.neighbors.heap_bytes();
+        let s = &self.scratch;
+        MemoryUse {
+            bodies,
+            vertices: body_vertices + vec_bytes(&s.world_vertices),
+            pairs,
+            neighbor_buffers,
+            scratch: vec_bytes(&s.force)
+                + vec_bytes(&s.positions)
+                + vec_bytes(&s.turn)
+                + vec_bytes(&s.block_acc)
+                + s.block_sums.heap_bytes(),
+            boundaries: vec_bytes(&self.walls)
+                + vec_bytes(&self.blocks)
+                + self
+                    .blocks
+                    .iter()
+                    .map(|b| vec_bytes(&b.members))
+                    .sum::<usize>()
+                + vec_bytes(&self.loads),
+        }
     }
 
     /// Whether every body's position and angle is finite: false once a run has blown up (Δt too

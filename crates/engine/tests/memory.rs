@@ -1,0 +1,44 @@
+//! What a world reports of its memory: every part counted from its buffers, so the figure per
+//! particle is the same at every size and never zero (the resident-size growth `bench` used to
+//! print was zero for a scene built in memory an earlier scene had freed).
+
+use polydem_engine::neighbor::Pair;
+use polydem_engine::scene::{slow_shear, SlowShearConfig};
+
+#[test]
+fn the_memory_per_particle_is_counted_part_by_part_and_does_not_depend_on_size() {
+    let per_particle = |n: usize| {
+        let mut w = slow_shear(&SlowShearConfig {
+            nx: n,
+            ny: n,
+            ..SlowShearConfig::default()
+        })
+        .expect("cell");
+        w.run(20);
+        let m = w.memory();
+        let bodies = w.bodies().len();
+        assert_eq!(
+            m.pairs,
+            w.neighbors().pairs.capacity() * std::mem::size_of::<Pair>(),
+            "the pair list"
+        );
+        // Position, velocity, acceleration and Gear's three higher derivatives of (x, y, θ),
+        // seven scalars, the predicted pose: 224 B before groups and vertex offsets.
+        assert!(m.bodies >= bodies * 224, "{m:?}");
+        // Voronoi cells have six vertices on average, kept in the body and the world frame.
+        assert!(m.vertices >= bodies * 2 * 5 * 16, "{m:?}");
+        assert!(
+            m.neighbor_buffers > 0 && m.scratch > 0 && m.boundaries > 0,
+            "{m:?}"
+        );
+        let parts = m.bodies + m.vertices + m.pairs + m.neighbor_buffers + m.scratch + m.boundaries;
+        assert_eq!(m.total(), parts);
+        m.total() as f64 / bodies as f64
+    };
+    let (small, large) = (per_particle(16), per_particle(48));
+    assert!(small > 500.0 && large > 500.0, "{small} {large}");
+    assert!(
+        (small / large - 1.0).abs() < 0.25,
+        "{small} B per particle at 256, {large} at 2304"
+    );
+}
