@@ -19,6 +19,15 @@ pub struct Pair {
     pub hist: ContactHistory,
 }
 
+/// A pair found by a rebuild before it is sorted into the list: its bodies and image shift,
+/// without the history (a third of a [`Pair`]'s bytes, in the largest buffer of a rebuild).
+#[derive(Debug, Clone, Copy)]
+struct Candidate {
+    i: u32,
+    j: u32,
+    shift: Vec2,
+}
+
 /// Verlet list with skin, sorted by (i, j) so that forces are always summed in the same order.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct NeighborList {
@@ -37,7 +46,7 @@ pub struct NeighborList {
     /// The candidates in the order the cells give them, and a counting sort's cursors: buffers
     /// of the rebuild.
     #[serde(skip)]
-    found: Vec<Pair>,
+    found: Vec<Candidate>,
     #[serde(skip)]
     fill: Vec<u32>,
 }
@@ -87,10 +96,16 @@ impl NeighborList {
         let Some(&first) = self.found.first() else {
             return;
         };
-        self.pairs.resize(self.found.len(), first);
-        for p in &self.found {
-            let at = &mut fill[p.i as usize];
-            self.pairs[*at as usize] = *p;
+        let pair = |c: Candidate| Pair {
+            i: c.i,
+            j: c.j,
+            shift: c.shift,
+            hist: ContactHistory::default(),
+        };
+        self.pairs.resize(self.found.len(), pair(first));
+        for &c in &self.found {
+            let at = &mut fill[c.i as usize];
+            self.pairs[*at as usize] = pair(c);
             *at += 1;
         }
         // Each cursor now stands at the start of the next i's run.
@@ -146,12 +161,7 @@ impl NeighborList {
             let shift = periodic.image_shift(d);
             let cut = radius[i as usize] + radius[j as usize] + skin;
             if (d + shift).norm_squared() < cut * cut {
-                pairs.push(Pair {
-                    i,
-                    j,
-                    shift,
-                    hist: ContactHistory::default(),
-                });
+                pairs.push(Candidate { i, j, shift });
             }
         };
         if CellGrid::fits(periodic, range) {
