@@ -272,7 +272,7 @@ pub struct BenchArgs {
     /// Steps measured per scene (after warm-up), in five blocks of which the fastest is reported.
     #[arg(long, default_value_t = 1000)]
     pub steps: u64,
-    /// Only scenes whose name contains this. The scaling family (`scale-polygons-N`,
+    /// Only the scene of this exact name, or else the scenes whose name contains this. The scaling family (`scale-polygons-N`,
     /// `scale-discs-N`, N = 10³ … 10⁶, with memory per particle) runs only when this names it,
     /// e.g. `--only scale`.
     #[arg(long)]

@@ -102,3 +102,35 @@ fn bench_isa_list_gives_a_row_per_set_and_refuses_unknown_names() {
         "{stderr}"
     );
 }
+
+/// A scaling scene named exactly is run alone (not the larger sizes its name is a prefix of),
+/// and reports its memory per particle and its checkpoint: size, write time and the time to
+/// read it back, which also proves the file decodes to the state that was written.
+#[test]
+fn bench_scale_scene_reports_memory_and_its_checkpoint_read_back() {
+    let out = Command::new(env!("CARGO_BIN_EXE_polydem"))
+        .args(["bench", "--only", "scale-polygons-1000", "--steps", "10"])
+        .arg("--json")
+        .env_remove("RUST_LOG")
+        .output()
+        .expect("cannot start the polydem binary");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "bench failed: {stderr}");
+    let report: Value = serde_json::from_slice(&out.stdout).expect("stdout is not JSON");
+    let rows = report["scenes"].as_array().expect("scenes is an array");
+    assert_eq!(rows.len(), 1, "only the 10³ scene: {rows:?}");
+    let row = &rows[0];
+    assert_eq!(row["scene"], "scale-polygons-1000");
+    let per_particle = row["bytes_per_particle"].as_f64().expect("a number");
+    // Gear's six derivatives of (x, y, θ) alone are 144 B per particle.
+    assert!(per_particle > 144.0, "{per_particle} B per particle");
+    let bytes = row["checkpoint_bytes"].as_f64().expect("a number");
+    assert!(bytes > 144.0 * 1000.0, "checkpoint of {bytes} B");
+    for key in ["checkpoint_write_s", "checkpoint_read_s"] {
+        assert!(
+            row[key].as_f64().is_some_and(|s| s > 0.0 && s.is_finite()),
+            "{key}: {}",
+            row[key]
+        );
+    }
+}

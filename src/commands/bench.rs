@@ -100,13 +100,20 @@ fn scale_discs(name: &'static str, n: usize) -> (&'static str, Builder) {
     (name, build)
 }
 
-/// Whether `--only` selects the scene `name`: by substring, and the scaling family only when
-/// `--only` itself names it.
+/// Whether `--only` selects the scene `name`: the scene of that exact name if there is one
+/// (`scale-polygons-1000` is not also the 10⁴, 10⁵ and 10⁶ scenes), otherwise by substring, and
+/// the scaling family only when `--only` itself names it.
 fn selected(name: &str, only: Option<&str>) -> bool {
     match only {
         None => !name.starts_with(SCALE),
+        Some(o) if scenes_named(o) => name == o,
         Some(o) => name.contains(o) && (!name.starts_with(SCALE) || o.contains(SCALE)),
     }
+}
+
+/// Whether some scene is called exactly `name`.
+fn scenes_named(name: &str) -> bool {
+    scenes().iter().any(|(n, _)| *n == name)
 }
 
 /// Run the benchmark scenes and print one line each (or, with `--json`, one JSON report), or with `--write-lammps` write the LAMMPS
@@ -150,9 +157,10 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
                 r.speedup = Some(r.particle_steps_per_s / base);
             }
             if name.starts_with(SCALE) && at == 0 {
-                let (bytes, secs) = checkpoint_cost(&w)?;
-                r.checkpoint_bytes = Some(bytes);
-                r.checkpoint_write_s = Some(secs);
+                let cost = checkpoint_cost(&w)?;
+                r.checkpoint_bytes = Some(cost.bytes);
+                r.checkpoint_write_s = Some(cost.write_s);
+                r.checkpoint_read_s = Some(cost.read_s);
             }
             if !args.json {
                 print_row(&r);
@@ -176,7 +184,7 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
 /// The table's header line.
 fn print_header() {
     println!(
-        "{:<30} {:>7} {:>3} {:>8} {:>9} {:>9} {:>12} {:>7}  {:>6} {:>6} {:>6} {:>6} {:>6} {:>7} {:>7} {:>9} {:>7}",
+        "{:<30} {:>7} {:>3} {:>8} {:>9} {:>9} {:>12} {:>7}  {:>6} {:>6} {:>6} {:>6} {:>6} {:>7} {:>7} {:>9} {:>7} {:>7}",
         "scene",
         "N",
         "T",
@@ -193,7 +201,8 @@ fn print_header() {
         "check",
         "B/part",
         "ckpt MB",
-        "ckpt s"
+        "write s",
+        "read s"
     );
 }
 
@@ -222,7 +231,7 @@ fn variant_worlds(built: World, variants: &[(u64, InstructionSet)]) -> anyhow::R
 /// One row of the table, as soon as it is measured.
 fn print_row(r: &Row) {
     println!(
-        "{:<30} {:>7} {:>3} {:>8} {:>9.2} {:>9.2} {:>12.3e} {:>7}  {:>6.1} {:>6.1} {:>6.1} {:>6.1} {:>6.1} {:>7.2} {:>7} {:>9} {:>7}",
+        "{:<30} {:>7} {:>3} {:>8} {:>9.2} {:>9.2} {:>12.3e} {:>7}  {:>6.1} {:>6.1} {:>6.1} {:>6.1} {:>6.1} {:>7.2} {:>7} {:>9} {:>7} {:>7}",
         r.scene,
         r.n,
         r.threads,
@@ -242,6 +251,8 @@ fn print_row(r: &Row) {
         r.checkpoint_bytes
             .map_or_else(|| "-".to_owned(), |b| format!("{:.1}", b as f64 / 1e6)),
         r.checkpoint_write_s
+            .map_or_else(|| "-".to_owned(), |t| format!("{t:.3}")),
+        r.checkpoint_read_s
             .map_or_else(|| "-".to_owned(), |t| format!("{t:.3}")),
     );
 }
@@ -286,6 +297,9 @@ struct Row {
     checkpoint_bytes: Option<u64>,
     /// Scaling family only: time to encode and write that checkpoint, seconds.
     checkpoint_write_s: Option<f64>,
+    /// Scaling family only: time to read that checkpoint back, verify its checksum and decode
+    /// the world, seconds (what a resume pays before its first step).
+    checkpoint_read_s: Option<f64>,
 }
 
 /// What `--json` prints: the rows with what is needed to compare them across machines and
@@ -382,20 +396,41 @@ fn breakdown(
         bytes_per_particle: Some(w.memory().total() as f64 / n),
         checkpoint_bytes: None,
         checkpoint_write_s: None,
+        checkpoint_read_s: None,
     };
     (w, row)
 }
 
-/// Size and write time (encoding included) of the checkpoint of `w` as a worker writes it
-/// (world only, no protocol or observers), into a temporary folder removed afterwards.
-fn checkpoint_cost(w: &World) -> anyhow::Result<(u64, f64)> {
+/// Size, write time (encoding included) and read-back time (checksum and decoding included) of
+/// the checkpoint of `w` as a worker writes it (world only, no protocol or observers), in a
+/// temporary folder removed afterwards; the world read back must encode to the same bytes.
+fn checkpoint_cost(w: &World) -> anyhow::Result<CheckpointCost> {
     let dir = std::env::temp_dir().join(format!("polydem-bench-{}", std::process::id()));
     let start = Instant::now();
     let payload = crate::state_encoding::encode_world(w)?;
     let written = crate::checkpoint::write(&dir, w.step_count(), &payload)?;
-    let secs = start.elapsed().as_secs_f64();
+    let write_s = start.elapsed().as_secs_f64();
+    let start = Instant::now();
+    let saved = crate::checkpoint::read(&written.path)?;
+    let read_s = start.elapsed().as_secs_f64();
     std::fs::remove_dir_all(&dir)?;
-    Ok((written.bytes, secs))
+    anyhow::ensure!(
+        crate::state_encoding::encode_world(&saved.world)? == payload,
+        "{}: the checkpoint read back does not encode to the bytes written",
+        written.path.display()
+    );
+    Ok(CheckpointCost {
+        bytes: written.bytes,
+        write_s,
+        read_s,
+    })
+}
+
+/// What a scene's checkpoint costs: its size, and the time to write it and to read it back.
+struct CheckpointCost {
+    bytes: u64,
+    write_s: f64,
+    read_s: f64,
 }
 
 /// The current time, UTC, as ISO 8601 to the second (the days-to-civil conversion of the

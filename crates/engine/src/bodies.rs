@@ -61,6 +61,24 @@ impl Bodies {
         (per_body, vec_bytes(&self.body_vertices))
     }
 
+    /// Give back the arrays' spare capacity: a scene is built body by body, which leaves up to
+    /// as much again unused, and the bodies never grow after the build.
+    pub(crate) fn shrink_to_fit(&mut self) {
+        self.kin.shrink_to_fit();
+        self.higher.shrink_to_fit();
+        self.mass.shrink_to_fit();
+        self.inertia.shrink_to_fit();
+        self.inv_mass.shrink_to_fit();
+        self.inv_inertia.shrink_to_fit();
+        self.radius.shrink_to_fit();
+        self.area.shrink_to_fit();
+        self.char_radius.shrink_to_fit();
+        self.group.shrink_to_fit();
+        self.vertex_start.shrink_to_fit();
+        self.body_vertices.shrink_to_fit();
+        self.prev_predicted.shrink_to_fit();
+    }
+
     /// Number of bodies.
     pub fn len(&self) -> usize {
         self.kin.len()

@@ -199,7 +199,7 @@ fn shear_cell_is_invariant_under_a_shift_across_the_seam() {
         .neighbors()
         .pairs
         .iter()
-        .filter(|p| p.shift.x != 0.0 && p.hist.touching)
+        .filter(|p| p.image[0] != 0.0 && p.hist.touching)
         .count();
     assert!(seam_pairs > 0, "no contact across the seam");
 }

@@ -566,15 +566,21 @@ fn dense_packing_pairs_agree_while_it_moves() {
         };
         for p in &w.neighbors().pairs {
             let (i, j) = (pose(p.i as usize), pose(p.j as usize));
-            let (r, g) = agree(&i, &j, p.shift, p.hist.normal);
+            let (r, g) = agree(&i, &j, p.shift(w.periodic()), p.hist.normal);
             misses += g.is_none() as usize;
             rejected += r as usize;
             if p.hist.touching && g.is_some() {
                 touching += 1;
-                built += chains_built(&i, &j, p.shift, p.hist.normal) as usize;
+                built += chains_built(&i, &j, p.shift(w.periodic()), p.hist.normal) as usize;
                 let mut buf = ClipBuffer::default();
-                kept += (clip_crossings(&i.v, &j.v, i.c, p.shift, p.hist.crossings, &mut buf) > 0)
-                    as usize;
+                kept += (clip_crossings(
+                    &i.v,
+                    &j.v,
+                    i.c,
+                    p.shift(w.periodic()),
+                    p.hist.crossings,
+                    &mut buf,
+                ) > 0) as usize;
             }
         }
     }
@@ -632,14 +638,14 @@ fn profile_the_contact_stage() {
         .filter(|p| {
             let (i, j) = (p.i as usize, p.j as usize);
             let r = b.radius(i) + b.radius(j);
-            (b.position(j) + p.shift - b.position(i)).norm_squared() < r * r
+            (b.position(j) + p.shift(w.periodic()) - b.position(i)).norm_squared() < r * r
         })
         .collect();
     let (touch, miss): (Vec<&Pair>, Vec<&Pair>) = halo.iter().copied().partition(|p| {
         polygon_polygon_clipped(
             pose(p.i as usize),
             pose(p.j as usize),
-            p.shift,
+            p.shift(w.periodic()),
             Vec2::zeros(),
             &mut buf,
         )
@@ -653,8 +659,8 @@ fn profile_the_contact_stage() {
                 &verts[i],
                 &verts[j],
                 b.position(i),
-                p.shift,
-                b.position(j) + p.shift - b.position(i),
+                p.shift(w.periodic()),
+                b.position(j) + p.shift(w.periodic()) - b.position(i),
             )
         })
         .count();
@@ -664,17 +670,28 @@ fn profile_the_contact_stage() {
             for p in set {
                 let (i, j) = (p.i as usize, p.j as usize);
                 let r = match which {
-                    0 => {
-                        polygon_polygon_clipped(pose(i), pose(j), p.shift, Vec2::zeros(), &mut buf)
-                            .is_some()
-                    }
+                    0 => polygon_polygon_clipped(
+                        pose(i),
+                        pose(j),
+                        p.shift(w.periodic()),
+                        Vec2::zeros(),
+                        &mut buf,
+                    )
+                    .is_some(),
                     1 => {
                         let reference = if p.hist.touching {
                             p.hist.normal
                         } else {
                             Vec2::zeros()
                         };
-                        polygon_polygon(pose(i), pose(j), p.shift, reference, &mut buf).is_some()
+                        polygon_polygon(
+                            pose(i),
+                            pose(j),
+                            p.shift(w.periodic()),
+                            reference,
+                            &mut buf,
+                        )
+                        .is_some()
                     }
                     3 => {
                         let reference = if p.hist.touching {
@@ -682,15 +699,21 @@ fn profile_the_contact_stage() {
                         } else {
                             Vec2::zeros()
                         };
-                        polygon_polygon_slab(pose(i), pose(j), p.shift, reference, &mut buf)
-                            .is_some()
+                        polygon_polygon_slab(
+                            pose(i),
+                            pose(j),
+                            p.shift(w.periodic()),
+                            reference,
+                            &mut buf,
+                        )
+                        .is_some()
                     }
                     _ => separated(
                         &verts[i],
                         &verts[j],
                         b.position(i),
-                        p.shift,
-                        b.position(j) + p.shift - b.position(i),
+                        p.shift(w.periodic()),
+                        b.position(j) + p.shift(w.periodic()) - b.position(i),
                     ),
                 };
                 black_box(r);
@@ -738,11 +761,20 @@ fn profile_the_contact_stage() {
                 let (i, j) = (p.i as usize, p.j as usize);
                 let (pi, pj, o) = (&verts[i][..], &verts[j][..], b.position(i));
                 let n = match how {
-                    0 => clip_slab(pi, pj, o, p.shift, p.hist.normal, &mut buf),
-                    1 => clip_chains(pi, pj, o, p.shift, p.hist.normal, &mut buf).unwrap_or(0),
+                    0 => clip_slab(pi, pj, o, p.shift(w.periodic()), p.hist.normal, &mut buf),
+                    1 => clip_chains(pi, pj, o, p.shift(w.periodic()), p.hist.normal, &mut buf)
+                        .unwrap_or(0),
                     _ => {
                         let mut crossings = p.hist.crossings;
-                        clip_in_slab(pi, pj, o, p.shift, p.hist.normal, &mut crossings, &mut buf)
+                        clip_in_slab(
+                            pi,
+                            pj,
+                            o,
+                            p.shift(w.periodic()),
+                            p.hist.normal,
+                            &mut crossings,
+                            &mut buf,
+                        )
                     }
                 };
                 black_box(n);

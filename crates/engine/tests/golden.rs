@@ -56,7 +56,7 @@ fn trajectory_hash(w: &World) -> u64 {
     for p in &w.neighbors().pairs {
         u(p.i as u64);
         u(p.j as u64);
-        p.shift.iter().for_each(|x| u(x.to_bits()));
+        p.shift(w.periodic()).iter().for_each(|x| u(x.to_bits()));
         u(p.hist.xi.to_bits());
         u(p.hist.touching as u64);
         u(p.hist.sliding as u64);

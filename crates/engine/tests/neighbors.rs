@@ -57,7 +57,16 @@ fn check(w: &World, buf: &mut ClipBuffer) -> usize {
         .neighbors()
         .pairs
         .iter()
-        .filter(|p| overlapping(w, &verts, p.i as usize, p.j as usize, p.shift, buf))
+        .filter(|p| {
+            overlapping(
+                w,
+                &verts,
+                p.i as usize,
+                p.j as usize,
+                p.shift(w.periodic()),
+                buf,
+            )
+        })
         .map(|p| (p.i, p.j))
         .collect();
     let mut brute = BTreeSet::new();

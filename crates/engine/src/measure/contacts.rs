@@ -45,7 +45,8 @@ pub fn contact_summary(w: &World) -> ContactSummary {
         let stored = w.energy_measure(p, &g, delta);
         s.stored_energy += 0.5 * (mat.kn * stored * stored + mat.kt * p.hist.xi * p.hist.xi);
         let f_on_j = g.normal * (mat.kn * delta) + g.tangent * (mat.kt * p.hist.xi);
-        let l = w.bodies.position(p.j as usize) + p.shift - w.bodies.position(p.i as usize);
+        let l = w.bodies.position(p.j as usize) + p.shift(&w.periodic)
+            - w.bodies.position(p.i as usize);
         for a in 0..2 {
             for c in 0..2 {
                 s.moment[a][c] += l[a] * f_on_j[c];

@@ -207,7 +207,7 @@ pub fn contact_points(w: &World) -> Vec<ContactPoint> {
         };
         let (i, j) = (p.i as usize, p.j as usize);
         let ri = b.position(i);
-        let rj = b.position(j) + p.shift;
+        let rj = b.position(j) + p.shift(&w.periodic);
         let xi = if features.friction { p.hist.xi } else { 0.0 };
         let elastic = g.normal * (mat.kn * delta) + g.tangent * (mat.kt * xi);
         // Relative velocity at the contact point exactly as the pair kernel forms it.

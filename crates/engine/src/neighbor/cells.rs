@@ -108,6 +108,7 @@ impl CellGrid {
         self.start.clear();
         self.start.resize(ncell + 1, 0);
         self.cell_of.clear();
+        self.cell_of.reserve_exact(pos.len());
         for p in pos {
             let w = periodic.wrap(*p);
             let c = ax[0].index(w.x) + ax[0].count * ax[1].index(w.y);

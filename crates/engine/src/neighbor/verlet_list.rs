@@ -6,26 +6,49 @@ use crate::contact::ContactHistory;
 use crate::math::{Real, Vec2};
 use serde::{Deserialize, Serialize};
 
-/// A candidate pair i < j. j interacts through its image at r_j + `shift`.
+/// A candidate pair i < j. j interacts through its image at r_j + [`Pair::shift`].
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Pair {
     /// Lower particle index.
     pub i: u32,
     /// Higher particle index.
     pub j: u32,
-    /// Periodic image shift added to j's position (zero without periodicity).
-    pub shift: Vec2,
+    /// Periodic image of j, in whole periods per axis ([`Periodic::image`]; zero without
+    /// periodicity).
+    pub image: [f32; 2],
     /// The pair's tangential spring.
     pub hist: ContactHistory,
 }
 
+impl Pair {
+    /// The image shift added to j's position in the domain's `periodic` lengths.
+    #[inline(always)]
+    pub fn shift(&self, periodic: &Periodic) -> Vec2 {
+        periodic.shift(self.image)
+    }
+}
+
 /// A pair found by a rebuild before it is sorted into the list: its bodies and image shift,
-/// without the history (a third of a [`Pair`]'s bytes, in the largest buffer of a rebuild).
+/// without the history (under half a [`Pair`]'s bytes, in the rebuild's one extra buffer),
+/// and where its history stands in the previous list.
 #[derive(Debug, Clone, Copy)]
 struct Candidate {
     i: u32,
     j: u32,
-    shift: Vec2,
+    image: [f32; 2],
+    /// Index of the same (i, j) in the previous list, or [`Candidate::NEW`].
+    src: u32,
+}
+
+impl Candidate {
+    /// A pair that was not in the previous list: its spring starts at rest.
+    const NEW: u32 = u32::MAX;
+
+    /// Whether the merge writes this pair on its ascending pass: its history comes from the
+    /// previous list at or after its own place, which the pass has not yet overwritten.
+    fn ascending(&self, at: usize) -> bool {
+        self.src != Self::NEW && self.src as usize >= at
+    }
 }
 
 /// Verlet list with skin, sorted by (i, j) so that forces are always summed in the same order.
@@ -41,27 +64,28 @@ pub struct NeighborList {
     pub builds: u64,
     #[serde(skip)]
     grid: CellGrid,
-    #[serde(skip)]
-    old: Vec<Pair>,
-    /// The candidates in the order the cells give them, and a counting sort's cursors: buffers
-    /// of the rebuild.
+    /// The candidates, then sorted in place, and the sort's bucket bounds and cursors: the
+    /// rebuild's buffers. The new list is merged into the old one in place, so no copy of the
+    /// old list is kept.
     #[serde(skip)]
     found: Vec<Candidate>,
     #[serde(skip)]
     fill: Vec<u32>,
+    #[serde(skip)]
+    cursor: Vec<u32>,
 }
 
 impl NeighborList {
     /// Heap bytes of the list itself (the pairs with their springs) and of its rebuild's
-    /// buffers (the previous list, the candidates, the cells).
+    /// buffers (the candidates, the sort's cursors, the cells).
     pub(crate) fn heap_bytes(&self) -> (usize, usize) {
         use crate::math::vec_bytes;
         (
             vec_bytes(&self.pairs),
             vec_bytes(&self.reference)
-                + vec_bytes(&self.old)
                 + vec_bytes(&self.found)
                 + vec_bytes(&self.fill)
+                + vec_bytes(&self.cursor)
                 + self.grid.heap_bytes(),
         )
     }
@@ -74,49 +98,95 @@ impl NeighborList {
             reference: Vec::new(),
             builds: 0,
             grid: CellGrid::default(),
-            old: Vec::new(),
             found: Vec::new(),
             fill: Vec::new(),
+            cursor: Vec::new(),
         }
     }
 
-    /// The candidates into `pairs`, sorted by (i, j): a counting sort by i, which moves each
-    /// pair once, then each i's few pairs by j.
+    /// Sort the candidates by (i, j) in place: bucket by i with each candidate moved straight
+    /// to its bucket (an American flag sort), then each i's few candidates by j.
     fn sort_found(&mut self, bodies: usize) {
-        let fill = &mut self.fill;
+        let (found, fill, cursor) = (&mut self.found, &mut self.fill, &mut self.cursor);
         fill.clear();
         fill.resize(bodies + 1, 0);
-        for p in &self.found {
-            fill[p.i as usize + 1] += 1;
+        for c in found.iter() {
+            fill[c.i as usize + 1] += 1;
         }
         for k in 0..bodies {
             fill[k + 1] += fill[k];
         }
-        self.pairs.clear();
-        let Some(&first) = self.found.first() else {
-            return;
-        };
-        let pair = |c: Candidate| Pair {
+        cursor.clear();
+        cursor.extend_from_slice(&fill[..bodies]);
+        for b in 0..bodies {
+            let end = fill[b + 1];
+            while cursor[b] < end {
+                let at = cursor[b] as usize;
+                let home = found[at].i as usize;
+                if home == b {
+                    cursor[b] += 1;
+                } else {
+                    found.swap(at, cursor[home] as usize);
+                    cursor[home] += 1;
+                }
+            }
+        }
+        for w in fill.windows(2) {
+            let run = &mut found[w[0] as usize..w[1] as usize];
+            if run.len() > 1 {
+                run.sort_unstable_by_key(|c| c.j);
+            }
+        }
+    }
+
+    /// Replace the list by the sorted candidates, each pair that stays keeping its history,
+    /// in place. Candidate k takes the history at `src` ≥ k on an ascending pass, which writes
+    /// only places no later candidate reads (`src` grows with k); every other candidate is
+    /// written on a descending pass, which reads only places below its own, that no write has
+    /// reached: the ascending pass wrote place q only for a candidate whose `src` ≥ q, and a
+    /// `src` below k of a later candidate is never such a place.
+    fn merge_found(&mut self) {
+        let (found, pairs) = (&mut self.found, &mut self.pairs);
+        let mut m = 0;
+        for c in found.iter_mut() {
+            while m < pairs.len() && (pairs[m].i, pairs[m].j) < (c.i, c.j) {
+                m += 1;
+            }
+            c.src = if m < pairs.len() && (pairs[m].i, pairs[m].j) == (c.i, c.j) {
+                m as u32
+            } else {
+                Candidate::NEW
+            };
+        }
+        let pair = |c: &Candidate, hist: ContactHistory| Pair {
             i: c.i,
             j: c.j,
-            shift: c.shift,
-            hist: ContactHistory::default(),
+            image: c.image,
+            hist,
         };
-        self.pairs.resize(self.found.len(), pair(first));
-        for &c in &self.found {
-            let at = &mut fill[c.i as usize];
-            self.pairs[*at as usize] = pair(c);
-            *at += 1;
+        if let Some(first) = found.first() {
+            reserve_near(pairs, found.len());
+            pairs.resize(
+                pairs.len().max(found.len()),
+                pair(first, ContactHistory::default()),
+            );
         }
-        // Each cursor now stands at the start of the next i's run.
-        let mut start = 0;
-        for &end in &fill[..bodies] {
-            let run = &mut self.pairs[start..end as usize];
-            if run.len() > 1 {
-                run.sort_unstable_by_key(|p| p.j);
+        for (k, c) in found.iter().enumerate() {
+            if c.ascending(k) {
+                pairs[k] = pair(c, pairs[c.src as usize].hist);
             }
-            start = end as usize;
         }
+        for (k, c) in found.iter().enumerate().rev() {
+            if !c.ascending(k) {
+                let hist = if c.src == Candidate::NEW {
+                    ContactHistory::default()
+                } else {
+                    pairs[c.src as usize].hist
+                };
+                pairs[k] = pair(c, hist);
+            }
+        }
+        pairs.truncate(found.len());
     }
 
     /// Whether some particle moved more than skin/2 since the last build.
@@ -145,8 +215,8 @@ impl NeighborList {
 
     /// Rebuild now, as [`Self::update`] does when some particle moved more than skin/2.
     pub fn rebuild(&mut self, pos: &[Vec2], radius: &[Real], group: &[u32], periodic: &Periodic) {
-        std::mem::swap(&mut self.pairs, &mut self.old);
         self.found.clear();
+        reserve_near(&mut self.found, self.pairs.len());
         let rmax = radius.iter().copied().fold(0.0, Real::max);
         let range = 2.0 * rmax + self.skin;
         let skin = self.skin;
@@ -158,10 +228,15 @@ impl NeighborList {
                 return;
             }
             let d = pos[j as usize] - pos[i as usize];
-            let shift = periodic.image_shift(d);
+            let image = periodic.image(d);
             let cut = radius[i as usize] + radius[j as usize] + skin;
-            if (d + shift).norm_squared() < cut * cut {
-                pairs.push(Candidate { i, j, shift });
+            if (d + periodic.shift(image)).norm_squared() < cut * cut {
+                pairs.push(Candidate {
+                    i,
+                    j,
+                    image,
+                    src: Candidate::NEW,
+                });
             }
         };
         if CellGrid::fits(periodic, range) {
@@ -175,18 +250,102 @@ impl NeighborList {
                 }
             }
         }
-        self.sort_found(pos.len());
-        let mut k = 0;
-        for p in self.pairs.iter_mut() {
-            while k < self.old.len() && (self.old[k].i, self.old[k].j) < (p.i, p.j) {
-                k += 1;
-            }
-            if k < self.old.len() && (self.old[k].i, self.old[k].j) == (p.i, p.j) {
-                p.hist = self.old[k].hist;
-            }
+        if self.found.capacity() > self.found.len() + self.found.len() / 8 {
+            let len = self.found.len();
+            self.found.shrink_to(len + len / 16);
         }
+        self.sort_found(pos.len());
+        self.merge_found();
         self.reference.clear();
         self.reference.extend_from_slice(pos);
         self.builds += 1;
+    }
+}
+
+/// Make room in `v` for `len` elements and a sixteenth more, exactly: a list that grows by a
+/// few pairs at a rebuild would otherwise double its capacity, and the pair list is the
+/// largest array of a world.
+fn reserve_near<T>(v: &mut Vec<T>, len: usize) {
+    if v.capacity() < len {
+        v.reserve_exact(len + len / 16 - v.len());
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    /// A history that names the pair it belongs to, so that a misplaced one is seen.
+    fn marked(i: u32, j: u32) -> ContactHistory {
+        ContactHistory {
+            xi: f64::from(i) * 1e3 + f64::from(j),
+            touching: true,
+            ..ContactHistory::default()
+        }
+    }
+
+    /// The in-place sort and merge against a map from (i, j) to history: the new list is the
+    /// candidates sorted by (i, j), each with its old history if it had one, at rest if not,
+    /// for lists that grow, shrink, shift and keep nothing or everything.
+    #[test]
+    fn the_in_place_rebuild_keeps_exactly_the_histories_of_the_pairs_that_stay() {
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        for trial in 0..400 {
+            let bodies = rng.random_range(2..40u32);
+            let all: Vec<(u32, u32)> = (0..bodies)
+                .flat_map(|i| (i + 1..bodies).map(move |j| (i, j)))
+                .collect();
+            let (p_old, p_new) = (rng.random::<f64>(), rng.random::<f64>());
+            let old: Vec<(u32, u32)> = all
+                .iter()
+                .copied()
+                .filter(|_| rng.random::<f64>() < p_old)
+                .collect();
+            let mut new: Vec<(u32, u32)> = all
+                .iter()
+                .copied()
+                .filter(|_| rng.random::<f64>() < p_new)
+                .collect();
+            let mut list = NeighborList::new(0.1);
+            list.pairs = old
+                .iter()
+                .map(|&(i, j)| Pair {
+                    i,
+                    j,
+                    image: [0.0, 0.0],
+                    hist: marked(i, j),
+                })
+                .collect();
+            // The cells give candidates in no particular order.
+            for k in (1..new.len()).rev() {
+                new.swap(k, rng.random_range(0..=k));
+            }
+            list.found = new
+                .iter()
+                .map(|&(i, j)| Candidate {
+                    i,
+                    j,
+                    image: [j as f32, -(i as f32)],
+                    src: Candidate::NEW,
+                })
+                .collect();
+            list.sort_found(bodies as usize);
+            list.merge_found();
+            new.sort_unstable();
+            let kept: std::collections::BTreeSet<_> = old.iter().copied().collect();
+            assert_eq!(list.pairs.len(), new.len(), "trial {trial}");
+            for (p, &(i, j)) in list.pairs.iter().zip(&new) {
+                assert_eq!((p.i, p.j), (i, j), "trial {trial}");
+                assert_eq!(p.image, [j as f32, -(i as f32)], "trial {trial}");
+                let expected = if kept.contains(&(i, j)) {
+                    marked(i, j)
+                } else {
+                    ContactHistory::default()
+                };
+                assert_eq!(p.hist, expected, "trial {trial}: ({i}, {j})");
+            }
+        }
     }
 }

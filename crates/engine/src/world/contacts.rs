@@ -3,6 +3,7 @@
 //! [`Features`](super::Features) and shape family.
 
 use super::{Bodies, World};
+use crate::boundary::Periodic;
 use crate::contact::law::{pair_force, reduced_mass};
 use crate::contact::tangential::geometric_increment;
 use crate::contact::{ContactHistory, Material, NormalModel};
@@ -67,7 +68,8 @@ impl World {
         let b = &self.bodies;
         let (i, j) = (p.i as usize, p.j as usize);
         let ri = b.position(i);
-        let rj = b.position(j) + p.shift;
+        let shift = p.shift(&self.periodic);
+        let rj = b.position(j) + shift;
         match self.family {
             ShapeFamily::Polygon => {
                 let rsum = b.radius[i] + b.radius[j];
@@ -84,7 +86,7 @@ impl World {
                 let g = polygon_polygon_hinted(
                     b.pose(i, vertices),
                     b.pose(j, vertices),
-                    p.shift,
+                    shift,
                     reference,
                     &mut hint,
                     &mut crossings,
@@ -98,7 +100,7 @@ impl World {
                         regularised_contact(
                             b.pose(i, vertices),
                             b.pose(j, vertices),
-                            p.shift,
+                            shift,
                             reference,
                             lc,
                             g,
@@ -209,6 +211,7 @@ impl World {
             dt: self.dt,
             turn: &self.scratch.turn,
             normal: self.normal_model,
+            periodic: self.periodic,
         };
         let kernel = Kernel::<PERIODIC, ROT, FRICTION, GEOM, POLY, THESIS>(ctx);
         let force = &mut self.scratch.force;
@@ -578,7 +581,11 @@ impl<
     fn geometry(&self, p: &mut Pair, clip: &mut ClipBuffer) -> Option<Touch> {
         let ctx = &self.0;
         let (i, j) = (p.i as usize, p.j as usize);
-        let shift = if PERIODIC { p.shift } else { Vec2::zeros() };
+        let shift = if PERIODIC {
+            p.shift(&ctx.periodic)
+        } else {
+            Vec2::zeros()
+        };
         let v = &ctx.bodies;
         let ri = v.position(i);
         let rj = v.position(j) + shift;
@@ -679,6 +686,8 @@ struct PairContext<'a> {
     turn: &'a [(Real, Real)],
     /// The elastic normal force of polygon pairs.
     normal: NormalModel,
+    /// The periodic lengths, which turn a pair's image into its shift.
+    periodic: Periodic,
 }
 
 /// The contact and elastic force of a polygon pair under a normal model other than the

@@ -187,6 +187,7 @@ impl World {
         };
         w.bodies.prev_predicted = w.bodies.kin.iter().map(|d| d[0]).collect();
         w.bodies.carry_higher(integrator);
+        w.bodies.shrink_to_fit();
         driven::apply_block_kinematics(&w.blocks, &mut w.bodies, 0.0);
         w
     }
