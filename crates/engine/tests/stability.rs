@@ -258,6 +258,56 @@ fn a_deep_overlap_from_a_large_time_step_is_flagged_before_it_explodes() {
     }
 }
 
+/// The check a run makes between two full ones skips only the overlap pass: on the state the
+/// full check flags for its overlap, it passes, and a run sampling every `every` steps makes a
+/// full check at least once in every window of `OVERLAP_EVERY` steps, at every sample when it
+/// samples less often than that.
+#[test]
+fn the_check_between_full_ones_skips_only_the_overlap_pass() {
+    let mut w =
+        dense_polygon_packing(8, 1.0, 0.02, 0.01, TangentialModel::Cundall, 5).expect("packing");
+    let tc = timestep_info(&w).contact_time;
+    w.set_dt(0.5 * tc);
+    let limits = Limits {
+        max_energy_growth: Real::INFINITY,
+        ..Limits::default()
+    };
+    let mut monitor = Monitor::new(limits);
+    let err = (0..10_000)
+        .find_map(|_| {
+            w.step();
+            monitor.check(&w).err()
+        })
+        .expect("flagged");
+    assert!(matches!(err, HealthError::Overlap { .. }), "{err}");
+    Monitor::new(limits)
+        .check_without_overlap(&w)
+        .expect("only the overlap is wrong");
+    assert!(matches!(
+        Monitor::new(limits).check(&w),
+        Err(HealthError::Overlap { .. })
+    ));
+
+    use polydem_engine::measure::health::OVERLAP_EVERY;
+    for every in [1, 7, 38, 999, OVERLAP_EVERY, 1500, 20_000] {
+        let due: Vec<u64> = (1..=200_000u64)
+            .filter(|s| s % every == 0 && Monitor::overlap_due(*s, every))
+            .collect();
+        let gaps = due.windows(2).map(|d| d[1] - d[0]);
+        if every >= OVERLAP_EVERY {
+            assert_eq!(due.len() as u64, 200_000 / every, "every {every}");
+        } else {
+            assert!(
+                due.len() as u64 >= 200_000 / OVERLAP_EVERY - 1,
+                "every {every}"
+            );
+            for g in gaps {
+                assert!(g < OVERLAP_EVERY + every, "every {every}: a gap of {g}");
+            }
+        }
+    }
+}
+
 /// A square pressed onto a fixed one by f_n and pulled by f_t = 2 f_n (rotation off so that it
 /// cannot tip): with μ = 0 (and no tangential damping) it slides freely, x = ½ (f_t/m) t² (within 1 %); with μ = 500 it
 /// sticks, held by the spring at x ≈ f_t/k_t (the static stretch, within 10 %), far below the

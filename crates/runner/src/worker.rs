@@ -469,7 +469,17 @@ fn work(
             || end
             || stopping;
         if sampling || due || health.step_check_due(step) {
-            if let Err(e) = time.time(Activity::Health, || health.check(&state.world)) {
+            // Whatever a commit stores has passed a full check; the samples in between skip
+            // the overlap pass, which costs about a step.
+            let full = due || Monitor::overlap_due(step, plan.sample_every);
+            let check = |health: &mut Monitor| {
+                if full {
+                    health.check(&state.world)
+                } else {
+                    health.check_without_overlap(&state.world)
+                }
+            };
+            if let Err(e) = time.time(Activity::Health, || check(&mut health)) {
                 tracing::info!(run = run.id, "time: {}", time.report());
                 return Ok(Outcome::BlownUp(blown_up(run, &spec, &e, sink, "")?));
             }

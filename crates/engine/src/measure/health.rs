@@ -36,6 +36,10 @@ use crate::shape::ShapeFamily;
 use crate::world::{transform_vertices, World};
 use std::fmt;
 
+/// Steps between the overlap passes of a run whose checks skip it in between
+/// ([`Monitor::check_without_overlap`], [`Monitor::overlap_due`]).
+pub const OVERLAP_EVERY: u64 = 1000;
+
 /// Thresholds of the health check.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Limits {
@@ -754,6 +758,26 @@ impl Monitor {
     /// [`Monitor::step_check_due`] names, a kinetic energy that does not depend on Δt. The first
     /// failure found is returned, in that order.
     pub fn check(&mut self, w: &World) -> Result<(), HealthError> {
+        self.check_parts(w, true)
+    }
+
+    /// [`Monitor::check`] without the overlap pass, which clips every listed pair and costs
+    /// about a step: for the checks between two full ones, e.g. at the samples of a run that
+    /// samples every few dozen steps, where the pass alone would take several per cent of the
+    /// run. A state that overlaps too far is still caught at the next full check, and a caller
+    /// that stores results makes a full check first.
+    pub fn check_without_overlap(&mut self, w: &World) -> Result<(), HealthError> {
+        self.check_parts(w, false)
+    }
+
+    /// Whether a caller that checks at `step`, and checks every `every` steps, makes the full
+    /// check there: at the first of its checks in each window of [`OVERLAP_EVERY`] steps, so
+    /// that a run samples overlaps at least that often and at the same steps when resumed.
+    pub fn overlap_due(step: u64, every: u64) -> bool {
+        step % OVERLAP_EVERY < every.max(1)
+    }
+
+    fn check_parts(&mut self, w: &World, overlap: bool) -> Result<(), HealthError> {
         let step = w.step_count();
         if let Some((item, value)) = non_finite(w) {
             return Err(HealthError::NonFinite {
@@ -770,7 +794,7 @@ impl Monitor {
                 advice: TimeStepAdvice::of(w),
             });
         }
-        if let Some(o) = max_overlap(w) {
+        if let Some(o) = overlap.then(|| max_overlap(w)).flatten() {
             if o.fraction.is_nan() || o.fraction > self.limits.max_overlap_fraction {
                 return Err(HealthError::Overlap {
                     step,

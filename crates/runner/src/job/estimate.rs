@@ -159,8 +159,13 @@ pub fn calibrate(run: &ExpandedRun) -> Result<Option<Calibration>, String> {
     .map_err(|e| e.to_string())?;
     let mut step = |state: &mut RunState| {
         state.step();
-        if state.world.step_count() % every == 0 {
-            let _ = health.check(&state.world);
+        let step = state.world.step_count();
+        if step % every == 0 {
+            let _ = if Monitor::overlap_due(step, every) {
+                health.check(&state.world)
+            } else {
+                health.check_without_overlap(&state.world)
+            };
             let _ = state.sample();
         }
         let _ = state.drain_tables();
