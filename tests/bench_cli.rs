@@ -4,16 +4,23 @@
 use serde_json::Value;
 use std::process::Command;
 
-#[test]
-fn bench_json_has_one_row_per_selected_scene() {
+/// `polydem bench` with `args` and `--json`, which must succeed: its report.
+fn bench_json(args: &[&str]) -> Value {
     let out = Command::new(env!("CARGO_BIN_EXE_polydem"))
-        .args(["bench", "--only", "discs-4096", "--steps", "20", "--json"])
+        .arg("bench")
+        .args(args)
+        .arg("--json")
         .env_remove("RUST_LOG")
         .output()
         .expect("cannot start the polydem binary");
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(out.status.success(), "bench failed: {stderr}");
-    let report: Value = serde_json::from_slice(&out.stdout).expect("stdout is not JSON");
+    serde_json::from_slice(&out.stdout).expect("stdout is not JSON")
+}
+
+#[test]
+fn bench_json_has_one_row_per_selected_scene() {
+    let report = bench_json(&["--only", "discs-4096", "--steps", "20"]);
     assert_eq!(report["version"], env!("CARGO_PKG_VERSION"));
     assert!(report["cores"].as_u64().is_some_and(|c| c >= 1));
     assert!(report["date"].as_str().is_some_and(|d| d.ends_with('Z')));
@@ -108,15 +115,7 @@ fn bench_isa_list_gives_a_row_per_set_and_refuses_unknown_names() {
 /// read it back, which also proves the file decodes to the state that was written.
 #[test]
 fn bench_scale_scene_reports_memory_and_its_checkpoint_read_back() {
-    let out = Command::new(env!("CARGO_BIN_EXE_polydem"))
-        .args(["bench", "--only", "scale-polygons-1000", "--steps", "10"])
-        .arg("--json")
-        .env_remove("RUST_LOG")
-        .output()
-        .expect("cannot start the polydem binary");
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(out.status.success(), "bench failed: {stderr}");
-    let report: Value = serde_json::from_slice(&out.stdout).expect("stdout is not JSON");
+    let report = bench_json(&["--only", "scale-polygons-1000", "--steps", "10"]);
     let rows = report["scenes"].as_array().expect("scenes is an array");
     assert_eq!(rows.len(), 1, "only the 10³ scene: {rows:?}");
     let row = &rows[0];

@@ -669,51 +669,25 @@ fn profile_the_contact_stage() {
         for _ in 0..reps {
             for p in set {
                 let (i, j) = (p.i as usize, p.j as usize);
+                let shift = p.shift(w.periodic());
+                let reference = if p.hist.touching {
+                    p.hist.normal
+                } else {
+                    Vec2::zeros()
+                };
                 let r = match which {
-                    0 => polygon_polygon_clipped(
-                        pose(i),
-                        pose(j),
-                        p.shift(w.periodic()),
-                        Vec2::zeros(),
-                        &mut buf,
-                    )
-                    .is_some(),
-                    1 => {
-                        let reference = if p.hist.touching {
-                            p.hist.normal
-                        } else {
-                            Vec2::zeros()
-                        };
-                        polygon_polygon(
-                            pose(i),
-                            pose(j),
-                            p.shift(w.periodic()),
-                            reference,
-                            &mut buf,
-                        )
-                        .is_some()
-                    }
+                    0 => polygon_polygon_clipped(pose(i), pose(j), shift, Vec2::zeros(), &mut buf)
+                        .is_some(),
+                    1 => polygon_polygon(pose(i), pose(j), shift, reference, &mut buf).is_some(),
                     3 => {
-                        let reference = if p.hist.touching {
-                            p.hist.normal
-                        } else {
-                            Vec2::zeros()
-                        };
-                        polygon_polygon_slab(
-                            pose(i),
-                            pose(j),
-                            p.shift(w.periodic()),
-                            reference,
-                            &mut buf,
-                        )
-                        .is_some()
+                        polygon_polygon_slab(pose(i), pose(j), shift, reference, &mut buf).is_some()
                     }
                     _ => separated(
                         &verts[i],
                         &verts[j],
                         b.position(i),
-                        p.shift(w.periodic()),
-                        b.position(j) + p.shift(w.periodic()) - b.position(i),
+                        shift,
+                        b.position(j) + shift - b.position(i),
                     ),
                 };
                 black_box(r);

@@ -221,11 +221,7 @@ fn needles_at_high_pressure_stay_finite_with_bounded_overlaps() {
 /// cannot use it), the overlap limit alone catches it, still before any NaN.
 #[test]
 fn a_deep_overlap_from_a_large_time_step_is_flagged_before_it_explodes() {
-    let mut w =
-        dense_polygon_packing(8, 1.0, 0.02, 0.01, TangentialModel::Cundall, 5).expect("packing");
-    let tc = timestep_info(&w).contact_time;
-    w.set_dt(0.5 * tc);
-    let fresh = w.clone();
+    let fresh = packing_at_half_the_contact_time();
     for (limits, overlap) in [
         (Limits::default(), false),
         (
@@ -258,16 +254,23 @@ fn a_deep_overlap_from_a_large_time_step_is_flagged_before_it_explodes() {
     }
 }
 
+/// A dense 64-polygon packing stepped at Δt = t_c/2, ten times too large: it overlaps deeper
+/// and deeper before it explodes.
+fn packing_at_half_the_contact_time() -> World {
+    let mut w =
+        dense_polygon_packing(8, 1.0, 0.02, 0.01, TangentialModel::Cundall, 5).expect("packing");
+    let tc = timestep_info(&w).contact_time;
+    w.set_dt(0.5 * tc);
+    w
+}
+
 /// The check a run makes between two full ones skips only the overlap pass: on the state the
 /// full check flags for its overlap, it passes, and a run sampling every `every` steps makes a
 /// full check at least once in every window of `OVERLAP_EVERY` steps, at every sample when it
 /// samples less often than that.
 #[test]
 fn the_check_between_full_ones_skips_only_the_overlap_pass() {
-    let mut w =
-        dense_polygon_packing(8, 1.0, 0.02, 0.01, TangentialModel::Cundall, 5).expect("packing");
-    let tc = timestep_info(&w).contact_time;
-    w.set_dt(0.5 * tc);
+    let mut w = packing_at_half_the_contact_time();
     let limits = Limits {
         max_energy_growth: Real::INFINITY,
         ..Limits::default()
