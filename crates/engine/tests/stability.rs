@@ -232,14 +232,7 @@ fn a_deep_overlap_from_a_large_time_step_is_flagged_before_it_explodes() {
             true,
         ),
     ] {
-        let mut w = fresh.clone();
-        let mut monitor = Monitor::new(limits);
-        let err = (0..10_000)
-            .find_map(|_| {
-                w.step();
-                monitor.check(&w).err()
-            })
-            .expect("flagged");
+        let err = first_failure(&mut fresh.clone(), limits);
         let text = err.to_string();
         assert!(!matches!(err, HealthError::NonFinite { .. }), "{text}");
         if overlap {
@@ -264,6 +257,17 @@ fn packing_at_half_the_contact_time() -> World {
     w
 }
 
+/// Step `w`, checking every step under `limits`, until a check fails (within 10⁴ steps).
+fn first_failure(w: &mut World, limits: Limits) -> HealthError {
+    let mut monitor = Monitor::new(limits);
+    (0..10_000)
+        .find_map(|_| {
+            w.step();
+            monitor.check(w).err()
+        })
+        .expect("flagged")
+}
+
 /// The check a run makes between two full ones skips only the overlap pass: on the state the
 /// full check flags for its overlap, it passes, and a run sampling every `every` steps makes a
 /// full check at least once in every window of `OVERLAP_EVERY` steps, at every sample when it
@@ -275,13 +279,7 @@ fn the_check_between_full_ones_skips_only_the_overlap_pass() {
         max_energy_growth: Real::INFINITY,
         ..Limits::default()
     };
-    let mut monitor = Monitor::new(limits);
-    let err = (0..10_000)
-        .find_map(|_| {
-            w.step();
-            monitor.check(&w).err()
-        })
-        .expect("flagged");
+    let err = first_failure(&mut w, limits);
     assert!(matches!(err, HealthError::Overlap { .. }), "{err}");
     Monitor::new(limits)
         .check_without_overlap(&w)
