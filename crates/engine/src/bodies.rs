@@ -38,7 +38,8 @@ pub struct Bodies {
     pub(crate) vertex_start: Vec<u32>,
     /// Polygon vertices in body frames (empty for discs).
     pub(crate) body_vertices: Vec<Vec2>,
-    /// Predicted (x, y, θ) of the previous step: the geometric spring's reference (Sec. 6.3).
+    /// Predicted (x, y, θ) of the previous step: the geometric spring's reference (Sec. 6.3);
+    /// empty under any other spring, which never reads it.
     pub(crate) prev_predicted: Vec<Vec3>,
 }
 

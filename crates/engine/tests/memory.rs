@@ -4,6 +4,7 @@
 
 use polydem_engine::neighbor::Pair;
 use polydem_engine::scene::{slow_shear, SlowShearConfig};
+use polydem_engine::TangentialModel;
 
 #[test]
 fn the_memory_per_particle_is_counted_part_by_part_and_does_not_depend_on_size() {
@@ -32,8 +33,8 @@ fn the_memory_per_particle_is_counted_part_by_part_and_does_not_depend_on_size()
             "the pair list"
         );
         // Position, velocity, acceleration and Gear's three higher derivatives of (x, y, θ),
-        // seven scalars, the predicted pose: 224 B before groups and vertex offsets.
-        assert!(m.bodies >= bodies * 224, "{m:?}");
+        // and seven scalars: 200 B before groups and vertex offsets.
+        assert!(m.bodies >= bodies * 200, "{m:?}");
         // Voronoi cells have six vertices on average, kept in the body and the world frame.
         assert!(m.vertices >= bodies * 2 * 5 * 16, "{m:?}");
         assert!(
@@ -56,4 +57,21 @@ fn the_memory_per_particle_is_counted_part_by_part_and_does_not_depend_on_size()
         (small / large - 1.0).abs() < 0.25,
         "{small} B per particle at 256, {large} at 2304"
     );
+}
+
+/// The geometric spring's reference, the previous step's predicted pose, is kept only by a
+/// world that uses that spring: 24 B per particle that a Cundall-spring world does not carry.
+#[test]
+fn only_the_geometric_spring_pays_for_its_reference_pose() {
+    let bodies_bytes = |tangential| {
+        let w = slow_shear(&SlowShearConfig {
+            tangential,
+            ..SlowShearConfig::default()
+        })
+        .expect("cell");
+        (w.memory().bodies, w.bodies().len())
+    };
+    let (cundall, n) = bodies_bytes(TangentialModel::Cundall);
+    let (geometric, _) = bodies_bytes(TangentialModel::Geometric);
+    assert_eq!(geometric - cundall, n * 24);
 }

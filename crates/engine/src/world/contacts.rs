@@ -664,7 +664,7 @@ impl<'a> BodyView<'a> {
             char_radius: &b.char_radius[..n],
             inv_mass: &b.inv_mass[..n],
             mass: &b.mass[..n],
-            prev_predicted: &b.prev_predicted[..n],
+            prev_predicted: b.prev_predicted.get(..n).unwrap_or_default(),
         }
     }
 

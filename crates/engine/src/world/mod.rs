@@ -185,7 +185,9 @@ impl World {
             loads,
             scratch: Scratch::default(),
         };
-        w.bodies.prev_predicted = w.bodies.kin.iter().map(|d| d[0]).collect();
+        if tangential == TangentialModel::Geometric {
+            w.bodies.prev_predicted = w.bodies.kin.iter().map(|d| d[0]).collect();
+        }
         w.bodies.carry_higher(integrator);
         w.bodies.shrink_to_fit();
         driven::apply_block_kinematics(&w.blocks, &mut w.bodies, 0.0);
@@ -439,14 +441,11 @@ impl World {
     /// reference), driven-block references and walls. For invariance tests, e.g. moving a
     /// periodic packing across its seam; the contacts and their histories do not change.
     pub fn translate(&mut self, shift: Vec2) {
-        for (d, p) in self
-            .bodies
-            .kin
-            .iter_mut()
-            .zip(self.bodies.prev_predicted.iter_mut())
-        {
+        for d in self.bodies.kin.iter_mut() {
             d[0].x += shift.x;
             d[0].y += shift.y;
+        }
+        for p in self.bodies.prev_predicted.iter_mut() {
             p.x += shift.x;
             p.y += shift.y;
         }
