@@ -271,22 +271,27 @@ impl ClipBuffer {
 /// continuously when the number of intersection points changes.
 #[inline]
 pub fn area_centroid_line(v: &[ClipVertex]) -> (Real, Vec2, Vec2) {
-    let n = v.len();
     let o = v[0].p;
     let mut a2 = 0.0;
     let mut c = Vec2::zeros();
     let mut s = Vec2::zeros();
-    for k in 0..n {
-        let k1 = if k + 1 == n { 0 } else { k + 1 };
-        let p = v[k].p - o;
-        let q = v[k1].p - o;
+    let mut edge = |p: Vec2, q: Vec2, tag: u64| {
         let w = cross(p, q);
         a2 += w;
         c += (p + q) * w;
         // Masked rather than branched on (which edges are j's differs from pair to pair):
         // adding +0 leaves every bit of the sum as it is.
-        s += (q - p) * ((v[k].tag >= J_TAG) as u8 as Real);
+        s += (q - p) * ((tag >= J_TAG) as u8 as Real);
+    };
+    // Each edge starts where the last ended: the first at v[0] − o, which is +0 exactly for
+    // finite coordinates, and the last ends there.
+    let mut p = Vec2::zeros();
+    for w in v.windows(2) {
+        let q = w[1].p - o;
+        edge(p, q, w[0].tag);
+        p = q;
     }
+    edge(p, Vec2::zeros(), v[v.len() - 1].tag);
     if a2 <= 0.0 {
         return (0.0, o, s);
     }
