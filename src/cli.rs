@@ -424,6 +424,10 @@ pub enum ReportChapter {
     /// definition of E_k⁰, Gutenberg–Richter both ways, Omori, the failure probabilities, the
     /// reading interval and the strain window, with the figures (docs/chapter5.md).
     Chapter5(Chapter5Args),
+    /// Chapter 6 (Secs. 6.2–6.3): the two-particle relaxation test, t_R against Δt/t_c for
+    /// both springs, the admissible steps T_t beside the thesis's, the error law and which Δt to
+    /// pick, with the figures (docs/chapter6/).
+    Chapter6(Chapter6Args),
 }
 
 /// The definition of E_k⁰ a report's main tables use.
@@ -464,6 +468,33 @@ pub struct Chapter5Args {
     /// Folder of the page (chapter5.md) and its figures.
     #[arg(long, default_value = "chapter5-report")]
     pub out: PathBuf,
+}
+
+/// `polydem report chapter6`
+#[derive(Debug, clap::Args)]
+pub struct Chapter6Args {
+    /// Database.
+    #[arg(long, env = "POLYDEM_DB", default_value = DEFAULT_DB)]
+    pub db: PathBuf,
+    /// SQL condition over the columns of the `relaxation_runs` view, as for `analyze
+    /// relaxation --where` (default: every relaxation run).
+    #[arg(long = "where", value_name = "SQL")]
+    pub r#where: Option<String>,
+    /// Start of the fitted envelope, in e-folds of decay below its largest peak.
+    #[arg(long, default_value_t = 4.0)]
+    pub from: f64,
+    /// End of the fitted envelope, in e-folds.
+    #[arg(long, default_value_t = 8.0)]
+    pub to: f64,
+    /// Relative deviation from the converged t_R that still counts as converged.
+    #[arg(long, default_value_t = 0.01)]
+    pub tolerance: f64,
+    /// Folder of the page (chapter6.md) and its figures.
+    #[arg(long, default_value = "chapter6-report")]
+    pub out: PathBuf,
+    /// Also print the page's numbers as JSON on stdout (after the page's path).
+    #[arg(long)]
+    pub json: bool,
 }
 
 /// `polydem plot`

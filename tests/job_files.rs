@@ -38,6 +38,7 @@ fn every_shipped_job_file_expands() {
     assert_eq!(runs("isotropic-compression"), Some(60));
     assert_eq!(runs("chapter6-timestep"), Some(858));
     assert_eq!(runs("chapter6-timestep-small"), Some(84));
+    assert_eq!(runs("chapter6-timestep-fine"), Some(12));
     // λ = 1, 2.3H, 2.3V × μ = 0, 0.5, 5 and two more seeds of λ = 1, μ = 0.5 (Fig. 5.7a).
     assert_eq!(runs("chapter5"), Some(11));
     assert_eq!(runs("chapter5-small"), Some(2));

@@ -214,3 +214,100 @@ fn bad_relaxation_keys_are_refused_with_their_place() {
         assert!(!db.exists(), "{name}: a database was written");
     }
 }
+
+/// `polydem report chapter6` on a small study (one class, three steps, both springs, two
+/// stiffnesses): the page's side-by-side table, its figures, and the findings that hold at any
+/// size, read from its `--json` numbers.
+#[test]
+fn the_chapter6_report_states_the_thesis_findings_that_hold() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let text = JOB
+        .replace(
+            "\"numerics.dt_over_tc\" = [0.03, 0.003]",
+            "\"numerics.dt_over_tc\" = [0.03, 0.003, 3.0e-4]\n\"material.kn\" = [1.0e5, 4.0e8]",
+        )
+        .replace("checkpoint_every = 20000", "checkpoint_every = 2000000");
+    let job = write_job(dir.path(), "report6", &text);
+    let db = dir.path().join("r6.db");
+    ok(run_job(&job, &db));
+    let out = dir.path().join("page");
+    let mut c = polydem();
+    c.args([
+        "report",
+        "chapter6",
+        "--json",
+        "--tolerance",
+        "0.05",
+        "--db",
+    ])
+    .arg(&db)
+    .arg("--out")
+    .arg(&out);
+    let stdout = String::from_utf8(ok(c).stdout).expect("utf-8");
+    let (path, json) = stdout
+        .split_once('\n')
+        .expect("the page's path, then the JSON");
+    let summary: Value = serde_json::from_str(json).expect("json");
+    assert_eq!(summary["runs"], 12);
+    assert_eq!(summary["fitted"], 12);
+    let class = |spring: &str| {
+        summary["classes"]
+            .as_array()
+            .expect("classes")
+            .iter()
+            .find(|c| c["tangential"] == spring)
+            .unwrap_or_else(|| panic!("no {spring} class: {summary}"))
+            .clone()
+    };
+    let (cundall, geometric) = (class("cundall"), class("geometric"));
+    // Within 5 %, Cundall's spring admits the smallest step alone, the geometric spring every
+    // step run: a ratio of at least 100.
+    assert_eq!(cundall["admissible"][0], 3.0e-4, "{cundall}");
+    assert_eq!(cundall["above"], 0.003, "{cundall}");
+    assert_eq!(geometric["admissible"][0], 0.03, "{geometric}");
+    assert!(geometric["worst_error"].as_f64().expect("error") < 1e-3);
+    let ratio = &summary["ratios"][0];
+    assert_eq!(ratio[1], 100.0, "{summary}");
+    assert_eq!(ratio[2], true);
+    // Cundall's error is first order, at the slope of the damping k_t Δt/2 it adds.
+    let order = cundall["order"].as_f64().expect("order");
+    assert!((0.85..1.15).contains(&order), "order {order}");
+    let slope = &cundall["slope"];
+    let (measured, predicted) = (slope[0].as_f64().expect("m"), slope[1].as_f64().expect("p"));
+    assert!(
+        predicted < 0.0 && (measured / predicted - 1.0).abs() < 0.1,
+        "slope {measured} against {predicted}"
+    );
+    // t_R/t_c at one Δt/t_c is the same for both stiffnesses (Fig. 6.5b).
+    for c in [&cundall, &geometric] {
+        assert_eq!(c["models"], 2);
+        assert!(c["collapse"].as_f64().expect("collapse") < 1e-6, "{c}");
+    }
+    let page = std::fs::read_to_string(path).expect("the page");
+    assert!(
+        page.contains("| T_t, Cundall, discs without rotation (Fig. 6.6a) | 10⁻⁴ | 3.00·10⁻⁴ (below 3.00·10⁻³) |"),
+        "{page}"
+    );
+    for figure in [
+        "fig6-5-relaxation-time.png",
+        "fig6-error.png",
+        "fig6-speed-error.png",
+    ] {
+        assert!(
+            page.contains(&format!("]({figure})")),
+            "{figure} not linked"
+        );
+        let png = std::fs::read(out.join(figure)).expect("the figure is written");
+        assert!(png.starts_with(b"\x89PNG"), "{figure} is not a PNG");
+    }
+    // Bad input names the option and leaves the page alone.
+    let mut c = polydem();
+    c.args(["report", "chapter6", "--tolerance", "2", "--db"])
+        .arg(&db)
+        .arg("--out")
+        .arg(&out);
+    let bad = common::output(c);
+    assert!(!bad.status.success());
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("--tolerance 2"));
+    assert_eq!(std::fs::read_to_string(path).expect("the page"), page);
+}

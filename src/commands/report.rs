@@ -1,14 +1,62 @@
 //! `polydem report …`: a chapter of the thesis computed from a database.
 
-use crate::cli::{Chapter5Args, LevelArg, ReportArgs, ReportChapter};
+use crate::cli::{Chapter5Args, Chapter6Args, LevelArg, ReportArgs, ReportChapter};
 use crate::report::chapter5::{self, stats::LevelRule};
+use crate::report::chapter6;
 use anyhow::Context;
 
 /// `polydem report`.
 pub fn run(args: &ReportArgs) -> anyhow::Result<()> {
     match &args.chapter {
         ReportChapter::Chapter5(a) => chapter5_report(a),
+        ReportChapter::Chapter6(a) => chapter6_report(a),
     }
+}
+
+/// The command line as the page shows it: the program named `polydem`, not the path it was
+/// started from, so that a page committed with the project carries no machine's folders.
+fn command_line() -> String {
+    std::iter::once("polydem".to_string())
+        .chain(std::env::args().skip(1))
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
+fn chapter6_report(args: &Chapter6Args) -> anyhow::Result<()> {
+    if !(args.from >= 0.0 && args.to > args.from && args.to.is_finite()) {
+        anyhow::bail!(
+            "--from {} --to {}: the fitted range must satisfy 0 <= from < to (e-folds of decay)",
+            args.from,
+            args.to
+        );
+    }
+    if !(args.tolerance > 0.0 && args.tolerance < 1.0) {
+        anyhow::bail!(
+            "--tolerance {}: allowed 0 < tolerance < 1 (relative), e.g. --tolerance 0.01",
+            args.tolerance
+        );
+    }
+    let runtime = tokio::runtime::Builder::new_current_thread()
+        .enable_all()
+        .build()
+        .context("starting the async runtime")?;
+    let runs = runtime.block_on(async {
+        let store = super::status::open(&args.db).await?;
+        let result = chapter6::data::load(&store, args.r#where.as_deref()).await;
+        store.close().await;
+        result
+    })?;
+    let window = crate::analysis::relaxation::FitWindow {
+        from: args.from,
+        to: args.to,
+    };
+    let report = chapter6::analyse(runs, window, args.tolerance);
+    let path = chapter6::write(&report, &args.out, &command_line())?;
+    println!("{}", path.display());
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&report.summary())?);
+    }
+    Ok(())
 }
 
 fn chapter5_report(args: &Chapter5Args) -> anyhow::Result<()> {
@@ -61,12 +109,7 @@ fn chapter5_report(args: &Chapter5Args) -> anyhow::Result<()> {
             chapter5::analyse(run, main, layers, args.threshold)
         })
         .collect();
-    // The page names the program `polydem`, not the path it was started from: a page committed
-    // with the project must not carry one machine's folders.
-    let command: Vec<String> = std::iter::once("polydem".to_string())
-        .chain(std::env::args().skip(1))
-        .collect();
-    let path = chapter5::write(&reports, main, &args.out, &command.join(" "))?;
+    let path = chapter5::write(&reports, main, &args.out, &command_line())?;
     println!("{}", path.display());
     Ok(())
 }

@@ -2,3 +2,4 @@
 //! with its figures, so that a user's own sweep gets the same page as the project's study.
 
 pub mod chapter5;
+pub mod chapter6;

@@ -136,8 +136,10 @@ async fn analyse(
                 from: a.from,
                 to: a.to,
             };
-            let runs = relaxation::load(store, condition).await?;
-            chart = Some(vec![relaxation::chart(&runs, window)]);
+            let runs = crate::report::chapter6::data::load(store, condition).await?;
+            chart = Some(vec![crate::report::chapter6::figures::relaxation_chart(
+                &runs, window,
+            )]);
             relaxation_fits::sections(&runs, window, a.tolerance)
         }
     };

@@ -39,7 +39,9 @@ pub use accuracy::{AccuracyRecord, AccuracyRowRecord};
 pub use error::StoreError;
 pub use polydem_model::quantity::Sample;
 pub use query::QuerySink;
-pub use selection::{EnvelopePoint, PackingSample, SelectedEvent, SelectedPackingRun, ShearSample};
+pub use selection::{
+    EngineTime, EnvelopePoint, PackingSample, SelectedEvent, SelectedPackingRun, ShearSample,
+};
 pub use types::{
     AttemptRow, CheckpointRow, ConnectionSettings, NewRun, RunRow, RunStatus, SweptKey,
 };

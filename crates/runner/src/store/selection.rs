@@ -440,6 +440,57 @@ impl Store {
         }
         Ok(out)
     }
+
+    /// Steps and engine seconds (the step's contacts, neighbours, integration and boundaries,
+    /// `attempts.time_use`) of each of `runs`, summed over its timed attempts; a run without
+    /// one is left out.
+    pub async fn engine_time(&self, runs: &[i64]) -> Result<Vec<EngineTime>, StoreError> {
+        let mut out = Vec::new();
+        for &run_id in runs {
+            let rows = sqlx::query(
+                "SELECT time_use FROM attempts WHERE run_id = ? AND time_use IS NOT NULL \
+                 ORDER BY attempt",
+            )
+            .bind(run_id)
+            .fetch_all(&self.inner.pool)
+            .await
+            .map_err(|e| self.sql_error(format!("reading run {run_id}'s time use"), e))?;
+            let mut sum = EngineTime {
+                run_id,
+                steps: 0,
+                seconds: 0.0,
+                wall_seconds: 0.0,
+            };
+            for r in rows {
+                let json: String = r
+                    .try_get("time_use")
+                    .map_err(|e| self.sql_error(format!("reading run {run_id}'s time use"), e))?;
+                if let Ok(t) = serde_json::from_str::<crate::time_use::TimeReport>(&json) {
+                    sum.steps += t.steps;
+                    sum.seconds += t.wall_seconds * t.engine();
+                    sum.wall_seconds += t.wall_seconds;
+                }
+            }
+            if sum.steps > 0 {
+                out.push(sum);
+            }
+        }
+        Ok(out)
+    }
+}
+
+/// The engine's share of a run's recorded wall time ([`Store::engine_time`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EngineTime {
+    /// The run.
+    pub run_id: i64,
+    /// Steps timed.
+    pub steps: u64,
+    /// Seconds the engine's step took over them.
+    pub seconds: f64,
+    /// Wall seconds of the attempts' step loops (the engine, observers, samples, checks,
+    /// checkpoints and commits).
+    pub wall_seconds: f64,
 }
 
 #[cfg(test)]

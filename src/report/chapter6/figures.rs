@@ -1,0 +1,206 @@
+//! The figures of `polydem report chapter6`, drawn with the project's own charts.
+
+use super::data::RelaxationRun;
+use crate::analysis::relaxation;
+use std::collections::BTreeMap;
+
+/// t_R/t_c against Δt/t_c, one line per model and spring (the thesis's Fig. 6.3), with the
+/// Δt → 0 limits as dashed lines where known.
+pub fn relaxation_chart(
+    runs: &[RelaxationRun],
+    window: relaxation::FitWindow,
+) -> crate::plot::Chart {
+    let mut models: BTreeMap<(String, String), Vec<(f64, f64)>> = BTreeMap::new();
+    let mut limits: BTreeMap<String, (f64, f64, f64)> = BTreeMap::new();
+    for r in runs {
+        if let Some(fit) = relaxation::relaxation_time(&r.peaks, r.contact_time, window) {
+            models
+                .entry((r.group.clone(), r.tangential.clone()))
+                .or_default()
+                .push((r.dt_over_tc, fit.relaxation_time));
+        }
+        if let Some(l) = r.limit {
+            let e = limits.entry(r.group.clone()).or_insert((
+                l / r.contact_time,
+                r.dt_over_tc,
+                r.dt_over_tc,
+            ));
+            e.1 = e.1.min(r.dt_over_tc);
+            e.2 = e.2.max(r.dt_over_tc);
+        }
+    }
+    let mut series: Vec<crate::plot::Series> = models
+        .into_iter()
+        .map(|((group, tangential), mut points)| {
+            points.sort_by(|a, b| a.0.total_cmp(&b.0));
+            crate::plot::Series::line(format!("{tangential}: {group}"), points)
+        })
+        .collect();
+    // Models that share a limit (e.g. differing only in k_n, which scales out) share its line.
+    let mut lines: Vec<(f64, f64, f64, usize)> = Vec::new();
+    for (limit, lo, hi) in limits.into_values() {
+        match lines.iter_mut().find(|l| (l.0 / limit - 1.0).abs() < 1e-9) {
+            Some(l) => {
+                l.1 = l.1.min(lo);
+                l.2 = l.2.max(hi);
+                l.3 += 1;
+            }
+            None => lines.push((limit, lo, hi, 1)),
+        }
+    }
+    for (limit, lo, hi, models) in lines {
+        series.push(crate::plot::Series::dashed(
+            format!("limit Δt → 0: t_R = {limit:.2} t_c ({models} models)"),
+            vec![(lo, limit), (hi, limit)],
+        ));
+    }
+    crate::plot::Chart {
+        title: "relaxation time against time step".into(),
+        x_label: "Δt / t_c".into(),
+        y_label: "t_R / t_c".into(),
+        log_x: true,
+        log_y: false,
+        equal_axes: false,
+        legend: crate::plot::Legend::LowerLeft,
+        series,
+    }
+}
+
+/// Write the page's figures into `out`: (file name, caption) in page order; a figure without
+/// points is left out.
+pub fn write_all(
+    report: &super::Report,
+    out: &std::path::Path,
+) -> anyhow::Result<Vec<(String, String)>> {
+    let mut done = Vec::new();
+    let figures = [
+        (
+            "fig6-5-relaxation-time",
+            "t_R/t_c against Δt/t_c for every model (Figs. 6.5, 6.6a, 6.8, 6.9), the closed-form limits dashed",
+            relaxation_chart(&report.runs, report.window),
+        ),
+        (
+            "fig6-error",
+            "|t_R/t_R(Δt → 0) − 1| against Δt/t_c per class and spring, with the error k_t Δt/(2 m_r ν_t) that Cundall's increment predicts dashed",
+            error_chart(report),
+        ),
+        (
+            "fig6-speed-error",
+            "which Δt to pick: t_c simulated per engine second (the runs' own step time) against the t_R error; up and to the left is better",
+            speed_chart(report),
+        ),
+    ];
+    for (name, caption, chart) in figures {
+        if chart.series.iter().all(|s| s.points.is_empty()) {
+            continue;
+        }
+        let file = format!("{name}.png");
+        crate::plot::write_chart(&[chart], (900, 600), &out.join(&file))?;
+        done.push((file, caption.to_string()));
+    }
+    Ok(done)
+}
+
+/// One class and spring's runs: its label, the spring, and (Δt/t_c, |error|, engine seconds per
+/// step) of each run.
+type ClassErrors = (String, String, Vec<(f64, f64, Option<f64>)>);
+
+/// The errors of the held models of each class and spring, the first model of each (the others
+/// differ in k_n or μ, which scale out where the contact holds).
+fn class_errors(report: &super::Report) -> Vec<ClassErrors> {
+    let mut out = Vec::new();
+    for class in report.classes() {
+        for spring in ["cundall", "geometric"] {
+            let Some(m) = report.held(&class, spring).first().copied() else {
+                continue;
+            };
+            let l = m.limit.unwrap_or(f64::NAN);
+            let mut pts: Vec<(f64, f64, Option<f64>)> = m
+                .members
+                .iter()
+                .filter_map(|&k| {
+                    let fit = report.fits[k]?;
+                    let r = &report.runs[k];
+                    Some((
+                        r.dt_over_tc,
+                        (fit.relaxation_time / l - 1.0).abs(),
+                        r.engine_seconds_per_step,
+                    ))
+                })
+                .filter(|p| p.1 > 0.0)
+                .collect();
+            pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+            out.push((class.label(), spring.to_string(), pts));
+        }
+    }
+    out
+}
+
+fn error_chart(report: &super::Report) -> crate::plot::Chart {
+    let mut series = Vec::new();
+    let mut predicted: Option<(f64, f64, f64)> = None;
+    for (class, spring, pts) in class_errors(report) {
+        if spring == "cundall" {
+            if let Some(m) = report
+                .models
+                .iter()
+                .find(|m| m.tangential == "cundall" && m.judged_by_limit())
+            {
+                if let Some(slope) = report.runs[m.members[0]].cundall_slope {
+                    let (lo, hi) = pts.iter().fold((f64::INFINITY, 0.0_f64), |(lo, hi), p| {
+                        (lo.min(p.0), hi.max(p.0))
+                    });
+                    let p = predicted.get_or_insert((slope, lo, hi));
+                    p.1 = p.1.min(lo);
+                    p.2 = p.2.max(hi);
+                }
+            }
+        }
+        series.push(crate::plot::Series::markers(
+            format!("{spring}: {class}"),
+            pts.iter().map(|p| (p.0, p.1)).collect(),
+        ));
+    }
+    if let Some((slope, lo, hi)) = predicted {
+        if lo < hi {
+            series.push(crate::plot::Series::dashed(
+                format!("k_t Δt/(2 m_r ν_t) = {slope:.1} Δt/t_c"),
+                vec![(lo, slope * lo), (hi, slope * hi)],
+            ));
+        }
+    }
+    crate::plot::Chart {
+        title: "relative error of t_R against the time step".into(),
+        x_label: "Δt / t_c".into(),
+        y_label: "|t_R / t_R(Δt → 0) − 1|".into(),
+        log_x: true,
+        log_y: true,
+        equal_axes: false,
+        legend: crate::plot::Legend::LowerRight,
+        series,
+    }
+}
+
+fn speed_chart(report: &super::Report) -> crate::plot::Chart {
+    let series = class_errors(report)
+        .into_iter()
+        .map(|(class, spring, pts)| {
+            crate::plot::Series::line(
+                format!("{spring}: {class}"),
+                pts.iter()
+                    .filter_map(|p| Some((p.1, p.0 / p.2.filter(|&s| s > 0.0)?)))
+                    .collect(),
+            )
+        })
+        .collect();
+    crate::plot::Chart {
+        title: "simulated time per second against accuracy".into(),
+        x_label: "|t_R / t_R(Δt → 0) − 1|".into(),
+        y_label: "t_c simulated per engine second".into(),
+        log_x: true,
+        log_y: true,
+        equal_axes: false,
+        legend: crate::plot::Legend::UpperLeft,
+        series,
+    }
+}
