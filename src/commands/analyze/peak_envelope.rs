@@ -3,11 +3,13 @@
 
 use super::*;
 
-pub(super) const PEAK_KEYS: [&str; 11] = [
+pub(super) const PEAK_KEYS: [&str; 13] = [
     "p0",
     "mu",
     "peak_strain",
     "sin_phi_peak",
+    "phi_mean",
+    "sin_phi_sd",
     "sigma_1",
     "sigma_2",
     "phi_mobilised",
@@ -47,6 +49,43 @@ pub(super) const LAW_KEYS: [&str; 13] = [
     "thesis_rms",
 ];
 
+/// Start of the window over which [`peak_run`] averages the deviator stress, in axial strain:
+/// past the elastic rise of a dense sample.
+pub(super) const MEAN_FROM_STRAIN: f64 = 0.02;
+
+/// The friction angle (degrees) of the mean deviator stress over the samples from
+/// [`MEAN_FROM_STRAIN`] on, sin φ = ⟨σ₁ − σ₂⟩/⟨σ₁ + σ₂⟩, and the standard deviation of the
+/// samples' sin φ about their mean there. The thesis gives its φ_macro at φ_micro = 0 this way
+/// (Sec. 3.3.3, "calculated from the average of the deviator stress"): without friction a
+/// sample has no peak above its critical state, and the largest sample of a fluctuating sin φ,
+/// which the peak is, lies above the mean by about as many standard deviations as the test has
+/// independent stretches.
+fn mean_friction(rows: &[Row]) -> Option<(f64, f64)> {
+    let late: Vec<(f64, f64, f64)> = rows
+        .iter()
+        .filter(|r| r.strain.is_some_and(|e| e >= MEAN_FROM_STRAIN))
+        .filter_map(|r| {
+            let (dev, sum) = match (r.sigma_1, r.sigma_2, r.p, r.q) {
+                (Some(s1), Some(s2), _, _) => (s1 - s2, s1 + s2),
+                (_, _, Some(p), Some(q)) => (q, 2.0 * p),
+                _ => return None,
+            };
+            Some((dev, sum, r.sin_phi()?))
+        })
+        .collect();
+    if late.len() < 2 {
+        return None;
+    }
+    let n = late.len() as f64;
+    let (dev, sum) = late.iter().fold((0.0, 0.0), |(d, s), r| (d + r.0, s + r.1));
+    if sum <= 0.0 {
+        return None;
+    }
+    let mean_sin = late.iter().map(|r| r.2).sum::<f64>() / n;
+    let var = late.iter().map(|r| (r.2 - mean_sin).powi(2)).sum::<f64>() / (n - 1.0);
+    Some(((dev / sum).clamp(-1.0, 1.0).asin().to_degrees(), var.sqrt()))
+}
+
 /// One run's peak state: its result and, when there is one, (μ, p₀ or σ₂, circle).
 pub(super) fn peak_run(run: &PackingRun) -> (Value, Option<(f64, f64, Circle)>) {
     let mut v = run.describe();
@@ -66,6 +105,10 @@ pub(super) fn peak_run(run: &PackingRun) -> (Value, Option<(f64, f64, Circle)>) 
     let (peak, row) = rows[i];
     v["peak_strain"] = json!(row.strain);
     v["sin_phi_peak"] = json!(peak);
+    if let Some((phi, sd)) = mean_friction(&run.rows) {
+        v["phi_mean"] = json!(phi);
+        v["sin_phi_sd"] = json!(sd);
+    }
     let circle = match (row.sigma_1, row.sigma_2, row.p, row.q) {
         (Some(s1), Some(s2), _, _) => {
             v["stresses"] = json!("sigma_1, sigma_2");

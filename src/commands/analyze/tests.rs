@@ -195,3 +195,55 @@ fn a_run_of_one_pressure_has_phi_from_c_zero() {
     assert!(group["note"].is_string());
     assert!(sections[2].fits[0].result["error"].is_string());
 }
+
+/// A frictionless sample's sin φ fluctuates about its mean with no peak above it: the mean of
+/// the deviator stress past ε₁ = 0.02 gives the thesis's φ at φ_micro = 0, the largest sample
+/// lies above it by the fluctuations.
+#[test]
+fn phi_mean_averages_the_deviator_stress_past_the_elastic_rise() {
+    // σ₂ = 100 kPa; σ₁ − σ₂ alternates 15 and 25 kPa from ε₁ = 0.02 on, after a rise that the
+    // mean must leave out.
+    let mut rows = vec![Row {
+        strain: Some(0.01),
+        sigma_1: Some(190e3),
+        sigma_2: Some(100e3),
+        ..Row::default()
+    }];
+    for k in 0..20 {
+        let dev = if k % 2 == 0 { 15e3 } else { 25e3 };
+        rows.push(Row {
+            strain: Some(0.02 + 0.01 * k as f64),
+            sigma_1: Some(100e3 + dev),
+            sigma_2: Some(100e3),
+            sin_phi: Some(dev / (200e3 + dev)),
+            ..Row::default()
+        });
+    }
+    rows[0].sin_phi = Some(90e3 / 290e3);
+    let run = PackingRun {
+        id: 1,
+        kind: Some("biaxial".into()),
+        p0: Some(100e3),
+        p0_source: Some("parameter".into()),
+        mu: Some(0.0),
+        protocol: None,
+        status: None,
+        rows,
+    };
+    let sections = mohr_coulomb_fits(&[run]);
+    let peak = &sections[0].fits[0].result;
+    let expected = (20e3f64 / 220e3).asin().to_degrees();
+    let phi_mean = peak["phi_mean"].as_f64().expect("phi_mean");
+    assert!(
+        (phi_mean - expected).abs() < 1e-9,
+        "{phi_mean} against {expected}"
+    );
+    // The sin φ of the samples past 0.02: 15/215 and 25/225, half each.
+    let (a, b) = (15.0 / 215.0, 25.0 / 225.0);
+    let sd = ((a - b) / 2.0f64).abs() * (20.0f64 / 19.0).sqrt();
+    let got = peak["sin_phi_sd"].as_f64().expect("sd");
+    assert!((got - sd).abs() < 1e-12, "{got} against {sd}");
+    // The peak is the elastic rise's sample, far above the mean.
+    assert_eq!(peak["peak_strain"], json!(0.01));
+    assert!(peak["phi_mobilised"].as_f64().expect("peak") > phi_mean + 5.0);
+}
