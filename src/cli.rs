@@ -480,15 +480,9 @@ pub struct Chapter6Args {
     /// relaxation --where` (default: every relaxation run).
     #[arg(long = "where", value_name = "SQL")]
     pub r#where: Option<String>,
-    /// Start of the fitted envelope, in e-folds of decay below its largest peak.
-    #[arg(long, default_value_t = 4.0)]
-    pub from: f64,
-    /// End of the fitted envelope, in e-folds.
-    #[arg(long, default_value_t = 8.0)]
-    pub to: f64,
-    /// Relative deviation from the converged t_R that still counts as converged.
-    #[arg(long, default_value_t = 0.01)]
-    pub tolerance: f64,
+    /// The fit.
+    #[command(flatten)]
+    pub fit: RelaxationFitArgs,
     /// Folder of the page (chapter6.md) and its figures.
     #[arg(long, default_value = "chapter6-report")]
     pub out: PathBuf,
@@ -903,6 +897,15 @@ pub struct RelaxationArgs {
     /// Runs and output.
     #[command(flatten)]
     pub select: RelaxationSelectArgs,
+    /// The fit.
+    #[command(flatten)]
+    pub fit: RelaxationFitArgs,
+}
+
+/// How the relaxation test's envelopes are fitted and judged (`analyze relaxation`, `report
+/// chapter6`).
+#[derive(Debug, clap::Args)]
+pub struct RelaxationFitArgs {
     /// Start of the fitted envelope, in e-folds of decay below its largest peak (the normal
     /// mode excited by the thesis's loading decays three times faster; it must have died).
     #[arg(long, default_value_t = 4.0)]

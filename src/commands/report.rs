@@ -22,35 +22,33 @@ fn command_line() -> String {
         .join(" ")
 }
 
-fn chapter6_report(args: &Chapter6Args) -> anyhow::Result<()> {
-    if !(args.from >= 0.0 && args.to > args.from && args.to.is_finite()) {
-        anyhow::bail!(
-            "--from {} --to {}: the fitted range must satisfy 0 <= from < to (e-folds of decay)",
-            args.from,
-            args.to
-        );
-    }
-    if !(args.tolerance > 0.0 && args.tolerance < 1.0) {
-        anyhow::bail!(
-            "--tolerance {}: allowed 0 < tolerance < 1 (relative), e.g. --tolerance 0.01",
-            args.tolerance
-        );
-    }
+/// What `read` makes of the database `db`, opened read-only on a runtime of its own.
+fn read_store<T>(
+    db: &std::path::Path,
+    read: impl AsyncFnOnce(&crate::store::Store) -> anyhow::Result<T>,
+) -> anyhow::Result<T> {
     let runtime = tokio::runtime::Builder::new_current_thread()
         .enable_all()
         .build()
         .context("starting the async runtime")?;
-    let runs = runtime.block_on(async {
-        let store = super::status::open(&args.db).await?;
-        let result = chapter6::data::load(&store, args.r#where.as_deref()).await;
+    runtime.block_on(async {
+        let store = super::status::open(db).await?;
+        let result = read(&store).await;
         store.close().await;
         result
+    })
+}
+
+fn chapter6_report(args: &Chapter6Args) -> anyhow::Result<()> {
+    super::analyze::relaxation::check_args(&args.fit)?;
+    let runs = read_store(&args.db, async |store| {
+        chapter6::data::load(store, args.r#where.as_deref()).await
     })?;
     let window = crate::analysis::relaxation::FitWindow {
-        from: args.from,
-        to: args.to,
+        from: args.fit.from,
+        to: args.fit.to,
     };
-    let report = chapter6::analyse(runs, window, args.tolerance);
+    let report = chapter6::analyse(runs, window, args.fit.tolerance);
     let path = chapter6::write(&report, &args.out, &command_line())?;
     println!("{}", path.display());
     if args.json {
@@ -75,23 +73,13 @@ fn chapter5_report(args: &Chapter5Args) -> anyhow::Result<()> {
     } else if main == LevelRule::Given {
         anyhow::bail!("--level given needs --threshold J (E_k⁰ in joules), e.g. --threshold 1e-9");
     }
-    let runtime = tokio::runtime::Builder::new_current_thread()
-        .enable_all()
-        .build()
-        .context("starting the async runtime")?;
-    let runs = runtime.block_on(async {
-        let store = super::status::open(&args.db).await?;
-        let result = async {
-            let ids = chapter5::data::run_ids(&store, args.job.as_deref(), &args.runs).await?;
-            let mut runs = Vec::with_capacity(ids.len());
-            for id in ids {
-                runs.push(chapter5::data::load(&store, &args.db, id).await?);
-            }
-            anyhow::Ok(runs)
+    let runs = read_store(&args.db, async |store| {
+        let ids = chapter5::data::run_ids(store, args.job.as_deref(), &args.runs).await?;
+        let mut runs = Vec::with_capacity(ids.len());
+        for id in ids {
+            runs.push(chapter5::data::load(store, &args.db, id).await?);
         }
-        .await;
-        store.close().await;
-        result
+        anyhow::Ok(runs)
     })?;
     if runs.is_empty() {
         anyhow::bail!(

@@ -13,7 +13,7 @@ mod catalogue;
 mod energies;
 mod packing;
 mod peak_envelope;
-mod relaxation;
+pub(crate) mod relaxation;
 mod relaxation_fits;
 mod steady_state;
 mod steady_state_chart;
@@ -60,7 +60,7 @@ pub fn run(args: &AnalyzeArgs) -> anyhow::Result<()> {
     };
     check_rule(&rule)?;
     if let Analysis::Relaxation(a) = analysis {
-        relaxation::check_args(a)?;
+        relaxation::check_args(&a.fit)?;
     }
     rt.block_on(async {
         // A mistyped path must not become a new, empty database (the analyses write their fits).
@@ -133,14 +133,14 @@ async fn analyse(
         }
         Analysis::Relaxation(a) => {
             let window = crate::analysis::relaxation::FitWindow {
-                from: a.from,
-                to: a.to,
+                from: a.fit.from,
+                to: a.fit.to,
             };
             let runs = crate::report::chapter6::data::load(store, condition).await?;
             chart = Some(vec![crate::report::chapter6::figures::relaxation_chart(
                 &runs, window,
             )]);
-            relaxation_fits::sections(&runs, window, a.tolerance)
+            relaxation_fits::sections(&runs, window, a.fit.tolerance)
         }
     };
     Ok((sections, chart))

@@ -2,9 +2,10 @@
 //! `relaxation_runs` view and the `envelope` table, fitted per run, and summarised per model as
 //! the admissible time step T_t (Eq. 6.3) and its geometric/Cundall ratio.
 
-use crate::cli::RelaxationArgs;
+use crate::cli::RelaxationFitArgs;
 
-pub(super) fn check_args(a: &RelaxationArgs) -> anyhow::Result<()> {
+/// Refuse a fitted range or tolerance that cannot be used, naming the option.
+pub(crate) fn check_args(a: &RelaxationFitArgs) -> anyhow::Result<()> {
     if !(a.from >= 0.0 && a.to > a.from && a.to.is_finite()) {
         anyhow::bail!(
             "--from {} --to {}: the fitted range must satisfy 0 <= from < to (e-folds of decay)",
