@@ -19,13 +19,15 @@ pub(super) const PEAK_KEYS: [&str; 13] = [
     "protocol",
 ];
 
-pub(super) const GROUP_KEYS: [&str; 11] = [
+pub(super) const GROUP_KEYS: [&str; 13] = [
     "mu",
     "phi_micro",
     "circles",
     "pressures",
     "phi_peak",
     "phi_peak_se",
+    "phi_mean",
+    "phi_mean_se",
     "cohesion",
     "cohesion_se",
     "cohesion_assumed_zero",
@@ -153,7 +155,10 @@ pub(super) fn mohr_coulomb_fits(runs: &[PackingRun]) -> Vec<Section> {
             result,
         });
         if let Some((mu, p0, c)) = peak {
-            peaks.push((run.id, mu, p0, c));
+            let mean = per_run
+                .last()
+                .and_then(|f: &Fit| f.result["phi_mean"].as_f64());
+            peaks.push((run.id, mu, p0, c, mean));
         }
     }
     let (groups, law_points) = envelope_groups(&peaks);
@@ -181,8 +186,8 @@ pub(super) fn mohr_coulomb_fits(runs: &[PackingRun]) -> Vec<Section> {
     ]
 }
 
-/// One peak state: run, μ, confining pressure, Mohr circle.
-type Peak = (i64, f64, f64, Circle);
+/// One peak state: run, μ, confining pressure, Mohr circle, and the run's `phi_mean`.
+type Peak = (i64, f64, f64, Circle, Option<f64>);
 
 /// The Mohr–Coulomb envelope of each μ (Sec. 3.3.3), in increasing μ (grouped exactly: μ is a
 /// parameter), and the (φ_micro, φ_peak) points of the groups with μ > 0 for the friction law.
@@ -208,6 +213,17 @@ fn envelope_groups(peaks: &[Peak]) -> (Vec<Fit>, Vec<(f64, f64)>) {
             "runs": members.iter().map(|p| p.0).collect::<Vec<_>>(),
             "pressures": pressures,
         });
+        // The mean-stress angle of the group's runs, with the standard error of their mean.
+        let means: Vec<f64> = members.iter().filter_map(|p| p.4).collect();
+        if !means.is_empty() {
+            let n = means.len() as f64;
+            let m = means.iter().sum::<f64>() / n;
+            v["phi_mean"] = json!(m);
+            if means.len() > 1 {
+                let var = means.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0);
+                v["phi_mean_se"] = json!((var / n).sqrt());
+            }
+        }
         let fit = if pressures >= 2 {
             mohr_coulomb::envelope(&circles)
         } else {

@@ -246,4 +246,7 @@ fn phi_mean_averages_the_deviator_stress_past_the_elastic_rise() {
     // The peak is the elastic rise's sample, far above the mean.
     assert_eq!(peak["peak_strain"], json!(0.01));
     assert!(peak["phi_mobilised"].as_f64().expect("peak") > phi_mean + 5.0);
+    // The group of its μ carries the mean of its runs' φ_mean: here the one run's.
+    assert_eq!(sections[1].fits[0].result["phi_mean"], json!(phi_mean));
+    assert!(sections[1].fits[0].result["phi_mean_se"].is_null());
 }
