@@ -34,6 +34,7 @@ fn every_shipped_job_file_expands() {
     let runs = |n: &str| names.iter().find(|(m, _)| m == n).map(|(_, r)| *r);
     assert_eq!(runs("critical-state"), Some(36));
     assert_eq!(runs("friction"), Some(75));
+    assert_eq!(runs("friction-mu0"), Some(15));
     assert_eq!(runs("shape-shear-cell"), Some(16));
     assert_eq!(runs("isotropic-compression"), Some(60));
     assert_eq!(runs("chapter6-timestep"), Some(858));
