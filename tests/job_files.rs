@@ -35,6 +35,7 @@ fn every_shipped_job_file_expands() {
     assert_eq!(runs("critical-state"), Some(36));
     assert_eq!(runs("friction"), Some(75));
     assert_eq!(runs("friction-mu0"), Some(15));
+    assert_eq!(runs("friction-fluctuations"), Some(6));
     assert_eq!(runs("shape-shear-cell"), Some(16));
     assert_eq!(runs("isotropic-compression"), Some(60));
     assert_eq!(runs("chapter6-timestep"), Some(858));
