@@ -90,6 +90,10 @@ pub struct RunArgs {
     /// large.
     #[arg(long)]
     pub yes: bool,
+    /// Print the job's runs, time steps and estimate (CPU and wall time, memory, checkpoints)
+    /// and stop: nothing is started and the database is not written.
+    #[arg(long, conflicts_with = "yes")]
+    pub estimate: bool,
     /// Threads each run steps on, overriding the job's `[run] threads` (default: that key, else
     /// the scheduler's share of the free cores). Never more than the free cores: a larger count
     /// is cut down, with a warning. Results are bitwise the same on any count.

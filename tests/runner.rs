@@ -317,6 +317,38 @@ fn running_the_same_job_twice_adds_no_runs_and_no_rows() {
     assert_eq!(before, after);
 }
 
+/// `run --estimate` prints the estimate and starts nothing: no database appears, and on an
+/// existing one no run, row or job is added.
+#[test]
+fn run_with_estimate_starts_nothing() {
+    let s = Scratch::new(3_000);
+    let db = s.db("estimate");
+    let mut c = s.run(&db);
+    c.arg("--estimate");
+    let out = ok(c);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("estimate:") && err.contains("nothing was started"),
+        "{err}"
+    );
+    assert!(!db.exists(), "--estimate created the database");
+    ok(s.run(&db));
+    let before = (
+        query(&db, "SELECT count(*) FROM runs"),
+        samples(&db),
+        query(&db, "SELECT count(*) FROM jobs"),
+    );
+    let mut c = s.run(&db);
+    c.arg("--estimate");
+    ok(c);
+    let after = (
+        query(&db, "SELECT count(*) FROM runs"),
+        samples(&db),
+        query(&db, "SELECT count(*) FROM jobs"),
+    );
+    assert_eq!(before, after);
+}
+
 /// A run is its parameters: an edited comment and description, a renamed file, and a sweep
 /// extended by one value recompute nothing that exists; only the new point runs.
 #[test]

@@ -155,6 +155,10 @@ fn confirm(job: &Job, args: &RunArgs) -> anyhow::Result<()> {
         }
     }
     let concerns = e.concerns(args.workers, estimate::memory_total());
+    if args.estimate {
+        note!("{}: --estimate: nothing was started", job.path.display());
+        return Ok(());
+    }
     if concerns.is_empty() || args.yes {
         return Ok(());
     }
@@ -188,6 +192,9 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     note!("{}: {} run(s)", job.path.display(), job.runs.len());
     print_timesteps(&job);
     confirm(&job, args)?;
+    if args.estimate {
+        return Ok(());
+    }
     let rt = runtime()?;
     rt.block_on(async {
         if args.launcher == LauncherKind::Slurm {
