@@ -88,8 +88,11 @@ fn mean_friction(rows: &[Row]) -> Option<(f64, f64)> {
     Some(((dev / sum).clamp(-1.0, 1.0).asin().to_degrees(), var.sqrt()))
 }
 
-/// One run's peak state: its result and, when there is one, (μ, p₀ or σ₂, circle).
-pub(super) fn peak_run(run: &PackingRun) -> (Value, Option<(f64, f64, Circle)>) {
+/// What a run's peak state adds to its μ's envelope: μ, p₀ (or σ₂), the circle and φ_mean.
+type PeakCircle = (f64, f64, Circle, Option<f64>);
+
+/// One run's peak state: its result and, when there is one, its [`PeakCircle`].
+pub(super) fn peak_run(run: &PackingRun) -> (Value, Option<PeakCircle>) {
     let mut v = run.describe();
     if let Some(mu) = run.mu {
         v["phi_micro"] = json!(mohr_coulomb::micro_friction_angle_deg(mu));
@@ -107,7 +110,8 @@ pub(super) fn peak_run(run: &PackingRun) -> (Value, Option<(f64, f64, Circle)>) 
     let (peak, row) = rows[i];
     v["peak_strain"] = json!(row.strain);
     v["sin_phi_peak"] = json!(peak);
-    if let Some((phi, sd)) = mean_friction(&run.rows) {
+    let mean = mean_friction(&run.rows);
+    if let Some((phi, sd)) = mean {
         v["phi_mean"] = json!(phi);
         v["sin_phi_sd"] = json!(sd);
     }
@@ -139,7 +143,7 @@ pub(super) fn peak_run(run: &PackingRun) -> (Value, Option<(f64, f64, Circle)>) 
     };
     // The confining pressure: p₀, or σ₂ at the peak when the run has none.
     let confining = run.p0.unwrap_or(s2);
-    (v, Some((mu, confining, circle)))
+    (v, Some((mu, confining, circle, mean.map(|m| m.0))))
 }
 
 /// `analyze mohr-coulomb`: every run's peak state, the envelope of each μ (Sec. 3.3.3) and the
@@ -154,10 +158,7 @@ pub(super) fn mohr_coulomb_fits(runs: &[PackingRun]) -> Vec<Section> {
             label: format!("run {}", run.id),
             result,
         });
-        if let Some((mu, p0, c)) = peak {
-            let mean = per_run
-                .last()
-                .and_then(|f: &Fit| f.result["phi_mean"].as_f64());
+        if let Some((mu, p0, c, mean)) = peak {
             peaks.push((run.id, mu, p0, c, mean));
         }
     }

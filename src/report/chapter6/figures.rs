@@ -137,37 +137,35 @@ fn class_errors(report: &super::Report) -> Vec<ClassErrors> {
 }
 
 fn error_chart(report: &super::Report) -> crate::plot::Chart {
-    let mut series = Vec::new();
-    let mut predicted: Option<(f64, f64, f64)> = None;
-    for (class, spring, pts) in class_errors(report) {
-        if spring == "cundall" {
-            if let Some(m) = report
-                .models
-                .iter()
-                .find(|m| m.tangential == "cundall" && m.judged_by_limit())
-            {
-                if let Some(slope) = report.runs[m.members[0]].cundall_slope {
-                    let (lo, hi) = pts.iter().fold((f64::INFINITY, 0.0_f64), |(lo, hi), p| {
-                        (lo.min(p.0), hi.max(p.0))
-                    });
-                    let p = predicted.get_or_insert((slope, lo, hi));
-                    p.1 = p.1.min(lo);
-                    p.2 = p.2.max(hi);
-                }
-            }
-        }
-        series.push(crate::plot::Series::markers(
-            format!("{spring}: {class}"),
-            pts.iter().map(|p| (p.0, p.1)).collect(),
+    let classes = class_errors(report);
+    let mut series: Vec<crate::plot::Series> = classes
+        .iter()
+        .map(|(class, spring, pts)| {
+            crate::plot::Series::markers(
+                format!("{spring}: {class}"),
+                pts.iter().map(|p| (p.0, p.1)).collect(),
+            )
+        })
+        .collect();
+    // The predicted error over the Cundall runs' steps; the slope is a material's, the same for
+    // every model of one selection that shares k_t/k_n and ε_n.
+    let slope = report
+        .models
+        .iter()
+        .find(|m| m.tangential == "cundall" && m.judged_by_limit())
+        .and_then(|m| report.runs[m.members[0]].cundall_slope);
+    let steps = classes
+        .iter()
+        .filter(|c| c.1 == "cundall")
+        .flat_map(|c| c.2.iter().map(|p| p.0));
+    let (lo, hi) = steps.fold((f64::INFINITY, 0.0_f64), |(lo, hi), s| {
+        (lo.min(s), hi.max(s))
+    });
+    if let Some(slope) = slope.filter(|_| lo < hi) {
+        series.push(crate::plot::Series::dashed(
+            format!("k_t Δt/(2 m_r ν_t) = {slope:.1} Δt/t_c"),
+            vec![(lo, slope * lo), (hi, slope * hi)],
         ));
-    }
-    if let Some((slope, lo, hi)) = predicted {
-        if lo < hi {
-            series.push(crate::plot::Series::dashed(
-                format!("k_t Δt/(2 m_r ν_t) = {slope:.1} Δt/t_c"),
-                vec![(lo, slope * lo), (hi, slope * hi)],
-            ));
-        }
     }
     crate::plot::Chart {
         title: "relative error of t_R against the time step".into(),

@@ -247,7 +247,7 @@ impl Report {
             })
             .reduce(f64::max);
         let (slope, order) = if spring == "cundall" {
-            let first_order: Vec<f64> = errors
+            let mut first_order: Vec<f64> = errors
                 .iter()
                 .filter(|e| e.1.abs() < 0.1 && e.1 != 0.0)
                 .map(|e| e.1 / e.0)
@@ -256,7 +256,7 @@ impl Report {
                 .first()
                 .and_then(|m| self.runs[m.members[0]].cundall_slope);
             let slope = (!first_order.is_empty())
-                .then(|| median(&first_order))
+                .then(|| crate::observer::avalanches::median(&mut first_order))
                 .zip(predicted.map(|p| -p));
             let mut small: Vec<(f64, f64)> = held
                 .first()
@@ -288,17 +288,6 @@ impl Report {
             slope,
             order,
         }
-    }
-}
-
-fn median(v: &[f64]) -> f64 {
-    let mut v = v.to_vec();
-    v.sort_by(f64::total_cmp);
-    let n = v.len();
-    if n % 2 == 1 {
-        v[n / 2]
-    } else {
-        0.5 * (v[n / 2 - 1] + v[n / 2])
     }
 }
 

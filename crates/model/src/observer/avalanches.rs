@@ -323,8 +323,8 @@ impl AvalancheObserver {
     }
 }
 
-/// The median (mean of the middle two for an even count); 0 for none.
-pub(crate) fn median(values: &mut [f64]) -> f64 {
+/// The median (mean of the middle two for an even count); 0 for none. Sorts `values`.
+pub fn median(values: &mut [f64]) -> f64 {
     values.sort_by(f64::total_cmp);
     match values.len() {
         0 => 0.0,
