@@ -432,6 +432,32 @@ pub enum ReportChapter {
     /// both springs, the admissible steps T_t beside the thesis's, the error law and which Δt to
     /// pick, with the figures (docs/chapter6/).
     Chapter6(Chapter6Args),
+    /// Chapter 3 (Sec. 3.3): biaxial tests beside the thesis: the preparations' void ratios,
+    /// the critical state of dense and loose samples (the line of Eq. 3.6, M and φ_cs of
+    /// Eq. 3.7, Z, the anisotropy line of Fig. 3.12), the Mohr–Coulomb envelopes and the friction
+    /// law of Fig. 3.15, with the figures (docs/chapter3/).
+    Chapter3(Chapter3Args),
+}
+
+/// `polydem report chapter3`
+#[derive(Debug, clap::Args)]
+pub struct Chapter3Args {
+    /// Database.
+    #[arg(long, env = "POLYDEM_DB", default_value = DEFAULT_DB)]
+    pub db: PathBuf,
+    /// SQL condition over the columns of the `packing_runs` view, as for `analyze
+    /// critical-state --where` (default: every biaxial run, `kind = 'biaxial'`).
+    #[arg(long = "where", value_name = "SQL")]
+    pub r#where: Option<String>,
+    /// The steady-state rule of the critical state.
+    #[command(flatten)]
+    pub steady: SteadyArgs,
+    /// Folder of the page (chapter3.md) and its figures.
+    #[arg(long, default_value = "chapter3-report")]
+    pub out: PathBuf,
+    /// Also print the page's numbers as JSON on stdout (after the page's path).
+    #[arg(long)]
+    pub json: bool,
 }
 
 /// The definition of E_k⁰ a report's main tables use.
@@ -878,6 +904,14 @@ pub struct CriticalStateArgs {
     /// Runs and output.
     #[command(flatten)]
     pub select: PackingSelectArgs,
+    /// The steady-state rule.
+    #[command(flatten)]
+    pub steady: SteadyArgs,
+}
+
+/// The steady-state rule of `analyze critical-state` and `report chapter3` (thesis Sec. 3.3.1).
+#[derive(Debug, Clone, Copy, clap::Args)]
+pub struct SteadyArgs {
     /// Largest drift (and offset from the final window's mean) of e and sin φ within a window of
     /// the steady state, in units of their fluctuation about the window's fitted line.
     #[arg(long, default_value_t = 2.0)]
@@ -885,6 +919,17 @@ pub struct CriticalStateArgs {
     /// Strain span W of the windows, and the shortest steady state.
     #[arg(long, value_name = "W", default_value_t = 0.05)]
     pub window: f64,
+}
+
+impl SteadyArgs {
+    /// The rule these arguments give.
+    pub fn rule(&self) -> crate::analysis::critical_state::SteadyRule {
+        crate::analysis::critical_state::SteadyRule {
+            min_span: self.window,
+            tolerance: self.tolerance,
+            ..Default::default()
+        }
+    }
 }
 
 /// `polydem analyze mohr-coulomb`

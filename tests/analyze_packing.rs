@@ -561,7 +561,8 @@ fn packing_runs_reads_the_prepare_parameters() {
             .expect("job");
         let params = serde_json::json!({
             "scene": {"kind": "biaxial", "prepare": {
-                "pressure": 16000.0, "protocol": "dense", "lambda": 1.5, "seed": 7}},
+                "pressure": 16000.0, "protocol": "dense", "lambda": 1.5, "seed": 7,
+                "nx": 20, "ny": 30}},
             "material": {"mu": 0.3},
         });
         let ids = store
@@ -604,12 +605,12 @@ fn packing_runs_reads_the_prepare_parameters() {
     });
     let view = query(
         &db,
-        "SELECT run_id, job, kind, p0, p0_source, mu, lambda, protocol, seed, status \
+        "SELECT run_id, job, kind, p0, p0_source, mu, lambda, protocol, seed, grains, status \
          FROM packing_runs",
     );
     assert_eq!(
         view.lines().nth(1),
-        Some("1,biax,biaxial,16000.0,parameter,0.3,1.5,dense,7,done"),
+        Some("1,biax,biaxial,16000.0,parameter,0.3,1.5,dense,7,600,done"),
         "{view}"
     );
     let list = json_out(analyze(
@@ -637,4 +638,99 @@ fn packing_runs_reads_the_prepare_parameters() {
     let pooled = &list[1];
     assert!((num(pooled, "m") - 0.8).abs() < 0.02, "{pooled}");
     assert!(pooled["csl_error"].is_string(), "{pooled}");
+}
+
+/// `report chapter3` on the same catalogue: the critical state line, M and the friction law it
+/// states beside the thesis's are the known inputs, per sample size (the `csl` and `mc` jobs
+/// differ in nx), with their figures, and nothing is written to the database.
+#[test]
+fn the_chapter3_report_recovers_the_known_inputs_beside_the_thesis() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let db = catalogue(dir.path());
+    let contents = "SELECT (SELECT count(*) FROM fits), (SELECT count(*) FROM samples), \
+                    (SELECT group_concat(status) FROM runs), (SELECT count(*) FROM sqlite_master)";
+    let before = query(&db, contents);
+    let out = dir.path().join("page");
+    let report = |extra: &[&str]| {
+        let mut c = polydem();
+        c.args(["report", "chapter3", "--db"])
+            .arg(&db)
+            .args(["--where", "job IN ('csl', 'mc', 'mc1')", "--out"])
+            .arg(&out)
+            .args(extra);
+        c
+    };
+    let bad = output(report(&["--tolerance=-1"]));
+    assert!(!bad.status.success());
+    assert!(
+        String::from_utf8_lossy(&bad.stderr).contains("--tolerance -1"),
+        "{bad:?}"
+    );
+    assert!(!out.exists(), "a refused report writes nothing");
+
+    let stdout = String::from_utf8(ok(report(&["--json"])).stdout).expect("utf8");
+    let (path, json) = stdout.split_once('\n').expect("the page's path, then JSON");
+    assert_eq!(Path::new(path), out.join("chapter3.md"));
+    let summary: Value = serde_json::from_str(json).expect("JSON summary");
+    assert_eq!(summary["runs"], 17);
+    let sizes = summary["sizes"].as_array().expect("sizes");
+    assert_eq!(sizes.len(), 2, "nx = 12 and 16: {summary}");
+    let csl = sizes
+        .iter()
+        .flat_map(|s| s["critical"].as_array().into_iter().flatten())
+        .find(|c| c["steady_runs"] == 3)
+        .expect("the csl job's critical state");
+    let line = &csl["csl"];
+    assert!(
+        (line["e_ref"][0].as_f64().unwrap() - E_REF).abs() < 0.003,
+        "{csl}"
+    );
+    assert!((line["n"][0].as_f64().unwrap() - N).abs() < 0.01, "{csl}");
+    assert!((line["p_ref"].as_f64().unwrap() / P_REF - 1.0).abs() < 0.005);
+    assert!(
+        (csl["m"]["m"][0].as_f64().unwrap() - M).abs() < 0.01,
+        "{csl}"
+    );
+    assert!(
+        (csl["z_cs"][0].as_f64().unwrap() - 3.6).abs() < 0.01,
+        "{csl}"
+    );
+    let friction = sizes
+        .iter()
+        .find(|s| s["friction"].as_array().is_some_and(|f| f.len() == 5))
+        .expect("the mc jobs' size");
+    for f in friction["friction"].as_array().unwrap() {
+        let mu = f["mu"].as_f64().unwrap();
+        let phi = f["phi_peak"][0].as_f64().unwrap();
+        assert!((phi - law(mu)).abs() < 1e-6, "{f}");
+    }
+    let abd = &friction["law"]["abd"];
+    assert!((abd[0].as_f64().unwrap() - 5.5).abs() < 1e-3, "{friction}");
+    assert!((abd[1].as_f64().unwrap() - 0.53).abs() < 1e-4, "{friction}");
+    assert!((abd[2].as_f64().unwrap() - 6.0).abs() < 1e-3, "{friction}");
+    assert!(friction["thesis_rms"].as_f64().unwrap() < 1e-6);
+
+    let page = std::fs::read_to_string(out.join("chapter3.md")).expect("page");
+    for row in [
+        "| M = q/p′ = 2 sin φ_cs, Eq. 3.7",
+        "| one critical state line for dense and loose, Eq. 3.6",
+        "| φ_peak at μ = 0.55 from the Mohr–Coulomb envelope",
+        "| φ_peak = a φ_micro^b + d (Fig. 3.15, N = 400) | 5.5 φ^0.53 + 6 | 5.50 φ^0.530 + 6.00",
+    ] {
+        assert!(page.contains(row), "{row} missing:\n{page}");
+    }
+    for figure in [
+        "fig3-11-critical-state-line.png",
+        "fig3-14-mohr-coulomb.png",
+        "fig3-15-friction-law.png",
+    ] {
+        assert!(page.contains(figure), "{figure} not on the page");
+        let bytes = std::fs::read(out.join(figure)).expect("figure");
+        assert!(bytes.starts_with(b"\x89PNG"), "{figure}");
+    }
+    assert_eq!(
+        query(&db, contents),
+        before,
+        "the report changed the database"
+    );
 }

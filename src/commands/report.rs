@@ -1,8 +1,8 @@
 //! `polydem report …`: a chapter of the thesis computed from a database.
 
-use crate::cli::{Chapter5Args, Chapter6Args, LevelArg, ReportArgs, ReportChapter};
+use crate::cli::{Chapter3Args, Chapter5Args, Chapter6Args, LevelArg, ReportArgs, ReportChapter};
 use crate::report::chapter5::{self, stats::LevelRule};
-use crate::report::chapter6;
+use crate::report::{chapter3, chapter6};
 use anyhow::Context;
 
 /// `polydem report`.
@@ -10,14 +10,22 @@ pub fn run(args: &ReportArgs) -> anyhow::Result<()> {
     match &args.chapter {
         ReportChapter::Chapter5(a) => chapter5_report(a),
         ReportChapter::Chapter6(a) => chapter6_report(a),
+        ReportChapter::Chapter3(a) => chapter3_report(a),
     }
 }
 
 /// The command line as the page shows it: the program named `polydem`, not the path it was
 /// started from, so that a page committed with the project carries no machine's folders.
+/// Arguments with spaces or quotes are single-quoted, as a shell would need them.
 fn command_line() -> String {
     std::iter::once("polydem".to_string())
-        .chain(std::env::args().skip(1))
+        .chain(std::env::args().skip(1).map(|a| {
+            if a.chars().any(|c| c.is_whitespace() || "'\"$`\\*?;&|<>()".contains(c)) {
+                format!("'{}'", a.replace('\'', "'\\''"))
+            } else {
+                a
+            }
+        }))
         .collect::<Vec<_>>()
         .join(" ")
 }
@@ -37,6 +45,22 @@ fn read_store<T>(
         store.close().await;
         result
     })
+}
+
+fn chapter3_report(args: &Chapter3Args) -> anyhow::Result<()> {
+    let rule = args.steady.rule();
+    super::analyze::check_rule(&rule)?;
+    let condition = args.r#where.as_deref().unwrap_or("kind = 'biaxial'");
+    let runs = read_store(&args.db, async |store| {
+        chapter3::data::load(store, Some(condition)).await
+    })?;
+    let report = chapter3::analyse(runs, rule);
+    let path = chapter3::write(&report, &args.out, &command_line())?;
+    println!("{}", path.display());
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&report.summary)?);
+    }
+    Ok(())
 }
 
 fn chapter6_report(args: &Chapter6Args) -> anyhow::Result<()> {

@@ -16,17 +16,18 @@ mod peak_envelope;
 pub(crate) mod relaxation;
 mod relaxation_fits;
 mod steady_state;
-mod steady_state_chart;
 mod tables;
 #[cfg(test)]
 mod tests;
 mod weakening;
 
 use super::output::Out;
-use crate::analysis::critical_state::{self, FabricMeasure, Steadiness, SteadyRule, Tested};
-use crate::analysis::mohr_coulomb::{self, Circle};
+use crate::analysis::critical_state::{self, PackingError, Steadiness, SteadyRule, StressRatio};
+use crate::analysis::mohr_coulomb;
 use crate::analysis::{failure, omori, power_law};
 use crate::cli::{Analysis, AnalyzeArgs, QueryFormat};
+use crate::report::chapter3::data::{load as load_packing, PackingRun};
+use crate::report::chapter3::models::{self, Outcome, SteadyPoint};
 use crate::store::Store;
 use anyhow::Context;
 use serde_json::{json, Value};
@@ -35,10 +36,10 @@ use std::collections::BTreeMap;
 use aftershocks::*;
 use catalogue::*;
 use energies::*;
+pub(crate) use packing::check_rule;
 use packing::*;
 use peak_envelope::*;
 use steady_state::*;
-use steady_state_chart::*;
 use tables::*;
 use weakening::*;
 
@@ -51,11 +52,7 @@ pub fn run(args: &AnalyzeArgs) -> anyhow::Result<()> {
     let analysis = &args.analysis;
     let db = analysis.db();
     let rule = match analysis {
-        Analysis::CriticalState(a) => SteadyRule {
-            min_span: a.window,
-            tolerance: a.tolerance,
-            ..SteadyRule::default()
-        },
+        Analysis::CriticalState(a) => a.steady.rule(),
         _ => SteadyRule::default(),
     };
     check_rule(&rule)?;
@@ -121,9 +118,13 @@ async fn analyse(
         }
         Analysis::CriticalState(_) => {
             let runs = load_packing(store, condition).await?;
-            let sections = critical_state_fits(&runs, rule);
+            let (sections, csl, ratio) = critical_state_fits(&runs, rule);
             if analysis.plot().is_some() {
-                chart = Some(critical_state_chart(&runs, &sections)?);
+                chart = Some(crate::report::chapter3::figures::critical_state_chart(
+                    &runs,
+                    &csl,
+                    ratio.as_ref().ok(),
+                )?);
             }
             sections
         }

@@ -3,15 +3,6 @@
 
 use super::*;
 
-/// One run's steady state, for the fits across runs.
-pub(super) struct SteadyPoint {
-    pub(super) run: i64,
-    pub(super) p0: Option<f64>,
-    pub(super) p: Option<f64>,
-    pub(super) q: Option<f64>,
-    pub(super) e: Option<f64>,
-}
-
 pub(super) const CRITICAL_RUN_KEYS: [&str; 21] = [
     "p0",
     "mu",
@@ -60,54 +51,21 @@ pub(super) fn critical_state_run(
     run: &PackingRun,
     rule: &SteadyRule,
 ) -> (Value, Option<SteadyPoint>) {
-    let mut v = run.describe();
+    let mut v = describe(run);
     v["tolerance"] = json!(rule.tolerance);
     v["window"] = json!(rule.min_span);
-    // The tested series: sin φ always, e when the run samples it.
-    let with_e = run.rows.iter().any(|r| r.e.is_some());
-    let mut rows: Vec<(f64, f64, Row)> = run
-        .rows
-        .iter()
-        .filter_map(|r| {
-            let ok = !with_e || r.e.is_some();
-            Some((r.strain?, r.sin_phi()?, *r)).filter(|_| ok)
-        })
-        .collect();
-    v["samples_used"] = json!(rows.len());
-    if rows.is_empty() {
-        v["steady"] = json!("no samples");
-        v["reason"] = json!("no test-phase samples with strain and sin_phi (or p' and q)");
-        return (v, None);
-    }
-    rows.sort_by(|a, b| a.0.total_cmp(&b.0));
-    let strain: Vec<f64> = rows.iter().map(|r| r.0).collect();
-    let sin_phi: Vec<f64> = rows.iter().map(|r| r.1).collect();
-    let e: Vec<f64> = rows.iter().filter_map(|r| r.2.e).collect();
-    let mut tested = vec![Tested {
-        name: "sin_phi",
-        values: &sin_phi,
-        absolute: critical_state::ABSOLUTE_DRIFT,
-    }];
-    if with_e {
-        tested.insert(
-            0,
-            Tested {
-                name: "void_ratio",
-                values: &e,
-                absolute: critical_state::ABSOLUTE_DRIFT,
-            },
-        );
-    }
-    let steady = match critical_state::detect_steady(&strain, &tested, rule) {
-        Ok(s) => s,
-        Err(err) => {
+    let steady = models::steady_state(run, rule);
+    v["samples_used"] = json!(steady.tested.rows.len());
+    match &steady.outcome {
+        Outcome::NoSamples => {
+            v["steady"] = json!("no samples");
+            v["reason"] = json!("no test-phase samples with strain and sin_phi (or p' and q)");
+        }
+        Outcome::Error(err) => {
             v["steady"] = json!("error");
             v["error"] = json!(err.to_string());
-            return (v, None);
         }
-    };
-    match steady {
-        Steadiness::TooShort { span, samples } => {
+        Outcome::Judged(Steadiness::TooShort { span, samples }) => {
             v["steady"] = json!("too short");
             v["span"] = json!(span);
             v["reason"] = json!(format!(
@@ -115,21 +73,24 @@ pub(super) fn critical_state_run(
                  at least --window {} and {} samples",
                 rule.min_span, rule.min_samples
             ));
-            (v, None)
         }
-        Steadiness::Drifting {
+        Outcome::Judged(Steadiness::Drifting {
             start_strain,
             span,
             drifts,
-        } => {
-            put_drifting(&mut v, start_strain, span, &drifts);
-            (v, None)
-        }
-        Steadiness::Steady(st) => {
-            let point = put_steady(&mut v, run, &rows, &sin_phi, &st);
-            (v, Some(point))
+        }) => put_drifting(&mut v, *start_strain, *span, drifts),
+        Outcome::Judged(Steadiness::Steady(st)) => {
+            v["steady"] = json!("yes");
+            v["start_strain"] = json!(st.start_strain);
+            v["span"] = json!(st.span);
+            v["samples"] = json!(st.samples);
+            v["worst"] = st.worst.iter().map(drift_json).collect();
+            if let Some(stats) = &steady.stats {
+                put_steady(&mut v, run, stats);
+            }
         }
     }
+    (v, steady.point(run))
 }
 
 /// The result of a run still drifting in its final window: which series drift, by how much.
@@ -154,54 +115,26 @@ fn put_drifting(v: &mut Value, start_strain: f64, span: f64, drifts: &[critical_
     v["drifts"] = drifts.iter().map(drift_json).collect();
 }
 
-/// The result of a steady run: the means and spreads of e, p′, q, sin φ, Z and the fabric over
-/// its steady tail; returns its point for the fits across runs.
-fn put_steady(
-    v: &mut Value,
-    run: &PackingRun,
-    rows: &[(f64, f64, Row)],
-    sin_phi: &[f64],
-    st: &critical_state::SteadyState,
-) -> SteadyPoint {
-    let tail: Vec<&Row> = rows[st.start..].iter().map(|r| &r.2).collect();
-    let col =
-        |f: fn(&Row) -> Option<f64>| -> Vec<f64> { tail.iter().filter_map(|r| f(r)).collect() };
-    v["steady"] = json!("yes");
-    v["start_strain"] = json!(st.start_strain);
-    v["span"] = json!(st.span);
-    v["samples"] = json!(st.samples);
-    v["worst"] = st.worst.iter().map(drift_json).collect();
-    let (e, p, q) = (col(|r| r.e), col(|r| r.p), col(|r| r.q));
-    put_stat(v, "e_cs", &e);
-    put_stat(v, "p_cs", &p);
-    put_stat(v, "q_cs", &q);
-    put_stat(v, "sin_phi_cs", &sin_phi[st.start..]);
-    put_stat(v, "z_cs", &col(|r| r.z));
-    let measure = run.fabric_measure();
-    let fabric: Vec<f64> = tail
-        .iter()
-        .filter_map(|r| measure.value(r.fxx?, r.fyy?, r.fxy))
-        .collect();
-    if !fabric.is_empty() {
-        put_stat(v, "f_cs", &fabric);
-        v["f_definition"] = json!(measure.definition());
+/// The means and spreads of e, p′, q, sin φ, Z and the fabric over a steady tail.
+fn put_steady(v: &mut Value, run: &PackingRun, stats: &models::SteadyStats) {
+    put_stat(v, "e_cs", stats.e);
+    put_stat(v, "p_cs", stats.p);
+    put_stat(v, "q_cs", stats.q);
+    put_stat(v, "sin_phi_cs", stats.sin_phi);
+    put_stat(v, "z_cs", stats.z);
+    if stats.fabric.is_some() {
+        put_stat(v, "f_cs", stats.fabric);
+        v["f_definition"] = json!(run.fabric_measure().definition());
     }
-    // Both components' difference too, whatever the kind.
-    let axial: Vec<f64> = tail.iter().filter_map(|r| Some(r.fyy? - r.fxx?)).collect();
-    put_stat(v, "f_yy_minus_xx_cs", &axial);
-    let mean = |x: &[f64]| critical_state::mean_sd(x).map(|m| m.0);
-    SteadyPoint {
-        run: run.id,
-        p0: run.p0,
-        p: mean(&p),
-        q: mean(&q),
-        e: mean(&e),
-    }
+    put_stat(v, "f_yy_minus_xx_cs", stats.axial_fabric);
 }
 
 /// `analyze critical-state`: every run's steady state, then the critical state line (Eq. 3.6)
-/// and M (Eq. 3.7) over the steady runs.
-pub(super) fn critical_state_fits(runs: &[PackingRun], rule: &SteadyRule) -> Vec<Section> {
+/// and M (Eq. 3.7) over the steady runs, with both fits for the chart.
+pub(super) fn critical_state_fits(
+    runs: &[PackingRun],
+    rule: &SteadyRule,
+) -> (Vec<Section>, models::Csl, Result<StressRatio, PackingError>) {
     let mut per_run = Vec::new();
     let mut points = Vec::new();
     for run in runs {
@@ -219,9 +152,11 @@ pub(super) fn critical_state_fits(runs: &[PackingRun], rule: &SteadyRule) -> Vec
         "tolerance": rule.tolerance,
         "window": rule.min_span,
     });
-    put_csl(&mut v, &points);
-    put_stress_ratio(&mut v, &points);
-    vec![
+    let csl = models::csl(&points);
+    put_csl(&mut v, &csl);
+    let ratio = models::stress_ratio(&points);
+    put_stress_ratio(&mut v, &ratio);
+    let sections = vec![
         Section {
             title: Some("steady state of each run"),
             keys: &CRITICAL_RUN_KEYS,
@@ -236,46 +171,22 @@ pub(super) fn critical_state_fits(runs: &[PackingRun], rule: &SteadyRule) -> Vec
                 result: v,
             }],
         },
-    ]
+    ];
+    (sections, csl, ratio)
 }
 
-/// The critical state line (Eq. 3.6) through the steady points with a void ratio and a mean
-/// stress, about p′_ref: the mean p′_cs of the steady runs of the lowest p₀ (Sec. 3.3.1), or
-/// without any p₀ the lowest p′_cs.
-fn put_csl(v: &mut Value, points: &[SteadyPoint]) {
-    let csl: Vec<&SteadyPoint> = points
-        .iter()
-        .filter(|s| s.p.is_some_and(|p| p > 0.0) && s.e.is_some_and(|e| e > 0.0))
-        .collect();
-    let p0: Vec<f64> = csl.iter().map(|s| s.p0.unwrap_or(f64::NAN)).collect();
-    let groups = critical_state::group_pressures(&p0);
-    let reference: Vec<&SteadyPoint> = if groups.iter().any(Option::is_some) {
-        csl.iter()
-            .zip(&groups)
-            .filter(|(_, g)| **g == Some(0))
-            .map(|(s, _)| *s)
-            .collect()
-    } else {
-        csl.iter()
-            .min_by(|a, b| a.p.unwrap_or(0.0).total_cmp(&b.p.unwrap_or(0.0)))
-            .into_iter()
-            .copied()
-            .collect()
-    };
-    let p_ref =
-        critical_state::mean_sd(&reference.iter().filter_map(|s| s.p).collect::<Vec<f64>>())
-            .map(|m| m.0);
-    let p_cs: Vec<f64> = csl.iter().filter_map(|s| s.p).collect();
-    let e_cs: Vec<f64> = csl.iter().filter_map(|s| s.e).collect();
+/// The critical state line (Eq. 3.6) as the pooled result shows it.
+fn put_csl(v: &mut Value, csl: &models::Csl) {
     v["points"] = csl
+        .points
         .iter()
         .map(|s| json!({ "run": s.run, "p0": s.p0, "p_cs": s.p, "q_cs": s.q, "e_cs": s.e }))
         .collect();
-    match p_ref {
-        Some(p_ref) => {
+    match (&csl.p_ref, &csl.fit) {
+        (Some((p_ref, runs)), Some(fit)) => {
             v["p_ref"] = json!(p_ref);
-            v["p_ref_runs"] = reference.iter().map(|s| s.run).collect();
-            match critical_state::fit_csl(&p_cs, &e_cs, p_ref) {
+            v["p_ref_runs"] = json!(runs);
+            match fit {
                 Ok(f) => {
                     v["e_ref"] = json!(f.e_ref);
                     v["e_ref_se"] = json!(f.e_ref_se);
@@ -288,20 +199,13 @@ fn put_csl(v: &mut Value, points: &[SteadyPoint]) {
                 Err(e) => v["csl_error"] = json!(e.to_string()),
             }
         }
-        None => {
-            v["csl_error"] = json!("no steady run with a void ratio and a mean stress");
-        }
+        _ => v["csl_error"] = json!("no steady run with a void ratio and a mean stress"),
     }
 }
 
 /// M = q/p′ of the steady points (Eq. 3.7) and the angle φ_cs it gives.
-fn put_stress_ratio(v: &mut Value, points: &[SteadyPoint]) {
-    let stress: Vec<(f64, f64)> = points
-        .iter()
-        .filter_map(|s| Some((s.p.filter(|p| *p > 0.0)?, s.q?)))
-        .collect();
-    let (p, q): (Vec<f64>, Vec<f64>) = stress.into_iter().unzip();
-    match critical_state::fit_stress_ratio(&p, &q) {
+fn put_stress_ratio(v: &mut Value, ratio: &Result<StressRatio, PackingError>) {
+    match ratio {
         Ok(f) => {
             v["m"] = json!(f.m);
             v["m_se"] = json!(f.m_se);

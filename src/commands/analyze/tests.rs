@@ -1,6 +1,7 @@
 //! Unit tests of the analyses' charts, command line and fits.
 
 use super::*;
+use crate::report::chapter3::data::Row;
 use clap::Parser;
 
 /// Two runs of power-law energies (α = 2.5 above 1e-5 J) at unit intervals.
@@ -78,34 +79,31 @@ fn the_critical_state_chart_draws_the_fitted_line_through_the_steady_points_in_k
     let run = |id, protocol: &str| PackingRun {
         id,
         kind: Some("biaxial".into()),
-        p0: None,
-        p0_source: None,
         mu: Some(0.5),
         protocol: Some(protocol.into()),
-        status: None,
-        rows: Vec::new(),
+        ..PackingRun::default()
     };
     let runs = [run(1, "dense"), run(2, "loose"), run(3, "loose")];
     let (e_ref, n, p_ref, m) = (0.35, 0.02, 20e3, 0.86);
     let e = |p: f64| e_ref * (-n * p / p_ref).exp();
-    let pooled = json!({
-        "points": [
-            { "run": 1, "p_cs": 20e3, "q_cs": 17.2e3, "e_cs": e(20e3) },
-            { "run": 2, "p_cs": 100e3, "q_cs": 86e3, "e_cs": e(100e3) },
-            { "run": 3, "p_cs": 400e3, "q_cs": 344e3, "e_cs": e(400e3) },
-        ],
-        "e_ref": e_ref, "n": n, "p_ref": p_ref, "m": m, "phi_cs": 25.5,
-    });
-    let sections = [Section {
-        title: None,
-        keys: &[],
-        fits: vec![Fit {
-            run: None,
-            label: "pooled".into(),
-            result: pooled,
-        }],
-    }];
-    let charts = critical_state_chart(&runs, &sections).expect("charts");
+    let point = |run, p: f64| SteadyPoint {
+        run,
+        p0: None,
+        p: Some(p),
+        q: Some(m * p),
+        e: Some(e(p)),
+        fabric: None,
+        z: None,
+    };
+    let points = [point(1, 20e3), point(2, 100e3), point(3, 400e3)];
+    let mut csl = models::csl(&points);
+    let fit = csl.fit.as_mut().expect("a line").as_mut().expect("fitted");
+    assert!((fit.e_ref - e_ref).abs() < 1e-12 && (fit.n - n).abs() < 1e-12);
+    assert_eq!(fit.p_ref, p_ref, "p′_ref: the lowest p′_cs without p₀");
+    let ratio = models::stress_ratio(&points).expect("M");
+    assert!((ratio.m - m).abs() < 1e-12);
+    let charts = crate::report::chapter3::figures::critical_state_chart(&runs, &csl, Some(&ratio))
+        .expect("charts");
     assert_eq!(charts.len(), 2, "e–p′ and q–p′");
     let [voids, stresses] = [&charts[0], &charts[1]];
     let markers: Vec<_> = voids.series.iter().filter(|s| s.markers).collect();
@@ -119,7 +117,7 @@ fn the_critical_state_chart_draws_the_fitted_line_through_the_steady_points_in_k
         .expect("the fitted line");
     assert_eq!(line.colour, crate::plot::Colour::Black);
     for &(p, e_line) in &line.points {
-        assert!((e_line - e(p * 1e3)).abs() < 1e-12, "in kN/m: {p}");
+        assert!((e_line - e(p * 1e3)).abs() < 1e-9, "in kN/m: {p}");
     }
     for s in &markers {
         for &(p, e_point) in &s.points {
@@ -127,19 +125,15 @@ fn the_critical_state_chart_draws_the_fitted_line_through_the_steady_points_in_k
         }
     }
     let line = stresses.series.iter().find(|s| s.dashed).expect("q = M p′");
-    assert_eq!(line.points, vec![(0.0, 0.0), (400.0, m * 400.0)]);
-    assert!(line.label.contains("25.5°"), "{}", line.label);
+    assert_eq!(line.points[0], (0.0, 0.0));
+    assert!((line.points[1].1 - m * 400.0).abs() < 1e-9);
+    assert!(line
+        .label
+        .contains(&format!("{:.1}°", (m / 2.0f64).asin().to_degrees())));
 
-    let empty = [Section {
-        title: None,
-        keys: &[],
-        fits: vec![Fit {
-            run: None,
-            label: "pooled".into(),
-            result: json!({ "points": [] }),
-        }],
-    }];
-    let err = critical_state_chart(&runs, &empty).expect_err("nothing to draw");
+    let err =
+        crate::report::chapter3::figures::critical_state_chart(&runs, &models::csl(&[]), None)
+            .expect_err("nothing to draw");
     assert!(
         err.to_string().contains("no run reached a steady state"),
         "{err}"
@@ -156,8 +150,8 @@ fn command_line_defaults_are_the_library_defaults() {
     let Analysis::CriticalState(a) = args.analysis else {
         panic!("not critical-state")
     };
-    assert_eq!(a.tolerance, critical_state::DEFAULT_TOLERANCE);
-    assert_eq!(a.window, critical_state::DEFAULT_MIN_SPAN);
+    assert_eq!(a.steady.tolerance, critical_state::DEFAULT_TOLERANCE);
+    assert_eq!(a.steady.window, critical_state::DEFAULT_MIN_SPAN);
     assert!(a.select.r#where.is_none());
 }
 
@@ -175,13 +169,12 @@ fn a_run_of_one_pressure_has_phi_from_c_zero() {
         p0: Some(100e3),
         p0_source: Some("parameter".into()),
         mu: Some(0.5),
-        protocol: None,
-        status: None,
         rows: vec![
             row(0.0, 100e3, 0.0),
             row(0.05, 150e3, 100e3),
             row(0.1, 140e3, 70e3),
         ],
+        ..PackingRun::default()
     };
     let sections = mohr_coulomb_fits(&[run]);
     let peak = &sections[0].fits[0].result;
@@ -226,9 +219,8 @@ fn phi_mean_averages_the_deviator_stress_past_the_elastic_rise() {
         p0: Some(100e3),
         p0_source: Some("parameter".into()),
         mu: Some(0.0),
-        protocol: None,
-        status: None,
         rows,
+        ..PackingRun::default()
     };
     let sections = mohr_coulomb_fits(&[run]);
     let peak = &sections[0].fits[0].result;

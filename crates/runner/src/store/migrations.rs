@@ -31,6 +31,7 @@ pub const FILES: &[(&str, &str)] = embedded![
     "0014_overlap_records.sql",
     "0015_provenance.sql",
     "0016_time_use.sql",
+    "0017_packing_view_grains.sql",
 ];
 
 /// The version of the newest embedded migration: the schema this build reads and writes.

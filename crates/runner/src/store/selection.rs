@@ -131,6 +131,12 @@ pub struct SelectedPackingRun {
     pub mu: Option<f64>,
     /// The preparation protocol (`dense`, `loose`).
     pub protocol: Option<String>,
+    /// The seed of the sample's tessellation.
+    pub seed: Option<i64>,
+    /// The number of grains N (nx × ny of the tiling).
+    pub grains: Option<i64>,
+    /// The job that first recorded the run.
+    pub job: Option<String>,
     /// The run's status.
     pub status: Option<String>,
 }
@@ -198,6 +204,13 @@ impl Named<'_> {
 
     fn text(&self, name: &str) -> Option<String> {
         self.get(name).as_str().map(str::to_string)
+    }
+
+    /// An integer, or a real with an integer value (json_extract of a product may be either).
+    fn integer(&self, name: &str) -> Option<i64> {
+        let v = self.get(name);
+        v.as_i64()
+            .or_else(|| v.as_f64().filter(|x| x.fract() == 0.0).map(|x| x as i64))
     }
 }
 
@@ -277,7 +290,8 @@ impl Store {
         condition: Option<&str>,
     ) -> Result<Vec<SelectedPackingRun>, StoreError> {
         let sql = format!(
-            "SELECT run_id, kind, p0, p0_source, mu, protocol, status FROM packing_runs {} \
+            "SELECT run_id, kind, p0, p0_source, mu, protocol, seed, grains, job, status \
+             FROM packing_runs {} \
              ORDER BY run_id",
             where_clause(condition)?
         );
@@ -288,6 +302,9 @@ impl Store {
             p0_source: r.text("p0_source"),
             mu: r.real("mu"),
             protocol: r.text("protocol"),
+            seed: r.integer("seed"),
+            grains: r.integer("grains"),
+            job: r.text("job"),
             status: r.text("status"),
         })
         .await

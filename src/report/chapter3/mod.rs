@@ -1,0 +1,1010 @@
+//! `polydem report chapter3`: the thesis's Chapter 3 (Sec. 3.3, Table 3.1, Figs. 3.9–3.15)
+//! computed from a database's biaxial tests and written as one markdown page with its figures,
+//! next to the thesis's numbers.
+//!
+//! The runs are taken apart by sample size N (the thesis uses 900 grains for the critical state
+//! and 400 for the friction study) and by μ. Within one (N, μ):
+//! - **critical state** (Sec. 3.3.1): each run's steady state by the rule of
+//!   `analysis::critical_state`, the critical state line of Eq. 3.6, M and φ_cs of Eq. 3.7, Z_cs
+//!   and the anisotropy line of Fig. 3.12 over the steady runs; for each dense and loose sample of
+//!   one seed and p₀ the void ratio after preparation (Table 3.1), at the end of the test, and
+//!   the strain at which the two samples' e and Z come together (the thesis: Z first);
+//! - **friction** (Sec. 3.3.3): the Mohr–Coulomb envelope of the peak circles, the mean-stress
+//!   angle φ_mean of the thesis's frictionless value, the angle of the last 0.1 of strain (φ_cs
+//!   of Fig. 3.15), and across μ the power law φ_peak = a φ_micro^b + d.
+
+pub mod data;
+pub mod figures;
+pub mod models;
+
+use super::num;
+use crate::analysis::critical_state::{self, SteadyRule};
+use crate::analysis::mohr_coulomb;
+use data::PackingRun;
+use serde::Serialize;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+/// Strain bins in which the dense and loose samples' series are compared.
+pub const BIN: f64 = 0.01;
+/// The dense and loose samples have come together in a quantity once their difference stays
+/// within this fraction of its value at the start of the test.
+pub const CONVERGED: f64 = 0.25;
+/// The span of strain at the end of a test over which its final state is averaged: the final e
+/// of a pair, φ_cs of the friction study.
+pub const FINAL_SPAN: f64 = 0.1;
+
+/// The report of a selection of biaxial tests.
+pub struct Report {
+    /// The runs.
+    pub runs: Vec<PackingRun>,
+    /// Each run's steady state, in the order of `runs`.
+    pub steady: Vec<models::RunSteady>,
+    /// The steady-state rule.
+    pub rule: SteadyRule,
+    /// The page's numbers.
+    pub summary: Summary,
+}
+
+/// A dense and a loose sample of one seed and p₀ (Figs. 3.9–3.10, Table 3.1).
+#[derive(Debug, Clone, Serialize)]
+pub struct Pair {
+    /// p₀ (N/m).
+    pub p0: f64,
+    /// The seed.
+    pub seed: Option<i64>,
+    /// The dense and the loose run.
+    pub runs: (i64, i64),
+    /// e at the start of the test, dense and loose.
+    pub e_start: (f64, f64),
+    /// Mean e over the last [`FINAL_SPAN`] of strain, dense and loose.
+    pub e_end: (f64, f64),
+    /// The strain from which on the two samples' e differ by at most [`CONVERGED`] of their
+    /// first bin's difference.
+    pub e_meet: Option<f64>,
+    /// The same for Z.
+    pub z_meet: Option<f64>,
+    /// The test's largest strain.
+    pub strain_end: f64,
+}
+
+/// The critical state of one (N, μ).
+#[derive(Debug, Clone, Serialize)]
+pub struct Critical {
+    /// μ.
+    pub mu: f64,
+    /// Runs.
+    pub runs: usize,
+    /// Steady runs.
+    pub steady_runs: usize,
+    /// The protocols present.
+    pub protocols: Vec<String>,
+    /// Distinct p₀ among the steady runs.
+    pub pressures: usize,
+    /// The dense/loose pairs.
+    pub pairs: Vec<Pair>,
+    /// Eq. 3.6.
+    pub csl: Option<Line>,
+    /// Why there is no line.
+    pub csl_error: Option<String>,
+    /// Eq. 3.7.
+    pub m: Option<Ratio>,
+    /// Z_cs: mean and standard deviation over the steady runs' means.
+    pub z_cs: Option<(f64, f64)>,
+    /// The range of e_cs over the steady runs.
+    pub e_cs: Option<(f64, f64)>,
+    /// Fig. 3.12: the steady deviatoric fabric against p′ (slope per kN/m, its error, intercept,
+    /// its error).
+    pub anisotropy: Option<(f64, f64, f64, f64)>,
+}
+
+/// The critical state line of Eq. 3.6 as the page shows it.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct Line {
+    /// e_ref and its error.
+    pub e_ref: (f64, Option<f64>),
+    /// n and its error.
+    pub n: (f64, Option<f64>),
+    /// p′_ref (N/m).
+    pub p_ref: f64,
+    /// Steady runs fitted.
+    pub points: usize,
+    /// rms residual of ln e.
+    pub rms_ln_e: f64,
+}
+
+/// M and φ_cs of Eq. 3.7 as the page shows them.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct Ratio {
+    /// M and its error.
+    pub m: (f64, Option<f64>),
+    /// φ_cs (degrees) and its error.
+    pub phi_cs: Option<(f64, Option<f64>)>,
+}
+
+/// The envelope of one (N, μ) with its mean and final angles (Figs. 3.14–3.15).
+#[derive(Debug, Clone, Serialize)]
+pub struct Friction {
+    /// μ.
+    pub mu: f64,
+    /// φ_micro = atan μ (degrees).
+    pub phi_micro: f64,
+    /// Runs.
+    pub runs: usize,
+    /// Distinct confining pressures.
+    pub pressures: usize,
+    /// The envelope's φ_peak and its error (degrees), and the cohesion (N/m).
+    pub phi_peak: Option<(f64, Option<f64>, f64)>,
+    /// Why there is no envelope.
+    pub error: Option<String>,
+    /// φ_mean over the runs (degrees) and its standard error.
+    pub phi_mean: Option<(f64, Option<f64>)>,
+    /// φ of the mean deviator stress over the last [`FINAL_SPAN`] of each run, mean over the
+    /// runs and its standard error (degrees).
+    pub phi_cs: Option<(f64, Option<f64>)>,
+}
+
+/// The friction law of Fig. 3.15 over one N.
+#[derive(Debug, Clone, Serialize)]
+pub struct Law {
+    /// a, b, d.
+    pub abd: (f64, f64, f64),
+    /// Their errors.
+    pub se: Option<(f64, f64, f64)>,
+    /// Points fitted.
+    pub points: usize,
+    /// rms residual (degrees).
+    pub rms: f64,
+    /// b at the end of its searched range.
+    pub b_at_bound: bool,
+}
+
+/// One sample size's results.
+#[derive(Debug, Clone, Serialize)]
+pub struct Size {
+    /// N (`None`: not recorded).
+    pub grains: Option<i64>,
+    /// Runs.
+    pub runs: usize,
+    /// Per μ with a critical state line or a dense/loose pair.
+    pub critical: Vec<Critical>,
+    /// Per μ.
+    pub friction: Vec<Friction>,
+    /// The friction law over the μ > 0 envelopes.
+    pub law: Option<Law>,
+    /// Why there is no law.
+    pub law_error: Option<String>,
+    /// rms of the envelopes' φ_peak about the thesis's law (degrees).
+    pub thesis_rms: Option<f64>,
+}
+
+/// The page's numbers, also printed by `--json`.
+#[derive(Debug, Clone, Serialize)]
+pub struct Summary {
+    /// Runs in the selection.
+    pub runs: usize,
+    /// Their wall time (s), where recorded.
+    pub wall_seconds: f64,
+    /// The steady-state window and tolerance.
+    pub rule: (f64, f64),
+    /// Per N.
+    pub sizes: Vec<Size>,
+}
+
+/// Judge every run and fit each sample size's studies.
+pub fn analyse(runs: Vec<PackingRun>, rule: SteadyRule) -> Report {
+    let steady: Vec<models::RunSteady> = runs
+        .iter()
+        .map(|r| models::steady_state(r, &rule))
+        .collect();
+    let mut grains: Vec<Option<i64>> = runs.iter().map(|r| r.grains).collect();
+    grains.sort();
+    grains.dedup();
+    let sizes = grains
+        .into_iter()
+        .map(|n| {
+            let members: Vec<usize> = (0..runs.len()).filter(|&i| runs[i].grains == n).collect();
+            size(&runs, &steady, n, &members)
+        })
+        .collect();
+    let summary = Summary {
+        runs: runs.len(),
+        wall_seconds: runs.iter().filter_map(|r| r.wall_seconds).sum(),
+        rule: (rule.min_span, rule.tolerance),
+        sizes,
+    };
+    Report {
+        runs,
+        steady,
+        rule,
+        summary,
+    }
+}
+
+/// The μ values of `members`, in order.
+fn mus(runs: &[PackingRun], members: &[usize]) -> Vec<f64> {
+    let mut mus: Vec<f64> = members.iter().filter_map(|&i| runs[i].mu).collect();
+    mus.sort_by(f64::total_cmp);
+    mus.dedup();
+    mus
+}
+
+fn size(
+    runs: &[PackingRun],
+    steady: &[models::RunSteady],
+    grains: Option<i64>,
+    members: &[usize],
+) -> Size {
+    let mut critical = Vec::new();
+    for mu in mus(runs, members) {
+        let of_mu: Vec<usize> = members
+            .iter()
+            .copied()
+            .filter(|&i| runs[i].mu == Some(mu))
+            .collect();
+        if let Some(c) = critical_of(runs, steady, mu, &of_mu) {
+            critical.push(c);
+        }
+    }
+    let peaks = models::peaks(members.iter().map(|&i| &runs[i]));
+    let groups = models::envelope_groups(&peaks);
+    let friction = groups
+        .iter()
+        .map(|g| {
+            let finals: Vec<f64> = g
+                .runs
+                .iter()
+                .filter_map(|id| runs.iter().find(|r| r.id == *id))
+                .filter_map(|r| {
+                    let end = r.rows.iter().filter_map(|x| x.strain).fold(0.0, f64::max);
+                    models::mean_friction_over(&r.rows, end - FINAL_SPAN, f64::INFINITY)
+                })
+                .map(|m| m.0)
+                .collect();
+            Friction {
+                mu: g.mu,
+                phi_micro: g.phi_micro,
+                runs: g.runs.len(),
+                pressures: g.pressures,
+                phi_peak: g
+                    .fit
+                    .as_ref()
+                    .ok()
+                    .map(|f| (f.phi_deg, f.phi_se_deg, f.cohesion)),
+                error: g.fit.as_ref().err().map(|e| e.to_string()),
+                phi_mean: g.phi_mean,
+                phi_cs: mean_se(&finals),
+            }
+        })
+        .collect();
+    let points = models::law_points(&groups);
+    let (x, y): (Vec<f64>, Vec<f64>) = points.iter().copied().unzip();
+    let fit = mohr_coulomb::fit_friction_law(&x, &y);
+    let thesis = &mohr_coulomb::THESIS_LAW;
+    let thesis_rms = (!points.is_empty()).then(|| {
+        (points
+            .iter()
+            .map(|(m, p)| (p - thesis.phi_peak(*m)).powi(2))
+            .sum::<f64>()
+            / points.len() as f64)
+            .sqrt()
+    });
+    Size {
+        grains,
+        runs: members.len(),
+        critical,
+        friction,
+        law: fit.as_ref().ok().map(|f| Law {
+            abd: (f.a, f.b, f.d),
+            se: f.se,
+            points: f.points,
+            rms: f.rms,
+            b_at_bound: f.b_at_bound,
+        }),
+        law_error: fit.err().map(|e| e.to_string()),
+        thesis_rms,
+    }
+}
+
+/// The mean of `values` and its standard error (with two or more).
+fn mean_se(values: &[f64]) -> Option<(f64, Option<f64>)> {
+    critical_state::mean_sd(values).map(|(m, sd)| {
+        (
+            m,
+            (values.len() > 1).then(|| sd / (values.len() as f64).sqrt()),
+        )
+    })
+}
+
+/// The critical state of the runs of one μ: `None` unless they hold a dense/loose pair or
+/// steady runs at two pressures or more.
+fn critical_of(
+    runs: &[PackingRun],
+    steady: &[models::RunSteady],
+    mu: f64,
+    members: &[usize],
+) -> Option<Critical> {
+    let points: Vec<models::SteadyPoint> = members
+        .iter()
+        .filter_map(|&i| steady[i].point(&runs[i]))
+        .collect();
+    let p0: Vec<f64> = points.iter().map(|p| p.p0.unwrap_or(f64::NAN)).collect();
+    let pressures = critical_state::group_pressures(&p0)
+        .into_iter()
+        .flatten()
+        .max()
+        .map_or(0, |g| g + 1);
+    let pairs = pairs(runs, members);
+    if pairs.is_empty() && pressures < 2 {
+        return None;
+    }
+    let mut protocols: Vec<String> = members
+        .iter()
+        .filter_map(|&i| runs[i].protocol.clone())
+        .collect();
+    protocols.sort();
+    protocols.dedup();
+    let csl = models::csl(&points);
+    let (line, csl_error) = match &csl.fit {
+        Some(Ok(f)) => (
+            Some(Line {
+                e_ref: (f.e_ref, f.e_ref_se),
+                n: (f.n, f.n_se),
+                p_ref: f.p_ref,
+                points: f.points,
+                rms_ln_e: f.rms_ln_e,
+            }),
+            None,
+        ),
+        Some(Err(e)) => (None, Some(e.to_string())),
+        None => (None, Some("no steady run with e and p′".to_string())),
+    };
+    let m = models::stress_ratio(&points).ok().map(|r| Ratio {
+        m: (r.m, r.m_se),
+        phi_cs: r.phi_cs_deg.map(|p| (p, r.phi_cs_se_deg)),
+    });
+    let z: Vec<f64> = points.iter().filter_map(|p| p.z).collect();
+    let e: Vec<f64> = points.iter().filter_map(|p| p.e).collect();
+    Some(Critical {
+        mu,
+        runs: members.len(),
+        steady_runs: points.len(),
+        protocols,
+        pressures,
+        pairs,
+        csl: line,
+        csl_error,
+        m,
+        z_cs: critical_state::mean_sd(&z),
+        e_cs: (!e.is_empty()).then(|| {
+            e.iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
+                    (a.min(x), b.max(x))
+                })
+        }),
+        anisotropy: models::anisotropy_line(&points)
+            .map(|(k, k_se, f0, f0_se)| (k * 1e3, k_se * 1e3, f0, f0_se)),
+    })
+}
+
+/// The dense and loose runs of one seed and p₀ among `members`.
+fn pairs(runs: &[PackingRun], members: &[usize]) -> Vec<Pair> {
+    fn of<'a>(
+        runs: &'a [PackingRun],
+        members: &'a [usize],
+        protocol: &'static str,
+    ) -> impl Iterator<Item = &'a PackingRun> {
+        members
+            .iter()
+            .map(|&i| &runs[i])
+            .filter(move |r| r.protocol.as_deref() == Some(protocol))
+    }
+    let mut out = Vec::new();
+    for d in of(runs, members, "dense") {
+        let Some(p0) = d.p0 else { continue };
+        let Some(l) = of(runs, members, "loose")
+            .find(|l| l.seed == d.seed && l.p0.is_some_and(|q| (q / p0 - 1.0).abs() < 1e-9))
+        else {
+            continue;
+        };
+        let (de, le) = (d.series(|r| r.e), l.series(|r| r.e));
+        let (Some(ds), Some(ls)) = (de.first(), le.first()) else {
+            continue;
+        };
+        let end = de
+            .last()
+            .map_or(0.0, |p| p.0)
+            .min(le.last().map_or(0.0, |p| p.0));
+        let tail = |s: &[(f64, f64)]| {
+            let v: Vec<f64> = s
+                .iter()
+                .filter(|p| p.0 >= end - FINAL_SPAN)
+                .map(|p| p.1)
+                .collect();
+            critical_state::mean_sd(&v).map_or(f64::NAN, |m| m.0)
+        };
+        out.push(Pair {
+            p0,
+            seed: d.seed,
+            runs: (d.id, l.id),
+            e_start: (ds.1, ls.1),
+            e_end: (tail(&de), tail(&le)),
+            e_meet: meeting_strain(&de, &le),
+            z_meet: meeting_strain(&d.series(|r| r.z), &l.series(|r| r.z)),
+            strain_end: end,
+        });
+    }
+    out.sort_by(|a, b| a.p0.total_cmp(&b.p0).then(a.seed.cmp(&b.seed)));
+    out
+}
+
+/// Means of a series in strain bins of [`BIN`] (bin k covers [k BIN, (k + 1) BIN)).
+fn binned(series: &[(f64, f64)]) -> Vec<Option<f64>> {
+    let bins = series
+        .iter()
+        .map(|p| (p.0 / BIN).floor() as usize + 1)
+        .max()
+        .unwrap_or(0);
+    let mut sums = vec![(0.0, 0usize); bins];
+    for &(x, y) in series {
+        let k = (x / BIN).floor() as usize;
+        sums[k].0 += y;
+        sums[k].1 += 1;
+    }
+    sums.into_iter()
+        .map(|(s, n)| (n > 0).then(|| s / n as f64))
+        .collect()
+}
+
+/// The strain from which on the binned difference of two series stays within [`CONVERGED`] of
+/// the first bin's; `None` if they never come together, or start together.
+pub fn meeting_strain(a: &[(f64, f64)], b: &[(f64, f64)]) -> Option<f64> {
+    let gaps: Vec<Option<f64>> = binned(a)
+        .into_iter()
+        .zip(binned(b))
+        .map(|(x, y)| Some(x? - y?))
+        .collect();
+    let first = gaps.iter().flatten().next().copied()?;
+    if first == 0.0 {
+        return None;
+    }
+    let apart = |g: &Option<f64>| g.is_some_and(|g| g.abs() > CONVERGED * first.abs());
+    let last_apart = gaps.iter().rposition(apart)?;
+    (last_apart + 1 < gaps.len()).then(|| (last_apart + 1) as f64 * BIN)
+}
+
+/// The pair of the critical state the thesis shows (Figs. 3.9–3.10): the p₀ nearest 64 kN/m.
+pub const THESIS_P0: f64 = 64e3;
+
+impl Critical {
+    /// The pairs at the p₀ nearest [`THESIS_P0`].
+    pub fn thesis_pairs(&self) -> Vec<&Pair> {
+        let best = self
+            .pairs
+            .iter()
+            .map(|p| (p.p0 - THESIS_P0).abs())
+            .fold(f64::INFINITY, f64::min);
+        self.pairs
+            .iter()
+            .filter(|p| (p.p0 - THESIS_P0).abs() <= best * (1.0 + 1e-9))
+            .collect()
+    }
+}
+
+impl Summary {
+    /// The critical state the thesis's rows are read from: the one with the most dense/loose
+    /// pairs, at the largest N.
+    pub fn critical(&self) -> Option<(&Size, &Critical)> {
+        self.sizes
+            .iter()
+            .flat_map(|s| s.critical.iter().map(move |c| (s, c)))
+            .max_by_key(|(s, c)| (c.pairs.len(), c.steady_runs, s.grains))
+    }
+
+    /// The friction study the thesis's rows are read from: the size with the most envelopes,
+    /// then the largest N.
+    pub fn friction(&self) -> Option<&Size> {
+        self.sizes
+            .iter()
+            .filter(|s| !s.friction.is_empty())
+            .max_by_key(|s| {
+                (
+                    s.friction.iter().filter(|f| f.phi_peak.is_some()).count(),
+                    s.grains,
+                )
+            })
+    }
+}
+
+/// "N = 900" or "N unrecorded".
+fn size_label(grains: Option<i64>) -> String {
+    grains.map_or("N unrecorded".into(), |n| format!("N = {n}"))
+}
+
+fn pm(x: f64, se: Option<f64>) -> String {
+    match se {
+        Some(se) => format!("{} ± {}", num(x), num(se)),
+        None => num(x),
+    }
+}
+
+/// Write the page (`chapter3.md`) and its figures into `out`; returns the page's path.
+pub fn write(report: &Report, out: &Path, command: &str) -> anyhow::Result<PathBuf> {
+    std::fs::create_dir_all(out)?;
+    let s = &report.summary;
+    let mut md = String::new();
+    let commit = crate::provenance::this_build()
+        .ok()
+        .and_then(|b| b.commit.clone())
+        .map_or("an unknown commit".to_string(), |c| {
+            format!("commit {}", &c[..c.len().min(12)])
+        });
+    let sizes: Vec<String> = s
+        .sizes
+        .iter()
+        .map(|z| format!("{} runs at {}", z.runs, size_label(z.grains)))
+        .collect();
+    let _ = writeln!(
+        md,
+        "# Chapter 3 reproduced: the critical state and the macroscopic friction\n\n\
+         Made by `{command}` (polydem {}, {commit}) from {} biaxial tests ({}); their runs took \
+         {:.0} s of wall time in all. Steady state: windows of {} strain, tolerance {}. Thesis \
+         numbers from Sec. 3.3, Table 3.1, Figs. 3.9–3.15.\n",
+        env!("CARGO_PKG_VERSION"),
+        s.runs,
+        sizes.join(", "),
+        s.wall_seconds,
+        num(s.rule.0),
+        num(s.rule.1),
+    );
+    section_thesis(&mut md, s);
+    section_critical(&mut md, s);
+    section_friction(&mut md, s);
+    let _ = writeln!(md, "\n## Figures\n");
+    for (file, caption) in figures::write_all(report, out)? {
+        let _ = writeln!(md, "![{caption}]({file})\n\n*{caption}*\n");
+    }
+    let path = out.join("chapter3.md");
+    std::fs::write(&path, md)?;
+    Ok(path)
+}
+
+/// The side-by-side table.
+fn section_thesis(md: &mut String, s: &Summary) {
+    let _ = writeln!(
+        md,
+        "## Side by side with the thesis\n\n\
+         | finding | thesis | polydem | difference | why |\n|---|---|---|---|---|"
+    );
+    if let Some((size, c)) = s.critical() {
+        let n = size_label(size.grains);
+        let at = c.thesis_pairs();
+        if !at.is_empty() {
+            let d: Vec<f64> = at.iter().map(|p| p.e_start.0).collect();
+            let l: Vec<f64> = at.iter().map(|p| p.e_start.1).collect();
+            let (dm, lm) = (mean(&d), mean(&l));
+            let _ = writeln!(
+                md,
+                "| e after preparation, dense / loose, p₀ = 64 kN/m (Table 3.1, N = 900) | \
+                 0.145 / 0.271 | {} / {} at p₀ = {} kN/m, {n}, {} seed(s) | {} / {} | The loose \
+                 protocol builds with friction and damping ×3, not ×100 (×10 is already unstable \
+                 with an explicit integrator), so it comes out denser; see docs/chapter3.md. |",
+                num(dm),
+                num(lm),
+                num(at[0].p0 * 1e-3),
+                at.len(),
+                signed(dm - 0.145),
+                signed(lm - 0.271),
+            );
+            let ends: Vec<f64> = at.iter().flat_map(|p| [p.e_end.0, p.e_end.1]).collect();
+            let gap_start = mean(
+                &at.iter()
+                    .map(|p| p.e_start.1 - p.e_start.0)
+                    .collect::<Vec<_>>(),
+            );
+            let gap_end = mean(&at.iter().map(|p| p.e_end.1 - p.e_end.0).collect::<Vec<_>>());
+            let _ = writeln!(
+                md,
+                "| dense and loose reach one e (Fig. 3.9b) | 0.23–0.25 at the end, from 0.145 / \
+                 0.27 | {}–{} over the last {} of strain; loose − dense {} at the start, {} at \
+                 the end | | |",
+                num(ends.iter().copied().fold(f64::INFINITY, f64::min)),
+                num(ends.iter().copied().fold(f64::NEG_INFINITY, f64::max)),
+                num(FINAL_SPAN),
+                signed(gap_start),
+                signed(gap_end),
+            );
+            let meet = |f: fn(&Pair) -> Option<f64>| {
+                let v: Vec<f64> = at.iter().filter_map(|p| f(p)).collect();
+                if v.is_empty() {
+                    "never".to_string()
+                } else {
+                    format!("ε₁ = {}", num(mean(&v)))
+                }
+            };
+            let z_first = at
+                .iter()
+                .filter(|p| match (p.z_meet, p.e_meet) {
+                    (Some(z), Some(e)) => z <= e,
+                    (Some(_), None) => true,
+                    _ => false,
+                })
+                .count();
+            let _ = writeln!(
+                md,
+                "| Z is the first to converge (Fig. 3.10b) | Z ≈ 3.6 for both from ε₁ ≈ 0.08, \
+                 before e | Z meets at {}, e at {} (the difference within {} of its start); Z \
+                 first in {} of {} pairs; Z_cs = {} | | |",
+                meet(|p| p.z_meet),
+                meet(|p| p.e_meet),
+                num(CONVERGED),
+                z_first,
+                at.len(),
+                c.z_cs.map_or("–".into(), |(m, sd)| pm(m, Some(sd))),
+            );
+        }
+        match c.csl {
+            Some(l) => {
+                let _ = writeln!(
+                    md,
+                    "| one critical state line for dense and loose, Eq. 3.6 (Fig. 3.11a) | a \
+                     unique line (no numbers given) | e_ref = {}, n = {} about p′_ref = {} kN/m \
+                     ({} steady runs of {}, {}, μ = {}); rms of ln e about it {} | | |",
+                    pm(l.e_ref.0, l.e_ref.1),
+                    pm(l.n.0, l.n.1),
+                    num(l.p_ref * 1e-3),
+                    l.points,
+                    c.runs,
+                    n,
+                    c.mu,
+                    num(l.rms_ln_e)
+                );
+            }
+            None => {
+                let _ = writeln!(
+                    md,
+                    "| critical state line, Eq. 3.6 | a unique line | not fitted: {} ({} of {} \
+                     runs steady) | | a larger --tolerance or longer tests |",
+                    c.csl_error.as_deref().unwrap_or("–"),
+                    c.steady_runs,
+                    c.runs
+                );
+            }
+        }
+        if let Some(Ratio {
+            m: (m, m_se),
+            phi_cs: Some((phi, phi_se)),
+        }) = c.m
+        {
+            let outside = if phi < 22.0 {
+                signed(phi - 22.0)
+            } else if phi > 27.0 {
+                signed(phi - 27.0)
+            } else {
+                "within".to_string()
+            };
+            let _ = writeln!(
+                md,
+                "| M = q/p′ = 2 sin φ_cs, Eq. 3.7 (Fig. 3.11b) | 22° ≤ φ_cs ≤ 27° | M = {}, \
+                 φ_cs = {}° | {} | |",
+                pm(m, m_se),
+                pm(phi, phi_se),
+                outside
+            );
+        }
+        if let Some((k, k_se, f0, _)) = c.anisotropy {
+            let _ = writeln!(
+                md,
+                "| critical anisotropy against p′ (Fig. 3.12) | linear in p′ (no numbers \
+                 given) | F₁₁ − F₂₂ = {} + ({}) p′/(kN/m); the slope is {} standard errors from \
+                 0 | | |",
+                num(f0),
+                pm(k, Some(k_se)),
+                num((k / k_se).abs())
+            );
+        }
+    }
+    if let Some(size) = s.friction() {
+        let n = size_label(size.grains);
+        let near = |mu: f64| {
+            size.friction
+                .iter()
+                .min_by(|a, b| (a.mu - mu).abs().total_cmp(&(b.mu - mu).abs()))
+                .filter(|f| (f.mu - mu).abs() < 0.05)
+        };
+        if let Some(f) = near(0.55) {
+            if let Some((phi, se, c)) = f.phi_peak {
+                let _ = writeln!(
+                    md,
+                    "| φ_peak at μ = 0.55 from the Mohr–Coulomb envelope, p₀ = 80/160/320 kN/m \
+                     (Fig. 3.14, N = 400) | ≈ 41° | {}° (c = {} kN/m; μ = {}, {} runs at {} \
+                     pressures, {n}) | {}° | |",
+                    pm(phi, se),
+                    num(c * 1e-3),
+                    f.mu,
+                    f.runs,
+                    f.pressures,
+                    signed(phi - 41.0)
+                );
+            }
+        }
+        if let Some(f) = near(0.0) {
+            if let Some((m, se)) = f.phi_mean {
+                let _ = writeln!(
+                    md,
+                    "| φ at μ = 0, from the mean deviator stress (Sec. 3.3.3, Fig. 3.15) | ≈ 6° \
+                     | {}° ({} runs, {n}) | {}° | The envelope of each run's largest sin φ gives \
+                     {}: without friction there is no peak, and the largest excursion of the \
+                     fluctuations lies above the mean (docs/chapter3.md). |",
+                    pm(m, se),
+                    f.runs,
+                    signed(m - 6.0),
+                    f.phi_peak
+                        .map_or("–".into(), |p| format!("{}°", pm(p.0, p.1)))
+                );
+            }
+        }
+        match &size.law {
+            Some(l) => {
+                let (a, b, d) = l.abd;
+                let se = l.se.map_or(String::new(), |(sa, sb, sd)| {
+                    format!(" (± {}, {}, {})", num(sa), num(sb), num(sd))
+                });
+                let _ = writeln!(
+                    md,
+                    "| φ_peak = a φ_micro^b + d (Fig. 3.15, N = 400) | 5.5 φ^0.53 + 6 | {} \
+                     φ^{} + {}{se} over {} μ > 0, {n}; rms {}° | the envelopes lie {}° rms \
+                     about the thesis's law | {} |",
+                    num(a),
+                    num(b),
+                    num(d),
+                    l.points,
+                    num(l.rms),
+                    size.thesis_rms.map_or("–".into(), num),
+                    if l.b_at_bound {
+                        "b at the end of its searched range: the points do not fix it"
+                    } else {
+                        ""
+                    }
+                );
+            }
+            None => {
+                let _ = writeln!(
+                    md,
+                    "| φ_peak = a φ_micro^b + d (Fig. 3.15) | 5.5 φ^0.53 + 6 | not fitted: {} | \
+                     | |",
+                    size.law_error.as_deref().unwrap_or("–")
+                );
+            }
+        }
+        let cs: Vec<(f64, f64)> = size
+            .friction
+            .iter()
+            .filter(|f| f.phi_micro > 15.0)
+            .filter_map(|f| Some((f.phi_micro, f.phi_cs?.0)))
+            .collect();
+        if cs.len() >= 2 {
+            let lo = cs.iter().map(|c| c.1).fold(f64::INFINITY, f64::min);
+            let hi = cs.iter().map(|c| c.1).fold(f64::NEG_INFINITY, f64::max);
+            let _ = writeln!(
+                md,
+                "| φ_cs independent of φ_micro above 15° (Fig. 3.15) | ≈ constant, ≈ 26° at \
+                 φ_micro = 28.8° | {}°–{}° over φ_micro = {}°–{}° (the mean deviator stress of \
+                 the last {} of strain), {n} | | |",
+                num(lo),
+                num(hi),
+                num(cs[0].0),
+                num(cs[cs.len() - 1].0),
+                num(FINAL_SPAN)
+            );
+        }
+    }
+    let _ = writeln!(
+        md,
+        "\nNot in this report: the sliding-contact drop-offs and their frequency (Figs. \
+         3.2–3.4), the shear-band inclination (Sec. 3.3.2) and the fluctuations against N \
+         (Sec. 3.3.4, measured by hand in docs/chapter3.md).\n"
+    );
+}
+
+fn mean(v: &[f64]) -> f64 {
+    v.iter().sum::<f64>() / v.len() as f64
+}
+
+fn signed(x: f64) -> String {
+    if x >= 0.0 {
+        format!("+{}", num(x))
+    } else {
+        num(x)
+    }
+}
+
+/// Every critical state: pairs, lines.
+fn section_critical(md: &mut String, s: &Summary) {
+    let all: Vec<(&Size, &Critical)> = s
+        .sizes
+        .iter()
+        .flat_map(|z| z.critical.iter().map(move |c| (z, c)))
+        .collect();
+    if all.is_empty() {
+        return;
+    }
+    let _ = writeln!(
+        md,
+        "## Critical state (Sec. 3.3.1)\n\n\
+         | N | μ | runs | steady | e_ref | n | p′_ref (kN/m) | M | φ_cs | Z_cs | e_cs |\n\
+         |---|---|---|---|---|---|---|---|---|---|---|"
+    );
+    for (z, c) in &all {
+        let csl = c.csl;
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+            z.grains.map_or("–".into(), |n| n.to_string()),
+            c.mu,
+            c.runs,
+            c.steady_runs,
+            csl.map_or("–".into(), |l| pm(l.e_ref.0, l.e_ref.1)),
+            csl.map_or("–".into(), |l| pm(l.n.0, l.n.1)),
+            csl.map_or("–".into(), |l| num(l.p_ref * 1e-3)),
+            c.m.map_or("–".into(), |m| pm(m.m.0, m.m.1)),
+            c.m.and_then(|m| Some(format!("{}°", pm(m.phi_cs?.0, m.phi_cs?.1))))
+                .unwrap_or("–".into()),
+            c.z_cs.map_or("–".into(), |(m, sd)| pm(m, Some(sd))),
+            c.e_cs
+                .map_or("–".into(), |(a, b)| format!("{}–{}", num(a), num(b))),
+        );
+    }
+    let _ = writeln!(
+        md,
+        "\n± is the standard error of a fit, or the standard deviation over the steady runs \
+         (Z_cs). Dense and loose samples of one seed and p₀ (e at the start and over the last \
+         {} of strain; where the difference of the two, in bins of {} strain, stays within {} of \
+         its first bin's):\n\n\
+         | N | μ | p₀ (kN/m) | seed | runs | e start, dense / loose | e end, dense / loose | e meet at ε₁ | Z meet at ε₁ | ε₁ end |\n\
+         |---|---|---|---|---|---|---|---|---|---|",
+        num(FINAL_SPAN),
+        num(BIN),
+        num(CONVERGED)
+    );
+    let at = |x: Option<f64>| x.map_or("never".into(), num);
+    for (z, c) in &all {
+        for p in &c.pairs {
+            let _ = writeln!(
+                md,
+                "| {} | {} | {} | {} | {}, {} | {} / {} | {} / {} | {} | {} | {} |",
+                z.grains.map_or("–".into(), |n| n.to_string()),
+                c.mu,
+                num(p.p0 * 1e-3),
+                p.seed.map_or("–".into(), |s| s.to_string()),
+                p.runs.0,
+                p.runs.1,
+                num(p.e_start.0),
+                num(p.e_start.1),
+                num(p.e_end.0),
+                num(p.e_end.1),
+                at(p.e_meet),
+                at(p.z_meet),
+                num(p.strain_end)
+            );
+        }
+    }
+    let _ = writeln!(md);
+}
+
+/// Every envelope and law.
+fn section_friction(md: &mut String, s: &Summary) {
+    if s.sizes.iter().all(|z| z.friction.is_empty()) {
+        return;
+    }
+    let _ = writeln!(
+        md,
+        "## Macroscopic friction (Sec. 3.3.3)\n\n\
+         φ_peak from the envelope of each run's peak circle (c free with two pressures or more), \
+         φ_mean from the mean deviator stress past ε₁ = {}, φ_cs from that of the last {} of \
+         strain; ± the standard error.\n\n\
+         | N | μ | φ_micro | runs | pressures | φ_peak | c (kN/m) | φ_mean | φ_cs | thesis law |\n\
+         |---|---|---|---|---|---|---|---|---|---|",
+        num(models::MEAN_FROM_STRAIN),
+        num(FINAL_SPAN)
+    );
+    let deg =
+        |x: Option<(f64, Option<f64>)>| x.map_or("–".into(), |(m, se)| format!("{}°", pm(m, se)));
+    for z in &s.sizes {
+        for f in &z.friction {
+            let _ = writeln!(
+                md,
+                "| {} | {} | {}° | {} | {} | {} | {} | {} | {} | {}° |",
+                z.grains.map_or("–".into(), |n| n.to_string()),
+                f.mu,
+                num(f.phi_micro),
+                f.runs,
+                f.pressures,
+                f.phi_peak
+                    .map_or(f.error.clone().unwrap_or("–".into()), |p| format!(
+                        "{}°",
+                        pm(p.0, p.1)
+                    )),
+                f.phi_peak.map_or("–".into(), |p| num(p.2 * 1e-3)),
+                deg(f.phi_mean),
+                deg(f.phi_cs),
+                num(mohr_coulomb::THESIS_LAW.phi_peak(f.phi_micro))
+            );
+        }
+    }
+    let _ = writeln!(md);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::data::{PackingRun, Row};
+    use super::*;
+
+    /// A biaxial run whose e and Z relax exponentially from their start to 0.24 and 3.6, on
+    /// strain scales `e_scale` and `z_scale`, sampled every 0.002 to ε₁ = 0.3.
+    fn relaxing(id: i64, protocol: &str, e0: f64, z0: f64, scales: (f64, f64)) -> PackingRun {
+        let rows = (0..=150)
+            .map(|k| {
+                let eps = 0.002 * k as f64;
+                Row {
+                    strain: Some(eps),
+                    e: Some(0.24 + (e0 - 0.24) * (-eps / scales.0).exp()),
+                    z: Some(3.6 + (z0 - 3.6) * (-eps / scales.1).exp()),
+                    p: Some(64e3),
+                    q: Some(50e3),
+                    ..Row::default()
+                }
+            })
+            .collect();
+        PackingRun {
+            id,
+            kind: Some("biaxial".into()),
+            p0: Some(64e3),
+            mu: Some(0.5),
+            protocol: Some(protocol.into()),
+            seed: Some(1),
+            grains: Some(900),
+            rows,
+            ..PackingRun::default()
+        }
+    }
+
+    /// The difference of two exponential relaxations on one scale s falls to a quarter at
+    /// ε = s ln 4: the meeting strain is the start of the first bin past it (the bins' means lie
+    /// a little above the curve's value at their start), so within one bin of s ln 4.
+    #[test]
+    fn dense_and_loose_meet_where_their_difference_falls_to_a_quarter() {
+        let runs = vec![
+            relaxing(1, "dense", 0.145, 4.0, (0.05, 0.02)),
+            relaxing(2, "loose", 0.27, 3.2, (0.05, 0.02)),
+        ];
+        let pairs = pairs(&runs, &[0, 1]);
+        assert_eq!(pairs.len(), 1);
+        let p = &pairs[0];
+        assert_eq!(p.runs, (1, 2));
+        assert_eq!(p.e_start, (0.145, 0.27));
+        let (e_meet, z_meet) = (p.e_meet.expect("e meets"), p.z_meet.expect("Z meets"));
+        let ln4 = 4f64.ln();
+        assert!(
+            e_meet > 0.05 * ln4 - 1e-12 && e_meet <= 0.05 * ln4 + BIN,
+            "{e_meet}"
+        );
+        assert!(
+            z_meet > 0.02 * ln4 - 1e-12 && z_meet <= 0.02 * ln4 + BIN,
+            "{z_meet}"
+        );
+        // Over the last 0.1 of strain both are within 0.125 e^{-4} of 0.24.
+        assert!((p.e_end.0 - 0.24).abs() < 0.003 && (p.e_end.1 - 0.24).abs() < 0.003);
+        // Series that never come together, or start together, have no meeting strain.
+        let apart = [(0.0, 1.0), (0.1, 1.0), (0.2, 1.0)];
+        let zero = [(0.0, 0.0), (0.1, 0.0), (0.2, 0.0)];
+        assert_eq!(meeting_strain(&apart, &zero), None);
+        assert_eq!(meeting_strain(&zero, &zero), None);
+
+        let report = analyse(runs, SteadyRule::default());
+        let (size, c) = report.summary.critical().expect("a critical state");
+        assert_eq!(size.grains, Some(900));
+        assert_eq!(c.thesis_pairs().len(), 1);
+        assert_eq!(c.protocols, vec!["dense".to_string(), "loose".to_string()]);
+    }
+}
