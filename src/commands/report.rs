@@ -20,7 +20,9 @@ pub fn run(args: &ReportArgs) -> anyhow::Result<()> {
 fn command_line() -> String {
     std::iter::once("polydem".to_string())
         .chain(std::env::args().skip(1).map(|a| {
-            if a.chars().any(|c| c.is_whitespace() || "'\"$`\\*?;&|<>()".contains(c)) {
+            if a.chars()
+                .any(|c| c.is_whitespace() || "'\"$`\\*?;&|<>()".contains(c))
+            {
                 format!("'{}'", a.replace('\'', "'\\''"))
             } else {
                 a

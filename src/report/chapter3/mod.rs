@@ -33,6 +33,8 @@ pub const CONVERGED: f64 = 0.25;
 /// The span of strain at the end of a test over which its final state is averaged: the final e
 /// of a pair, φ_cs of the friction study.
 pub const FINAL_SPAN: f64 = 0.1;
+/// The strain from which the fluctuations of sin φ are measured (about their trend).
+pub const FLUCTUATION_FROM: f64 = 0.1;
 
 /// The report of a selection of biaxial tests.
 pub struct Report {
@@ -142,6 +144,9 @@ pub struct Friction {
     /// φ of the mean deviator stress over the last [`FINAL_SPAN`] of each run, mean over the
     /// runs and its standard error (degrees).
     pub phi_cs: Option<(f64, Option<f64>)>,
+    /// The standard deviation of sin φ about its trend from ε₁ = [`FLUCTUATION_FROM`], mean over
+    /// the runs and its standard error.
+    pub fluctuation: Option<(f64, Option<f64>)>,
 }
 
 /// The friction law of Fig. 3.15 over one N.
@@ -251,10 +256,15 @@ fn size(
     let friction = groups
         .iter()
         .map(|g| {
-            let finals: Vec<f64> = g
-                .runs
-                .iter()
-                .filter_map(|id| runs.iter().find(|r| r.id == *id))
+            let of_group = || {
+                g.runs
+                    .iter()
+                    .filter_map(|id| runs.iter().find(|r| r.id == *id))
+            };
+            let fluctuations: Vec<f64> = of_group()
+                .filter_map(|r| models::detrended_sd(&r.series(|x| x.sin_phi()), FLUCTUATION_FROM))
+                .collect();
+            let finals: Vec<f64> = of_group()
                 .filter_map(|r| {
                     let end = r.rows.iter().filter_map(|x| x.strain).fold(0.0, f64::max);
                     models::mean_friction_over(&r.rows, end - FINAL_SPAN, f64::INFINITY)
@@ -274,6 +284,7 @@ fn size(
                 error: g.fit.as_ref().err().map(|e| e.to_string()),
                 phi_mean: g.phi_mean,
                 phi_cs: mean_se(&finals),
+                fluctuation: mean_se(&fluctuations),
             }
         })
         .collect();
@@ -799,12 +810,76 @@ fn section_thesis(md: &mut String, s: &Summary) {
             );
         }
     }
+    section_sizes(md, s);
     let _ = writeln!(
         md,
         "\nNot in this report: the sliding-contact drop-offs and their frequency (Figs. \
          3.2–3.4), the shear-band inclination (Sec. 3.3.2) and the fluctuations against N \
          (Sec. 3.3.4, measured by hand in docs/chapter3.md).\n"
     );
+}
+
+/// The rows that compare two sample sizes at one μ: φ_peak "independent of system sizes varying
+/// from 100 to 3600 particles" (Sec. 3.3.3) and the fluctuations that "barely decrease as the
+/// number of particles of the specimen increases" (Sec. 3.3.4).
+fn section_sizes(md: &mut String, s: &Summary) {
+    let sized: Vec<&Size> = s
+        .sizes
+        .iter()
+        .filter(|z| z.grains.is_some() && !z.friction.is_empty())
+        .collect();
+    let (Some(small), Some(large)) = (sized.first(), sized.last()) else {
+        return;
+    };
+    if small.grains == large.grains {
+        return;
+    }
+    let (ns, nl) = (small.grains.unwrap_or(0), large.grains.unwrap_or(0));
+    let shared: Vec<(&Friction, &Friction)> = small
+        .friction
+        .iter()
+        .filter_map(|a| Some((a, large.friction.iter().find(|b| b.mu == a.mu)?)))
+        .collect();
+    let peaks: Vec<String> = shared
+        .iter()
+        .filter_map(|(a, b)| {
+            Some(format!(
+                "μ = {}: {}° / {}°",
+                a.mu,
+                num(a.phi_peak?.0),
+                num(b.phi_peak?.0)
+            ))
+        })
+        .collect();
+    if !peaks.is_empty() {
+        let worst = shared
+            .iter()
+            .filter_map(|(a, b)| Some((b.phi_peak?.0 - a.phi_peak?.0).abs()))
+            .fold(0.0, f64::max);
+        let _ = writeln!(
+            md,
+            "| φ_peak independent of N from 100 to 3600 (Sec. 3.3.3) | yes | N = {ns} / {nl}: {} \
+             | up to {}° | |",
+            peaks.join("; "),
+            num(worst)
+        );
+    }
+    let ratios: Vec<f64> = shared
+        .iter()
+        .filter_map(|(a, b)| Some(b.fluctuation?.0 / a.fluctuation?.0))
+        .collect();
+    if !ratios.is_empty() {
+        let _ = writeln!(
+            md,
+            "| stress fluctuations against N (Sec. 3.3.4) | \"barely decrease\" | sd of sin φ \
+             about its trend past ε₁ = {}, N = {nl} over N = {ns}: {} (mean over {} μ) | \
+             independent parts would give {} | |",
+            num(FLUCTUATION_FROM),
+            num(mean(&ratios)),
+            ratios.len(),
+            num((ns as f64 / nl as f64).sqrt())
+        );
+    }
 }
 
 fn mean(v: &[f64]) -> f64 {
@@ -902,11 +977,13 @@ fn section_friction(md: &mut String, s: &Summary) {
         "## Macroscopic friction (Sec. 3.3.3)\n\n\
          φ_peak from the envelope of each run's peak circle (c free with two pressures or more), \
          φ_mean from the mean deviator stress past ε₁ = {}, φ_cs from that of the last {} of \
-         strain; ± the standard error.\n\n\
-         | N | μ | φ_micro | runs | pressures | φ_peak | c (kN/m) | φ_mean | φ_cs | thesis law |\n\
-         |---|---|---|---|---|---|---|---|---|---|",
+         strain, the fluctuation as the standard deviation of sin φ about its straight line past \
+         ε₁ = {}; ± the standard error over the runs.\n\n\
+         | N | μ | φ_micro | runs | pressures | φ_peak | c (kN/m) | φ_mean | φ_cs | thesis law | sd of sin φ |\n\
+         |---|---|---|---|---|---|---|---|---|---|---|",
         num(models::MEAN_FROM_STRAIN),
-        num(FINAL_SPAN)
+        num(FINAL_SPAN),
+        num(FLUCTUATION_FROM)
     );
     let deg =
         |x: Option<(f64, Option<f64>)>| x.map_or("–".into(), |(m, se)| format!("{}°", pm(m, se)));
@@ -914,7 +991,7 @@ fn section_friction(md: &mut String, s: &Summary) {
         for f in &z.friction {
             let _ = writeln!(
                 md,
-                "| {} | {} | {}° | {} | {} | {} | {} | {} | {} | {}° |",
+                "| {} | {} | {}° | {} | {} | {} | {} | {} | {} | {}° | {} |",
                 z.grains.map_or("–".into(), |n| n.to_string()),
                 f.mu,
                 num(f.phi_micro),
@@ -928,7 +1005,8 @@ fn section_friction(md: &mut String, s: &Summary) {
                 f.phi_peak.map_or("–".into(), |p| num(p.2 * 1e-3)),
                 deg(f.phi_mean),
                 deg(f.phi_cs),
-                num(mohr_coulomb::THESIS_LAW.phi_peak(f.phi_micro))
+                num(mohr_coulomb::THESIS_LAW.phi_peak(f.phi_micro)),
+                f.fluctuation.map_or("–".into(), |(m, se)| pm(m, se))
             );
         }
     }

@@ -235,6 +235,20 @@ pub fn anisotropy_line(points: &[SteadyPoint]) -> Option<(f64, f64, f64, f64)> {
     crate::analysis::power_law::least_squares(&p, &f)
 }
 
+/// The standard deviation of a series about its least-squares line over the points with
+/// x ≥ `from` (n − 2 degrees of freedom): the fluctuation of sin φ at large strain with the slow
+/// drift of a small sample taken out. `None` with fewer than 3 points.
+pub fn detrended_sd(series: &[(f64, f64)], from: f64) -> Option<f64> {
+    let (x, y): (Vec<f64>, Vec<f64>) = series.iter().filter(|p| p.0 >= from).copied().unzip();
+    let (slope, _, intercept, _) = crate::analysis::power_law::least_squares(&x, &y)?;
+    let rss: f64 = x
+        .iter()
+        .zip(&y)
+        .map(|(x, y)| (y - intercept - slope * x).powi(2))
+        .sum();
+    Some((rss / (x.len() as f64 - 2.0)).sqrt())
+}
+
 /// The friction angle (degrees) of the mean deviator stress over the samples from
 /// [`MEAN_FROM_STRAIN`] on, sin φ = ⟨σ₁ − σ₂⟩/⟨σ₁ + σ₂⟩, and the standard deviation of the
 /// samples' sin φ about their mean there. The thesis gives its φ_macro at φ_micro = 0 this way
