@@ -94,6 +94,11 @@ pub struct RunArgs {
     /// and stop: nothing is started and the database is not written.
     #[arg(long, conflicts_with = "yes")]
     pub estimate: bool,
+    /// Only the runs of the sweep with these values of a swept key, `KEY=VALUE[,VALUE…]`
+    /// (repeatable; all must hold), e.g. `--only scene.prepare.seed=1` to run one seed of a
+    /// study first. They are the job's own runs: running the whole job later continues from them.
+    #[arg(long, value_name = "KEY=VALUE")]
+    pub only: Vec<crate::job::only::Only>,
     /// Threads each run steps on, overriding the job's `[run] threads` (default: that key, else
     /// the scheduler's share of the free cores). Never more than the free cores: a larger count
     /// is cut down, with a warning. Results are bitwise the same on any count.

@@ -349,6 +349,58 @@ fn run_with_estimate_starts_nothing() {
     assert_eq!(before, after);
 }
 
+/// `run --only` runs the part of the sweep asked for and nothing else; the whole job run later
+/// finds that run done (the same identity: its samples are not touched) and runs only the rest.
+/// A key the job does not sweep is refused before the database exists.
+#[test]
+fn run_only_runs_part_of_the_sweep_and_the_whole_job_continues_from_it() {
+    let s = Scratch::new(3_000);
+    let db = s.db("only");
+    let mut c = s.run(&db);
+    c.args(["--only", "material.seed=1"]);
+    let out = output(c);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("does not sweep this key") && err.contains("material.mu"),
+        "{err}"
+    );
+    assert!(!db.exists(), "a refused --only created the database");
+
+    let mut c = s.run(&db);
+    c.args(["--only", "material.mu=5"]);
+    let out = ok(c);
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("--only keeps 1 of its 2 run(s)"),
+        "{out:?}"
+    );
+    assert_eq!(
+        query(
+            &db,
+            "SELECT json_extract(params, '$.material.mu') AS mu, status FROM runs"
+        ),
+        "mu,status\n5.0,done\n"
+    );
+    let part = query(&db, "SELECT * FROM samples ORDER BY step");
+    ok(s.run(&db));
+    assert_eq!(
+        query(
+            &db,
+            "SELECT json_extract(params, '$.material.mu') AS mu, status FROM runs ORDER BY id"
+        ),
+        "mu,status\n5.0,done\n0.5,done\n"
+    );
+    assert_eq!(
+        query(&db, "SELECT * FROM samples WHERE run_id = 1 ORDER BY step"),
+        part,
+        "the run of --only was run again"
+    );
+    assert_eq!(
+        query(&db, "SELECT count(*) FROM attempts WHERE run_id = 1"),
+        "count(*)\n1\n"
+    );
+}
+
 /// A run is its parameters: an edited comment and description, a renamed file, and a sweep
 /// extended by one value recompute nothing that exists; only the new point runs.
 #[test]

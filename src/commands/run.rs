@@ -187,8 +187,18 @@ fn confirm(job: &Job, args: &RunArgs) -> anyhow::Result<()> {
 /// `polydem run`.
 pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     check_args(&args.db, args.workers)?;
-    let job = job::load(&args.job)?;
+    let mut job = job::load(&args.job)?;
     let db = &args.db;
+    let all = job.runs.len();
+    if !args.only.is_empty() {
+        let keep = job::only::select(&job, &args.only)?;
+        job.runs = keep.into_iter().map(|i| job.runs[i].clone()).collect();
+        note!(
+            "{}: --only keeps {} of its {all} run(s)",
+            job.path.display(),
+            job.runs.len()
+        );
+    }
     note!("{}: {} run(s)", job.path.display(), job.runs.len());
     print_timesteps(&job);
     confirm(&job, args)?;
@@ -225,7 +235,10 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
             .zip(&job.runs)
             .filter_map(|(&id, r)| Some((id, r.spec.run.threads?)));
         let pinned = pinned_threads(args.threads, from_job)?;
-        let runs = store.runs_of_job(job_id).await?;
+        let mut runs = store.runs_of_job(job_id).await?;
+        if !args.only.is_empty() {
+            runs.retain(|r| ids.contains(&r.id));
+        }
         check_checkpoint_files(&store, db, &runs, args.retry_failed, args.recompute).await?;
         let launcher = match args.launcher {
             LauncherKind::Local => None,

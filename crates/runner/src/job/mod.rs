@@ -4,6 +4,7 @@
 
 pub mod estimate;
 pub mod locate;
+pub mod only;
 pub mod schema;
 pub mod sweep;
 pub mod validate;
