@@ -467,8 +467,13 @@ fn binned(series: &[(f64, f64)]) -> Vec<Option<f64>> {
         .collect()
 }
 
+/// Fewest bins a converged tail must span: a difference that falls within [`CONVERGED`] only in
+/// the test's last bins has not been seen to stay there.
+pub const MEET_BINS: usize = 3;
+
 /// The strain from which on the binned difference of two series stays within [`CONVERGED`] of
-/// the first bin's; `None` if they never come together, or start together.
+/// the first bin's, for at least [`MEET_BINS`] bins to the end; `None` if they never come
+/// together, or start together.
 pub fn meeting_strain(a: &[(f64, f64)], b: &[(f64, f64)]) -> Option<f64> {
     let gaps: Vec<Option<f64>> = binned(a)
         .into_iter()
@@ -480,8 +485,8 @@ pub fn meeting_strain(a: &[(f64, f64)], b: &[(f64, f64)]) -> Option<f64> {
         return None;
     }
     let apart = |g: &Option<f64>| g.is_some_and(|g| g.abs() > CONVERGED * first.abs());
-    let last_apart = gaps.iter().rposition(apart)?;
-    (last_apart + 1 < gaps.len()).then(|| (last_apart + 1) as f64 * BIN)
+    let start = gaps.iter().rposition(apart).map_or(0, |k| k + 1);
+    (start + MEET_BINS <= gaps.len()).then(|| start as f64 * BIN)
 }
 
 /// The pair of the critical state the thesis shows (Figs. 3.9–3.10): the p₀ nearest 64 kN/m.
@@ -651,7 +656,7 @@ fn section_thesis(md: &mut String, s: &Summary) {
                 num(CONVERGED),
                 z_first,
                 at.len(),
-                c.z_cs.map_or("–".into(), |(m, sd)| pm(m, Some(sd))),
+                z_cs(c),
             );
         }
         match c.csl {
@@ -814,8 +819,8 @@ fn section_thesis(md: &mut String, s: &Summary) {
     let _ = writeln!(
         md,
         "\nNot in this report: the sliding-contact drop-offs and their frequency (Figs. \
-         3.2–3.4), the shear-band inclination (Sec. 3.3.2) and the fluctuations against N \
-         (Sec. 3.3.4, measured by hand in docs/chapter3.md).\n"
+         3.2–3.4) and the shear-band inclination (Sec. 3.3.2). The fluctuations against N \
+         (Sec. 3.3.4) are compared above when the selection holds two sample sizes at one μ.\n"
     );
 }
 
@@ -882,6 +887,17 @@ fn section_sizes(md: &mut String, s: &Summary) {
     }
 }
 
+/// Z_cs with its spread over the steady runs, or the one run's value.
+fn z_cs(c: &Critical) -> String {
+    c.z_cs.map_or("–".into(), |(m, sd)| {
+        if c.steady_runs > 1 {
+            pm(m, Some(sd))
+        } else {
+            format!("{} (1 run)", num(m))
+        }
+    })
+}
+
 fn mean(v: &[f64]) -> f64 {
     v.iter().sum::<f64>() / v.len() as f64
 }
@@ -925,7 +941,7 @@ fn section_critical(md: &mut String, s: &Summary) {
             c.m.map_or("–".into(), |m| pm(m.m.0, m.m.1)),
             c.m.and_then(|m| Some(format!("{}°", pm(m.phi_cs?.0, m.phi_cs?.1))))
                 .unwrap_or("–".into()),
-            c.z_cs.map_or("–".into(), |(m, sd)| pm(m, Some(sd))),
+            z_cs(c),
             c.e_cs
                 .map_or("–".into(), |(a, b)| format!("{}–{}", num(a), num(b))),
         );
