@@ -486,7 +486,7 @@ pub fn meeting_strain(a: &[(f64, f64)], b: &[(f64, f64)]) -> Option<f64> {
     }
     let apart = |g: &Option<f64>| g.is_some_and(|g| g.abs() > CONVERGED * first.abs());
     let start = gaps.iter().rposition(apart).map_or(0, |k| k + 1);
-    (start + MEET_BINS <= gaps.len()).then(|| start as f64 * BIN)
+    (start + MEET_BINS <= gaps.len()).then_some(start as f64 * BIN)
 }
 
 /// The pair of the critical state the thesis shows (Figs. 3.9–3.10): the p₀ nearest 64 kN/m.
