@@ -5,6 +5,42 @@ pub mod chapter3;
 pub mod chapter5;
 pub mod chapter6;
 
+/// "`command` (polydem 0.1.0, commit 0123456789ab)": what made a page, for its first lines.
+pub fn made_by(command: &str) -> String {
+    let commit = crate::provenance::this_build()
+        .ok()
+        .and_then(|b| b.commit.clone())
+        .map_or("an unknown commit".to_string(), |c| {
+            format!("commit {}", &c[..c.len().min(12)])
+        });
+    format!(
+        "`{command}` (polydem {}, {commit})",
+        env!("CARGO_PKG_VERSION")
+    )
+}
+
+/// The head of a page's side-by-side table: each finding of the thesis, polydem's value, the
+/// difference and the measured reason.
+pub const SIDE_BY_SIDE: &str = "## Side by side with the thesis\n\n\
+     | finding | thesis | polydem | difference | why |\n|---|---|---|---|---|";
+
+/// Append the figures (file, caption) to the page and write it as `name` into `out`.
+pub fn finish_page(
+    mut md: String,
+    figures: Vec<(String, String)>,
+    out: &std::path::Path,
+    name: &str,
+) -> anyhow::Result<std::path::PathBuf> {
+    use std::fmt::Write as _;
+    let _ = writeln!(md, "\n## Figures\n");
+    for (file, caption) in figures {
+        let _ = writeln!(md, "![{caption}]({file})\n\n*{caption}*\n");
+    }
+    let path = out.join(name);
+    std::fs::write(&path, md)?;
+    Ok(path)
+}
+
 /// A number for the page: three significant digits, powers of ten as 10⁻ⁿ.
 pub fn num(x: f64) -> String {
     if x == 0.0 || !x.is_finite() {

@@ -549,12 +549,6 @@ pub fn write(report: &Report, out: &Path, command: &str) -> anyhow::Result<PathB
     std::fs::create_dir_all(out)?;
     let s = &report.summary;
     let mut md = String::new();
-    let commit = crate::provenance::this_build()
-        .ok()
-        .and_then(|b| b.commit.clone())
-        .map_or("an unknown commit".to_string(), |c| {
-            format!("commit {}", &c[..c.len().min(12)])
-        });
     let sizes: Vec<String> = s
         .sizes
         .iter()
@@ -563,10 +557,10 @@ pub fn write(report: &Report, out: &Path, command: &str) -> anyhow::Result<PathB
     let _ = writeln!(
         md,
         "# Chapter 3 reproduced: the critical state and the macroscopic friction\n\n\
-         Made by `{command}` (polydem {}, {commit}) from {} biaxial tests ({}); their runs took \
+         Made by {} from {} biaxial tests ({}); their runs took \
          {:.0} s of wall time in all. Steady state: windows of {} strain, tolerance {}. Thesis \
          numbers from Sec. 3.3, Table 3.1, Figs. 3.9–3.15.\n",
-        env!("CARGO_PKG_VERSION"),
+        super::made_by(command),
         s.runs,
         sizes.join(", "),
         s.wall_seconds,
@@ -576,22 +570,13 @@ pub fn write(report: &Report, out: &Path, command: &str) -> anyhow::Result<PathB
     section_thesis(&mut md, s);
     section_critical(&mut md, s);
     section_friction(&mut md, s);
-    let _ = writeln!(md, "\n## Figures\n");
-    for (file, caption) in figures::write_all(report, out)? {
-        let _ = writeln!(md, "![{caption}]({file})\n\n*{caption}*\n");
-    }
-    let path = out.join("chapter3.md");
-    std::fs::write(&path, md)?;
-    Ok(path)
+    let figures = figures::write_all(report, out)?;
+    super::finish_page(md, figures, out, "chapter3.md")
 }
 
 /// The side-by-side table.
 fn section_thesis(md: &mut String, s: &Summary) {
-    let _ = writeln!(
-        md,
-        "## Side by side with the thesis\n\n\
-         | finding | thesis | polydem | difference | why |\n|---|---|---|---|---|"
-    );
+    let _ = writeln!(md, "{}", super::SIDE_BY_SIDE);
     if let Some((size, c)) = s.critical() {
         let n = size_label(size.grains);
         let at = c.thesis_pairs();

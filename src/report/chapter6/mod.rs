@@ -297,20 +297,14 @@ pub fn write(report: &Report, out: &Path, command: &str) -> anyhow::Result<PathB
     std::fs::create_dir_all(out)?;
     let summary = report.summary();
     let mut md = String::new();
-    let build = crate::provenance::this_build().ok();
-    let commit = build
-        .and_then(|b| b.commit.clone())
-        .map_or("an unknown commit".to_string(), |c| {
-            format!("commit {}", &c[..c.len().min(12)])
-        });
     let _ = writeln!(
         md,
         "# Chapter 6 reproduced: the relaxation test and the choice of Δt\n\n\
-         Made by `{command}` (polydem {}, {commit}) from {} relaxation runs ({} fitted; E_k \
+         Made by {} from {} relaxation runs ({} fitted; E_k \
          envelope fitted from {} to {} e-folds below its largest peak, \"converged\" = within \
          {} of the reference). Their step loops took {:.0} s in all, of which the engine's step \
          {:.0} s. Thesis numbers from Secs. 6.2–6.3, Figs. 6.5–6.9.\n",
-        env!("CARGO_PKG_VERSION"),
+        super::made_by(command),
         summary.runs,
         summary.fitted,
         report.window.from,
@@ -330,23 +324,14 @@ pub fn write(report: &Report, out: &Path, command: &str) -> anyhow::Result<PathB
     section_thesis(&mut md, &summary);
     section_t_r(&mut md, report);
     section_slid(&mut md, &summary);
-    let _ = writeln!(md, "\n## Figures\n");
-    for (file, caption) in figures::write_all(report, out)? {
-        let _ = writeln!(md, "![{caption}]({file})\n\n*{caption}*\n");
-    }
-    let path = out.join("chapter6.md");
-    std::fs::write(&path, md)?;
-    Ok(path)
+    let figures = figures::write_all(report, out)?;
+    super::finish_page(md, figures, out, "chapter6.md")
 }
 
 /// The side-by-side table: each finding of the thesis, polydem's value, the difference and the
 /// reason.
 fn section_thesis(md: &mut String, s: &Summary) {
-    let _ = writeln!(
-        md,
-        "## Side by side with the thesis\n\n\
-         | finding | thesis | polydem | difference | why |\n|---|---|---|---|---|"
-    );
+    let _ = writeln!(md, "{}", super::SIDE_BY_SIDE);
     let find = |shape: &str, rotation: bool, spring: &str| {
         s.classes.iter().find(|c| {
             c.class.shape == shape && c.class.rotation == rotation && c.tangential == spring
