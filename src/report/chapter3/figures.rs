@@ -300,15 +300,9 @@ pub fn write_all(report: &Report, out: &std::path::Path) -> anyhow::Result<Vec<(
                 ),
             ],
         ));
-        let members: Vec<usize> = (0..report.runs.len())
-            .filter(|&i| report.runs[i].grains == size.grains && report.runs[i].mu == Some(c.mu))
-            .collect();
-        let points: Vec<super::models::SteadyPoint> = members
-            .iter()
-            .filter_map(|&i| report.steady[i].point(&report.runs[i]))
-            .collect();
-        let csl = super::models::csl(&points);
-        let ratio = super::models::stress_ratio(&points).ok();
+        let points = &c.points;
+        let csl = super::models::csl(points);
+        let ratio = super::models::stress_ratio(points).ok();
         if let Ok(charts) = critical_state_chart(&report.runs, &csl, ratio.as_ref()) {
             figures.push((
                 "fig3-11-critical-state-line",

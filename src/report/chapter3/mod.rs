@@ -79,9 +79,15 @@ pub struct Critical {
     pub runs: usize,
     /// Steady runs.
     pub steady_runs: usize,
+    /// Whether the fits below are over the steady states (at two pressures or more), or else
+    /// over every run's final state (the last [`FINAL_SPAN`] of strain).
+    pub steady_basis: bool,
+    /// The points the fits are over.
+    #[serde(skip)]
+    pub points: Vec<models::SteadyPoint>,
     /// The protocols present.
     pub protocols: Vec<String>,
-    /// Distinct p₀ among the steady runs.
+    /// Distinct p₀ among the points fitted.
     pub pressures: usize,
     /// The dense/loose pairs.
     pub pairs: Vec<Pair>,
@@ -91,9 +97,9 @@ pub struct Critical {
     pub csl_error: Option<String>,
     /// Eq. 3.7.
     pub m: Option<Ratio>,
-    /// Z_cs: mean and standard deviation over the steady runs' means.
+    /// Z_cs: mean and standard deviation over the points' means.
     pub z_cs: Option<(f64, f64)>,
-    /// The range of e_cs over the steady runs.
+    /// The range of e_cs over the points.
     pub e_cs: Option<(f64, f64)>,
     /// Fig. 3.12: the steady deviatoric fabric against p′ (slope per kN/m, its error, intercept,
     /// its error).
@@ -340,17 +346,31 @@ fn critical_of(
     mu: f64,
     members: &[usize],
 ) -> Option<Critical> {
-    let points: Vec<models::SteadyPoint> = members
+    let pressures = |points: &[models::SteadyPoint]| {
+        let p0: Vec<f64> = points.iter().map(|p| p.p0.unwrap_or(f64::NAN)).collect();
+        critical_state::group_pressures(&p0)
+            .into_iter()
+            .flatten()
+            .max()
+            .map_or(0, |g| g + 1)
+    };
+    let steady_points: Vec<models::SteadyPoint> = members
         .iter()
         .filter_map(|&i| steady[i].point(&runs[i]))
         .collect();
-    let p0: Vec<f64> = points.iter().map(|p| p.p0.unwrap_or(f64::NAN)).collect();
-    let pressures = critical_state::group_pressures(&p0)
-        .into_iter()
-        .flatten()
-        .max()
-        .map_or(0, |g| g + 1);
+    let steady_runs = steady_points.len();
     let pairs = pairs(runs, members);
+    // Without steady states at two pressures, the line is drawn through the final states.
+    let (points, steady_basis) = if pressures(&steady_points) >= 2 {
+        (steady_points, true)
+    } else {
+        let finals: Vec<models::SteadyPoint> = members
+            .iter()
+            .filter_map(|&i| models::final_state(&runs[i], FINAL_SPAN))
+            .collect();
+        (finals, false)
+    };
+    let pressures = pressures(&points);
     if pairs.is_empty() && pressures < 2 {
         return None;
     }
@@ -373,7 +393,7 @@ fn critical_of(
             None,
         ),
         Some(Err(e)) => (None, Some(e.to_string())),
-        None => (None, Some("no steady run with e and p′".to_string())),
+        None => (None, Some("no run with e and p′".to_string())),
     };
     let m = models::stress_ratio(&points).ok().map(|r| Ratio {
         m: (r.m, r.m_se),
@@ -384,7 +404,8 @@ fn critical_of(
     Some(Critical {
         mu,
         runs: members.len(),
-        steady_runs: points.len(),
+        steady_runs,
+        steady_basis,
         protocols,
         pressures,
         pairs,
@@ -400,6 +421,7 @@ fn critical_of(
         }),
         anisotropy: models::anisotropy_line(&points)
             .map(|(k, k_se, f0, f0_se)| (k * 1e3, k_se * 1e3, f0, f0_se)),
+        points,
     })
 }
 
@@ -608,5 +630,44 @@ mod tests {
         assert_eq!(size.grains, Some(900));
         assert_eq!(c.thesis_pairs().len(), 1);
         assert_eq!(c.protocols, vec!["dense".to_string(), "loose".to_string()]);
+    }
+
+    /// Runs that never become steady (sin φ still climbing) get their line through the final
+    /// states: two pressures with constant e give Eq. 3.6 through both points exactly.
+    #[test]
+    fn without_steady_states_the_line_goes_through_the_final_states() {
+        let run = |id, p0: f64, e: f64| PackingRun {
+            id,
+            kind: Some("biaxial".into()),
+            p0: Some(p0),
+            mu: Some(0.5),
+            protocol: Some("dense".into()),
+            grains: Some(900),
+            rows: (0..=150)
+                .map(|k| {
+                    let eps = 0.002 * k as f64;
+                    Row {
+                        strain: Some(eps),
+                        e: Some(e),
+                        p: Some(p0),
+                        q: Some(p0 * eps),
+                        ..Row::default()
+                    }
+                })
+                .collect(),
+            ..PackingRun::default()
+        };
+        let report = analyse(
+            vec![run(1, 64e3, 0.25), run(2, 320e3, 0.2)],
+            SteadyRule::default(),
+        );
+        let c = &report.summary.sizes[0].critical[0];
+        assert_eq!(c.steady_runs, 0);
+        assert!(!c.steady_basis);
+        let line = c.csl.expect("a line through the final states");
+        let n = (0.25f64 / 0.2).ln() / (320.0 / 64.0 - 1.0);
+        assert!((line.n.0 - n).abs() < 1e-12, "{line:?}");
+        assert!((line.e_ref.0 - 0.25 * n.exp()).abs() < 1e-12, "{line:?}");
+        assert_eq!(line.p_ref, 64e3);
     }
 }

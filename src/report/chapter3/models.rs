@@ -153,6 +153,35 @@ pub fn steady_state(run: &PackingRun, rule: &SteadyRule) -> RunSteady {
     }
 }
 
+/// The final state of a run: the means over its last `span` of strain, as a point for the fits
+/// across runs where the run has not reached a steady state by the rule (the thesis's error bars
+/// are the spread of "the analyzed data" at large strain, Fig. 3.11).
+pub fn final_state(run: &PackingRun, span: f64) -> Option<SteadyPoint> {
+    let end = run
+        .rows
+        .iter()
+        .filter_map(|r| r.strain)
+        .fold(f64::NEG_INFINITY, f64::max);
+    let tail: Vec<(f64, f64, Row)> = run
+        .rows
+        .iter()
+        .filter_map(|r| Some((r.strain?, r.sin_phi()?, *r)))
+        .filter(|r| r.0 >= end - span)
+        .collect();
+    if tail.len() < 2 {
+        return None;
+    }
+    RunSteady {
+        tested: Tested3 {
+            rows: Vec::new(),
+            with_e: false,
+        },
+        outcome: Outcome::NoSamples,
+        stats: Some(tail_stats(run, &tail)),
+    }
+    .point(run)
+}
+
 /// The means and spreads of a steady tail.
 fn tail_stats(run: &PackingRun, tail: &[(f64, f64, Row)]) -> SteadyStats {
     let stat = |f: &dyn Fn(&Row) -> Option<f64>| {

@@ -121,15 +121,15 @@ fn section_thesis(md: &mut String, s: &Summary) {
                     md,
                     "| one critical state line for dense and loose, Eq. 3.6 (Fig. 3.11a) | a \
                      unique line (no numbers given) | e_ref = {}, n = {} about p′_ref = {} kN/m \
-                     ({} steady runs of {}, {}, μ = {}); rms of ln e about it {} | | |",
+                     ({}, {}, μ = {}); rms of ln e about it {} | | {} |",
                     pm(l.e_ref.0, l.e_ref.1),
                     pm(l.n.0, l.n.1),
                     num(l.p_ref * 1e-3),
-                    l.points,
-                    c.runs,
+                    basis(c),
                     n,
                     c.mu,
-                    num(l.rms_ln_e)
+                    num(l.rms_ln_e),
+                    drift(c)
                 );
             }
             None => {
@@ -158,9 +158,10 @@ fn section_thesis(md: &mut String, s: &Summary) {
             let _ = writeln!(
                 md,
                 "| M = q/p′ = 2 sin φ_cs, Eq. 3.7 (Fig. 3.11b) | 22° ≤ φ_cs ≤ 27° | M = {}, \
-                 φ_cs = {}° | {} | |",
+                 φ_cs = {}° ({}) | {} | |",
                 pm(m, m_se),
                 pm(phi, phi_se),
+                basis(c),
                 outside
             );
         }
@@ -343,10 +344,37 @@ fn section_sizes(md: &mut String, s: &Summary) {
     }
 }
 
-/// Z_cs with its spread over the steady runs, or the one run's value.
+/// What the critical state's fits are over.
+fn basis(c: &Critical) -> String {
+    if c.steady_basis {
+        format!("{} steady runs of {}", c.points.len(), c.runs)
+    } else {
+        format!(
+            "the final states, means over the last {} of strain, of {} runs; {} of {} steady by \
+             the rule",
+            num(FINAL_SPAN),
+            c.points.len(),
+            c.steady_runs,
+            c.runs
+        )
+    }
+}
+
+/// Why a line through final states is not yet the thesis's.
+fn drift(c: &Critical) -> &'static str {
+    if c.steady_basis {
+        ""
+    } else {
+        "By ε₁ = 0.3 the runs' e or sin φ still drift by more than the rule allows in the final \
+         window (`polydem analyze critical-state` names which and by how much): the line is \
+         through states still on their way."
+    }
+}
+
+/// Z_cs with its spread over the points, or the one run's value.
 fn z_cs(c: &Critical) -> String {
     c.z_cs.map_or("–".into(), |(m, sd)| {
-        if c.steady_runs > 1 {
+        if c.points.len() > 1 {
             pm(m, Some(sd))
         } else {
             format!("{} (1 run)", num(m))
@@ -390,7 +418,11 @@ fn section_critical(md: &mut String, s: &Summary) {
             z.grains.map_or("–".into(), |n| n.to_string()),
             c.mu,
             c.runs,
-            c.steady_runs,
+            if c.steady_basis {
+                c.steady_runs.to_string()
+            } else {
+                format!("{} (final states fitted)", c.steady_runs)
+            },
             csl.map_or("–".into(), |l| pm(l.e_ref.0, l.e_ref.1)),
             csl.map_or("–".into(), |l| pm(l.n.0, l.n.1)),
             csl.map_or("–".into(), |l| num(l.p_ref * 1e-3)),
@@ -404,12 +436,14 @@ fn section_critical(md: &mut String, s: &Summary) {
     }
     let _ = writeln!(
         md,
-        "\n± is the standard error of a fit, or the standard deviation over the steady runs \
-         (Z_cs). Dense and loose samples of one seed and p₀ (e at the start and over the last \
+        "\n± is the standard error of a fit, or the standard deviation over the runs fitted \
+         (Z_cs): the steady runs, or where fewer than two pressures have one, every run's final \
+         state (the last {} of strain). Dense and loose samples of one seed and p₀ (e at the start and over the last \
          {} of strain; where the difference of the two, in bins of {} strain, stays within {} of \
          its first bin's):\n\n\
          | N | μ | p₀ (kN/m) | seed | runs | e start, dense / loose | e end, dense / loose | e meet at ε₁ | Z meet at ε₁ | ε₁ end |\n\
          |---|---|---|---|---|---|---|---|---|---|",
+        num(FINAL_SPAN),
         num(FINAL_SPAN),
         num(BIN),
         num(CONVERGED)
