@@ -298,23 +298,24 @@ fn running_the_same_job_twice_adds_no_runs_and_no_rows() {
     let s = Scratch::new(3_000);
     let db = s.db("twice");
     ok(s.run(&db));
-    let before = (
-        query(&db, "SELECT count(*) FROM runs"),
-        samples(&db),
-        query(&db, "SELECT count(*) FROM jobs"),
-    );
+    let before = contents(&db);
     let out = ok(s.run(&db));
     assert!(
         String::from_utf8_lossy(&out.stderr).contains("0 to run"),
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    let after = (
-        query(&db, "SELECT count(*) FROM runs"),
-        samples(&db),
-        query(&db, "SELECT count(*) FROM jobs"),
-    );
+    let after = contents(&db);
     assert_eq!(before, after);
+}
+
+/// What a run must not change: the runs, the samples and the jobs.
+fn contents(db: &Path) -> (String, String, String) {
+    (
+        query(db, "SELECT count(*) FROM runs"),
+        samples(db),
+        query(db, "SELECT count(*) FROM jobs"),
+    )
 }
 
 /// `run --estimate` prints the estimate and starts nothing: no database appears, and on an
@@ -333,19 +334,11 @@ fn run_with_estimate_starts_nothing() {
     );
     assert!(!db.exists(), "--estimate created the database");
     ok(s.run(&db));
-    let before = (
-        query(&db, "SELECT count(*) FROM runs"),
-        samples(&db),
-        query(&db, "SELECT count(*) FROM jobs"),
-    );
+    let before = contents(&db);
     let mut c = s.run(&db);
     c.arg("--estimate");
     ok(c);
-    let after = (
-        query(&db, "SELECT count(*) FROM runs"),
-        samples(&db),
-        query(&db, "SELECT count(*) FROM jobs"),
-    );
+    let after = contents(&db);
     assert_eq!(before, after);
 }
 

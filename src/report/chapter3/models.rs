@@ -80,12 +80,11 @@ pub struct SteadyPoint {
     pub z: Option<f64>,
 }
 
-impl RunSteady {
-    /// The run's point for the fits, when it is steady.
-    pub fn point(&self, run: &PackingRun) -> Option<SteadyPoint> {
-        let s = self.stats?;
+impl SteadyPoint {
+    /// The point of `run` whose tail has the statistics `s`.
+    pub fn of(run: &PackingRun, s: &SteadyStats) -> Self {
         let m = |x: Option<(f64, f64)>| x.map(|m| m.0);
-        Some(SteadyPoint {
+        Self {
             run: run.id,
             p0: run.p0,
             p: m(s.p),
@@ -93,7 +92,14 @@ impl RunSteady {
             e: m(s.e),
             fabric: m(s.fabric),
             z: m(s.z),
-        })
+        }
+    }
+}
+
+impl RunSteady {
+    /// The run's point for the fits, when it is steady.
+    pub fn point(&self, run: &PackingRun) -> Option<SteadyPoint> {
+        Some(SteadyPoint::of(run, self.stats.as_ref()?))
     }
 }
 
@@ -168,18 +174,7 @@ pub fn final_state(run: &PackingRun, span: f64) -> Option<SteadyPoint> {
         .filter_map(|r| Some((r.strain?, r.sin_phi()?, *r)))
         .filter(|r| r.0 >= end - span)
         .collect();
-    if tail.len() < 2 {
-        return None;
-    }
-    RunSteady {
-        tested: Tested3 {
-            rows: Vec::new(),
-            with_e: false,
-        },
-        outcome: Outcome::NoSamples,
-        stats: Some(tail_stats(run, &tail)),
-    }
-    .point(run)
+    (tail.len() >= 2).then(|| SteadyPoint::of(run, &tail_stats(run, &tail)))
 }
 
 /// The means and spreads of a steady tail.
