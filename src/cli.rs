@@ -442,6 +442,33 @@ pub enum ReportChapter {
     /// Eq. 3.7, Z, the anisotropy line of Fig. 3.12), the Mohr–Coulomb envelopes and the friction
     /// law of Fig. 3.15, with the figures (docs/chapter3/).
     Chapter3(Chapter3Args),
+    /// Chapter 4 (Secs. 4.1, 4.3): isotropic compressions and shear cells of stretched grains
+    /// beside the thesis: e_min/e_max and Z against λ, the stretch axis's effect on density and
+    /// fabric, the shear cells' steady states, directions, rotation profiles and PDFs, and the
+    /// seven trends in λ of Sec. 4.3.5 as checks that pass or fail, with the figures
+    /// (docs/chapter4/).
+    Chapter4(Chapter4Args),
+}
+
+/// `polydem report chapter4`
+#[derive(Debug, clap::Args)]
+pub struct Chapter4Args {
+    /// Database.
+    #[arg(long, env = "POLYDEM_DB", default_value = DEFAULT_DB)]
+    pub db: PathBuf,
+    /// SQL condition over the columns of the `packing_runs` view (default: every isotropic
+    /// compression and shear cell, `kind IN ('prepare', 'shear_cell')`).
+    #[arg(long = "where", value_name = "SQL")]
+    pub r#where: Option<String>,
+    /// The shear strain γ from which a shear cell is in its steady state.
+    #[arg(long, default_value_t = crate::report::chapter4::STEADY_FROM)]
+    pub from: f64,
+    /// Folder of the page (chapter4.md) and its figures.
+    #[arg(long, default_value = "chapter4-report")]
+    pub out: PathBuf,
+    /// Also print the page's numbers as JSON on stdout (after the page's path).
+    #[arg(long)]
+    pub json: bool,
 }
 
 /// `polydem report chapter3`

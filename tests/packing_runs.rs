@@ -195,14 +195,14 @@ fn a_sweep_shares_one_preparation_and_resumes_identically() {
     let rows: Vec<&str> = starts.lines().skip(1).collect();
     assert_eq!(rows.len(), 2);
     assert_eq!(rows[0], rows[1], "both tests start from one sample");
-    // Two snapshots per run, each with 3 layers × 3 profiles and 40 + 36 + 36 + 18 bins.
+    // Two snapshots per run, each with 3 layers × 3 profiles and 128 + 36 + 36 + 18 bins.
     assert_eq!(
         count(&reference, "SELECT count(*) FROM profiles"),
         2 * 2 * 9
     );
     assert_eq!(
         count(&reference, "SELECT count(*) FROM distributions"),
-        2 * 2 * 130
+        2 * 2 * 218
     );
     assert_eq!(
         count(

@@ -1,8 +1,10 @@
 //! `polydem report …`: a chapter of the thesis computed from a database.
 
-use crate::cli::{Chapter3Args, Chapter5Args, Chapter6Args, LevelArg, ReportArgs, ReportChapter};
+use crate::cli::{
+    Chapter3Args, Chapter4Args, Chapter5Args, Chapter6Args, LevelArg, ReportArgs, ReportChapter,
+};
 use crate::report::chapter5::{self, stats::LevelRule};
-use crate::report::{chapter3, chapter6};
+use crate::report::{chapter3, chapter4, chapter6};
 use anyhow::Context;
 
 /// `polydem report`.
@@ -11,6 +13,7 @@ pub fn run(args: &ReportArgs) -> anyhow::Result<()> {
         ReportChapter::Chapter5(a) => chapter5_report(a),
         ReportChapter::Chapter6(a) => chapter6_report(a),
         ReportChapter::Chapter3(a) => chapter3_report(a),
+        ReportChapter::Chapter4(a) => chapter4_report(a),
     }
 }
 
@@ -58,6 +61,31 @@ fn chapter3_report(args: &Chapter3Args) -> anyhow::Result<()> {
     })?;
     let report = chapter3::analyse(runs, rule);
     let path = chapter3::write(&report, &args.out, &command_line())?;
+    println!("{}", path.display());
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&report.summary)?);
+    }
+    Ok(())
+}
+
+fn chapter4_report(args: &Chapter4Args) -> anyhow::Result<()> {
+    if !(args.from.is_finite() && args.from >= 0.0) {
+        anyhow::bail!(
+            "--from {}: the steady window's first shear strain must be a number >= 0 (the \
+             default, {}, suits cells sheared to γ = 5)",
+            args.from,
+            chapter4::STEADY_FROM
+        );
+    }
+    let condition = args
+        .r#where
+        .as_deref()
+        .unwrap_or("kind IN ('prepare', 'shear_cell')");
+    let runs = read_store(&args.db, async |store| {
+        chapter4::data::load(store, condition).await
+    })?;
+    let report = chapter4::analyse(runs, args.from);
+    let path = chapter4::write(&report, &args.out, &command_line())?;
     println!("{}", path.display());
     if args.json {
         println!("{}", serde_json::to_string_pretty(&report.summary)?);

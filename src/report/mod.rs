@@ -2,6 +2,7 @@
 //! with its figures, so that a user's own sweep gets the same page as the project's study.
 
 pub mod chapter3;
+pub mod chapter4;
 pub mod chapter5;
 pub mod chapter6;
 

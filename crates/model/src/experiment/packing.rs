@@ -129,9 +129,15 @@ fn rotations(w: &World, reference: &[f64]) -> (f64, f64) {
     )
 }
 
+/// The range and bins of the accumulated-rotation PDF (rad): four whole turns either way in
+/// bins of π/8, so that the half-turn peaks of elongated grains (thesis Sec. 4.3.4, Fig. 4.22)
+/// are resolved up to the thesis's largest rotations (about four turns at γ = 35).
+pub const ROTATION_PDF_RANGE: (f64, f64, u32) =
+    (-8.0 * std::f64::consts::PI, 8.0 * std::f64::consts::PI, 128);
+
 /// What a snapshot takes: per-layer profiles of the accumulated rotation and of the horizontal
 /// velocity over `layers` equal layers of the free particles' height range, and the
-/// distributions of rotations (PDF on [−π, π)), of contact normal and branch vector
+/// distributions of rotations (PDF on [−8π, 8π), see [`ROTATION_PDF_RANGE`]), of contact normal and branch vector
 /// directions (polar, both senses, on [0°, 360°)) and of particle orientations θᵖ (on
 /// [0°, 180°)).
 pub fn snapshot(w: &World, reference: &[f64], strain: Option<f64>, layers: u32, out: &mut Tables) {
@@ -174,7 +180,6 @@ pub fn snapshot(w: &World, reference: &[f64], strain: Option<f64>, layers: u32, 
             });
         }
     }
-    let pi = std::f64::consts::PI;
     let contacts = contact_points(w);
     let polar = |v: polydem_engine::math::Vec2| {
         let a = v.y.atan2(v.x).to_degrees().rem_euclid(360.0);
@@ -186,7 +191,7 @@ pub fn snapshot(w: &World, reference: &[f64], strain: Option<f64>, layers: u32, 
         step,
         strain,
         theta.iter().copied(),
-        (-pi, pi, 40),
+        ROTATION_PDF_RANGE,
     ));
     rows.extend(histogram(
         "normal_polar",

@@ -131,6 +131,12 @@ pub struct SelectedPackingRun {
     pub mu: Option<f64>,
     /// The preparation protocol (`dense`, `loose`).
     pub protocol: Option<String>,
+    /// The aspect ratio λ the grains were stretched to.
+    pub lambda: Option<f64>,
+    /// The axis they were stretched along (`V` vertical, `H` horizontal).
+    pub axis: Option<String>,
+    /// Whether they were turned at random before the compression.
+    pub random_rotation: Option<bool>,
     /// The seed of the sample's tessellation.
     pub seed: Option<i64>,
     /// The number of grains N (nx × ny of the tiling).
@@ -168,6 +174,26 @@ pub struct PackingSample {
     pub sigma_1: Option<f64>,
     /// Minor principal stress σ₂ (N/m).
     pub sigma_2: Option<f64>,
+    /// The protocol phase (`None` for an experiment with one phase).
+    pub phase: Option<i64>,
+    /// Mean inertia tensor I_xx (kg m²).
+    pub inertia_xx: Option<f64>,
+    /// Mean inertia tensor I_yy (kg m²).
+    pub inertia_yy: Option<f64>,
+    /// Mean inertia tensor I_xy (kg m²).
+    pub inertia_xy: Option<f64>,
+    /// Major principal direction θ_F of the fabric (°).
+    pub fabric_angle: Option<f64>,
+    /// Long-axis direction θ_I of the mean inertia tensor (°).
+    pub inertia_angle: Option<f64>,
+    /// Major principal direction θ_σ of the stress (°).
+    pub stress_angle: Option<f64>,
+    /// Mean accumulated rotation ⟨Θ⟩ (rad).
+    pub rotation_mean: Option<f64>,
+    /// Shear force F_s on the driven layer (N).
+    pub shear_force: Option<f64>,
+    /// Normal force F_n on the driven layer (N).
+    pub normal_force: Option<f64>,
 }
 
 /// One recorded peak of the kinetic-energy envelope of a relaxation run.
@@ -290,7 +316,8 @@ impl Store {
         condition: Option<&str>,
     ) -> Result<Vec<SelectedPackingRun>, StoreError> {
         let sql = format!(
-            "SELECT run_id, kind, p0, p0_source, mu, protocol, seed, grains, job, status \
+            "SELECT run_id, kind, p0, p0_source, mu, protocol, lambda, axis, random_rotation, \
+             seed, grains, job, status \
              FROM packing_runs {} \
              ORDER BY run_id",
             where_clause(condition)?
@@ -302,6 +329,9 @@ impl Store {
             p0_source: r.text("p0_source"),
             mu: r.real("mu"),
             protocol: r.text("protocol"),
+            lambda: r.real("lambda"),
+            axis: r.text("axis"),
+            random_rotation: r.integer("random_rotation").map(|v| v != 0),
             seed: r.integer("seed"),
             grains: r.integer("grains"),
             job: r.text("job"),
@@ -323,7 +353,9 @@ impl Store {
         let ids: Vec<String> = runs.iter().map(i64::to_string).collect();
         let sql = format!(
             "SELECT run_id, strain, void_ratio, mean_stress, deviatoric_stress, sin_phi, \
-             coordination, fabric_xx, fabric_yy, fabric_xy, sigma_1, sigma_2 FROM samples \
+             coordination, fabric_xx, fabric_yy, fabric_xy, sigma_1, sigma_2, phase, inertia_xx, \
+             inertia_yy, inertia_xy, fabric_angle, inertia_angle, stress_angle, rotation_mean, \
+             shear_force, normal_force FROM samples \
              WHERE run_id IN ({}) AND (phase IS NULL OR phase = {phase}) ORDER BY run_id, step",
             ids.join(", ")
         );
@@ -340,6 +372,16 @@ impl Store {
             fabric_xy: r.real("fabric_xy"),
             sigma_1: r.real("sigma_1"),
             sigma_2: r.real("sigma_2"),
+            phase: r.integer("phase"),
+            inertia_xx: r.real("inertia_xx"),
+            inertia_yy: r.real("inertia_yy"),
+            inertia_xy: r.real("inertia_xy"),
+            fabric_angle: r.real("fabric_angle"),
+            inertia_angle: r.real("inertia_angle"),
+            stress_angle: r.real("stress_angle"),
+            rotation_mean: r.real("rotation_mean"),
+            shear_force: r.real("shear_force"),
+            normal_force: r.real("normal_force"),
         })
         .await
     }

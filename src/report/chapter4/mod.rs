@@ -1,0 +1,721 @@
+//! `polydem report chapter4`: the thesis's Chapter 4 (particle shape and induced anisotropy)
+//! computed from a database's isotropic compressions and shear cells and written as one
+//! markdown page with its figures, each of the thesis's conclusions stated as a check that
+//! passes or fails on the runs.
+//!
+//! - **Isotropic compression** (Sec. 4.1, Figs. 4.2–4.3): e_min (dense) and e_max (loose)
+//!   against λ with their straight lines, Z against λ and its saturation near λ = 3, the stretch
+//!   axis's effect on density (none) and on the fabric and orientation (it controls them).
+//! - **Shear cell** (Sec. 4.3): each run's steady state over γ ≥ `from` (F_s/F_n, e, Z, the
+//!   fabric and inertia anisotropies, θ_F, θ_I, θ_σ, ⟨Θ⟩), the strain at which fabric and
+//!   orientation settle, the rotation profile with the shear-zone width and the rotation PDF;
+//!   the seven trends in λ of Sec. 4.3.5 over the runs stretched across the shear (V), and the
+//!   independence of the steady state from the initial orientation at one λ (Sec. 4.3.2.2).
+
+pub mod data;
+pub mod figures;
+pub mod models;
+mod page;
+
+pub use page::write;
+
+use data::ShapeRun;
+use models::{axial_distance, rank_correlation, Relaxed, ShearState, Stat};
+use serde::Serialize;
+use std::collections::BTreeMap;
+
+/// The default start of the steady window of a shear cell (γ): where F_s/F_n and e have
+/// saturated in the 24 × 12 cell of `jobs/shape-shear-cell-lambda.toml`.
+pub const STEADY_FROM: f64 = 2.0;
+/// A trend in λ holds when the rank correlation of the values with λ is at least this (for five
+/// λ, one swap of neighbours gives 0.9).
+pub const TREND: f64 = 0.8;
+/// A difference is "none" when it is below this fraction of the effect of λ on the same
+/// quantity (the range of its means over λ).
+pub const NO_EFFECT: f64 = 0.25;
+
+/// The report of a selection of runs.
+pub struct Report {
+    /// The runs.
+    pub runs: Vec<ShapeRun>,
+    /// The start of the shear cells' steady window (γ).
+    pub from: f64,
+    /// The page's numbers.
+    pub summary: Summary,
+}
+
+/// One shape of one protocol after isotropic compression, over its seeds (Figs. 4.2–4.3).
+#[derive(Debug, Clone, Serialize)]
+pub struct Compressed {
+    /// `dense` or `loose`.
+    pub protocol: String,
+    /// λ.
+    pub lambda: f64,
+    /// "V", "H" (and "VR", "HR" for grains turned at random); "" for λ = 1.
+    pub axis: String,
+    /// e.
+    pub e: Stat,
+    /// Z.
+    pub z: Option<Stat>,
+    /// F₁₁ − F₂₂.
+    pub fabric: Option<Stat>,
+    /// (I₁₁ − I₂₂)/tr I.
+    pub inertia: Option<Stat>,
+    /// θ_I over the seeds (axial mean, degrees).
+    pub theta_i: Option<f64>,
+}
+
+/// A straight line e = a + b λ (Fig. 4.2a).
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct Line {
+    /// b.
+    pub slope: f64,
+    /// Its standard error.
+    pub slope_se: f64,
+    /// a.
+    pub intercept: f64,
+    /// Points fitted.
+    pub points: usize,
+}
+
+impl Line {
+    /// The least-squares line through (λ, value); `None` with fewer than three points.
+    pub fn fit(points: &[(f64, f64)]) -> Option<Self> {
+        let (x, y): (Vec<f64>, Vec<f64>) = points.iter().copied().unzip();
+        let (slope, slope_se, intercept, _) = crate::analysis::power_law::least_squares(&x, &y)?;
+        Some(Self {
+            slope,
+            slope_se,
+            intercept,
+            points: points.len(),
+        })
+    }
+
+    /// The line's value at λ.
+    pub fn at(&self, lambda: f64) -> f64 {
+        self.intercept + self.slope * lambda
+    }
+}
+
+/// One of the thesis's conclusions as a check on the runs.
+#[derive(Debug, Clone, Serialize)]
+pub struct Check {
+    /// Where the thesis says it.
+    pub source: &'static str,
+    /// The conclusion, in the thesis's words or close to them.
+    pub thesis: &'static str,
+    /// What the runs give.
+    pub measured: String,
+    /// The rule that decides it.
+    pub rule: String,
+    /// Passes, fails, or `None` when the runs cannot decide it (a λ or an orientation missing).
+    pub pass: Option<bool>,
+}
+
+/// The page's numbers.
+#[derive(Debug, Clone, Serialize)]
+pub struct Summary {
+    /// Runs selected.
+    pub runs: usize,
+    /// Grains of the selected runs (the distinct N).
+    pub grains: Vec<i64>,
+    /// Wall seconds of the runs' timed attempts.
+    pub wall_seconds: f64,
+    /// Relaxed isotropic compressions, by protocol, λ and axis.
+    pub compressed: Vec<Compressed>,
+    /// e_min against λ (dense, every axis).
+    pub e_min: Option<Line>,
+    /// e_max against λ (loose, every axis).
+    pub e_max: Option<Line>,
+    /// Each shear cell's steady state.
+    pub shear: Vec<ShearState>,
+    /// The checks of Sec. 4.1 and Sec. 4.3 in the thesis's order.
+    pub checks: Vec<Check>,
+}
+
+impl Summary {
+    /// The compressed states of `protocol`.
+    pub fn of_protocol<'a>(&'a self, protocol: &'a str) -> impl Iterator<Item = &'a Compressed> {
+        self.compressed
+            .iter()
+            .filter(move |c| c.protocol == protocol)
+    }
+}
+
+/// "V", "H", "VR", "HR", or "" for isotropic grains.
+fn axis_label(run: &ShapeRun) -> String {
+    if run.run.lambda.unwrap_or(1.0) <= 1.0 {
+        return String::new();
+    }
+    let r = if run.run.random_rotation == Some(true) {
+        "R"
+    } else {
+        ""
+    };
+    format!("{}{r}", run.run.axis.as_deref().unwrap_or("V"))
+}
+
+/// The report of `runs`, shear cells judged over γ ≥ `from`.
+pub fn analyse(runs: Vec<ShapeRun>, from: f64) -> Report {
+    let compressed = compressions(&runs);
+    let dense_points = points(&runs, "dense");
+    let loose_points = points(&runs, "loose");
+    let e_min = Line::fit(&dense_points);
+    let e_max = Line::fit(&loose_points);
+    let shear: Vec<ShearState> = runs
+        .iter()
+        .filter(|r| r.run.kind.as_deref() == Some("shear_cell"))
+        .map(|r| ShearState::of(r, from))
+        .collect();
+    let mut checks = compression_checks(&compressed, e_min, e_max);
+    checks.extend(shear_checks(&shear));
+    let mut grains: Vec<i64> = runs.iter().filter_map(|r| r.run.grains).collect();
+    grains.sort_unstable();
+    grains.dedup();
+    let summary = Summary {
+        runs: runs.len(),
+        grains,
+        wall_seconds: runs.iter().filter_map(|r| r.wall_seconds).sum(),
+        compressed,
+        e_min,
+        e_max,
+        shear,
+        checks,
+    };
+    Report {
+        runs,
+        from,
+        summary,
+    }
+}
+
+/// The relaxed compressions of one protocol as (λ, e), isotropic samples once per seed (a
+/// λ = 1 sample is the same whichever way it was "stretched").
+fn points(runs: &[ShapeRun], protocol: &str) -> Vec<(f64, f64)> {
+    relaxed(runs)
+        .into_iter()
+        .filter(|(r, _)| r.run.protocol.as_deref() == Some(protocol))
+        .map(|(r, s)| (r.run.lambda.unwrap_or(1.0), s.e))
+        .collect()
+}
+
+/// Every relaxed isotropic compression, λ = 1 samples once per (protocol, seed).
+fn relaxed(runs: &[ShapeRun]) -> Vec<(&ShapeRun, Relaxed)> {
+    let mut seen = std::collections::BTreeSet::new();
+    runs.iter()
+        .filter(|r| r.run.kind.as_deref() == Some("prepare"))
+        .filter(|r| {
+            r.run.lambda.unwrap_or(1.0) > 1.0 || seen.insert((r.run.protocol.clone(), r.run.seed))
+        })
+        .filter_map(|r| Some((r, Relaxed::of(r)?)))
+        .collect()
+}
+
+fn compressions(runs: &[ShapeRun]) -> Vec<Compressed> {
+    let mut groups: BTreeMap<(String, u64, String), Vec<Relaxed>> = BTreeMap::new();
+    for (run, state) in relaxed(runs) {
+        let lambda = run.run.lambda.unwrap_or(1.0);
+        groups
+            .entry((
+                run.run.protocol.clone().unwrap_or_else(|| "dense".into()),
+                lambda.to_bits(),
+                axis_label(run),
+            ))
+            .or_default()
+            .push(state);
+    }
+    groups
+        .into_iter()
+        .filter_map(|((protocol, lambda, axis), states)| {
+            let stat = |f: fn(&Relaxed) -> Option<f64>| {
+                Stat::of(&states.iter().filter_map(f).collect::<Vec<_>>())
+            };
+            Some(Compressed {
+                protocol,
+                lambda: f64::from_bits(lambda),
+                axis,
+                e: stat(|s| Some(s.e))?,
+                z: stat(|s| s.z),
+                fabric: stat(|s| s.fabric),
+                inertia: stat(|s| s.inertia),
+                theta_i: models::axial_mean(
+                    &states.iter().filter_map(|s| s.theta_i).collect::<Vec<_>>(),
+                ),
+            })
+        })
+        .collect()
+}
+
+/// Means over axes of one protocol's compressed value `f`, by λ.
+fn by_lambda(
+    compressed: &[Compressed],
+    protocol: &str,
+    f: impl Fn(&Compressed) -> Option<f64>,
+) -> Vec<(f64, f64)> {
+    let mut by: BTreeMap<u64, Vec<f64>> = BTreeMap::new();
+    for c in compressed.iter().filter(|c| c.protocol == protocol) {
+        if let Some(v) = f(c) {
+            by.entry(c.lambda.to_bits()).or_default().push(v);
+        }
+    }
+    by.into_iter()
+        .map(|(l, v)| (f64::from_bits(l), v.iter().sum::<f64>() / v.len() as f64))
+        .collect()
+}
+
+fn value_at(points: &[(f64, f64)], lambda: f64) -> Option<f64> {
+    points
+        .iter()
+        .find(|p| (p.0 - lambda).abs() < 1e-9)
+        .map(|p| p.1)
+}
+
+fn range(points: &[(f64, f64)]) -> f64 {
+    let max = points.iter().map(|p| p.1).fold(f64::NEG_INFINITY, f64::max);
+    let min = points.iter().map(|p| p.1).fold(f64::INFINITY, f64::min);
+    max - min
+}
+
+fn listing(points: &[(f64, f64)], digits: usize) -> String {
+    points
+        .iter()
+        .map(|(l, v)| format!("{l}: {v:.digits$}"))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+fn compression_checks(c: &[Compressed], e_min: Option<Line>, e_max: Option<Line>) -> Vec<Check> {
+    let mut checks = Vec::new();
+    let line = |l: Option<Line>| {
+        l.map_or("no line (fewer than 3 relaxed samples)".into(), |l| {
+            format!(
+                "{:.3} + ({:.4} ± {:.4}) λ",
+                l.intercept, l.slope, l.slope_se
+            )
+        })
+    };
+    checks.push(Check {
+        source: "Sec. 4.1, Fig. 4.2a",
+        thesis: "e increases with λ, e_min and e_max both on straight lines",
+        measured: format!("e_min = {}; e_max = {}", line(e_min), line(e_max)),
+        rule: "both slopes positive by more than two standard errors".into(),
+        pass: match (e_min, e_max) {
+            (Some(a), Some(b)) => Some(a.slope > 2.0 * a.slope_se && b.slope > 2.0 * b.slope_se),
+            _ => None,
+        },
+    });
+    let dense_e = by_lambda(c, "dense", |c| Some(c.e.mean));
+    let loose_e = by_lambda(c, "loose", |c| Some(c.e.mean));
+    let gap: Vec<(f64, f64)> = dense_e
+        .iter()
+        .filter_map(|&(l, d)| Some((l, value_at(&loose_e, l)? - d)))
+        .collect();
+    let gap_line = Line::fit(&gap);
+    checks.push(Check {
+        source: "Sec. 4.1, Fig. 4.2a",
+        thesis: "the difference e_max − e_min increases with λ",
+        measured: format!("e_max − e_min by λ: {}", listing(&gap, 3)),
+        rule: "its straight line in λ rises".into(),
+        pass: gap_line.map(|l| l.slope > 0.0),
+    });
+    let z = by_lambda(c, "dense", |c| c.z.map(|z| z.mean));
+    let (z1, z3, z4) = (value_at(&z, 1.0), value_at(&z, 3.0), value_at(&z, 4.0));
+    checks.push(Check {
+        source: "Sec. 4.1, Fig. 4.2b",
+        thesis: "Z increases with λ and saturates around λ = 3",
+        measured: format!("dense Z by λ: {}", listing(&z, 2)),
+        rule: "Z(3) > Z(1), and Z's slope from λ = 3 to 4 below half its mean slope from 1 to 3"
+            .into(),
+        pass: match (z1, z3, z4) {
+            (Some(z1), Some(z3), Some(z4)) => Some(z3 > z1 && (z4 - z3) < 0.5 * (z3 - z1) / 2.0),
+            _ => None,
+        },
+    });
+    let mut worst_e: Option<(f64, String)> = None;
+    let mut worst_z: Option<(f64, String)> = None;
+    for h in c.iter().filter(|c| c.axis == "H") {
+        let Some(v) = c
+            .iter()
+            .find(|v| v.axis == "V" && v.protocol == h.protocol && v.lambda == h.lambda)
+        else {
+            continue;
+        };
+        let label = format!("{} λ = {}", h.protocol, h.lambda);
+        let de = (h.e.mean - v.e.mean).abs();
+        if worst_e.as_ref().is_none_or(|w| de > w.0) {
+            worst_e = Some((de, label.clone()));
+        }
+        if let (Some(zh), Some(zv)) = (h.z, v.z) {
+            let dz = (zh.mean - zv.mean).abs();
+            if worst_z.as_ref().is_none_or(|w| dz > w.0) {
+                worst_z = Some((dz, label));
+            }
+        }
+    }
+    let effect_e = range(&dense_e).max(range(&loose_e));
+    let effect_z = range(&z);
+    checks.push(Check {
+        source: "Sec. 4.1, Fig. 4.2",
+        thesis: "the stretch axis (H or V) has no influence on density and Z",
+        measured: match (&worst_e, &worst_z) {
+            (Some(e), Some(z)) => format!(
+                "largest |e_H − e_V| = {:.3} ({}), of an effect of λ of {:.3}; largest \
+                 |Z_H − Z_V| = {:.2} ({}), of {:.2}",
+                e.0, e.1, effect_e, z.0, z.1, effect_z
+            ),
+            _ => "no H and V samples of one λ and protocol".into(),
+        },
+        rule: format!(
+            "every H–V difference below {NO_EFFECT} of the effect of λ on the same quantity"
+        ),
+        pass: match (&worst_e, &worst_z) {
+            (Some(e), Some(z)) => Some(e.0 < NO_EFFECT * effect_e && z.0 < NO_EFFECT * effect_z),
+            _ => None,
+        },
+    });
+    let stretched: Vec<&Compressed> = c
+        .iter()
+        .filter(|c| c.lambda > 1.0 && (c.axis == "V" || c.axis == "H"))
+        .collect();
+    let follows = |c: &Compressed| -> Option<bool> {
+        let along = if c.axis == "V" { 90.0 } else { 0.0 };
+        let sign = if c.axis == "V" { 1.0 } else { -1.0 };
+        Some(c.fabric?.mean * sign > 0.0 && axial_distance(c.theta_i?, along) < 45.0)
+    };
+    let verdicts: Vec<Option<bool>> = stretched.iter().map(|c| follows(c)).collect();
+    checks.push(Check {
+        source: "Sec. 4.1, Fig. 4.3",
+        thesis: "the stretch axis controls the fabric and the particles' orientation, \
+                 dense or loose: V samples have F₁₁ > F₂₂ and long axes vertical, H the opposite",
+        measured: stretched
+            .iter()
+            .map(|c| {
+                format!(
+                    "{} {}{}: F₁₁ − F₂₂ = {}, θ_I = {}",
+                    c.protocol,
+                    c.lambda,
+                    c.axis,
+                    c.fabric.map_or("–".into(), |f| format!("{:.3}", f.mean)),
+                    c.theta_i.map_or("–".into(), |t| format!("{t:.0}°"))
+                )
+            })
+            .collect::<Vec<_>>()
+            .join("; "),
+        rule: "every stretched sample's F₁₁ − F₂₂ has the sign of its axis and θ_I lies within \
+               45° of it"
+            .into(),
+        pass: (!verdicts.is_empty() && verdicts.iter().all(Option::is_some))
+            .then(|| verdicts.iter().all(|v| *v == Some(true))),
+    });
+    let v_fabric: Vec<(f64, f64)> = c
+        .iter()
+        .filter(|c| c.axis == "V" || c.axis.is_empty())
+        .filter_map(|c| Some((c.lambda, c.fabric?.mean.abs())))
+        .collect();
+    let rho = rank_correlation(&v_fabric);
+    checks.push(Check {
+        source: "Sec. 4.1, Fig. 4.3a",
+        thesis: "from close to zero at λ = 1 the fabric anisotropy increases with λ",
+        measured: format!(
+            "|F₁₁ − F₂₂| of V samples (both protocols) against λ: rank correlation {}",
+            rho.map_or("–".into(), |r| format!("{r:.2}"))
+        ),
+        rule: format!("rank correlation ≥ {TREND}"),
+        pass: rho.map(|r| r >= TREND),
+    });
+    checks
+}
+
+/// The shear cells stretched across the shear (V) or isotropic, not turned at random, as their
+/// (λ, value) means over seeds.
+fn v_trend(shear: &[ShearState], f: impl Fn(&ShearState) -> Option<f64>) -> Vec<(f64, f64)> {
+    let mut by: BTreeMap<u64, Vec<f64>> = BTreeMap::new();
+    for s in shear
+        .iter()
+        .filter(|s| !s.random && (s.axis == "V" || s.lambda <= 1.0))
+    {
+        if let Some(v) = f(s) {
+            by.entry(s.lambda.to_bits()).or_default().push(v);
+        }
+    }
+    by.into_iter()
+        .map(|(l, v)| (f64::from_bits(l), v.iter().sum::<f64>() / v.len() as f64))
+        .collect()
+}
+
+fn trend_check(
+    thesis: &'static str,
+    figure: &'static str,
+    name: &str,
+    points: &[(f64, f64)],
+    sign: f64,
+) -> Check {
+    let rho = rank_correlation(points);
+    Check {
+        source: figure,
+        thesis,
+        measured: format!(
+            "{name} by λ: {}; rank correlation {}",
+            listing(points, 3),
+            rho.map_or("–".into(), |r| format!("{r:.2}"))
+        ),
+        rule: if sign > 0.0 {
+            format!("rank correlation with λ ≥ {TREND}")
+        } else {
+            format!("rank correlation with λ ≤ −{TREND}")
+        },
+        pass: rho.map(|r| r * sign >= TREND),
+    }
+}
+
+fn shear_checks(shear: &[ShearState]) -> Vec<Check> {
+    if shear.is_empty() {
+        return Vec::new();
+    }
+    let mean = |s: &Option<models::Steady>| s.map(|s| s.mean);
+    let mut checks = vec![
+        trend_check(
+            "the larger λ, the larger the strength at the critical state",
+            "Sec. 4.3.5, Fig. 4.23a",
+            "F_s/F_n",
+            &v_trend(shear, |s| mean(&s.force_ratio)),
+            1.0,
+        ),
+        trend_check(
+            "the larger λ, the larger the void ratio at the critical state",
+            "Sec. 4.3.5, Fig. 4.23b",
+            "e",
+            &v_trend(shear, |s| mean(&s.e)),
+            1.0,
+        ),
+    ];
+    let z = v_trend(shear, |s| mean(&s.z));
+    let rising: Vec<(f64, f64)> = z.iter().copied().filter(|p| p.0 <= 2.3 + 1e-9).collect();
+    let past: Vec<(f64, f64)> = z.iter().copied().filter(|p| p.0 >= 2.3 - 1e-9).collect();
+    let rise = match (value_at(&z, 1.0), value_at(&z, 2.3)) {
+        (Some(a), Some(b)) => Some(b - a),
+        _ => None,
+    };
+    checks.push(Check {
+        source: "Sec. 4.3.5, Fig. 4.23c",
+        thesis: "for λ ≤ 2.3 the larger λ, the larger Z; for λ > 2.3 Z saturates",
+        measured: format!("Z by λ: {}", listing(&z, 2)),
+        rule: "Z rises at every step up to λ = 2.3, and its range over λ ≥ 2.3 is below half \
+               the rise from λ = 1 to 2.3"
+            .into(),
+        pass: match rise {
+            Some(rise) if past.len() >= 2 => {
+                Some(rising.windows(2).all(|w| w[1].1 > w[0].1) && range(&past) < 0.5 * rise)
+            }
+            _ => None,
+        },
+    });
+    checks.push(trend_check(
+        "the larger λ, the larger the fabric anisotropy at the critical state",
+        "Sec. 4.3.5, Fig. 4.23d",
+        "(F₁ − F₂)/Z",
+        &v_trend(shear, |s| mean(&s.fabric_anisotropy)),
+        1.0,
+    ));
+    checks.push(trend_check(
+        "the larger λ, the larger the anisotropy of the particles' orientation",
+        "Sec. 4.3.5, Fig. 4.23e",
+        "(I₁ − I₂)/tr I",
+        &v_trend(shear, |s| mean(&s.inertia_anisotropy)),
+        1.0,
+    ));
+    checks.push(trend_check(
+        "the larger λ, the smaller the accumulated mean rotation ⟨Θ⟩",
+        "Sec. 4.3.5, Fig. 4.23f",
+        "|⟨Θ⟩| at the end (rad)",
+        &v_trend(shear, |s| s.rotation_end.map(f64::abs)),
+        -1.0,
+    ));
+    let settle = |f: fn(&ShearState) -> Option<models::Steady>| {
+        v_trend(shear, move |s| {
+            f(s).map(|st| st.settled_at.unwrap_or(s.strain_end))
+        })
+    };
+    let f_at = settle(|s| s.fabric_anisotropy);
+    let i_at = settle(|s| s.inertia_anisotropy);
+    let (rf, ri) = (rank_correlation(&f_at), rank_correlation(&i_at));
+    checks.push(Check {
+        source: "Sec. 4.3.5, Fig. 4.24",
+        thesis: "the larger λ, the longer the time to reach equilibrium in fabric and particle \
+                 orientation",
+        measured: format!(
+            "γ at which (F₁ − F₂)/Z settles: {} (rank correlation {}); (I₁ − I₂)/tr I: {} ({})",
+            listing(&f_at, 2),
+            rf.map_or("–".into(), |r| format!("{r:.2}")),
+            listing(&i_at, 2),
+            ri.map_or("–".into(), |r| format!("{r:.2}")),
+        ),
+        rule: format!(
+            "settled: every later bin of {} strain within {} of the change from the first bin \
+             to the steady mean (or the fluctuation); rank correlation with λ ≥ {TREND} for both",
+            models::SETTLE_BIN,
+            models::SETTLED
+        ),
+        pass: match (rf, ri) {
+            (Some(a), Some(b)) => Some(a >= TREND && b >= TREND),
+            _ => None,
+        },
+    });
+    checks.extend(orientation_checks(shear));
+    checks
+}
+
+/// Sec. 4.3.2.2–4.3.4 at the λ with the most initial orientations.
+fn orientation_checks(shear: &[ShearState]) -> Vec<Check> {
+    let mut by: BTreeMap<u64, Vec<&ShearState>> = BTreeMap::new();
+    for s in shear.iter().filter(|s| s.lambda > 1.0) {
+        by.entry(s.lambda.to_bits()).or_default().push(s);
+    }
+    let Some(group) = by.into_values().max_by_key(|g| {
+        let mut kinds: Vec<String> = g.iter().map(|s| s.shape.clone()).collect();
+        kinds.sort();
+        kinds.dedup();
+        kinds.len()
+    }) else {
+        return Vec::new();
+    };
+    let mut checks = Vec::new();
+    let lambda = group[0].lambda;
+    let mut shapes: Vec<&str> = group.iter().map(|s| s.shape.as_str()).collect();
+    shapes.sort_unstable();
+    shapes.dedup();
+    if shapes.len() >= 2 {
+        let spread = |f: fn(&ShearState) -> Option<models::Steady>| -> Option<(f64, f64)> {
+            let v: Vec<models::Steady> = group.iter().filter_map(|s| f(s)).collect();
+            if v.len() < 2 {
+                return None;
+            }
+            let max = v.iter().map(|s| s.mean).fold(f64::NEG_INFINITY, f64::max);
+            let min = v.iter().map(|s| s.mean).fold(f64::INFINITY, f64::min);
+            Some((
+                max - min,
+                v.iter().map(|s| s.sd).sum::<f64>() / v.len() as f64,
+            ))
+        };
+        let (fr, e) = (spread(|s| s.force_ratio), spread(|s| s.e));
+        checks.push(Check {
+            source: "Sec. 4.3.2.2, Fig. 4.13",
+            thesis: "F_s/F_n and e reach the same steady value whatever the initial orientation",
+            measured: match (fr, e) {
+                (Some(f), Some(e)) => format!(
+                    "λ = {lambda} ({}): spread of the steady F_s/F_n {:.3} against a fluctuation \
+                     of {:.3}; of e {:.4} against {:.4}",
+                    shapes.join(", "),
+                    f.0,
+                    f.1,
+                    e.0,
+                    e.1
+                ),
+                _ => "fewer than two orientations with a steady state".into(),
+            },
+            rule: "the spread of the steady means across orientations below the mean sd of the \
+                   samples in the window"
+                .into(),
+            pass: match (fr, e) {
+                (Some(f), Some(e)) => Some(f.0 < f.1 && e.0 < e.1),
+                _ => None,
+            },
+        });
+        let thetas: Vec<f64> = group.iter().filter_map(|s| s.theta_i).collect();
+        let worst = thetas
+            .iter()
+            .flat_map(|a| thetas.iter().map(move |b| axial_distance(*a, *b)))
+            .fold(0.0, f64::max);
+        checks.push(Check {
+            source: "Sec. 4.3.3, Figs. 4.15, 4.18b",
+            thesis: "the particles turn to one orientation whatever the initial one (θ_I close \
+                     to 160°, which is 20° here: polydem's top layer moves to +x, the thesis's \
+                     to −x, so its angles are mirrored, θ ↔ 180° − θ)",
+            measured: format!(
+                "λ = {lambda}: steady θ_I {}",
+                group
+                    .iter()
+                    .filter_map(|s| Some(format!("{} {:.0}°", s.shape, s.theta_i?)))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ),
+            rule: "every two steady θ_I within 15°".into(),
+            pass: (thetas.len() >= 2).then_some(worst < 15.0),
+        });
+    }
+    let iso = shear.iter().find(|s| s.lambda <= 1.0);
+    let elongated = group
+        .iter()
+        .find(|s| s.axis == "V" && !s.random)
+        .or(group.first());
+    if let (Some(i), Some(l)) = (iso, elongated) {
+        let gap = |s: &ShearState, a: Option<f64>| Some(axial_distance(s.theta_f?, a?));
+        let (i_sigma, l_sigma, l_inertia) = (
+            gap(i, i.theta_sigma),
+            gap(l, l.theta_sigma),
+            gap(l, l.theta_i),
+        );
+        checks.push(Check {
+            source: "Sec. 4.3.3, Fig. 4.18",
+            thesis: "the fabric follows the stress for isotropic grains (θ_F − θ_σ ≈ 5°; θ_σ \
+                     ≈ 45°, 135° here, mirrored) and the particles' orientation for elongated \
+                     ones (θ_F ≈ θ_I)",
+            measured: format!(
+                "λ = 1: |θ_F − θ_σ| = {}; {}: |θ_F − θ_I| = {}, |θ_F − θ_σ| = {}",
+                deg(i_sigma),
+                l.shape,
+                deg(l_inertia),
+                deg(l_sigma)
+            ),
+            rule: "λ = 1: |θ_F − θ_σ| < 15°; elongated: |θ_F − θ_I| < |θ_F − θ_σ|".into(),
+            pass: match (i_sigma, l_sigma, l_inertia) {
+                (Some(a), Some(b), Some(c)) => Some(a < 15.0 && c < b),
+                _ => None,
+            },
+        });
+        if let (Some(pi), Some(pl)) = (&i.profile, &l.profile) {
+            checks.push(Check {
+                source: "Sec. 4.3.4, Fig. 4.20",
+                thesis: "elongated grains turn less (65 % of the isotropic rotation) in a \
+                         thinner shear zone (0.45 h against 0.55 h)",
+                measured: format!(
+                    "largest layer rotation per unit strain {} / λ = 1: {:.2} / {:.2} rad \
+                     ({:.0} %); zone width {:.2} h / {:.2} h (γ = {}–{})",
+                    l.shape,
+                    pl.peak,
+                    pi.peak,
+                    100.0 * pl.peak / pi.peak,
+                    pl.width,
+                    pi.width,
+                    pl.strains.0,
+                    pl.strains.1
+                ),
+                rule: format!(
+                    "peak rotation of the elongated below the isotropic, and its zone (layers \
+                     above {} of the peak) no wider",
+                    models::ZONE_LEVEL
+                ),
+                pass: Some(pl.peak < pi.peak && pl.width <= pi.width),
+            });
+        }
+        if let (Some(ci), Some(cl)) = (i.half_turns, l.half_turns) {
+            checks.push(Check {
+                source: "Sec. 4.3.4, Fig. 4.22",
+                thesis: "the rotation PDF of elongated grains has peaks every half turn (π); \
+                         isotropic grains' is smooth",
+                measured: format!(
+                    "half-turn order ⟨cos 2Θ⟩ over |Θ| ≥ π/2 at the last snapshot: {} {cl:.2}, \
+                     λ = 1 {ci:.2}",
+                    l.shape
+                ),
+                rule: "above 0 for the elongated grains and above the isotropic grains'".into(),
+                pass: Some(cl > 0.0 && cl > ci),
+            });
+        }
+    }
+    checks
+}
+
+fn deg(x: Option<f64>) -> String {
+    x.map_or("–".into(), |x| format!("{x:.0}°"))
+}

@@ -1,0 +1,515 @@
+//! What the Chapter 4 report measures on one run: the relaxed state of an isotropic
+//! compression (thesis Sec. 4.1), the steady state of a shear cell with the strain at which its
+//! fabric and orientation settle (Secs. 4.3.2–4.3.5), its rotation profile and the half-turn
+//! peaks of its rotation PDF (Sec. 4.3.4); and the statistics the checks use.
+
+use super::data::ShapeRun;
+use crate::analysis::critical_state::mean_sd;
+use crate::store::manage::SnapshotBin;
+use crate::store::PackingSample;
+use serde::Serialize;
+
+/// A mean with its standard deviation over `n` values.
+#[derive(Debug, Clone, Copy, Serialize, PartialEq)]
+pub struct Stat {
+    /// The mean.
+    pub mean: f64,
+    /// The sample standard deviation (0 for one value).
+    pub sd: f64,
+    /// How many values.
+    pub n: usize,
+}
+
+impl Stat {
+    /// The statistics of `values`; `None` for none.
+    pub fn of(values: &[f64]) -> Option<Self> {
+        mean_sd(values).map(|(mean, sd)| Self {
+            mean,
+            sd,
+            n: values.len(),
+        })
+    }
+}
+
+/// The anisotropy of a symmetric 2×2 tensor, (T₁ − T₂)/(T₁ + T₂): the difference of its
+/// principal values over its trace, 0 for an isotropic tensor, whatever its principal axes.
+pub fn anisotropy(xx: f64, yy: f64, xy: f64) -> Option<f64> {
+    let trace = xx + yy;
+    (trace > 0.0).then(|| ((xx - yy) * (xx - yy) + 4.0 * xy * xy).sqrt() / trace)
+}
+
+/// The thesis's deviatoric orientation I₁₁ − I₂₂ (1 the vertical axis, Fig. 4.3b) of the mean
+/// inertia tensor of Eq. 2.18, over its trace so that it does not depend on the grains' size:
+/// negative when the long axes are vertical (the least moment is about the long axis).
+pub fn inertia_deviator(s: &PackingSample) -> Option<f64> {
+    let (xx, yy) = (s.inertia_xx?, s.inertia_yy?);
+    (xx + yy > 0.0).then(|| (yy - xx) / (xx + yy))
+}
+
+/// The fabric's anisotropy (F₁ − F₂)/Z of one sample.
+pub fn fabric_anisotropy(s: &PackingSample) -> Option<f64> {
+    anisotropy(s.fabric_xx?, s.fabric_yy?, s.fabric_xy?)
+}
+
+/// The inertia tensor's anisotropy (I₁ − I₂)/(I₁ + I₂) of one sample.
+pub fn inertia_anisotropy(s: &PackingSample) -> Option<f64> {
+    anisotropy(s.inertia_xx?, s.inertia_yy?, s.inertia_xy?)
+}
+
+/// F_s/F_n of one sample.
+pub fn force_ratio(s: &PackingSample) -> Option<f64> {
+    let (fs, fn_) = (s.shear_force?, s.normal_force?);
+    (fn_ > 0.0).then(|| fs / fn_)
+}
+
+/// The mean direction of axes (degrees, modulo 180): the angle of the mean of the doubled
+/// angles' unit vectors, in [0, 180). `None` for no values or axes that cancel.
+pub fn axial_mean(angles: &[f64]) -> Option<f64> {
+    let (s, c) = angles.iter().fold((0.0, 0.0), |(s, c), a| {
+        let t = (2.0 * a).to_radians();
+        (s + t.sin(), c + t.cos())
+    });
+    (s.hypot(c) > 1e-9 * angles.len() as f64)
+        .then(|| (s.atan2(c).to_degrees() / 2.0).rem_euclid(180.0))
+}
+
+/// The angle between two axes (degrees, modulo 180), in [0, 90].
+pub fn axial_distance(a: f64, b: f64) -> f64 {
+    let d = (a - b).rem_euclid(180.0);
+    d.min(180.0 - d)
+}
+
+/// The relaxed state of an isotropic compression: its last sample of the final phase.
+#[derive(Debug, Clone, Serialize)]
+pub struct Relaxed {
+    /// The run.
+    pub run: i64,
+    /// Void ratio e.
+    pub e: f64,
+    /// Coordination number Z.
+    pub z: Option<f64>,
+    /// F₁₁ − F₂₂ = F_yy − F_xx (trace Z, as Fig. 4.3a).
+    pub fabric: Option<f64>,
+    /// (I₁₁ − I₂₂)/tr I ([`inertia_deviator`]).
+    pub inertia: Option<f64>,
+    /// The long-axis direction θ_I (degrees).
+    pub theta_i: Option<f64>,
+}
+
+impl Relaxed {
+    /// The run's relaxed state; `None` if it has no sample of the final phase with a void ratio.
+    pub fn of(run: &ShapeRun) -> Option<Self> {
+        let last = run
+            .rows
+            .iter()
+            .rev()
+            .find(|r| r.phase == Some(super::data::FINAL_PHASE) && r.void_ratio.is_some())?;
+        Some(Self {
+            run: run.run.run_id,
+            e: last.void_ratio?,
+            z: last.coordination,
+            fabric: match (last.fabric_xx, last.fabric_yy) {
+                (Some(xx), Some(yy)) => Some(yy - xx),
+                _ => None,
+            },
+            inertia: inertia_deviator(last),
+            theta_i: last.inertia_angle,
+        })
+    }
+}
+
+/// Strain bins in which a shear cell's settling is judged.
+pub const SETTLE_BIN: f64 = 0.1;
+/// A series has settled once every later bin's mean lies within this fraction of its change
+/// from the first bin to the steady mean (or within two standard deviations of the steady
+/// samples, if that is larger: a bin of a few samples at the end of a run is that noisy).
+pub const SETTLED: f64 = 0.25;
+/// Blocks of the steady window whose means give a steady mean's standard error.
+pub const BLOCKS: usize = 4;
+
+/// A quantity's steady state in a shear cell: its mean over the window, the fluctuation (sd of
+/// the samples), the standard error from [`BLOCKS`] block means, and where it settled.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct Steady {
+    /// Mean over the window.
+    pub mean: f64,
+    /// Standard deviation of the samples in the window.
+    pub sd: f64,
+    /// Standard error of the mean: the sd of the block means over √blocks.
+    pub se: f64,
+    /// The strain from which on the series stays settled ([`SETTLED`]), if it does.
+    pub settled_at: Option<f64>,
+}
+
+/// The steady state of `series` (strain, value) over strains ≥ `from`; `None` with fewer than
+/// [`BLOCKS`] samples there.
+pub fn steady(series: &[(f64, f64)], from: f64) -> Option<Steady> {
+    let window: Vec<f64> = series.iter().filter(|p| p.0 >= from).map(|p| p.1).collect();
+    if window.len() < BLOCKS {
+        return None;
+    }
+    let all = Stat::of(&window)?;
+    let size = window.len() / BLOCKS;
+    let blocks: Vec<f64> = (0..BLOCKS)
+        .map(|b| {
+            let part = &window[b * size..if b + 1 == BLOCKS {
+                window.len()
+            } else {
+                (b + 1) * size
+            }];
+            part.iter().sum::<f64>() / part.len() as f64
+        })
+        .collect();
+    let se = Stat::of(&blocks).map_or(f64::NAN, |s| s.sd / (BLOCKS as f64).sqrt());
+    Some(Steady {
+        mean: all.mean,
+        sd: all.sd,
+        se,
+        settled_at: settled_at(series, all.mean, all.sd),
+    })
+}
+
+/// The strain of the first [`SETTLE_BIN`] bin from which every later bin's mean is within
+/// max([`SETTLED`] × |first bin − `steady`|, 2 `fluctuation`) of `steady`.
+pub fn settled_at(series: &[(f64, f64)], steady: f64, fluctuation: f64) -> Option<f64> {
+    let start = series.first()?.0;
+    let mut bins: Vec<(f64, f64, usize)> = Vec::new();
+    for &(x, y) in series {
+        let b = ((x - start) / SETTLE_BIN).floor();
+        match bins.last_mut() {
+            Some(last) if last.0 == b => {
+                last.1 += y;
+                last.2 += 1;
+            }
+            _ => bins.push((b, y, 1)),
+        }
+    }
+    let means: Vec<(f64, f64)> = bins
+        .iter()
+        .map(|&(b, sum, n)| (start + b * SETTLE_BIN, sum / n as f64))
+        .collect();
+    let tolerance = (SETTLED * (means.first()?.1 - steady).abs()).max(2.0 * fluctuation);
+    let mut at = None;
+    for &(x, m) in means.iter().rev() {
+        if (m - steady).abs() > tolerance {
+            break;
+        }
+        at = Some(x);
+    }
+    at
+}
+
+/// A shear cell's steady state over γ ≥ `from` (Fig. 4.23), its directions (Fig. 4.18) and its
+/// rotations (Figs. 4.20–4.22).
+#[derive(Debug, Clone, Serialize)]
+pub struct ShearState {
+    /// The run.
+    pub run: i64,
+    /// Its shape ("λ = 2.3 V").
+    pub shape: String,
+    /// λ.
+    pub lambda: f64,
+    /// Grains turned at random before the compression.
+    pub random: bool,
+    /// The stretch axis.
+    pub axis: String,
+    /// The largest strain reached.
+    pub strain_end: f64,
+    /// F_s/F_n.
+    pub force_ratio: Option<Steady>,
+    /// Void ratio e.
+    pub e: Option<Steady>,
+    /// Coordination number Z.
+    pub z: Option<Steady>,
+    /// F_yy − F_xx (trace Z, Fig. 4.23d).
+    pub fabric: Option<Steady>,
+    /// The fabric's anisotropy (F₁ − F₂)/Z.
+    pub fabric_anisotropy: Option<Steady>,
+    /// (I_yy − I_xx)/tr I (Fig. 4.23e over the trace).
+    pub inertia: Option<Steady>,
+    /// The inertia tensor's anisotropy (I₁ − I₂)/tr I.
+    pub inertia_anisotropy: Option<Steady>,
+    /// Mean directions over the window (degrees modulo 180): θ_F, θ_I, θ_σ.
+    pub theta_f: Option<f64>,
+    /// θ_I.
+    pub theta_i: Option<f64>,
+    /// θ_σ.
+    pub theta_sigma: Option<f64>,
+    /// ⟨Θ⟩ at the last sample (rad).
+    pub rotation_end: Option<f64>,
+    /// The rotation profile over the steady snapshots.
+    pub profile: Option<RotationProfile>,
+    /// The half-turn order of the last snapshot's rotation PDF ([`half_turn_order`]).
+    pub half_turns: Option<f64>,
+}
+
+impl ShearState {
+    /// The steady state of a shear-cell run over γ ≥ `from`.
+    pub fn of(run: &ShapeRun, from: f64) -> Self {
+        let st = |f: fn(&PackingSample) -> Option<f64>| steady(&run.series(f), from);
+        let window: Vec<&PackingSample> = run
+            .rows
+            .iter()
+            .filter(|r| r.strain.is_some_and(|g| g >= from))
+            .collect();
+        let direction = |f: fn(&PackingSample) -> Option<f64>| {
+            axial_mean(&window.iter().filter_map(|r| f(r)).collect::<Vec<_>>())
+        };
+        let last = run.rows.iter().rev().find(|r| r.strain.is_some());
+        Self {
+            run: run.run.run_id,
+            shape: run.shape(),
+            lambda: run.run.lambda.unwrap_or(1.0),
+            random: run.run.random_rotation == Some(true),
+            axis: run.run.axis.clone().unwrap_or_else(|| "V".into()),
+            strain_end: last.and_then(|r| r.strain).unwrap_or(0.0),
+            force_ratio: st(force_ratio),
+            e: st(|r| r.void_ratio),
+            z: st(|r| r.coordination),
+            fabric: st(|r| Some(r.fabric_yy? - r.fabric_xx?)),
+            fabric_anisotropy: st(fabric_anisotropy),
+            inertia: st(inertia_deviator),
+            inertia_anisotropy: st(inertia_anisotropy),
+            theta_f: direction(|r| r.fabric_angle),
+            theta_i: direction(|r| r.inertia_angle),
+            theta_sigma: direction(|r| r.stress_angle),
+            rotation_end: last.and_then(|r| r.rotation_mean),
+            profile: RotationProfile::of(&run.rotation_profiles, from),
+            half_turns: run
+                .rotation_pdf
+                .iter()
+                .map(|b| b.step)
+                .max()
+                .and_then(|step| {
+                    let bins: Vec<&SnapshotBin> =
+                        run.rotation_pdf.iter().filter(|b| b.step == step).collect();
+                    half_turn_order(&bins)
+                }),
+        }
+    }
+}
+
+/// Where the 80 % of the largest rotation rate is reached when a layer's rotation is
+/// compared with the largest (the thesis's shear-zone width, Sec. 4.3.4).
+pub const ZONE_LEVEL: f64 = 0.8;
+
+/// The rotation accumulated per unit strain in each layer between two snapshots of the steady
+/// state (Fig. 4.20), with the shear zone it marks.
+#[derive(Debug, Clone, Serialize)]
+pub struct RotationProfile {
+    /// The snapshots' strains.
+    pub strains: (f64, f64),
+    /// (relative height y/h of the layer, rotation per unit strain in rad).
+    pub layers: Vec<(f64, f64)>,
+    /// The largest |rotation per unit strain| of a layer.
+    pub peak: f64,
+    /// The fraction of the height whose layers turn by at least [`ZONE_LEVEL`] of the peak.
+    pub width: f64,
+}
+
+impl RotationProfile {
+    /// The profile between the first snapshot at γ ≥ `from` and the last; `None` without two
+    /// such snapshots with the same layers.
+    pub fn of(bins: &[SnapshotBin], from: f64) -> Option<Self> {
+        let mut steps: Vec<(i64, f64)> = bins
+            .iter()
+            .filter_map(|b| Some((b.step, b.strain?)))
+            .filter(|s| s.1 >= from - 1e-9)
+            .collect();
+        steps.dedup();
+        let (&a, &b) = (steps.first()?, steps.last()?);
+        if b.1 <= a.1 {
+            return None;
+        }
+        let layer =
+            |step: i64| -> Vec<&SnapshotBin> { bins.iter().filter(|x| x.step == step).collect() };
+        let (la, lb) = (layer(a.0), layer(b.0));
+        if la.len() != lb.len() || lb.len() < 2 {
+            return None;
+        }
+        let (lo, hi) = (lb.first()?.lo, lb.last()?.lo);
+        let pitch = (hi - lo) / (lb.len() - 1) as f64;
+        let height = hi - lo + pitch;
+        let layers: Vec<(f64, f64)> = la
+            .iter()
+            .zip(&lb)
+            .map(|(x, y)| {
+                (
+                    (y.lo - lo + pitch / 2.0) / height,
+                    (y.value - x.value) / (b.1 - a.1),
+                )
+            })
+            .collect();
+        let peak = layers.iter().map(|l| l.1.abs()).fold(0.0, f64::max);
+        let inside = layers
+            .iter()
+            .filter(|l| l.1.abs() >= ZONE_LEVEL * peak)
+            .count();
+        Some(Self {
+            strains: (a.1, b.1),
+            peak,
+            width: inside as f64 / layers.len() as f64,
+            layers,
+        })
+    }
+}
+
+/// The half-turn order of a rotation PDF (Fig. 4.22): ⟨cos 2Θ⟩ over the grains that have turned
+/// by at least a quarter turn (|Θ| ≥ π/2, so that the grains outside the shear zone, which
+/// hardly turn, do not count), from the bins' densities at their centres. It tends to 1 when
+/// the rotations pile up at whole half-turns, as the thesis finds for elongated grains, and is
+/// near 0 for a PDF smooth on the scale of π. `None` without mass there.
+pub fn half_turn_order(bins: &[&SnapshotBin]) -> Option<f64> {
+    let quarter = std::f64::consts::FRAC_PI_2;
+    let (mut weighted, mut mass) = (0.0, 0.0);
+    for b in bins {
+        let centre = 0.5 * (b.lo + b.hi);
+        if centre.abs() >= quarter {
+            let m = b.value * (b.hi - b.lo);
+            weighted += m * (2.0 * centre).cos();
+            mass += m;
+        }
+    }
+    (mass > 0.0).then(|| weighted / mass)
+}
+
+/// Spearman's rank correlation of (x, y), ties given their mean rank; `None` with fewer than
+/// three points or no spread.
+pub fn rank_correlation(points: &[(f64, f64)]) -> Option<f64> {
+    if points.len() < 3 {
+        return None;
+    }
+    let ranks = |v: Vec<f64>| -> Vec<f64> {
+        let mut order: Vec<usize> = (0..v.len()).collect();
+        order.sort_by(|&a, &b| v[a].total_cmp(&v[b]));
+        let mut r = vec![0.0; v.len()];
+        let mut i = 0;
+        while i < order.len() {
+            let mut j = i;
+            while j + 1 < order.len() && v[order[j + 1]] == v[order[i]] {
+                j += 1;
+            }
+            for &k in &order[i..=j] {
+                r[k] = (i + j) as f64 / 2.0;
+            }
+            i = j + 1;
+        }
+        r
+    };
+    let rx = ranks(points.iter().map(|p| p.0).collect());
+    let ry = ranks(points.iter().map(|p| p.1).collect());
+    let n = rx.len() as f64;
+    let (mx, my) = (rx.iter().sum::<f64>() / n, ry.iter().sum::<f64>() / n);
+    let (mut sxy, mut sxx, mut syy) = (0.0, 0.0, 0.0);
+    for (a, b) in rx.iter().zip(&ry) {
+        sxy += (a - mx) * (b - my);
+        sxx += (a - mx) * (a - mx);
+        syy += (b - my) * (b - my);
+    }
+    (sxx > 0.0 && syy > 0.0).then(|| sxy / (sxx * syy).sqrt())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn bin(lo: f64, hi: f64, value: f64) -> SnapshotBin {
+        SnapshotBin {
+            step: 1,
+            strain: Some(5.0),
+            lo,
+            hi,
+            value,
+        }
+    }
+
+    #[test]
+    fn the_rank_correlation_counts_order_not_size() {
+        let up: Vec<(f64, f64)> = (0..5).map(|k| (k as f64, (k as f64).exp())).collect();
+        assert!((rank_correlation(&up).unwrap() - 1.0).abs() < 1e-12);
+        let down: Vec<(f64, f64)> = up.iter().map(|p| (p.0, -p.1)).collect();
+        assert!((rank_correlation(&down).unwrap() + 1.0).abs() < 1e-12);
+        // One swap of neighbours among five: 1 − 6·2/(5·24) = 0.9.
+        let swapped = [(1.0, 1.0), (2.0, 3.0), (3.0, 2.0), (4.0, 4.0), (5.0, 5.0)];
+        assert!((rank_correlation(&swapped).unwrap() - 0.9).abs() < 1e-12);
+        assert!(rank_correlation(&[(1.0, 2.0), (2.0, 2.0), (3.0, 2.0)]).is_none());
+    }
+
+    #[test]
+    fn axial_means_wrap_at_180_degrees() {
+        let m = axial_mean(&[170.0, 10.0]).unwrap();
+        assert!(axial_distance(m, 0.0) < 1e-9, "{m}");
+        assert!((axial_mean(&[40.0, 50.0]).unwrap() - 45.0).abs() < 1e-9);
+        assert!((axial_distance(175.0, 5.0) - 10.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn anisotropy_is_independent_of_the_principal_axes() {
+        // diag(3, 1) turned by 30°: the same principal values.
+        let (c, s) = (30f64.to_radians().cos(), 30f64.to_radians().sin());
+        let xx = 3.0 * c * c + s * s;
+        let yy = 3.0 * s * s + c * c;
+        let xy = 2.0 * c * s;
+        assert!((anisotropy(xx, yy, xy).unwrap() - 0.5).abs() < 1e-12);
+        assert_eq!(anisotropy(1.0, 1.0, 0.0), Some(0.0));
+    }
+
+    #[test]
+    fn an_exponential_approach_settles_where_a_quarter_of_its_change_is_left() {
+        // x(γ) = 1 − exp(−γ/τ) settles at |x − 1| = 0.25: γ = τ ln 4.
+        let tau = 0.5;
+        let series: Vec<(f64, f64)> = (0..500)
+            .map(|k| {
+                let g = k as f64 * 0.01;
+                (g, 1.0 - (-g / tau).exp())
+            })
+            .collect();
+        let s = steady(&series, 3.0).unwrap();
+        let at = s.settled_at.unwrap();
+        assert!((at - tau * 4f64.ln()).abs() <= SETTLE_BIN, "{at}");
+        assert!(s.sd < 1e-2 && s.se < s.sd);
+    }
+
+    #[test]
+    fn half_turn_peaks_show_in_the_order() {
+        let pi = std::f64::consts::PI;
+        let w = pi / 8.0;
+        let pdf = |f: &dyn Fn(f64) -> f64| -> Vec<SnapshotBin> {
+            (0..128)
+                .map(|b| {
+                    let lo = -8.0 * pi + b as f64 * w;
+                    bin(lo, lo + w, f(lo + w / 2.0))
+                })
+                .collect()
+        };
+        let peaked = pdf(&|x: f64| (-x * x / 8.0).exp() * (1.0 + (2.0 * x).cos()));
+        let smooth = pdf(&|x: f64| (-x * x / 8.0).exp());
+        let c = |v: &[SnapshotBin]| half_turn_order(&v.iter().collect::<Vec<_>>()).unwrap();
+        assert!(c(&peaked) > 0.4, "{}", c(&peaked));
+        assert!(c(&smooth).abs() < 0.15, "{}", c(&smooth));
+    }
+
+    #[test]
+    fn a_rotation_profile_measures_the_zone_that_turns() {
+        // Twelve layers; the middle four turn at rate 1, the rest at 0.1, between γ = 2 and 4.
+        let mut bins = Vec::new();
+        for (step, strain, scale) in [(10, 2.0, 2.0), (20, 4.0, 4.0)] {
+            for k in 0..12 {
+                let rate = if (4..8).contains(&k) { 1.0 } else { 0.1 };
+                let y = 0.05 + 0.1 * k as f64;
+                bins.push(SnapshotBin {
+                    step,
+                    strain: Some(strain),
+                    lo: y,
+                    hi: y,
+                    value: -rate * scale,
+                });
+            }
+        }
+        let p = RotationProfile::of(&bins, 2.0).unwrap();
+        assert!((p.peak - 1.0).abs() < 1e-12);
+        assert!((p.width - 4.0 / 12.0).abs() < 1e-12);
+        assert!((p.layers[0].0 - 1.0 / 24.0).abs() < 1e-12);
+        assert!(RotationProfile::of(&bins, 3.0).is_none());
+    }
+}

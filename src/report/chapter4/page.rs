@@ -1,0 +1,203 @@
+//! The page of `polydem report chapter4`: the checks side by side with the thesis, the relaxed
+//! compressions and the shear cells' steady states, as markdown around the figures.
+
+use super::models::Steady;
+use super::{Report, Summary};
+use crate::report::num;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+/// Write the page (`chapter4.md`) and its figures into `out`; returns the page's path.
+pub fn write(report: &Report, out: &Path, command: &str) -> anyhow::Result<PathBuf> {
+    std::fs::create_dir_all(out)?;
+    let s = &report.summary;
+    let mut md = String::new();
+    let passed = s.checks.iter().filter(|c| c.pass == Some(true)).count();
+    let failed = s.checks.iter().filter(|c| c.pass == Some(false)).count();
+    let open = s.checks.len() - passed - failed;
+    let grains: Vec<String> = s.grains.iter().map(|n| format!("N = {n}")).collect();
+    let _ = writeln!(
+        md,
+        "# Chapter 4 reproduced: particle shape and induced anisotropy\n\n\
+         Made by {} from {} runs ({}); they took {:.0} s of wall time in all. Shear cells are \
+         judged over γ ≥ {}. Thesis statements from Secs. 4.1 and 4.3 (Figs. 4.2–4.3, \
+         4.11–4.24).\n\n\
+         **{passed} of {} checks pass, {failed} fail, {open} cannot be decided on these runs.**\n",
+        crate::report::made_by(command),
+        s.runs,
+        grains.join(", "),
+        s.wall_seconds,
+        num(report.from),
+        s.checks.len(),
+    );
+    section_checks(&mut md, s);
+    section_compression(&mut md, s);
+    section_shear(&mut md, s);
+    let figures = super::figures::write_all(report, out)?;
+    crate::report::finish_page(md, figures, out, "chapter4.md")
+}
+
+fn verdict(pass: Option<bool>) -> &'static str {
+    match pass {
+        Some(true) => "**passes**",
+        Some(false) => "**fails**",
+        None => "not decided",
+    }
+}
+
+/// The side-by-side table: each conclusion of the thesis with what the runs give.
+fn section_checks(md: &mut String, s: &Summary) {
+    let _ = writeln!(
+        md,
+        "## The thesis's conclusions as checks\n\n\
+         | where | thesis | polydem | check | rule |\n|---|---|---|---|---|"
+    );
+    for c in &s.checks {
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} | {} | {} |",
+            c.source,
+            c.thesis,
+            c.measured,
+            verdict(c.pass),
+            c.rule
+        );
+    }
+    let _ = writeln!(
+        md,
+        "\nThe thesis gives these as trends read off its figures, not as numbers; where it \
+         gives a number (θ_I ≈ 160°, θ_F − θ_σ ≈ 5°, the 0.45 h and 0.55 h zone widths, 65 % of \
+         the rotation) it is in the row.\n"
+    );
+}
+
+fn stat(x: Option<super::models::Stat>, digits: usize) -> String {
+    match x {
+        Some(s) if s.n > 1 => format!("{:.digits$} ± {:.digits$}", s.mean, s.sd),
+        Some(s) => format!("{:.digits$}", s.mean),
+        None => "–".into(),
+    }
+}
+
+fn section_compression(md: &mut String, s: &Summary) {
+    if s.compressed.is_empty() {
+        return;
+    }
+    let _ = writeln!(
+        md,
+        "## After isotropic compression (Sec. 4.1)\n\n\
+         The relaxed state of each preparation, mean ± sd over seeds where there are several. \
+         F₁₁ − F₂₂ is the fabric of Eq. 2.17 (trace Z, 1 the vertical axis); (I₁₁ − I₂₂)/tr I \
+         the mean inertia tensor of Eq. 2.18 over its trace, negative when the long axes are \
+         vertical; θ_I the long axes' direction.\n\n\
+         | protocol | λ | axis | seeds | e | Z | F₁₁ − F₂₂ | (I₁₁ − I₂₂)/tr I | θ_I |\n\
+         |---|---|---|---|---|---|---|---|---|"
+    );
+    for c in &s.compressed {
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+            c.protocol,
+            c.lambda,
+            if c.axis.is_empty() { "–" } else { &c.axis },
+            c.e.n,
+            stat(Some(c.e), 3),
+            stat(c.z, 2),
+            stat(c.fabric, 3),
+            stat(c.inertia, 3),
+            c.theta_i.map_or("–".into(), |t| format!("{t:.0}°")),
+        );
+    }
+    for (name, line) in [("e_min (dense)", s.e_min), ("e_max (loose)", s.e_max)] {
+        if let Some(l) = line {
+            let _ = writeln!(
+                md,
+                "\n{name} = {:.3} + ({:.4} ± {:.4}) λ over {} samples.",
+                l.intercept, l.slope, l.slope_se, l.points
+            );
+        }
+    }
+    let _ = writeln!(md);
+}
+
+fn steady(x: &Option<Steady>, digits: usize) -> String {
+    x.map_or("–".into(), |s| {
+        format!("{:.digits$} ± {:.digits$}", s.mean, s.se)
+    })
+}
+
+fn settled(x: &Option<Steady>) -> String {
+    x.and_then(|s| s.settled_at)
+        .map_or("–".into(), |g| format!("{g:.1}"))
+}
+
+fn section_shear(md: &mut String, s: &Summary) {
+    if s.shear.is_empty() {
+        return;
+    }
+    let _ = writeln!(
+        md,
+        "## Shear cells: the steady state (Secs. 4.3.2–4.3.5)\n\n\
+         Means over the steady window ± their standard error from {} block means. \
+         (F₁ − F₂)/Z and (I₁ − I₂)/tr I are the anisotropies of the fabric and inertia tensors \
+         whatever their principal axes; F_yy − F_xx and (I_yy − I_xx)/tr I the thesis's \
+         deviators of Figs. 4.16 and 4.23.\n\n\
+         | run | shape | γ end | F_s/F_n | e | Z | F_yy − F_xx | (F₁ − F₂)/Z | (I_yy − I_xx)/tr I | \
+         (I₁ − I₂)/tr I | θ_F | θ_I | θ_σ | ⟨Θ⟩ end (rad) |\n\
+         |---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        super::models::BLOCKS
+    );
+    let deg = |x: Option<f64>| x.map_or("–".into(), |t| format!("{t:.0}°"));
+    for r in &s.shear {
+        let _ = writeln!(
+            md,
+            "| {} | {} | {:.2} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+            r.run,
+            r.shape,
+            r.strain_end,
+            steady(&r.force_ratio, 3),
+            steady(&r.e, 4),
+            steady(&r.z, 2),
+            steady(&r.fabric, 3),
+            steady(&r.fabric_anisotropy, 3),
+            steady(&r.inertia, 3),
+            steady(&r.inertia_anisotropy, 3),
+            deg(r.theta_f),
+            deg(r.theta_i),
+            deg(r.theta_sigma),
+            r.rotation_end.map_or("–".into(), |x| format!("{x:.2}")),
+        );
+    }
+    let _ = writeln!(
+        md,
+        "\nWhere each series settles (γ; every later bin of {} within {} of its change from the \
+         first bin, or within the steady fluctuation), the rotation profile between the first \
+         steady snapshot and the last, and the half-turn order ⟨cos 2Θ⟩ over |Θ| ≥ π/2 of the last rotation PDF (1 for rotations\n         piled up at whole half-turns, 0 for a smooth PDF):\n\n\
+         | run | shape | F_s/F_n | e | Z | (F₁ − F₂)/Z | (I₁ − I₂)/tr I | peak layer rotation \
+         (rad per unit γ) | zone width / h | half-turn order |\n\
+         |---|---|---|---|---|---|---|---|---|---|",
+        super::models::SETTLE_BIN,
+        super::models::SETTLED
+    );
+    for r in &s.shear {
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+            r.run,
+            r.shape,
+            settled(&r.force_ratio),
+            settled(&r.e),
+            settled(&r.z),
+            settled(&r.fabric_anisotropy),
+            settled(&r.inertia_anisotropy),
+            r.profile
+                .as_ref()
+                .map_or("–".into(), |p| format!("{:.3}", p.peak)),
+            r.profile
+                .as_ref()
+                .map_or("–".into(), |p| format!("{:.2}", p.width)),
+            r.half_turns.map_or("–".into(), |c| format!("{c:.2}")),
+        );
+    }
+    let _ = writeln!(md);
+}
