@@ -442,9 +442,10 @@ pub enum ReportChapter {
     /// Eq. 3.7, Z, the anisotropy line of Fig. 3.12), the Mohr–Coulomb envelopes and the friction
     /// law of Fig. 3.15, with the figures (docs/chapter3/).
     Chapter3(Chapter3Args),
-    /// Chapter 4 (Secs. 4.1, 4.3): isotropic compressions and shear cells of stretched grains
-    /// beside the thesis: e_min/e_max and Z against λ, the stretch axis's effect on density and
-    /// fabric, the shear cells' steady states, directions, rotation profiles and PDFs, and the
+    /// Chapter 4 (Secs. 4.1–4.3): isotropic compressions, biaxial tests and shear cells of
+    /// stretched grains beside the thesis: e_min/e_max and Z against λ, the stretch axis's
+    /// effect on density and fabric, peak, dilation and reorientation in biaxial tests, the
+    /// shear cells' steady states, directions, rotation profiles and PDFs, and the
     /// seven trends in λ of Sec. 4.3.5 as checks that pass or fail, with the figures
     /// (docs/chapter4/).
     Chapter4(Chapter4Args),
@@ -457,7 +458,8 @@ pub struct Chapter4Args {
     #[arg(long, env = "POLYDEM_DB", default_value = DEFAULT_DB)]
     pub db: PathBuf,
     /// SQL condition over the columns of the `packing_runs` view (default: every isotropic
-    /// compression and shear cell, `kind IN ('prepare', 'shear_cell')`).
+    /// compression, biaxial test and shear cell, `kind IN ('prepare', 'biaxial',
+    /// 'shear_cell')`; biaxial tests count when the selection has one of stretched grains).
     #[arg(long = "where", value_name = "SQL")]
     pub r#where: Option<String>,
     /// The shear strain γ from which a shear cell is in its steady state.

@@ -207,7 +207,50 @@ fn shear_run(lambda: f64, weakening: bool) -> (Vec<Sample>, Tables) {
     (samples, tables)
 }
 
-/// The catalogue: `iso` (isotropic compressions, λ = 1 … 4, V and H, dense and loose), `cell`
+/// A dense biaxial test to ε₁ = 0.3: isotropic grains settle at one e, stretched ones keep
+/// dilating; H peaks highest; V grains turn from 90° to 60°, H stay horizontal; the fabric
+/// changes by 0.3 before the peak for isotropic grains and by 0.1 for stretched ones.
+fn biaxial_samples(lambda: f64, axis: &str) -> Vec<Sample> {
+    let elongated = lambda > 1.0;
+    let peak = match (elongated, axis) {
+        (false, _) => 0.45,
+        (true, "H") => 0.5,
+        _ => 0.4,
+    };
+    let f0 = match (elongated, axis) {
+        (false, _) => 0.0,
+        (true, "H") => -0.2,
+        _ => 0.2,
+    };
+    let induced = if elongated { 0.1 } else { 0.3 };
+    (0..=150)
+        .map(|k| {
+            let eps = k as f64 * 0.002;
+            let rise = (eps / 0.05).min(1.0);
+            let e = if elongated {
+                0.2 + 0.2 * eps
+            } else {
+                0.2 + 0.05 * (1.0 - (-eps / 0.03).exp())
+            };
+            let theta = match (elongated, axis) {
+                (true, "V") => 90.0 - 100.0 * eps,
+                _ => 0.0,
+            };
+            let mut s = Sample::at(100 * k as u64);
+            s.set(Quantity::Phase, 3.0)
+                .set(Quantity::Strain, eps)
+                .set(Quantity::SinPhi, peak * rise - 0.2 * (eps - 0.05).max(0.0))
+                .set(Quantity::VoidRatio, e)
+                .set(Quantity::FabricXx, 2.0)
+                .set(Quantity::FabricYy, 2.0 + f0 + induced * rise)
+                .set(Quantity::InertiaAngle, theta);
+            s
+        })
+        .collect()
+}
+
+/// The catalogue: `iso` (isotropic compressions, λ = 1 … 4, V and H, dense and loose), `bx`
+/// (dense biaxial tests of λ = 1, 2.3 V and 2.3 H), `cell`
 /// (the shear cells of jobs/shape-shear-cell-lambda.toml) and `weak` (the same cells, 26 wide,
 /// weakening with λ).
 fn catalogue(dir: &Path) -> PathBuf {
@@ -227,6 +270,21 @@ fn catalogue(dir: &Path) -> PathBuf {
                 scene["protocol"].as_str().expect("protocol"),
                 scene["lambda"].as_f64().expect("lambda"),
                 scene["axis"].as_str().expect("axis"),
+            );
+            commit(&store, id, &samples, &Tables::default()).await;
+        }
+        let biaxial = job_text(
+            "jobs/shape-biaxial.toml",
+            20,
+            "[[sweep.zip]]\n\
+             \"scene.prepare.lambda\" = [1.0, 2.3, 2.3]\n\
+             \"scene.prepare.axis\" = [\"V\", \"V\", \"H\"]\n",
+        );
+        for (id, params) in record_job(&store, "bx", &biaxial).await {
+            let prepare = &params["scene"]["prepare"];
+            let samples = biaxial_samples(
+                prepare["lambda"].as_f64().expect("lambda"),
+                prepare["axis"].as_str().expect("axis"),
             );
             commit(&store, id, &samples, &Tables::default()).await;
         }
@@ -297,9 +355,9 @@ fn the_chapter4_report_recovers_the_known_laws_and_checks_the_thesis_trends() {
     let s = summary(report(
         &db,
         &out,
-        &["--where", "job IN ('iso', 'cell')", "--json"],
+        &["--where", "job IN ('iso', 'bx', 'cell')", "--json"],
     ));
-    assert_eq!(s["runs"], 28, "{s}");
+    assert_eq!(s["runs"], 31, "{s}");
     let line = |name: &str| {
         let l = &s[name];
         (
@@ -328,7 +386,7 @@ fn the_chapter4_report_recovers_the_known_laws_and_checks_the_thesis_trends() {
         .count();
     assert_eq!(isotropic, 2, "{}", s["compressed"]);
     let checks = verdicts(&s);
-    assert_eq!(checks.len(), 18, "{checks:?}");
+    assert_eq!(checks.len(), 22, "{checks:?}");
     for (source, pass) in &checks {
         assert_eq!(pass, &Value::Bool(true), "{source}: {s}");
     }
@@ -344,12 +402,14 @@ fn the_chapter4_report_recovers_the_known_laws_and_checks_the_thesis_trends() {
 
     let page = std::fs::read_to_string(out.join("chapter4.md")).expect("page");
     assert!(
-        page.contains("**18 of 18 checks pass, 0 fail, 0 cannot be decided"),
+        page.contains("**22 of 22 checks pass, 0 fail, 0 cannot be decided"),
         "{page}"
     );
     for figure in [
         "fig4-2-density-coordination.png",
         "fig4-3-initial-anisotropy.png",
+        "fig4-4-biaxial.png",
+        "fig4-7-biaxial-directions.png",
         "fig4-11-force-void-ratio.png",
         "fig4-13-initial-orientation.png",
         "fig4-20-rotation-profile.png",

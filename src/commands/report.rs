@@ -80,7 +80,7 @@ fn chapter4_report(args: &Chapter4Args) -> anyhow::Result<()> {
     let condition = args
         .r#where
         .as_deref()
-        .unwrap_or("kind IN ('prepare', 'shear_cell')");
+        .unwrap_or("kind IN ('prepare', 'biaxial', 'shear_cell')");
     let runs = read_store(&args.db, async |store| {
         chapter4::data::load(store, condition).await
     })?;

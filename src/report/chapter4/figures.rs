@@ -138,6 +138,71 @@ pub fn write_all(report: &Report, out: &Path) -> anyhow::Result<Vec<(String, Str
             ],
         ));
     }
+    let tests: Vec<&ShapeRun> = report
+        .runs
+        .iter()
+        .filter(|r| r.run.kind.as_deref() == Some("biaxial"))
+        .collect();
+    if tests.iter().any(|r| r.run.lambda.unwrap_or(1.0) > 1.0) {
+        let label = |r: &ShapeRun| {
+            format!(
+                "{}, {}",
+                r.shape(),
+                r.run.protocol.as_deref().unwrap_or("dense")
+            )
+        };
+        let lines = |f: fn(&PackingSample) -> Option<f64>| -> Vec<Series> {
+            tests
+                .iter()
+                .enumerate()
+                .map(|(k, r)| Series::line(label(r), r.series(f)).coloured(Colour::Palette(k)))
+                .collect()
+        };
+        figures.push((
+            "fig4-4-biaxial",
+            "sin φ and e against the axial strain ε₁ in biaxial compression, λ = 1 and \
+             stretched grains along (V) and across (H) the load (Fig. 4.4)"
+                .into(),
+            vec![
+                chart(
+                    "deviator stress",
+                    "axial strain ε₁",
+                    "sin φ",
+                    Legend::LowerRight,
+                    lines(|r| r.sin_phi),
+                ),
+                chart(
+                    "void ratio",
+                    "axial strain ε₁",
+                    "e",
+                    Legend::LowerRight,
+                    lines(|r| r.void_ratio),
+                ),
+            ],
+        ));
+        figures.push((
+            "fig4-7-biaxial-directions",
+            "the long axes' direction θ_I and the fabric's θ_F against ε₁ in biaxial compression \
+             (Fig. 4.7)"
+                .into(),
+            vec![
+                chart(
+                    "orientation",
+                    "axial strain ε₁",
+                    "θ_I (°)",
+                    Legend::UpperRight,
+                    lines(|r| r.inertia_angle),
+                ),
+                chart(
+                    "fabric",
+                    "axial strain ε₁",
+                    "θ_F (°)",
+                    Legend::UpperRight,
+                    lines(|r| r.fabric_angle),
+                ),
+            ],
+        ));
+    }
     let cells: Vec<&ShapeRun> = report
         .runs
         .iter()
@@ -378,11 +443,10 @@ pub fn write_all(report: &Report, out: &Path) -> anyhow::Result<Vec<(String, Str
         ));
     }
     let mut done = Vec::new();
-    for (name, caption, charts) in figures {
-        if charts
-            .iter()
-            .all(|c| c.series.iter().all(|s| s.points.is_empty()))
-        {
+    for (name, caption, mut charts) in figures {
+        // A panel whose quantity the runs did not record is left out, not drawn empty.
+        charts.retain(|c| c.series.iter().any(|s| !s.points.is_empty()));
+        if charts.is_empty() {
             continue;
         }
         let file = format!("{name}.png");

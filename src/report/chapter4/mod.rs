@@ -1,11 +1,14 @@
 //! `polydem report chapter4`: the thesis's Chapter 4 (particle shape and induced anisotropy)
-//! computed from a database's isotropic compressions and shear cells and written as one
+//! computed from a database's isotropic compressions, biaxial tests and shear cells and written as one
 //! markdown page with its figures, each of the thesis's conclusions stated as a check that
 //! passes or fails on the runs.
 //!
 //! - **Isotropic compression** (Sec. 4.1, Figs. 4.2–4.3): e_min (dense) and e_max (loose)
 //!   against λ with their straight lines, Z against λ and its saturation near λ = 3, the stretch
 //!   axis's effect on density (none) and on the fabric and orientation (it controls them).
+//! - **Biaxial tests** (Sec. 4.2, Figs. 4.4–4.8), when the selection has one of stretched
+//!   grains: the late dilation of stretched samples against isotropic ones, the peak of H
+//!   against V, the reorientation of V grains and the fabric induced before the peak.
 //! - **Shear cell** (Sec. 4.3): each run's steady state over γ ≥ `from` (F_s/F_n, e, Z, the
 //!   fabric and inertia anisotropies, θ_F, θ_I, θ_σ, ⟨Θ⟩), the strain at which fabric and
 //!   orientation settle, the rotation profile with the shear-zone width and the rotation PDF;
@@ -20,7 +23,7 @@ mod page;
 pub use page::write;
 
 use data::ShapeRun;
-use models::{axial_distance, rank_correlation, Relaxed, ShearState, Stat};
+use models::{axial_distance, rank_correlation, BiaxialState, Relaxed, ShearState, Stat};
 use serde::Serialize;
 use std::collections::BTreeMap;
 
@@ -127,6 +130,8 @@ pub struct Summary {
     pub e_min: Option<Line>,
     /// e_max against λ (loose, every axis).
     pub e_max: Option<Line>,
+    /// Each biaxial test (Sec. 4.2).
+    pub biaxial: Vec<BiaxialState>,
     /// Each shear cell's steady state.
     pub shear: Vec<ShearState>,
     /// The checks of Sec. 4.1 and Sec. 4.3 in the thesis's order.
@@ -167,7 +172,13 @@ pub fn analyse(runs: Vec<ShapeRun>, from: f64) -> Report {
         .filter(|r| r.run.kind.as_deref() == Some("shear_cell"))
         .map(|r| ShearState::of(r, from))
         .collect();
+    let biaxial: Vec<BiaxialState> = runs
+        .iter()
+        .filter(|r| r.run.kind.as_deref() == Some("biaxial"))
+        .map(BiaxialState::of)
+        .collect();
     let mut checks = compression_checks(&compressed, e_min, e_max);
+    checks.extend(biaxial_checks(&biaxial));
     checks.extend(shear_checks(&shear));
     let mut grains: Vec<i64> = runs.iter().filter_map(|r| r.run.grains).collect();
     grains.sort_unstable();
@@ -179,6 +190,7 @@ pub fn analyse(runs: Vec<ShapeRun>, from: f64) -> Report {
         compressed,
         e_min,
         e_max,
+        biaxial,
         shear,
         checks,
     };
@@ -422,6 +434,142 @@ fn compression_checks(c: &[Compressed], e_min: Option<Line>, e_max: Option<Line>
         ),
         rule: format!("rank correlation ≥ {TREND}"),
         pass: rho.map(|r| r >= TREND),
+    });
+    checks
+}
+
+/// Sec. 4.2 on the biaxial tests at the p₀ of the first test of stretched grains (none without
+/// one), each stretched sample against the isotropic sample of its protocol.
+fn biaxial_checks(all: &[BiaxialState]) -> Vec<Check> {
+    let Some(p0) = all.iter().find(|b| b.lambda > 1.0).and_then(|b| b.p0) else {
+        return Vec::new();
+    };
+    let tests: Vec<&BiaxialState> = all
+        .iter()
+        .filter(|b| b.p0.is_some_and(|p| (p / p0 - 1.0).abs() < 0.02))
+        .collect();
+    let iso = |protocol: &str| {
+        tests
+            .iter()
+            .find(|b| b.lambda <= 1.0 && b.protocol == protocol)
+            .copied()
+    };
+    let stretched = |protocol: &'static str| {
+        tests
+            .iter()
+            .filter(move |b| b.lambda > 1.0 && b.protocol == protocol)
+            .copied()
+    };
+    let p0_label = format!("σ₂ = {} kN/m", crate::report::num(p0 * 1e-3));
+    let mut checks = Vec::new();
+    let mut lines = Vec::new();
+    let mut verdicts = Vec::new();
+    for protocol in ["dense", "loose"] {
+        let Some(i) = iso(protocol) else { continue };
+        let Some(di) = i.late_dilation else { continue };
+        for b in stretched(protocol) {
+            let Some(db) = b.late_dilation else { continue };
+            lines.push(format!(
+                "{protocol} {}: {db:.3} against λ = 1: {di:.3}",
+                b.shape
+            ));
+            verdicts.push(db > di.max(0.0));
+        }
+    }
+    checks.push(Check {
+        source: "Sec. 4.2, Fig. 4.4b",
+        thesis: "isotropic samples reach a stationary e; anisotropic ones keep dilating and \
+                 reach no critical state in biaxial compression",
+        measured: if lines.is_empty() {
+            "no stretched and isotropic test of one protocol".into()
+        } else {
+            format!(
+                "de/dε₁ over the last {} of strain, {p0_label}: {}",
+                models::LATE_SPAN,
+                lines.join("; ")
+            )
+        },
+        rule: "every stretched sample's late de/dε₁ above 0 and above the isotropic sample's"
+            .into(),
+        pass: (!verdicts.is_empty()).then(|| verdicts.iter().all(|v| *v)),
+    });
+    let peak = |axis: &str| {
+        stretched("dense")
+            .find(|b| b.axis == axis)
+            .and_then(|b| Some((b.lambda, b.peak?.0)))
+    };
+    let (h, v) = (peak("H"), peak("V"));
+    checks.push(Check {
+        source: "Sec. 4.2, Figs. 4.4a, 4.8a",
+        thesis: "grains lying across the load (H) give a higher peak strength than grains along \
+                 it (V)",
+        measured: match (h, v) {
+            (Some(h), Some(v)) => format!(
+                "dense, λ = {}, {p0_label}: sin φ_peak H {:.3}, V {:.3}{}",
+                h.0,
+                h.1,
+                v.1,
+                iso("dense")
+                    .and_then(|i| i.peak)
+                    .map_or(String::new(), |p| format!(", λ = 1 {:.3}", p.0))
+            ),
+            _ => "no dense H and V tests".into(),
+        },
+        rule: "sin φ_peak(H) > sin φ_peak(V)".into(),
+        pass: match (h, v) {
+            (Some(h), Some(v)) => Some(h.1 > v.1),
+            _ => None,
+        },
+    });
+    let turned: Vec<(String, f64, f64, bool)> = stretched("dense")
+        .filter_map(|b| {
+            let (start, end) = b.theta_i?;
+            Some(if b.axis == "V" {
+                let away = axial_distance(end, 90.0) - axial_distance(start, 90.0);
+                (b.shape.clone(), start, end, away > 10.0)
+            } else {
+                (b.shape.clone(), start, end, axial_distance(end, 0.0) < 10.0)
+            })
+        })
+        .collect();
+    checks.push(Check {
+        source: "Sec. 4.2, Fig. 4.7",
+        thesis: "V grains turn towards the horizontal under the load; H grains keep θ_I ≈ 180°",
+        measured: turned
+            .iter()
+            .map(|t| format!("{}: θ_I {:.0}° → {:.0}°", t.0, t.1, t.2))
+            .collect::<Vec<_>>()
+            .join("; "),
+        rule: "V: θ_I ends more than 10° further from the vertical than it started; H: θ_I ends \
+               within 10° of the horizontal"
+            .into(),
+        pass: (!turned.is_empty()).then(|| turned.iter().all(|t| t.3)),
+    });
+    let induced = |b: &BiaxialState| b.fabric.map(|(a, p)| p - a);
+    let i_induced = iso("dense").and_then(induced);
+    let s_induced: Vec<(String, f64)> = stretched("dense")
+        .filter_map(|b| Some((b.shape.clone(), induced(b)?)))
+        .collect();
+    checks.push(Check {
+        source: "Sec. 4.2, Fig. 4.8b",
+        thesis: "before the peak, anisotropic samples undergo smaller fabric changes than \
+                 isotropic ones",
+        measured: format!(
+            "F₁₁ − F₂₂ at the peak minus at the start, dense: {}; λ = 1 {}",
+            s_induced
+                .iter()
+                .map(|(s, d)| format!("{s} {d:.3}"))
+                .collect::<Vec<_>>()
+                .join(", "),
+            i_induced.map_or("–".into(), |d| format!("{d:.3}"))
+        ),
+        rule: "every stretched sample's induced |ΔF| below the isotropic sample's".into(),
+        pass: match i_induced {
+            Some(i) if !s_induced.is_empty() => {
+                Some(s_induced.iter().all(|(_, d)| d.abs() < i.abs()))
+            }
+            _ => None,
+        },
     });
     checks
 }

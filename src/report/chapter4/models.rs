@@ -118,6 +118,71 @@ impl Relaxed {
     }
 }
 
+/// The span of axial strain at the end of a biaxial test over which its late dilation rate is
+/// measured (Fig. 4.4b).
+pub const LATE_SPAN: f64 = 0.1;
+
+/// A biaxial test of Sec. 4.2: its peak, its late dilation and the change of its fabric and
+/// orientation.
+#[derive(Debug, Clone, Serialize)]
+pub struct BiaxialState {
+    /// The run.
+    pub run: i64,
+    /// Its shape ("λ = 2.3 H").
+    pub shape: String,
+    /// λ.
+    pub lambda: f64,
+    /// The stretch axis ("V" along the loading, "H" across it).
+    pub axis: String,
+    /// `dense` or `loose`.
+    pub protocol: String,
+    /// p₀ (N/m).
+    pub p0: Option<f64>,
+    /// The largest strain reached.
+    pub strain_end: f64,
+    /// sin φ at the peak and its strain.
+    pub peak: Option<(f64, f64)>,
+    /// de/dε₁ over the last [`LATE_SPAN`] of strain (least squares).
+    pub late_dilation: Option<f64>,
+    /// F₁₁ − F₂₂ at the start and at the peak.
+    pub fabric: Option<(f64, f64)>,
+    /// θ_I at the start and at the end (degrees).
+    pub theta_i: Option<(f64, f64)>,
+}
+
+impl BiaxialState {
+    /// The state of a biaxial run.
+    pub fn of(run: &ShapeRun) -> Self {
+        let rows: Vec<&PackingSample> = run.rows.iter().filter(|r| r.strain.is_some()).collect();
+        let sin: Vec<f64> = rows.iter().map(|r| r.sin_phi.unwrap_or(f64::NAN)).collect();
+        let at = crate::analysis::mohr_coulomb::peak_index(&sin);
+        let strain_end = rows.last().and_then(|r| r.strain).unwrap_or(0.0);
+        let late: Vec<(f64, f64)> = run
+            .series(|r| r.void_ratio)
+            .into_iter()
+            .filter(|p| p.0 >= strain_end - LATE_SPAN)
+            .collect();
+        let (x, y): (Vec<f64>, Vec<f64>) = late.into_iter().unzip();
+        let fabric = |r: &PackingSample| Some(r.fabric_yy? - r.fabric_xx?);
+        Self {
+            run: run.run.run_id,
+            shape: run.shape(),
+            lambda: run.run.lambda.unwrap_or(1.0),
+            axis: run.run.axis.clone().unwrap_or_else(|| "V".into()),
+            protocol: run.run.protocol.clone().unwrap_or_else(|| "dense".into()),
+            p0: run.run.p0,
+            strain_end,
+            peak: at.and_then(|k| Some((sin[k], rows[k].strain?))),
+            late_dilation: crate::analysis::power_law::least_squares(&x, &y).map(|l| l.0),
+            fabric: at.and_then(|k| Some((fabric(rows.first()?)?, fabric(rows[k])?))),
+            theta_i: rows
+                .first()
+                .zip(rows.last())
+                .and_then(|(a, b)| Some((a.inertia_angle?, b.inertia_angle?))),
+        }
+    }
+}
+
 /// Strain bins in which a shear cell's settling is judged.
 pub const SETTLE_BIN: f64 = 0.1;
 /// A series has settled once every later bin's mean lies within this fraction of its change

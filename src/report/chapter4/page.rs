@@ -32,6 +32,7 @@ pub fn write(report: &Report, out: &Path, command: &str) -> anyhow::Result<PathB
     );
     section_checks(&mut md, s);
     section_compression(&mut md, s);
+    section_biaxial(&mut md, s);
     section_shear(&mut md, s);
     let figures = super::figures::write_all(report, out)?;
     crate::report::finish_page(md, figures, out, "chapter4.md")
@@ -116,6 +117,41 @@ fn section_compression(md: &mut String, s: &Summary) {
                 l.intercept, l.slope, l.slope_se, l.points
             );
         }
+    }
+    let _ = writeln!(md);
+}
+
+fn section_biaxial(md: &mut String, s: &Summary) {
+    if s.biaxial.is_empty() {
+        return;
+    }
+    let _ = writeln!(
+        md,
+        "## Biaxial tests (Sec. 4.2)\n\n\
+         The peak of sin φ = (σ₁ − σ₂)/(σ₁ + σ₂), the late dilation rate de/dε₁ (least squares \
+         over the last {} of axial strain), the fabric F₁₁ − F₂₂ at the start and at the peak, \
+         and the long axes' direction θ_I at the start and the end.\n\n\
+         | run | shape | protocol | p₀ (kN/m) | ε₁ end | sin φ_peak (at ε₁) | late de/dε₁ | \
+         F₁₁ − F₂₂ start → peak | θ_I start → end |\n|---|---|---|---|---|---|---|---|---|",
+        super::models::LATE_SPAN
+    );
+    for b in &s.biaxial {
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} | {} | {:.2} | {} | {} | {} | {} |",
+            b.run,
+            b.shape,
+            b.protocol,
+            b.p0.map_or("–".into(), |p| num(p * 1e-3)),
+            b.strain_end,
+            b.peak
+                .map_or("–".into(), |(v, e)| format!("{v:.3} ({e:.3})")),
+            b.late_dilation.map_or("–".into(), |d| format!("{d:.3}")),
+            b.fabric
+                .map_or("–".into(), |(a, p)| format!("{a:.3} → {p:.3}")),
+            b.theta_i
+                .map_or("–".into(), |(a, e)| format!("{a:.0}° → {e:.0}°")),
+        );
     }
     let _ = writeln!(md);
 }
