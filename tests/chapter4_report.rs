@@ -153,12 +153,12 @@ fn shear_run(lambda: f64, weakening: bool) -> (Vec<Sample>, Tables) {
                 Quantity::Coordination,
                 3.0 + 0.2 * (lambda.min(2.3) - 1.0) + wiggle,
             )
-            // A fabric of trace Z with anisotropy fa·approach along 45°: F_xy carries it.
-            .set(Quantity::FabricXx, 1.5)
-            .set(Quantity::FabricYy, 1.5)
+            // Tensors whose deviators and anisotropies all grow as `approach`.
+            .set(Quantity::FabricXx, 1.5 * (1.0 - 0.5 * fa * approach))
+            .set(Quantity::FabricYy, 1.5 * (1.0 + 0.5 * fa * approach))
             .set(Quantity::FabricXy, 1.5 * fa * approach + wiggle)
-            .set(Quantity::InertiaXx, 1.0)
-            .set(Quantity::InertiaYy, 1.0)
+            .set(Quantity::InertiaXx, 1.0 - 0.5 * ia * approach)
+            .set(Quantity::InertiaYy, 1.0 + 0.5 * ia * approach)
             .set(Quantity::InertiaXy, ia * approach + wiggle)
             .set(Quantity::FabricAngle, theta_f)
             .set(Quantity::InertiaAngle, theta_i)

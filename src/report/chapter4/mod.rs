@@ -113,6 +113,8 @@ pub struct Check {
     pub rule: String,
     /// Passes, fails, or `None` when the runs cannot decide it (a λ or an orientation missing).
     pub pass: Option<bool>,
+    /// A measured reason for a difference from the thesis, where the report can give one.
+    pub why: Option<String>,
 }
 
 /// The page's numbers.
@@ -311,6 +313,7 @@ fn compression_checks(c: &[Compressed], e_min: Option<Line>, e_max: Option<Line>
         thesis: "e increases with λ, e_min and e_max both on straight lines",
         measured: format!("e_min = {}; e_max = {}", line(e_min), line(e_max)),
         rule: "both slopes positive by more than two standard errors".into(),
+        why: None,
         pass: match (e_min, e_max) {
             (Some(a), Some(b)) => Some(a.slope > 2.0 * a.slope_se && b.slope > 2.0 * b.slope_se),
             _ => None,
@@ -328,6 +331,7 @@ fn compression_checks(c: &[Compressed], e_min: Option<Line>, e_max: Option<Line>
         thesis: "the difference e_max − e_min increases with λ",
         measured: format!("e_max − e_min by λ: {}", listing(&gap, 3)),
         rule: "its straight line in λ rises".into(),
+        why: None,
         pass: gap_line.map(|l| l.slope > 0.0),
     });
     let z = by_lambda(c, "dense", |c| c.z.map(|z| z.mean));
@@ -338,6 +342,7 @@ fn compression_checks(c: &[Compressed], e_min: Option<Line>, e_max: Option<Line>
         measured: format!("dense Z by λ: {}", listing(&z, 2)),
         rule: "Z(3) > Z(1), and Z's slope from λ = 3 to 4 below half its mean slope from 1 to 3"
             .into(),
+        why: None,
         pass: match (z1, z3, z4) {
             (Some(z1), Some(z3), Some(z4)) => Some(z3 > z1 && (z4 - z3) < 0.5 * (z3 - z1) / 2.0),
             _ => None,
@@ -380,6 +385,7 @@ fn compression_checks(c: &[Compressed], e_min: Option<Line>, e_max: Option<Line>
         rule: format!(
             "every H–V difference below {NO_EFFECT} of the effect of λ on the same quantity"
         ),
+        why: None,
         pass: match (&worst_e, &worst_z) {
             (Some(e), Some(z)) => Some(e.0 < NO_EFFECT * effect_e && z.0 < NO_EFFECT * effect_z),
             _ => None,
@@ -416,6 +422,7 @@ fn compression_checks(c: &[Compressed], e_min: Option<Line>, e_max: Option<Line>
         rule: "every stretched sample's F₁₁ − F₂₂ has the sign of its axis and θ_I lies within \
                45° of it"
             .into(),
+        why: None,
         pass: (!verdicts.is_empty() && verdicts.iter().all(Option::is_some))
             .then(|| verdicts.iter().all(|v| *v == Some(true))),
     });
@@ -433,6 +440,7 @@ fn compression_checks(c: &[Compressed], e_min: Option<Line>, e_max: Option<Line>
             rho.map_or("–".into(), |r| format!("{r:.2}"))
         ),
         rule: format!("rank correlation ≥ {TREND}"),
+        why: None,
         pass: rho.map(|r| r >= TREND),
     });
     checks
@@ -491,6 +499,7 @@ fn biaxial_checks(all: &[BiaxialState]) -> Vec<Check> {
         },
         rule: "every stretched sample's late de/dε₁ above 0 and above the isotropic sample's"
             .into(),
+        why: None,
         pass: (!verdicts.is_empty()).then(|| verdicts.iter().all(|v| *v)),
     });
     let peak = |axis: &str| {
@@ -516,6 +525,7 @@ fn biaxial_checks(all: &[BiaxialState]) -> Vec<Check> {
             _ => "no dense H and V tests".into(),
         },
         rule: "sin φ_peak(H) > sin φ_peak(V)".into(),
+        why: None,
         pass: match (h, v) {
             (Some(h), Some(v)) => Some(h.1 > v.1),
             _ => None,
@@ -543,6 +553,7 @@ fn biaxial_checks(all: &[BiaxialState]) -> Vec<Check> {
         rule: "V: θ_I ends more than 10° further from the vertical than it started; H: θ_I ends \
                within 10° of the horizontal"
             .into(),
+        why: None,
         pass: (!turned.is_empty()).then(|| turned.iter().all(|t| t.3)),
     });
     let induced = |b: &BiaxialState| b.fabric.map(|(a, p)| p - a);
@@ -564,6 +575,7 @@ fn biaxial_checks(all: &[BiaxialState]) -> Vec<Check> {
             i_induced.map_or("–".into(), |d| format!("{d:.3}"))
         ),
         rule: "every stretched sample's induced |ΔF| below the isotropic sample's".into(),
+        why: None,
         pass: match i_induced {
             Some(i) if !s_induced.is_empty() => {
                 Some(s_induced.iter().all(|(_, d)| d.abs() < i.abs()))
@@ -612,6 +624,7 @@ fn trend_check(
         } else {
             format!("rank correlation with λ ≤ −{TREND}")
         },
+        why: None,
         pass: rho.map(|r| r * sign >= TREND),
     }
 }
@@ -651,6 +664,7 @@ fn shear_checks(shear: &[ShearState]) -> Vec<Check> {
         rule: "Z rises at every step up to λ = 2.3, and its range over λ ≥ 2.3 is below half \
                the rise from λ = 1 to 2.3"
             .into(),
+        why: None,
         pass: match rise {
             Some(rise) if past.len() >= 2 => {
                 Some(rising.windows(2).all(|w| w[1].1 > w[0].1) && range(&past) < 0.5 * rise)
@@ -684,15 +698,18 @@ fn shear_checks(shear: &[ShearState]) -> Vec<Check> {
             f(s).map(|st| st.settled_at.unwrap_or(s.strain_end))
         })
     };
-    let f_at = settle(|s| s.fabric_anisotropy);
-    let i_at = settle(|s| s.inertia_anisotropy);
+    // The thesis's deviators, which change as the principal axes turn as well as with the
+    // anisotropy: elongated grains keep turning after their anisotropy has saturated.
+    let f_at = settle(|s| s.fabric);
+    let i_at = settle(|s| s.inertia);
     let (rf, ri) = (rank_correlation(&f_at), rank_correlation(&i_at));
     checks.push(Check {
         source: "Sec. 4.3.5, Fig. 4.24",
         thesis: "the larger λ, the longer the time to reach equilibrium in fabric and particle \
                  orientation",
         measured: format!(
-            "γ at which (F₁ − F₂)/Z settles: {} (rank correlation {}); (I₁ − I₂)/tr I: {} ({})",
+            "γ at which F_yy − F_xx settles: {} (rank correlation {}); (I_yy − I_xx)/tr I: {} \
+             ({})",
             listing(&f_at, 2),
             rf.map_or("–".into(), |r| format!("{r:.2}")),
             listing(&i_at, 2),
@@ -704,6 +721,7 @@ fn shear_checks(shear: &[ShearState]) -> Vec<Check> {
             models::SETTLE_BIN,
             models::SETTLED
         ),
+        why: None,
         pass: match (rf, ri) {
             (Some(a), Some(b)) => Some(a >= TREND && b >= TREND),
             _ => None,
@@ -764,6 +782,7 @@ fn orientation_checks(shear: &[ShearState]) -> Vec<Check> {
             rule: "the spread of the steady means across orientations below the mean sd of the \
                    samples in the window"
                 .into(),
+            why: None,
             pass: match (fr, e) {
                 (Some(f), Some(e)) => Some(f.0 < f.1 && e.0 < e.1),
                 _ => None,
@@ -788,6 +807,7 @@ fn orientation_checks(shear: &[ShearState]) -> Vec<Check> {
                     .join(", ")
             ),
             rule: "every two steady θ_I within 15°".into(),
+            why: None,
             pass: (thetas.len() >= 2).then_some(worst < 15.0),
         });
     }
@@ -816,6 +836,14 @@ fn orientation_checks(shear: &[ShearState]) -> Vec<Check> {
                 deg(l_sigma)
             ),
             rule: "λ = 1: |θ_F − θ_σ| < 15°; elongated: |θ_F − θ_I| < |θ_F − θ_σ|".into(),
+            why: l_inertia.filter(|d| *d > 70.0).map(|d| {
+                format!(
+                    "θ_F is {d:.0}° from θ_I, i.e. across the grains: polydem's fabric sums the \
+                     contact normals n̂ (Eq. 2.16 with n̂ for l^c), which stand across an \
+                     elongated grain's long sides, while the thesis's l^c run from the grain's \
+                     centre to its contacts (Fig. 2.9a) and lie along its length (Fig. 4.19)"
+                )
+            }),
             pass: match (i_sigma, l_sigma, l_inertia) {
                 (Some(a), Some(b), Some(c)) => Some(a < 15.0 && c < b),
                 _ => None,
@@ -835,14 +863,22 @@ fn orientation_checks(shear: &[ShearState]) -> Vec<Check> {
                     100.0 * pl.peak / pi.peak,
                     pl.width,
                     pi.width,
-                    pl.strains.0,
-                    pl.strains.1
+                    crate::report::num(pl.strains.0),
+                    crate::report::num(pl.strains.1)
                 ),
                 rule: format!(
                     "peak rotation of the elongated below the isotropic, and its zone (layers \
                      above {} of the peak) no wider",
                     models::ZONE_LEVEL
                 ),
+                why: Some(format!(
+                    "the profile has {} layers, so a width is a multiple of {:.2} h, and spans {} \
+                     units of strain where the thesis averages 25",
+                    pl.layers.len(),
+                    1.0 / pl.layers.len() as f64,
+                    crate::report::num(pl.strains.1 - pl.strains.0)
+                ))
+                .filter(|_| pl.width > pi.width),
                 pass: Some(pl.peak < pi.peak && pl.width <= pi.width),
             });
         }
@@ -852,12 +888,12 @@ fn orientation_checks(shear: &[ShearState]) -> Vec<Check> {
                 thesis: "the rotation PDF of elongated grains has peaks every half turn (π); \
                          isotropic grains' is smooth",
                 measured: format!(
-                    "half-turn order ⟨cos 2Θ⟩ over |Θ| ≥ π/2 at the last snapshot: {} {cl:.2}, \
-                     λ = 1 {ci:.2}",
+                    "half-turn order |⟨exp 2iΘ⟩| at the last snapshot: {} {cl:.2}, λ = 1 {ci:.2}",
                     l.shape
                 ),
-                rule: "above 0 for the elongated grains and above the isotropic grains'".into(),
-                pass: Some(cl > 0.0 && cl > ci),
+                rule: "the elongated grains' above the isotropic grains'".into(),
+                why: None,
+                pass: Some(cl > ci),
             });
         }
     }

@@ -419,23 +419,21 @@ impl RotationProfile {
     }
 }
 
-/// The half-turn order of a rotation PDF (Fig. 4.22): ⟨cos 2Θ⟩ over the grains that have turned
-/// by at least a quarter turn (|Θ| ≥ π/2, so that the grains outside the shear zone, which
-/// hardly turn, do not count), from the bins' densities at their centres. It tends to 1 when
-/// the rotations pile up at whole half-turns, as the thesis finds for elongated grains, and is
-/// near 0 for a PDF smooth on the scale of π. `None` without mass there.
+/// The half-turn order of a rotation PDF (Fig. 4.22): |⟨exp(2iΘ)⟩|, the mean resultant length
+/// of the doubled rotations, from the bins' densities at their centres. It is 1 when every
+/// grain has turned by one angle up to whole half-turns (the thesis's peaks every π, about
+/// wherever the grains' common reorientation puts them) and tends to 0 for a PDF smooth on the
+/// scale of π. `None` for an empty PDF.
 pub fn half_turn_order(bins: &[&SnapshotBin]) -> Option<f64> {
-    let quarter = std::f64::consts::FRAC_PI_2;
-    let (mut weighted, mut mass) = (0.0, 0.0);
+    let (mut c, mut s, mut mass) = (0.0, 0.0, 0.0);
     for b in bins {
         let centre = 0.5 * (b.lo + b.hi);
-        if centre.abs() >= quarter {
-            let m = b.value * (b.hi - b.lo);
-            weighted += m * (2.0 * centre).cos();
-            mass += m;
-        }
+        let m = b.value * (b.hi - b.lo);
+        c += m * (2.0 * centre).cos();
+        s += m * (2.0 * centre).sin();
+        mass += m;
     }
-    (mass > 0.0).then(|| weighted / mass)
+    (mass > 0.0).then(|| c.hypot(s) / mass)
 }
 
 /// Spearman's rank correlation of (x, y), ties given their mean rank; `None` with fewer than
@@ -547,11 +545,12 @@ mod tests {
                 })
                 .collect()
         };
-        let peaked = pdf(&|x: f64| (-x * x / 8.0).exp() * (1.0 + (2.0 * x).cos()));
+        // Peaks every π about an offset of −π/4, against a smooth PDF of the same width.
+        let peaked = pdf(&|x: f64| (-x * x / 8.0).exp() * (1.0 + (2.0 * x + pi / 2.0).cos()));
         let smooth = pdf(&|x: f64| (-x * x / 8.0).exp());
         let c = |v: &[SnapshotBin]| half_turn_order(&v.iter().collect::<Vec<_>>()).unwrap();
         assert!(c(&peaked) > 0.4, "{}", c(&peaked));
-        assert!(c(&smooth).abs() < 0.15, "{}", c(&smooth));
+        assert!(c(&smooth) < 0.01, "{}", c(&smooth));
     }
 
     #[test]

@@ -51,17 +51,18 @@ fn section_checks(md: &mut String, s: &Summary) {
     let _ = writeln!(
         md,
         "## The thesis's conclusions as checks\n\n\
-         | where | thesis | polydem | check | rule |\n|---|---|---|---|---|"
+         | where | thesis | polydem | check | rule | why they differ |\n|---|---|---|---|---|---|"
     );
     for c in &s.checks {
         let _ = writeln!(
             md,
-            "| {} | {} | {} | {} | {} |",
+            "| {} | {} | {} | {} | {} | {} |",
             c.source,
             c.thesis,
             c.measured,
             verdict(c.pass),
-            c.rule
+            c.rule,
+            c.why.as_deref().unwrap_or("")
         );
     }
     let _ = writeln!(
@@ -208,8 +209,8 @@ fn section_shear(md: &mut String, s: &Summary) {
         md,
         "\nWhere each series settles (γ; every later bin of {} within {} of its change from the \
          first bin, or within the steady fluctuation), the rotation profile between the first \
-         steady snapshot and the last, and the half-turn order ⟨cos 2Θ⟩ over |Θ| ≥ π/2 of the last rotation PDF (1 for rotations\n         piled up at whole half-turns, 0 for a smooth PDF):\n\n\
-         | run | shape | F_s/F_n | e | Z | (F₁ − F₂)/Z | (I₁ − I₂)/tr I | peak layer rotation \
+         steady snapshot and the last, and the half-turn order |⟨exp 2iΘ⟩| of the last rotation PDF (1 when the grains have\n         turned by one angle up to whole half-turns, 0 for a PDF smooth on the scale of π):\n\n\
+         | run | shape | F_s/F_n | e | Z | F_yy − F_xx | (I_yy − I_xx)/tr I | peak layer rotation \
          (rad per unit γ) | zone width / h | half-turn order |\n\
          |---|---|---|---|---|---|---|---|---|---|",
         super::models::SETTLE_BIN,
@@ -224,8 +225,8 @@ fn section_shear(md: &mut String, s: &Summary) {
             settled(&r.force_ratio),
             settled(&r.e),
             settled(&r.z),
-            settled(&r.fabric_anisotropy),
-            settled(&r.inertia_anisotropy),
+            settled(&r.fabric),
+            settled(&r.inertia),
             r.profile
                 .as_ref()
                 .map_or("–".into(), |p| format!("{:.3}", p.peak)),
