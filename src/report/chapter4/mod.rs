@@ -888,16 +888,23 @@ fn orientation_checks(shear: &[ShearState]) -> Vec<Check> {
                 thesis: "the rotation PDF of elongated grains has peaks every half turn (π); \
                          isotropic grains' is smooth",
                 measured: format!(
-                    "half-turn order |⟨exp 2iΘ⟩| at the last snapshot: {} {cl:.2}, λ = 1 {ci:.2}",
-                    l.shape
+                    "amplitude of the period-π part over |Θ| ≥ π at the last snapshot: {} \
+                     {cl:.2}, λ = 1 {ci:.2}; grains turned beyond π: {} / {}",
+                    l.shape,
+                    pct(l.beyond_half_turn),
+                    pct(i.beyond_half_turn)
                 ),
-                rule: "the elongated grains' above the isotropic grains'".into(),
+                rule: "the elongated grains' amplitude above the isotropic grains'".into(),
                 why: None,
                 pass: Some(cl > ci),
             });
         }
     }
     checks
+}
+
+fn pct(x: Option<f64>) -> String {
+    x.map_or("–".into(), |x| format!("{:.0} %", 100.0 * x))
 }
 
 fn deg(x: Option<f64>) -> String {

@@ -304,8 +304,10 @@ pub struct ShearState {
     pub rotation_end: Option<f64>,
     /// The rotation profile over the steady snapshots.
     pub profile: Option<RotationProfile>,
-    /// The half-turn order of the last snapshot's rotation PDF ([`half_turn_order`]).
+    /// The half-turn peaks of the last snapshot's rotation PDF ([`half_turn_order`]).
     pub half_turns: Option<f64>,
+    /// The fraction of grains turned by more than π at the last snapshot.
+    pub beyond_half_turn: Option<f64>,
 }
 
 impl ShearState {
@@ -321,6 +323,12 @@ impl ShearState {
             axial_mean(&window.iter().filter_map(|r| f(r)).collect::<Vec<_>>())
         };
         let last = run.rows.iter().rev().find(|r| r.strain.is_some());
+        let last_pdf: Option<Vec<&SnapshotBin>> = run
+            .rotation_pdf
+            .iter()
+            .map(|b| b.step)
+            .max()
+            .map(|step| run.rotation_pdf.iter().filter(|b| b.step == step).collect());
         Self {
             run: run.run.run_id,
             shape: run.shape(),
@@ -340,16 +348,8 @@ impl ShearState {
             theta_sigma: direction(|r| r.stress_angle),
             rotation_end: last.and_then(|r| r.rotation_mean),
             profile: RotationProfile::of(&run.rotation_profiles, from),
-            half_turns: run
-                .rotation_pdf
-                .iter()
-                .map(|b| b.step)
-                .max()
-                .and_then(|step| {
-                    let bins: Vec<&SnapshotBin> =
-                        run.rotation_pdf.iter().filter(|b| b.step == step).collect();
-                    half_turn_order(&bins)
-                }),
+            half_turns: last_pdf.as_deref().and_then(half_turn_order),
+            beyond_half_turn: last_pdf.as_deref().map(beyond_half_turn),
         }
     }
 }
@@ -419,21 +419,57 @@ impl RotationProfile {
     }
 }
 
-/// The half-turn order of a rotation PDF (Fig. 4.22): |⟨exp(2iΘ)⟩|, the mean resultant length
-/// of the doubled rotations, from the bins' densities at their centres. It is 1 when every
-/// grain has turned by one angle up to whole half-turns (the thesis's peaks every π, about
-/// wherever the grains' common reorientation puts them) and tends to 0 for a PDF smooth on the
-/// scale of π. `None` for an empty PDF.
+/// The half-turn peaks of a rotation PDF (Fig. 4.22): the amplitude of its period-π part
+/// relative to its smooth part, over the grains that have turned by more than a half turn
+/// (|Θ| ≥ π; the grains outside the shear zone, which hardly turn, make a peak at 0 of their
+/// own, which the smoothing window, reaching back to π/2, stays clear of). The smooth part s is
+/// the PDF averaged over one π (a boxcar over one period removes a period-π oscillation
+/// exactly); the amplitude is |Σ (p − s) exp(2iΘ)| / Σ s over the bins.
+/// About 0 for a PDF smooth on the scale of π, towards 1 and above when the rotations pile up
+/// at whole half-turns. `None` without bins of a whole fraction of π or without mass past π.
 pub fn half_turn_order(bins: &[&SnapshotBin]) -> Option<f64> {
-    let (mut c, mut s, mut mass) = (0.0, 0.0, 0.0);
-    for b in bins {
-        let centre = 0.5 * (b.lo + b.hi);
-        let m = b.value * (b.hi - b.lo);
-        c += m * (2.0 * centre).cos();
-        s += m * (2.0 * centre).sin();
-        mass += m;
+    let pi = std::f64::consts::PI;
+    let width = bins.first().map(|b| b.hi - b.lo)?;
+    let per_period = (pi / width).round() as usize;
+    if per_period < 4 || ((pi / width) - per_period as f64).abs() > 1e-6 {
+        return None;
     }
-    (mass > 0.0).then(|| c.hypot(s) / mass)
+    let half = per_period / 2;
+    let (mut c, mut s, mut smooth_mass) = (0.0, 0.0, 0.0);
+    for k in half..bins.len().saturating_sub(half) {
+        let b = bins[k];
+        let centre = 0.5 * (b.lo + b.hi);
+        if centre.abs() < pi {
+            continue;
+        }
+        let smooth = bins[k - half..k - half + per_period]
+            .iter()
+            .map(|x| x.value)
+            .sum::<f64>()
+            / per_period as f64;
+        let r = (b.value - smooth) * width;
+        c += r * (2.0 * centre).cos();
+        s += r * (2.0 * centre).sin();
+        smooth_mass += smooth * width;
+    }
+    (smooth_mass > 0.0).then(|| c.hypot(s) / smooth_mass)
+}
+
+/// The fraction of grains that have turned by more than a half turn either way (|Θ| > π).
+pub fn beyond_half_turn(bins: &[&SnapshotBin]) -> f64 {
+    let pi = std::f64::consts::PI;
+    let mass = |b: &&&SnapshotBin| b.value * (b.hi - b.lo);
+    let total: f64 = bins.iter().map(|b| mass(&b)).sum();
+    let beyond: f64 = bins
+        .iter()
+        .filter(|b| (0.5 * (b.lo + b.hi)).abs() > pi)
+        .map(|b| mass(&b))
+        .sum();
+    if total > 0.0 {
+        beyond / total
+    } else {
+        0.0
+    }
 }
 
 /// Spearman's rank correlation of (x, y), ties given their mean rank; `None` with fewer than
@@ -545,12 +581,17 @@ mod tests {
                 })
                 .collect()
         };
-        // Peaks every π about an offset of −π/4, against a smooth PDF of the same width.
-        let peaked = pdf(&|x: f64| (-x * x / 8.0).exp() * (1.0 + (2.0 * x + pi / 2.0).cos()));
-        let smooth = pdf(&|x: f64| (-x * x / 8.0).exp());
+        // Peaks every π about an offset of −π/4 on a broad PDF with a sharp peak of unturned
+        // grains at 0, against the same without the peaks.
+        let unturned = |x: f64| 5.0 * (-x * x / 0.05).exp();
+        let broad = |x: f64| (-(x + 2.0) * (x + 2.0) / 8.0).exp();
+        let peaked = pdf(&|x: f64| unturned(x) + broad(x) * (1.0 + (2.0 * x + pi / 2.0).cos()));
+        let smooth = pdf(&|x: f64| unturned(x) + broad(x));
         let c = |v: &[SnapshotBin]| half_turn_order(&v.iter().collect::<Vec<_>>()).unwrap();
         assert!(c(&peaked) > 0.4, "{}", c(&peaked));
-        assert!(c(&smooth) < 0.01, "{}", c(&smooth));
+        assert!(c(&smooth) < 0.05, "{}", c(&smooth));
+        let beyond = beyond_half_turn(&smooth.iter().collect::<Vec<_>>());
+        assert!(beyond > 0.0 && beyond < 1.0);
     }
 
     #[test]

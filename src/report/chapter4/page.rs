@@ -209,17 +209,19 @@ fn section_shear(md: &mut String, s: &Summary) {
         md,
         "\nWhere each series settles (γ; every later bin of {} within {} of its change from the \
          first bin, or within the steady fluctuation), the rotation profile between the first \
-         steady snapshot and the last, and the half-turn order |⟨exp 2iΘ⟩| of the last rotation PDF (1 when the grains have\n         turned by one angle up to whole half-turns, 0 for a PDF smooth on the scale of π):\n\n\
+         steady snapshot and the last, and the half-turn peaks of the last rotation PDF (the amplitude of its period-π part over \
+         |Θ| ≥ π relative to its average over one π: 0 for a PDF smooth on the scale of π) with \
+         the fraction of grains turned beyond π:\n\n\
          | run | shape | F_s/F_n | e | Z | F_yy − F_xx | (I_yy − I_xx)/tr I | peak layer rotation \
-         (rad per unit γ) | zone width / h | half-turn order |\n\
-         |---|---|---|---|---|---|---|---|---|---|",
+         (rad per unit γ) | zone width / h | half-turn peaks | beyond π |\n\
+         |---|---|---|---|---|---|---|---|---|---|---|",
         super::models::SETTLE_BIN,
         super::models::SETTLED
     );
     for r in &s.shear {
         let _ = writeln!(
             md,
-            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
             r.run,
             r.shape,
             settled(&r.force_ratio),
@@ -234,6 +236,8 @@ fn section_shear(md: &mut String, s: &Summary) {
                 .as_ref()
                 .map_or("–".into(), |p| format!("{:.2}", p.width)),
             r.half_turns.map_or("–".into(), |c| format!("{c:.2}")),
+            r.beyond_half_turn
+                .map_or("–".into(), |b| format!("{:.0} %", 100.0 * b)),
         );
     }
     let _ = writeln!(md);
