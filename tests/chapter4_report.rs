@@ -107,9 +107,14 @@ fn relaxed_samples(protocol: &str, lambda: f64, axis: &str) -> Vec<Sample> {
         .set(Quantity::Phase, 3.0)
         .set(Quantity::VoidRatio, a + b * lambda)
         .set(Quantity::Coordination, z)
-        .set(Quantity::FabricXx, (z - f) / 2.0)
-        .set(Quantity::FabricYy, (z + f) / 2.0)
+        // The normals' fabric stands across the grains, the contact vectors' along them: the
+        // report must read the latter.
+        .set(Quantity::FabricXx, (z + f) / 2.0)
+        .set(Quantity::FabricYy, (z - f) / 2.0)
         .set(Quantity::FabricXy, 0.0)
+        .set(Quantity::FabricLXx, (z - f) / 2.0)
+        .set(Quantity::FabricLYy, (z + f) / 2.0)
+        .set(Quantity::FabricLXy, 0.0)
         .set(Quantity::InertiaXx, ixx)
         .set(Quantity::InertiaYy, iyy)
         .set(Quantity::InertiaXy, 0.0)
@@ -241,8 +246,9 @@ fn biaxial_samples(lambda: f64, axis: &str) -> Vec<Sample> {
                 .set(Quantity::Strain, eps)
                 .set(Quantity::SinPhi, peak * rise - 0.2 * (eps - 0.05).max(0.0))
                 .set(Quantity::VoidRatio, e)
-                .set(Quantity::FabricXx, 2.0)
-                .set(Quantity::FabricYy, 2.0 + f0 + induced * rise)
+                .set(Quantity::FabricLXx, 2.0)
+                .set(Quantity::FabricLYy, 2.0 + f0 + induced * rise)
+                .set(Quantity::FabricLXy, 0.0)
                 .set(Quantity::InertiaAngle, theta);
             s
         })
@@ -385,6 +391,21 @@ fn the_chapter4_report_recovers_the_known_laws_and_checks_the_thesis_trends() {
         .filter(|c| c["lambda"] == 1.0)
         .count();
     assert_eq!(isotropic, 2, "{}", s["compressed"]);
+    // The compressions and biaxial tests carry the contact-vector fabric, the cells only the
+    // normals' (as runs recorded before it).
+    let normals: Vec<i64> = s["normal_fabric_runs"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_i64().unwrap())
+        .collect();
+    let cells: Vec<i64> = s["shear"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r["run"].as_i64().unwrap())
+        .collect();
+    assert_eq!(normals, cells, "{}", s["normal_fabric_runs"]);
     let checks = verdicts(&s);
     assert_eq!(checks.len(), 22, "{checks:?}");
     for (source, pass) in &checks {

@@ -90,11 +90,22 @@ pub enum Quantity {
     RotationAbsMean,
     /// Phase of a protocol with stages: 0 gravity, 1 compression, 2 relaxation, 3 the test.
     Phase,
+    /// ⟨F^l⟩_xx of the fabric of the thesis's contact vectors l^c, from each particle's
+    /// centroid to its contact points (Eq. 2.16–2.17, Fig. 2.9a); trace = Z. It follows an
+    /// elongated grain's long axis where the normals' fabric ([`Quantity::FabricXx`]) stands
+    /// across it (Sec. 4.1, Fig. 4.19).
+    FabricLXx,
+    /// ⟨F^l⟩_yy.
+    FabricLYy,
+    /// ⟨F^l⟩_xy.
+    FabricLXy,
+    /// θ_F of the thesis: major principal direction of ⟨F^l⟩, degrees from +x in [0, 180).
+    FabricLAngle,
 }
 
 impl Quantity {
     /// Every quantity, in column order of `samples`.
-    pub const ALL: [Quantity; 36] = [
+    pub const ALL: [Quantity; 40] = [
         Quantity::Time,
         Quantity::Strain,
         Quantity::KineticEnergy,
@@ -131,6 +142,10 @@ impl Quantity {
         Quantity::RotationMean,
         Quantity::RotationAbsMean,
         Quantity::Phase,
+        Quantity::FabricLXx,
+        Quantity::FabricLYy,
+        Quantity::FabricLXy,
+        Quantity::FabricLAngle,
     ];
 
     /// An axis label: what the quantity is, its symbol, and its unit (2D, so stresses are
@@ -173,6 +188,10 @@ impl Quantity {
             Quantity::RotationMean => "mean rotation ⟨Θ⟩ (rad)",
             Quantity::RotationAbsMean => "mean absolute rotation ⟨|Θ|⟩ (rad)",
             Quantity::Phase => "phase",
+            Quantity::FabricLXx => "contact-vector fabric F^l_xx",
+            Quantity::FabricLYy => "contact-vector fabric F^l_yy",
+            Quantity::FabricLXy => "contact-vector fabric F^l_xy",
+            Quantity::FabricLAngle => "contact-vector fabric direction θ_F (°)",
         }
     }
 
@@ -215,6 +234,10 @@ impl Quantity {
             Quantity::RotationMean => "rotation_mean",
             Quantity::RotationAbsMean => "rotation_abs_mean",
             Quantity::Phase => "phase",
+            Quantity::FabricLXx => "fabric_l_xx",
+            Quantity::FabricLYy => "fabric_l_yy",
+            Quantity::FabricLXy => "fabric_l_xy",
+            Quantity::FabricLAngle => "fabric_l_angle",
         }
     }
 

@@ -198,7 +198,7 @@ pub fn write_all(report: &Report, out: &Path) -> anyhow::Result<Vec<(String, Str
                     "axial strain ε₁",
                     "θ_F (°)",
                     Legend::UpperRight,
-                    lines(|r| r.fabric_angle),
+                    lines(models::thesis_fabric_angle),
                 ),
             ],
         ));
@@ -283,7 +283,7 @@ pub fn write_all(report: &Report, out: &Path) -> anyhow::Result<Vec<(String, Str
                     "shear strain γ",
                     "θ_F (°)",
                     Legend::UpperRight,
-                    evolution(&directions, |r| r.fabric_angle),
+                    evolution(&directions, models::thesis_fabric_angle),
                 ),
                 chart(
                     "orientation",

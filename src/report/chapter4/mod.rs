@@ -138,6 +138,9 @@ pub struct Summary {
     pub shear: Vec<ShearState>,
     /// The checks of Sec. 4.1 and Sec. 4.3 in the thesis's order.
     pub checks: Vec<Check>,
+    /// Runs whose fabric is of the contact normals (recorded before the contact-vector fabric
+    /// of the thesis's l^c): their F₁₁ − F₂₂ and θ_F are not the thesis's for elongated grains.
+    pub normal_fabric_runs: Vec<i64>,
 }
 
 impl Summary {
@@ -179,13 +182,25 @@ pub fn analyse(runs: Vec<ShapeRun>, from: f64) -> Report {
         .filter(|r| r.run.kind.as_deref() == Some("biaxial"))
         .map(BiaxialState::of)
         .collect();
-    let mut checks = compression_checks(&compressed, e_min, e_max);
+    let normal_fabric_runs: Vec<i64> = runs
+        .iter()
+        .filter(|r| {
+            r.rows.iter().any(|s| s.fabric_xx.is_some())
+                && r.rows.iter().all(|s| s.fabric_l_xx.is_none())
+        })
+        .map(|r| r.run.run_id)
+        .collect();
+    let compressions_of_normals = runs.iter().any(|r| {
+        r.run.kind.as_deref() == Some("prepare") && normal_fabric_runs.contains(&r.run.run_id)
+    });
+    let mut checks = compression_checks(&compressed, e_min, e_max, compressions_of_normals);
     checks.extend(biaxial_checks(&biaxial));
     checks.extend(shear_checks(&shear));
     let mut grains: Vec<i64> = runs.iter().filter_map(|r| r.run.grains).collect();
     grains.sort_unstable();
     grains.dedup();
     let summary = Summary {
+        normal_fabric_runs,
         runs: runs.len(),
         grains,
         wall_seconds: runs.iter().filter_map(|r| r.wall_seconds).sum(),
@@ -298,7 +313,12 @@ fn listing(points: &[(f64, f64)], digits: usize) -> String {
         .join(", ")
 }
 
-fn compression_checks(c: &[Compressed], e_min: Option<Line>, e_max: Option<Line>) -> Vec<Check> {
+fn compression_checks(
+    c: &[Compressed],
+    e_min: Option<Line>,
+    e_max: Option<Line>,
+    normals: bool,
+) -> Vec<Check> {
     let mut checks = Vec::new();
     let line = |l: Option<Line>| {
         l.map_or("no line (fewer than 3 relaxed samples)".into(), |l| {
@@ -422,7 +442,13 @@ fn compression_checks(c: &[Compressed], e_min: Option<Line>, e_max: Option<Line>
         rule: "every stretched sample's F₁₁ − F₂₂ has the sign of its axis and θ_I lies within \
                45° of it"
             .into(),
-        why: None,
+        why: normals.then(|| {
+            "some samples were recorded before the contact-vector fabric: their F₁₁ − F₂₂ sums \
+             the contact normals n̂, which stand across a stretched grain's long sides (V \
+             samples then have F₁₁ < F₂₂), not the thesis's centre-to-contact vectors l^c \
+             (Fig. 2.9a)"
+                .to_string()
+        }),
         pass: (!verdicts.is_empty() && verdicts.iter().all(Option::is_some))
             .then(|| verdicts.iter().all(|v| *v == Some(true))),
     });
@@ -836,12 +862,13 @@ fn orientation_checks(shear: &[ShearState]) -> Vec<Check> {
                 deg(l_sigma)
             ),
             rule: "λ = 1: |θ_F − θ_σ| < 15°; elongated: |θ_F − θ_I| < |θ_F − θ_σ|".into(),
-            why: l_inertia.filter(|d| *d > 70.0).map(|d| {
+            why: l_inertia.filter(|d| *d > 70.0 && l.normal_fabric).map(|d| {
                 format!(
-                    "θ_F is {d:.0}° from θ_I, i.e. across the grains: polydem's fabric sums the \
-                     contact normals n̂ (Eq. 2.16 with n̂ for l^c), which stand across an \
-                     elongated grain's long sides, while the thesis's l^c run from the grain's \
-                     centre to its contacts (Fig. 2.9a) and lie along its length (Fig. 4.19)"
+                    "θ_F is {d:.0}° from θ_I, i.e. across the grains: these runs were recorded \
+                     before the contact-vector fabric and their fabric sums the contact normals \
+                     n̂, which stand across an elongated grain's long sides, while the thesis's \
+                     l^c run from the grain's centre to its contacts (Fig. 2.9a) and lie along \
+                     its length (Fig. 4.19)"
                 )
             }),
             pass: match (i_sigma, l_sigma, l_inertia) {

@@ -46,9 +46,33 @@ pub fn inertia_deviator(s: &PackingSample) -> Option<f64> {
     (xx + yy > 0.0).then(|| (yy - xx) / (xx + yy))
 }
 
-/// The fabric's anisotropy (F₁ − F₂)/Z of one sample.
+/// The thesis's fabric tensor (xx, yy, xy) of one sample: of the contact vectors l^c (Eq. 2.16,
+/// Fig. 2.9a) where the run recorded it, else of the contact normals (runs recorded before the
+/// contact-vector fabric), which for elongated grains stands across it.
+pub fn thesis_fabric(s: &PackingSample) -> Option<(f64, f64, f64)> {
+    match (s.fabric_l_xx, s.fabric_l_yy, s.fabric_l_xy) {
+        (Some(xx), Some(yy), Some(xy)) => Some((xx, yy, xy)),
+        _ => Some((s.fabric_xx?, s.fabric_yy?, s.fabric_xy?)),
+    }
+}
+
+/// θ_F of [`thesis_fabric`] (degrees).
+pub fn thesis_fabric_angle(s: &PackingSample) -> Option<f64> {
+    s.fabric_l_angle.or(s.fabric_angle)
+}
+
+/// F₁₁ − F₂₂ = F_yy − F_xx of the thesis's fabric (see [`thesis_fabric`]).
+pub fn fabric_deviator(s: &PackingSample) -> Option<f64> {
+    match (s.fabric_l_xx, s.fabric_l_yy) {
+        (Some(xx), Some(yy)) => Some(yy - xx),
+        _ => Some(s.fabric_yy? - s.fabric_xx?),
+    }
+}
+
+/// The fabric's anisotropy (F₁ − F₂)/Z of one sample ([`thesis_fabric`]).
 pub fn fabric_anisotropy(s: &PackingSample) -> Option<f64> {
-    anisotropy(s.fabric_xx?, s.fabric_yy?, s.fabric_xy?)
+    let (xx, yy, xy) = thesis_fabric(s)?;
+    anisotropy(xx, yy, xy)
 }
 
 /// The inertia tensor's anisotropy (I₁ − I₂)/(I₁ + I₂) of one sample.
@@ -108,10 +132,7 @@ impl Relaxed {
             run: run.run.run_id,
             e: last.void_ratio?,
             z: last.coordination,
-            fabric: match (last.fabric_xx, last.fabric_yy) {
-                (Some(xx), Some(yy)) => Some(yy - xx),
-                _ => None,
-            },
+            fabric: fabric_deviator(last),
             inertia: inertia_deviator(last),
             theta_i: last.inertia_angle,
         })
@@ -163,7 +184,7 @@ impl BiaxialState {
             .filter(|p| p.0 >= strain_end - LATE_SPAN)
             .collect();
         let (x, y): (Vec<f64>, Vec<f64>) = late.into_iter().unzip();
-        let fabric = |r: &PackingSample| Some(r.fabric_yy? - r.fabric_xx?);
+        let fabric = fabric_deviator;
         Self {
             run: run.run.run_id,
             shape: run.shape(),
@@ -304,6 +325,8 @@ pub struct ShearState {
     pub rotation_end: Option<f64>,
     /// The rotation profile over the steady snapshots.
     pub profile: Option<RotationProfile>,
+    /// Whether its fabric is of the contact normals (no contact-vector fabric recorded).
+    pub normal_fabric: bool,
     /// The half-turn peaks of the last snapshot's rotation PDF ([`half_turn_order`]).
     pub half_turns: Option<f64>,
     /// The fraction of grains turned by more than π at the last snapshot.
@@ -339,15 +362,16 @@ impl ShearState {
             force_ratio: st(force_ratio),
             e: st(|r| r.void_ratio),
             z: st(|r| r.coordination),
-            fabric: st(|r| Some(r.fabric_yy? - r.fabric_xx?)),
+            fabric: st(fabric_deviator),
             fabric_anisotropy: st(fabric_anisotropy),
             inertia: st(inertia_deviator),
             inertia_anisotropy: st(inertia_anisotropy),
-            theta_f: direction(|r| r.fabric_angle),
+            theta_f: direction(thesis_fabric_angle),
             theta_i: direction(|r| r.inertia_angle),
             theta_sigma: direction(|r| r.stress_angle),
             rotation_end: last.and_then(|r| r.rotation_mean),
             profile: RotationProfile::of(&run.rotation_profiles, from),
+            normal_fabric: run.rows.iter().all(|r| r.fabric_l_xx.is_none()),
             half_turns: last_pdf.as_deref().and_then(half_turn_order),
             beyond_half_turn: last_pdf.as_deref().map(beyond_half_turn),
         }

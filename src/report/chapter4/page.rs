@@ -30,6 +30,16 @@ pub fn write(report: &Report, out: &Path, command: &str) -> anyhow::Result<PathB
         num(report.from),
         s.checks.len(),
     );
+    if !s.normal_fabric_runs.is_empty() {
+        let ids: Vec<String> = s.normal_fabric_runs.iter().map(i64::to_string).collect();
+        let _ = writeln!(
+            md,
+            "Runs {} were recorded before the fabric of the thesis's contact vectors l^c (from a \
+             grain's centre to its contacts, Eq. 2.16, Fig. 2.9a): their fabric is that of the \
+             contact normals n̂, which for elongated grains stands across the l^c fabric.\n",
+            ids.join(", ")
+        );
+    }
     section_checks(&mut md, s);
     section_compression(&mut md, s);
     section_biaxial(&mut md, s);

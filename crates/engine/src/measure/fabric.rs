@@ -251,6 +251,33 @@ pub fn fabric(w: &World, contacts: &[ContactPoint]) -> Tensor2 {
     f.scaled(2.0 / n as Real)
 }
 
+/// Mean fabric tensor of the thesis's contact vectors, ⟨F^l⟩ = (1/N_p) Σ_p Σ_{c∈p} l̂ᶜ⊗l̂ᶜ
+/// (Eqs. 2.16–2.17) with lᶜ the vector from particle p's centroid to the contact point, as the
+/// thesis draws its l^c (Fig. 2.9a); trace ⟨F^l⟩ = Z like [`fabric`]'s. For round grains it is
+/// close to the normals' fabric; for an elongated grain the contacts on its long sides lie
+/// towards its ends, so its major axis follows the long axis (Fig. 4.19), where the normals'
+/// stands across it. A contact point at a centroid (never for convex overlapping bodies)
+/// counts for nothing. Zero for an empty world.
+pub fn contact_vector_fabric(w: &World, contacts: &[ContactPoint]) -> Tensor2 {
+    let n = w.bodies.len();
+    if n == 0 {
+        return Tensor2::default();
+    }
+    let mut f = Tensor2::default();
+    for c in contacts {
+        let li = c.point - w.bodies.position(c.i as usize);
+        let lj = li - c.branch;
+        for l in [li, lj] {
+            let length = l.norm();
+            if length > 0.0 {
+                let u = l / length;
+                f += Tensor2::outer(u, u);
+            }
+        }
+    }
+    f.scaled(1.0 / n as Real)
+}
+
 /// The stress tensor σ = (1/V) Σ_c l_c ⊗ f_c (Eq. 2.21) split into the part of the elastic and
 /// of the viscous contact forces; unsymmetrised (use [`Tensor2::stress`] for the invariants).
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
@@ -786,6 +813,45 @@ mod tests {
             .iter()
             .map(|&c| polygon(&sq, Vec2::new(0.1, 0.1) + rot(c, phi), phi))
             .collect()
+    }
+
+    #[test]
+    fn contact_vectors_of_staggered_long_grains_follow_their_length() {
+        // Two 1 × 4 grains standing side by side, the right one raised by 1.5: they touch along
+        // x ∈ [0.5 − δ, 0.5], y ∈ [−0.5, 2] (units of 1 cm), so the contact point is at
+        // (0.5 − δ/2, 0.75) from the left grain's centroid and the same the other way from the
+        // right one's. The normals' fabric is along x; the contact vectors' along l = (0.5, 0.75).
+        let u = 0.01;
+        let d = 1e-3 * u;
+        let c0 = Vec2::new(0.1, 0.1);
+        let c1 = c0 + Vec2::new(u - d, 1.5 * u);
+        let mut w = build(
+            vec![
+                polygon(&rect(u, 4.0 * u), c0, 0.0),
+                polygon(&rect(u, 4.0 * u), c1, 0.0),
+            ],
+            0.5,
+        );
+        refresh_neighbors(&mut w);
+        let c = contact_points(&w);
+        assert_eq!(c.len(), 1);
+        let normals = fabric(&w, &c);
+        // The normal stands across the line through the two boundary crossings: δ/2.5 off x.
+        assert_angle_close(normals.major_angle(), 0.0, 0.1, "normals");
+        let f = contact_vector_fabric(&w, &c);
+        let l = Vec2::new(0.5 * u - 0.5 * d, 0.75 * u);
+        let expected = Tensor2::outer(l, l).scaled(1.0 / l.norm_squared());
+        assert_tensor_close(&f, &expected, 1e-9, "contact vectors");
+        assert!(
+            (f.trace() - normals.trace()).abs() < 1e-12,
+            "both traces are Z"
+        );
+        assert_angle_close(
+            f.major_angle(),
+            (0.75f64 / 0.4995).atan().to_degrees(),
+            1e-6,
+            "θ_F",
+        );
     }
 
     #[test]

@@ -19,8 +19,8 @@ pub mod stress;
 pub use contacts::{contact_summary, ContactSummary};
 pub use energy::{kinetic_energy, KineticEnergy};
 pub use fabric::{
-    contact_points, fabric, mean_inertia, mean_orientation, particle_inertia, particle_orientation,
-    stress_parts, ContactPoint, StressParts, Tensor2,
+    contact_points, contact_vector_fabric, fabric, mean_inertia, mean_orientation,
+    particle_inertia, particle_orientation, stress_parts, ContactPoint, StressParts, Tensor2,
 };
 pub use health::{HealthError, Limits, Monitor};
 pub use step_check::{step_error, StepError};

@@ -1,14 +1,14 @@
 //! Measurements every packing experiment shares, computed only when a row or a snapshot is
-//! taken (Sec. 2.8, 3.2, 4.3): the contact network (N_c, n_s, Z, the fabric tensor ⟨F⟩ and its
-//! direction θ_F), the stress tensor from the contacts with its viscous part and direction θ_σ,
+//! taken (Sec. 2.8, 3.2, 4.3): the contact network (N_c, n_s, Z, the fabric tensors of the
+//! contact normals and of the contact vectors l^c with their directions θ_F), the stress tensor from the contacts with its viscous part and direction θ_σ,
 //! the mean inertia tensor ⟨I⟩ and the mean orientation θ_I, energies, volume and void ratio,
 //! and the accumulated rotations of the free particles since the test began.
 
 use crate::quantity::{Quantity, Sample};
 use crate::table::{histogram, DistributionRow, ProfileRow, Tables};
 use polydem_engine::measure::{
-    contact_points, fabric, kinetic_energy, mean_inertia, mean_orientation, particle_orientation,
-    stress_parts, StressParts,
+    contact_points, contact_vector_fabric, fabric, kinetic_energy, mean_inertia, mean_orientation,
+    particle_orientation, stress_parts, StressParts,
 };
 use polydem_engine::World;
 
@@ -20,6 +20,7 @@ pub fn measure(w: &World, volume: f64, reference: &[f64], row: &mut Sample) -> S
     let b = w.bodies();
     let contacts = contact_points(w);
     let f = fabric(w, &contacts);
+    let fl = contact_vector_fabric(w, &contacts);
     let stress = stress_parts(&contacts, volume);
     let total = stress.total();
     let inertia = mean_inertia(w);
@@ -45,6 +46,10 @@ pub fn measure(w: &World, volume: f64, reference: &[f64], row: &mut Sample) -> S
         .set(Quantity::FabricYy, f.yy)
         .set(Quantity::FabricXy, 0.5 * (f.xy + f.yx))
         .set(Quantity::FabricAngle, f.major_angle())
+        .set(Quantity::FabricLXx, fl.xx)
+        .set(Quantity::FabricLYy, fl.yy)
+        .set(Quantity::FabricLXy, 0.5 * (fl.xy + fl.yx))
+        .set(Quantity::FabricLAngle, fl.major_angle())
         .set(Quantity::InertiaXx, inertia.xx)
         .set(Quantity::InertiaYy, inertia.yy)
         .set(Quantity::InertiaXy, 0.5 * (inertia.xy + inertia.yx))
@@ -78,6 +83,10 @@ macro_rules! packing_columns {
             $crate::quantity::Quantity::FabricYy,
             $crate::quantity::Quantity::FabricXy,
             $crate::quantity::Quantity::FabricAngle,
+            $crate::quantity::Quantity::FabricLXx,
+            $crate::quantity::Quantity::FabricLYy,
+            $crate::quantity::Quantity::FabricLXy,
+            $crate::quantity::Quantity::FabricLAngle,
             $crate::quantity::Quantity::InertiaXx,
             $crate::quantity::Quantity::InertiaYy,
             $crate::quantity::Quantity::InertiaXy,

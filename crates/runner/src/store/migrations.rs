@@ -32,6 +32,7 @@ pub const FILES: &[(&str, &str)] = embedded![
     "0015_provenance.sql",
     "0016_time_use.sql",
     "0017_packing_view_grains.sql",
+    "0018_contact_vector_fabric.sql",
 ];
 
 /// The version of the newest embedded migration: the schema this build reads and writes.

@@ -184,6 +184,14 @@ pub struct PackingSample {
     pub inertia_xy: Option<f64>,
     /// Major principal direction θ_F of the fabric (°).
     pub fabric_angle: Option<f64>,
+    /// The contact-vector fabric ⟨F^l⟩_xx (the thesis's l^c).
+    pub fabric_l_xx: Option<f64>,
+    /// ⟨F^l⟩_yy.
+    pub fabric_l_yy: Option<f64>,
+    /// ⟨F^l⟩_xy.
+    pub fabric_l_xy: Option<f64>,
+    /// Major principal direction of ⟨F^l⟩ (°).
+    pub fabric_l_angle: Option<f64>,
     /// Long-axis direction θ_I of the mean inertia tensor (°).
     pub inertia_angle: Option<f64>,
     /// Major principal direction θ_σ of the stress (°).
@@ -355,7 +363,8 @@ impl Store {
             "SELECT run_id, strain, void_ratio, mean_stress, deviatoric_stress, sin_phi, \
              coordination, fabric_xx, fabric_yy, fabric_xy, sigma_1, sigma_2, phase, inertia_xx, \
              inertia_yy, inertia_xy, fabric_angle, inertia_angle, stress_angle, rotation_mean, \
-             shear_force, normal_force FROM samples \
+             shear_force, normal_force, fabric_l_xx, fabric_l_yy, fabric_l_xy, fabric_l_angle \
+             FROM samples \
              WHERE run_id IN ({}) AND (phase IS NULL OR phase = {phase}) ORDER BY run_id, step",
             ids.join(", ")
         );
@@ -377,6 +386,10 @@ impl Store {
             inertia_yy: r.real("inertia_yy"),
             inertia_xy: r.real("inertia_xy"),
             fabric_angle: r.real("fabric_angle"),
+            fabric_l_xx: r.real("fabric_l_xx"),
+            fabric_l_yy: r.real("fabric_l_yy"),
+            fabric_l_xy: r.real("fabric_l_xy"),
+            fabric_l_angle: r.real("fabric_l_angle"),
             inertia_angle: r.real("inertia_angle"),
             stress_angle: r.real("stress_angle"),
             rotation_mean: r.real("rotation_mean"),
