@@ -8,11 +8,11 @@
 
 mod common;
 
+use common::records::{self, runtime};
 use common::{count, ok, output, polydem, query};
 use polydem::quantity::Quantity;
-use polydem::store::{CheckpointRow, NewRun, Sample, Store};
+use polydem::store::{NewRun, Sample, Store};
 use serde_json::Value;
-use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 /// Deterministic pseudo-noise, uniform in [−1, 1) (splitmix64).
@@ -24,13 +24,6 @@ fn noise(k: usize, stream: u64) -> f64 {
     z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
     z ^= z >> 31;
     (z >> 11) as f64 / (1u64 << 52) as f64 - 1.0
-}
-
-fn runtime() -> tokio::runtime::Runtime {
-    tokio::runtime::Builder::new_current_thread()
-        .enable_all()
-        .build()
-        .expect("runtime")
 }
 
 /// The smoke job's text with `nx` cells across (so that the jobs' runs differ in their
@@ -48,58 +41,20 @@ fn job_text(nx: usize, sweep: &str) -> String {
 /// Record the job `name` (its runs as `polydem run` would record them); returns each run's id
 /// with its μ and seed.
 async fn record_job(store: &Store, name: &str, text: &str) -> Vec<(i64, f64, u64)> {
-    let path = format!("jobs/{name}.toml");
-    let job = polydem::job::parse(Path::new(&path), text).expect("job parses");
-    let runs: Vec<NewRun> = job
-        .runs
-        .iter()
-        .map(|r| {
-            let key: BTreeMap<&String, Value> = r
-                .key
-                .iter()
-                .map(|(k, v)| (k, serde_json::to_value(v).expect("key")))
-                .collect();
-            NewRun {
-                run_key: serde_json::to_string(&key).expect("key"),
-                params_json: serde_json::to_string(&r.spec).expect("params"),
-                swept: Vec::new(),
-                total_steps: 100_000,
-                dt: r.dt,
-            }
-        })
-        .collect();
-    let job_id = store
-        .ensure_job(name, &path, &job.content_hash, text)
+    records::record_job(store, name, text)
         .await
-        .expect("job");
-    let ids = store.ensure_runs(job_id, &runs).await.expect("runs");
-    ids.into_iter()
-        .zip(&job.runs)
-        .map(|(id, r)| {
-            let params = serde_json::to_value(&r.spec).expect("params");
+        .into_iter()
+        .map(|(id, params)| {
+            let mu = params["material"]["mu"].as_f64().expect("μ");
             let seed = params["scene"]["seed"].as_u64().expect("a seed");
-            (id, r.spec.material.mu, seed)
+            (id, mu, seed)
         })
         .collect()
 }
 
 /// Commit `samples` of run `id` with one final checkpoint.
 async fn commit(store: &Store, id: i64, samples: &[Sample]) {
-    let last = samples.last().map_or(0, |s| s.step);
-    let ckpt = CheckpointRow {
-        run_id: id,
-        step: last,
-        path: format!("{last:012}.ckpt"),
-        bytes: 1,
-        checksum: "0".into(),
-        kept: false,
-        build: None,
-        health_reference: None,
-    };
-    store
-        .commit_checkpoint(&ckpt, samples, true)
-        .await
-        .expect("commit");
+    records::commit(store, id, samples, &Default::default()).await;
 }
 
 /// The critical state of the synthetic runs: e_cs = E_REF exp(−N p′_cs/p′_ref), q = M p′,

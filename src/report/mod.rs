@@ -20,6 +20,27 @@ pub fn made_by(command: &str) -> String {
     )
 }
 
+/// A chart on linear axes with its title, axis labels (units included), legend corner and
+/// series: the shape of every figure of the reports.
+pub fn chart(
+    title: &str,
+    x: &str,
+    y: &str,
+    legend: crate::plot::Legend,
+    series: Vec<crate::plot::Series>,
+) -> crate::plot::Chart {
+    crate::plot::Chart {
+        title: title.into(),
+        x_label: x.into(),
+        y_label: y.into(),
+        log_x: false,
+        log_y: false,
+        equal_axes: false,
+        legend,
+        series,
+    }
+}
+
 /// The head of a page's side-by-side table: each finding of the thesis, polydem's value, the
 /// difference and the measured reason.
 pub const SIDE_BY_SIDE: &str = "## Side by side with the thesis\n\n\

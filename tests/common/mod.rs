@@ -2,6 +2,8 @@
 //! folder, queries through `polydem query`, reference runs and their comparison.
 #![allow(dead_code)] // each test file uses its own subset
 
+pub mod records;
+
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant};

@@ -15,18 +15,7 @@ const KILO: f64 = 1e-3;
 /// (p′, value) points of one group of runs.
 type Points = Vec<(f64, f64)>;
 
-fn chart(title: &str, x: &str, y: &str, legend: Legend, series: Vec<Series>) -> Chart {
-    Chart {
-        title: title.into(),
-        x_label: x.into(),
-        y_label: y.into(),
-        log_x: false,
-        log_y: false,
-        equal_axes: false,
-        legend,
-        series,
-    }
-}
+use crate::report::chart;
 
 /// The critical state line in its two projections (Fig. 3.11): the steady void ratio e_cs
 /// against p′_cs with the fitted e = e_ref exp(−n p′/p′_ref) (Eq. 3.6), and q_cs against p′_cs

@@ -9,18 +9,7 @@ use crate::store::PackingSample;
 use std::collections::BTreeMap;
 use std::path::Path;
 
-fn chart(title: &str, x: &str, y: &str, legend: Legend, series: Vec<Series>) -> Chart {
-    Chart {
-        title: title.into(),
-        x_label: x.into(),
-        y_label: y.into(),
-        log_x: false,
-        log_y: false,
-        equal_axes: false,
-        legend,
-        series,
-    }
-}
+use crate::report::chart;
 
 /// Markers of the compressed states' `f` against λ, one series per protocol and axis.
 fn by_shape(s: &Summary, f: impl Fn(&super::Compressed) -> Option<f64>) -> Vec<Series> {
@@ -450,8 +439,8 @@ pub fn write_all(report: &Report, out: &Path) -> anyhow::Result<Vec<(String, Str
             continue;
         }
         let file = format!("{name}.png");
-        let width = 700 * charts.len() as u32;
-        crate::plot::write_chart(&charts, (width, 500), &out.join(&file))?;
+        let width = 600 * charts.len() as u32;
+        crate::plot::write_chart(&charts, (width, 440), &out.join(&file))?;
         done.push((file, caption));
     }
     Ok(done)
