@@ -130,7 +130,7 @@ pub fn write_all(report: &Report, out: &Path) -> anyhow::Result<Vec<(String, Str
     let tests: Vec<&ShapeRun> = report
         .runs
         .iter()
-        .filter(|r| r.run.kind.as_deref() == Some("biaxial"))
+        .filter(|r| r.run.kind.as_deref() == Some("biaxial") && !r.rows.is_empty())
         .collect();
     if tests.iter().any(|r| r.run.lambda.unwrap_or(1.0) > 1.0) {
         let label = |r: &ShapeRun| {
@@ -195,7 +195,7 @@ pub fn write_all(report: &Report, out: &Path) -> anyhow::Result<Vec<(String, Str
     let cells: Vec<&ShapeRun> = report
         .runs
         .iter()
-        .filter(|r| r.run.kind.as_deref() == Some("shear_cell"))
+        .filter(|r| r.run.kind.as_deref() == Some("shear_cell") && !r.rows.is_empty())
         .collect();
     if !cells.is_empty() {
         let v: Vec<&ShapeRun> = cells

@@ -138,6 +138,8 @@ pub struct Summary {
     pub shear: Vec<ShearState>,
     /// The checks of Sec. 4.1 and Sec. 4.3 in the thesis's order.
     pub checks: Vec<Check>,
+    /// Selected runs without samples to analyse, with their status (failed or not yet run).
+    pub empty: Vec<(i64, String)>,
     /// Runs whose fabric is of the contact normals (recorded before the contact-vector fabric
     /// of the thesis's l^c): their F₁₁ − F₂₂ and θ_F are not the thesis's for elongated grains.
     pub normal_fabric_runs: Vec<i64>,
@@ -174,12 +176,22 @@ pub fn analyse(runs: Vec<ShapeRun>, from: f64) -> Report {
     let e_max = Line::fit(&loose_points);
     let shear: Vec<ShearState> = runs
         .iter()
-        .filter(|r| r.run.kind.as_deref() == Some("shear_cell"))
+        .filter(|r| r.run.kind.as_deref() == Some("shear_cell") && !r.rows.is_empty())
         .map(|r| ShearState::of(r, from))
+        .collect();
+    let empty: Vec<(i64, String)> = runs
+        .iter()
+        .filter(|r| r.rows.is_empty())
+        .map(|r| {
+            (
+                r.run.run_id,
+                r.run.status.clone().unwrap_or_else(|| "unknown".into()),
+            )
+        })
         .collect();
     let biaxial: Vec<BiaxialState> = runs
         .iter()
-        .filter(|r| r.run.kind.as_deref() == Some("biaxial"))
+        .filter(|r| r.run.kind.as_deref() == Some("biaxial") && !r.rows.is_empty())
         .map(BiaxialState::of)
         .collect();
     let normal_fabric_runs: Vec<i64> = runs
@@ -200,6 +212,7 @@ pub fn analyse(runs: Vec<ShapeRun>, from: f64) -> Report {
     grains.sort_unstable();
     grains.dedup();
     let summary = Summary {
+        empty,
         normal_fabric_runs,
         runs: runs.len(),
         grains,
@@ -760,7 +773,11 @@ fn shear_checks(shear: &[ShearState]) -> Vec<Check> {
 /// Sec. 4.3.2.2–4.3.4 at the λ with the most initial orientations.
 fn orientation_checks(shear: &[ShearState]) -> Vec<Check> {
     let mut by: BTreeMap<u64, Vec<&ShearState>> = BTreeMap::new();
-    for s in shear.iter().filter(|s| s.lambda > 1.0) {
+    // Only cells that reached the steady window speak for their orientation.
+    for s in shear
+        .iter()
+        .filter(|s| s.lambda > 1.0 && s.force_ratio.is_some())
+    {
         by.entry(s.lambda.to_bits()).or_default().push(s);
     }
     let Some(group) = by.into_values().max_by_key(|g| {

@@ -30,6 +30,18 @@ pub fn write(report: &Report, out: &Path, command: &str) -> anyhow::Result<PathB
         num(report.from),
         s.checks.len(),
     );
+    if !s.empty.is_empty() {
+        let runs: Vec<String> = s
+            .empty
+            .iter()
+            .map(|(id, status)| format!("{id} ({status})"))
+            .collect();
+        let _ = writeln!(
+            md,
+            "Selected runs without samples, left out: {}.\n",
+            runs.join(", ")
+        );
+    }
     if !s.normal_fabric_runs.is_empty() {
         let ids: Vec<String> = s.normal_fabric_runs.iter().map(i64::to_string).collect();
         let _ = writeln!(
