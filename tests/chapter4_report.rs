@@ -8,7 +8,7 @@
 mod common;
 
 use common::records::{commit, record_job, runtime};
-use common::{ok, output, polydem, query};
+use common::{ok, output, polydem, query, run_job};
 use polydem::quantity::Quantity;
 use polydem::store::{Sample, Store};
 use polydem::table::{DistributionRow, ProfileRow, Tables};
@@ -415,4 +415,68 @@ fn the_chapter4_report_recovers_the_known_laws_and_checks_the_thesis_trends() {
         before,
         "the report changed the database"
     );
+}
+
+/// The shipped small compression job (8 samples of 100 grains, about a minute on 2 cores)
+/// through the binary and the report: the trends of Sec. 4.1 that hold at that size pass, and
+/// the two fabrics of the same V samples stand across each other, the contact vectors' along
+/// the stretch as the thesis's (Fig. 4.3a), the normals' across it.
+#[test]
+fn the_small_compression_job_keeps_the_shape_trends_of_section_4_1() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let db = dir.path().join("small.db");
+    let job = Path::new(env!("CARGO_MANIFEST_DIR")).join("jobs/isotropic-compression-small.toml");
+    ok(run_job(&job, &db));
+    let out = dir.path().join("page");
+    let s = summary(report(&db, &out, &["--json"]));
+    let pass = |source: &str, thesis_start: &str| {
+        s["checks"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|c| {
+                c["source"] == source && c["thesis"].as_str().unwrap().starts_with(thesis_start)
+            })
+            .unwrap_or_else(|| panic!("{source}: {s}"))["pass"]
+            .clone()
+    };
+    assert_eq!(
+        pass("Sec. 4.1, Fig. 4.3", "the stretch axis controls"),
+        Value::Bool(true),
+        "{s}"
+    );
+    assert_eq!(
+        pass("Sec. 4.1, Fig. 4.3a", "from close to zero"),
+        Value::Bool(true),
+        "{s}"
+    );
+    assert_eq!(
+        pass("Sec. 4.1, Fig. 4.2a", "the difference"),
+        Value::Bool(true),
+        "{s}"
+    );
+    for line in ["e_min", "e_max"] {
+        assert!(s[line]["slope"].as_f64().unwrap() > 0.0, "{line}: {s}");
+    }
+    let across = query(
+        &db,
+        "SELECT count(*) FROM samples s JOIN packing_runs p USING (run_id) \
+         WHERE p.lambda >= 2.3 AND s.phase = 3 AND s.fabric_l_yy - s.fabric_l_xx > 0 \
+         AND s.fabric_yy - s.fabric_xx < 0",
+    );
+    let stretched = query(
+        &db,
+        "SELECT count(*) FROM samples s JOIN packing_runs p USING (run_id) \
+         WHERE p.lambda >= 2.3 AND s.phase = 3",
+    );
+    assert_eq!(
+        across, stretched,
+        "every stretched sample's two fabrics cross"
+    );
+    let n: i64 = stretched
+        .lines()
+        .last()
+        .and_then(|l| l.trim().parse().ok())
+        .expect("a count");
+    assert_eq!(n, 4, "λ = 2.3 and 3, dense and loose: {stretched}");
 }
