@@ -41,6 +41,21 @@ pub fn chart(
     }
 }
 
+/// The (strain, value) points of `rows` that have both, in strain order: a run's series for a
+/// figure or a fit.
+pub fn series<R>(
+    rows: &[R],
+    strain: impl Fn(&R) -> Option<f64>,
+    value: impl Fn(&R) -> Option<f64>,
+) -> Vec<(f64, f64)> {
+    let mut points: Vec<(f64, f64)> = rows
+        .iter()
+        .filter_map(|r| Some((strain(r)?, value(r)?)))
+        .collect();
+    points.sort_by(|a, b| a.0.total_cmp(&b.0));
+    points
+}
+
 /// The head of a page's side-by-side table: each finding of the thesis, polydem's value, the
 /// difference and the measured reason.
 pub const SIDE_BY_SIDE: &str = "## Side by side with the thesis\n\n\

@@ -90,13 +90,7 @@ impl PackingRun {
 
     /// The run's samples with a strain and `value`, as (strain, value) in strain order.
     pub fn series(&self, value: impl Fn(&Row) -> Option<f64>) -> Vec<(f64, f64)> {
-        let mut points: Vec<(f64, f64)> = self
-            .rows
-            .iter()
-            .filter_map(|r| Some((r.strain?, value(r)?)))
-            .collect();
-        points.sort_by(|a, b| a.0.total_cmp(&b.0));
-        points
+        crate::report::series(&self.rows, |r| r.strain, value)
     }
 }
 

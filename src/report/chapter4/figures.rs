@@ -13,19 +13,27 @@ use crate::report::chart;
 
 /// Markers of the compressed states' `f` against λ, one series per protocol and axis.
 fn by_shape(s: &Summary, f: impl Fn(&super::Compressed) -> Option<f64>) -> Vec<Series> {
+    // Isotropic samples start the line of every axis of their protocol that has samples.
     let mut groups: BTreeMap<String, Vec<(f64, f64)>> = BTreeMap::new();
-    for c in &s.compressed {
-        let Some(v) = f(c) else { continue };
-        let axis = if c.axis.is_empty() { "V" } else { &c.axis };
-        groups
-            .entry(format!("{} {axis}", c.protocol))
-            .or_default()
-            .push((c.lambda, v));
-        if c.axis.is_empty() {
+    for c in s.compressed.iter().filter(|c| !c.axis.is_empty()) {
+        if let Some(v) = f(c) {
             groups
-                .entry(format!("{} H", c.protocol))
+                .entry(format!("{} {}", c.protocol, c.axis))
                 .or_default()
                 .push((c.lambda, v));
+        }
+    }
+    for c in s.compressed.iter().filter(|c| c.axis.is_empty()) {
+        let Some(v) = f(c) else { continue };
+        let mut placed = false;
+        for (label, points) in groups.iter_mut() {
+            if label.starts_with(&format!("{} ", c.protocol)) {
+                points.insert(0, (c.lambda, v));
+                placed = true;
+            }
+        }
+        if !placed {
+            groups.insert(format!("{} λ = 1", c.protocol), vec![(c.lambda, v)]);
         }
     }
     groups
