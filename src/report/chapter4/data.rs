@@ -31,20 +31,26 @@ impl ShapeRun {
         crate::report::series(&self.rows, |r| r.strain, value)
     }
 
-    /// The label of its shape: "λ = 2.3 V", "λ = 2.3 HR" for grains turned at random, "λ = 1"
-    /// for isotropic grains.
-    pub fn shape(&self) -> String {
-        let lambda = self.run.lambda.unwrap_or(1.0);
-        if lambda <= 1.0 {
-            return "λ = 1".into();
+    /// Its stretch: "V" or "H" (the axis it was stretched along), "VR" or "HR" for grains turned
+    /// at random before the compression, "" for isotropic grains (λ = 1).
+    pub fn axis_label(&self) -> String {
+        if self.run.lambda.unwrap_or(1.0) <= 1.0 {
+            return String::new();
         }
-        let axis = self.run.axis.as_deref().unwrap_or("V");
         let r = if self.run.random_rotation == Some(true) {
             "R"
         } else {
             ""
         };
-        format!("λ = {lambda} {axis}{r}")
+        format!("{}{r}", self.run.axis.as_deref().unwrap_or("V"))
+    }
+
+    /// The label of its shape: "λ = 2.3 V", "λ = 2.3 HR", "λ = 1" for isotropic grains.
+    pub fn shape(&self) -> String {
+        match self.axis_label().as_str() {
+            "" => "λ = 1".into(),
+            axis => format!("λ = {} {axis}", self.run.lambda.unwrap_or(1.0)),
+        }
     }
 }
 

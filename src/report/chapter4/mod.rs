@@ -145,28 +145,6 @@ pub struct Summary {
     pub normal_fabric_runs: Vec<i64>,
 }
 
-impl Summary {
-    /// The compressed states of `protocol`.
-    pub fn of_protocol<'a>(&'a self, protocol: &'a str) -> impl Iterator<Item = &'a Compressed> {
-        self.compressed
-            .iter()
-            .filter(move |c| c.protocol == protocol)
-    }
-}
-
-/// "V", "H", "VR", "HR", or "" for isotropic grains.
-fn axis_label(run: &ShapeRun) -> String {
-    if run.run.lambda.unwrap_or(1.0) <= 1.0 {
-        return String::new();
-    }
-    let r = if run.run.random_rotation == Some(true) {
-        "R"
-    } else {
-        ""
-    };
-    format!("{}{r}", run.run.axis.as_deref().unwrap_or("V"))
-}
-
 /// The report of `runs`, shear cells judged over γ ≥ `from`.
 pub fn analyse(runs: Vec<ShapeRun>, from: f64) -> Report {
     let compressed = compressions(&runs);
@@ -261,7 +239,7 @@ fn compressions(runs: &[ShapeRun]) -> Vec<Compressed> {
             .entry((
                 run.run.protocol.clone().unwrap_or_else(|| "dense".into()),
                 lambda.to_bits(),
-                axis_label(run),
+                run.axis_label(),
             ))
             .or_default()
             .push(state);
