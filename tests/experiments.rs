@@ -306,6 +306,42 @@ fn shear_cell_holds_the_normal_stress_and_elongated_grains_are_stronger() {
 }
 
 #[test]
+fn flat_grains_stay_between_the_driven_layers() {
+    // Grains stretched along the shear (λ = 2.3, H) lie tilted against the walls after the
+    // compression, their centroids higher than a flat row; the layers must take every grain
+    // that touched a wall, or the grain is left with nothing below it and falls out of the
+    // cell. With layers of one row only, seeds 2 and 3 of this 96-grain cell lost a grain at
+    // γ ≈ 0.4 and 0.35 at this Δt (k_n/p₀ = 1000, as in the thesis's proportion).
+    let mut c = common_dt(0.5, 12.0, 0.02);
+    c.material.kn = 1.6e7;
+    let spec = scene(
+        "kind = \"shear_cell\"\nshear_rate = 2.0\n[prepare]\nnx = 12\nny = 8\npressure = 16e3\nlambda = 2.3\naxis = \"H\"\nseed = 3\n",
+    );
+    let (state, rows) = drive(&spec, &c, Some(0.5), 20_000);
+    let w = &state.world;
+    assert_eq!(
+        polydem_engine::measure::health::escaped(w),
+        None,
+        "a grain left the cell by γ = {:?}",
+        state.strain()
+    );
+    let members: usize = w.blocks().iter().map(|b| b.members().len()).sum();
+    assert!(
+        members < w.bodies().len() / 2,
+        "{members} of {} grains driven: the layers took the sample",
+        w.bodies().len()
+    );
+    // The top layer still carries p₀ on the sample.
+    let width = w.periodic().lx.expect("periodic in x");
+    let fn_mean = mean_over(&rows, Quantity::NormalForce, (0.2, 0.51));
+    assert!(
+        (fn_mean / width - 16.0e3).abs() <= 0.05 * 16.0e3,
+        "normal stress {}",
+        fn_mean / width
+    );
+}
+
+#[test]
 fn stress_controlled_biaxial_follows_the_cosine_law() {
     // Eq. 3.4–3.5 with a short period: σ₁ = p₀ [1 + Δσ ½ (1 − cos 2πt/t_a)], t_a √(k_n/⟨m⟩) =
     // 4000 (the thesis: 10⁷), Δσ = 0.5 (below the peak strength), run to t = t_a/2 where σ₁

@@ -264,6 +264,19 @@ impl fmt::Display for Boundary {
     }
 }
 
+impl Boundary {
+    /// The other way out besides a step too long: a gap between a block's members, which no
+    /// Δt closes.
+    fn other_cause(&self) -> &'static str {
+        match self {
+            Boundary::Wall(_) => "",
+            Boundary::Blocks => {
+                " (or through a gap between the members of a driven layer, which a smaller Δt does not close and a thicker layer does)"
+            }
+        }
+    }
+}
+
 /// A free particle outside the region its boundaries enclose.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Escape {
@@ -280,8 +293,9 @@ pub struct Escape {
 /// The first free particle that has left the box: its centre on the far side of a wall, or,
 /// in a scene with driven blocks and a non-periodic y, more than the largest block member's
 /// bounding radius below the lowest block member or above the highest. A contact force never
-/// pushes a particle there; it got there in one step too long for its stiffness, through a
-/// neighbour it overlapped deeply. Periodic axes and open sides bound nothing.
+/// pushes a particle through a closed boundary; it got there in one step too long for its
+/// stiffness, through a neighbour it overlapped deeply, or, past driven blocks, through a gap
+/// between their members. Periodic axes and open sides bound nothing.
 pub fn escaped(w: &World) -> Option<Escape> {
     let b = &w.bodies;
     let mut member = vec![false; b.len()];
@@ -621,12 +635,13 @@ pub enum HealthError {
     },
     /// A particle left the box.
     #[error(
-        "step {step}: particle {} left the box: its centre ({:.4e}, {:.4e}) m is {:.4e} m beyond {}; {advice}",
+        "step {step}: particle {} left the box: its centre ({:.4e}, {:.4e}) m is {:.4e} m beyond {}{}; {advice}",
         escape.body,
         escape.position.x,
         escape.position.y,
         escape.distance,
-        escape.boundary
+        escape.boundary,
+        escape.boundary.other_cause()
     )]
     Escaped {
         /// Step of the state.
@@ -1166,6 +1181,14 @@ mod tests {
         w.bodies.kin[free][0].y = top + 0.02;
         let e = escaped(&w).expect("escaped");
         assert_eq!((e.body, e.boundary), (free, Boundary::Blocks));
+        let text = Monitor::new(Limits::default())
+            .check(&w)
+            .expect_err("flagged")
+            .to_string();
+        assert!(
+            text.contains("beyond the driven blocks (or through a gap") && text.contains("try Δt"),
+            "{text}"
+        );
         // A member of a block is the boundary, never an escapee.
         let mut moved = w.clone();
         moved.bodies.kin[free][0].y = 0.0;

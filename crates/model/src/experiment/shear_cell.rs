@@ -1,7 +1,8 @@
 //! `kind = "shear_cell"`: the constant-pressure shear cell of thesis Sec. 4.3. A sample prepared
 //! between four walls (`[scene.prepare]`, Sec. 2.4.2; the thesis's 50 × 30 grains) becomes a
 //! cell periodic in x with the width of the box: the side walls are removed, and the particles
-//! within one row height (`layer_rows`) of the bottom and top walls become rigid driven layers moving at
+//! within one row height (`layer_rows`) of the bottom and top walls, and those touching them,
+//! become rigid driven layers moving at
 //! ∓γ̇h₀/2, the bottom one fixed vertically, the top one free under the normal force p₀L (its
 //! mass is that of its members unless `top_mass` says otherwise). The contact springs start
 //! afresh in the new cell and the particles at rest. The shear strain is γ = D_x/h₀ with D_x the
@@ -189,14 +190,20 @@ impl ShearCell {
         let row = self.layer_thickness();
         let (mut bottom, mut top) = (Vec::new(), Vec::new());
         for k in 0..w.bodies().len() {
-            let (poly, c) = ConvexPolygon::from_world(&w.world_vertices(k))
+            let vertices = w.world_vertices(k);
+            let (poly, c) = ConvexPolygon::from_world(&vertices)
                 .map_err(|cause| SceneError::Shape { index: k, cause })?;
             sb.particles
                 .push(ParticleSpec::new(ParticleShape::Polygon(poly), c));
-            if c.y - y0 < row {
-                bottom.push(k as u32);
-            } else if y1 - c.y < row {
-                top.push(k as u32);
+            let (lo, hi) = vertices
+                .iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
+                    (lo.min(v.y), hi.max(v.y))
+                });
+            match driven_layer(c.y, lo, hi, y0, y1, row) {
+                Some(Layer::Bottom) => bottom.push(k as u32),
+                Some(Layer::Top) => top.push(k as u32),
+                None => {}
             }
         }
         let b = w.bodies();
@@ -216,6 +223,32 @@ impl ShearCell {
         let mut cell = sb.build()?;
         cell.set_normal_model(common.normal);
         Ok(cell)
+    }
+}
+
+/// Which wall's driven layer a grain joins.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Layer {
+    Bottom,
+    Top,
+}
+
+/// Fraction of a row height within which a grain's nearest vertex counts as touching a wall.
+const TOUCH: f64 = 0.1;
+
+/// The driven layer of a grain with centroid height `c` and vertical extent `lo … hi` in a box
+/// between the walls `y0` and `y1`: the grains whose centroid lies within `row` of a wall, and
+/// every grain touching a wall. The removed wall leaves nothing below a grain that touched it,
+/// so a tilted flat grain whose centroid stands higher than a row would fall out of the cell
+/// through the gap beside it; as a member of the layer it closes the gap instead.
+fn driven_layer(c: f64, lo: f64, hi: f64, y0: f64, y1: f64, row: f64) -> Option<Layer> {
+    let (to_bottom, to_top) = (c - y0, y1 - c);
+    if to_bottom < row || (lo - y0 < TOUCH * row && to_bottom <= to_top) {
+        Some(Layer::Bottom)
+    } else if to_top < row || y1 - hi < TOUCH * row {
+        Some(Layer::Top)
+    } else {
+        None
     }
 }
 
@@ -333,5 +366,45 @@ impl Protocol for ShearCellProtocol {
     fn restore(&mut self, bytes: &[u8]) -> Result<(), StateError> {
         self.state = decode_part(bytes)?;
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{driven_layer, Layer};
+
+    #[test]
+    fn grains_touching_a_wall_join_its_layer_whatever_their_centroid() {
+        let (y0, y1, row) = (0.0, 0.1, 0.01);
+        // Within a row of a wall.
+        assert_eq!(
+            driven_layer(0.006, 0.002, 0.010, y0, y1, row),
+            Some(Layer::Bottom)
+        );
+        assert_eq!(
+            driven_layer(0.094, 0.090, 0.098, y0, y1, row),
+            Some(Layer::Top)
+        );
+        // A tilted flat grain overlapping the bottom wall, its centroid 1.4 rows up.
+        assert_eq!(
+            driven_layer(0.014, -1e-5, 0.028, y0, y1, row),
+            Some(Layer::Bottom)
+        );
+        // Near enough to count as touching (a tenth of a row), and just beyond that.
+        assert_eq!(
+            driven_layer(0.086, 0.072, 0.0995, y0, y1, row),
+            Some(Layer::Top)
+        );
+        assert_eq!(driven_layer(0.086, 0.072, 0.0985, y0, y1, row), None);
+        assert_eq!(driven_layer(0.05, 0.04, 0.06, y0, y1, row), None);
+        // A grain spanning a box too thin to have a middle goes to the nearer wall.
+        assert_eq!(
+            driven_layer(0.045, -1e-5, 0.1, y0, y1, row),
+            Some(Layer::Bottom)
+        );
+        assert_eq!(
+            driven_layer(0.055, -1e-5, 0.1, y0, y1, row),
+            Some(Layer::Top)
+        );
     }
 }
