@@ -359,9 +359,14 @@ fn the_chapter4_report_recovers_the_known_laws_and_checks_the_thesis_trends() {
     assert!((one["profile"]["width"].as_f64().unwrap() - 0.5).abs() < 1e-12);
     assert!((one["profile"]["peak"].as_f64().unwrap() - 1.0).abs() < 1e-9);
     let four = shear.iter().find(|r| r["lambda"] == 4.0).expect("λ = 4");
-    // The fabric's anisotropy settles where a quarter of its change is left: γ = 0.8 ln 4.
-    let settled = four["fabric_anisotropy"]["settled_at"].as_f64().unwrap();
-    assert!((settled - 0.8 * 4f64.ln()).abs() <= 0.1 + 1e-9, "{settled}");
+    // The fabric's anisotropy settles where a tenth of its change is left: γ = 0.8 ln 10.
+    let settled = four["fabric_anisotropy"]["settling"]["at"]
+        .as_f64()
+        .unwrap_or_else(|| panic!("{}", four["fabric_anisotropy"]));
+    assert!(
+        (settled - 0.8 * 10f64.ln()).abs() <= 0.1 + 1e-9,
+        "{settled}"
+    );
 
     let page = std::fs::read_to_string(out.join("chapter4.md")).expect("page");
     assert!(

@@ -712,7 +712,7 @@ fn shear_checks(shear: &[ShearState]) -> Vec<Check> {
     ));
     let settle = |f: fn(&ShearState) -> Option<models::Steady>| {
         v_trend(shear, move |s| {
-            f(s).map(|st| st.settled_at.unwrap_or(s.strain_end))
+            f(s).and_then(|st| st.settled_by(s.strain_end))
         })
     };
     // The thesis's deviators, which change as the principal axes turn as well as with the
@@ -720,6 +720,21 @@ fn shear_checks(shear: &[ShearState]) -> Vec<Check> {
     let f_at = settle(|s| s.fabric);
     let i_at = settle(|s| s.inertia);
     let (rf, ri) = (rank_correlation(&f_at), rank_correlation(&i_at));
+    // "> γ" where a cell of that λ was still drifting at its end.
+    let marked = |f: fn(&ShearState) -> Option<models::Steady>, points: &[(f64, f64)]| {
+        let drifting = v_trend(shear, move |s| {
+            f(s).and_then(|st| st.settling)
+                .map(|x| f64::from(matches!(x, models::Settling::Drifting { .. })))
+        });
+        points
+            .iter()
+            .map(|&(l, v)| {
+                let still = drifting.iter().any(|&(dl, d)| dl == l && d > 0.0);
+                format!("{l}: {}{v:.2}", if still { "> " } else { "" })
+            })
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
     checks.push(Check {
         source: "Sec. 4.3.5, Fig. 4.24",
         thesis: "the larger λ, the longer the time to reach equilibrium in fabric and particle \
@@ -727,16 +742,19 @@ fn shear_checks(shear: &[ShearState]) -> Vec<Check> {
         measured: format!(
             "γ at which F_yy − F_xx settles: {} (rank correlation {}); (I_yy − I_xx)/tr I: {} \
              ({})",
-            listing(&f_at, 2),
+            marked(|s| s.fabric, &f_at),
             rf.map_or("–".into(), |r| format!("{r:.2}")),
-            listing(&i_at, 2),
+            marked(|s| s.inertia, &i_at),
             ri.map_or("–".into(), |r| format!("{r:.2}")),
         ),
         rule: format!(
             "settled: every later bin of {} strain within {} of the change from the first bin \
-             to the steady mean (or the fluctuation); rank correlation with λ ≥ {TREND} for both",
+             to the final level (the mean of the last {} of the run's bins; or twice the sd of the samples there); \
+             a series whose fitted line moves by more than that over the steady window has not \
+             settled and ranks at the run's end (\"> γ\"); rank correlation with λ ≥ {TREND} for both",
             models::SETTLE_BIN,
-            models::SETTLED
+            models::SETTLED,
+            models::FINAL_SPAN
         ),
         why: None,
         pass: match (rf, ri) {

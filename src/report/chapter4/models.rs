@@ -206,12 +206,29 @@ impl BiaxialState {
 
 /// Strain bins in which a shear cell's settling is judged.
 pub const SETTLE_BIN: f64 = 0.1;
+/// The last fraction of a run's strain whose bins give a series' final level.
+pub const FINAL_SPAN: f64 = 0.2;
 /// A series has settled once every later bin's mean lies within this fraction of its change
-/// from the first bin to the steady mean (or within two standard deviations of the steady
-/// samples, if that is larger: a bin of a few samples at the end of a run is that noisy).
-pub const SETTLED: f64 = 0.25;
+/// from the first bin to the final level, the settling band of a step response (or within two
+/// standard deviations of the samples of the final span, if that is larger: a change within
+/// twice the thesis's error bar of Fig. 4.23 cannot be told from the fluctuation).
+pub const SETTLED: f64 = 0.1;
 /// Blocks of the steady window whose means give a steady mean's standard error.
 pub const BLOCKS: usize = 4;
+
+/// Where a series reaches its final level (Fig. 4.24's "time to reach equilibrium").
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Settling {
+    /// Within the band of its final level from this strain on.
+    At(f64),
+    /// Still changing: over the steady window its least-squares line moves by `drift`, more
+    /// than the band, so the run ended before the series settled.
+    Drifting {
+        /// The change of the fitted line across the steady window.
+        drift: f64,
+    },
+}
 
 /// A quantity's steady state in a shear cell: its mean over the window, the fluctuation (sd of
 /// the samples), the standard error from [`BLOCKS`] block means, and where it settled.
@@ -223,8 +240,19 @@ pub struct Steady {
     pub sd: f64,
     /// Standard error of the mean: the sd of the block means over √blocks.
     pub se: f64,
-    /// The strain from which on the series stays settled ([`SETTLED`]), if it does.
-    pub settled_at: Option<f64>,
+    /// Where the series settles ([`settling`]), if it has bins enough to say.
+    pub settling: Option<Settling>,
+}
+
+impl Steady {
+    /// The settling strain for ranking: a series still drifting ranks at the run's end, after
+    /// every series that settled within it.
+    pub fn settled_by(&self, end: f64) -> Option<f64> {
+        match self.settling? {
+            Settling::At(g) => Some(g),
+            Settling::Drifting { .. } => Some(end),
+        }
+    }
 }
 
 /// The steady state of `series` (strain, value) over strains ≥ `from`; `None` with fewer than
@@ -251,14 +279,15 @@ pub fn steady(series: &[(f64, f64)], from: f64) -> Option<Steady> {
         mean: all.mean,
         sd: all.sd,
         se,
-        settled_at: settled_at(series, all.mean, all.sd),
+        settling: settling(series, from),
     })
 }
 
-/// The strain of the first [`SETTLE_BIN`] bin from which every later bin's mean is within
-/// max([`SETTLED`] × |first bin − `steady`|, 2 `fluctuation`) of `steady`.
-pub fn settled_at(series: &[(f64, f64)], steady: f64, fluctuation: f64) -> Option<f64> {
-    let start = series.first()?.0;
+/// Means of `series` in bins of [`SETTLE_BIN`] strain from its first strain: (bin start, mean).
+fn bin_means(series: &[(f64, f64)]) -> Vec<(f64, f64)> {
+    let Some(start) = series.first().map(|p| p.0) else {
+        return Vec::new();
+    };
     let mut bins: Vec<(f64, f64, usize)> = Vec::new();
     for &(x, y) in series {
         let b = ((x - start) / SETTLE_BIN).floor();
@@ -270,19 +299,47 @@ pub fn settled_at(series: &[(f64, f64)], steady: f64, fluctuation: f64) -> Optio
             _ => bins.push((b, y, 1)),
         }
     }
-    let means: Vec<(f64, f64)> = bins
-        .iter()
+    bins.iter()
         .map(|&(b, sum, n)| (start + b * SETTLE_BIN, sum / n as f64))
-        .collect();
-    let tolerance = (SETTLED * (means.first()?.1 - steady).abs()).max(2.0 * fluctuation);
+        .collect()
+}
+
+/// Where `series` settles. Its final level is the mean of the bins in the last [`FINAL_SPAN`]
+/// of its strain, its band max([`SETTLED`] × |first bin − final level|, 2 sd of the samples
+/// there).
+/// A series whose least-squares line over the steady window (strains ≥ `from`) moves by more
+/// than the band is [`Settling::Drifting`]: a slow turn of the principal axes after the
+/// anisotropy has saturated is exactly the late equilibrium the thesis describes, and judging
+/// it against its own drifting mean would call it settled early. Otherwise it settles at the
+/// first bin from which every later bin lies within the band. `None` with fewer than two bins
+/// in the final span or the window.
+pub fn settling(series: &[(f64, f64)], from: f64) -> Option<Settling> {
+    let means = bin_means(series);
+    let (start, end) = (series.first()?.0, series.last()?.0);
+    let cut = end - FINAL_SPAN * (end - start);
+    let last: Vec<f64> = means.iter().filter(|p| p.0 >= cut).map(|p| p.1).collect();
+    let window: Vec<(f64, f64)> = means.iter().copied().filter(|p| p.0 >= from).collect();
+    if last.len() < 2 || window.len() < 2 {
+        return None;
+    }
+    let level = Stat::of(&last)?.mean;
+    let tail: Vec<f64> = series.iter().filter(|p| p.0 >= cut).map(|p| p.1).collect();
+    let noise = Stat::of(&tail)?.sd;
+    let band = (SETTLED * (means.first()?.1 - level).abs()).max(2.0 * noise);
+    let (x, y): (Vec<f64>, Vec<f64>) = window.iter().copied().unzip();
+    let slope = crate::analysis::power_law::least_squares(&x, &y)?.0;
+    let drift = slope * (x[x.len() - 1] - x[0]);
+    if drift.abs() > band {
+        return Some(Settling::Drifting { drift });
+    }
     let mut at = None;
     for &(x, m) in means.iter().rev() {
-        if (m - steady).abs() > tolerance {
+        if (m - level).abs() > band {
             break;
         }
         at = Some(x);
     }
-    at
+    at.map(Settling::At)
 }
 
 /// A shear cell's steady state over γ ≥ `from` (Fig. 4.23), its directions (Fig. 4.18) and its
@@ -578,19 +635,39 @@ mod tests {
     }
 
     #[test]
-    fn an_exponential_approach_settles_where_a_quarter_of_its_change_is_left() {
-        // x(γ) = 1 − exp(−γ/τ) settles at |x − 1| = 0.25: γ = τ ln 4.
+    fn an_exponential_approach_settles_where_a_tenth_of_its_change_is_left() {
+        // x(γ) = 1 − exp(−γ/τ) settles at |x − 1| = 0.1 (of a change from the first bin's
+        // mean, 0.095): γ = τ ln 10.
         let tau = 0.5;
-        let series: Vec<(f64, f64)> = (0..500)
-            .map(|k| {
-                let g = k as f64 * 0.01;
-                (g, 1.0 - (-g / tau).exp())
-            })
-            .collect();
-        let s = steady(&series, 3.0).unwrap();
-        let at = s.settled_at.unwrap();
-        assert!((at - tau * 4f64.ln()).abs() <= SETTLE_BIN, "{at}");
+        let approach = |drift: f64| -> Vec<(f64, f64)> {
+            (0..500)
+                .map(|k| {
+                    let g = k as f64 * 0.01;
+                    (g, 1.0 - (-g / tau).exp() + drift * g)
+                })
+                .collect()
+        };
+        let s = steady(&approach(0.0), 3.0).unwrap();
+        let Some(Settling::At(at)) = s.settling else {
+            panic!("{:?}", s.settling)
+        };
+        assert!((at - tau * 10f64.ln()).abs() <= SETTLE_BIN, "{at}");
         assert!(s.sd < 1e-2 && s.se < s.sd);
+        assert_eq!(s.settled_by(5.0), Some(at));
+        // A slow drift of 0.02 per unit strain (0.04 over the window) stays inside the band.
+        assert!(matches!(
+            settling(&approach(0.02), 3.0),
+            Some(Settling::At(_))
+        ));
+        // One of 0.1 (0.2 over the window, the band ≈ 0.14) has not settled by the end, and
+        // ranks there.
+        let drifting = steady(&approach(0.1), 3.0).unwrap();
+        let Some(Settling::Drifting { drift }) = drifting.settling else {
+            panic!("{:?}", drifting.settling)
+        };
+        assert!((drift - 0.1 * 1.9).abs() < 0.01, "{drift}");
+        assert_eq!(drifting.settled_by(4.99), Some(4.99));
+        assert_eq!(settling(&approach(0.0)[..1], 0.0), None);
     }
 
     #[test]

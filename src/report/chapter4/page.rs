@@ -1,7 +1,7 @@
 //! The page of `polydem report chapter4`: the checks side by side with the thesis, the relaxed
 //! compressions and the shear cells' steady states, as markdown around the figures.
 
-use super::models::Steady;
+use super::models::{Settling, Steady};
 use super::{Report, Summary};
 use crate::report::num;
 use std::fmt::Write as _;
@@ -185,9 +185,12 @@ fn steady(x: &Option<Steady>, digits: usize) -> String {
     })
 }
 
-fn settled(x: &Option<Steady>) -> String {
-    x.and_then(|s| s.settled_at)
-        .map_or("–".into(), |g| format!("{g:.1}"))
+fn settled(x: &Option<Steady>, end: f64) -> String {
+    match x.and_then(|s| s.settling) {
+        Some(Settling::At(g)) => format!("{g:.1}"),
+        Some(Settling::Drifting { .. }) => format!("> {end:.1}"),
+        None => "–".into(),
+    }
 }
 
 fn section_shear(md: &mut String, s: &Summary) {
@@ -230,7 +233,8 @@ fn section_shear(md: &mut String, s: &Summary) {
     let _ = writeln!(
         md,
         "\nWhere each series settles (γ; every later bin of {} within {} of its change from the \
-         first bin, or within the steady fluctuation), the rotation profile between the first \
+         first bin to its final level, or within twice the final samples' sd; \"> γ\": still drifting \
+         at the end), the rotation profile between the first \
          steady snapshot and the last, and the half-turn peaks of the last rotation PDF (the amplitude of its period-π part over \
          |Θ| ≥ π relative to its average over one π: 0 for a PDF smooth on the scale of π) with \
          the fraction of grains turned beyond π:\n\n\
@@ -246,11 +250,11 @@ fn section_shear(md: &mut String, s: &Summary) {
             "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
             r.run,
             r.shape,
-            settled(&r.force_ratio),
-            settled(&r.e),
-            settled(&r.z),
-            settled(&r.fabric),
-            settled(&r.inertia),
+            settled(&r.force_ratio, r.strain_end),
+            settled(&r.e, r.strain_end),
+            settled(&r.z, r.strain_end),
+            settled(&r.fabric, r.strain_end),
+            settled(&r.inertia, r.strain_end),
             r.profile
                 .as_ref()
                 .map_or("–".into(), |p| format!("{:.3}", p.peak)),
