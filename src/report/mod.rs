@@ -115,3 +115,65 @@ fn superscript(e: i32) -> String {
         })
         .collect()
 }
+
+/// One of the thesis's conclusions as a check on the runs.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct Check {
+    /// Where the thesis says it.
+    pub source: &'static str,
+    /// The conclusion, in the thesis's words or close to them.
+    pub thesis: &'static str,
+    /// What the runs give.
+    pub measured: String,
+    /// The rule that decides it.
+    pub rule: String,
+    /// Passes, fails, or `None` when the runs cannot decide it (a λ or an orientation missing).
+    pub pass: Option<bool>,
+    /// A measured reason for a difference from the thesis, where the report can give one.
+    pub why: Option<String>,
+}
+
+/// A check's verdict as the pages print it.
+pub fn verdict(pass: Option<bool>) -> &'static str {
+    match pass {
+        Some(true) => "**passes**",
+        Some(false) => "**fails**",
+        None => "not decided",
+    }
+}
+
+/// Spearman's rank correlation of (x, y), ties given their mean rank; `None` with fewer than
+/// three points or no spread.
+pub fn rank_correlation(points: &[(f64, f64)]) -> Option<f64> {
+    if points.len() < 3 {
+        return None;
+    }
+    let ranks = |v: Vec<f64>| -> Vec<f64> {
+        let mut order: Vec<usize> = (0..v.len()).collect();
+        order.sort_by(|&a, &b| v[a].total_cmp(&v[b]));
+        let mut r = vec![0.0; v.len()];
+        let mut i = 0;
+        while i < order.len() {
+            let mut j = i;
+            while j + 1 < order.len() && v[order[j + 1]] == v[order[i]] {
+                j += 1;
+            }
+            for &k in &order[i..=j] {
+                r[k] = (i + j) as f64 / 2.0;
+            }
+            i = j + 1;
+        }
+        r
+    };
+    let rx = ranks(points.iter().map(|p| p.0).collect());
+    let ry = ranks(points.iter().map(|p| p.1).collect());
+    let n = rx.len() as f64;
+    let (mx, my) = (rx.iter().sum::<f64>() / n, ry.iter().sum::<f64>() / n);
+    let (mut sxy, mut sxx, mut syy) = (0.0, 0.0, 0.0);
+    for (a, b) in rx.iter().zip(&ry) {
+        sxy += (a - mx) * (b - my);
+        sxx += (a - mx) * (a - mx);
+        syy += (b - my) * (b - my);
+    }
+    (sxx > 0.0 && syy > 0.0).then(|| sxy / (sxx * syy).sqrt())
+}

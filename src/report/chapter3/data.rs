@@ -37,6 +37,12 @@ pub struct Row {
     pub sigma_1: Option<f64>,
     /// σ₂ from the walls (N/m).
     pub sigma_2: Option<f64>,
+    /// Time t (s).
+    pub time: Option<f64>,
+    /// Fraction of sliding contacts n_s.
+    pub sliding: Option<f64>,
+    /// Deviatoric strain γ = ε₁ − ε₂ (Eq. 3.3).
+    pub gamma: Option<f64>,
 }
 
 impl Row {
@@ -70,6 +76,10 @@ pub struct PackingRun {
     pub seed: Option<i64>,
     /// Number of grains N.
     pub grains: Option<i64>,
+    /// A biaxial test's loading: `strain` or `stress`.
+    pub control: Option<String>,
+    /// A stress-controlled test's amplitude Δσ (Eq. 3.4).
+    pub delta_sigma: Option<f64>,
     /// The run's status.
     pub status: Option<String>,
     /// Wall seconds of its timed attempts, where recorded.
@@ -100,7 +110,7 @@ pub async fn load(store: &Store, condition: Option<&str>) -> anyhow::Result<Vec<
         anyhow::anyhow!(
             "--where {:?}: {e} (a selection is an SQL condition over the columns of \
              the packing_runs view: run_id, job_id, job, kind, p0, p0_source, mu, lambda, axis, \
-             random_rotation, protocol, seed, grains, status; e.g. \"mu = 0.5 AND protocol = \
+             random_rotation, protocol, seed, grains, control, delta_sigma, status; e.g. \"mu = 0.5 AND protocol = \
              'dense'\")",
             condition.unwrap_or("1")
         )
@@ -130,6 +140,9 @@ pub async fn load(store: &Store, condition: Option<&str>) -> anyhow::Result<Vec<
             fxy: s.fabric_xy,
             sigma_1: s.sigma_1,
             sigma_2: s.sigma_2,
+            time: s.time,
+            sliding: s.sliding_fraction,
+            gamma: s.strain_1.zip(s.strain_2).map(|(a, b)| a - b),
         });
     }
     let wall: BTreeMap<i64, f64> = store
@@ -153,6 +166,8 @@ pub async fn load(store: &Store, condition: Option<&str>) -> anyhow::Result<Vec<
             protocol: r.protocol,
             seed: r.seed,
             grains: r.grains,
+            control: r.control,
+            delta_sigma: r.delta_sigma,
             status: r.status,
         })
         .collect())

@@ -344,6 +344,9 @@ pub fn write_all(report: &Report, out: &std::path::Path) -> anyhow::Result<Vec<(
             vec![friction_chart(size)],
         ));
     }
+    if let Some(sl) = &s.sliding {
+        figures.extend(sliding_figures(report, sl));
+    }
     let mut done = Vec::new();
     for (name, caption, charts) in figures {
         if charts
@@ -358,4 +361,120 @@ pub fn write_all(report: &Report, out: &std::path::Path) -> anyhow::Result<Vec<(
         done.push((file, caption));
     }
     Ok(done)
+}
+
+/// Figs. 3.2/3.4 (n_s and γ against t for each stress-controlled test), 3.6 (the histograms of
+/// the drop-offs' frequencies per μ) and 3.7 (the characteristic frequency against μ).
+fn sliding_figures(
+    report: &Report,
+    sl: &super::sliding::Sliding,
+) -> Vec<(&'static str, String, Vec<Chart>)> {
+    let mut figures = Vec::new();
+    let label = |r: &super::sliding::SlidingRun| {
+        format!(
+            "run {}: {}, Δσ = {}, μ = {}",
+            r.run,
+            super::size_label(r.grains),
+            r.delta_sigma.map_or("–".into(), crate::report::num),
+            r.mu.map_or("–".into(), crate::report::num)
+        )
+    };
+    let of = |id: i64| report.runs.iter().find(|r| r.id == id);
+    let time_series = |f: fn(&super::data::Row) -> Option<f64>| -> Vec<Series> {
+        sl.runs
+            .iter()
+            .filter_map(|t| {
+                let run = of(t.run)?;
+                Some(Series::line(
+                    label(t),
+                    crate::report::series(&run.rows, |x| x.time, f),
+                ))
+            })
+            .collect()
+    };
+    figures.push((
+        "fig3-2-sliding-contacts",
+        "n_s and γ = ε₁ − ε₂ against time in the stress-controlled tests (Figs. 3.2, 3.4)"
+            .to_string(),
+        vec![
+            chart(
+                "sliding contacts",
+                "time t (s)",
+                "n_s = N_s/N_c",
+                Legend::UpperLeft,
+                time_series(|x| x.sliding),
+            ),
+            chart(
+                "deviatoric strain",
+                "time t (s)",
+                "γ = ε₁ − ε₂",
+                Legend::UpperLeft,
+                time_series(|x| x.gamma),
+            ),
+        ],
+    ));
+    // Fig. 3.6: the share of waiting times per frequency bin, one line per μ at each N.
+    let f_max = sl
+        .groups
+        .iter()
+        .flat_map(|g| g.frequencies.iter().copied())
+        .fold(0.0, f64::max);
+    if f_max > 0.0 {
+        let bins = 10;
+        let width = f_max / bins as f64;
+        let histograms: Vec<Series> = sl
+            .groups
+            .iter()
+            .filter(|g| !g.frequencies.is_empty())
+            .map(|g| {
+                let mut counts = vec![0usize; bins];
+                for f in &g.frequencies {
+                    counts[((f / width) as usize).min(bins - 1)] += 1;
+                }
+                let n = g.frequencies.len() as f64;
+                Series::line(
+                    format!("{}, μ = {}", super::sliding::group_label(g), g.mu),
+                    counts
+                        .iter()
+                        .enumerate()
+                        .map(|(k, c)| ((k as f64 + 0.5) * width, *c as f64 / n))
+                        .collect(),
+                )
+            })
+            .collect();
+        figures.push((
+            "fig3-6-dropoff-frequency",
+            "the frequencies 1/w of the waiting times between drop-offs, share per bin, per μ (Fig. 3.6)".to_string(),
+            vec![chart(
+                "frequency of the drop-offs",
+                "frequency 1/w (1/s)",
+                "share of waiting times",
+                Legend::UpperRight,
+                histograms,
+            )],
+        ));
+    }
+    let mut by_n: BTreeMap<String, Points> = BTreeMap::new();
+    for g in &sl.groups {
+        if let Some(f) = g.characteristic {
+            by_n.entry(super::size_label(g.grains))
+                .or_default()
+                .push((g.mu, f));
+        }
+    }
+    figures.push((
+        "fig3-7-characteristic-frequency",
+        "the characteristic frequency of the drop-offs (median 1/w) against μ (Fig. 3.7)"
+            .to_string(),
+        vec![chart(
+            "characteristic frequency",
+            "interparticle friction μ",
+            "median 1/w (1/s)",
+            Legend::UpperRight,
+            by_n.into_iter()
+                .map(|(n, p)| Series::markers(n, p))
+                .collect(),
+        )],
+    ));
+    figures
 }

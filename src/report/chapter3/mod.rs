@@ -17,6 +17,7 @@ pub mod data;
 pub mod figures;
 pub mod models;
 mod page;
+pub mod sliding;
 
 pub use page::write;
 
@@ -198,8 +199,10 @@ pub struct Summary {
     pub wall_seconds: f64,
     /// The steady-state window and tolerance.
     pub rule: (f64, f64),
-    /// Per N.
+    /// Per N (the strain-controlled tests).
     pub sizes: Vec<Size>,
+    /// The stress-controlled tests' drop-offs of n_s (Sec. 3.2).
+    pub sliding: Option<sliding::Sliding>,
 }
 
 /// Judge every run and fit each sample size's studies.
@@ -208,13 +211,17 @@ pub fn analyse(runs: Vec<PackingRun>, rule: SteadyRule) -> Report {
         .iter()
         .map(|r| models::steady_state(r, &rule))
         .collect();
-    let mut grains: Vec<Option<i64>> = runs.iter().map(|r| r.grains).collect();
+    // The small-deformation tests under a rising σ₁ are not critical states or peaks.
+    let large = |r: &PackingRun| r.control.as_deref() != Some("stress");
+    let mut grains: Vec<Option<i64>> = runs.iter().filter(|r| large(r)).map(|r| r.grains).collect();
     grains.sort();
     grains.dedup();
     let sizes = grains
         .into_iter()
         .map(|n| {
-            let members: Vec<usize> = (0..runs.len()).filter(|&i| runs[i].grains == n).collect();
+            let members: Vec<usize> = (0..runs.len())
+                .filter(|&i| runs[i].grains == n && large(&runs[i]))
+                .collect();
             size(&runs, &steady, n, &members)
         })
         .collect();
@@ -223,6 +230,7 @@ pub fn analyse(runs: Vec<PackingRun>, rule: SteadyRule) -> Report {
         wall_seconds: runs.iter().filter_map(|r| r.wall_seconds).sum(),
         rule: (rule.min_span, rule.tolerance),
         sizes,
+        sliding: sliding::analyse(&runs),
     };
     Report {
         runs,

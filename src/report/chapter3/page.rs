@@ -41,6 +41,7 @@ pub fn write(report: &Report, out: &Path, command: &str) -> anyhow::Result<PathB
     section_thesis(&mut md, s);
     section_critical(&mut md, s);
     section_friction(&mut md, s);
+    section_sliding(&mut md, s);
     let figures = super::figures::write_all(report, out)?;
     crate::report::finish_page(md, figures, out, "chapter3.md")
 }
@@ -275,9 +276,10 @@ fn section_thesis(md: &mut String, s: &Summary) {
     section_sizes(md, s);
     let _ = writeln!(
         md,
-        "\nNot in this report: the sliding-contact drop-offs and their frequency (Figs. \
-         3.2–3.4) and the shear-band inclination (Sec. 3.3.2). The fluctuations against N \
-         (Sec. 3.3.4) are compared above when the selection holds two sample sizes at one μ.\n"
+        "\nNot in this report: the shear-band inclination (Sec. 3.3.2). The drop-offs of the \
+         sliding contacts (Sec. 3.2) have their own section when the selection holds \
+         stress-controlled tests; the fluctuations against N (Sec. 3.3.4) are compared above \
+         when it holds two sample sizes at one μ.\n"
     );
 }
 
@@ -517,4 +519,84 @@ fn section_friction(md: &mut String, s: &Summary) {
         }
     }
     let _ = writeln!(md);
+}
+
+/// Sec. 3.2: the stress-controlled tests' drop-offs of n_s.
+fn section_sliding(md: &mut String, s: &Summary) {
+    let Some(sl) = &s.sliding else {
+        return;
+    };
+    use crate::analysis::dropoffs::{COMPLETE, DROP, REARM};
+    let _ = writeln!(
+        md,
+        "## Small deformation: the drop-offs of the sliding contacts (Sec. 3.2)\n\n\
+         Stress-controlled tests (σ₁ = p₀ [1 + Δσ f(t)], Eq. 3.4–3.5). A drop-off is a fall of \
+         n_s = N_s/N_c to at most {} of its running peak; it ends at its lowest value before n_s \
+         has climbed back by {} of the fall, and is complete below {} of the peak. The \
+         characteristic frequency is the median of 1/w over the waiting times w between \
+         drop-offs (Fig. 3.6's histograms have few events per run here).\n\n\
+         | where | thesis | polydem | check | rule | why they differ |\n|---|---|---|---|---|---|",
+        num(1.0 - DROP),
+        num(REARM),
+        num(COMPLETE)
+    );
+    for c in &sl.checks {
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} | {} | {} | {} |",
+            c.source,
+            c.thesis,
+            c.measured,
+            crate::report::verdict(c.pass),
+            c.rule,
+            c.why.as_deref().unwrap_or("")
+        );
+    }
+    let _ = writeln!(
+        md,
+        "\n| run | N | Δσ | μ | seed | duration (s) | largest n_s | drop-offs | complete | first \
+         (s) | waiting times (s) | γ's rate across a drop-off (median, × between) |\n\
+         |---|---|---|---|---|---|---|---|---|---|---|---|"
+    );
+    let opt = |x: Option<f64>| x.map_or("–".into(), num);
+    for r in &sl.runs {
+        let waits: Vec<String> = r.waits.iter().map(|w| num(*w)).collect();
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+            r.run,
+            r.grains.map_or("–".into(), |n| n.to_string()),
+            opt(r.delta_sigma),
+            opt(r.mu),
+            r.seed.map_or("–".into(), |n| n.to_string()),
+            num(r.duration),
+            num(r.peak),
+            r.events.len(),
+            r.complete,
+            opt(r.first()),
+            if waits.is_empty() {
+                "–".into()
+            } else {
+                waits.join(", ")
+            },
+            opt(r.gamma_jump),
+        );
+    }
+    let _ = writeln!(
+        md,
+        "\n| N | Δσ | μ | runs | drop-offs | characteristic frequency (1/s) |\n\
+         |---|---|---|---|---|---|"
+    );
+    for g in &sl.groups {
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} | {} | {} | {} |",
+            g.grains.map_or("–".into(), |n| n.to_string()),
+            opt(g.delta_sigma),
+            num(g.mu),
+            g.runs,
+            g.events,
+            opt(g.characteristic)
+        );
+    }
 }

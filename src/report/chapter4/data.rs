@@ -63,7 +63,7 @@ pub async fn load(store: &Store, condition: &str) -> anyhow::Result<Vec<ShapeRun
             anyhow::anyhow!(
                 "--where {condition:?}: {e} (a selection is an SQL condition over the columns \
                  of the packing_runs view: run_id, job_id, job, kind, p0, p0_source, mu, lambda, \
-                 axis, random_rotation, protocol, seed, grains, status; e.g. \"kind = \
+                 axis, random_rotation, protocol, seed, grains, control, delta_sigma, status; e.g. \"kind = \
                  'shear_cell' AND lambda <= 2.3\")"
             )
         })?;

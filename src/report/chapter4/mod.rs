@@ -100,22 +100,7 @@ impl Line {
     }
 }
 
-/// One of the thesis's conclusions as a check on the runs.
-#[derive(Debug, Clone, Serialize)]
-pub struct Check {
-    /// Where the thesis says it.
-    pub source: &'static str,
-    /// The conclusion, in the thesis's words or close to them.
-    pub thesis: &'static str,
-    /// What the runs give.
-    pub measured: String,
-    /// The rule that decides it.
-    pub rule: String,
-    /// Passes, fails, or `None` when the runs cannot decide it (a λ or an orientation missing).
-    pub pass: Option<bool>,
-    /// A measured reason for a difference from the thesis, where the report can give one.
-    pub why: Option<String>,
-}
+pub use crate::report::Check;
 
 /// The page's numbers.
 #[derive(Debug, Clone, Serialize)]

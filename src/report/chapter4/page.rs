@@ -60,14 +60,6 @@ pub fn write(report: &Report, out: &Path, command: &str) -> anyhow::Result<PathB
     crate::report::finish_page(md, figures, out, "chapter4.md")
 }
 
-fn verdict(pass: Option<bool>) -> &'static str {
-    match pass {
-        Some(true) => "**passes**",
-        Some(false) => "**fails**",
-        None => "not decided",
-    }
-}
-
 /// The side-by-side table: each conclusion of the thesis with what the runs give.
 fn section_checks(md: &mut String, s: &Summary) {
     let _ = writeln!(
@@ -82,7 +74,7 @@ fn section_checks(md: &mut String, s: &Summary) {
             c.source,
             c.thesis,
             c.measured,
-            verdict(c.pass),
+            crate::report::verdict(c.pass),
             c.rule,
             c.why.as_deref().unwrap_or("")
         );

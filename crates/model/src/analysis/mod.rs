@@ -7,10 +7,12 @@
 //! Eq. 5.4, Sec. 5.6). Packings under large deformation (Chapter 3): `critical_state`
 //! (steady-state detection, the critical state line of Eq. 3.6 and M of Eq. 3.7, Sec. 3.3.1),
 //! `mohr_coulomb` (the failure envelope of peak states and the friction law of Fig. 3.15,
-//! Sec. 3.3.3).
+//! Sec. 3.3.3); under small deformation, `dropoffs` (the collapses of the sliding contacts and
+//! their frequency, Sec. 3.2).
 
 pub mod catalogue;
 pub mod critical_state;
+pub mod dropoffs;
 pub mod failure;
 pub mod mohr_coulomb;
 pub mod omori;

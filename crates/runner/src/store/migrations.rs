@@ -33,6 +33,7 @@ pub const FILES: &[(&str, &str)] = embedded![
     "0016_time_use.sql",
     "0017_packing_view_grains.sql",
     "0018_contact_vector_fabric.sql",
+    "0019_packing_view_control.sql",
 ];
 
 /// The version of the newest embedded migration: the schema this build reads and writes.

@@ -141,6 +141,10 @@ pub struct SelectedPackingRun {
     pub seed: Option<i64>,
     /// The number of grains N (nx × ny of the tiling).
     pub grains: Option<i64>,
+    /// A biaxial test's loading: `strain` or `stress` (Eq. 3.4–3.5).
+    pub control: Option<String>,
+    /// A stress-controlled test's amplitude Δσ (Eq. 3.4).
+    pub delta_sigma: Option<f64>,
     /// The job that first recorded the run.
     pub job: Option<String>,
     /// The run's status.
@@ -202,6 +206,14 @@ pub struct PackingSample {
     pub shear_force: Option<f64>,
     /// Normal force F_n on the driven layer (N).
     pub normal_force: Option<f64>,
+    /// Time t (s).
+    pub time: Option<f64>,
+    /// Fraction of sliding contacts n_s = N_s/N_c.
+    pub sliding_fraction: Option<f64>,
+    /// Axial strain ε₁.
+    pub strain_1: Option<f64>,
+    /// Lateral strain ε₂.
+    pub strain_2: Option<f64>,
 }
 
 /// One recorded peak of the kinetic-energy envelope of a relaxation run.
@@ -325,7 +337,7 @@ impl Store {
     ) -> Result<Vec<SelectedPackingRun>, StoreError> {
         let sql = format!(
             "SELECT run_id, kind, p0, p0_source, mu, protocol, lambda, axis, random_rotation, \
-             seed, grains, job, status \
+             seed, grains, control, delta_sigma, job, status \
              FROM packing_runs {} \
              ORDER BY run_id",
             where_clause(condition)?
@@ -342,6 +354,8 @@ impl Store {
             random_rotation: r.integer("random_rotation").map(|v| v != 0),
             seed: r.integer("seed"),
             grains: r.integer("grains"),
+            control: r.text("control"),
+            delta_sigma: r.real("delta_sigma"),
             job: r.text("job"),
             status: r.text("status"),
         })
@@ -363,7 +377,8 @@ impl Store {
             "SELECT run_id, strain, void_ratio, mean_stress, deviatoric_stress, sin_phi, \
              coordination, fabric_xx, fabric_yy, fabric_xy, sigma_1, sigma_2, phase, inertia_xx, \
              inertia_yy, inertia_xy, fabric_angle, inertia_angle, stress_angle, rotation_mean, \
-             shear_force, normal_force, fabric_l_xx, fabric_l_yy, fabric_l_xy, fabric_l_angle \
+             shear_force, normal_force, fabric_l_xx, fabric_l_yy, fabric_l_xy, fabric_l_angle, \
+             time, sliding_fraction, strain_1, strain_2 \
              FROM samples \
              WHERE run_id IN ({}) AND (phase IS NULL OR phase = {phase}) ORDER BY run_id, step",
             ids.join(", ")
@@ -395,6 +410,10 @@ impl Store {
             rotation_mean: r.real("rotation_mean"),
             shear_force: r.real("shear_force"),
             normal_force: r.real("normal_force"),
+            time: r.real("time"),
+            sliding_fraction: r.real("sliding_fraction"),
+            strain_1: r.real("strain_1"),
+            strain_2: r.real("strain_2"),
         })
         .await
     }
