@@ -133,6 +133,28 @@ pub struct Check {
     pub why: Option<String>,
 }
 
+/// The table of `checks`: where the thesis says it, its words, what the runs give, the
+/// verdict, the rule and the measured reason for a difference.
+pub fn checks_table(md: &mut String, checks: &[Check]) {
+    use std::fmt::Write as _;
+    let _ = writeln!(
+        md,
+        "| where | thesis | polydem | check | rule | why they differ |\n|---|---|---|---|---|---|"
+    );
+    for c in checks {
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} | {} | {} | {} |",
+            c.source,
+            c.thesis,
+            c.measured,
+            verdict(c.pass),
+            c.rule,
+            c.why.as_deref().unwrap_or("")
+        );
+    }
+}
+
 /// A check's verdict as the pages print it.
 pub fn verdict(pass: Option<bool>) -> &'static str {
     match pass {

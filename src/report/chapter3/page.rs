@@ -534,24 +534,12 @@ fn section_sliding(md: &mut String, s: &Summary) {
          n_s = N_s/N_c to at most {} of its running peak; it ends at its lowest value before n_s \
          has climbed back by {} of the fall, and is complete below {} of the peak. The \
          characteristic frequency is the median of 1/w over the waiting times w between \
-         drop-offs (Fig. 3.6's histograms have few events per run here).\n\n\
-         | where | thesis | polydem | check | rule | why they differ |\n|---|---|---|---|---|---|",
+         drop-offs (Fig. 3.6's histograms have few events per run here).\n",
         num(1.0 - DROP),
         num(REARM),
         num(COMPLETE)
     );
-    for c in &sl.checks {
-        let _ = writeln!(
-            md,
-            "| {} | {} | {} | {} | {} | {} |",
-            c.source,
-            c.thesis,
-            c.measured,
-            crate::report::verdict(c.pass),
-            c.rule,
-            c.why.as_deref().unwrap_or("")
-        );
-    }
+    crate::report::checks_table(md, &sl.checks);
     let _ = writeln!(
         md,
         "\n| run | N | Δσ | μ | seed | duration (s) | largest n_s | drop-offs | complete | first \

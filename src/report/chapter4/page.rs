@@ -62,23 +62,8 @@ pub fn write(report: &Report, out: &Path, command: &str) -> anyhow::Result<PathB
 
 /// The side-by-side table: each conclusion of the thesis with what the runs give.
 fn section_checks(md: &mut String, s: &Summary) {
-    let _ = writeln!(
-        md,
-        "## The thesis's conclusions as checks\n\n\
-         | where | thesis | polydem | check | rule | why they differ |\n|---|---|---|---|---|---|"
-    );
-    for c in &s.checks {
-        let _ = writeln!(
-            md,
-            "| {} | {} | {} | {} | {} | {} |",
-            c.source,
-            c.thesis,
-            c.measured,
-            crate::report::verdict(c.pass),
-            c.rule,
-            c.why.as_deref().unwrap_or("")
-        );
-    }
+    let _ = writeln!(md, "## The thesis's conclusions as checks\n");
+    crate::report::checks_table(md, &s.checks);
     let _ = writeln!(
         md,
         "\nThe thesis gives these as trends read off its figures, not as numbers; where it \
