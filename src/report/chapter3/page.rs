@@ -20,11 +20,14 @@ pub fn write(report: &Report, out: &Path, command: &str) -> anyhow::Result<PathB
     std::fs::create_dir_all(out)?;
     let s = &report.summary;
     let mut md = String::new();
-    let sizes: Vec<String> = s
+    let mut sizes: Vec<String> = s
         .sizes
         .iter()
         .map(|z| format!("{} runs at {}", z.runs, size_label(z.grains)))
         .collect();
+    if let Some(sl) = &s.sliding {
+        sizes.push(format!("{} stress-controlled", sl.runs.len()));
+    }
     let _ = writeln!(
         md,
         "# Chapter 3 reproduced: the critical state and the macroscopic friction\n\n\
@@ -38,7 +41,9 @@ pub fn write(report: &Report, out: &Path, command: &str) -> anyhow::Result<PathB
         num(s.rule.0),
         num(s.rule.1),
     );
-    section_thesis(&mut md, s);
+    if !s.sizes.is_empty() {
+        section_thesis(&mut md, s);
+    }
     section_critical(&mut md, s);
     section_friction(&mut md, s);
     section_sliding(&mut md, s);
