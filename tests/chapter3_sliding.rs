@@ -216,6 +216,8 @@ fn the_sliding_contacts_collapse_only_near_the_peak_strength() {
     let s = report(&db, &dir.path().join("page"), &[]);
     let runs = s["sliding"]["runs"].as_array().expect("runs");
     assert_eq!(runs.len(), 2, "{}", s["sliding"]);
+    // Stress-controlled tests that keep no frames have no shear-band section.
+    assert!(s["bands"].is_null(), "{}", s["bands"]);
     for r in runs {
         let peak = r["peak"].as_f64().unwrap();
         let events = r["events"].as_array().unwrap().len();

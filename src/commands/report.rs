@@ -56,10 +56,13 @@ fn chapter3_report(args: &Chapter3Args) -> anyhow::Result<()> {
     let rule = args.steady.rule();
     super::analyze::check_rule(&rule)?;
     let condition = args.r#where.as_deref().unwrap_or("kind = 'biaxial'");
-    let runs = read_store(&args.db, async |store| {
-        chapter3::data::load(store, Some(condition)).await
+    let (runs, bands) = read_store(&args.db, async |store| {
+        let runs = chapter3::data::load(store, Some(condition)).await?;
+        let bands = chapter3::bands::load(store, &args.db, &runs).await?;
+        Ok((runs, bands))
     })?;
-    let report = chapter3::analyse(runs, rule);
+    let mut report = chapter3::analyse(runs, rule);
+    report.summary.bands = bands;
     let path = chapter3::write(&report, &args.out, &command_line())?;
     println!("{}", path.display());
     if args.json {

@@ -347,6 +347,9 @@ pub fn write_all(report: &Report, out: &std::path::Path) -> anyhow::Result<Vec<(
     if let Some(sl) = &s.sliding {
         figures.extend(sliding_figures(report, sl));
     }
+    if let Some(b) = &s.bands {
+        figures.extend(band_figures(b));
+    }
     let mut done = Vec::new();
     for (name, caption, charts) in figures {
         if charts
@@ -360,7 +363,91 @@ pub fn write_all(report: &Report, out: &std::path::Path) -> anyhow::Result<Vec<(
         crate::plot::write_chart(&charts, (width, 600), &out.join(&file))?;
         done.push((file, caption));
     }
+    for r in s.bands.iter().flat_map(|b| &b.runs) {
+        if let (Some(png), Some(t)) = (&r.picture, &r.total) {
+            let file = format!("fig3-13-columns-run-{}.png", r.run);
+            std::fs::write(out.join(&file), png)?;
+            done.push((
+                file,
+                format!(
+                    "run {} at ε₁ = {}, the grains coloured by stripes of their x at the start: \
+                     the stripes kink where the displacement localises (band found at {}°) \
+                     (Fig. 3.13c)",
+                    r.run,
+                    crate::report::num(t.to),
+                    crate::report::num(t.band.inclination)
+                ),
+            ));
+        }
+    }
     Ok(done)
+}
+
+/// Fig. 3.13 measured: the inclination of the clear bands of the strain increments against ε₁
+/// beside each run's θ_R and θ_C of its last strains, and the band's signature against
+/// direction (the largest windowed excess of shear per direction) of the field since the start.
+fn band_figures(b: &super::bands::Bands) -> Vec<(&'static str, String, Vec<Chart>)> {
+    let mut inclinations = Vec::new();
+    let mut profiles = Vec::new();
+    let strain_end = b
+        .runs
+        .iter()
+        .flat_map(|r| r.increments.iter().map(|i| i.to))
+        .fold(0.0, f64::max);
+    for (k, r) in b.runs.iter().enumerate() {
+        let colour = Colour::Palette(k);
+        let clear: Vec<(f64, f64)> = r
+            .increments
+            .iter()
+            .filter(|i| i.band.clear())
+            .map(|i| (i.from, i.band.inclination))
+            .collect();
+        inclinations
+            .push(Series::markers(format!("run {}: clear bands", r.run), clear).coloured(colour));
+        if let Some((tr, tc)) = r.angles_critical() {
+            for (name, a) in [("θ_R", tr), ("θ_C", tc)] {
+                inclinations.push(
+                    Series::dashed(
+                        format!("run {}: {name} = {}°", r.run, crate::report::num(a)),
+                        vec![(0.0, a), (strain_end, a)],
+                    )
+                    .coloured(colour),
+                );
+            }
+        }
+        if let Some(t) = &r.total {
+            profiles.push(
+                Series::line(format!("run {}", r.run), t.band.profile.clone()).coloured(colour),
+            );
+        }
+    }
+    vec![(
+        "fig3-13-shear-bands",
+        format!(
+            "the inclination of the clear bands of increments of {} of axial strain, with each \
+             run's θ_R and θ_C of its last {} of strain, and the excess shear along the best \
+             line of each direction in the field since the start to ε₁ = {} (Fig. 3.13)",
+            crate::report::num(super::bands::INCREMENT),
+            crate::report::num(super::FINAL_SPAN),
+            crate::report::num(super::bands::TOTAL_AT)
+        ),
+        vec![
+            chart(
+                "shear bands of the increments",
+                "axial strain ε₁",
+                "inclination to σ₃ (°)",
+                Legend::LowerRight,
+                inclinations,
+            ),
+            chart(
+                "band signature since the start",
+                "direction of the line θ (°)",
+                "(γ along the line − ⟨γ⟩)/⟨γ⟩",
+                Legend::UpperRight,
+                profiles,
+            ),
+        ],
+    )]
 }
 
 /// Figs. 3.2/3.4 (n_s and γ against t for each stress-controlled test), 3.6 (the histograms of

@@ -13,6 +13,7 @@
 //!   angle φ_mean of the thesis's frictionless value, the angle of the last 0.1 of strain (φ_cs
 //!   of Fig. 3.15), and across μ the power law φ_peak = a φ_micro^b + d.
 
+pub mod bands;
 pub mod data;
 pub mod figures;
 pub mod models;
@@ -203,6 +204,9 @@ pub struct Summary {
     pub sizes: Vec<Size>,
     /// The stress-controlled tests' drop-offs of n_s (Sec. 3.2).
     pub sliding: Option<sliding::Sliding>,
+    /// The shear bands of the strain-controlled tests that kept frames (Sec. 3.3.2), read
+    /// from their kept states by [`bands::load`] and set by the caller.
+    pub bands: Option<bands::Bands>,
 }
 
 /// Judge every run and fit each sample size's studies.
@@ -231,6 +235,7 @@ pub fn analyse(runs: Vec<PackingRun>, rule: SteadyRule) -> Report {
         rule: (rule.min_span, rule.tolerance),
         sizes,
         sliding: sliding::analyse(&runs),
+        bands: None,
     };
     Report {
         runs,

@@ -47,6 +47,7 @@ pub fn write(report: &Report, out: &Path, command: &str) -> anyhow::Result<PathB
     section_critical(&mut md, s);
     section_friction(&mut md, s);
     section_sliding(&mut md, s);
+    section_bands(&mut md, s);
     let figures = super::figures::write_all(report, out)?;
     crate::report::finish_page(md, figures, out, "chapter3.md")
 }
@@ -281,10 +282,10 @@ fn section_thesis(md: &mut String, s: &Summary) {
     section_sizes(md, s);
     let _ = writeln!(
         md,
-        "\nNot in this report: the shear-band inclination (Sec. 3.3.2). The drop-offs of the \
-         sliding contacts (Sec. 3.2) have their own section when the selection holds \
-         stress-controlled tests; the fluctuations against N (Sec. 3.3.4) are compared above \
-         when it holds two sample sizes at one μ.\n"
+        "\nThe drop-offs of the sliding contacts (Sec. 3.2) have their own section when the \
+         selection holds stress-controlled tests, and the shear bands (Sec. 3.3.2) when it holds \
+         tests that kept their states as frames (`run.frames_every`); the fluctuations against N \
+         (Sec. 3.3.4) are compared above when it holds two sample sizes at one μ.\n"
     );
 }
 
@@ -590,6 +591,90 @@ fn section_sliding(md: &mut String, s: &Summary) {
             g.runs,
             g.events,
             opt(g.characteristic)
+        );
+    }
+}
+
+fn section_bands(md: &mut String, s: &Summary) {
+    let Some(b) = &s.bands else {
+        return;
+    };
+    use super::bands::{INCREMENT, INCREMENTS_EVERY, PEAK_WINDOW, TOTAL_AT};
+    use crate::analysis::shear_band::{CLEAR, LENGTH, RADIUS, WIDTH};
+    let _ = writeln!(
+        md,
+        "## Shear bands (Sec. 3.3.2, Fig. 3.13)\n\n\
+         The band of a displacement field is the line along which the grains' local shear (the \
+         affine fit to the neighbours within {} mean diameters) is largest, averaged under a \
+         Gaussian window {} diameter(s) wide, among the lines that cross at least {} of the \
+         sample; it is clear when it stands {} standard errors above the sample's mean. The \
+         fields: from the start of the test to ε₁ = {} (Fig. 3.13c), and increments of {} of \
+         axial strain (Fig. 3.13a–b), one every {}. θ_C = 45° + φ/2 and θ_R = 45° + Ψ/2 from \
+         each run's own φ and dilatancy angle Ψ = arcsin(−dε_v/dε_γ): at its peak (Ψ over ±{} \
+         of strain) and over its last {} of strain.\n",
+        num(RADIUS),
+        num(WIDTH),
+        num(LENGTH),
+        num(CLEAR),
+        num(TOTAL_AT),
+        num(INCREMENT),
+        num(INCREMENTS_EVERY),
+        num(PEAK_WINDOW),
+        num(FINAL_SPAN),
+    );
+    crate::report::checks_table(md, &b.checks);
+    let _ = writeln!(
+        md,
+        "\n| run | N | p₀ (kN/m) | μ | seed | band at ε₁ = {} (inclination, contrast, σ) | clear \
+         increments after the peak | their inclination, median (range) | peak: ε₁, φ, Ψ → θ_R, \
+         θ_C | last {}: φ, Ψ → θ_R, θ_C |\n|---|---|---|---|---|---|---|---|---|---|",
+        num(TOTAL_AT),
+        num(FINAL_SPAN)
+    );
+    let opt = |x: Option<f64>| x.map_or("–".into(), num);
+    for r in &b.runs {
+        let total = r.total.as_ref().map_or("–".into(), |t| {
+            format!(
+                "{}°, {}, {}{}",
+                num(t.band.inclination),
+                num(t.band.contrast()),
+                num(t.band.significance),
+                if t.band.clear() { "" } else { " (not clear)" }
+            )
+        });
+        let mut inc = r.clear_inclinations();
+        inc.sort_by(f64::total_cmp);
+        let spread = if inc.is_empty() {
+            "–".into()
+        } else {
+            format!(
+                "{}° ({}–{}°)",
+                num(inc[inc.len() / 2]),
+                num(inc[0]),
+                num(inc[inc.len() - 1])
+            )
+        };
+        let angles = |a: Option<(f64, f64)>, t: Option<(f64, f64)>| match (a, t) {
+            (Some((phi, psi)), Some((tr, tc))) => {
+                format!("{}°, {}° → {}°, {}°", num(phi), num(psi), num(tr), num(tc))
+            }
+            _ => "–".into(),
+        };
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} | {} | {} | {} | {} of {} | {} | ε₁ = {}: {} | {} |",
+            r.run,
+            r.grains.map_or("–".into(), |n| n.to_string()),
+            opt(r.p0.map(|p| p * 1e-3)),
+            opt(r.mu),
+            r.seed.map_or("–".into(), |n| n.to_string()),
+            total,
+            inc.len(),
+            r.after_peak().count(),
+            spread,
+            opt(r.peak_strain),
+            angles(r.peak, r.angles_peak()),
+            angles(r.critical, r.angles_critical()),
         );
     }
 }

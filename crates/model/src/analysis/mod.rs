@@ -7,7 +7,8 @@
 //! Eq. 5.4, Sec. 5.6). Packings under large deformation (Chapter 3): `critical_state`
 //! (steady-state detection, the critical state line of Eq. 3.6 and M of Eq. 3.7, Sec. 3.3.1),
 //! `mohr_coulomb` (the failure envelope of peak states and the friction law of Fig. 3.15,
-//! Sec. 3.3.3); under small deformation, `dropoffs` (the collapses of the sliding contacts and
+//! Sec. 3.3.3), `shear_band` (the inclination of the band a displacement field localises on,
+//! Sec. 3.3.2); under small deformation, `dropoffs` (the collapses of the sliding contacts and
 //! their frequency, Sec. 3.2).
 
 pub mod catalogue;
@@ -18,6 +19,7 @@ pub mod mohr_coulomb;
 pub mod omori;
 pub mod power_law;
 pub mod relaxation;
+pub mod shear_band;
 pub mod stationary_level;
 
 pub use critical_state::PackingError;

@@ -230,7 +230,7 @@ pub struct BiaxialProtocol {
 }
 
 /// (L₁, L₂): the vertical and horizontal separations of a box's walls.
-fn sizes(w: &World) -> (f64, f64) {
+pub fn box_lengths(w: &World) -> (f64, f64) {
     let walls = w.walls();
     (
         separation(&walls[BOX_BOTTOM], &walls[BOX_TOP]),
@@ -241,7 +241,7 @@ fn sizes(w: &World) -> (f64, f64) {
 impl BiaxialProtocol {
     /// (ε₁, ε₂) now; 0 before the test's first step.
     fn strains(&self, w: &World) -> (f64, f64) {
-        let (l1, l2) = sizes(w);
+        let (l1, l2) = box_lengths(w);
         let (l10, l20) = self.state.start.unwrap_or((l1, l2));
         ((l10 - l1) / l10, (l20 - l2) / l20)
     }
@@ -262,7 +262,7 @@ impl BiaxialProtocol {
 impl Protocol for BiaxialProtocol {
     fn before_step(&mut self, w: &mut World) {
         if self.state.start.is_none() {
-            self.state.start = Some(sizes(w));
+            self.state.start = Some(box_lengths(w));
             self.state.reference = packing::free_angles(w);
         }
         if self.control == Control::Stress {
