@@ -123,7 +123,12 @@ fn the_report_finds_the_drop_offs_and_the_thesis_trends_in_them() {
     let s = report(&db, &dir.path().join("page"), &[]);
     let sliding = &s["sliding"];
     let runs = sliding["runs"].as_array().expect("runs");
-    assert_eq!(runs.len(), 7, "only the stress-controlled tests: {sliding}");
+    // Seven tests of each of three seeds.
+    assert_eq!(
+        runs.len(),
+        21,
+        "only the stress-controlled tests: {sliding}"
+    );
     let sized: i64 = s["sizes"]
         .as_array()
         .unwrap()
@@ -156,6 +161,11 @@ fn the_report_finds_the_drop_offs_and_the_thesis_trends_in_them() {
         );
     }
     for g in sliding["groups"].as_array().unwrap() {
+        assert_eq!(
+            g["runs"].as_u64(),
+            Some(3),
+            "the seeds pool into one group: {g}"
+        );
         let f = g["characteristic"].as_f64().unwrap();
         let mu = g["mu"].as_f64().unwrap();
         assert!((f * wait(mu) - 1.0).abs() < 0.02, "{g}");

@@ -36,6 +36,9 @@ fn every_shipped_job_file_expands() {
     assert_eq!(runs("friction"), Some(75));
     assert_eq!(runs("friction-mu0"), Some(15));
     assert_eq!(runs("friction-fluctuations"), Some(6));
+    assert_eq!(runs("shear-band"), Some(3));
+    assert_eq!(runs("shear-band-small"), Some(3));
+    assert_eq!(runs("sliding-dropoffs"), Some(21));
     assert_eq!(runs("shape-shear-cell"), Some(16));
     assert_eq!(runs("isotropic-compression"), Some(60));
     assert_eq!(runs("chapter6-timestep"), Some(858));
