@@ -105,6 +105,33 @@ impl BandRun {
                 .all(|w| (w[0].band.direction - w[1].band.direction).abs() <= SAME_BAND)
     }
 
+    /// The most consecutive increments after the peak whose clear bands keep one direction
+    /// (each within [`SAME_BAND`] of the one before).
+    pub fn longest_band(&self) -> usize {
+        let (mut best, mut run) = (0, 0);
+        let mut last: Option<f64> = None;
+        for b in self.after_peak() {
+            if !b.band.clear() {
+                (run, last) = (0, None);
+                continue;
+            }
+            run = match last {
+                Some(d) if (d - b.band.direction).abs() <= SAME_BAND => run + 1,
+                _ => 1,
+            };
+            last = Some(b.band.direction);
+            best = best.max(run);
+        }
+        best
+    }
+
+    /// The median inclination of the clear bands of the increments after the peak.
+    pub fn median_inclination(&self) -> Option<f64> {
+        let mut v = self.clear_inclinations();
+        v.sort_by(f64::total_cmp);
+        (!v.is_empty()).then(|| v[v.len() / 2])
+    }
+
     /// (θ_R, θ_C) at the critical state.
     pub fn angles_critical(&self) -> Option<(f64, f64)> {
         self.critical
@@ -293,6 +320,9 @@ fn angles(r: &PackingRun) -> Angles {
     (Some(peak_at), peak, critical)
 }
 
+/// A run, its median inclination after the peak and its (θ_R, θ_C) of the critical state.
+type Median = (i64, Option<f64>, Option<(f64, f64)>);
+
 fn checks(runs: &[BandRun]) -> Vec<Check> {
     use crate::report::num;
     let mut checks = Vec::new();
@@ -309,9 +339,10 @@ fn checks(runs: &[BandRun]) -> Vec<Check> {
         .map(|(r, t)| {
             let (tr, tc) = r.angles_critical().unwrap_or((f64::NAN, f64::NAN));
             format!(
-                "run {}: {}° ({} σ{}) against θ_R = {}°, θ_C = {}°",
+                "run {}: {}° (contrast {}, {} σ{}) against θ_R = {}°, θ_C = {}°",
                 r.run,
                 num(t.band.inclination),
+                num(t.band.contrast()),
                 num(t.band.significance),
                 if t.band.clear() { "" } else { ", not clear" },
                 num(tr),
@@ -368,6 +399,39 @@ fn checks(runs: &[BandRun]) -> Vec<Check> {
         },
         why: (!dilating.is_empty()).then(|| dilating.join("; ")),
     });
+    let medians: Vec<Median> = runs
+        .iter()
+        .map(|r| (r.run, r.median_inclination(), r.angles_critical()))
+        .collect();
+    checks.push(Check {
+        source: "Sec. 3.3.2, Fig. 3.13a–b",
+        thesis: "the bands lie between the Roscoe and the Mohr–Coulomb inclinations",
+        measured: medians
+            .iter()
+            .map(|(id, m, a)| match (m, a) {
+                (Some(m), Some((tr, tc))) => format!(
+                    "run {id}: median {}° against θ_R = {}°, θ_C = {}°",
+                    num(*m),
+                    num(*tr),
+                    num(*tc)
+                ),
+                _ => format!("run {id}: no clear band after the peak"),
+            })
+            .collect::<Vec<_>>()
+            .join("; "),
+        rule: "every run's median inclination of the clear bands of its increments after the \
+               peak lies between its θ_R and θ_C of the last 0.1 of strain"
+            .into(),
+        pass: medians
+            .iter()
+            .map(|(_, m, a)| {
+                let (m, (tr, tc)) = (m.as_ref()?, a.as_ref()?);
+                Some(*m >= tr.min(*tc) && *m <= tr.max(*tc))
+            })
+            .collect::<Option<Vec<bool>>>()
+            .map(|v| v.iter().all(|&x| x)),
+        why: None,
+    });
     let after: Vec<(usize, usize, bool)> = runs
         .iter()
         .map(|r| {
@@ -385,7 +449,14 @@ fn checks(runs: &[BandRun]) -> Vec<Check> {
         measured: runs
             .iter()
             .zip(&after)
-            .map(|(r, (c, n, _))| format!("run {}: {c} of {n} increments with a clear band", r.run))
+            .map(|(r, (c, n, _))| {
+                format!(
+                    "run {}: {c} of {n} increments with a clear band, the longest lasting {} \
+                     increment(s)",
+                    r.run,
+                    r.longest_band()
+                )
+            })
             .collect::<Vec<_>>()
             .join("; "),
         rule: format!(

@@ -600,14 +600,15 @@ fn section_bands(md: &mut String, s: &Summary) {
         return;
     };
     use super::bands::{INCREMENT, INCREMENTS_EVERY, PEAK_WINDOW, TOTAL_AT};
-    use crate::analysis::shear_band::{CLEAR, LENGTH, RADIUS, WIDTH};
+    use crate::analysis::shear_band::{CLEAR, CONTRAST, LENGTH, RADIUS, WIDTH};
     let _ = writeln!(
         md,
         "## Shear bands (Sec. 3.3.2, Fig. 3.13)\n\n\
          The band of a displacement field is the line along which the grains' local shear (the \
          affine fit to the neighbours within {} mean diameters) is largest, averaged under a \
          Gaussian window {} diameter(s) wide, among the lines that cross at least {} of the \
-         sample; it is clear when it stands {} standard errors above the sample's mean. The \
+         sample; it is clear when the shear along it exceeds the sample's mean by {} of it and \
+         by {} standard errors. The \
          fields: from the start of the test to ε₁ = {} (Fig. 3.13c), and increments of {} of \
          axial strain (Fig. 3.13a–b), one every {}. θ_C = 45° + φ/2 and θ_R = 45° + Ψ/2 from \
          each run's own φ and dilatancy angle Ψ = arcsin(−dε_v/dε_γ): at its peak (Ψ over ±{} \
@@ -615,6 +616,7 @@ fn section_bands(md: &mut String, s: &Summary) {
         num(RADIUS),
         num(WIDTH),
         num(LENGTH),
+        num(CONTRAST),
         num(CLEAR),
         num(TOTAL_AT),
         num(INCREMENT),

@@ -35,11 +35,16 @@ const OFFSET_STEP: f64 = 0.25;
 /// fullest window of its direction holds.
 pub const LENGTH: f64 = 0.5;
 /// A band is *clear* when the windowed mean shear along it exceeds the sample's mean by at
-/// least this many standard errors of a window of that size. A field with no band (a uniform
-/// deformation with noise) reaches 5–6 at its best line, searched over every direction and
-/// offset, in the unit tests' 900 grains (neighbouring local deformations share neighbours,
-/// so a window holds fewer independent values than grains); a slip of two blocks reaches 25.
-pub const CLEAR: f64 = 8.0;
+/// least this fraction of it. In the first 0.02 of axial strain of dense biaxial tests of 400
+/// grains, before any band forms, the best line's contrast is 0.12–0.48; along the slip of two
+/// blocks of the unit tests it is 1.2–1.9.
+pub const CONTRAST: f64 = 0.5;
+/// …and by at least this many standard errors of a window of that size: a uniform field with
+/// independent noise reaches 5–6 at its best line, searched over every direction and offset,
+/// in the unit tests' 900 grains, a slip of two blocks 25. (Neighbouring local deformations
+/// share neighbours, so a window holds fewer independent values than grains, and real fields
+/// have heavier tails: the elastic start of a biaxial test reaches 6–9. The contrast decides.)
+pub const CLEAR: f64 = 6.0;
 
 /// Why no band can be looked for.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -85,9 +90,10 @@ pub struct Band {
 }
 
 impl Band {
-    /// Whether the band stands out of the noise by at least [`CLEAR`] standard errors.
+    /// Whether the band is clear: a contrast of at least [`CONTRAST`] and at least [`CLEAR`]
+    /// standard errors.
     pub fn clear(&self) -> bool {
-        self.significance >= CLEAR
+        self.contrast() >= CONTRAST && self.significance >= CLEAR
     }
 
     /// The shear localised along the band relative to the sample's mean: (peak − mean)/mean.
