@@ -213,7 +213,7 @@ fn checks(tests: &[SlidingRun], groups: &[SlidingGroup]) -> Vec<Check> {
             )
         }),
         rule: format!(
-            "across at least 80 % of the drop-offs (from the fall until n_s recovers) γ = ε₁ − ε₂ \
+            "across at least 80 % of the drop-offs (over the fall of n_s, from its peak to its lowest value) γ = ε₁ − ε₂ \
              grows at least {JUMP} × faster than between them"
         ),
         pass: share.map(|s| s >= 0.8),

@@ -142,12 +142,14 @@ pub fn characteristic_frequency(waits: &[f64]) -> Option<f64> {
 }
 
 /// How much faster `value` (e.g. the deviatoric strain γ, or ⟨Θ⟩) changes across each drop-off
-/// than between drop-offs (Figs. 3.3–3.4: "between collapses γ grows almost linearly"): its
-/// rate from the start of the fall until n_s has recovered (while "the number of sliding
-/// contacts remains low"; at least one sample interval) over its rate outside every drop-off,
-/// the change summed over the stretches between them over their total time. `series` is
-/// (time, value); one ratio per drop-off, `None` for one shorter than a sample interval, and
-/// none at all without a change between drop-offs.
+/// than between drop-offs (Figs. 3.3–3.4: "a direct relationship between the increase of γ and
+/// the decay in n_s", while "between collapses γ grows almost linearly"): its rate over the fall
+/// itself, from the start of the fall to its lowest n_s (at least one sample interval), over its
+/// rate outside every drop-off, the change summed over the stretches between them (each
+/// drop-off taken out until n_s has recovered) over their total time. A window to the recovery
+/// would average a jump over the time n_s stays low and dilute it. `series` is (time, value);
+/// one ratio per drop-off, `None` for one without a later sample, and none at all without a
+/// change between drop-offs.
 pub fn jump_ratios(events: &[DropOff], series: &[(f64, f64)]) -> Vec<Option<f64>> {
     let (Some(&first), Some(&last)) = (series.first(), series.last()) else {
         return Vec::new();
@@ -158,18 +160,24 @@ pub fn jump_ratios(events: &[DropOff], series: &[(f64, f64)]) -> Vec<Option<f64>
         series[k.saturating_sub(1)]
     };
     let after = |t: f64| series.get(series.partition_point(|p| p.0 <= t)).copied();
-    let spans: Vec<((f64, f64), (f64, f64))> = events
-        .iter()
-        .map(|d| {
-            let a = at(d.start);
-            let b = if d.recovered > a.0 {
-                at(d.recovered)
-            } else {
-                after(a.0).unwrap_or(a)
-            };
-            (a, b)
-        })
-        .collect();
+    // The samples that bound a stretch from the start of the fall to `until`.
+    let span = |d: &DropOff, until: f64| {
+        let a = at(d.start);
+        let b = if until > a.0 {
+            at(until)
+        } else {
+            after(a.0).unwrap_or(a)
+        };
+        let b = if b.0 > a.0 {
+            b
+        } else {
+            after(a.0).unwrap_or(a)
+        };
+        (a, b)
+    };
+    let spans: Vec<((f64, f64), (f64, f64))> =
+        events.iter().map(|d| span(d, d.recovered)).collect();
+    let falls: Vec<((f64, f64), (f64, f64))> = events.iter().map(|d| span(d, d.end)).collect();
     let (mut change, mut time, mut from) = (0.0, 0.0, first);
     for &(a, b) in &spans {
         if a.0 > from.0 {
@@ -188,7 +196,7 @@ pub fn jump_ratios(events: &[DropOff], series: &[(f64, f64)]) -> Vec<Option<f64>
         return Vec::new();
     }
     let between = change / time;
-    spans
+    falls
         .iter()
         .map(|(a, b)| (b.0 > a.0).then(|| (b.1 - a.1).abs() / (b.0 - a.0) / between))
         .collect()
@@ -292,6 +300,31 @@ mod tests {
         let r = jump_ratios(&events, &gamma);
         assert_eq!(r.len(), 1);
         assert!(r[0].is_some_and(|x| x > 10.0), "{r:?}");
+        // A jump during the fall, followed by a long stretch at the background rate while n_s
+        // stays low, is still a jump: the window is the fall, not the time to recovery.
+        let slow: Vec<(f64, f64)> = (0..300)
+            .map(|k| {
+                let t = k as f64 * 0.01;
+                let ns = if t < 1.0 {
+                    0.05 + 0.2 * t
+                } else if t < 2.0 {
+                    0.001
+                } else {
+                    0.001 + 0.2 * (t - 2.0)
+                };
+                (t, ns)
+            })
+            .collect();
+        let events = detect(&slow);
+        assert_eq!(events.len(), 1, "{events:?}");
+        assert!(events[0].recovered - events[0].end > 0.9, "{events:?}");
+        let gamma: Vec<(f64, f64)> = slow
+            .iter()
+            .map(|&(t, _)| (t, 0.001 * t + 0.002 * ((t - 0.99) / 0.01).clamp(0.0, 1.0)))
+            .collect();
+        let r = jump_ratios(&events, &gamma);
+        assert!(r[0].is_some_and(|x| x > 50.0), "{r:?}");
+        let events = detect(&ns);
         // Without the jump γ grows as fast across the drop-off as between.
         let steady: Vec<(f64, f64)> = ns.iter().map(|&(t, _)| (t, 0.001 * t)).collect();
         let r = jump_ratios(&events, &steady);
