@@ -171,10 +171,16 @@ fn the_report_finds_the_drop_offs_and_the_thesis_trends_in_them() {
         assert!((f * wait(mu) - 1.0).abs() < 0.02, "{g}");
     }
     let checks = sliding["checks"].as_array().unwrap();
-    assert_eq!(checks.len(), 4);
-    for c in checks {
+    assert_eq!(checks.len(), 7);
+    for c in &checks[..4] {
         assert_eq!(c["pass"], Value::Bool(true), "{c}");
     }
+    // Within a test: waiting times constant up to the sampling do not fall in time, every
+    // collapse is complete (nothing to compare), and the first peak of n_s, climbing from the
+    // test's start, is the highest.
+    assert_eq!(checks[4]["pass"], Value::Bool(false), "{}", checks[4]);
+    assert_eq!(checks[5]["pass"], Value::Null, "{}", checks[5]);
+    assert_eq!(checks[6]["pass"], Value::Bool(false), "{}", checks[6]);
     let page = std::fs::read_to_string(dir.path().join("page/chapter3.md")).expect("page");
     assert!(page.contains("## Small deformation: the drop-offs of the sliding contacts"));
     for fig in [

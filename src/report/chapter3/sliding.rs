@@ -1,6 +1,7 @@
 //! Sec. 3.2, the small-deformation stage: the drop-offs of the sliding contacts n_s in the
 //! stress-controlled biaxial tests (Figs. 3.2–3.4, 3.6, 3.7), found by
-//! `analysis::dropoffs`, with the thesis's four statements about them as checks.
+//! `analysis::dropoffs`, with the thesis's statements about them as checks: four across tests
+//! and three about the order of the drop-offs within one.
 
 use super::data::PackingRun;
 use crate::analysis::dropoffs::{self, DropOff};
@@ -33,6 +34,8 @@ pub struct SlidingRun {
     pub seed: Option<i64>,
     /// The test's duration (s).
     pub duration: f64,
+    /// The time of its last sample (s).
+    pub last: f64,
     /// The largest n_s.
     pub peak: f64,
     /// Its drop-offs.
@@ -150,6 +153,7 @@ fn sliding_run(r: &PackingRun) -> Option<SlidingRun> {
         delta_sigma: r.delta_sigma,
         seed: r.seed,
         duration: last - first,
+        last,
         peak: ns.iter().map(|p| p.1).fold(0.0, f64::max),
         complete: events.iter().filter(|d| d.complete()).count(),
         waits: dropoffs::waiting_times(&events),
@@ -296,7 +300,106 @@ fn checks(tests: &[SlidingRun], groups: &[SlidingGroup]) -> Vec<Check> {
         pass: order.map(|r| r >= TREND),
         why: None,
     });
+    checks.extend(sequence_checks(tests));
     checks
+}
+
+/// The share of `values` that hold `keep`, as "k of n", and whether at least [`MOST`] of them
+/// do (`None` without values).
+fn most(values: &[f64], keep: impl Fn(f64) -> bool) -> (String, Option<bool>) {
+    let k = values.iter().filter(|&&v| keep(v)).count();
+    (
+        format!("{k} of {}", values.len()),
+        (!values.is_empty()).then_some(k as f64 >= MOST * values.len() as f64),
+    )
+}
+
+/// The share of the tests that must show a within-test trend for it to pass.
+pub const MOST: f64 = 2.0 / 3.0;
+
+/// The thesis's statements about the order of the drop-offs within one test (Sec. 3.2): they
+/// come more often as the test goes on, partial ones keep n_s low for a shorter time than
+/// complete ones, and the peak of n_s before each grows event by event.
+fn sequence_checks(tests: &[SlidingRun]) -> Vec<Check> {
+    let order = |v: &[f64]| {
+        rank_correlation(
+            &v.iter()
+                .enumerate()
+                .map(|(k, &x)| (k as f64, x))
+                .collect::<Vec<_>>(),
+        )
+    };
+    let waits: Vec<f64> = tests
+        .iter()
+        .filter(|t| t.waits.len() >= 3)
+        .filter_map(|t| order(&t.waits))
+        .collect();
+    let (waits_share, waits_pass) = most(&waits, |r| r < 0.0);
+    let peaks: Vec<f64> = tests
+        .iter()
+        .filter(|t| t.events.len() >= 3)
+        .filter_map(|t| order(&t.events.iter().map(|d| d.peak).collect::<Vec<_>>()))
+        .collect();
+    let (peaks_share, peaks_pass) = most(&peaks, |r| r > 0.0);
+    // How long n_s stays low after each fall, for the drop-offs it recovered from.
+    let (mut partial, mut complete) = (Vec::new(), Vec::new());
+    for t in tests {
+        for d in t.events.iter().filter(|d| d.recovered < t.last) {
+            let low = d.recovered - d.end;
+            if d.complete() {
+                complete.push(low);
+            } else {
+                partial.push(low);
+            }
+        }
+    }
+    let mean = |v: &[f64]| (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64);
+    let (mp, mc) = (mean(&partial), mean(&complete));
+    let num = |x: Option<f64>| x.map_or("–".into(), crate::report::num);
+    vec![
+        Check {
+            source: "Sec. 3.2, Fig. 3.2",
+            thesis: "the frequency with which these abrupt changes occur increases as the \
+                     experiment continues",
+            measured: format!(
+                "the waiting times fall in time (rank correlation with their order < 0) in \
+                 {waits_share} tests with three or more"
+            ),
+            rule: "at least two-thirds of the tests with three waiting times or more".into(),
+            pass: waits_pass,
+            why: None,
+        },
+        Check {
+            source: "Sec. 3.2, Fig. 3.2",
+            thesis: "in a partial decay n_s remains low for a shorter time than in a drop-off to \
+                     zero",
+            measured: format!(
+                "from the lowest n_s until it has climbed back: partial {} s ({} drop-offs), \
+                 complete {} s ({})",
+                num(mp),
+                partial.len(),
+                num(mc),
+                complete.len()
+            ),
+            rule: "the mean time low of the partial drop-offs is shorter than that of the \
+                   complete ones (drop-offs still low at the test's end left out)"
+                .into(),
+            pass: mp.zip(mc).map(|(p, c)| p < c),
+            why: None,
+        },
+        Check {
+            source: "Sec. 3.2",
+            thesis: "the maximum value of n_s before a new drop-off increases event by event \
+                     (the system gets denser after each collapse)",
+            measured: format!(
+                "the peaks rise (rank correlation with their order > 0) in {peaks_share} tests \
+                 with three drop-offs or more"
+            ),
+            rule: "at least two-thirds of the tests with three drop-offs or more".into(),
+            pass: peaks_pass,
+            why: None,
+        },
+    ]
 }
 
 /// "N = 625, Δσ = 1.5".
