@@ -79,6 +79,46 @@ fn hung_and_failing_workers_are_retried_then_failed() {
     });
 }
 
+/// A worker that builds its scene for longer than the stall limit (a long preparation) but says
+/// it is alive meanwhile is not killed; its step never moves.
+#[test]
+fn a_worker_that_says_it_is_alive_is_not_killed_for_a_stall() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    runtime().block_on(async {
+        let (db, store) = catalogue(dir.path(), 1).await;
+        let script = fake_worker(
+            dir.path(),
+            r#"sleep 3; echo "error: prepared, then stopped" >&2; exit 1"#,
+        );
+        let mut cfg = Config::new(db.clone(), 1).expect("config");
+        cfg.program = script;
+        cfg.stall = Duration::from_millis(800);
+        let todo = store.all_runs().await.expect("runs");
+        // What the worker's preparation does: touch the run, every 200 ms.
+        let toucher = {
+            let store = store.clone();
+            tokio::spawn(async move {
+                loop {
+                    tokio::time::sleep(Duration::from_millis(200)).await;
+                    let _ = store.touch(1).await;
+                }
+            })
+        };
+        let summary = scheduler::run(store.clone(), todo, |_| 1, cfg)
+            .await
+            .expect("scheduler");
+        toucher.abort();
+        assert_eq!(summary.failed, vec![1], "{summary:?}");
+        let r = store.run(1).await.expect("run");
+        assert_eq!(r.attempts, 1, "no stall kill, so no retry");
+        let err = r.error.unwrap_or_default();
+        assert!(
+            err.contains("status 1") && !err.contains("signal 9"),
+            "error text: {err}"
+        );
+    });
+}
+
 /// A worker killed by a signal gets the signal's meaning as its error, not whatever line it
 /// printed last; a run that keeps failing is retried after growing delays (a read-only
 /// database or a full disk must not burn every attempt within milliseconds).

@@ -157,7 +157,7 @@ pub fn main(args: &WorkerArgs) -> anyhow::Result<()> {
 /// Where a worker's results go: the catalogue itself ([`DbSink`]), or, for a worker on another
 /// host, files in the run's folder that the scheduler ingests ([`RemoteSink`], see
 /// [`crate::remote`]). The worker's loop is the same for both.
-trait Sink {
+trait Sink: Sync {
     /// The run to work on.
     fn run(&self) -> anyhow::Result<RunRow>;
     /// This process now runs the run (it holds the run's lock).
@@ -180,6 +180,8 @@ trait Sink {
     fn prune(&self, keep: usize) -> anyhow::Result<Vec<CheckpointRow>>;
     /// The worker is alive at `step`.
     fn heartbeat(&self, step: u64) -> anyhow::Result<()>;
+    /// The worker is alive, its step unchanged: it builds its scene.
+    fn alive(&self) -> anyhow::Result<()>;
     /// Where the attempt's wall time went so far.
     fn time_use(&self, report: &TimeReport) -> anyhow::Result<()>;
     /// The run ended, or stopped, this way.
@@ -240,6 +242,9 @@ impl Sink for DbSink {
     }
     fn heartbeat(&self, step: u64) -> anyhow::Result<()> {
         Ok(self.rt.block_on(self.store.heartbeat(self.run_id, step))?)
+    }
+    fn alive(&self) -> anyhow::Result<()> {
+        Ok(self.rt.block_on(self.store.touch(self.run_id))?)
     }
     fn time_use(&self, report: &TimeReport) -> anyhow::Result<()> {
         Ok(self
@@ -307,6 +312,10 @@ impl Sink for RemoteSink {
     }
     fn heartbeat(&self, step: u64) -> anyhow::Result<()> {
         Ok(remote::write_progress(&self.dir, step)?)
+    }
+    fn alive(&self) -> anyhow::Result<()> {
+        // A batch system's job has no stall limit: its queue is not a stalled worker.
+        Ok(())
     }
     fn time_use(&self, _report: &TimeReport) -> anyhow::Result<()> {
         // The worker's log says it when the attempt ends; the bundles do not carry it.
@@ -712,12 +721,11 @@ fn restore(
         );
     }
     sink.discard_after(None)?;
-    let state = match RunState::start(
-        experiment,
-        &spec.common(),
-        &build_context(sink),
-        observers()?,
-    ) {
+    let observers = observers()?;
+    let built = alive_while(sink, ALIVE_EVERY, || {
+        RunState::start(experiment, &spec.common(), &build_context(sink), observers)
+    });
+    let state = match built {
         Ok(state) => state,
         Err(BuildError::Unhealthy(e)) => {
             return Ok(Restored::Unhealthy(blown_up(
@@ -785,6 +793,29 @@ fn other_build(
     ))
 }
 
+/// How often a worker building its scene says it is alive.
+pub const ALIVE_EVERY: std::time::Duration = std::time::Duration::from_secs(2);
+
+/// `build()` (a scene's build: a sample's preparation, or the wait for another run preparing
+/// the same sample, which can take longer than the scheduler's stall limit) while a thread
+/// tells the scheduler every `every` that this worker is alive.
+fn alive_while<T>(sink: &dyn Sink, every: std::time::Duration, build: impl FnOnce() -> T) -> T {
+    let (stop, stopped) = std::sync::mpsc::channel::<()>();
+    std::thread::scope(|s| {
+        s.spawn(move || {
+            while let Err(std::sync::mpsc::RecvTimeoutError::Timeout) = stopped.recv_timeout(every)
+            {
+                if let Err(e) = sink.alive() {
+                    tracing::warn!("could not record that the worker is alive: {e:#}");
+                }
+            }
+        });
+        let out = build();
+        drop(stop);
+        out
+    })
+}
+
 /// Where this database's runs build their worlds: its preparation store.
 fn build_context(sink: &dyn Sink) -> polydem_model::experiment::BuildContext {
     polydem_model::experiment::BuildContext {
@@ -805,5 +836,83 @@ fn remove_strays(dir: &Path, rows: &[CheckpointRow]) {
         if checkpoint::is_checkpoint_file(&name) && !rows.iter().any(|r| r.path == name) {
             let _ = std::fs::remove_file(e.path());
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::sync::atomic::{AtomicUsize, Ordering};
+
+    /// A sink that only counts the times it was told the worker is alive.
+    #[derive(Default)]
+    struct Counting(AtomicUsize);
+
+    impl Sink for Counting {
+        fn run(&self) -> anyhow::Result<RunRow> {
+            unreachable!()
+        }
+        fn started(&self) -> anyhow::Result<()> {
+            unreachable!()
+        }
+        fn attempt(&self, _: &crate::provenance::Attempt) -> anyhow::Result<()> {
+            unreachable!()
+        }
+        fn checkpoints(&self) -> anyhow::Result<Vec<CheckpointRow>> {
+            unreachable!()
+        }
+        fn discard_after(&self, _: Option<u64>) -> anyhow::Result<()> {
+            unreachable!()
+        }
+        fn commit(
+            &self,
+            _: &CheckpointRow,
+            _: &[Sample],
+            _: &Tables,
+            _: bool,
+        ) -> anyhow::Result<()> {
+            unreachable!()
+        }
+        fn prune(&self, _: usize) -> anyhow::Result<Vec<CheckpointRow>> {
+            unreachable!()
+        }
+        fn heartbeat(&self, _: u64) -> anyhow::Result<()> {
+            unreachable!()
+        }
+        fn alive(&self) -> anyhow::Result<()> {
+            self.0.fetch_add(1, Ordering::SeqCst);
+            Ok(())
+        }
+        fn time_use(&self, _: &TimeReport) -> anyhow::Result<()> {
+            unreachable!()
+        }
+        fn set_status(&self, _: RunStatus, _: Option<&str>) -> anyhow::Result<()> {
+            unreachable!()
+        }
+        fn db(&self) -> &Path {
+            unreachable!()
+        }
+        fn owns_files(&self) -> bool {
+            unreachable!()
+        }
+    }
+
+    #[test]
+    fn a_long_build_keeps_saying_the_worker_is_alive_and_a_short_one_returns_at_once() {
+        let sink = Counting::default();
+        let every = std::time::Duration::from_millis(20);
+        let out = alive_while(&sink, every, || {
+            std::thread::sleep(every * 10);
+            7
+        });
+        assert_eq!(out, 7);
+        let n = sink.0.load(Ordering::SeqCst);
+        assert!((5..=10).contains(&n), "{n} signs of life over 10 intervals");
+        // The thread stops with the build: no sign after it, and no wait for the interval.
+        let started = std::time::Instant::now();
+        alive_while(&sink, std::time::Duration::from_secs(60), || ());
+        assert!(started.elapsed() < std::time::Duration::from_secs(5));
+        std::thread::sleep(every * 3);
+        assert_eq!(sink.0.load(Ordering::SeqCst), n);
     }
 }

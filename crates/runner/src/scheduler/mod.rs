@@ -114,7 +114,8 @@ pub struct Config {
     pub program: PathBuf,
     /// Time a worker gets to checkpoint and exit after a stop.
     pub grace: Duration,
-    /// A worker whose progress does not change for this long is killed and retried.
+    /// A worker whose progress does not change for this long, and which does not say it is
+    /// alive meanwhile (as it does while it prepares a sample), is killed and retried.
     pub stall: Duration,
     /// Wait before the first retry of a failed run; doubled for each further failure, at most
     /// [`MAX_RETRY_DELAY`] (a read-only database or a full disk does not burn every attempt at
@@ -160,6 +161,9 @@ pub struct Summary {
 
 struct Active {
     last_step: u64,
+    /// The run's `updated_at` when last seen: a worker building its scene (a long preparation)
+    /// keeps it moving while its step stays.
+    last_seen: Option<String>,
     last_change: Instant,
     threads: usize,
 }
@@ -401,6 +405,7 @@ impl<'a> Session<'a> {
                 r.id,
                 Active {
                     last_step: r.step,
+                    last_seen: r.updated_at.clone(),
                     last_change: Instant::now(),
                     threads,
                 },
@@ -522,13 +527,15 @@ impl<'a> Session<'a> {
         Ok(())
     }
 
-    /// Progress of the active runs; kill a worker whose step has not moved for the stall time.
+    /// Progress of the active runs; kill a worker whose step has not moved, and which has not
+    /// said it is alive, for the stall time.
     async fn tick(&mut self) -> anyhow::Result<()> {
         for (id, a) in self.active.iter_mut() {
             let row = self.store.run(*id).await?;
             self.progress.update(&row);
-            if row.step != a.last_step {
+            if row.step != a.last_step || row.updated_at != a.last_seen {
                 a.last_step = row.step;
+                a.last_seen = row.updated_at.clone();
                 a.last_change = Instant::now();
             } else if a.last_change.elapsed() > self.cfg.stall {
                 tracing::error!(

@@ -525,6 +525,18 @@ impl Store {
         Ok(())
     }
 
+    /// The worker of `run_id` is alive although its step has not moved (it builds its scene:
+    /// prepares a sample, or waits for another run preparing the same one): `updated_at` only,
+    /// which the scheduler's stall limit watches beside the step.
+    pub async fn touch(&self, run_id: i64) -> Result<(), StoreError> {
+        sqlx::query(&format!("UPDATE runs SET updated_at = {NOW} WHERE id = ?"))
+            .bind(run_id)
+            .execute(&self.inner.pool)
+            .await
+            .map_err(|e| self.sql_error(format!("recording that run {run_id} is alive"), e))?;
+        Ok(())
+    }
+
     /// Progress between checkpoints: `runs.step = step`, `updated_at = now`. The scheduler reads
     /// `updated_at` to tell a live worker from a hung one.
     #[tracing::instrument(level = "trace", skip(self), fields(db = %self.path().display()))]
