@@ -97,12 +97,8 @@ impl BandRun {
     /// Whether one band lasts: every increment after the peak has a clear band, each in the
     /// direction of the one before within [`SAME_BAND`].
     pub fn lasting(&self) -> bool {
-        let bands: Vec<&BandAt> = self.after_peak().collect();
-        !bands.is_empty()
-            && bands.iter().all(|b| b.band.clear())
-            && bands
-                .windows(2)
-                .all(|w| (w[0].band.direction - w[1].band.direction).abs() <= SAME_BAND)
+        let n = self.after_peak().count();
+        n > 0 && self.longest_band() == n
     }
 
     /// The most consecutive increments after the peak whose clear bands keep one direction

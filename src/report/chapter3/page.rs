@@ -644,18 +644,12 @@ fn section_bands(md: &mut String, s: &Summary) {
                 if t.band.clear() { "" } else { " (not clear)" }
             )
         });
-        let mut inc = r.clear_inclinations();
-        inc.sort_by(f64::total_cmp);
-        let spread = if inc.is_empty() {
-            "–".into()
-        } else {
-            format!(
-                "{}° ({}–{}°)",
-                num(inc[inc.len() / 2]),
-                num(inc[0]),
-                num(inc[inc.len() - 1])
-            )
-        };
+        let inc = r.clear_inclinations();
+        let spread = r.median_inclination().map_or("–".into(), |m| {
+            let lo = inc.iter().copied().fold(f64::INFINITY, f64::min);
+            let hi = inc.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+            format!("{}° ({}–{}°)", num(m), num(lo), num(hi))
+        });
         let angles = |a: Option<(f64, f64)>, t: Option<(f64, f64)>| match (a, t) {
             (Some((phi, psi)), Some((tr, tc))) => {
                 format!("{}°, {}° → {}°, {}°", num(phi), num(psi), num(tr), num(tc))
