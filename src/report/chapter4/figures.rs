@@ -59,6 +59,7 @@ fn steady_against_lambda(
     let points: Vec<(f64, f64)> = s
         .shear
         .iter()
+        .filter(|r| s.lambda_study.contains(&r.run))
         .filter(|r| !r.random && (r.axis == "V" || r.lambda <= 1.0))
         .filter_map(|r| Some((r.lambda, f(r)?)))
         .collect();
@@ -209,6 +210,7 @@ pub fn write_all(report: &Report, out: &Path) -> anyhow::Result<Vec<(String, Str
         let v: Vec<&ShapeRun> = cells
             .iter()
             .copied()
+            .filter(|r| s.lambda_study.contains(&r.run.run_id))
             .filter(|r| {
                 r.run.random_rotation != Some(true)
                     && (r.run.axis.as_deref() != Some("H") || r.run.lambda.unwrap_or(1.0) <= 1.0)
@@ -234,7 +236,11 @@ pub fn write_all(report: &Report, out: &Path) -> anyhow::Result<Vec<(String, Str
                 ),
             ],
         ));
-        let orientations = orientation_runs(&cells);
+        let orientations: Vec<&ShapeRun> = cells
+            .iter()
+            .copied()
+            .filter(|r| s.orientation_study.contains(&r.run.run_id))
+            .collect();
         if orientations.len() >= 2 {
             figures.push((
                 "fig4-13-initial-orientation",
@@ -261,6 +267,7 @@ pub fn write_all(report: &Report, out: &Path) -> anyhow::Result<Vec<(String, Str
             .iter()
             .copied()
             .filter(|r| r.run.lambda.unwrap_or(1.0) <= 1.0)
+            .filter(|r| s.lambda_study.contains(&r.run.run_id))
             .take(1)
             .collect();
         directions.extend(
@@ -301,7 +308,7 @@ pub fn write_all(report: &Report, out: &Path) -> anyhow::Result<Vec<(String, Str
         let profiles: Vec<Series> = s
             .shear
             .iter()
-            .filter(|r| !r.random)
+            .filter(|r| !r.random && s.lambda_study.contains(&r.run))
             .filter_map(|r| Some((r, r.profile.as_ref()?)))
             .enumerate()
             .map(|(k, (r, p))| {
@@ -452,22 +459,4 @@ pub fn write_all(report: &Report, out: &Path) -> anyhow::Result<Vec<(String, Str
         done.push((file, caption));
     }
     Ok(done)
-}
-
-/// The shear cells of the λ > 1 with the most initial orientations (H, V, HR, VR).
-fn orientation_runs<'a>(cells: &[&'a ShapeRun]) -> Vec<&'a ShapeRun> {
-    let mut by: BTreeMap<u64, Vec<&ShapeRun>> = BTreeMap::new();
-    for r in cells.iter().filter(|r| r.run.lambda.unwrap_or(1.0) > 1.0) {
-        by.entry(r.run.lambda.unwrap_or(1.0).to_bits())
-            .or_default()
-            .push(r);
-    }
-    by.into_values()
-        .max_by_key(|g| {
-            let mut shapes: Vec<String> = g.iter().map(|r| r.shape()).collect();
-            shapes.sort();
-            shapes.dedup();
-            shapes.len()
-        })
-        .unwrap_or_default()
 }

@@ -121,6 +121,12 @@ pub struct Summary {
     pub biaxial: Vec<BiaxialState>,
     /// Each shear cell's steady state.
     pub shear: Vec<ShearState>,
+    /// The shear cells of the study in λ (Sec. 4.3.5): those sheared to the strain with the
+    /// most λ ([`lambda_study`]).
+    pub lambda_study: Vec<i64>,
+    /// The shear cells of the study of initial orientations (Sec. 4.3.2.2): those of one λ and
+    /// one strain with the most orientations ([`orientation_study`]).
+    pub orientation_study: Vec<i64>,
     /// The checks of Sec. 4.1 and Sec. 4.3 in the thesis's order.
     pub checks: Vec<Check>,
     /// Selected runs without samples to analyse, with their status (failed or not yet run).
@@ -170,7 +176,9 @@ pub fn analyse(runs: Vec<ShapeRun>, from: f64) -> Report {
     });
     let mut checks = compression_checks(&compressed, e_min, e_max, compressions_of_normals);
     checks.extend(biaxial_checks(&biaxial));
-    checks.extend(shear_checks(&shear));
+    let lambda_cells = lambda_study(&shear);
+    let orientation_cells = orientation_study(&shear);
+    checks.extend(shear_checks(&shear, &lambda_cells, &orientation_cells));
     let mut grains: Vec<i64> = runs.iter().filter_map(|r| r.run.grains).collect();
     grains.sort_unstable();
     grains.dedup();
@@ -185,6 +193,8 @@ pub fn analyse(runs: Vec<ShapeRun>, from: f64) -> Report {
         e_max,
         biaxial,
         shear,
+        lambda_study: lambda_cells,
+        orientation_study: orientation_cells,
         checks,
     };
     Report {
@@ -590,6 +600,62 @@ fn biaxial_checks(all: &[BiaxialState]) -> Vec<Check> {
 
 /// The shear cells stretched across the shear (V) or isotropic, not turned at random, as their
 /// (λ, value) means over seeds.
+/// The strain a shear cell reached, in tenths: the cells of one study share it.
+fn reach(s: &ShearState) -> i64 {
+    (10.0 * s.strain_end).round() as i64
+}
+
+/// The runs of the group of cells (by `group`) with the most distinct kinds (`kind`, `None`
+/// for a cell that does not count), the group sheared further on a tie.
+fn largest_study<G: Ord + Copy, K: Ord>(
+    shear: &[ShearState],
+    group: impl Fn(&ShearState) -> Option<G>,
+    kind: impl Fn(&ShearState) -> Option<K>,
+) -> Vec<i64> {
+    let mut by: BTreeMap<G, (Vec<K>, Vec<i64>)> = BTreeMap::new();
+    for s in shear {
+        let Some(g) = group(s) else { continue };
+        let entry = by.entry(g).or_default();
+        entry.1.push(s.run);
+        if let Some(k) = kind(s) {
+            entry.0.push(k);
+        }
+    }
+    // The last of equal maxima wins, and the groups are in ascending order of their key.
+    by.into_values()
+        .map(|(mut kinds, runs)| {
+            kinds.sort();
+            kinds.dedup();
+            (kinds.len(), runs)
+        })
+        .filter(|(kinds, _)| *kinds > 0)
+        .max_by_key(|(kinds, _)| *kinds)
+        .map(|(_, runs)| runs)
+        .unwrap_or_default()
+}
+
+/// The study in λ: the cells sheared to the strain at which most λ were sheared, counting
+/// grains stretched across the shear (V) and isotropic ones. A database that also holds longer
+/// runs of some λ (a study of orientations) keeps them out of the trends in λ, which compare
+/// steady states over the same window.
+pub fn lambda_study(shear: &[ShearState]) -> Vec<i64> {
+    largest_study(
+        shear,
+        |s| Some(reach(s)),
+        |s| (!s.random && (s.axis == "V" || s.lambda <= 1.0)).then_some(s.lambda.to_bits()),
+    )
+}
+
+/// The study of initial orientations (Sec. 4.3.2.2): the cells of the λ > 1 and strain with the
+/// most orientations (H, V, HR, VR) that reached the steady window; the longer strain on a tie.
+pub fn orientation_study(shear: &[ShearState]) -> Vec<i64> {
+    largest_study(
+        shear,
+        |s| (s.lambda > 1.0 && s.force_ratio.is_some()).then_some((reach(s), s.lambda.to_bits())),
+        |s| Some(s.shape.clone()),
+    )
+}
+
 fn v_trend(shear: &[ShearState], f: impl Fn(&ShearState) -> Option<f64>) -> Vec<(f64, f64)> {
     let mut by: BTreeMap<u64, Vec<f64>> = BTreeMap::new();
     for s in shear
@@ -631,7 +697,15 @@ fn trend_check(
     }
 }
 
-fn shear_checks(shear: &[ShearState]) -> Vec<Check> {
+fn shear_checks(all: &[ShearState], lambda_cells: &[i64], orientation_cells: &[i64]) -> Vec<Check> {
+    let pick = |ids: &[i64]| -> Vec<ShearState> {
+        all.iter()
+            .filter(|s| ids.contains(&s.run))
+            .cloned()
+            .collect()
+    };
+    let (study, orientations) = (pick(lambda_cells), pick(orientation_cells));
+    let shear = study.as_slice();
     if shear.is_empty() {
         return Vec::new();
     }
@@ -747,36 +821,27 @@ fn shear_checks(shear: &[ShearState]) -> Vec<Check> {
             _ => None,
         },
     });
-    checks.extend(orientation_checks(shear));
+    checks.extend(orientation_checks(&orientations));
+    checks.extend(elongation_checks(
+        shear,
+        orientations.first().map(|s| s.lambda),
+    ));
     checks
 }
 
-/// Sec. 4.3.2.2–4.3.4 at the λ with the most initial orientations.
-fn orientation_checks(shear: &[ShearState]) -> Vec<Check> {
-    let mut by: BTreeMap<u64, Vec<&ShearState>> = BTreeMap::new();
-    // Only cells that reached the steady window speak for their orientation.
-    for s in shear
-        .iter()
-        .filter(|s| s.lambda > 1.0 && s.force_ratio.is_some())
-    {
-        by.entry(s.lambda.to_bits()).or_default().push(s);
-    }
-    let Some(group) = by.into_values().max_by_key(|g| {
-        let mut kinds: Vec<String> = g.iter().map(|s| s.shape.clone()).collect();
-        kinds.sort();
-        kinds.dedup();
-        kinds.len()
-    }) else {
+/// Sec. 4.3.2.2–4.3.3 on the cells of one λ sheared from different initial orientations.
+fn orientation_checks(group: &[ShearState]) -> Vec<Check> {
+    let Some(first) = group.first() else {
         return Vec::new();
     };
     let mut checks = Vec::new();
-    let lambda = group[0].lambda;
+    let lambda = first.lambda;
     let mut shapes: Vec<&str> = group.iter().map(|s| s.shape.as_str()).collect();
     shapes.sort_unstable();
     shapes.dedup();
     if shapes.len() >= 2 {
         let spread = |f: fn(&ShearState) -> Option<models::Steady>| -> Option<(f64, f64)> {
-            let v: Vec<models::Steady> = group.iter().filter_map(|s| f(s)).collect();
+            let v: Vec<models::Steady> = group.iter().filter_map(&f).collect();
             if v.len() < 2 {
                 return None;
             }
@@ -835,11 +900,18 @@ fn orientation_checks(shear: &[ShearState]) -> Vec<Check> {
             pass: (thetas.len() >= 2).then_some(worst < 15.0),
         });
     }
-    let iso = shear.iter().find(|s| s.lambda <= 1.0);
-    let elongated = group
+    checks
+}
+
+/// Sec. 4.3.3–4.3.4: elongated grains (of λ `lambda`, stretched across the shear, where the
+/// study has them) against isotropic ones, sheared to the same strain.
+fn elongation_checks(study: &[ShearState], lambda: Option<f64>) -> Vec<Check> {
+    let mut checks = Vec::new();
+    let iso = study.iter().find(|s| s.lambda <= 1.0);
+    let elongated = study
         .iter()
-        .find(|s| s.axis == "V" && !s.random)
-        .or(group.first());
+        .filter(|s| s.lambda > 1.0 && lambda.is_none_or(|l| s.lambda == l))
+        .min_by_key(|s| (s.axis != "V" || s.random, s.shape.clone()));
     if let (Some(i), Some(l)) = (iso, elongated) {
         let gap = |s: &ShearState, a: Option<f64>| Some(axial_distance(s.theta_f?, a?));
         let (i_sigma, l_sigma, l_inertia) = (
@@ -934,4 +1006,74 @@ fn pct(x: Option<f64>) -> String {
 
 fn deg(x: Option<f64>) -> String {
     x.map_or("–".into(), |x| format!("{x:.0}°"))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn cell(run: i64, lambda: f64, axis: &str, random: bool, strain_end: f64) -> ShearState {
+        let label = format!("{axis}{}", if random { "R" } else { "" });
+        ShearState {
+            run,
+            shape: if lambda <= 1.0 {
+                "λ = 1".into()
+            } else {
+                format!("λ = {lambda} {label}")
+            },
+            lambda,
+            random,
+            axis: axis.into(),
+            strain_end,
+            force_ratio: Some(models::Steady {
+                mean: 0.5,
+                sd: 0.05,
+                se: 0.01,
+                settling: None,
+            }),
+            ..ShearState::default()
+        }
+    }
+
+    #[test]
+    fn longer_runs_of_one_lambda_make_the_orientation_study_and_stay_out_of_the_lambda_trends() {
+        let mut shear = vec![
+            cell(1, 1.0, "V", false, 5.0),
+            cell(2, 1.5, "V", false, 5.0),
+            cell(3, 2.3, "V", false, 5.0),
+            cell(4, 2.3, "H", false, 5.0),
+            cell(5, 2.3, "V", true, 5.0),
+            cell(6, 3.0, "V", false, 5.0),
+            cell(7, 2.3, "H", false, 15.0),
+            cell(8, 2.3, "V", false, 15.0),
+            cell(9, 2.3, "V", true, 15.0),
+        ];
+        assert_eq!(lambda_study(&shear), vec![1, 2, 3, 4, 5, 6]);
+        // Three orientations at either strain: the longer runs decide.
+        assert_eq!(orientation_study(&shear), vec![7, 8, 9]);
+        // A run still going (γ = 0.7) is a study of its own and decides nothing.
+        shear.push(cell(10, 2.3, "H", true, 0.7));
+        assert_eq!(orientation_study(&shear), vec![7, 8, 9]);
+        // With one orientation fewer at γ = 15, the γ = 5 cells are the orientation study.
+        shear.retain(|s| s.run != 9);
+        assert_eq!(orientation_study(&shear), vec![3, 4, 5]);
+        // Cells without a steady window are no orientation's.
+        for s in shear.iter_mut().filter(|s| s.strain_end == 5.0) {
+            s.force_ratio = None;
+        }
+        assert_eq!(orientation_study(&shear), vec![7, 8]);
+        assert_eq!(lambda_study(&shear), vec![1, 2, 3, 4, 5, 6]);
+    }
+
+    #[test]
+    fn one_strain_makes_one_study_of_every_cell() {
+        let shear = vec![
+            cell(1, 1.0, "V", false, 5.0),
+            cell(2, 2.3, "H", false, 5.0),
+            cell(3, 2.3, "V", false, 5.0),
+        ];
+        assert_eq!(lambda_study(&shear), vec![1, 2, 3]);
+        assert_eq!(orientation_study(&shear), vec![2, 3]);
+        assert!(lambda_study(&[]).is_empty());
+    }
 }

@@ -344,7 +344,7 @@ pub fn settling(series: &[(f64, f64)], from: f64) -> Option<Settling> {
 
 /// A shear cell's steady state over γ ≥ `from` (Fig. 4.23), its directions (Fig. 4.18) and its
 /// rotations (Figs. 4.20–4.22).
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Default, Serialize)]
 pub struct ShearState {
     /// The run.
     pub run: i64,

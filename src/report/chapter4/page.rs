@@ -170,6 +170,29 @@ fn settled(x: &Option<Steady>, end: f64) -> String {
     }
 }
 
+/// Which cells the trends in λ and the comparison of orientations are judged on, when the
+/// selection holds cells sheared to different strains.
+fn studies(s: &Summary) -> String {
+    let list = |ids: &[i64]| {
+        let runs: Vec<String> = ids.iter().map(i64::to_string).collect();
+        let strain = s
+            .shear
+            .iter()
+            .find(|r| ids.contains(&r.run))
+            .map_or("–".into(), |r| format!("{:.1}", r.strain_end));
+        format!("runs {} (γ = {strain})", runs.join(", "))
+    };
+    if s.lambda_study.len() == s.shear.len() {
+        return String::new();
+    }
+    format!(
+        "The trends in λ compare the cells sheared to one strain, {}; the initial orientations \
+         are compared on {}.\n",
+        list(&s.lambda_study),
+        list(&s.orientation_study)
+    )
+}
+
 fn section_shear(md: &mut String, s: &Summary) {
     if s.shear.is_empty() {
         return;
@@ -206,6 +229,10 @@ fn section_shear(md: &mut String, s: &Summary) {
             deg(r.theta_sigma),
             r.rotation_end.map_or("–".into(), |x| format!("{x:.2}")),
         );
+    }
+    let studies = studies(s);
+    if !studies.is_empty() {
+        let _ = write!(md, "\n{studies}");
     }
     let _ = writeln!(
         md,
