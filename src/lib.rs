@@ -13,7 +13,8 @@ pub use polydem_model::{
     analysis, event, experiment, message, observer, quantity, run_state, state_encoding, table,
 };
 pub use polydem_runner::{
-    accuracy, checkpoint, job, prepared, provenance, remote, scheduler, store, time_use, worker,
+    accuracy, checkpoint, cores, job, prepared, provenance, remote, scheduler, store, time_use,
+    worker,
 };
 
 /// Log to stderr, filtered by `RUST_LOG` as comma-separated `target=level` directives or one

@@ -77,3 +77,53 @@ fn two_threads_store_bitwise_the_results_of_one() {
         "another thread count made new runs"
     );
 }
+
+/// Workers of different sessions share the machine's cores: with every core but one held (as
+/// another session's workers hold them), a run given two threads steps on one, says so, and
+/// stores bitwise what a run on one thread stores.
+#[test]
+fn a_worker_steps_on_the_cores_other_sessions_leave_free() {
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let s = Scratch::new(1_000);
+    let tmp = s.dir.path().join("tmp");
+    std::fs::create_dir_all(&tmp).expect("tmp");
+    let run = |db: &std::path::Path, threads: &str| {
+        let mut c = polydem();
+        c.env("TMPDIR", &tmp)
+            .arg("run")
+            .arg(s.job())
+            .arg("--db")
+            .arg(db)
+            .args(["--workers", "1", "--yes", "--threads", threads]);
+        common::output(c)
+    };
+    let one = s.db("one");
+    assert!(run(&one, "1").status.success());
+    let dir = polydem::cores::claims_dir_in(&tmp);
+    let others = polydem::cores::claim(&dir, cores, cores - 1).expect("claim");
+    assert_eq!(others.held(), cores - 1);
+    let two = s.db("two");
+    let out = run(&two, "2");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    assert_eq!(
+        count(&two, "SELECT count(*) FROM attempts WHERE threads != 1"),
+        0,
+        "a worker stepped on cores another session holds"
+    );
+    if cores >= 2 {
+        assert!(err.contains("held by other polydem workers"), "{err}");
+    }
+    assert!(samples(&two) == samples(&one), "samples differ");
+    assert_eq!(final_states(&two), final_states(&one));
+    // Released, the cores are the next worker's.
+    drop(others);
+    if cores >= 2 {
+        let free = s.db("free");
+        assert!(run(&free, "2").status.success());
+        assert_eq!(
+            count(&free, "SELECT count(*) FROM attempts WHERE threads != 2"),
+            0
+        );
+    }
+}

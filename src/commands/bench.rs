@@ -128,6 +128,14 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
         };
         return lammps::write(&build()?, name, dir);
     }
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let busy = crate::cores::claimed_by_others(&crate::cores::claims_dir(), cores);
+    if busy > 0 {
+        tracing::warn!(
+            "{busy} of the {cores} cores are held by polydem workers: these figures are not a \
+             quiet machine's, and the thread speed-ups least of all"
+        );
+    }
     // The table prints each row as it is measured, the largest scenes taking minutes; JSON is
     // one document at the end.
     if !args.json {

@@ -126,7 +126,8 @@ pub fn main(args: &WorkerArgs) -> anyhow::Result<()> {
         std::process::exit(EXIT_BUSY);
     };
     sink.started()?;
-    match work(sink.as_ref(), &run, &dir, &stop, args.threads) {
+    let (_cores, threads) = claim_cores(run.id, args.threads);
+    match work(sink.as_ref(), &run, &dir, &stop, threads) {
         Ok(Outcome::Done) => Ok(()),
         Ok(Outcome::Interrupted) => {
             sink.set_status(RunStatus::Interrupted, None)?;
@@ -394,6 +395,39 @@ fn fault_step(run: &RunRow) -> Option<u64> {
         return None;
     }
     Some(step)
+}
+
+/// The machine's cores for `wanted` step threads, claimed against every other polydem worker
+/// of this user ([`crate::cores`]), and the threads to step on. Results do not depend on the
+/// count, so a worker that finds cores taken steps on fewer, and says so.
+fn claim_cores(run: i64, wanted: usize) -> (Option<crate::cores::Claim>, usize) {
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let dir = crate::cores::claims_dir();
+    match crate::cores::claim(&dir, cores, wanted) {
+        Ok(claim) => {
+            let threads = claim.threads().min(wanted.max(1));
+            if threads < wanted {
+                tracing::warn!(
+                    run,
+                    "{} of the machine's {cores} cores are held by other polydem workers (claims \
+                     in {}): stepping on {threads} thread(s) instead of {wanted}; the results \
+                     are the same",
+                    cores - claim.held(),
+                    dir.display()
+                );
+            }
+            (Some(claim), threads)
+        }
+        Err(e) => {
+            tracing::warn!(
+                run,
+                "cannot claim cores in {}: {e}; stepping on {wanted} thread(s) without \
+                 knowing what other polydem workers use",
+                dir.display()
+            );
+            (None, wanted)
+        }
+    }
 }
 
 /// Run the run to its end, a stop, a blow-up or an error. The step loop is kept in one piece on
