@@ -85,7 +85,7 @@ fn chapter4_report(args: &Chapter4Args) -> anyhow::Result<()> {
         .as_deref()
         .unwrap_or("kind IN ('prepare', 'biaxial', 'shear_cell')");
     let runs = read_store(&args.db, async |store| {
-        chapter4::data::load(store, condition).await
+        chapter4::data::load(store, &args.db, condition).await
     })?;
     let report = chapter4::analyse(runs, args.from);
     let path = chapter4::write(&report, &args.out, &command_line())?;

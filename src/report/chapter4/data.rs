@@ -6,6 +6,25 @@ use crate::store::manage::{SnapshotBin, SnapshotTable};
 use crate::store::{PackingSample, SelectedPackingRun, Store};
 use anyhow::Context;
 use std::collections::BTreeMap;
+use std::path::Path;
+
+/// Layers of [`FinalLayers::profile`]: two rows each in the 12-row cell of
+/// `jobs/shape-shear-cell-lambda.toml`.
+pub const ORIENTATION_LAYERS: u32 = 6;
+
+/// The particles' orientation layer by layer in a shear cell's final state (Sec. 4.3.3), read
+/// from its last checkpoint: the grains next to the driven layers keep those layers'
+/// orientation, so the cell's θ_I mixes the shear zone with the walls' memory.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct FinalLayers {
+    /// The step of the state.
+    pub step: u64,
+    /// θ_I (degrees) and the free particles of each of [`ORIENTATION_LAYERS`] layers, bottom
+    /// first.
+    pub profile: Vec<(Option<f64>, usize)>,
+    /// θ_I of the free particles in the middle half of the height.
+    pub middle: Option<f64>,
+}
 
 /// The protocol phase of a preparation's relaxed state and of a test (`Quantity::Phase`).
 pub const FINAL_PHASE: i64 = 3;
@@ -23,6 +42,9 @@ pub struct ShapeRun {
     pub rotation_pdf: Vec<SnapshotBin>,
     /// Wall seconds of its timed attempts, where recorded.
     pub wall_seconds: Option<f64>,
+    /// A shear cell's orientation by layer in its last state; `None` when that state's file is
+    /// not beside the database (a database copied without its run folders).
+    pub final_layers: Option<FinalLayers>,
 }
 
 impl ShapeRun {
@@ -54,8 +76,34 @@ impl ShapeRun {
     }
 }
 
-/// The selected runs with their samples and snapshots, read where nothing can write.
-pub async fn load(store: &Store, condition: &str) -> anyhow::Result<Vec<ShapeRun>> {
+/// The orientation by layer of run `id`'s last recorded state, from its folder beside `db`;
+/// `None` without a checkpoint file there, an error naming the run and step for one that is
+/// damaged.
+async fn final_layers(store: &Store, db: &Path, id: i64) -> anyhow::Result<Option<FinalLayers>> {
+    let rows = store
+        .checkpoints(id)
+        .await
+        .with_context(|| format!("run {id}: reading its checkpoints"))?;
+    let Some(last) = rows.first() else {
+        return Ok(None);
+    };
+    let path = crate::checkpoint::run_dir(db, id).join(&last.path);
+    if !path.exists() {
+        return Ok(None);
+    }
+    let world = crate::checkpoint::read_recorded(&path, &last.checksum)
+        .with_context(|| format!("run {id}: reading its state at step {}", last.step))?
+        .world;
+    Ok(Some(FinalLayers {
+        step: last.step,
+        profile: crate::experiment::packing::orientation_profile(&world, ORIENTATION_LAYERS),
+        middle: crate::experiment::packing::middle_orientation(&world),
+    }))
+}
+
+/// The selected runs of the database `db` with their samples and snapshots, read where
+/// nothing can write; shear cells with their final orientation by layer.
+pub async fn load(store: &Store, db: &Path, condition: &str) -> anyhow::Result<Vec<ShapeRun>> {
     let selected = store
         .selected_packing_runs(Some(condition))
         .await
@@ -89,7 +137,13 @@ pub async fn load(store: &Store, condition: &str) -> anyhow::Result<Vec<ShapeRun
     let mut runs = Vec::with_capacity(selected.len());
     for run in selected {
         let id = run.run_id;
-        let (rotation_profiles, rotation_pdf) = if run.kind.as_deref() == Some("shear_cell") {
+        let cell = run.kind.as_deref() == Some("shear_cell");
+        let layers = if cell {
+            final_layers(store, db, id).await?
+        } else {
+            None
+        };
+        let (rotation_profiles, rotation_pdf) = if cell {
             let what = || format!("reading run {id}'s snapshots");
             (
                 store
@@ -109,6 +163,7 @@ pub async fn load(store: &Store, condition: &str) -> anyhow::Result<Vec<ShapeRun
             wall_seconds: wall.get(&id).copied(),
             rotation_profiles,
             rotation_pdf,
+            final_layers: layers,
             run,
         });
     }

@@ -899,6 +899,42 @@ fn orientation_checks(group: &[ShearState]) -> Vec<Check> {
             why: None,
             pass: (thetas.len() >= 2).then_some(worst < 15.0),
         });
+        let middles: Vec<(&str, f64)> = group
+            .iter()
+            .filter_map(|s| Some((s.shape.as_str(), s.layers.as_ref()?.middle?)))
+            .collect();
+        if middles.len() >= 2 {
+            let spread = middles
+                .iter()
+                .flat_map(|a| middles.iter().map(move |b| axial_distance(a.1, b.1)))
+                .fold(0.0, f64::max);
+            let walls: Vec<String> = group
+                .iter()
+                .filter_map(|s| {
+                    let p = &s.layers.as_ref()?.profile;
+                    let (first, last) = (p.first()?.0?, p.last()?.0?);
+                    Some(format!("{} {first:.0}° / {last:.0}°", s.shape))
+                })
+                .collect();
+            checks.push(Check {
+                source: "Sec. 4.3.3, Figs. 4.15, 4.18b",
+                thesis: "the same, away from the walls: the thesis's cell is 30 rows high, and \
+                         the grains next to its driven layers are a smaller part of it",
+                measured: format!(
+                    "λ = {lambda}, the free grains of the middle half of the height in the last \
+                     state: θ_I {}; the layers next to the driven rows (bottom / top): {}",
+                    middles
+                        .iter()
+                        .map(|(shape, t)| format!("{shape} {t:.0}°"))
+                        .collect::<Vec<_>>()
+                        .join(", "),
+                    walls.join(", ")
+                ),
+                rule: "every two θ_I of the middle half within 15°".into(),
+                why: None,
+                pass: Some(spread < 15.0),
+            });
+        }
     }
     checks
 }

@@ -388,6 +388,8 @@ pub struct ShearState {
     pub half_turns: Option<f64>,
     /// The fraction of grains turned by more than π at the last snapshot.
     pub beyond_half_turn: Option<f64>,
+    /// The orientation by layer in the last state ([`super::data::FinalLayers`]).
+    pub layers: Option<super::data::FinalLayers>,
 }
 
 impl ShearState {
@@ -431,6 +433,7 @@ impl ShearState {
             normal_fabric: run.rows.iter().all(|r| r.fabric_l_xx.is_none()),
             half_turns: last_pdf.as_deref().and_then(half_turn_order),
             beyond_half_turn: last_pdf.as_deref().map(beyond_half_turn),
+            layers: run.final_layers.clone(),
         }
     }
 }

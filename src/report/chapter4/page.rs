@@ -270,5 +270,40 @@ fn section_shear(md: &mut String, s: &Summary) {
                 .map_or("–".into(), |b| format!("{:.0} %", 100.0 * b)),
         );
     }
+    let layered: Vec<_> = s
+        .shear
+        .iter()
+        .filter_map(|r| Some((r, r.layers.as_ref()?)))
+        .collect();
+    if !layered.is_empty() {
+        let layers = super::data::ORIENTATION_LAYERS as usize;
+        let _ = writeln!(
+            md,
+            "\nθ_I of the free grains layer by layer in each cell's last state ({layers} layers of \
+             equal height, bottom first; the grains of the driven rows left out), and over the \
+             middle half of the height:\n\n| run | shape | step | {} | middle half |\n|---|---|---|{}---|",
+            (1..=layers)
+                .map(|k| format!("layer {k}"))
+                .collect::<Vec<_>>()
+                .join(" | "),
+            "---|".repeat(layers)
+        );
+        for (r, l) in layered {
+            let cells: Vec<String> = l
+                .profile
+                .iter()
+                .map(|(t, n)| t.map_or("–".into(), |t| format!("{t:.0}° ({n})")))
+                .collect();
+            let _ = writeln!(
+                md,
+                "| {} | {} | {} | {} | {} |",
+                r.run,
+                r.shape,
+                l.step,
+                cells.join(" | "),
+                l.middle.map_or("–".into(), |t| format!("{t:.0}°"))
+            );
+        }
+    }
     let _ = writeln!(md);
 }

@@ -404,6 +404,18 @@ pub fn mean_orientation(w: &World) -> Real {
     long_axis(&mean_inertia(w))
 }
 
+/// Mean orientation θ_I of some of the bodies: the long-axis direction of the sum of their
+/// inertia tensors, as [`mean_orientation`] over all of them; degrees in [0, 180), 0 when the
+/// sum is isotropic or the set empty. Layer by layer it shows where a shear cell's grains have
+/// turned (the shear zone) and where they keep the orientation of a driven layer (Sec. 4.3.3).
+pub fn orientation_of(w: &World, bodies: impl IntoIterator<Item = usize>) -> Real {
+    let mut s = Tensor2::default();
+    for k in bodies {
+        s += particle_inertia(w, k);
+    }
+    long_axis(&s)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -1060,6 +1072,27 @@ mod tests {
         let q = rho_t * PI * (A.powi(4) + 16.0 * A.powi(4)) / 8.0;
         assert!((m.xx - q).abs() < 1e-12 * q && (m.yy - q).abs() < 1e-12 * q);
         assert_eq!(mean_orientation(&w), 0.0);
+    }
+
+    #[test]
+    fn the_orientation_of_a_subset_is_that_of_its_own_bodies() {
+        let (a, b) = (0.03, 0.01);
+        let ps = [10.0, 50.0, 120.0, 120.0]
+            .iter()
+            .enumerate()
+            .map(|(k, deg): (usize, &Real)| {
+                polygon(
+                    &rect(a, b),
+                    Vec2::new(0.1 * k as Real, 0.0),
+                    deg.to_radians(),
+                )
+            })
+            .collect();
+        let w = build(ps, 0.5);
+        assert!((orientation_of(&w, [0, 1]) - 30.0).abs() < 1e-9);
+        assert!((orientation_of(&w, [2, 3]) - 120.0).abs() < 1e-9);
+        assert!((orientation_of(&w, 0..4) - mean_orientation(&w)).abs() < 1e-9);
+        assert_eq!(orientation_of(&w, []), 0.0);
     }
 
     #[test]

@@ -19,7 +19,7 @@ pub mod stress;
 pub use contacts::{contact_summary, ContactSummary};
 pub use energy::{kinetic_energy, KineticEnergy};
 pub use fabric::{
-    contact_points, contact_vector_fabric, fabric, mean_inertia, mean_orientation,
+    contact_points, contact_vector_fabric, fabric, mean_inertia, mean_orientation, orientation_of,
     particle_inertia, particle_orientation, stress_parts, ContactPoint, StressParts, Tensor2,
 };
 pub use health::{HealthError, Limits, Monitor};

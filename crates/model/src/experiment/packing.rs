@@ -8,7 +8,7 @@ use crate::quantity::{Quantity, Sample};
 use crate::table::{histogram, DistributionRow, ProfileRow, Tables};
 use polydem_engine::measure::{
     contact_points, contact_vector_fabric, fabric, kinetic_energy, mean_inertia, mean_orientation,
-    particle_orientation, stress_parts, StressParts,
+    orientation_of, particle_orientation, stress_parts, StressParts,
 };
 use polydem_engine::World;
 
@@ -152,23 +152,12 @@ pub const ROTATION_PDF_RANGE: (f64, f64, u32) =
 pub fn snapshot(w: &World, reference: &[f64], strain: Option<f64>, layers: u32, out: &mut Tables) {
     let step = w.step_count();
     let b = w.bodies();
-    let free: Vec<usize> = (0..b.len()).filter(|&k| !b.is_driven(k)).collect();
     let theta = accumulated_rotations(w, reference);
-    let ys: Vec<f64> = free.iter().map(|&k| b.position(k).y).collect();
-    let (lo, hi) = if ys.is_empty() {
-        (0.0, 0.0)
-    } else {
-        ys.iter()
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, c), &y| {
-                (a.min(y), c.max(y))
-            })
-    };
-    let layers = layers.max(1);
-    let width = ((hi - lo) / layers as f64).max(f64::MIN_POSITIVE);
-    let layer_of = |y: f64| (((y - lo) / width) as usize).min(layers as usize - 1);
-    let mut sums = vec![(0.0, 0.0, 0.0, 0u64); layers as usize];
+    let grid = Layers::of(w, layers);
+    let (free, lo, width) = (&grid.free, grid.lo, grid.width);
+    let mut sums = vec![(0.0, 0.0, 0.0, 0u64); grid.count];
     for (n, &k) in free.iter().enumerate() {
-        let s = &mut sums[layer_of(ys[n])];
+        let s = &mut sums[grid.layer[n]];
         s.0 += theta[n];
         s.1 += theta[n].abs();
         s.2 += b.velocity(k).x;
@@ -226,6 +215,82 @@ pub fn snapshot(w: &World, reference: &[f64], strain: Option<f64>, layers: u32, 
     out.distributions.extend(rows);
 }
 
+/// The free particles in `count` equal layers of their height range (the layers of a shear
+/// cell's profiles, Figs. 4.20–4.21): each free particle's layer by its centroid.
+pub struct Layers {
+    /// The free particles, in body order.
+    pub free: Vec<usize>,
+    /// The layer of each of them.
+    pub layer: Vec<usize>,
+    /// Layers.
+    pub count: usize,
+    /// The lowest free centroid (m).
+    pub lo: f64,
+    /// A layer's height (m).
+    pub width: f64,
+}
+
+impl Layers {
+    /// `count` layers (at least one) over the free particles of `w`.
+    pub fn of(w: &World, count: u32) -> Self {
+        let b = w.bodies();
+        let free: Vec<usize> = (0..b.len()).filter(|&k| !b.is_driven(k)).collect();
+        let ys: Vec<f64> = free.iter().map(|&k| b.position(k).y).collect();
+        let (lo, hi) = if ys.is_empty() {
+            (0.0, 0.0)
+        } else {
+            ys.iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, c), &y| {
+                    (a.min(y), c.max(y))
+                })
+        };
+        let count = count.max(1) as usize;
+        let width = ((hi - lo) / count as f64).max(f64::MIN_POSITIVE);
+        let layer = ys
+            .iter()
+            .map(|&y| (((y - lo) / width) as usize).min(count - 1))
+            .collect();
+        Self {
+            free,
+            layer,
+            count,
+            lo,
+            width,
+        }
+    }
+
+    /// The free particles of layer `k`.
+    pub fn members(&self, k: usize) -> impl Iterator<Item = usize> + '_ {
+        self.free
+            .iter()
+            .zip(&self.layer)
+            .filter(move |(_, &l)| l == k)
+            .map(|(&b, _)| b)
+    }
+}
+
+/// θ_I (degrees on [0°, 180°)) of the free particles of each of `count` layers, bottom first,
+/// with the number of particles in the layer (`None` for an empty one): where the shear cell's
+/// grains have turned and where they keep a driven layer's orientation (Sec. 4.3.3).
+pub fn orientation_profile(w: &World, count: u32) -> Vec<(Option<f64>, usize)> {
+    let grid = Layers::of(w, count);
+    (0..grid.count)
+        .map(|k| {
+            let n = grid.members(k).count();
+            ((n > 0).then(|| orientation_of(w, grid.members(k))), n)
+        })
+        .collect()
+}
+
+/// θ_I (degrees on [0°, 180°)) of the free particles in the middle half of their height range,
+/// away from the driven layers, whose grains keep their initial orientation and hold their
+/// neighbours' (Sec. 4.3.3); `None` without free particles there.
+pub fn middle_orientation(w: &World) -> Option<f64> {
+    let grid = Layers::of(w, 4);
+    let middle: Vec<usize> = grid.members(1).chain(grid.members(2)).collect();
+    (!middle.is_empty()).then(|| orientation_of(w, middle))
+}
+
 /// Snapshot strains still to be taken: the configured list, sorted, past the ones already taken.
 #[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Snapshots {
@@ -264,6 +329,66 @@ pub fn void_ratio(volume: f64, solid: f64, n: usize) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use polydem_engine::contact::DampingSpec;
+    use polydem_engine::math::Vec2;
+    use polydem_engine::scene::{
+        MaterialSpec, ParticleShape, ParticleSpec, SceneBuilder, TimeStep,
+    };
+    use polydem_engine::shape::ConvexPolygon;
+
+    /// Rows of 4 rectangles 3 × 1 cm, 5 cm apart, row r turned by `angles[r]` degrees.
+    fn rows(angles: &[f64]) -> World {
+        let material = MaterialSpec {
+            kn: 1e5,
+            kt_over_kn: 0.5,
+            mu: 0.5,
+            damping: DampingSpec::Viscosity {
+                nu_n: 0.0,
+                nu_t: 0.0,
+            },
+            nu_b: 0.0,
+            density: 1000.0,
+            thickness: 0.01,
+        };
+        let (a, b) = (0.03, 0.01);
+        let rect = [
+            Vec2::new(-a / 2.0, -b / 2.0),
+            Vec2::new(a / 2.0, -b / 2.0),
+            Vec2::new(a / 2.0, b / 2.0),
+            Vec2::new(-a / 2.0, b / 2.0),
+        ];
+        let mut s = SceneBuilder::new(material, TimeStep::Seconds(1e-6));
+        for (r, deg) in angles.iter().enumerate() {
+            for c in 0..4 {
+                let (poly, _) = ConvexPolygon::from_world(&rect).unwrap();
+                let mut p = ParticleSpec::new(
+                    ParticleShape::Polygon(poly),
+                    Vec2::new(0.05 * c as f64, 0.05 * r as f64),
+                );
+                p.angle = deg.to_radians();
+                s.particles.push(p);
+            }
+        }
+        s.build().unwrap()
+    }
+
+    #[test]
+    fn the_orientation_profile_finds_each_layers_grains() {
+        let w = rows(&[90.0, 90.0, 20.0, 20.0]);
+        let profile = orientation_profile(&w, 4);
+        assert_eq!(profile.len(), 4);
+        for (k, want) in [90.0, 90.0, 20.0, 20.0].iter().enumerate() {
+            let (theta, n) = profile[k];
+            assert_eq!(n, 4, "layer {k}");
+            assert!((theta.unwrap() - want).abs() < 1e-9, "layer {k}: {theta:?}");
+        }
+        // The middle half holds rows 1 and 2: equal grains at 90° and 20° average to 55°.
+        assert!((middle_orientation(&w).unwrap() - 55.0).abs() < 1e-9);
+        // More layers than rows leave some empty.
+        let fine = orientation_profile(&w, 7);
+        assert!(fine.iter().any(|(t, n)| t.is_none() && *n == 0));
+        assert_eq!(fine.iter().map(|(_, n)| n).sum::<usize>(), 16);
+    }
 
     #[test]
     fn a_tiling_that_fills_its_box_has_no_voids_and_never_negative_ones() {
