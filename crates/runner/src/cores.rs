@@ -1,9 +1,12 @@
 //! Claims on the machine's cores shared by every polydem worker of one user, whichever
 //! `polydem run` started it: two studies started side by side each see all the cores free, and
 //! their step teams, whose idle threads spin between a step's stages, then share cores and
-//! run at less than half speed. Each core is a lock file in one folder; a worker takes as many
+//! lose speed, most where steps are short. Each core is a lock file in one folder; a worker takes as many
 //! as it has threads with non-blocking `flock`, steps on no more threads than it got (at least
-//! one), and the kernel releases the claims of a worker that exits or is killed.
+//! one), and the kernel releases the claims of a worker that exits or is killed. A worker that
+//! found every core taken says so with a lock file of its own (`want-PID`); while one does, the
+//! others give back all but one core at their next heartbeat ([`Claim::rebalance`]), and once
+//! nobody waits they take free cores again, up to the threads they were given.
 
 use std::fs::File;
 use std::os::fd::AsRawFd;
@@ -27,6 +30,10 @@ pub fn claims_dir_in(tmp: &Path) -> PathBuf {
 pub struct Claim {
     held: Vec<File>,
     cores: usize,
+    wanted: usize,
+    dir: PathBuf,
+    /// Held (locked) while this worker has no core, so that the others give some back.
+    waiting: Option<(File, PathBuf)>,
 }
 
 impl Claim {
@@ -45,12 +52,93 @@ impl Claim {
     pub fn cores(&self) -> usize {
         self.cores
     }
+
+    /// Share the cores again, at a heartbeat: with another worker waiting for a core, keep one;
+    /// with nobody waiting, take free cores up to the threads wanted; without a core, wait for
+    /// one. Returns the threads to step on when they changed.
+    pub fn rebalance(&mut self) -> Option<usize> {
+        let before = self.threads();
+        if self.others_waiting() {
+            if self.held.len() > 1 {
+                self.held.truncate(1);
+            }
+        } else {
+            while self.held.len() < self.wanted {
+                match take_free(&self.dir, self.cores) {
+                    Some(file) => self.held.push(file),
+                    None => break,
+                }
+            }
+        }
+        if self.held.is_empty() {
+            if let Some(file) = take_free(&self.dir, self.cores) {
+                self.held.push(file);
+            }
+        }
+        if !self.held.is_empty() {
+            if let Some((_, path)) = self.waiting.take() {
+                let _ = std::fs::remove_file(path);
+            }
+        }
+        let after = self.threads().min(self.wanted.max(1));
+        (after != before.min(self.wanted.max(1))).then_some(after)
+    }
+
+    /// Whether another worker holds a `want-` file; stale ones (their worker gone) are removed.
+    fn others_waiting(&self) -> bool {
+        let Ok(entries) = std::fs::read_dir(&self.dir) else {
+            return false;
+        };
+        let mine = self.waiting.as_ref().map(|(_, p)| p.clone());
+        let mut waiting = false;
+        for entry in entries.flatten() {
+            let path = entry.path();
+            let is_want = path
+                .file_name()
+                .and_then(|n| n.to_str())
+                .is_some_and(|n| n.starts_with("want-"));
+            if !is_want || Some(&path) == mine.as_ref() {
+                continue;
+            }
+            match std::fs::OpenOptions::new().write(true).open(&path) {
+                Ok(file) if try_lock(&file) => {
+                    let _ = std::fs::remove_file(&path);
+                }
+                Ok(_) => waiting = true,
+                Err(_) => {}
+            }
+        }
+        waiting
+    }
+}
+
+fn try_lock(file: &File) -> bool {
+    // SAFETY: flock on a file descriptor we own.
+    unsafe { libc::flock(file.as_raw_fd(), libc::LOCK_EX | libc::LOCK_NB) == 0 }
+}
+
+/// A core of `cores` in `dir` that nobody holds, locked.
+fn take_free(dir: &Path, cores: usize) -> Option<File> {
+    (0..cores).find_map(|core| {
+        let file = std::fs::OpenOptions::new()
+            .create(true)
+            .truncate(false)
+            .write(true)
+            .open(dir.join(format!("core-{core}")))
+            .ok()?;
+        try_lock(&file).then_some(file)
+    })
 }
 
 /// Claim up to `wanted` of `cores` cores in `dir`. A lock file that cannot be opened (a
 /// read-only or full temporary folder) is an error for the caller to report; it then steps on
 /// the threads it was given.
 pub fn claim(dir: &Path, cores: usize, wanted: usize) -> std::io::Result<Claim> {
+    claim_as(dir, cores, wanted, true)
+}
+
+/// [`claim`], saying that it waits for a core when it got none only when `waits`.
+fn claim_as(dir: &Path, cores: usize, wanted: usize, waits: bool) -> std::io::Result<Claim> {
     std::fs::create_dir_all(dir)?;
     let mut held = Vec::new();
     for core in 0..cores {
@@ -72,13 +160,46 @@ pub fn claim(dir: &Path, cores: usize, wanted: usize) -> std::io::Result<Claim> 
             }
         }
     }
-    Ok(Claim { held, cores })
+    let mut claim = Claim {
+        held,
+        cores,
+        wanted,
+        dir: dir.to_owned(),
+        waiting: None,
+    };
+    if waits && claim.held.is_empty() {
+        let path = dir.join(format!(
+            "want-{}-{}",
+            std::process::id(),
+            WAITS.fetch_add(1, std::sync::atomic::Ordering::Relaxed)
+        ));
+        let file = std::fs::OpenOptions::new()
+            .create(true)
+            .truncate(false)
+            .write(true)
+            .open(&path)?;
+        if try_lock(&file) {
+            claim.waiting = Some((file, path));
+        }
+    }
+    Ok(claim)
+}
+
+/// Numbers the `want-` files of one process (tests hold several claims in one).
+static WAITS: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+
+impl Drop for Claim {
+    fn drop(&mut self) {
+        if let Some((_, path)) = self.waiting.take() {
+            let _ = std::fs::remove_file(path);
+        }
+    }
 }
 
 /// Cores of `cores` that other processes hold in `dir` now (for `bench`, which warns that its
 /// figures are not a quiet machine's).
 pub fn claimed_by_others(dir: &Path, cores: usize) -> usize {
-    match claim(dir, cores, cores) {
+    match claim_as(dir, cores, cores, false) {
         Ok(c) => cores - c.held(),
         Err(_) => 0,
     }
@@ -106,6 +227,35 @@ mod tests {
         assert_eq!(fourth.threads(), 3);
         drop((second, fourth));
         assert_eq!(claimed_by_others(dir.path(), 4), 0);
+    }
+
+    #[test]
+    fn a_waiting_worker_gets_a_core_and_the_cores_come_back_when_it_leaves() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut first = claim(dir.path(), 2, 2).unwrap();
+        assert_eq!(first.threads(), 2);
+        let mut second = claim(dir.path(), 2, 2).unwrap();
+        assert_eq!(second.held(), 0);
+        // Nothing is free until the first gives a core back.
+        assert_eq!(second.rebalance(), None);
+        assert_eq!(first.rebalance(), Some(1));
+        // It stepped on one thread without a core, and does so with one.
+        assert_eq!(second.rebalance(), None);
+        assert_eq!(second.held(), 1);
+        // Nobody waits now, and nothing is free: both stay.
+        assert_eq!(first.rebalance(), None);
+        assert_eq!(second.rebalance(), None);
+        assert_eq!(claimed_by_others(dir.path(), 2), 2);
+        drop(second);
+        assert_eq!(first.rebalance(), Some(2));
+        assert_eq!(claimed_by_others(dir.path(), 2), 2);
+        // No `want-` file is left behind.
+        let left: Vec<_> = std::fs::read_dir(dir.path())
+            .unwrap()
+            .flatten()
+            .filter(|e| e.file_name().to_string_lossy().starts_with("want-"))
+            .collect();
+        assert!(left.is_empty(), "{left:?}");
     }
 
     #[test]

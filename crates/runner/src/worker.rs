@@ -126,8 +126,8 @@ pub fn main(args: &WorkerArgs) -> anyhow::Result<()> {
         std::process::exit(EXIT_BUSY);
     };
     sink.started()?;
-    let (_cores, threads) = claim_cores(run.id, args.threads);
-    match work(sink.as_ref(), &run, &dir, &stop, threads) {
+    let (mut cores, threads) = claim_cores(run.id, args.threads);
+    match work(sink.as_ref(), &run, &dir, &stop, threads, cores.as_mut()) {
         Ok(Outcome::Done) => Ok(()),
         Ok(Outcome::Interrupted) => {
             sink.set_status(RunStatus::Interrupted, None)?;
@@ -439,6 +439,7 @@ fn work(
     dir: &Path,
     stop: &AtomicBool,
     threads: usize,
+    mut cores: Option<&mut crate::cores::Claim>,
 ) -> anyhow::Result<Outcome> {
     let spec = run.spec()?;
     let plan = Plan::new(&spec, run)?;
@@ -561,6 +562,19 @@ fn work(
             }
         } else if last_beat.elapsed() >= HEARTBEAT {
             time.time(Activity::Commits, || sink.heartbeat(step))?;
+            if let Some(threads) = cores.as_deref_mut().and_then(|c| c.rebalance()) {
+                // The thread count never changes the trajectory, only its speed.
+                tracing::warn!(
+                    run = run.id,
+                    step,
+                    "the machine's cores were shared again among the polydem workers: stepping \
+                     on {threads} thread(s) from here"
+                );
+                state
+                    .world
+                    .set_threads(threads)
+                    .with_context(|| format!("run {}: {threads} threads", run.id))?;
+            }
             last_beat = Instant::now();
         }
     }
