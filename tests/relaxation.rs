@@ -311,3 +311,45 @@ fn the_chapter6_report_states_the_thesis_findings_that_hold() {
     assert!(String::from_utf8_lossy(&bad.stderr).contains("--tolerance 2"));
     assert_eq!(std::fs::read_to_string(path).expect("the page"), page);
 }
+
+/// Figs. 6.6b and 6.7 on a μ sweep: a contact whose friction holds the thesis's loading relaxes
+/// at the closed-form limit, one whose friction cannot (μ < tan 45°) slides and is judged
+/// against its smallest step, and the page draws t_R and T_t against μ.
+#[test]
+fn the_chapter6_report_draws_the_friction_sweep_and_names_the_contacts_that_slid() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let text = JOB
+        .replace("kn = 1.0e5", "kn = 4.0e8")
+        .replace(
+            "\"numerics.dt_over_tc\" = [0.03, 0.003]",
+            "\"numerics.dt_over_tc\" = [0.03, 0.003]\n\"material.mu\" = [0.5, 5.0, 50.0]",
+        )
+        .replace("checkpoint_every = 20000", "checkpoint_every = 2000000");
+    let job = write_job(dir.path(), "friction6", &text);
+    let db = dir.path().join("f6.db");
+    ok(run_job(&job, &db));
+    let out = dir.path().join("page");
+    let mut c = polydem();
+    c.args(["report", "chapter6", "--json", "--db"])
+        .arg(&db)
+        .arg("--out")
+        .arg(&out);
+    let stdout = String::from_utf8(ok(c).stdout).expect("utf-8");
+    let (path, json) = stdout
+        .split_once('\n')
+        .expect("the page's path, then the JSON");
+    let summary: Value = serde_json::from_str(json).expect("json");
+    assert_eq!(summary["runs"], 12);
+    let slid: Vec<String> = summary["slid"]
+        .as_array()
+        .expect("slid")
+        .iter()
+        .map(|s| s[0].as_str().expect("model").to_string())
+        .collect();
+    assert!(slid.iter().any(|m| m.ends_with("mu=0.5")), "{slid:?}");
+    assert!(!slid.iter().any(|m| m.ends_with("mu=50")), "{slid:?}");
+    let page = std::fs::read_to_string(path).expect("the page");
+    assert!(page.contains("](fig6-7-friction.png)"), "{page}");
+    let png = std::fs::read(out.join("fig6-7-friction.png")).expect("the figure is written");
+    assert!(png.starts_with(b"\x89PNG"));
+}

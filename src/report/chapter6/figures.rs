@@ -98,7 +98,90 @@ pub fn write_all(
         crate::plot::write_chart(&[chart], (900, 600), &out.join(&file))?;
         done.push((file, caption.to_string()));
     }
+    if let Some(charts) = friction_charts(report) {
+        let file = "fig6-7-friction.png".to_string();
+        crate::plot::write_chart(&charts, (1800, 600), &out.join(&file))?;
+        done.push((
+            file,
+            "the friction coefficient (Figs. 6.6b, 6.7): t_R/t_c at the smallest step and the \
+             admissible step T_t against μ, per class, spring and k_n (models with three μ or \
+             more; a model whose contact slid has its own t_R)"
+                .to_string(),
+        ));
+    }
     Ok(done)
+}
+
+/// Figs. 6.6b and 6.7: each series one class, spring and k_n over μ, with the t_R its steps
+/// converge to and its admissible step; `None` where no such series has three μ.
+fn friction_charts(report: &super::Report) -> Option<[crate::plot::Chart; 2]> {
+    // (class, spring, k_n) → (μ, converged t_R, T_t) of each model.
+    type Key = (String, String, u64);
+    type Point = (f64, Option<f64>, Option<f64>);
+    let mut by: BTreeMap<Key, Vec<Point>> = BTreeMap::new();
+    for m in &report.models {
+        let run = &report.runs[*m.members.first()?];
+        let number = |k: &str| run.about.get(k).and_then(|v| v.as_f64());
+        let (Some(mu), Some(kn)) = (number("mu"), number("kn")) else {
+            continue;
+        };
+        by.entry((
+            super::Class::of(run).label(),
+            m.tangential.clone(),
+            kn.to_bits(),
+        ))
+        .or_default()
+        .push((mu, m.converged.map(|c| c.0), m.admissible()));
+    }
+    let mut relaxation = Vec::new();
+    let mut steps = Vec::new();
+    for ((class, spring, kn), mut points) in by {
+        points.sort_by(|a, b| a.0.total_cmp(&b.0));
+        points.dedup_by(|a, b| a.0 == b.0);
+        if points.len() < 3 {
+            continue;
+        }
+        let label = format!("{spring}: {class}, k_n = {:.0e} N/m", f64::from_bits(kn));
+        relaxation.push(crate::plot::Series::line(
+            label.clone(),
+            points.iter().filter_map(|p| Some((p.0, p.1?))).collect(),
+        ));
+        steps.push(crate::plot::Series::line(
+            label,
+            points.iter().filter_map(|p| Some((p.0, p.2?))).collect(),
+        ));
+    }
+    if relaxation.is_empty() {
+        return None;
+    }
+    // The legends go where the curves are not: a contact that holds has the large t_R and
+    // the large steps, one that slides (small μ) the small ones.
+    let chart = |title: &str, y: &str, log_y: bool, legend, series| crate::plot::Chart {
+        title: title.into(),
+        x_label: "μ".into(),
+        y_label: y.into(),
+        log_x: true,
+        log_y,
+        equal_axes: false,
+        legend,
+        series,
+    };
+    Some([
+        chart(
+            "relaxation time against friction",
+            "t_R / t_c",
+            false,
+            crate::plot::Legend::UpperLeft,
+            relaxation,
+        ),
+        chart(
+            "admissible step against friction",
+            "T_t = admissible Δt / t_c",
+            true,
+            crate::plot::Legend::LowerLeft,
+            steps,
+        ),
+    ])
 }
 
 /// One class and spring's runs: its label, the spring, and (Δt/t_c, |error|, engine seconds per

@@ -19,6 +19,7 @@ use data::RelaxationRun;
 use models::Model;
 use polydem_engine::measure::envelope::DecayFit;
 use serde::Serialize;
+use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
@@ -230,21 +231,33 @@ impl Report {
             })
             .collect();
         let worst_error = errors.iter().map(|e| e.1.abs()).reduce(f64::max);
-        let collapse = steps
-            .iter()
-            .filter_map(|&s| {
-                let at: Vec<f64> = held
-                    .iter()
-                    .flat_map(|m| m.points.iter())
-                    .filter(|p| (p.0 / s - 1.0).abs() < 1e-9)
-                    .map(|p| p.1)
-                    .collect();
-                let (a, b) = at
-                    .iter()
-                    .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &t| {
-                        (a.min(t), b.max(t))
-                    });
-                (at.len() > 1).then(|| (b - a) / a)
+        // Fig. 6.5b's collapse is over k_n: models of one μ, which differ in k_n alone.
+        let mut by_mu: BTreeMap<Option<u64>, Vec<&Model>> = BTreeMap::new();
+        for m in held.iter().copied() {
+            let mu = self.runs[m.members[0]]
+                .about
+                .get("mu")
+                .and_then(|v| v.as_f64())
+                .map(f64::to_bits);
+            by_mu.entry(mu).or_default().push(m);
+        }
+        let collapse = by_mu
+            .values()
+            .flat_map(|group| {
+                steps.iter().filter_map(move |&s| {
+                    let at: Vec<f64> = group
+                        .iter()
+                        .flat_map(|m| m.points.iter())
+                        .filter(|p| (p.0 / s - 1.0).abs() < 1e-9)
+                        .map(|p| p.1)
+                        .collect();
+                    let (a, b) = at
+                        .iter()
+                        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &t| {
+                            (a.min(t), b.max(t))
+                        });
+                    (at.len() > 1).then(|| (b - a) / a)
+                })
             })
             .reduce(f64::max);
         let (slope, order) = if spring == "cundall" {
