@@ -215,6 +215,32 @@ fn bad_relaxation_keys_are_refused_with_their_place() {
     }
 }
 
+/// Run the job `text` in `dir`, then `polydem report chapter6 --json EXTRA` on it: the
+/// database, the page's folder, the page's path and the JSON summary.
+fn chapter6_page(
+    dir: &Path,
+    text: &str,
+    extra: &[&str],
+) -> (std::path::PathBuf, std::path::PathBuf, String, Value) {
+    let job = write_job(dir, "report6", text);
+    let db = dir.join("r6.db");
+    ok(run_job(&job, &db));
+    let out = dir.join("page");
+    let mut c = polydem();
+    c.args(["report", "chapter6", "--json"])
+        .args(extra)
+        .arg("--db")
+        .arg(&db)
+        .arg("--out")
+        .arg(&out);
+    let stdout = String::from_utf8(ok(c).stdout).expect("utf-8");
+    let (path, json) = stdout
+        .split_once('\n')
+        .expect("the page's path, then the JSON");
+    let summary: Value = serde_json::from_str(json).expect("json");
+    (db, out, path.to_string(), summary)
+}
+
 /// `polydem report chapter6` on a small study (one class, three steps, both springs, two
 /// stiffnesses): the page's side-by-side table, its figures, and the findings that hold at any
 /// size, read from its `--json` numbers.
@@ -227,27 +253,7 @@ fn the_chapter6_report_states_the_thesis_findings_that_hold() {
             "\"numerics.dt_over_tc\" = [0.03, 0.003, 3.0e-4]\n\"material.kn\" = [1.0e5, 4.0e8]",
         )
         .replace("checkpoint_every = 20000", "checkpoint_every = 2000000");
-    let job = write_job(dir.path(), "report6", &text);
-    let db = dir.path().join("r6.db");
-    ok(run_job(&job, &db));
-    let out = dir.path().join("page");
-    let mut c = polydem();
-    c.args([
-        "report",
-        "chapter6",
-        "--json",
-        "--tolerance",
-        "0.05",
-        "--db",
-    ])
-    .arg(&db)
-    .arg("--out")
-    .arg(&out);
-    let stdout = String::from_utf8(ok(c).stdout).expect("utf-8");
-    let (path, json) = stdout
-        .split_once('\n')
-        .expect("the page's path, then the JSON");
-    let summary: Value = serde_json::from_str(json).expect("json");
+    let (db, out, path, summary) = chapter6_page(dir.path(), &text, &["--tolerance", "0.05"]);
     assert_eq!(summary["runs"], 12);
     assert_eq!(summary["fitted"], 12);
     let class = |spring: &str| {
@@ -283,7 +289,7 @@ fn the_chapter6_report_states_the_thesis_findings_that_hold() {
         assert_eq!(c["models"], 2);
         assert!(c["collapse"].as_f64().expect("collapse") < 1e-6, "{c}");
     }
-    let page = std::fs::read_to_string(path).expect("the page");
+    let page = std::fs::read_to_string(&path).expect("the page");
     assert!(
         page.contains("| T_t, Cundall, discs without rotation (Fig. 6.6a) | 10⁻⁴ | 3.00·10⁻⁴ (below 3.00·10⁻³) |"),
         "{page}"
@@ -309,7 +315,7 @@ fn the_chapter6_report_states_the_thesis_findings_that_hold() {
     let bad = common::output(c);
     assert!(!bad.status.success());
     assert!(String::from_utf8_lossy(&bad.stderr).contains("--tolerance 2"));
-    assert_eq!(std::fs::read_to_string(path).expect("the page"), page);
+    assert_eq!(std::fs::read_to_string(&path).expect("the page"), page);
 }
 
 /// Figs. 6.6b and 6.7 on a μ sweep: a contact whose friction holds the thesis's loading relaxes
@@ -325,20 +331,7 @@ fn the_chapter6_report_draws_the_friction_sweep_and_names_the_contacts_that_slid
             "\"numerics.dt_over_tc\" = [0.03, 0.003]\n\"material.mu\" = [0.5, 5.0, 50.0]",
         )
         .replace("checkpoint_every = 20000", "checkpoint_every = 2000000");
-    let job = write_job(dir.path(), "friction6", &text);
-    let db = dir.path().join("f6.db");
-    ok(run_job(&job, &db));
-    let out = dir.path().join("page");
-    let mut c = polydem();
-    c.args(["report", "chapter6", "--json", "--db"])
-        .arg(&db)
-        .arg("--out")
-        .arg(&out);
-    let stdout = String::from_utf8(ok(c).stdout).expect("utf-8");
-    let (path, json) = stdout
-        .split_once('\n')
-        .expect("the page's path, then the JSON");
-    let summary: Value = serde_json::from_str(json).expect("json");
+    let (_, out, path, summary) = chapter6_page(dir.path(), &text, &[]);
     assert_eq!(summary["runs"], 12);
     let slid: Vec<String> = summary["slid"]
         .as_array()
@@ -348,7 +341,7 @@ fn the_chapter6_report_draws_the_friction_sweep_and_names_the_contacts_that_slid
         .collect();
     assert!(slid.iter().any(|m| m.ends_with("mu=0.5")), "{slid:?}");
     assert!(!slid.iter().any(|m| m.ends_with("mu=50")), "{slid:?}");
-    let page = std::fs::read_to_string(path).expect("the page");
+    let page = std::fs::read_to_string(&path).expect("the page");
     assert!(page.contains("](fig6-7-friction.png)"), "{page}");
     let png = std::fs::read(out.join("fig6-7-friction.png")).expect("the figure is written");
     assert!(png.starts_with(b"\x89PNG"));

@@ -4,7 +4,7 @@
 //! lose speed, most where steps are short. Each core is a lock file in one folder; a worker takes as many
 //! as it has threads with non-blocking `flock`, steps on no more threads than it got (at least
 //! one), and the kernel releases the claims of a worker that exits or is killed. A worker that
-//! found every core taken says so with a lock file of its own (`want-PID`); while one does, the
+//! found every core taken says so with a lock file of its own (`want-PID-N`); while one does, the
 //! others give back all but one core at their next heartbeat ([`Claim::rebalance`]), and once
 //! nobody waits they take free cores again, up to the threads they were given.
 
@@ -73,6 +73,10 @@ impl Claim {
         if self.held.is_empty() {
             if let Some(file) = take_free(&self.dir, self.cores) {
                 self.held.push(file);
+            } else if self.waiting.as_ref().is_none_or(|(_, p)| !p.exists()) {
+                // Another worker may have taken the file for a stale one in the moment between
+                // its creation and its lock: say it again.
+                self.waiting = want(&self.dir).ok().flatten();
             }
         }
         if !self.held.is_empty() {
@@ -168,21 +172,24 @@ fn claim_as(dir: &Path, cores: usize, wanted: usize, waits: bool) -> std::io::Re
         waiting: None,
     };
     if waits && claim.held.is_empty() {
-        let path = dir.join(format!(
-            "want-{}-{}",
-            std::process::id(),
-            WAITS.fetch_add(1, std::sync::atomic::Ordering::Relaxed)
-        ));
-        let file = std::fs::OpenOptions::new()
-            .create(true)
-            .truncate(false)
-            .write(true)
-            .open(&path)?;
-        if try_lock(&file) {
-            claim.waiting = Some((file, path));
-        }
+        claim.waiting = want(dir)?;
     }
     Ok(claim)
+}
+
+/// A new `want-` file in `dir`, locked: this worker waits for a core.
+fn want(dir: &Path) -> std::io::Result<Option<(File, PathBuf)>> {
+    let path = dir.join(format!(
+        "want-{}-{}",
+        std::process::id(),
+        WAITS.fetch_add(1, std::sync::atomic::Ordering::Relaxed)
+    ));
+    let file = std::fs::OpenOptions::new()
+        .create(true)
+        .truncate(false)
+        .write(true)
+        .open(&path)?;
+    Ok(try_lock(&file).then_some((file, path)))
 }
 
 /// Numbers the `want-` files of one process (tests hold several claims in one).
@@ -256,6 +263,32 @@ mod tests {
             .filter(|e| e.file_name().to_string_lossy().starts_with("want-"))
             .collect();
         assert!(left.is_empty(), "{left:?}");
+    }
+
+    #[test]
+    fn a_waiting_worker_whose_want_file_was_removed_says_so_again() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut first = claim(dir.path(), 1, 1).unwrap();
+        let mut second = claim(dir.path(), 1, 1).unwrap();
+        let wants = || {
+            std::fs::read_dir(dir.path())
+                .unwrap()
+                .flatten()
+                .map(|e| e.path())
+                .filter(|p| p.to_string_lossy().contains("want-"))
+                .collect::<Vec<_>>()
+        };
+        for w in wants() {
+            std::fs::remove_file(w).unwrap();
+        }
+        assert_eq!(second.rebalance(), None);
+        assert_eq!(wants().len(), 1, "the want- file is made again");
+        // The holder of the only core keeps it (one is all it has), and still sees the waiter.
+        assert!(first.others_waiting());
+        drop(first);
+        assert_eq!(second.rebalance(), None);
+        assert_eq!(second.held(), 1);
+        assert!(wants().is_empty());
     }
 
     #[test]

@@ -1074,21 +1074,25 @@ mod tests {
         assert_eq!(mean_orientation(&w), 0.0);
     }
 
-    #[test]
-    fn the_orientation_of_a_subset_is_that_of_its_own_bodies() {
-        let (a, b) = (0.03, 0.01);
-        let ps = [10.0, 50.0, 120.0, 120.0]
+    /// 3 × 1 cm rectangles 10 cm apart along x, turned by `degrees`.
+    fn rectangles_at(degrees: &[Real]) -> World {
+        let ps = degrees
             .iter()
             .enumerate()
-            .map(|(k, deg): (usize, &Real)| {
+            .map(|(k, deg)| {
                 polygon(
-                    &rect(a, b),
+                    &rect(0.03, 0.01),
                     Vec2::new(0.1 * k as Real, 0.0),
                     deg.to_radians(),
                 )
             })
             .collect();
-        let w = build(ps, 0.5);
+        build(ps, 0.5)
+    }
+
+    #[test]
+    fn the_orientation_of_a_subset_is_that_of_its_own_bodies() {
+        let w = rectangles_at(&[10.0, 50.0, 120.0, 120.0]);
         assert!((orientation_of(&w, [0, 1]) - 30.0).abs() < 1e-9);
         assert!((orientation_of(&w, [2, 3]) - 120.0).abs() < 1e-9);
         assert!((orientation_of(&w, 0..4) - mean_orientation(&w)).abs() < 1e-9);
@@ -1097,19 +1101,7 @@ mod tests {
 
     #[test]
     fn mean_orientation_of_rectangles_at_10_and_50_degrees_is_30() {
-        let (a, b) = (0.03, 0.01);
-        let ps = [10.0, 50.0, 10.0, 50.0]
-            .iter()
-            .enumerate()
-            .map(|(k, deg): (usize, &Real)| {
-                polygon(
-                    &rect(a, b),
-                    Vec2::new(0.1 * k as Real, 0.0),
-                    deg.to_radians(),
-                )
-            })
-            .collect();
-        let w = build(ps, 0.5);
+        let w = rectangles_at(&[10.0, 50.0, 10.0, 50.0]);
         assert!((particle_orientation(&w, 0) - 10.0).abs() < 1e-9);
         assert!((particle_orientation(&w, 1) - 50.0).abs() < 1e-9);
         assert!(
@@ -1123,18 +1115,7 @@ mod tests {
             .scaled(0.5);
         assert_tensor_close(&m, &avg, 1e-14, "mean inertia");
         // Rectangles at 170° and 10° average to a horizontal long axis (0°, i.e. ≈ 180°).
-        let ps = [170.0, 10.0]
-            .iter()
-            .enumerate()
-            .map(|(k, deg): (usize, &Real)| {
-                polygon(
-                    &rect(a, b),
-                    Vec2::new(0.1 * k as Real, 0.0),
-                    deg.to_radians(),
-                )
-            })
-            .collect();
-        let w = build(ps, 0.5);
+        let w = rectangles_at(&[170.0, 10.0]);
         assert_angle_close(mean_orientation(&w), 0.0, 1e-9, "θ_I");
     }
 }
