@@ -268,7 +268,7 @@ mod tests {
     #[test]
     fn a_waiting_worker_whose_want_file_was_removed_says_so_again() {
         let dir = tempfile::tempdir().unwrap();
-        let mut first = claim(dir.path(), 1, 1).unwrap();
+        let first = claim(dir.path(), 1, 1).unwrap();
         let mut second = claim(dir.path(), 1, 1).unwrap();
         let wants = || {
             std::fs::read_dir(dir.path())
