@@ -41,6 +41,7 @@ fn every_shipped_job_file_expands() {
     assert_eq!(runs("sliding-dropoffs"), Some(21));
     assert_eq!(runs("shape-shear-cell"), Some(16));
     assert_eq!(runs("shape-shear-cell-orientation"), Some(3));
+    assert_eq!(runs("shape-shear-cell-orientation-tall"), Some(2));
     assert_eq!(runs("isotropic-compression"), Some(60));
     assert_eq!(runs("chapter6-timestep"), Some(858));
     assert_eq!(runs("chapter6-timestep-small"), Some(84));

@@ -149,7 +149,14 @@ fn confirm(job: &Job, args: &RunArgs) -> anyhow::Result<()> {
     note!("{}", e.describe(args.workers));
     if e.cpu_seconds > estimate::CALIBRATE_ABOVE_CPU_SECONDS {
         let history = recorded_speeds(&args.db);
-        match estimate::wall_estimate(job, &history) {
+        // Kinds that prepare a sample are timed on it, prepared into the database's store
+        // where the runs will read it.
+        let ctx = crate::experiment::BuildContext {
+            samples: Some(std::sync::Arc::new(
+                crate::prepared::PreparedSamples::of_database(&args.db),
+            )),
+        };
+        match estimate::wall_estimate(job, &history, &ctx) {
             Ok(w) => note!("{}", w.describe(args.workers)),
             Err(why) => note!("wall time: could not time the job's scenes ({why})"),
         }

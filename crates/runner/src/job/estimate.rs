@@ -136,27 +136,28 @@ pub struct Calibration {
     /// Wall seconds per step on one thread, the protocol, the observers, and the samples and
     /// health checks at the run's interval included (database commits are not).
     pub seconds_per_step: f64,
+    /// Whether the scene was built from a prepared sample.
+    pub prepared: bool,
 }
 
 /// Time a run's first steps on its own scene, as a worker steps it (protocol, observers,
-/// health checks and samples) on one thread; `None` for a kind that must prepare a sample first
-/// ([`polydem_model::experiment::Experiment::builds_quickly`]) and for a scene of more than
-/// 10⁵ particles.
-pub fn calibrate(run: &ExpandedRun) -> Result<Option<Calibration>, String> {
+/// health checks and samples) on one thread. A kind that must prepare a sample first
+/// ([`polydem_model::experiment::Experiment::builds_quickly`]) is timed on its prepared
+/// sample, which `ctx`'s store gives, or prepares now and keeps for the run itself (Sec. 4.2:
+/// the run would prepare it anyway); without a store it is not timed (`None`), nor is a scene
+/// of more than 10⁵ particles.
+pub fn calibrate(run: &ExpandedRun, ctx: &BuildContext) -> Result<Option<Calibration>, String> {
     let experiment = run.spec.scene.experiment();
-    if !experiment.builds_quickly() || experiment.particles() > CALIBRATE_UP_TO_PARTICLES {
+    if (!experiment.builds_quickly() && ctx.samples.is_none())
+        || experiment.particles() > CALIBRATE_UP_TO_PARTICLES
+    {
         return Ok(None);
     }
     let every = run.spec.sample_interval().map_err(|e| e.to_string())?;
     let mut health = Monitor::new(run.spec.run_health_limits(run.total_steps));
     let observers = run.spec.observers()?;
-    let mut state = RunState::start(
-        experiment,
-        &run.spec.common(),
-        &BuildContext::default(),
-        observers,
-    )
-    .map_err(|e| e.to_string())?;
+    let mut state = RunState::start(experiment, &run.spec.common(), ctx, observers)
+        .map_err(|e| e.to_string())?;
     let mut step = |state: &mut RunState| {
         state.step();
         let step = state.world.step_count();
@@ -197,6 +198,7 @@ pub fn calibrate(run: &ExpandedRun) -> Result<Option<Calibration>, String> {
         steps,
         particles: state.world.bodies().len(),
         seconds_per_step: per_step[BLOCKS / 2],
+        prepared: !experiment.builds_quickly(),
     }))
 }
 
@@ -244,6 +246,8 @@ pub struct WallEstimate {
     pub calibrations: usize,
     /// The measured particle-steps per second, slowest and fastest scene.
     pub rates: Option<(f64, f64)>,
+    /// Distinct scenes timed on a prepared sample ([`calibrate`]).
+    pub prepared: usize,
     /// Runs whose time comes from attempts this database recorded of runs with the same
     /// parameters but seed and length, rather than from a calibration.
     pub from_history: usize,
@@ -274,10 +278,15 @@ pub fn history_by_key(rows: &[(String, u64, f64)]) -> Vec<(String, f64, f64)> {
 }
 
 /// Time each distinct scene of `job` ([`calibrate`], [`spec_speed_key`]) within a budget of a few
-/// seconds and give every run its wall time at its scene's speed; runs left untimed (kinds
-/// that prepare first, or past the budget) take the mean measured rate per particle-step, or
+/// seconds and give every run its wall time at its scene's speed; runs left untimed (past the
+/// budget, which a first preparation may use up alone, or kinds that prepare first when `ctx`
+/// has no store of samples) take the mean measured rate per particle-step, or
 /// [`PARTICLE_STEPS_PER_SECOND`] when nothing was measured.
-pub fn wall_estimate(job: &Job, history: &[(String, f64, f64)]) -> Result<WallEstimate, String> {
+pub fn wall_estimate(
+    job: &Job,
+    history: &[(String, f64, f64)],
+    ctx: &BuildContext,
+) -> Result<WallEstimate, String> {
     let started = Instant::now();
     let mut timed: std::collections::BTreeMap<String, Option<Calibration>> = Default::default();
     for run in &job.runs {
@@ -288,7 +297,7 @@ pub fn wall_estimate(job: &Job, history: &[(String, f64, f64)]) -> Result<WallEs
         {
             continue;
         }
-        timed.insert(key, calibrate(run)?);
+        timed.insert(key, calibrate(run, ctx)?);
     }
     let rate = |c: &Calibration| c.particles as f64 / c.seconds_per_step;
     let measured_rates: Vec<f64> = timed.values().flatten().map(rate).collect();
@@ -328,6 +337,7 @@ pub fn wall_estimate(job: &Job, history: &[(String, f64, f64)]) -> Result<WallEs
         measured,
         calibrations: measured_rates.len(),
         rates,
+        prepared: timed.values().flatten().filter(|c| c.prepared).count(),
         from_history,
     })
 }
@@ -365,8 +375,12 @@ impl WallEstimate {
             } else {
                 format!("{lo:.3e} … {hi:.3e}")
             };
+            let prepared = match self.prepared {
+                0 => String::new(),
+                k => format!(" ({k} of them on its prepared sample, kept for the runs)"),
+            };
             parts.push(format!(
-                "{} timed on {} of the job's scenes at {rates} particle-steps/s on one thread",
+                "{} timed on {} of the job's scenes{prepared} at {rates} particle-steps/s on one thread",
                 self.measured, self.calibrations
             ));
         }
@@ -455,7 +469,7 @@ mod tests {
         let lambdas = parse(&text("[sweep]\nscene.lambda = [1.0, 2.3]"));
         assert_ne!(speed_key(&lambdas.runs[0]), speed_key(&lambdas.runs[1]));
 
-        let w = wall_estimate(&seeds, &[]).expect("timed");
+        let w = wall_estimate(&seeds, &[], &BuildContext::default()).expect("timed");
         assert_eq!((w.calibrations, w.measured), (1, 2), "{w:?}");
         assert_eq!(w.per_run[0], w.per_run[1], "one calibration for both");
         let (lo, hi) = w.rates.expect("a rate");
@@ -473,7 +487,7 @@ mod tests {
         // A database that ran a run like them (another seed, another length) for 2 minutes at
         // 1000 steps/s: both take that speed, and nothing is timed.
         let history = vec![(speed_key(&lambdas.runs[0]), 120_000.0, 120.0)];
-        let w = wall_estimate(&seeds, &history).expect("from history");
+        let w = wall_estimate(&seeds, &history, &BuildContext::default()).expect("from history");
         assert_eq!(
             (w.from_history, w.measured, w.calibrations),
             (2, 0, 0),
@@ -486,9 +500,55 @@ mod tests {
         // Attempts shorter than a minute do not count.
         let short = vec![(speed_key(&seeds.runs[0]), 1000.0, 1.0)];
         assert_eq!(
-            wall_estimate(&seeds, &short).expect("timed").from_history,
+            wall_estimate(&seeds, &short, &BuildContext::default())
+                .expect("timed")
+                .from_history,
             0
         );
+    }
+
+    /// A kind that prepares a sample first is timed on it when the database's store of samples
+    /// is given: prepared once, kept there for the run (and for the next estimate, which reads
+    /// it instead of preparing again), and not timed at all without a store.
+    #[test]
+    fn a_kind_that_prepares_is_timed_on_its_prepared_sample() {
+        let text = std::fs::read_to_string(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../jobs/shape-shear-cell-small.toml"
+        ))
+        .expect("shear cell job")
+        .replace("nx = 24", "nx = 8")
+        .replace("ny = 8", "ny = 4");
+        let mut job = super::super::parse(std::path::Path::new("s.toml"), &text).expect("job");
+        job.runs.truncate(1);
+        let untimed = wall_estimate(&job, &[], &BuildContext::default()).expect("estimate");
+        assert_eq!((untimed.measured, untimed.calibrations), (0, 0));
+        assert!(untimed.describe(1).contains("the default 1.5e6"));
+
+        let dir = tempfile::tempdir().expect("tempdir");
+        let store = crate::prepared::PreparedSamples::of_database(&dir.path().join("p.db"));
+        let ctx = BuildContext {
+            samples: Some(std::sync::Arc::new(store.clone())),
+        };
+        let w = wall_estimate(&job, &[], &ctx).expect("estimate");
+        assert_eq!((w.measured, w.calibrations, w.prepared), (1, 1, 1), "{w:?}");
+        let (rate, _) = w.rates.expect("a rate");
+        assert!(
+            (w.per_run[0] - 32.0 * job.runs[0].total_steps as f64 / rate).abs()
+                < 1e-9 * w.per_run[0]
+        );
+        assert!(
+            w.describe(1)
+                .contains("1 of them on its prepared sample, kept for the runs"),
+            "{}",
+            w.describe(1)
+        );
+        let kept: Vec<_> = std::fs::read_dir(store.root())
+            .expect("the store holds the sample")
+            .flatten()
+            .collect();
+        assert_eq!(kept.len(), 1, "one prepared sample");
+        assert!(kept[0].path().join("prepare.json").exists());
     }
 
     #[test]
