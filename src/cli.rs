@@ -35,6 +35,9 @@ pub enum Command {
     Status(StatusArgs),
     /// Run read-only SQL against the database.
     Query(QueryArgs),
+    /// A read-only web dashboard of the database: jobs and runs with live progress, each run's
+    /// time series and avalanches, and the catalogue's SQL box.
+    Serve(ServeArgs),
     /// Statistics of the avalanche catalogue (Gutenberg–Richter, Omori, failure probability) and
     /// of packings (critical state, Mohr–Coulomb), per run and pooled.
     Analyze(AnalyzeArgs),
@@ -204,6 +207,18 @@ pub struct QueryArgs {
     /// Output format.
     #[arg(long, value_enum, default_value_t = QueryFormat::Table)]
     pub format: QueryFormat,
+}
+
+/// `polydem serve`
+#[derive(Debug, clap::Args)]
+pub struct ServeArgs {
+    /// Database (opened read-only; it may be written by a running job meanwhile).
+    #[arg(long, env = "POLYDEM_DB", default_value = DEFAULT_DB)]
+    pub db: PathBuf,
+    /// Address to listen on. Only localhost by default: the page has no login, so another
+    /// address lets anyone who can reach it read the database.
+    #[arg(long, default_value = "127.0.0.1:8080")]
+    pub bind: String,
 }
 
 /// `polydem inspect …`

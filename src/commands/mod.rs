@@ -25,6 +25,7 @@ pub mod query;
 pub mod render;
 pub mod report;
 pub mod run;
+pub mod serve;
 pub mod shear;
 pub mod status;
 
@@ -70,5 +71,6 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Render(args) => render::run(&args),
         Command::Plot(args) => plot::run(&args),
         Command::Report(args) => report::run(&args),
+        Command::Serve(args) => serve::run(&args),
     }
 }

@@ -115,14 +115,26 @@ fn labels(runs: &[(i64, &str)]) -> Vec<String> {
 }
 
 async fn series_chart(store: &Store, runs: &[RunRow], a: &PlotSeriesArgs) -> anyhow::Result<Chart> {
-    let quantity = Ordinate::parse(&a.quantity)?;
+    quantity_chart(store, runs, &a.quantity, a.x, a.log_y).await
+}
+
+/// The chart of `quantity` (a `samples` column, or `A-B`, `A/B`) against `x` for `runs`, one
+/// curve per run labelled by its swept values.
+pub(crate) async fn quantity_chart(
+    store: &Store,
+    runs: &[RunRow],
+    quantity_name: &str,
+    x: PlotAxis,
+    log_y: bool,
+) -> anyhow::Result<Chart> {
+    let quantity = Ordinate::parse(quantity_name)?;
     let mut series = Vec::new();
     for (r, label) in runs.iter().zip(run_labels(runs)) {
         let samples = store.samples(r.id).await?;
         let points: Vec<(f64, f64)> = samples
             .iter()
             .filter_map(|s| {
-                let x = match a.x {
+                let x = match x {
                     PlotAxis::Step => Some(s.step as f64),
                     PlotAxis::Strain => s.get(Quantity::Strain),
                     PlotAxis::Time => s.get(Quantity::Time),
@@ -137,20 +149,20 @@ async fn series_chart(store: &Store, runs: &[RunRow], a: &PlotSeriesArgs) -> any
     if series.is_empty() {
         bail!(
             "none of the selected runs has samples with both {} and {:?}",
-            a.quantity,
-            a.x
+            quantity_name,
+            x
         );
     }
     Ok(Chart {
         title: format!(
             "{} against {}",
             quantity.label().split(" (").next().unwrap_or_default(),
-            axis_name(a.x)
+            axis_name(x)
         ),
-        x_label: axis_label(a.x, runs),
+        x_label: axis_label(x, runs),
         y_label: quantity.label(),
         log_x: false,
-        log_y: a.log_y,
+        log_y,
         equal_axes: false,
         legend: crate::plot::Legend::LowerRight,
         series,

@@ -129,7 +129,7 @@ impl QuerySink for Printer {
 }
 
 /// A cell as table text: NULL spelled out, control characters escaped so a row stays one line.
-fn table_cell(v: &Value) -> String {
+pub(crate) fn table_cell(v: &Value) -> String {
     match v {
         Value::Null => "NULL".into(),
         Value::String(s) => s
@@ -197,7 +197,7 @@ fn table(columns: &[String], rows: &[Vec<Value>]) -> String {
 
 /// One CSV field with RFC 4180 quoting (quotes around fields holding a comma, a quote, CR or
 /// LF; inner quotes doubled). NULL is an empty field, the empty string a quoted `""`.
-fn csv_field(v: &Value) -> String {
+pub(crate) fn csv_field(v: &Value) -> String {
     let s = match v {
         Value::Null => return String::new(),
         Value::String(s) if s.is_empty() => return "\"\"".into(),

@@ -85,6 +85,16 @@ pub fn run(args: &StatusArgs) -> anyhow::Result<()> {
     out.finish()
 }
 
+/// Every run of the database as `status --json` prints them (state, progress, rate, ETA,
+/// elapsed), read on `store`: what a dashboard polls.
+pub(crate) async fn runs_json(store: &Store) -> anyhow::Result<String> {
+    let runs = store.all_runs().await?;
+    let now = seconds(&store.now().await?).unwrap_or(0.0);
+    let batch = batch_states(&runs).await;
+    let views: Vec<View> = runs.iter().map(|r| View::of(r, now, &batch)).collect();
+    json(&views, None)
+}
+
 /// Open read-only, turning a missing file into a message that says how to make one.
 pub(crate) async fn open(db: &std::path::Path) -> anyhow::Result<Store> {
     match Store::open_read_only(db).await {
@@ -218,7 +228,7 @@ fn seconds(stamp: &str) -> Option<f64> {
 }
 
 /// A duration for the table: `42 s`, `12 min`, `3.5 h`, `2.1 d`.
-fn duration(s: Option<f64>) -> String {
+pub(crate) fn duration(s: Option<f64>) -> String {
     match s {
         None => "-".into(),
         Some(s) if s < 120.0 => format!("{s:.0} s"),

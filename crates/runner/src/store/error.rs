@@ -95,6 +95,12 @@ pub enum StoreError {
         /// SQLite's message, e.g. "attempt to write a readonly database".
         message: String,
     },
+    /// A query ran past its time limit and SQLite stopped it.
+    #[error("the query ran past its limit of {seconds} s and was stopped; narrow it (a WHERE clause, a LIMIT) and run it again")]
+    TimedOut {
+        /// The limit (s).
+        seconds: f64,
+    },
     /// A run, job or other row that was asked for does not exist.
     #[error("{what} not found in {}", path.display())]
     NotFound {

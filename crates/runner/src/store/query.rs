@@ -44,8 +44,19 @@ impl Store {
     /// A statement that would write is [`StoreError::WriteRefused`]; any other SQL error is
     /// [`StoreError::Sql`] carrying SQLite's message. Several statements separated by `;` run in
     /// order; their rows must share the first statement's columns.
-    #[tracing::instrument(level = "debug", skip_all, fields(db = %self.path().display()))]
     pub async fn query_each(&self, sql: &str, sink: &mut dyn QuerySink) -> Result<(), StoreError> {
+        self.query_each_within(sql, sink, None).await
+    }
+
+    /// [`Store::query_each`] stopped by SQLite once it has run for `limit`
+    /// ([`StoreError::TimedOut`]): a query from a web page must not hold a connection for ever.
+    #[tracing::instrument(level = "debug", skip_all, fields(db = %self.path().display()))]
+    pub async fn query_each_within<S: QuerySink + ?Sized>(
+        &self,
+        sql: &str,
+        sink: &mut S,
+        limit: Option<std::time::Duration>,
+    ) -> Result<(), StoreError> {
         // `VACUUM INTO 'file'` is refused by the read-only connection only after SQLite has
         // created the (empty) target file; refuse it before it gets that far.
         if has_keyword(sql, "vacuum") {
@@ -64,10 +75,24 @@ impl Store {
         // table that would shadow a real one in later queries); such a connection is not
         // returned to the pool. The file itself is safe either way: the open flag is read-only.
         conn.close_on_drop();
+        if let Some(limit) = limit {
+            let deadline = std::time::Instant::now() + limit;
+            conn.lock_handle()
+                .await
+                .map_err(|e| self.sql_error("opening a read-only connection", e))?
+                .set_progress_handler(PROGRESS_OPS, move || std::time::Instant::now() < deadline);
+        }
+        let timed_out = |e: &sqlx::Error| {
+            limit
+                .filter(|_| is_interrupted(e))
+                .map(|l| StoreError::TimedOut {
+                    seconds: l.as_secs_f64(),
+                })
+        };
         let statement = (&mut *conn)
             .prepare(sql)
             .await
-            .map_err(|e| self.query_error(e, sql))?;
+            .map_err(|e| timed_out(&e).unwrap_or_else(|| self.query_error(e, sql)))?;
         let columns: Vec<String> = statement
             .columns()
             .iter()
@@ -78,7 +103,7 @@ impl Store {
         }
         let mut rows = std::pin::pin!(statement.query().fetch(&mut *conn));
         while let Some(row) = std::future::poll_fn(|cx| rows.as_mut().poll_next(cx)).await {
-            let row = row.map_err(|e| self.query_error(e, sql))?;
+            let row = row.map_err(|e| timed_out(&e).unwrap_or_else(|| self.query_error(e, sql)))?;
             if row.len() != columns.len() {
                 return Err(StoreError::Invalid {
                     what: "query".into(),
@@ -102,8 +127,17 @@ impl Store {
 
     /// [`Store::query_each`] collected: the column names and every row.
     pub async fn query(&self, sql: &str) -> Result<(Vec<String>, Vec<Vec<Value>>), StoreError> {
+        self.query_within(sql, None).await
+    }
+
+    /// [`Store::query`] with [`Store::query_each_within`]'s time limit.
+    pub async fn query_within(
+        &self,
+        sql: &str,
+        limit: Option<std::time::Duration>,
+    ) -> Result<(Vec<String>, Vec<Vec<Value>>), StoreError> {
         let mut all = Collect::default();
-        self.query_each(sql, &mut all).await?;
+        self.query_each_within(sql, &mut all, limit).await?;
         Ok((all.columns, all.rows))
     }
 
@@ -130,6 +164,16 @@ impl Store {
             self.sql_error("running the query", e)
         }
     }
+}
+
+/// SQLite virtual-machine instructions between two looks at a query's clock (a few
+/// microseconds of work).
+const PROGRESS_OPS: i32 = 1000;
+
+/// Whether SQLite stopped the statement because the progress handler said so
+/// (`SQLITE_INTERRUPT`).
+fn is_interrupted(e: &sqlx::Error) -> bool {
+    matches!(e, sqlx::Error::Database(db) if db.code().as_deref() == Some("9"))
 }
 
 /// The value of column `i` by its storage class (SQLite is dynamically typed: the declared

@@ -1,0 +1,254 @@
+//! `polydem serve` over HTTP: the pages of a database that a job is writing, live progress,
+//! the catalogue's SQL box with its CSV (checked against `polydem query`), and the page's
+//! safety: text from the database shown as text, writes refused and the file unchanged, a
+//! runaway query stopped, a missing or corrupt database an error page and not a crash.
+
+mod common;
+
+use common::*;
+use std::io::{BufRead, BufReader};
+use std::path::Path;
+use std::process::{Child, Stdio};
+use std::time::{Duration, Instant};
+
+/// A running `polydem serve` on a port the system chose, stopped when dropped.
+struct Server {
+    child: Child,
+    base: String,
+}
+
+impl Server {
+    fn start(db: &Path) -> Self {
+        let mut child = polydem()
+            .arg("serve")
+            .arg("--db")
+            .arg(db)
+            .arg("--bind")
+            .arg("127.0.0.1:0")
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("start polydem serve");
+        let stderr = child.stderr.take().expect("stderr");
+        let mut lines = BufReader::new(stderr).lines();
+        let base = loop {
+            let line = lines
+                .next()
+                .expect("serve printed its address")
+                .expect("read");
+            if let Some(at) = line.find("http://") {
+                break line[at..]
+                    .split_whitespace()
+                    .next()
+                    .expect("url")
+                    .trim_end_matches('/')
+                    .to_string();
+            }
+        };
+        std::thread::spawn(move || for _ in lines {});
+        Self { child, base }
+    }
+
+    /// Status and body of `GET path`.
+    fn get(&self, path: &str) -> (u16, String) {
+        match ureq::get(&format!("{}{path}", self.base)).call() {
+            Ok(r) => (r.status(), r.into_string().expect("body")),
+            Err(ureq::Error::Status(code, r)) => (code, r.into_string().expect("body")),
+            Err(e) => panic!("GET {path}: {e}"),
+        }
+    }
+}
+
+impl Drop for Server {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+/// A job running in the background, stopped as a user stops it (SIGTERM: its workers
+/// checkpoint and exit) when dropped, also when a test fails.
+struct Running(Child);
+
+impl Drop for Running {
+    fn drop(&mut self) {
+        signal(self.0.id(), nix::sys::signal::Signal::SIGTERM);
+        let _ = self.0.wait();
+    }
+}
+
+fn url(sql: &str) -> String {
+    sql.bytes()
+        .map(|b| {
+            if b.is_ascii_alphanumeric() {
+                (b as char).to_string()
+            } else {
+                format!("%{b:02X}")
+            }
+        })
+        .collect()
+}
+
+/// The smoke job with a description that holds markup, `steps` long.
+fn hostile_job(dir: &Path, steps: u64) -> std::path::PathBuf {
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/jobs/smoke-sweep.toml"
+    ))
+    .expect("smoke job")
+    .replace("steps = 6000", &format!("steps = {steps}"));
+    let text = text
+        .lines()
+        .map(|l| {
+            if l.starts_with("description") {
+                "description = \"<script>alert('x')</script> & co\"".to_string()
+            } else {
+                l.to_string()
+            }
+        })
+        .collect::<Vec<_>>()
+        .join("\n");
+    write_job(dir, "hostile", &text)
+}
+
+#[test]
+fn the_dashboard_follows_a_running_job_and_shows_its_text_as_text() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let db = dir.path().join("d.db");
+    let job = hostile_job(dir.path(), 200_000);
+    let mut run = polydem();
+    run.arg("run").arg(&job).arg("--db").arg(&db).args([
+        "--workers",
+        "1",
+        "--threads",
+        "1",
+        "--yes",
+    ]);
+    let mut running = Running(background(run));
+    assert!(
+        wait_for_progress(&db, &mut running.0, Duration::from_secs(120)),
+        "the job never made progress"
+    );
+    let server = Server::start(&db);
+
+    // Progress changes between two reads of the live endpoint, without a reload.
+    let step = |s: &Server| -> u64 {
+        let (code, body) = s.get("/api/runs");
+        assert_eq!(code, 200, "{body}");
+        let runs: serde_json::Value = serde_json::from_str(&body).expect("json");
+        runs.as_array().expect("array")[0]["step"]
+            .as_u64()
+            .expect("step")
+    };
+    let first = step(&server);
+    let clock = Instant::now();
+    let mut later = first;
+    while later == first && clock.elapsed() < Duration::from_secs(60) {
+        std::thread::sleep(Duration::from_millis(500));
+        later = step(&server);
+    }
+    assert!(later > first, "the step did not advance: {first} → {later}");
+
+    let (code, page) = server.get("/");
+    assert_eq!(code, 200);
+    assert!(page.contains("data-cell=\"state\">running"), "{page}");
+    assert!(
+        page.contains("&lt;script&gt;alert(&#39;x&#39;)&lt;/script&gt; &amp; co"),
+        "the description is escaped: {page}"
+    );
+    assert!(!page.contains("<script>alert"), "{page}");
+    let (code, run_page) = server.get("/run/1");
+    assert_eq!(code, 200);
+    assert!(!run_page.contains("<script>alert"), "{run_page}");
+    assert!(
+        run_page.contains("src=\"/run/1/plot/void_ratio.svg\""),
+        "{run_page}"
+    );
+    let (code, svg) = server.get("/run/1/plot/void_ratio.svg");
+    assert_eq!(code, 200);
+    assert!(svg.starts_with("<svg") || svg.starts_with("<?xml"), "{svg}");
+    assert_eq!(server.get("/run/99").0, 404);
+    assert_eq!(server.get("/run/1/plot/no_such_column.svg").0, 404);
+}
+
+#[test]
+fn the_sql_box_reads_refuses_writes_and_stops_runaway_queries() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let db = dir.path().join("d.db");
+    let job = hostile_job(dir.path(), 3000);
+    ok(run_job(&job, &db));
+    let before = samples(&db);
+    let server = Server::start(&db);
+
+    let sql = "SELECT run_id, step, strain, void_ratio FROM samples ORDER BY run_id, step";
+    let (code, page) = server.get(&format!("/catalogue?sql={}", url(sql)));
+    assert_eq!(code, 200);
+    let rows = count(&db, "SELECT count(*) FROM samples");
+    assert!(
+        page.contains(&format!("<p id=\"query-rows\">{rows} row(s)")),
+        "{page}"
+    );
+    // The CSV download is what `polydem query --format csv` prints.
+    let (code, csv) = server.get(&format!("/catalogue.csv?sql={}", url(sql)));
+    assert_eq!(code, 200);
+    let expected = query(&db, sql);
+    assert_eq!(
+        csv.replace("\r\n", "\n").trim_end(),
+        expected.replace("\r\n", "\n").trim_end()
+    );
+
+    for write in [
+        "DROP TABLE samples",
+        "DELETE FROM runs",
+        "UPDATE runs SET status = 'failed'",
+    ] {
+        let (code, page) = server.get(&format!("/catalogue?sql={}", url(write)));
+        assert_eq!(code, 200);
+        assert!(
+            page.contains("id=\"query-error\">refused: the dashboard is read-only"),
+            "{write}: {page}"
+        );
+    }
+    assert_eq!(samples(&db), before, "the database is unchanged");
+
+    let runaway =
+        "WITH RECURSIVE c(x) AS (SELECT 1 UNION ALL SELECT x + 1 FROM c) SELECT count(*) FROM c";
+    let clock = Instant::now();
+    let (code, page) = server.get(&format!("/catalogue?sql={}", url(runaway)));
+    assert_eq!(code, 200);
+    assert!(page.contains("ran past its limit of 5 s"), "{page}");
+    assert!(clock.elapsed() < Duration::from_secs(30));
+    // The page holds the SQL as text.
+    let (_, page) = server.get(&format!(
+        "/catalogue?sql={}",
+        url("SELECT '</textarea><b>x'")
+    ));
+    assert!(page.contains("&lt;/textarea&gt;&lt;b&gt;x"), "{page}");
+    assert!(!page.contains("<b>x"), "{page}");
+}
+
+#[test]
+fn a_missing_or_corrupt_database_is_an_error_page_and_the_server_stays_up() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let missing = dir.path().join("none.db");
+    let server = Server::start(&missing);
+    let (code, page) = server.get("/");
+    assert_eq!(code, 503);
+    assert!(page.contains("no database at"), "{page}");
+    assert!(!missing.exists(), "serve never creates the database");
+
+    let corrupt = dir.path().join("corrupt.db");
+    std::fs::write(&corrupt, vec![0x5a_u8; 8192]).expect("write");
+    let bad = Server::start(&corrupt);
+    for path in ["/", "/api/runs", "/catalogue?sql=SELECT%201"] {
+        let (code, page) = bad.get(path);
+        assert_eq!(code, 503, "{path}: {page}");
+        assert!(page.contains(&corrupt.display().to_string()), "{page}");
+    }
+    assert_eq!(
+        std::fs::read(&corrupt).expect("read"),
+        vec![0x5a_u8; 8192],
+        "the file is left as it was"
+    );
+    assert_eq!(server.get("/").0, 503, "still answering");
+}
