@@ -252,3 +252,220 @@ fn a_missing_or_corrupt_database_is_an_error_page_and_the_server_stays_up() {
     );
     assert_eq!(server.get("/").0, 503, "still answering");
 }
+
+/// Chromium and ChromeDriver, installed by `scripts/browser-up.sh` where they are missing and
+/// this is root (as CI is); `None`, with the reason printed, where neither can be had.
+fn browser() -> Option<(String, String)> {
+    let script = concat!(env!("CARGO_MANIFEST_DIR"), "/scripts/browser-up.sh");
+    let out = std::process::Command::new(script).output().ok()?;
+    let text = String::from_utf8_lossy(&out.stdout).to_string();
+    let mut paths = text.lines().map(str::to_string);
+    match (out.status.success(), paths.next(), paths.next()) {
+        (true, Some(chromium), Some(driver)) => Some((chromium, driver)),
+        _ => {
+            eprintln!(
+                "SKIPPED: no Chromium/ChromeDriver and scripts/browser-up.sh could not install \
+                 them: {}",
+                String::from_utf8_lossy(&out.stderr)
+            );
+            None
+        }
+    }
+}
+
+/// A ChromeDriver on a free port, stopped when dropped.
+struct Driver {
+    child: Child,
+    url: String,
+}
+
+impl Driver {
+    fn start(path: &str) -> Self {
+        let port = std::net::TcpListener::bind("127.0.0.1:0")
+            .and_then(|l| l.local_addr())
+            .expect("a free port")
+            .port();
+        let child = std::process::Command::new(path)
+            .arg(format!("--port={port}"))
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .expect("start chromedriver");
+        let url = format!("http://127.0.0.1:{port}");
+        let clock = Instant::now();
+        while ureq::get(&format!("{url}/status")).call().is_err() {
+            assert!(
+                clock.elapsed() < Duration::from_secs(30),
+                "chromedriver did not start"
+            );
+            std::thread::sleep(Duration::from_millis(100));
+        }
+        Self { child, url }
+    }
+}
+
+impl Drop for Driver {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+/// The element `css` selects once the page shows it (at most 20 s), or a failure that shows
+/// the page.
+async fn found(c: &fantoccini::Client, css: &str) -> fantoccini::elements::Element {
+    match c
+        .wait()
+        .at_most(Duration::from_secs(20))
+        .for_element(fantoccini::Locator::Css(css))
+        .await
+    {
+        Ok(e) => e,
+        Err(e) => panic!(
+            "{css} not on the page ({e}): {}",
+            c.source().await.unwrap_or_default()
+        ),
+    }
+}
+
+#[test]
+fn in_a_real_browser_progress_updates_queries_answer_and_nothing_is_executed_or_written() {
+    let Some((chromium, driver_path)) = browser() else {
+        return;
+    };
+    let dir = tempfile::tempdir().expect("tempdir");
+    let db = dir.path().join("d.db");
+    let job = hostile_job(dir.path(), 200_000);
+    let mut run = polydem();
+    run.arg("run").arg(&job).arg("--db").arg(&db).args([
+        "--workers",
+        "1",
+        "--threads",
+        "1",
+        "--yes",
+    ]);
+    let mut running = Running(background(run));
+    assert!(
+        wait_for_progress(&db, &mut running.0, Duration::from_secs(120)),
+        "the job never made progress"
+    );
+    let server = Server::start(&db);
+    let driver = Driver::start(&driver_path);
+    let screenshot = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("dashboard.png");
+
+    let rt = tokio::runtime::Builder::new_current_thread()
+        .enable_all()
+        .build()
+        .expect("runtime");
+    rt.block_on(async {
+        use fantoccini::{ClientBuilder, Locator};
+        let mut caps = serde_json::Map::new();
+        caps.insert(
+            "goog:chromeOptions".into(),
+            serde_json::json!({
+                "binary": chromium,
+                "args": ["--headless=new", "--no-sandbox", "--disable-gpu",
+                         "--disable-dev-shm-usage", "--window-size=1200,800"],
+            }),
+        );
+        let c = ClientBuilder::new(hyper_util::client::legacy::connect::HttpConnector::new())
+            .capabilities(caps)
+            .connect(&driver.url)
+            .await
+            .expect("a Chromium session");
+        c.goto(&format!("{}/", server.base))
+            .await
+            .expect("jobs page");
+
+        // The description holding <script> is shown as text and runs nothing: the page's own
+        // polling script is its only script element.
+        let description = c
+            .find(Locator::Css(".description"))
+            .await
+            .expect("description")
+            .text()
+            .await
+            .expect("text");
+        assert_eq!(description, "<script>alert('x')</script> & co");
+        let scripts = c
+            .execute("return document.querySelectorAll('script').length", vec![])
+            .await
+            .expect("script count");
+        assert_eq!(scripts, serde_json::json!(1));
+
+        // The step cell changes without a reload: a mark left on the window survives.
+        c.execute("window.polydemMark = 42", vec![])
+            .await
+            .expect("mark");
+        let cell = Locator::Css("#run-1 [data-cell=\"step\"]");
+        let first = c
+            .find(cell)
+            .await
+            .expect("step cell")
+            .text()
+            .await
+            .expect("text");
+        let clock = Instant::now();
+        let mut now = first.clone();
+        while now == first && clock.elapsed() < Duration::from_secs(60) {
+            tokio::time::sleep(Duration::from_millis(500)).await;
+            now = c
+                .find(cell)
+                .await
+                .expect("cell")
+                .text()
+                .await
+                .expect("text");
+        }
+        assert_ne!(now, first, "the progress never changed on the page");
+        let mark = c
+            .execute("return window.polydemMark", vec![])
+            .await
+            .expect("mark");
+        assert_eq!(mark, serde_json::json!(42), "the page was reloaded");
+        let png = c.screenshot().await.expect("screenshot");
+        std::fs::write(&screenshot, png).expect("write the screenshot");
+
+        // A query typed into the SQL box, its table read back.
+        let ask = |sql: &'static str| {
+            let c = c.clone();
+            let base = server.base.clone();
+            async move {
+                c.goto(&format!("{base}/catalogue"))
+                    .await
+                    .expect("catalogue");
+                let field = c
+                    .find(Locator::Css("textarea[name=sql]"))
+                    .await
+                    .expect("SQL box");
+                field.clear().await.expect("clear");
+                field.send_keys(sql).await.expect("type");
+                c.find(Locator::Css("button[type=submit]"))
+                    .await
+                    .expect("button")
+                    .click()
+                    .await
+                    .expect("submit");
+            }
+        };
+        ask("SELECT id, 10 * id AS ten FROM runs ORDER BY id").await;
+        let rows = found(&c, "#query-rows").await.text().await.expect("text");
+        assert!(rows.starts_with("2 row(s)"), "{rows}");
+        let cells = c.find_all(Locator::Css("table td")).await.expect("cells");
+        let mut texts = Vec::new();
+        for td in cells {
+            texts.push(td.text().await.expect("text"));
+        }
+        assert_eq!(texts, ["1", "10", "2", "20"]);
+
+        ask("DROP TABLE samples").await;
+        let refusal = found(&c, "#query-error").await.text().await.expect("text");
+        assert!(refusal.starts_with("refused"), "{refusal}");
+        c.close().await.expect("close the session");
+    });
+    assert!(
+        count(&db, "SELECT count(*) FROM samples") > 0,
+        "the samples are still there"
+    );
+    assert!(screenshot.exists());
+}

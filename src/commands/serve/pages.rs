@@ -190,12 +190,7 @@ fn result_table(columns: &[String], rows: &[Vec<Value>], limit: usize) -> String
 
 /// One run: its swept values and parameters, its attempts with their builds, its time series
 /// against strain, and its first avalanches.
-pub fn run(
-    run: &RunRow,
-    attempts: &[AttemptRow],
-    plots: &[&str],
-    avalanches: &Rows,
-) -> String {
+pub fn run(run: &RunRow, attempts: &[AttemptRow], plots: &[&str], avalanches: &Rows) -> String {
     let params = serde_json::from_str::<Value>(&run.params_json)
         .ok()
         .and_then(|v| serde_json::to_string_pretty(&v).ok())
@@ -258,11 +253,7 @@ pub fn run(
 
 /// The catalogue's SQL box and, once a query was sent, its result (the first `limit` rows) with
 /// a link to all of it as CSV, or why there is none.
-pub fn catalogue(
-    sql: &str,
-    result: Option<&Result<Rows, String>>,
-    limit: usize,
-) -> String {
+pub fn catalogue(sql: &str, result: Option<&Result<Rows, String>>, limit: usize) -> String {
     let mut body = format!(
         "<h1>catalogue</h1><form method=\"get\" action=\"/catalogue\">\
          <textarea name=\"sql\" rows=\"5\">{}</textarea><br>\
