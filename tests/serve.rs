@@ -167,6 +167,14 @@ fn the_dashboard_follows_a_running_job_and_shows_its_text_as_text() {
     let (code, svg) = server.get("/run/1/plot/void_ratio.svg");
     assert_eq!(code, 200);
     assert!(svg.starts_with("<svg") || svg.starts_with("<?xml"), "{svg}");
+    // The packing is drawn from the run's newest kept state.
+    let (code, picture) = server.get("/run/1/picture.svg");
+    assert_eq!(code, 200, "{picture}");
+    assert!(picture.contains("<svg"), "{picture}");
+    assert!(
+        picture.matches("<polygon").count() >= 256,
+        "every grain of the 16×16 cell is drawn"
+    );
     assert_eq!(server.get("/run/99").0, 404);
     assert_eq!(server.get("/run/1/plot/no_such_column.svg").0, 404);
 }

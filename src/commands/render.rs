@@ -91,6 +91,37 @@ pub fn run(args: &RenderArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// The newest kept state of run `run_id` of the database `db` as SVG, `width` pixels wide: its
+/// force chains over the grains coloured by their rotation since the oldest kept state (the
+/// dashboard's packing picture); `None` before the run's first checkpoint.
+pub(crate) async fn newest_picture(
+    store: &Store,
+    db: &Path,
+    run_id: i64,
+    width: u32,
+) -> anyhow::Result<Option<String>> {
+    let (rows, _) = kept_states(store, run_id, false).await?;
+    let (Some(oldest), Some(newest)) = (rows.first(), rows.last()) else {
+        return Ok(None);
+    };
+    let dir = checkpoint::run_dir(db, run_id);
+    let load = |row: &CheckpointRow| -> anyhow::Result<World> {
+        Ok(
+            checkpoint::read_recorded(&dir.join(&row.path), &row.checksum)
+                .with_context(|| format!("run {run_id}: reading the state at step {}", row.step))?
+                .world,
+        )
+    };
+    let (reference, world) = (load(oldest)?, load(newest)?);
+    let opt = Options {
+        forces: true,
+        width,
+        ..Options::default()
+    };
+    let pic = Picture::new(&world, Some(&reference), &opt)?;
+    Ok(Some(render::to_svg(&pic, width)))
+}
+
 /// A kept state read from its checkpoint file.
 type Load<'a> = dyn Fn(&CheckpointRow) -> anyhow::Result<World> + 'a;
 

@@ -95,6 +95,7 @@ fn router(state: Shared) -> Router {
         .route("/api/runs", get(runs_json))
         .route("/run/{id}", get(run_page))
         .route("/run/{id}/plot/{quantity}", get(run_plot))
+        .route("/run/{id}/picture.svg", get(run_picture))
         .route("/catalogue", get(catalogue_page))
         .route("/catalogue.csv", get(catalogue_csv))
         .fallback(|| async { Failure::not_found("no such page".into()) })
@@ -225,7 +226,14 @@ async fn run_page(
         ))
         .await
         .map_err(Failure::internal)?;
-    Ok(Html(pages::run(&run, &attempts, &plots, &avalanches)))
+    let picture = run.last_checkpoint_step.is_some();
+    Ok(Html(pages::run(
+        &run,
+        &attempts,
+        &plots,
+        picture,
+        &avalanches,
+    )))
 }
 
 async fn run_plot(
@@ -250,6 +258,24 @@ async fn run_plot(
     .map_err(|e| Failure::not_found(format!("{e:#}")))?;
     let svg = chart.to_svg((640, 360)).map_err(Failure::internal)?;
     Ok(([(header::CONTENT_TYPE, "image/svg+xml")], svg).into_response())
+}
+
+async fn run_picture(
+    State(d): State<Shared>,
+    UrlPath(id): UrlPath<i64>,
+) -> Result<Response, Failure> {
+    let store = d.store().await?;
+    store
+        .run(id)
+        .await
+        .map_err(|e| Failure::not_found(format!("run {id}: {e}")))?;
+    match super::render::newest_picture(&store, &d.db, id, 800).await {
+        Ok(Some(svg)) => Ok(([(header::CONTENT_TYPE, "image/svg+xml")], svg).into_response()),
+        Ok(None) => Err(Failure::not_found(format!(
+            "run {id} has no kept state yet: it has not written a checkpoint"
+        ))),
+        Err(e) => Err(Failure::internal(format!("{e:#}"))),
+    }
 }
 
 /// The SQL box's query string.

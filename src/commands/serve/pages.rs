@@ -189,8 +189,15 @@ fn result_table(columns: &[String], rows: &[Vec<Value>], limit: usize) -> String
 }
 
 /// One run: its swept values and parameters, its attempts with their builds, its time series
-/// against strain, and its first avalanches.
-pub fn run(run: &RunRow, attempts: &[AttemptRow], plots: &[&str], avalanches: &Rows) -> String {
+/// against strain, its newest kept packing with force chains (`picture`: it has one), and its
+/// first avalanches.
+pub fn run(
+    run: &RunRow,
+    attempts: &[AttemptRow],
+    plots: &[&str],
+    picture: bool,
+    avalanches: &Rows,
+) -> String {
     let params = serde_json::from_str::<Value>(&run.params_json)
         .ok()
         .and_then(|v| serde_json::to_string_pretty(&v).ok())
@@ -221,6 +228,19 @@ pub fn run(run: &RunRow, attempts: &[AttemptRow], plots: &[&str], avalanches: &R
             run.id,
             url_value(q)
         );
+    }
+    body.push_str("<h2>packing</h2>");
+    if picture {
+        let _ = write!(
+            body,
+            "<p>The newest kept state (step {}): force chains, grains coloured by their \
+             rotation.</p><img alt=\"packing of run {}\" src=\"/run/{}/picture.svg\">",
+            run.last_checkpoint_step.unwrap_or(0),
+            run.id,
+            run.id
+        );
+    } else {
+        body.push_str("<p>No kept state yet.</p>");
     }
     body.push_str("<h2>avalanches</h2>");
     let (columns, rows) = avalanches;
