@@ -5,6 +5,7 @@
 
 mod common;
 
+use common::records;
 use common::*;
 use std::io::{BufRead, BufReader};
 use std::path::Path;
@@ -111,11 +112,11 @@ fn hostile_job(dir: &Path, steps: u64) -> std::path::PathBuf {
     write_job(dir, "hostile", &text)
 }
 
-#[test]
-fn the_dashboard_follows_a_running_job_and_shows_its_text_as_text() {
-    let dir = tempfile::tempdir().expect("tempdir");
-    let db = dir.path().join("d.db");
-    let job = hostile_job(dir.path(), 200_000);
+/// [`hostile_job`] running in `dir` on one worker, long enough for the tests to watch it, once
+/// it has made its first steps: its database and the running job.
+fn running_job(dir: &Path) -> (std::path::PathBuf, Running) {
+    let db = dir.join("d.db");
+    let job = hostile_job(dir, 200_000);
     let mut run = polydem();
     run.arg("run").arg(&job).arg("--db").arg(&db).args([
         "--workers",
@@ -129,6 +130,13 @@ fn the_dashboard_follows_a_running_job_and_shows_its_text_as_text() {
         wait_for_progress(&db, &mut running.0, Duration::from_secs(120)),
         "the job never made progress"
     );
+    (db, running)
+}
+
+#[test]
+fn the_dashboard_follows_a_running_job_and_shows_its_text_as_text() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let (db, _running) = running_job(dir.path());
     let server = Server::start(&db);
 
     // Progress changes between two reads of the live endpoint, without a reload.
@@ -157,8 +165,17 @@ fn the_dashboard_follows_a_running_job_and_shows_its_text_as_text() {
         "the description is escaped: {page}"
     );
     assert!(!page.contains("<script>alert"), "{page}");
-    let (code, run_page) = server.get("/run/1");
-    assert_eq!(code, 200);
+    // Samples and the kept state arrive with the run's first checkpoint.
+    let clock = Instant::now();
+    let run_page = loop {
+        let (code, page) = server.get("/run/1");
+        assert_eq!(code, 200);
+        if page.contains("src=\"/run/1/picture.svg\"") || clock.elapsed() > Duration::from_secs(120)
+        {
+            break page;
+        }
+        std::thread::sleep(Duration::from_millis(500));
+    };
     assert!(!run_page.contains("<script>alert"), "{run_page}");
     assert!(
         run_page.contains("src=\"/run/1/plot/void_ratio.svg\""),
@@ -342,21 +359,7 @@ fn in_a_real_browser_progress_updates_queries_answer_and_nothing_is_executed_or_
         return;
     };
     let dir = tempfile::tempdir().expect("tempdir");
-    let db = dir.path().join("d.db");
-    let job = hostile_job(dir.path(), 200_000);
-    let mut run = polydem();
-    run.arg("run").arg(&job).arg("--db").arg(&db).args([
-        "--workers",
-        "1",
-        "--threads",
-        "1",
-        "--yes",
-    ]);
-    let mut running = Running(background(run));
-    assert!(
-        wait_for_progress(&db, &mut running.0, Duration::from_secs(120)),
-        "the job never made progress"
-    );
+    let (db, _running) = running_job(dir.path());
     let server = Server::start(&db);
     let driver = Driver::start(&driver_path);
     let screenshot = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("dashboard.png");
@@ -476,4 +479,115 @@ fn in_a_real_browser_progress_updates_queries_answer_and_nothing_is_executed_or_
         "the samples are still there"
     );
     assert!(screenshot.exists());
+}
+
+/// A catalogue of 400 avalanches whose released energies follow a power law of exponent 1.8
+/// (the quantiles of p(E) ∝ E^−1.8 above 10⁻⁶ J, in a scrambled order): the catalogue page
+/// draws the selection's Gutenberg–Richter fit, which finds that exponent, and its Omori chart,
+/// and says why where a selection is empty or not SQL.
+#[test]
+fn the_catalogue_page_draws_the_fits_of_a_selection() {
+    use polydem::event::Avalanche;
+    use polydem::quantity::{Quantity, Sample};
+    let dir = tempfile::tempdir().expect("tempdir");
+    let db = dir.path().join("c.db");
+    let n = 400_u64;
+    let alpha = 1.8;
+    records::runtime().block_on(async {
+        let store = polydem::store::Store::open(&db).await.expect("open");
+        let text = std::fs::read_to_string(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/jobs/smoke-sweep.toml"
+        ))
+        .expect("smoke job");
+        let id = records::record_job(&store, "synthetic", &text).await[0].0;
+        let observed = (0..n)
+            .map(|k| {
+                let u = ((k * 263) % n) as f64 / n as f64 + 0.5 / n as f64;
+                let start = 1000 + 100 * k;
+                polydem::observer::avalanches::row(&Avalanche {
+                    start_step: start,
+                    end_step: start + 50,
+                    start_time: start as f64 * 1e-3,
+                    duration: 0.05,
+                    start_strain: start as f64 * 1e-5,
+                    peak_kinetic_energy: 1e-7,
+                    released_energy: 1e-6 * u.powf(-1.0 / (alpha - 1.0)),
+                    energy_integral: 1e-9,
+                    interval: 1e-3,
+                    threshold: 1e-8,
+                    friction_drop: 0.01,
+                    stored_energy_drop: 1e-4,
+                    sliding_before: 0.1,
+                    sliding_after: 0.05,
+                    stiffness_before: None,
+                })
+            })
+            .collect();
+        let samples: Vec<Sample> = (0..=n + 20)
+            .map(|k| {
+                let step = 100 * k;
+                let mut s = Sample::at(step);
+                s.set(Quantity::Time, step as f64 * 1e-3)
+                    .set(Quantity::Strain, step as f64 * 1e-5)
+                    .set(Quantity::KineticEnergy, 1e-9);
+                s
+            })
+            .collect();
+        let tables = polydem::table::Tables {
+            observed,
+            ..Default::default()
+        };
+        records::commit(&store, id, &samples, &tables).await;
+        store.close().await;
+    });
+    let server = Server::start(&db);
+    let selection = url("run_id = 1");
+    let (code, page) = server.get(&format!("/catalogue?where={selection}"));
+    assert_eq!(code, 200);
+    assert!(
+        page.contains(&format!("<p id=\"fit-events\">{n} avalanche(s) selected")),
+        "{page}"
+    );
+    assert!(
+        page.contains("src=\"/catalogue/fit/gutenberg-richter.svg?where=run_id%20%3D%201\""),
+        "{page}"
+    );
+    let (code, svg) = server.get(&format!(
+        "/catalogue/fit/gutenberg-richter.svg?where={selection}"
+    ));
+    assert_eq!(code, 200, "{svg}");
+    let fitted: f64 = svg
+        .split("α = ")
+        .nth(1)
+        .and_then(|t| t.split_whitespace().next())
+        .and_then(|t| t.parse().ok())
+        .unwrap_or_else(|| panic!("no fitted α in the chart: {svg}"));
+    assert!(
+        (fitted - alpha).abs() < 0.1,
+        "α = {fitted}, made with {alpha}"
+    );
+    let (code, svg) = server.get(&format!("/catalogue/fit/omori.svg?where={selection}"));
+    assert_eq!(code, 200, "{svg}");
+    assert!(svg.contains("Omori"), "{svg}");
+
+    let (_, page) = server.get(&format!("/catalogue?where={}", url("run_id = 99")));
+    assert!(
+        page.contains("id=\"fit-error\">no avalanches match"),
+        "{page}"
+    );
+    let (_, page) = server.get(&format!("/catalogue?where={}", url("no_such_column = 1")));
+    assert!(
+        page.contains("id=\"fit-error\"") && page.contains("no_such_column"),
+        "{page}"
+    );
+    assert_eq!(
+        server
+            .get(&format!(
+                "/catalogue/fit/omori.svg?where={}",
+                url("run_id = 99")
+            ))
+            .0,
+        400
+    );
 }

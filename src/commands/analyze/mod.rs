@@ -146,3 +146,24 @@ async fn analyse(
     };
     Ok((sections, chart))
 }
+
+/// The events of the `catalogue` view that satisfy `condition` (all if `None`) and their
+/// Gutenberg–Richter and Omori charts with the fits, as `analyze gutenberg-richter` and
+/// `analyze omori` draw them at their default 5 bins per decade and time scale of 1 s: the
+/// dashboard's fits of a selection. `None` when the selection holds no event.
+pub(crate) async fn catalogue_charts(
+    store: &Store,
+    condition: Option<&str>,
+) -> anyhow::Result<Option<(usize, [crate::plot::Chart; 2])>> {
+    let events = load(store, condition).await?;
+    let n: usize = events.by_run.values().map(Vec::len).sum();
+    Ok((n > 0).then(|| {
+        (
+            n,
+            [
+                gutenberg_richter_chart(&events, 5),
+                omori_chart(&events, 1.0),
+            ],
+        )
+    }))
+}

@@ -98,6 +98,7 @@ fn router(state: Shared) -> Router {
         .route("/run/{id}/picture.svg", get(run_picture))
         .route("/catalogue", get(catalogue_page))
         .route("/catalogue.csv", get(catalogue_csv))
+        .route("/catalogue/fit/{chart}", get(catalogue_fit))
         .fallback(|| async { Failure::not_found("no such page".into()) })
         .with_state(state)
 }
@@ -278,10 +279,40 @@ async fn run_picture(
     }
 }
 
-/// The SQL box's query string.
+/// The catalogue page's query string: the SQL box, and the selection of events whose fits
+/// are drawn (an SQL condition over the `catalogue` view, as `analyze --where`).
 #[derive(Debug, serde::Deserialize)]
 struct Sql {
     sql: Option<String>,
+    #[serde(rename = "where")]
+    selection: Option<String>,
+}
+
+impl Sql {
+    fn selection(&self) -> Option<&str> {
+        self.selection.as_deref().filter(|s| !s.trim().is_empty())
+    }
+}
+
+/// The Gutenberg–Richter (`gutenberg-richter.svg`) or Omori (`omori.svg`) chart of the
+/// selection.
+async fn catalogue_fit(
+    State(d): State<Shared>,
+    UrlPath(chart): UrlPath<String>,
+    Query(q): Query<Sql>,
+) -> Result<Response, Failure> {
+    let k = match chart.as_str() {
+        "gutenberg-richter.svg" => 0,
+        "omori.svg" => 1,
+        _ => return Err(Failure::not_found(format!("no chart {chart}"))),
+    };
+    let store = d.store().await?;
+    let charts = super::analyze::catalogue_charts(&store, q.selection())
+        .await
+        .map_err(|e| Failure::bad_request(format!("{e:#}")))?
+        .ok_or_else(|| Failure::not_found("the selection holds no avalanche".into()))?;
+    let svg = charts.1[k].to_svg((640, 420)).map_err(Failure::internal)?;
+    Ok(([(header::CONTENT_TYPE, "image/svg+xml")], svg).into_response())
 }
 
 /// A query's result, or why there is none.
@@ -303,13 +334,28 @@ async fn catalogue_page(
     Query(q): Query<Sql>,
 ) -> Result<Html<String>, Failure> {
     let store = d.store().await?;
-    let sql = q.sql.unwrap_or_default();
+    let sql = q.sql.clone().unwrap_or_default();
     let result = if sql.trim().is_empty() {
         None
     } else {
         Some(run_query(&store, &sql).await)
     };
-    Ok(Html(pages::catalogue(&sql, result.as_ref(), ROWS_SHOWN)))
+    let fits = match q.selection() {
+        None => None,
+        Some(selection) => Some((
+            selection,
+            super::analyze::catalogue_charts(&store, Some(selection))
+                .await
+                .map(|c| c.map(|(n, _)| n))
+                .map_err(|e| format!("{e:#}")),
+        )),
+    };
+    Ok(Html(pages::catalogue(
+        &sql,
+        result.as_ref(),
+        ROWS_SHOWN,
+        fits.as_ref().map(|(s, n)| (*s, n)),
+    )))
 }
 
 async fn catalogue_csv(State(d): State<Shared>, Query(q): Query<Sql>) -> Result<Response, Failure> {

@@ -271,9 +271,18 @@ pub fn run(
     page(&format!("run {}", run.id), &body)
 }
 
+/// Events in a selection, or why it cannot be read.
+pub type Selected<'a> = (&'a str, &'a Result<Option<usize>, String>);
+
 /// The catalogue's SQL box and, once a query was sent, its result (the first `limit` rows) with
-/// a link to all of it as CSV, or why there is none.
-pub fn catalogue(sql: &str, result: Option<&Result<Rows, String>>, limit: usize) -> String {
+/// a link to all of it as CSV, or why there is none; then the selection box and, once a
+/// selection was sent, its Gutenberg–Richter and Omori charts with their fits.
+pub fn catalogue(
+    sql: &str,
+    result: Option<&Result<Rows, String>>,
+    limit: usize,
+    fits: Option<Selected<'_>>,
+) -> String {
     let mut body = format!(
         "<h1>catalogue</h1><form method=\"get\" action=\"/catalogue\">\
          <textarea name=\"sql\" rows=\"5\">{}</textarea><br>\
@@ -307,6 +316,42 @@ pub fn catalogue(sql: &str, result: Option<&Result<Rows, String>>, limit: usize)
                 url_value(sql)
             );
             body.push_str(&result_table(columns, rows, limit));
+        }
+    }
+    let selection = fits.map_or("", |f| f.0);
+    let _ = write!(
+        body,
+        "<h2>fits of a selection</h2><form method=\"get\" action=\"/catalogue\">\
+         <input type=\"hidden\" name=\"sql\" value=\"{}\">\
+         <input name=\"where\" size=\"60\" value=\"{}\" \
+         placeholder=\"a condition over the catalogue view, e.g. lambda = 1 AND seed = 1\"> \
+         <button type=\"submit\">fit</button></form>",
+        escape(sql),
+        escape(selection)
+    );
+    match fits {
+        None => {}
+        Some((_, Err(why))) => {
+            let _ = write!(
+                body,
+                "<p class=\"error\" id=\"fit-error\">{}</p>",
+                escape(why)
+            );
+        }
+        Some((_, Ok(None))) => {
+            body.push_str(
+                "<p class=\"error\" id=\"fit-error\">The selection holds no avalanche.</p>",
+            );
+        }
+        Some((s, Ok(Some(n)))) => {
+            let q = url_value(s);
+            let _ = write!(
+                body,
+                "<p id=\"fit-events\">{n} avalanche(s) selected (the fits of \
+                 <code>polydem analyze gutenberg-richter</code> and <code>omori</code>)</p>\
+                 <img alt=\"Gutenberg–Richter\" src=\"/catalogue/fit/gutenberg-richter.svg?where={q}\">\
+                 <img alt=\"Omori\" src=\"/catalogue/fit/omori.svg?where={q}\">"
+            );
         }
     }
     page("catalogue", &body)
