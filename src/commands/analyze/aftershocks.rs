@@ -19,16 +19,24 @@ pub(super) fn omori_chart(events: &Events, time_scale: f64) -> crate::plot::Char
         groups.push(("pooled".into(), all));
     }
     let mut series = Vec::new();
-    for (label, waits) in groups {
+    for (group, (label, waits)) in groups.into_iter().enumerate() {
         let bins = power_law::log_binned(&waits, 5);
-        series.push(crate::plot::Series::markers(
-            format!("{label} ({} aftershocks)", waits.len()),
-            densities(&bins),
-        ));
-        // The fit's p goes in the legend; its curve is not drawn, because c belongs to the
-        // fit's own normalisation, not to this density.
-        if let (Ok(f), Some(last)) = (omori::fit_waiting_times(&waits, None), series.last_mut()) {
-            last.label = format!("{} p = {:.2} ± {:.2}", last.label, f.p, f.p_se);
+        let colour = crate::plot::Colour::Palette(group);
+        series.push(
+            crate::plot::Series::markers(
+                format!("{label} ({} aftershocks)", waits.len()),
+                densities(&bins),
+            )
+            .coloured(colour),
+        );
+        if let Ok(f) = omori::fit_waiting_times(&waits, None) {
+            series.push(
+                crate::plot::Series::dashed(
+                    format!("{label}: p = {:.2} ± {:.2}", f.p, f.p_se),
+                    fitted_density(&f, &waits, &bins),
+                )
+                .coloured(colour),
+            );
         }
     }
     crate::plot::Chart {
@@ -41,6 +49,31 @@ pub(super) fn omori_chart(events: &Events, time_scale: f64) -> crate::plot::Char
         legend: crate::plot::Legend::UpperRight,
         series,
     }
+}
+
+/// The fitted density c/(1+t)^p on the bins' span, on the binned densities' scale: they are
+/// densities of the positive waiting times only (a log bin holds no zero), so the curve is
+/// c/(1+t)^p times all waiting times over the positive ones.
+pub(super) fn fitted_density(
+    f: &omori::OmoriFit,
+    waits: &[f64],
+    bins: &[power_law::Bin],
+) -> Vec<(f64, f64)> {
+    let positive = waits.iter().filter(|&&t| t > 0.0).count();
+    let (Some(first), Some(last)) = (bins.first(), bins.last()) else {
+        return Vec::new();
+    };
+    if positive == 0 {
+        return Vec::new();
+    }
+    let scale = waits.len() as f64 / positive as f64;
+    let (lo, hi) = (first.centre.ln(), last.centre.ln());
+    (0..=40)
+        .map(|k| {
+            let t = (lo + (hi - lo) * k as f64 / 40.0).exp();
+            (t, scale * f.density(t))
+        })
+        .collect()
 }
 
 pub(super) fn omori_fits(events: &Events, time_scale: f64) -> Results {

@@ -59,13 +59,45 @@ fn the_gutenberg_richter_chart_has_each_run_and_the_pool_with_its_fit_in_its_col
 #[test]
 fn the_omori_chart_has_one_density_per_run_and_the_pool() {
     let chart = omori_chart(&power_law_events(), 1.0);
-    assert_eq!(chart.series.len(), 3);
-    assert!(chart
-        .series
-        .iter()
-        .all(|s| s.markers && !s.points.is_empty()));
-    assert!(chart.series[0].label.starts_with("run 3"));
-    assert!(chart.series[2].label.starts_with("pooled"));
+    let markers: Vec<_> = chart.series.iter().filter(|s| s.markers).collect();
+    assert_eq!(markers.len(), 3);
+    assert!(markers.iter().all(|s| !s.points.is_empty()));
+    assert!(markers[0].label.starts_with("run 3"));
+    assert!(markers[2].label.starts_with("pooled"));
+    // Each density with a fit is followed by its fitted curve c/(1+t)^p, dashed, which runs
+    // through the binned density: within a factor 3 at the first, most populated, bin.
+    for pair in chart.series.windows(2) {
+        let (m, line) = (&pair[0], &pair[1]);
+        if !m.markers || line.markers {
+            continue;
+        }
+        assert!(line.label.contains(": p = "), "{}", line.label);
+        assert!(
+            line.points.windows(2).all(|w| w[1].1 < w[0].1),
+            "decreasing"
+        );
+        let at = |t: f64| {
+            line.points
+                .iter()
+                .min_by(|a, b| {
+                    (a.0.ln() - t.ln())
+                        .abs()
+                        .total_cmp(&(b.0.ln() - t.ln()).abs())
+                })
+                .map(|p| p.1)
+                .unwrap_or(f64::NAN)
+        };
+        let (t, d) = m.points[0];
+        assert!(
+            (at(t) / d).ln().abs() < 3f64.ln(),
+            "{t}: {} against {d}",
+            at(t)
+        );
+    }
+    assert!(
+        chart.series.iter().any(|s| !s.markers),
+        "at least one fitted curve"
+    );
     // Every density is positive: drawable on the log axes.
     assert!(chart
         .series
