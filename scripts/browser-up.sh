@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Install Debian's Chromium and ChromeDriver for the dashboard's browser tests (tests/serve.rs),
+# Install Debian's Chromium and ChromeDriver for the dashboard's browser tests (tests/suite/serve.rs),
 # as scripts/slurm-up.sh installs Slurm for the batch tests. Needs root and apt-get; does
 # nothing when both are already there. Prints the two paths, browser first.
 set -euo pipefail

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Stop the private Slurm cluster started by scripts/slurm-up.sh (tests/slurm.rs runs it when it
+# Stop the private Slurm cluster started by scripts/slurm-up.sh (tests/suite/slurm.rs runs it when it
 # started the cluster itself).
 #
 #   scripts/slurm-down.sh            stop it; keep $POLYDEM_SLURM_DIR (logs, jobcomp.txt, state)

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Start a private single-node Slurm cluster (Debian 12, Slurm 22.05) for trying the batch job
-# runner against a real scheduler, and for the Slurm tests (tests/slurm.rs), which run it once
+# runner against a real scheduler, and for the Slurm tests (tests/suite/slurm.rs), which run it once
 # per test binary and stop the cluster again when they started it (starting it is idempotent and
 # the first start installs the packages). Needs root and apt-get.
 #

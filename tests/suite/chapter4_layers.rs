@@ -5,9 +5,8 @@
 //! damaged state must stop the report with the run and step named, while a missing one only
 //! leaves the layers out.
 
-mod common;
-
-use common::{ok, polydem, run_job, write_job};
+use crate::common;
+use crate::common::{ok, polydem, run_job, write_job};
 use polydem_engine::measure::{particle_inertia, Tensor2};
 use serde_json::Value;
 use std::path::Path;

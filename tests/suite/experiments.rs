@@ -1,10 +1,11 @@
 //! The thesis's experiments on small samples (Chapters 3 and 4), driven through the experiment
 //! registry as a worker drives them (protocol, step, sample), without a database: sample
-//! preparation (dense against loose, e against λ, the walls' p₀), biaxial tests (the peak and
+//! preparation (dense against loose, the walls' p₀; e against λ is
+//! `chapter4_report`'s test of the shipped compression job), biaxial tests (the peak and
 //! dilatancy of a dense sample, the contraction of a loose one, their common large-strain void
 //! ratio, σ₂ held, the strength of a frictionless packing) and the shear cell (the normal stress
 //! held, F_s/F_n saturating, a higher F_s/F_n and Z for elongated grains; their larger
-//! steady-state e needs a larger, stiffer cell and longer strains: `tests/shape_study.rs`).
+//! steady-state e needs a larger, stiffer cell and longer strains: `tests/suite/shape_study.rs`).
 //!
 //! Sizes are 10 × 10 and 16 × 8 grains and strain rates are high (quasi-static still: inertial
 //! numbers near 10⁻³), so that each test takes seconds to a minute in release builds; the
@@ -144,36 +145,6 @@ fn dense_preparation_is_denser_than_loose_and_the_walls_hold_p0() {
     assert!(z_dense > z_loose, "Z dense {z_dense} vs loose {z_loose}");
 }
 
-#[test]
-fn void_ratio_grows_with_the_aspect_ratio() {
-    // Fig. 4.2: e_min (dense) and e_max (loose) increase with λ, and so does e_max − e_min.
-    // Measured (p₀ = 16 kN/m, stretched vertically): dense e = 0.209 at λ = 1 and 0.228 at
-    // λ = 3; loose 0.309 and 0.458.
-    let c = common(0.5, 0.0);
-    let e = |protocol: &str, lambda: f64| {
-        let (_, rows) = drive(&preparation(protocol, lambda, 16.0e3), &c, None, 20_000);
-        let last = rows.last().expect("rows").clone();
-        if lambda > 1.0 {
-            // Vertically stretched grains stand upright: θ_I near 90°.
-            let theta = get(&last, Quantity::InertiaAngle);
-            assert!((theta - 90.0).abs() < 20.0, "θ_I = {theta}° for a V sample");
-        }
-        get(&last, Quantity::VoidRatio)
-    };
-    let [d1, d3, l1, l3] = std::thread::scope(|s| {
-        let h = [
-            s.spawn(|| e("dense", 1.0)),
-            s.spawn(|| e("dense", 3.0)),
-            s.spawn(|| e("loose", 1.0)),
-            s.spawn(|| e("loose", 3.0)),
-        ];
-        h.map(|h| h.join().expect("preparation"))
-    });
-    assert!(d3 > d1, "dense: e(λ = 1) = {d1}, e(λ = 3) = {d3}");
-    assert!(l3 > l1 + 0.05, "loose: e(λ = 1) = {l1}, e(λ = 3) = {l3}");
-    assert!(l3 - d3 > l1 - d1, "e_max − e_min grows with λ");
-}
-
 fn biaxial(protocol: &str, strain_rate: f64) -> SceneSpec {
     scene(&format!(
         "kind = \"biaxial\"\ncontrol = \"strain\"\nstrain_rate = {strain_rate:?}\n[prepare]\nnx = 10\nny = 10\npressure = 64e3\nprotocol = \"{protocol}\"\n"
@@ -299,7 +270,7 @@ fn shear_cell_holds_the_normal_stress_and_elongated_grains_are_stronger() {
     // 0.57 against 0.40, and 3.42 against 3.08). The thesis's higher steady-state e for
     // λ = 2.3 is not seen with grains this soft (measured 0.14 against 0.155: the overlaps
     // are most of the voids, and elongated grains have more contacts); it shows with
-    // k_n/p₀ = 1000 from γ ≈ 2 on, in the ignored test of `tests/shape_study.rs`.
+    // k_n/p₀ = 1000 from γ ≈ 2 on, in the ignored test of `tests/suite/shape_study.rs`.
     let ((f1, z1, _), (f23, z23, _)) = (steady[0], steady[1]);
     assert!(f23 > f1 + 0.05, "F_s/F_n: λ = 1 {f1}, λ = 2.3 {f23}");
     assert!(z23 > z1, "Z: λ = 1 {z1}, λ = 2.3 {z23}");

@@ -2,9 +2,7 @@
 //! files, broken pipes, quiet failures, misleading messages, job files whose errors pointed at
 //! the wrong place, runs whose last step went unsampled.
 
-mod common;
-
-use common::*;
+use crate::common::*;
 use std::io::{BufRead, BufReader};
 use std::path::Path;
 use std::process::Stdio;

@@ -5,9 +5,7 @@
 //! must dilate at their peak, less steeply than they resist (Ψ < φ); a damaged frame must stop
 //! the report with the run and step named.
 
-mod common;
-
-use common::{ok, polydem, run_job};
+use crate::common::{ok, polydem, run_job};
 use serde_json::Value;
 use std::path::Path;
 

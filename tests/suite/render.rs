@@ -1,9 +1,7 @@
 //! Pictures: `polydem render` on kept frames of a run, and the drawing itself on hand-built
 //! scenes whose colours and force-line widths are known in advance.
 
-mod common;
-
-use common::{ok, output, polydem, query, Scratch};
+use crate::common::{ok, output, polydem, query, Scratch};
 use polydem::render::picture::Outline;
 use polydem::render::svg::colour;
 use polydem::render::{self, Field, Options, Picture};

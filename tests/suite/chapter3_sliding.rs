@@ -4,10 +4,8 @@
 //! bigger samples and γ jumping across each, and keep the tests out of the critical-state
 //! study; on the shipped small job, n_s must collapse only when σ₁ nears the peak strength.
 
-mod common;
-
-use common::records::{commit, record_job, runtime};
-use common::{ok, polydem, run_job};
+use crate::common::records::{commit, record_job, runtime};
+use crate::common::{ok, polydem, run_job};
 use polydem::quantity::Quantity;
 use polydem::store::{Sample, Store};
 use polydem::table::Tables;

@@ -8,9 +8,7 @@ use std::path::{Path, PathBuf};
 use std::process::Stdio;
 use std::time::Duration;
 
-mod common;
-
-use common::*;
+use crate::common::*;
 
 #[test]
 fn sigkill_of_scheduler_and_workers_at_random_moments_resumes_bitwise() {

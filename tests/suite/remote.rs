@@ -4,9 +4,7 @@
 //! it restarts from a checkpoint older than the catalogue's newest, and when a bundle is
 //! offered twice; a corrupt bundle is refused with its name and commits nothing.
 
-mod common;
-
-use common::*;
+use crate::common::*;
 use polydem::remote;
 use polydem::store::{NewRun, Store};
 use std::path::Path;

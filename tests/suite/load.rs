@@ -3,9 +3,7 @@
 //! error may reach the reader or the scheduler, and the scheduler's cost per run is measured.
 //! The sweep has `POLYDEM_LOAD_RUNS` runs (default 100; docs/benchmarks.md quotes 500).
 
-mod common;
-
-use common::*;
+use crate::common::*;
 use std::process::Stdio;
 use std::time::Instant;
 

@@ -4,13 +4,11 @@
 //!
 //! The void ratio's ordering shows only from γ ≈ 2 on and at 288 grains, about 26 minutes on two
 //! cores, so this test is run by hand, not in CI:
-//! `cargo test --release --test shape_study -- --ignored --nocapture`. It runs the shipped job
+//! `cargo test --release --test suite shape_study -- --ignored --nocapture`. It runs the shipped job
 //! `jobs/shape-shear-cell-medium.toml` through the binary; CI's shear-cell test
-//! (`tests/experiments.rs`) checks the rest at 192 grains.
+//! (`tests/suite/experiments.rs`) checks the rest at 192 grains.
 
-mod common;
-
-use common::*;
+use crate::common::*;
 
 /// Steady-state means over γ ≥ 2 of each run: (λ, e, F_s/F_n, Z).
 fn steady(db: &std::path::Path) -> Vec<(f64, f64, f64, f64)> {

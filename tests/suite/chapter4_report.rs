@@ -5,10 +5,8 @@
 //! laws, pass every check on them, fail the strength trend on cells made to weaken with λ,
 //! leave undecided what a selection cannot decide, and write nothing to the database.
 
-mod common;
-
-use common::records::{commit, record_job, runtime};
-use common::{ok, output, polydem, query, run_job};
+use crate::common::records::{commit, record_job, runtime};
+use crate::common::{ok, output, polydem, query, run_job};
 use polydem::quantity::Quantity;
 use polydem::store::{Sample, Store};
 use polydem::table::{DistributionRow, ProfileRow, Tables};

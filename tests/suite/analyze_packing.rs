@@ -6,10 +6,8 @@
 //! `--where` selection. A separate test covers the view's parameter paths of the packing kinds
 //! to come (`$.scene.prepare.pressure`, …) with parameters written as raw JSON.
 
-mod common;
-
-use common::records::{self, runtime};
-use common::{count, ok, output, polydem, query};
+use crate::common::records::{self, runtime};
+use crate::common::{count, ok, output, polydem, query};
 use polydem::quantity::Quantity;
 use polydem::store::{NewRun, Sample, Store};
 use serde_json::Value;

@@ -1,9 +1,8 @@
 //! `polydem accuracy`: a tiny slow-shear cell at a ladder of Δt for each integrator × model;
 //! the report's errors, the chosen setting, what is recorded, and bad options.
 
-mod common;
-
-use common::{ok, output, polydem, query};
+use crate::common;
+use crate::common::{ok, output, polydem, query};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 

@@ -2,9 +2,8 @@
 //! `--undo`), `forget` (exactly its rows and folders, confirmation, locked runs) and `export`
 //! (values identical to the table's, params as an object, a closed pipe).
 
-mod common;
-
-use common::{background, count, ok, output, polydem, query, query_command};
+use crate::common;
+use crate::common::{background, count, ok, output, polydem, query, query_command};
 use std::collections::BTreeMap;
 use std::io::BufRead;
 use std::os::fd::AsRawFd;

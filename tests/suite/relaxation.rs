@@ -2,9 +2,8 @@
 //! ending by themselves once relaxed, `polydem analyze relaxation` against the closed-form
 //! limit, a crash and a retry that change nothing, and bad keys refused with their place.
 
-mod common;
-
-use common::*;
+use crate::common;
+use crate::common::*;
 use serde_json::Value;
 use std::path::Path;
 

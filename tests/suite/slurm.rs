@@ -7,9 +7,7 @@
 //!
 //! The cluster has two cores, so the tests take turns.
 
-mod common;
-
-use common::*;
+use crate::common::*;
 use std::path::Path;
 use std::process::{Child, Command, Stdio};
 use std::sync::{Mutex, OnceLock};
@@ -25,18 +23,45 @@ fn slurmctld_alive() -> bool {
         .is_some_and(|comm| comm.trim() == "slurmctld")
 }
 
-/// `SLURM_CONF` of the cluster, started once per test binary. A cluster this binary started
-/// is stopped when it exits (a cluster that was already up is someone's, and stays): a
-/// watcher in its own session waits for this process to end, then runs `slurm-down.sh`.
+/// `SLURM_CONF` of the cluster, started once per test process.
+///
+/// A cluster this process started is stopped once no test process uses it any more, so that
+/// the tests share one cluster whether they run in one process (`cargo test`) or one process
+/// each (`cargo nextest`, which runs them one at a time in the `slurm-cluster` group of
+/// `.config/nextest.toml`). Each process holds a shared `flock` on `<dir>.users` for its life;
+/// the starter's watcher, in its own session, waits for its process to end and then tears the
+/// cluster down under the exclusive lock, retrying while another process holds the shared one.
+/// A process that finds a teardown under way waits for it and starts the cluster afresh. A
+/// cluster that was up before any test started it is someone's, and stays.
 fn cluster() -> &'static str {
-    static CONF: OnceLock<String> = OnceLock::new();
-    CONF.get_or_init(|| {
+    static CONF: OnceLock<(String, std::fs::File)> = OnceLock::new();
+    let (conf, _users) = CONF.get_or_init(|| {
+        let dir =
+            std::env::var("POLYDEM_SLURM_DIR").unwrap_or_else(|_| "/tmp/polydem-slurm".into());
+        let lock = format!("{dir}.users");
+        let users = std::fs::OpenOptions::new()
+            .create(true)
+            .truncate(false)
+            .write(true)
+            .open(&lock)
+            .unwrap_or_else(|e| panic!("{lock}: {e}"));
+        // SAFETY: flock on a descriptor this function owns; the lock lasts as long as `users`.
+        let locked = unsafe { libc::flock(std::os::fd::AsRawFd::as_raw_fd(&users), libc::LOCK_SH) };
+        assert_eq!(
+            locked,
+            0,
+            "shared lock on {lock}: {}",
+            std::io::Error::last_os_error()
+        );
         let was_up = slurmctld_alive();
         let script = concat!(env!("CARGO_MANIFEST_DIR"), "/scripts/slurm-up.sh");
         if !was_up {
             let down = concat!(env!("CARGO_MANIFEST_DIR"), "/scripts/slurm-down.sh");
+            // flock exits 75 while another test process holds its shared lock.
             let watch = format!(
-                "while kill -0 {} 2>/dev/null; do sleep 0.5; done; exec bash {down}",
+                "while kill -0 {} 2>/dev/null; do sleep 0.5; done; \
+                 while :; do sleep 2; flock -x -n -E 75 '{lock}' bash {down}; \
+                 [ $? -ne 75 ] && break; done",
                 std::process::id()
             );
             // `setsid -f` forks the watcher into its own session and returns at once.
@@ -60,13 +85,15 @@ fn cluster() -> &'static str {
             "scripts/slurm-up.sh failed ({}): {stdout}",
             out.status
         );
-        stdout
+        let conf = stdout
             .lines()
             .last()
             .and_then(|l| l.strip_prefix("export SLURM_CONF="))
             .map(|c| c.trim_matches(|ch| ch == '"' || ch == '\'').to_string())
-            .unwrap_or_else(|| panic!("no SLURM_CONF in the script's output: {stdout}"))
-    })
+            .unwrap_or_else(|| panic!("no SLURM_CONF in the script's output: {stdout}"));
+        (conf, users)
+    });
+    conf
 }
 
 /// One test at a time on the cluster's two cores.

@@ -1,9 +1,8 @@
 //! `[run] threads` and `polydem run --threads`: the count is checked, results are bitwise those
 //! of one thread, and the count is not part of a run's identity.
 
-mod common;
-
-use common::{count, final_states, ok, polydem, rejected, samples, Scratch};
+use crate::common;
+use crate::common::{count, final_states, ok, polydem, rejected, samples, Scratch};
 
 #[test]
 fn zero_threads_is_rejected_with_the_key_and_the_fix() {

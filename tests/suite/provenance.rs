@@ -3,9 +3,7 @@
 //! no more; a checkpoint of another build is resumed only with `--allow-build-change`, which
 //! the attempt records.
 
-mod common;
-
-use common::*;
+use crate::common::*;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::Duration;

@@ -3,9 +3,7 @@
 //! the online one; SQL that log-bins E_r against the same binning in Rust; and a kill/resume of
 //! the thesis-rate job (`jobs/chapter5.toml`) that leaves its catalogue identical.
 
-mod common;
-
-use common::*;
+use crate::common::*;
 use std::path::Path;
 
 fn energies(db: &Path, run: i64) -> Vec<f64> {

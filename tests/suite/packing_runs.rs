@@ -2,9 +2,7 @@
 //! a `prepare` run ends at exactly that sample, snapshot tables are committed exactly once
 //! across a kill and a resume, and bad preparation keys are refused with their place.
 
-mod common;
-
-use common::*;
+use crate::common::*;
 use std::path::Path;
 use std::time::Duration;
 

@@ -3,10 +3,8 @@
 //! safety: text from the database shown as text, writes refused and the file unchanged, a
 //! runaway query stopped, a missing or corrupt database an error page and not a crash.
 
-mod common;
-
-use common::records;
-use common::*;
+use crate::common::records;
+use crate::common::*;
 use std::io::{BufRead, BufReader};
 use std::path::Path;
 use std::process::{Child, Stdio};
