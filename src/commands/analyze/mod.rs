@@ -147,23 +147,40 @@ async fn analyse(
     Ok((sections, chart))
 }
 
-/// The events of the `catalogue` view that satisfy `condition` (all if `None`) and their
-/// Gutenberg–Richter and Omori charts with the fits, as `analyze gutenberg-richter` and
-/// `analyze omori` draw them at their default 5 bins per decade and time scale of 1 s: the
-/// dashboard's fits of a selection. `None` when the selection holds no event.
-pub(crate) async fn catalogue_charts(
+/// One of the two fits the dashboard draws of a selection of the catalogue.
+#[derive(Debug, Clone, Copy)]
+pub(crate) enum CatalogueFit {
+    /// The Gutenberg–Richter law of the released energies, as `analyze gutenberg-richter`.
+    GutenbergRichter,
+    /// The Omori law of the waiting times, as `analyze omori`.
+    Omori,
+}
+
+/// How many events of the `catalogue` view satisfy `condition` (all if `None`); an error
+/// names a condition the view refuses.
+pub(crate) async fn catalogue_events(
     store: &Store,
     condition: Option<&str>,
-) -> anyhow::Result<Option<(usize, [crate::plot::Chart; 2])>> {
+) -> anyhow::Result<usize> {
     let events = load(store, condition).await?;
-    let n: usize = events.by_run.values().map(Vec::len).sum();
-    Ok((n > 0).then(|| {
-        (
-            n,
-            [
-                gutenberg_richter_chart(&events, 5),
-                omori_chart(&events, 1.0),
-            ],
-        )
+    Ok(events.by_run.values().map(Vec::len).sum())
+}
+
+/// The chart of `fit` with its fitted law over the events of the `catalogue` view that
+/// satisfy `condition`, as `analyze gutenberg-richter` and `analyze omori` draw it at their
+/// default 5 bins per decade and time scale of 1 s: the dashboard's fits of a selection.
+/// `None` when the selection holds no event.
+pub(crate) async fn catalogue_chart(
+    store: &Store,
+    condition: Option<&str>,
+    fit: CatalogueFit,
+) -> anyhow::Result<Option<crate::plot::Chart>> {
+    let events = load(store, condition).await?;
+    if events.by_run.values().all(Vec::is_empty) {
+        return Ok(None);
+    }
+    Ok(Some(match fit {
+        CatalogueFit::GutenbergRichter => gutenberg_richter_chart(&events, 5),
+        CatalogueFit::Omori => omori_chart(&events, 1.0),
     }))
 }

@@ -301,17 +301,18 @@ async fn catalogue_fit(
     UrlPath(chart): UrlPath<String>,
     Query(q): Query<Sql>,
 ) -> Result<Response, Failure> {
-    let k = match chart.as_str() {
-        "gutenberg-richter.svg" => 0,
-        "omori.svg" => 1,
+    use super::analyze::CatalogueFit;
+    let fit = match chart.as_str() {
+        "gutenberg-richter.svg" => CatalogueFit::GutenbergRichter,
+        "omori.svg" => CatalogueFit::Omori,
         _ => return Err(Failure::not_found(format!("no chart {chart}"))),
     };
     let store = d.store().await?;
-    let charts = super::analyze::catalogue_charts(&store, q.selection())
+    let chart = super::analyze::catalogue_chart(&store, q.selection(), fit)
         .await
         .map_err(|e| Failure::bad_request(format!("{e:#}")))?
         .ok_or_else(|| Failure::not_found("the selection holds no avalanche".into()))?;
-    let svg = charts.1[k].to_svg((640, 420)).map_err(Failure::internal)?;
+    let svg = chart.to_svg((640, 420)).map_err(Failure::internal)?;
     Ok(([(header::CONTENT_TYPE, "image/svg+xml")], svg).into_response())
 }
 
@@ -344,9 +345,9 @@ async fn catalogue_page(
         None => None,
         Some(selection) => Some((
             selection,
-            super::analyze::catalogue_charts(&store, Some(selection))
+            super::analyze::catalogue_events(&store, Some(selection))
                 .await
-                .map(|c| c.map(|(n, _)| n))
+                .map(|n| (n > 0).then_some(n))
                 .map_err(|e| format!("{e:#}")),
         )),
     };
