@@ -246,12 +246,12 @@ fn the_sliding_contacts_collapse_only_near_the_peak_strength() {
             "Δσ = {}: largest n_s {peak:.3}, {events} drop-offs, {complete} complete, γ jumps {jumps:?}",
             r["delta_sigma"]
         );
-        // n_s grows with the stress whatever Δσ (measured: 0.56 and 0.59).
+        // n_s grows with the stress whatever Δσ (measured: 0.55 and 0.61).
         assert!(peak > 0.4, "{r}");
         if r["delta_sigma"].as_f64().unwrap() < 1.2 {
             assert_eq!(events, 0, "no collapse at φ ≤ 19.5°: {r}");
         } else {
-            // Measured: 6 drop-offs, 2 of them complete; γ grows 6.3 times faster across one
+            // Measured: 3 drop-offs, 1 of them complete; γ grows 5.9 times faster across one
             // of them than between them.
             assert!(complete >= 1, "{r}");
             assert!(jumps.iter().any(|&j| j >= 3.0), "{r}");

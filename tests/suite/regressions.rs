@@ -526,12 +526,12 @@ fn analysis_selections_cannot_write() {
     assert_eq!(v[0]["unfinished"], "interrupted at 50 %", "{v}");
 }
 
-/// A dense 10×10 preparation of λ = 4 needles under 64 kPa with an overlap limit of 0.04, which
-/// its grains pass within a few thousand steps (step 2750 when last measured) at Δt =
-/// 0.035 t_c, just below the largest Δt validation accepts for Gear and these needles
-/// (0.038 t_c). The same preparation blows up on its own (an overlap of 0.31 at step 2850) at
-/// 0.05 t_c, which validation now refuses. The damping is weak (ε = 0.99) so that the job passes
-/// the damping check and the overlap, not the viscous force, is what trips.
+/// A dense 10×10 preparation of λ = 4 needles under 64 kPa at Δt = 0.035 t_c, just below the
+/// largest Δt validation accepts for Gear and these needles (0.038 t_c), with an overlap limit
+/// lowered to 0.02. Its deepest overlap, 0.025 of a needle when last measured, comes when the
+/// walls first push with p₀ (step 39 200); the limit stands in for a time step too large, which
+/// validation now refuses. The damping is weak (ε = 0.99) so that the job passes the damping
+/// check and the overlap, not the viscous force, is what trips.
 const BLOWING_UP_JOB: &str = r#"
 [job]
 description = "a preparation whose time step is too large for its stiffness"
@@ -557,10 +557,10 @@ thickness = 0.01
 
 [numerics]
 dt_over_tc = 0.035
-max_overlap_fraction = 0.04
+max_overlap_fraction = 0.02
 
 [run]
-steps = 20000
+steps = 60000
 sample_every = 50
 checkpoint_every = 100
 "#;
@@ -593,7 +593,7 @@ fn a_run_that_blows_up_fails_with_the_place_and_the_time_step_to_try() {
         // The deepest overlap: of two particles or of a particle and a wall, whichever the
         // blow-up reaches first.
         "the overlap of particle",
-        "of the smaller particle's area, above the limit max_overlap_fraction = 0.04",
+        "of the smaller particle's area, above the limit max_overlap_fraction = 0.02",
         "Δt = 0.035 t_c",
         "try Δt ≤ 0.008 t_c",
         "numerics.dt_over_tc",
@@ -628,15 +628,15 @@ fn a_run_that_blows_up_fails_with_the_place_and_the_time_step_to_try() {
     );
 }
 
-/// The same preparation at Δt = t_c/50 and the default overlap limit is healthy for its first
-/// 10⁴ steps and is not flagged.
+/// The same preparation at Δt = t_c/50 and the default overlap limit is healthy to its end
+/// and is not flagged.
 #[test]
 fn a_healthy_preparation_is_not_flagged() {
     let dir = tempfile::tempdir().expect("tempdir");
     let text = BLOWING_UP_JOB
         .replace("dt_over_tc = 0.035", "dt_over_tc = 0.02")
-        .replace("max_overlap_fraction = 0.04\n", "")
-        .replace("steps = 20000", "steps = 10000");
+        .replace("max_overlap_fraction = 0.02\n", "")
+        .replace("steps = 60000", "steps = 400000");
     let job = dir.path().join("healthy.toml");
     std::fs::write(&job, text).expect("write");
     let db = dir.path().join("healthy.db");

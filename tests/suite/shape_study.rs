@@ -2,11 +2,11 @@
 //! state, elongated grains (λ = 2.3, stretched across the shear direction) sustain a higher
 //! F_s/F_n at a higher coordination number and a larger void ratio than round ones (λ = 1).
 //!
-//! The void ratio's ordering shows only from γ ≈ 2 on and at 288 grains, about 26 minutes on two
-//! cores, so this test is run by hand, not in CI:
-//! `cargo test --release --test suite shape_study -- --ignored --nocapture`. It runs the shipped job
-//! `jobs/shape-shear-cell-medium.toml` through the binary; CI's shear-cell test
-//! (`tests/suite/experiments.rs`) checks the rest at 192 grains.
+//! At 288 grains with k_n/p₀ = 1000 it takes about 26 minutes on two cores, so this test is run
+//! by hand, not in CI: `cargo test --release --test suite shape_study -- --ignored --nocapture`.
+//! It runs the shipped job `jobs/shape-shear-cell-medium.toml` through the binary; CI's
+//! shear-cell test (`tests/suite/experiments.rs`) checks F_s/F_n and e at 192 grains, whose
+//! grains are too soft for the thesis's Z.
 
 use crate::common::*;
 

@@ -628,8 +628,8 @@ pub fn slow_shear(cfg: &SlowShearConfig) -> Result<World, SceneError> {
 
 /// The box of a sample preparation (Sec. 2.4.2): an nx × ny vectorizable random lattice,
 /// stretched to λ and optionally turned at random, its centroids moved apart from the centre by
-/// `expansion` (the shapes are kept), inside four frictionless stress-controlled walls at the
-/// expanded tiling's edges. Walls, in this order: 0 bottom, 1 top, 2 left, 3 right; each pair
+/// `expansion` (the shapes are kept), inside four frictionless stress-controlled walls one
+/// largest halo radius beyond the farthest vertex on each side. Walls, in this order: 0 bottom, 1 top, 2 left, 3 right; each pair
 /// is pushed by `pressure` acting on the current separation of the other pair, so `pressure`
 /// is an isotropic stress (N/m). The protocol that compacts and compresses the box (gravity,
 /// pressure steps, relaxation) is the caller's: the engine provides the box.
@@ -740,16 +740,23 @@ pub fn preparation_box(cfg: &PreparationBox) -> Result<World, SceneError> {
         );
         sb.particles.push(p);
     }
-    // The expanded tiling's edges: a vertex lies at most as far from the centre as its own
-    // centroid's expanded position allows, so no particle starts inside a wall. Turned cells
-    // may reach further out; the margin of one halo radius keeps them clear.
-    let margin = if cfg.random_rotation {
-        cfg.ell * cfg.lambda.sqrt()
-    } else {
-        0.0
-    };
-    let half =
-        Vec2::new(0.5 * t.width, 0.5 * t.height).component_mul(&scale) + Vec2::new(margin, margin);
+    // The walls stand one largest halo radius beyond the farthest vertex on each side. Dealt
+    // to random sites, a grain may reach past the expanded tiling's edge, and a wall the
+    // packing touches at the start ends the centripetal compaction before it has begun; the
+    // clearance lets the field bring the grains together before the walls, which it pulls in
+    // proportion, arrive.
+    let mut reach = Vec2::zeros();
+    let mut halo: Real = 0.0;
+    for p in &sb.particles {
+        if let ParticleShape::Polygon(poly) = &p.shape {
+            halo = halo.max(poly.radius);
+            for v in &poly.vertices {
+                let d = p.position + v - centre;
+                reach = reach.sup(&d.abs());
+            }
+        }
+    }
+    let half = reach + Vec2::new(halo, halo);
     sb.walls = preparation_walls(cfg, centre, half);
     sb.build()
 }

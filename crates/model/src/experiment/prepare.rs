@@ -6,10 +6,14 @@
 //! its centre (so that the compaction cannot close the tiling again), inside four frictionless
 //! stress-controlled walls, then:
 //! 0. *gravity*: a centripetal field pulls every particle, and every wall, towards the centre
-//!    of mass, until every wall has touched the packing. The field grows with the distance from
-//!    the centre (f = −m ω² r), so that everything arrives at once and the box keeps its shape
-//!    (a field of constant magnitude flattens an elongated box into a strip a few grains
-//!    high); ω is set so that the field's hydrostatic pressure at the centre is p₀/10;
+//!    of mass, until every wall has touched the packing and the grains have met: the kinetic
+//!    energy has fallen to a tenth of its peak. The field grows with the distance from the
+//!    centre (f = −m ω² r), so that everything arrives at once and the box keeps its shape (a
+//!    field of constant magnitude flattens an elongated box into a strip a few grains high);
+//!    ω is set so that the field's hydrostatic pressure at the centre is p₀/10. The walls start
+//!    one halo radius clear of every grain, and nothing damps the fall (a background damping
+//!    of 0.01/t_c would hold the grains to a crawl while the undamped walls overtook them): the
+//!    construction damping starts once every wall has touched;
 //! 1. *compression*: the field is switched off and the walls push with p₀, until their mean
 //!    stress first reaches p₀ within 1 %;
 //! 2. *relaxation*: until the kinetic energy is below `relax_energy` · N (p₀ ℓ)²/k_n (that
@@ -112,9 +116,10 @@ pub struct PrepareConfig {
     /// Speed of random initial velocities (m/s) that jumble the expanded tiling further;
     /// default 0 (the centripetal field alone randomises the packing).
     pub agitation: Option<f64>,
-    /// Background damping ν_b (1/s) while the sample is built, so that grains caged while
-    /// moving (rattlers, which keep their energy forever in a frictionless packing) come to
-    /// rest; default 0.01/t_c. The test's own ν_b is restored at the end.
+    /// Background damping ν_b (1/s) while the sample is built, from the moment every wall has
+    /// touched the packing, so that grains caged while moving (rattlers, which keep their
+    /// energy forever in a frictionless packing) come to rest; default 0.01/t_c. The test's
+    /// own ν_b is restored at the end.
     pub construction_damping: Option<f64>,
     /// Relaxation criterion: E_k < relax_energy · N (p₀ ℓ)²/k_n.
     #[serde(default = "default_relax")]
@@ -152,6 +157,9 @@ const DEFAULT_EXPANSION: f64 = 2.0;
 const CONSTRUCTION_DAMPING: f64 = 0.01;
 /// Steps between relaxation checks.
 const CHECK_EVERY: u64 = 50;
+/// Phase 0 ends once the kinetic energy has fallen to this fraction of its peak: the grains
+/// have met and jammed.
+const COLLAPSED: f64 = 0.1;
 /// Gravity-phase wall pressure as a fraction of p₀.
 const GRAVITY_PRESSURE: f64 = 0.1;
 /// Tolerance on the wall stresses.
@@ -330,12 +338,18 @@ impl PrepareConfig {
     }
 }
 
+/// Revision of the protocol itself, part of the store's key: a stored sample made by an
+/// earlier protocol (revision 1: walls that could start touching the grains, and the field's
+/// phase ended when they did, before the grains had met) is not taken for one of this.
+const PROTOCOL_REVISION: u32 = 2;
+
 fn common_key(common: &Common) -> serde_json::Value {
     let mut key = serde_json::json!({
         "material": common.material,
         "dt": common.dt,
         "integrator": common.integrator,
         "tangential": common.tangential,
+        "protocol_revision": PROTOCOL_REVISION,
     });
     // Only when it is not the thesis's, so that the keys of samples prepared before the
     // choice existed still find them.
@@ -448,6 +462,8 @@ struct PrepState {
     touched: u8,
     /// The centripetal field of phase 0: centre (x, y) and ω² (1/s²).
     field: Option<(f64, f64, f64)>,
+    /// The largest kinetic energy of phase 0 so far (J).
+    peak_kinetic: f64,
     /// The test's material, saved when the construction material was set (`None` before).
     test_material: Option<TestMaterial>,
 }
@@ -514,10 +530,6 @@ impl Preparation {
             nu_t: m.nu_t,
             nu_b: m.nu_b,
         });
-        let construction = self
-            .cfg
-            .construction_damping
-            .unwrap_or_else(|| CONSTRUCTION_DAMPING / contact_time(w));
         let mm = w.material_mut();
         match self.cfg.protocol {
             Density::Dense => mm.mu = 0.0,
@@ -526,7 +538,7 @@ impl Preparation {
                 mm.nu_t *= self.cfg.loose_damping;
             }
         }
-        mm.nu_b = construction;
+        mm.nu_b = 0.0;
         let b = w.bodies();
         let total: f64 = (0..b.len()).map(|k| b.mass(k)).sum();
         let centre = (0..b.len()).fold(Vec2::zeros(), |c, k| c + b.position(k) * b.mass(k)) / total;
@@ -597,6 +609,13 @@ impl Preparation {
         }
     }
 
+    /// The background damping of the compression and relaxation (1/s).
+    fn construction_damping(&self, w: &World) -> f64 {
+        self.cfg
+            .construction_damping
+            .unwrap_or_else(|| CONSTRUCTION_DAMPING / contact_time(w))
+    }
+
     fn relaxed(&self, w: &World) -> bool {
         let p0 = self.cfg.pressure;
         let held = wall_stresses(w)
@@ -622,11 +641,18 @@ impl Protocol for Preparation {
                 self.state.touched |= 1 << k;
             }
         }
+        let mut collapsed = false;
         if self.state.phase == 0 {
             self.pull_walls(w);
+            let e = kinetic_energy(w).total();
+            self.state.peak_kinetic = self.state.peak_kinetic.max(e);
+            collapsed = e <= COLLAPSED * self.state.peak_kinetic;
+            if self.state.touched == 0b1111 {
+                w.material_mut().nu_b = self.construction_damping(w);
+            }
         }
         match self.state.phase {
-            0 if self.state.touched == 0b1111 => {
+            0 if self.state.touched == 0b1111 && collapsed => {
                 w.set_loads(Vec::new());
                 Self::set_wall_pressure(w, p0);
                 self.state.phase = 1;
@@ -671,5 +697,84 @@ impl Protocol for Preparation {
     fn restore(&mut self, bytes: &[u8]) -> Result<(), StateError> {
         self.state = decode_part(bytes)?;
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use polydem_engine::contact::DampingSpec;
+    use polydem_engine::measure::health::max_overlap;
+    use polydem_engine::scene::{MaterialSpec, TimeStep};
+
+    /// A dense 24 × 8 sample of λ = 4 needles standing across the shear, with grains 100×
+    /// softer than the thesis's (k_n/p₀ = 100), at Δt = t_c/50: the small shear cell's hardest
+    /// preparation.
+    fn soft_needles() -> (PrepareConfig, Common) {
+        let cfg: PrepareConfig = toml::from_str(
+            "nx = 24\nny = 8\npressure = 16.0e3\nprotocol = \"dense\"\nlambda = 4.0\naxis = \"V\"\nseed = 1",
+        )
+        .expect("config");
+        let common = Common {
+            material: MaterialSpec {
+                kn: 1.6e6,
+                kt_over_kn: 0.33,
+                mu: 0.5,
+                damping: DampingSpec::Restitution {
+                    eps_n: 0.8,
+                    eps_t: 0.88,
+                },
+                nu_b: 12.0,
+                density: 1000.0,
+                thickness: 0.01,
+            },
+            dt: TimeStep::FractionOfContactTime(0.02),
+            integrator: polydem_engine::Integrator::Gear5,
+            tangential: polydem_engine::TangentialModel::Cundall,
+            normal: Default::default(),
+            health: Default::default(),
+        };
+        (cfg, common)
+    }
+
+    /// The walls start clear of every grain; the field brings the grains together before the
+    /// walls push (the void ratio when they start is a small part of the expanded box's), so
+    /// the walls' p₀ compresses a packing instead of striking scattered grains; and no pair
+    /// ever sinks into another by more than a fifth of the smaller grain (the protocol whose
+    /// walls touched a needle at the start and then struck the scattered grains with p₀ drove
+    /// overlaps to 0.6 here).
+    #[test]
+    fn soft_needles_are_gathered_by_the_field_before_the_walls_compress_them() {
+        let (cfg, common) = soft_needles();
+        let mut w = cfg.build_box(&common).expect("box");
+        assert!(
+            max_overlap(&w).is_none_or(|o| o.fraction == 0.0),
+            "a grain starts inside a wall or another grain: {:?}",
+            max_overlap(&w)
+        );
+        let e0 = cfg.protocol().sample(&w).get(Quantity::VoidRatio);
+        let mut p = Preparation::new(cfg.clone());
+        let (mut deepest, mut e_walls) = (0.0_f64, None);
+        while !p.finished(&w) {
+            assert!(w.step_count() < 200_000, "not relaxed");
+            p.before_step(&mut w);
+            if p.state.phase == 1 && e_walls.is_none() {
+                e_walls = p.sample(&w).get(Quantity::VoidRatio);
+            }
+            w.step();
+            p.after_step(&w);
+            if w.step_count() % 100 == 0 {
+                deepest = deepest.max(max_overlap(&w).map_or(0.0, |o| o.fraction));
+            }
+        }
+        let (e0, e_walls) = (e0.expect("e"), e_walls.expect("phase 1 reached"));
+        let e_end = p.sample(&w).get(Quantity::VoidRatio).expect("e");
+        assert!(e0 > 3.0, "expanded box e = {e0}");
+        assert!(
+            e_walls < 0.15 * e0,
+            "the walls start pushing at e = {e_walls}, of an expanded e = {e0}"
+        );
+        assert!(e_end < e_walls, "e {e_walls} → {e_end}");
+        assert!(deepest < 0.2, "deepest overlap {deepest}");
     }
 }
