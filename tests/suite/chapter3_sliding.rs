@@ -251,8 +251,8 @@ fn the_sliding_contacts_collapse_only_near_the_peak_strength() {
         if r["delta_sigma"].as_f64().unwrap() < 1.2 {
             assert_eq!(events, 0, "no collapse at φ ≤ 19.5°: {r}");
         } else {
-            // Measured: 3 drop-offs, 1 of them complete; γ grows 5.9 times faster across one
-            // of them than between them.
+            // Measured: 1 drop-off, complete (n_s to 0.03); γ grows 4.3 times faster across
+            // it than between drop-offs.
             assert!(complete >= 1, "{r}");
             assert!(jumps.iter().any(|&j| j >= 3.0), "{r}");
         }

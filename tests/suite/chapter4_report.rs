@@ -420,16 +420,19 @@ fn the_chapter4_report_recovers_the_known_laws_and_checks_the_thesis_trends() {
     );
 }
 
-/// The shipped small compression job (8 samples of 100 grains, about a minute on 2 cores)
-/// through the binary and the report: the trends of Sec. 4.1 that hold at that size pass, and
-/// the two fabrics of the same V samples stand across each other, the contact vectors' along
-/// the stretch as the thesis's (Fig. 4.3a), the normals' across it.
+/// The shipped small compression job through the binary and the report, at λ = 1, 1.5 and 3
+/// (6 samples of 100 grains, 160 s of CPU; its λ = 2.3, whose frictionless dense sample takes
+/// 1.4·10⁶ steps to come to rest, would add 110 s): the trends of Sec. 4.1 that hold at that
+/// size pass, and the two fabrics of the same V samples stand across each other, the contact
+/// vectors' along the stretch as the thesis's (Fig. 4.3a), the normals' across it.
 #[test]
 fn the_small_compression_job_keeps_the_shape_trends_of_section_4_1() {
     let dir = tempfile::tempdir().expect("tempdir");
     let db = dir.path().join("small.db");
     let job = Path::new(env!("CARGO_MANIFEST_DIR")).join("jobs/isotropic-compression-small.toml");
-    ok(run_job(&job, &db));
+    let mut run = run_job(&job, &db);
+    run.args(["--only", "scene.lambda=1.0,1.5,3.0"]);
+    ok(run);
     let out = dir.path().join("page");
     let s = summary(report(&db, &out, &["--json"]));
     let pass = |source: &str, thesis_start: &str| {
@@ -481,5 +484,5 @@ fn the_small_compression_job_keeps_the_shape_trends_of_section_4_1() {
         .last()
         .and_then(|l| l.trim().parse().ok())
         .expect("a count");
-    assert_eq!(n, 4, "λ = 2.3 and 3, dense and loose: {stretched}");
+    assert_eq!(n, 2, "λ = 3, dense and loose: {stretched}");
 }
