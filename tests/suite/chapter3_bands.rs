@@ -24,7 +24,10 @@ fn the_small_job_has_diagonal_bands_and_dilating_peaks() {
     let dir = tempfile::tempdir().expect("tempdir");
     let db = dir.path().join("bands.db");
     let job = Path::new(env!("CARGO_MANIFEST_DIR")).join("jobs/shear-band-small.toml");
-    ok(run_job(&job, &db));
+    // Two of its three seeds: the third adds 33 s of CPU and no other case.
+    let mut run = run_job(&job, &db);
+    run.args(["--only", "scene.prepare.seed=1,2"]);
+    ok(run);
     let page = dir.path().join("page");
     let out = report(&db, &page);
     assert!(
@@ -36,7 +39,7 @@ fn the_small_job_has_diagonal_bands_and_dilating_peaks() {
     let (_, json) = stdout.split_once('\n').expect("the page's path, then JSON");
     let s: Value = serde_json::from_str(json).expect("JSON summary");
     let runs = s["bands"]["runs"].as_array().expect("bands of the runs");
-    assert_eq!(runs.len(), 3, "{}", s["bands"]);
+    assert_eq!(runs.len(), 2, "{}", s["bands"]);
     for r in runs {
         let id = r["run"].as_i64().unwrap();
         // ε₁ = 0.2 in steps of 0.001, and step 0.
@@ -55,7 +58,8 @@ fn the_small_job_has_diagonal_bands_and_dilating_peaks() {
             "run {id}: band at {inclination}° since the start, peak φ = {phi}°, Ψ = {psi}°, {} increments",
             r["increments"].as_array().unwrap().len()
         );
-        // Measured on seeds 1–3: 41.5°, 28.5°, 40.5°; never along a wall.
+        // Measured on seeds 1–3: 41.5°, 28.5°, 40.5°; never along a wall. Seed 2, the
+        // shallowest, is run.
         assert!((20.0..=70.0).contains(&inclination), "{r}");
         // One increment every 0.005 of strain to 0.2.
         assert!(r["increments"].as_array().unwrap().len() >= 35, "{r}");

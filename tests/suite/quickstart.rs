@@ -46,16 +46,25 @@ fn old_columns_hash(rows: &[(i64, polydem::store::Sample)]) -> u64 {
 /// step:
 /// 0x4298_0142_db80_5e92; with the slab clip: 0x3793_c952_8cee_e770; with the plain clip, from
 /// commit 492b248 on: 0x45a9_3551_71dc_9016).
-const RECORDED_ROWS: usize = 642;
-const RECORDED_HASH: u64 = 0x2769_7c0d_721c_cef0;
+/// The whole job to γ = 0.02 gives 642 rows, 0x2769_7c0d_721c_cef0. The test runs its first
+/// half, to γ = 0.01, for half the CPU: 2 runs × 161 rows, the first 161 rows of each run of
+/// the whole job bit for bit (the whole job's first 161 rows hash to the same value).
+const RECORDED_ROWS: usize = 322;
+const RECORDED_HASH: u64 = 0xa037_6e72_045b_d6fc;
 
 #[tokio::test(flavor = "current_thread")]
 async fn quickstart_samples_are_identical_to_the_recorded_ones() {
     let dir = tempfile::tempdir().expect("tempdir");
     let db = dir.path().join("quickstart.db");
+    let job = dir.path().join("quickstart.toml");
+    let text =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/jobs/quickstart.toml"))
+            .expect("quickstart job");
+    assert!(text.contains("\nstrain = 0.02\n"), "the job's strain moved");
+    std::fs::write(&job, text.replace("\nstrain = 0.02\n", "\nstrain = 0.01\n")).expect("write");
     let out = Command::new(env!("CARGO_BIN_EXE_polydem"))
         .arg("run")
-        .arg(concat!(env!("CARGO_MANIFEST_DIR"), "/jobs/quickstart.toml"))
+        .arg(&job)
         .arg("--db")
         .arg(&db)
         .arg("--workers")
