@@ -40,7 +40,7 @@ fn old_columns_hash(rows: &[(i64, polydem::store::Sample)]) -> u64 {
     polydem_engine::snapshot::fnv1a(&bytes)
 }
 
-/// `polydem run jobs/quickstart.toml`, 2 runs × 321 rows, recorded with the contact forces
+/// `polydem run jobs/quickstart.toml` (2 runs × 321 rows) was recorded with the contact forces
 /// summed by blocks of bodies (in one pass over the list: 0x9f71_73ae_a7dc_9bdd), with contacts
 /// that keep their crossings from step to step (with the overlap from the facing chains at every
 /// step:
